@@ -1,0 +1,3 @@
+//! Closed-form results the models are validated against.
+
+pub mod closed_form;

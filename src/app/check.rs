@@ -1,0 +1,114 @@
+//! `hoistsim check`: the derived quantities of a configuration, as a hoist engineer reads them.
+
+use crate::analysis::closed_form::{massless_frequency_rad_s, tip_mass_frequency_rad_s};
+use crate::config::Config;
+use crate::model::Params;
+use crate::plant::motion::MotionLaw;
+use std::fmt::Write;
+
+/// Render the report.
+pub fn report(cfg: &Config) -> String {
+    let p = Params::from_config(cfg);
+    let law = MotionLaw::from_trip(&cfg.trip);
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(
+        w,
+        "hoistsim check: {}",
+        if cfg.description.is_empty() {
+            "(no description)"
+        } else {
+            &cfg.description
+        }
+    );
+    let _ = writeln!(w, "\nDrum");
+    let _ = writeln!(w, "  radius R                       {:>12.4} m", p.radius_m);
+    let _ = writeln!(
+        w,
+        "  wheel inertia J ({:?})       {:>12.1} kg m^2",
+        cfg.drum.inertia_shape, p.wheel_inertia_kg_m2
+    );
+    let _ = writeln!(
+        w,
+        "  + rope on the wheel            {:>12.1} kg m^2 ({:.3} m of rope)",
+        p.wheel_and_rope_inertia_kg_m2() - p.wheel_inertia_kg_m2,
+        p.rope_on_wheel_m
+    );
+    let _ = writeln!(w, "\nRope");
+    let _ = writeln!(
+        w,
+        "  wave speed sqrt(EA/rho)        {:>12.1} m/s",
+        p.wave_speed_m_s()
+    );
+    let _ = writeln!(
+        w,
+        "  hoisting rope length l1+l2+wrap*R {:>9.3} m",
+        p.depth_m + p.rope_on_wheel_m
+    );
+    let _ = writeln!(
+        w,
+        "  tail rope length l3+l4 (+loop) {:>12.3} m (+ loop)",
+        p.depth_m
+    );
+    let _ = writeln!(w, "\nTrip ({:?})", cfg.trip.law);
+    let _ = writeln!(
+        w,
+        "  distance                       {:>12.3} m",
+        law.distance_m
+    );
+    let _ = writeln!(
+        w,
+        "  peak acceleration              {:>12.4} m/s^2",
+        law.a_peak_m_s2
+    );
+    let _ = writeln!(
+        w,
+        "  acceleration phase Ton = Toff  {:>12.3} s",
+        law.t_acc_s
+    );
+    let _ = writeln!(
+        w,
+        "  cruise Ts                      {:>12.3} s",
+        law.t_cruise_s
+    );
+    let _ = writeln!(
+        w,
+        "  trip ends at                   {:>12.3} s",
+        law.end_time_s()
+    );
+    let l1_end = cfg.trip.target_depth1_m;
+    for (name, l1) in [("start", p.l0_m[0]), ("end", l1_end)] {
+        let ls = [l1, p.depth_m - l1];
+        let _ = writeln!(
+            w,
+            "\nAt the trip {name}: l1 = {:.3} m, l2 = {:.3} m, l3 = {:.3} m, l4 = {:.3} m",
+            ls[0],
+            ls[1],
+            p.tail_length_m(ls[0]),
+            p.tail_length_m(ls[1])
+        );
+        for b in 0..2 {
+            let l = ls[b];
+            let me = p.end_mass_kg(b, l);
+            let t = p.static_tension_drum_n(b, l);
+            let f1 = tip_mass_frequency_rad_s(1, l, p.rho_c_kg_m, p.ea_n, me);
+            let f2 = tip_mass_frequency_rad_s(2, l, p.rho_c_kg_m, p.ea_n, me);
+            let f0 = massless_frequency_rad_s(l, p.ea_n, me);
+            let _ = writeln!(w, "  branch {}: end mass {:.1} kg, static tension at wheel {:.1} kN, static elongation {:.4} m", b + 1, me, t / 1e3, p.static_elongation_m(b, l));
+            let _ = writeln!(w, "            safety factor {:.3}, f1 = {:.4} Hz ({:.4} rad/s), f2 = {:.3} Hz, weightless-spring f = {:.4} Hz", p.breaking_strength_n / t, f1 / std::f64::consts::TAU, f1, f2 / std::f64::consts::TAU, f0 / std::f64::consts::TAU);
+        }
+        let _ = writeln!(
+            w,
+            "  static holding torque          {:>12.1} kN m",
+            p.static_holding_torque_nm(ls[0]) / 1e3
+        );
+    }
+    let sf = p.breaking_strength_n
+        / p.static_tension_drum_n(0, p.l0_m[0])
+            .max(p.static_tension_drum_n(1, p.l0_m[1]));
+    if sf < 4.0 {
+        let _ = writeln!(w, "\nNOTE: static safety factor {sf:.2} is below the ~4-7 that mine-hoist codes require of winding ropes; \
+             the breaking strength may be per rope of a multi-rope hoist.");
+    }
+    s
+}

@@ -1,0 +1,38 @@
+//! Command implementations behind the thin binary (one file per command).
+
+pub mod check;
+pub mod simulate;
+
+use crate::config::{Config, RopeModelKind};
+
+/// Model overrides from the command line (flags win over the config file).
+#[derive(Debug, Clone, Default)]
+pub struct ModelOverride {
+    /// `--model`.
+    pub rope: Option<RopeModelKind>,
+    /// `--modes`.
+    pub modes: Option<usize>,
+    /// `--segments`.
+    pub segments: Option<usize>,
+    /// `--dt-s`.
+    pub dt_s: Option<f64>,
+}
+
+impl ModelOverride {
+    /// Apply to a config and re-validate it.
+    pub fn apply(&self, cfg: &mut Config) -> Result<(), crate::config::ConfigError> {
+        if let Some(r) = self.rope {
+            cfg.model.rope = r;
+        }
+        if let Some(n) = self.modes {
+            cfg.model.modes = n;
+        }
+        if let Some(n) = self.segments {
+            cfg.model.segments = n;
+        }
+        if let Some(dt) = self.dt_s {
+            cfg.sim.dt_s = dt;
+        }
+        cfg.validate()
+    }
+}

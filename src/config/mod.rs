@@ -1,0 +1,280 @@
+//! Configuration: the TOML file a user writes, parsed with `serde` (unknown keys rejected).
+//!
+//! Every quantity carries its SI unit in its key name. The file describes the shaft, the
+//! ropes, the cabins, the trip and the numerical model; [`crate::model::Params`] derives
+//! everything else (branch lengths of the Koepe geometry, inertia, static tensions) from it,
+//! so no length is typed twice. Validation lives in [`validate`].
+
+pub mod validate;
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+pub use validate::ConfigError;
+
+/// The whole configuration file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Free-text description shown by `hoistsim check`.
+    #[serde(default)]
+    pub description: String,
+    /// Physical constants.
+    #[serde(default)]
+    pub physics: PhysicsConfig,
+    /// The friction wheel (Koepe drum).
+    pub drum: DrumConfig,
+    /// The hoisting rope (both branches over the wheel).
+    pub hoist_rope: HoistRopeConfig,
+    /// The tail (balancing) rope hanging below both cabins.
+    pub tail_rope: TailRopeConfig,
+    /// The two conveyances.
+    pub cabins: CabinsConfig,
+    /// Shaft geometry.
+    pub shaft: ShaftConfig,
+    /// The trip: start, target and motion law.
+    pub trip: TripConfig,
+    /// Which rope model and its resolution.
+    #[serde(default)]
+    pub model: ModelConfig,
+    /// Integration and run settings.
+    #[serde(default)]
+    pub sim: SimConfig,
+}
+
+/// Physical constants.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsConfig {
+    /// Gravitational acceleration, m/s^2.
+    pub gravity_m_s2: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self { gravity_m_s2: 9.81 }
+    }
+}
+
+/// How the drum's moment of inertia is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DrumInertiaShape {
+    /// Thin ring at the rope radius: J = m R^2 (flywheel-type hoist, the default).
+    Ring,
+    /// Uniform solid disc: J = m R^2 / 2.
+    Disc,
+}
+
+/// The friction wheel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrumConfig {
+    /// Rope-centre diameter of the wheel, m (the paper's D).
+    pub diameter_m: f64,
+    /// Mass of the rotating hoist (wheel, shaft, rotor), kg.
+    pub mass_kg: f64,
+    /// Shape used to derive the inertia from `mass_kg` when `inertia_kg_m2` is not given.
+    #[serde(default = "default_inertia_shape")]
+    pub inertia_shape: DrumInertiaShape,
+    /// Explicit moment of inertia about the wheel axis, kg m^2 (overrides `inertia_shape`).
+    #[serde(default)]
+    pub inertia_kg_m2: Option<f64>,
+    /// Coulomb (dry) friction torque of bearings and gearbox, N m (acts against rotation).
+    #[serde(default)]
+    pub coulomb_friction_torque_nm: f64,
+    /// Viscous friction coefficient, N m per rad/s.
+    #[serde(default)]
+    pub viscous_friction_nm_per_rad_s: f64,
+    /// Rope wrap angle on the wheel, rad (pi for the paper's geometry). Sets the rope length
+    /// on the wheel (wrap * R).
+    #[serde(default = "default_wrap")]
+    pub wrap_angle_rad: f64,
+}
+
+fn default_inertia_shape() -> DrumInertiaShape {
+    DrumInertiaShape::Ring
+}
+fn default_wrap() -> f64 {
+    std::f64::consts::PI
+}
+
+/// The hoisting rope.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoistRopeConfig {
+    /// Mass per unit length, kg/m (the paper's rho_c = r_c).
+    pub mass_per_length_kg_m: f64,
+    /// Axial stiffness EA, N.
+    pub axial_stiffness_n: f64,
+    /// Kelvin-Voigt retardation time eta, s (damping stress = E * eta * strain rate). 0 = undamped.
+    #[serde(default)]
+    pub damping_time_s: f64,
+    /// Minimum breaking strength, N.
+    pub breaking_strength_n: f64,
+}
+
+/// The tail (balancing) rope.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TailRopeConfig {
+    /// Mass per unit length, kg/m (the paper's rho_b = r_b).
+    pub mass_per_length_kg_m: f64,
+}
+
+/// The conveyances.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CabinsConfig {
+    /// Mass of each empty cabin, kg (the paper's m0).
+    pub empty_mass_kg: f64,
+    /// Payload in cabin 1 (the loaded cabin on branch 1), kg.
+    pub payload1_kg: f64,
+    /// Payload in cabin 2, kg.
+    #[serde(default)]
+    pub payload2_kg: f64,
+}
+
+/// Shaft geometry (Koepe, eq. 15 of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShaftConfig {
+    /// Depth of the tail-rope loop below the wheel axis, m. The geometry follows from it:
+    /// l1 + l2 = depth (hoisting branches), l3 = depth - l1, l4 = depth - l2 (tail branches),
+    /// so l1 + l3 = l2 + l4 holds by construction.
+    pub depth_m: f64,
+    /// Shortest allowed branch length, m: the plant refuses to go shorter (the cabin would be
+    /// in the headframe). Sets the numerical stiffness bound.
+    #[serde(default = "default_min_branch")]
+    pub min_branch_length_m: f64,
+}
+
+fn default_min_branch() -> f64 {
+    10.0
+}
+
+/// Motion law of the prescribed trip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionLawKind {
+    /// Constant acceleration, constant speed, constant deceleration (paper, case 1).
+    Trapezoid,
+    /// Half-sine acceleration pulses, eq. 18 of the paper, with peak a1 = pi * a0 / 2.
+    Sine,
+    /// Jerk-limited S-curve (seven phases).
+    SCurve,
+}
+
+/// The trip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TripConfig {
+    /// Start depth of cabin 1 as nominal (unstretched) rope length l1 from the wheel, m.
+    pub start_depth1_m: f64,
+    /// Target depth of cabin 1 as nominal rope length, m.
+    pub target_depth1_m: f64,
+    /// Motion law.
+    pub law: MotionLawKind,
+    /// Acceleration of the trapezoid law a0, m/s^2; the sine law peaks at pi/2 times this;
+    /// the S-curve's maximum acceleration.
+    pub acceleration_m_s2: f64,
+    /// Maximum (cruise) speed, m/s.
+    pub max_speed_m_s: f64,
+    /// Jerk limit of the S-curve, m/s^3 (S-curve only).
+    #[serde(default)]
+    pub jerk_m_s3: Option<f64>,
+    /// Time at rest before the trip starts, s.
+    #[serde(default)]
+    pub start_delay_s: f64,
+}
+
+/// Which rope model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RopeModelKind {
+    /// The paper's Lagrange-Galerkin model, sine modes X_i = sin((2i-1) pi x / 2l).
+    Galerkin,
+    /// Galerkin with a static-correction basis: X_1 = x/l, then the paper's sines.
+    GalerkinSc,
+    /// n point masses joined by massless Kelvin-Voigt elements (material coordinates).
+    Lumped,
+    /// Weightless springs; the rope moves rigidly with the wheel (classical baseline).
+    Massless,
+}
+
+impl RopeModelKind {
+    /// Name used in config files, CLI flags and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            RopeModelKind::Galerkin => "galerkin",
+            RopeModelKind::GalerkinSc => "galerkin-sc",
+            RopeModelKind::Lumped => "lumped",
+            RopeModelKind::Massless => "massless",
+        }
+    }
+}
+
+/// Rope model selection and resolution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// The rope model.
+    pub rope: RopeModelKind,
+    /// Galerkin modes per branch, 1..=10.
+    pub modes: usize,
+    /// Lumped model: segments over the shaft depth (segment length = depth / segments), 2..=2000.
+    pub segments: usize,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            rope: RopeModelKind::Lumped,
+            modes: 3,
+            segments: 100,
+        }
+    }
+}
+
+/// Integration and run settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// Plant tick, s (the fixed step every output is produced at; the models sub-step inside
+    /// it as their stability requires).
+    pub dt_s: f64,
+    /// Time simulated after the trip ends, s.
+    pub settle_s: f64,
+    /// Write every k-th tick to the trace (1 = every tick).
+    pub trace_every: usize,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            dt_s: 1e-3,
+            settle_s: 5.0,
+            trace_every: 10,
+        }
+    }
+}
+
+impl Config {
+    /// Parse a TOML string and validate it.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Read, parse and validate a file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text)
+    }
+}

@@ -1,0 +1,240 @@
+//! Validation of a parsed [`Config`]: every rule names the key, the value and the rule.
+
+use super::{Config, MotionLawKind};
+use thiserror::Error;
+
+/// Why a configuration was refused.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {message}")]
+    Io {
+        /// Path as given.
+        path: String,
+        /// OS error text.
+        message: String,
+    },
+    /// The TOML did not parse or did not match the schema (unknown key, wrong type, missing key).
+    #[error("config does not parse: {message}")]
+    Parse {
+        /// Parser message, with line and column.
+        message: String,
+    },
+    /// A value breaks a rule.
+    #[error("config key `{key}` = {value} is invalid: {rule}")]
+    Invalid {
+        /// Dotted key path, e.g. `hoist_rope.axial_stiffness_n`.
+        key: &'static str,
+        /// The offending value as written.
+        value: String,
+        /// The rule it breaks.
+        rule: String,
+    },
+}
+
+fn bad(key: &'static str, value: f64, rule: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key,
+        value: format!("{value}"),
+        rule: rule.into(),
+    }
+}
+
+fn finite(key: &'static str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(bad(key, v, "must be a finite number"))
+    }
+}
+
+fn positive(key: &'static str, v: f64) -> Result<f64, ConfigError> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(key, v, "must be > 0"))
+    }
+}
+
+fn non_negative(key: &'static str, v: f64) -> Result<f64, ConfigError> {
+    finite(key, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(key, v, "must be >= 0"))
+    }
+}
+
+impl Config {
+    /// Check every rule; the first broken one is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("physics.gravity_m_s2", self.physics.gravity_m_s2)?;
+
+        let d = &self.drum;
+        positive("drum.diameter_m", d.diameter_m)?;
+        non_negative("drum.mass_kg", d.mass_kg)?;
+        match d.inertia_kg_m2 {
+            Some(j) => {
+                positive("drum.inertia_kg_m2", j)?;
+            }
+            None => {
+                positive("drum.mass_kg", d.mass_kg).map_err(|_| {
+                    bad(
+                        "drum.mass_kg",
+                        d.mass_kg,
+                        "must be > 0 when drum.inertia_kg_m2 is not given (the inertia is derived from it)",
+                    )
+                })?;
+            }
+        }
+        non_negative(
+            "drum.coulomb_friction_torque_nm",
+            d.coulomb_friction_torque_nm,
+        )?;
+        non_negative(
+            "drum.viscous_friction_nm_per_rad_s",
+            d.viscous_friction_nm_per_rad_s,
+        )?;
+        positive("drum.wrap_angle_rad", d.wrap_angle_rad)?;
+        if d.wrap_angle_rad > 2.0 * std::f64::consts::PI {
+            return Err(bad(
+                "drum.wrap_angle_rad",
+                d.wrap_angle_rad,
+                "must be <= 2 pi (a single wrap)",
+            ));
+        }
+
+        let r = &self.hoist_rope;
+        positive("hoist_rope.mass_per_length_kg_m", r.mass_per_length_kg_m)?;
+        positive("hoist_rope.axial_stiffness_n", r.axial_stiffness_n)?;
+        non_negative("hoist_rope.damping_time_s", r.damping_time_s)?;
+        if r.damping_time_s > 1.0 {
+            return Err(bad(
+                "hoist_rope.damping_time_s",
+                r.damping_time_s,
+                "must be <= 1 s (Kelvin-Voigt retardation times of steel ropes are milliseconds)",
+            ));
+        }
+        positive("hoist_rope.breaking_strength_n", r.breaking_strength_n)?;
+        non_negative(
+            "tail_rope.mass_per_length_kg_m",
+            self.tail_rope.mass_per_length_kg_m,
+        )?;
+
+        let c = &self.cabins;
+        positive("cabins.empty_mass_kg", c.empty_mass_kg)?;
+        non_negative("cabins.payload1_kg", c.payload1_kg)?;
+        non_negative("cabins.payload2_kg", c.payload2_kg)?;
+
+        let s = &self.shaft;
+        positive("shaft.depth_m", s.depth_m)?;
+        positive("shaft.min_branch_length_m", s.min_branch_length_m)?;
+        if s.min_branch_length_m >= 0.5 * s.depth_m {
+            return Err(bad(
+                "shaft.min_branch_length_m",
+                s.min_branch_length_m,
+                format!(
+                    "must be < half of shaft.depth_m = {} (both branches must fit: l1 + l2 = depth)",
+                    s.depth_m
+                ),
+            ));
+        }
+
+        let t = &self.trip;
+        let lo = s.min_branch_length_m;
+        let hi = s.depth_m - s.min_branch_length_m;
+        for (key, v) in [
+            ("trip.start_depth1_m", t.start_depth1_m),
+            ("trip.target_depth1_m", t.target_depth1_m),
+        ] {
+            finite(key, v)?;
+            if v < lo || v > hi {
+                return Err(bad(
+                    key,
+                    v,
+                    format!(
+                        "must lie inside the shaft: [{lo}, {hi}] m (shaft.min_branch_length_m .. shaft.depth_m - shaft.min_branch_length_m, so both branches stay >= the minimum)"
+                    ),
+                ));
+            }
+        }
+        positive("trip.acceleration_m_s2", t.acceleration_m_s2)?;
+        positive("trip.max_speed_m_s", t.max_speed_m_s)?;
+        non_negative("trip.start_delay_s", t.start_delay_s)?;
+        let dist = (t.start_depth1_m - t.target_depth1_m).abs();
+        let (a, v) = (t.acceleration_m_s2, t.max_speed_m_s);
+        let needed = match t.law {
+            MotionLawKind::Trapezoid | MotionLawKind::Sine => v * v / a,
+            MotionLawKind::SCurve => {
+                let j = match t.jerk_m_s3 {
+                    Some(j) => positive("trip.jerk_m_s3", j)?,
+                    None => {
+                        return Err(ConfigError::Invalid {
+                            key: "trip.jerk_m_s3",
+                            value: "(missing)".into(),
+                            rule: "is required for law = \"s-curve\"".into(),
+                        })
+                    }
+                };
+                if v < a * a / j {
+                    return Err(bad(
+                        "trip.max_speed_m_s",
+                        v,
+                        format!(
+                            "the S-curve cannot reach trip.acceleration_m_s2 before max speed: needs max_speed >= a^2/j = {}",
+                            a * a / j
+                        ),
+                    ));
+                }
+                v * (v / a + a / j)
+            }
+        };
+        if dist < needed {
+            return Err(bad(
+                "trip.target_depth1_m",
+                t.target_depth1_m,
+                format!(
+                    "the trip of {dist} m is too short to reach trip.max_speed_m_s with this law (needs >= {needed:.3} m); lower the speed or lengthen the trip"
+                ),
+            ));
+        }
+        if dist == 0.0 {
+            return Err(bad(
+                "trip.target_depth1_m",
+                t.target_depth1_m,
+                "must differ from trip.start_depth1_m",
+            ));
+        }
+
+        let m = &self.model;
+        if !(1..=10).contains(&m.modes) {
+            return Err(ConfigError::Invalid {
+                key: "model.modes",
+                value: m.modes.to_string(),
+                rule: "must be in 1..=10".into(),
+            });
+        }
+        if !(2..=2000).contains(&m.segments) {
+            return Err(ConfigError::Invalid {
+                key: "model.segments",
+                value: m.segments.to_string(),
+                rule: "must be in 2..=2000".into(),
+            });
+        }
+        let sim = &self.sim;
+        positive("sim.dt_s", sim.dt_s)?;
+        if sim.dt_s > 0.1 {
+            return Err(bad("sim.dt_s", sim.dt_s, "must be <= 0.1 s"));
+        }
+        non_negative("sim.settle_s", sim.settle_s)?;
+        if sim.trace_every == 0 {
+            return Err(ConfigError::Invalid {
+                key: "sim.trace_every",
+                value: "0".into(),
+                rule: "must be >= 1".into(),
+            });
+        }
+        Ok(())
+    }
+}

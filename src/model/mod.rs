@@ -1,0 +1,10 @@
+//! The plant model in the MuJoCo style: an immutable [`Model`] built once from the config,
+//! a mutable [`State`] that owns every buffer a step needs, and an [`Input`] latched per tick.
+//! [`step`] takes `(&Model, &mut State, &Input)` and does no I/O, no clock reads, no heap
+//! allocation and no logging.
+
+pub mod params;
+
+pub use params::{Branch, Params, BRANCH_SIGN};
+
+pub use crate::plant::{step, Drive, Input, Model, Outputs, PlantFault, State};

@@ -1,0 +1,396 @@
+//! The lumped model: each branch is a chain of point masses joined by massless Kelvin-Voigt
+//! elements, in material coordinates. Node 0 is the cabin (plus its tail-rope side); node j
+//! sits j * ds of unstretched rope above it. Only the top element, between the highest node
+//! and the wheel, changes its unstretched length lambda as rope pays on or off the wheel:
+//! below 0.5 ds its node is absorbed by the wheel, above 1.5 ds a new node is released
+//! (interpolated in position and velocity). Elements carry tension only (they go slack,
+//! and slack transitions are counted). Integration: symplectic Euler with a fixed sub-step
+//! from the shortest element's wave frequency and the damping.
+
+use super::drum;
+use super::output::Outputs;
+use super::{Drive, Input, PlantFault, StepCtx};
+use crate::model::params::{Params, BRANCH_SIGN};
+
+/// Immutable part of the lumped model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LumpedModel {
+    /// Unstretched element length ds = shaft depth / segments, m.
+    pub ds_m: f64,
+    /// Node capacity per branch.
+    pub capacity: usize,
+    /// Sub-steps per tick.
+    pub substeps: u32,
+}
+
+/// One branch's chain (buffers sized at start-up; `n` of them in use).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    n: usize,
+    y: Vec<f64>,
+    v: Vec<f64>,
+    acc: Vec<f64>,
+    /// Tension of the element above node j, N.
+    t_el: Vec<f64>,
+    slack: Vec<bool>,
+    /// Generalised pull of the top element on the wheel, N.
+    pull: f64,
+}
+
+/// Mutable lumped state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LumpedState {
+    chains: [Chain; 2],
+    phi: f64,
+    omega: f64,
+    alpha: f64,
+    stuck: bool,
+    motor_nm: f64,
+    dry_nm: f64,
+    drive_work_j: f64,
+    dissipated_j: f64,
+    friction_work_j: f64,
+    slack_events: u64,
+    overflow: bool,
+}
+
+impl LumpedModel {
+    /// Build for `segments` elements over the shaft depth, tick `dt_s`.
+    pub fn new(prm: &Params, segments: usize, dt_s: f64) -> Self {
+        let ds = prm.depth_m / segments as f64;
+        // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
+        let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
+        let zeta = 0.5 * prm.eta_s * w;
+        let h_max = 0.8 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
+        let substeps = (dt_s / h_max).ceil().max(1.0) as u32;
+        Self {
+            ds_m: ds,
+            capacity: segments + 3,
+            substeps,
+        }
+    }
+
+    fn node_mass(&self, prm: &Params, b: usize, ch: &Chain, j: usize, l: f64) -> f64 {
+        let lam = l - (ch.n - 1) as f64 * self.ds_m;
+        let above = if j + 1 == ch.n { lam } else { self.ds_m };
+        let below = if j == 0 { 0.0 } else { self.ds_m };
+        let m = 0.5 * prm.rho_c_kg_m * (above + below);
+        if j == 0 {
+            m + prm.end_mass_kg(b, l)
+        } else {
+            m
+        }
+    }
+
+    /// Static equilibrium of the discrete chain at rest, drum angle 0.
+    pub fn init_state(&self, prm: &Params) -> LumpedState {
+        let mk = |b: usize| {
+            let l = prm.l0_m[b];
+            let full = if l / self.ds_m >= 0.5 {
+                (l / self.ds_m - 0.5).floor() as usize
+            } else {
+                0
+            };
+            let mut ch = Chain {
+                n: full + 1,
+                y: vec![0.0; self.capacity],
+                v: vec![0.0; self.capacity],
+                acc: vec![0.0; self.capacity],
+                t_el: vec![0.0; self.capacity],
+                slack: vec![false; self.capacity],
+                pull: 0.0,
+            };
+            // Weight carried by the element above node j, then positions from the wheel down.
+            let mut w = 0.0;
+            for j in 0..ch.n {
+                w += prm.g_m_s2 * self.node_mass(prm, b, &ch, j, l);
+                ch.t_el[j] = w;
+            }
+            let lam = l - full as f64 * self.ds_m;
+            let top = ch.n - 1;
+            ch.y[top] = lam * (1.0 + ch.t_el[top] / prm.ea_n);
+            for j in (0..top).rev() {
+                ch.y[j] = ch.y[j + 1] + self.ds_m * (1.0 + ch.t_el[j] / prm.ea_n);
+            }
+            ch
+        };
+        LumpedState {
+            chains: [mk(0), mk(1)],
+            phi: 0.0,
+            omega: 0.0,
+            alpha: 0.0,
+            stuck: true,
+            motor_nm: 0.0,
+            dry_nm: 0.0,
+            drive_work_j: 0.0,
+            dissipated_j: 0.0,
+            friction_work_j: 0.0,
+            slack_events: 0,
+            overflow: false,
+        }
+    }
+
+    /// Element tensions, node accelerations and the pull on the wheel for one branch.
+    /// Returns the dissipated power, W.
+    fn forces(
+        &self,
+        prm: &Params,
+        b: usize,
+        ch: &mut Chain,
+        l: f64,
+        c: f64,
+        slack_events: &mut u64,
+    ) -> f64 {
+        let ea = prm.ea_n;
+        let eta = prm.eta_s;
+        let ds = self.ds_m;
+        let top = ch.n - 1;
+        let lam = l - top as f64 * ds;
+        let mut diss = 0.0;
+        for j in 0..ch.n {
+            let (eps, rate, len0) = if j == top {
+                let y = ch.y[j];
+                (y / lam - 1.0, (ch.v[j] * lam - y * c) / (lam * lam), lam)
+            } else {
+                (
+                    (ch.y[j] - ch.y[j + 1]) / ds - 1.0,
+                    (ch.v[j] - ch.v[j + 1]) / ds,
+                    ds,
+                )
+            };
+            let te = ea * (eps + eta * rate);
+            let taut = eps > 0.0 && te > 0.0;
+            if taut {
+                ch.t_el[j] = te;
+                diss += ea * eta * rate * rate * len0;
+            } else {
+                ch.t_el[j] = 0.0;
+            }
+            if !taut && !ch.slack[j] {
+                *slack_events += 1;
+            }
+            ch.slack[j] = !taut;
+            if j == top {
+                ch.pull = if taut {
+                    ea * eps * (1.0 + 0.5 * eps) + ea * eta * rate * (1.0 + eps)
+                } else {
+                    0.0
+                };
+            }
+        }
+        let g = prm.g_m_s2;
+        for j in 0..ch.n {
+            let m = self.node_mass(prm, b, ch, j, l);
+            let below = if j == 0 { 0.0 } else { ch.t_el[j - 1] };
+            let mut f = m * g + below - ch.t_el[j];
+            // Variable masses (d(m v)/dt = F): tail rope joins/leaves the cabin side, and the
+            // top node's half of the top element grows/shrinks with lambda.
+            let mut mdot = 0.0;
+            if j == 0 {
+                mdot -= prm.rho_b_kg_m * c;
+            }
+            if j == top {
+                mdot += 0.5 * prm.rho_c_kg_m * c;
+            }
+            f -= mdot * ch.v[j];
+            ch.acc[j] = f / m;
+        }
+        diss
+    }
+
+    /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
+    fn wheel_torque(&self, prm: &Params, b: usize, ch: &Chain) -> f64 {
+        let sig = BRANCH_SIGN[b];
+        let r = prm.radius_m;
+        let top = ch.n - 1;
+        let v0 = ch.v[0];
+        let vt = ch.v[top];
+        // -dU/dphi and dT/dphi of the phi-dependent masses, see docs/model.md.
+        sig * r * ch.pull - 0.5 * prm.rho_b_kg_m * sig * r * v0 * v0
+            + 0.25 * prm.rho_c_kg_m * sig * r * vt * vt
+            + 0.5 * prm.rho_c_kg_m * sig * r * prm.g_m_s2 * ch.y[top]
+    }
+
+    /// Move nodes between chain and wheel when the top element leaves [0.5, 1.5) ds.
+    fn remesh(&self, ch: &mut Chain, l: f64, c: f64, overflow: &mut bool) {
+        let ds = self.ds_m;
+        loop {
+            let top = ch.n - 1;
+            let lam = l - top as f64 * ds;
+            if lam < 0.5 * ds && ch.n > 1 {
+                ch.n -= 1;
+            } else if lam >= 1.5 * ds {
+                if ch.n >= ch.y.len() {
+                    *overflow = true;
+                    return;
+                }
+                let f = (lam - ds) / lam;
+                ch.y[ch.n] = f * ch.y[top];
+                ch.v[ch.n] = (1.0 - f) * c + f * ch.v[top];
+                ch.slack[ch.n] = ch.slack[top];
+                ch.n += 1;
+            } else {
+                return;
+            }
+        }
+    }
+
+    /// Advance one tick.
+    pub fn step(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut LumpedState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
+        let h = dt_s / self.substeps as f64;
+        let r = prm.radius_m;
+        let j_eff = prm.wheel_and_rope_inertia_kg_m2();
+        let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
+        let bv = prm.viscous_friction_nm_per_rad_s;
+        for i in 0..self.substeps {
+            let ts = t_s + i as f64 * h;
+            let mut tau = 0.0;
+            let mut diss = 0.0;
+            for b in 0..2 {
+                let l = prm.branch_length_m(b, st.phi);
+                let c = BRANCH_SIGN[b] * r * st.omega;
+                let mut ev = st.slack_events;
+                diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut ev);
+                st.slack_events = ev;
+                tau += self.wheel_torque(prm, b, &st.chains[b]);
+            }
+            let omega0 = st.omega;
+            match input.drive {
+                Drive::Prescribed => {
+                    let k0 = law.at(ts);
+                    let k1 = law.at(ts + h);
+                    st.alpha = k0.a_m_s2 / r;
+                    let dry = if omega0 != 0.0 {
+                        -prm.coulomb_friction_nm * omega0.signum()
+                    } else {
+                        0.0
+                    };
+                    st.motor_nm = j_eff * st.alpha - tau + bv * omega0 - dry;
+                    st.dry_nm = dry;
+                    st.omega = k1.v_m_s / r;
+                    st.phi = k1.s_m / r;
+                    st.stuck = false;
+                }
+                Drive::Torque { torque_nm } => {
+                    st.motor_nm = torque_nm;
+                    let net = torque_nm - bv * omega0 + tau;
+                    if (st.stuck || omega0 == 0.0) && drum::holds(net, cap) {
+                        st.stuck = true;
+                        st.dry_nm = -net;
+                        st.alpha = 0.0;
+                    } else {
+                        st.stuck = false;
+                        st.dry_nm = drum::sliding_torque_nm(omega0, net, cap);
+                        st.alpha = (net + st.dry_nm) / j_eff;
+                        let (w, stuck) =
+                            drum::clip_zero_crossing(omega0, omega0 + st.alpha * h, cap);
+                        st.omega = w;
+                        st.stuck = stuck;
+                    }
+                    st.phi += st.omega * h;
+                }
+            }
+            let w_avg = 0.5 * (omega0 + st.omega);
+            st.drive_work_j += st.motor_nm * w_avg * h;
+            st.friction_work_j += (bv * w_avg * w_avg - st.dry_nm * w_avg) * h;
+            st.dissipated_j += diss * h;
+            for b in 0..2 {
+                let ch = &mut st.chains[b];
+                for j in 0..ch.n {
+                    ch.v[j] += ch.acc[j] * h;
+                    ch.y[j] += ch.v[j] * h;
+                }
+                let l = prm.branch_length_m(b, st.phi);
+                let c = BRANCH_SIGN[b] * r * st.omega;
+                self.remesh(ch, l, c, &mut st.overflow);
+            }
+        }
+        if st.overflow {
+            return Err(PlantFault::Numerical);
+        }
+        self.fill_outputs(prm, st, t_s + dt_s, out);
+        out.substeps = self.substeps;
+        Ok(())
+    }
+
+    /// Outputs of the current state.
+    pub fn fill_outputs(&self, prm: &Params, st: &LumpedState, t_s: f64, out: &mut Outputs) {
+        let r = prm.radius_m;
+        let g = prm.g_m_s2;
+        out.t_s = t_s;
+        out.drum_angle_rad = st.phi;
+        out.drum_speed_rad_s = st.omega;
+        out.drum_accel_rad_s2 = st.alpha;
+        out.drive_torque_nm = st.motor_nm;
+        out.dry_friction_torque_nm = st.dry_nm;
+        out.drum_stuck = st.stuck;
+        let mut kin = 0.5 * prm.wheel_and_rope_inertia_kg_m2() * st.omega * st.omega;
+        let mut el = 0.0;
+        let mut gr = 0.0;
+        let mut slack_now = 0;
+        for b in 0..2 {
+            let ch = &st.chains[b];
+            let l = prm.branch_length_m(b, st.phi);
+            let c = BRANCH_SIGN[b] * r * st.omega;
+            let top = ch.n - 1;
+            let lam = l - top as f64 * self.ds_m;
+            for j in 0..ch.n {
+                let m = self.node_mass(prm, b, ch, j, l);
+                kin += 0.5 * m * ch.v[j] * ch.v[j];
+                gr -= m * g * ch.y[j];
+                let (eps, len0) = if j == top {
+                    (ch.y[j] / lam - 1.0, lam)
+                } else {
+                    ((ch.y[j] - ch.y[j + 1]) / self.ds_m - 1.0, self.ds_m)
+                };
+                if eps > 0.0 {
+                    el += 0.5 * prm.ea_n * eps * eps * len0;
+                }
+                if ch.slack[j] {
+                    slack_now += 1;
+                }
+            }
+            let lt = prm.tail_length_m(l);
+            gr -= 0.5 * prm.rho_b_kg_m * g * lt * lt;
+            out.branch[b].length_m = l;
+            out.branch[b].elongation_m = ch.y[0] - l;
+            out.branch[b].elongation_rate_m_s = ch.v[0] - c;
+            out.branch[b].tension_drum_n = ch.t_el[top];
+            out.branch[b].tension_cabin_n = ch.t_el[0];
+            out.cabin[b].depth_m = ch.y[0];
+            out.cabin[b].velocity_m_s = ch.v[0];
+            out.cabin[b].acceleration_m_s2 = ch.acc[0];
+        }
+        out.energy.kinetic_j = kin;
+        out.energy.elastic_j = el;
+        out.energy.gravitational_j = gr;
+        out.energy.drive_work_j = st.drive_work_j;
+        out.energy.dissipated_j = st.dissipated_j;
+        out.energy.friction_work_j = st.friction_work_j;
+        out.slack_events = st.slack_events;
+        out.slack_elements = slack_now;
+    }
+
+    /// Node depths of branch `b` from the cabin up (for tests and plots), m.
+    pub fn node_depths(&self, st: &LumpedState, b: usize) -> Vec<f64> {
+        let ch = &st.chains[b];
+        ch.y[..ch.n].to_vec()
+    }
+
+    /// Recompute the element tensions of the current state without advancing (used once
+    /// after initialisation so the first outputs are consistent).
+    pub fn refresh(&self, prm: &Params, st: &mut LumpedState) {
+        for b in 0..2 {
+            let l = prm.branch_length_m(b, st.phi);
+            let mut ev = 0;
+            self.forces(prm, b, &mut st.chains[b], l, 0.0, &mut ev);
+        }
+    }
+}

@@ -1,0 +1,238 @@
+//! The classical baseline the paper argues against: each branch is a weightless Kelvin-Voigt
+//! spring of stiffness EA / l(t) between the wheel and the cabin. The rope's mass moves
+//! rigidly with the wheel (it adds rho (l1 + l2 + wrap R) R^2 to the drum inertia) and its
+//! weight acts on the wheel, but it neither stretches the rope nor oscillates.
+
+use super::drum;
+use super::output::Outputs;
+use super::{Drive, Input, PlantFault, StepCtx};
+use crate::model::params::{Params, BRANCH_SIGN};
+
+/// Immutable part of the massless model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MasslessModel {
+    /// Sub-steps per tick.
+    pub substeps: u32,
+}
+
+/// Mutable state: drum and the two cabins.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MasslessState {
+    phi: f64,
+    omega: f64,
+    alpha: f64,
+    y: [f64; 2],
+    v: [f64; 2],
+    acc: [f64; 2],
+    t_spring: [f64; 2],
+    pull: [f64; 2],
+    stuck: bool,
+    motor_nm: f64,
+    dry_nm: f64,
+    drive_work_j: f64,
+    dissipated_j: f64,
+    friction_work_j: f64,
+    slack_events: u64,
+    slack: [bool; 2],
+}
+
+impl MasslessModel {
+    /// Build; the sub-step resolves the stiffest cabin mode at the shortest branch.
+    pub fn new(prm: &Params, dt_s: f64) -> Self {
+        let m_min = prm.cabin_mass_kg[0].min(prm.cabin_mass_kg[1]);
+        let w = (prm.ea_n / (prm.min_branch_m * 0.5 * m_min)).sqrt();
+        let zeta = 0.5 * prm.eta_s * w;
+        let h_max = 0.5 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
+        Self {
+            substeps: (dt_s / h_max).ceil().max(1.0) as u32,
+        }
+    }
+
+    fn j_eff(prm: &Params) -> f64 {
+        prm.wheel_and_rope_inertia_kg_m2() + prm.rho_c_kg_m * prm.depth_m * prm.radius_m.powi(2)
+    }
+
+    /// Static equilibrium at rest, drum angle 0.
+    pub fn init_state(&self, prm: &Params) -> MasslessState {
+        let mut y = [0.0; 2];
+        for (b, yb) in y.iter_mut().enumerate() {
+            let l = prm.l0_m[b];
+            *yb = l * (1.0 + prm.g_m_s2 * prm.end_mass_kg(b, l) / prm.ea_n);
+        }
+        let mut st = MasslessState {
+            phi: 0.0,
+            omega: 0.0,
+            alpha: 0.0,
+            y,
+            v: [0.0; 2],
+            acc: [0.0; 2],
+            t_spring: [0.0; 2],
+            pull: [0.0; 2],
+            stuck: true,
+            motor_nm: 0.0,
+            dry_nm: 0.0,
+            drive_work_j: 0.0,
+            dissipated_j: 0.0,
+            friction_work_j: 0.0,
+            slack_events: 0,
+            slack: [false; 2],
+        };
+        self.forces(prm, &mut st);
+        st
+    }
+
+    /// Spring tensions, cabin accelerations, torque on the wheel; returns (torque, dissipation).
+    fn forces(&self, prm: &Params, st: &mut MasslessState) -> (f64, f64) {
+        let r = prm.radius_m;
+        let mut tau = 0.0;
+        let mut diss = 0.0;
+        for b in 0..2 {
+            let sig = BRANCH_SIGN[b];
+            let l = prm.branch_length_m(b, st.phi);
+            let c = sig * r * st.omega;
+            let eps = st.y[b] / l - 1.0;
+            let rate = (st.v[b] * l - st.y[b] * c) / (l * l);
+            let te = prm.ea_n * (eps + prm.eta_s * rate);
+            let taut = eps > 0.0 && te > 0.0;
+            if !taut && !st.slack[b] {
+                st.slack_events += 1;
+            }
+            st.slack[b] = !taut;
+            let (t, pull) = if taut {
+                diss += prm.ea_n * prm.eta_s * rate * rate * l;
+                (
+                    te,
+                    prm.ea_n * eps * (1.0 + 0.5 * eps) + prm.ea_n * prm.eta_s * rate * (1.0 + eps),
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            st.t_spring[b] = t;
+            st.pull[b] = pull;
+            let me = prm.end_mass_kg(b, l);
+            let mdot = -prm.rho_b_kg_m * c;
+            st.acc[b] = (me * prm.g_m_s2 - t - mdot * st.v[b]) / me;
+            // spring pull + rigid rope weight + variable tail mass (see docs/model.md)
+            tau += sig * r * (pull + prm.rho_c_kg_m * prm.g_m_s2 * l)
+                - 0.5 * prm.rho_b_kg_m * sig * r * st.v[b] * st.v[b];
+        }
+        (tau, diss)
+    }
+
+    /// Advance one tick.
+    pub fn step(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut MasslessState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
+        let h = dt_s / self.substeps as f64;
+        let r = prm.radius_m;
+        let j_eff = Self::j_eff(prm);
+        let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
+        let bv = prm.viscous_friction_nm_per_rad_s;
+        for i in 0..self.substeps {
+            let ts = t_s + i as f64 * h;
+            let (tau, diss) = self.forces(prm, st);
+            let omega0 = st.omega;
+            match input.drive {
+                Drive::Prescribed => {
+                    let k0 = law.at(ts);
+                    let k1 = law.at(ts + h);
+                    st.alpha = k0.a_m_s2 / r;
+                    let dry = if omega0 != 0.0 {
+                        -prm.coulomb_friction_nm * omega0.signum()
+                    } else {
+                        0.0
+                    };
+                    st.motor_nm = j_eff * st.alpha - tau + bv * omega0 - dry;
+                    st.dry_nm = dry;
+                    st.omega = k1.v_m_s / r;
+                    st.phi = k1.s_m / r;
+                    st.stuck = false;
+                }
+                Drive::Torque { torque_nm } => {
+                    st.motor_nm = torque_nm;
+                    let net = torque_nm - bv * omega0 + tau;
+                    if (st.stuck || omega0 == 0.0) && drum::holds(net, cap) {
+                        st.stuck = true;
+                        st.dry_nm = -net;
+                        st.alpha = 0.0;
+                    } else {
+                        st.stuck = false;
+                        st.dry_nm = drum::sliding_torque_nm(omega0, net, cap);
+                        st.alpha = (net + st.dry_nm) / j_eff;
+                        let (w, stuck) =
+                            drum::clip_zero_crossing(omega0, omega0 + st.alpha * h, cap);
+                        st.omega = w;
+                        st.stuck = stuck;
+                    }
+                    st.phi += st.omega * h;
+                }
+            }
+            let w_avg = 0.5 * (omega0 + st.omega);
+            st.drive_work_j += st.motor_nm * w_avg * h;
+            st.friction_work_j += (bv * w_avg * w_avg - st.dry_nm * w_avg) * h;
+            st.dissipated_j += diss * h;
+            for b in 0..2 {
+                st.v[b] += st.acc[b] * h;
+                st.y[b] += st.v[b] * h;
+            }
+        }
+        self.forces(prm, st);
+        self.fill_outputs(prm, st, t_s + dt_s, out);
+        out.substeps = self.substeps;
+        Ok(())
+    }
+
+    /// Outputs of the current state.
+    pub fn fill_outputs(&self, prm: &Params, st: &MasslessState, t_s: f64, out: &mut Outputs) {
+        let r = prm.radius_m;
+        let g = prm.g_m_s2;
+        out.t_s = t_s;
+        out.drum_angle_rad = st.phi;
+        out.drum_speed_rad_s = st.omega;
+        out.drum_accel_rad_s2 = st.alpha;
+        out.drive_torque_nm = st.motor_nm;
+        out.dry_friction_torque_nm = st.dry_nm;
+        out.drum_stuck = st.stuck;
+        let mut kin = 0.5 * Self::j_eff(prm) * st.omega * st.omega;
+        let mut el = 0.0;
+        let mut gr = 0.0;
+        for b in 0..2 {
+            let sig = BRANCH_SIGN[b];
+            let l = prm.branch_length_m(b, st.phi);
+            let c = sig * r * st.omega;
+            let me = prm.end_mass_kg(b, l);
+            kin += 0.5 * me * st.v[b] * st.v[b];
+            let eps = st.y[b] / l - 1.0;
+            if eps > 0.0 {
+                el += 0.5 * prm.ea_n * eps * eps * l;
+            }
+            let lt = prm.tail_length_m(l);
+            gr -= prm.rho_c_kg_m * g * 0.5 * l * l
+                + me * g * st.y[b]
+                + 0.5 * prm.rho_b_kg_m * g * lt * lt;
+            out.branch[b].length_m = l;
+            out.branch[b].elongation_m = st.y[b] - l;
+            out.branch[b].elongation_rate_m_s = st.v[b] - c;
+            // The rigid rope's weight and inertia load the wheel end.
+            out.branch[b].tension_drum_n =
+                st.t_spring[b] + prm.rho_c_kg_m * l * (g - sig * r * st.alpha);
+            out.branch[b].tension_cabin_n = st.t_spring[b];
+            out.cabin[b].depth_m = st.y[b];
+            out.cabin[b].velocity_m_s = st.v[b];
+            out.cabin[b].acceleration_m_s2 = st.acc[b];
+        }
+        out.energy.kinetic_j = kin;
+        out.energy.elastic_j = el;
+        out.energy.gravitational_j = gr;
+        out.energy.drive_work_j = st.drive_work_j;
+        out.energy.dissipated_j = st.dissipated_j;
+        out.energy.friction_work_j = st.friction_work_j;
+        out.slack_events = st.slack_events;
+        out.slack_elements = st.slack.iter().filter(|s| **s).count() as u32;
+    }
+}

@@ -1,0 +1,92 @@
+//! What every rope model reports after each tick (the same struct for all of them, so they
+//! can be compared in one run). Signs: depths and cabin velocities are positive downwards;
+//! drum angle and speed are positive when cabin 1 rises; torques are positive in that sense.
+
+/// One cabin.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CabinOut {
+    /// Depth below the wheel axis, m (nominal rope length + elongation).
+    pub depth_m: f64,
+    /// Velocity, m/s, positive downwards.
+    pub velocity_m_s: f64,
+    /// Acceleration, m/s^2, positive downwards.
+    pub acceleration_m_s2: f64,
+}
+
+/// One hoisting-rope branch.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BranchOut {
+    /// Nominal (unstretched) branch length l_i, m.
+    pub length_m: f64,
+    /// Elongation at the cabin u_i(l_i, t), m.
+    pub elongation_m: f64,
+    /// Rate of that elongation, m/s.
+    pub elongation_rate_m_s: f64,
+    /// Rope tension where the branch leaves the wheel, N.
+    pub tension_drum_n: f64,
+    /// Rope tension at the cabin attachment (load cell), N.
+    pub tension_cabin_n: f64,
+}
+
+/// Energy terms, J. `kinetic + elastic + gravitational - drive_work + dissipated + friction_work`
+/// stays constant for an exact model ([`Energy::residual_j`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Energy {
+    /// Kinetic energy of drum, ropes and cabins.
+    pub kinetic_j: f64,
+    /// Elastic strain energy of the hoisting rope.
+    pub elastic_j: f64,
+    /// Gravitational potential energy (reference: the wheel axis).
+    pub gravitational_j: f64,
+    /// Energy dissipated by Kelvin-Voigt damping since the start (cumulative).
+    pub dissipated_j: f64,
+    /// Work done by the drive torque since the start (cumulative).
+    pub drive_work_j: f64,
+    /// Energy taken by drum friction and brake since the start (cumulative).
+    pub friction_work_j: f64,
+}
+
+impl Energy {
+    /// Mechanical energy now.
+    pub fn mechanical_j(&self) -> f64 {
+        self.kinetic_j + self.elastic_j + self.gravitational_j
+    }
+    /// Mechanical energy minus what entered minus what left, relative to `initial`.
+    pub fn residual_j(&self, initial_mechanical_j: f64) -> f64 {
+        self.mechanical_j() - initial_mechanical_j - self.drive_work_j
+            + self.dissipated_j
+            + self.friction_work_j
+    }
+}
+
+/// The plant's outputs after a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outputs {
+    /// Simulation time, s.
+    pub t_s: f64,
+    /// Drum angle since the start, rad.
+    pub drum_angle_rad: f64,
+    /// Drum speed, rad/s.
+    pub drum_speed_rad_s: f64,
+    /// Drum angular acceleration, rad/s^2.
+    pub drum_accel_rad_s2: f64,
+    /// Cabins 1 and 2.
+    pub cabin: [CabinOut; 2],
+    /// Branches 1 and 2.
+    pub branch: [BranchOut; 2],
+    /// Drive (motor) torque acting on the drum, N m: the input in torque mode, the torque the
+    /// motion needs in prescribed mode.
+    pub drive_torque_nm: f64,
+    /// Torque of the dry friction and brake acting now, N m.
+    pub dry_friction_torque_nm: f64,
+    /// The drum is held by brake/friction.
+    pub drum_stuck: bool,
+    /// Energy terms.
+    pub energy: Energy,
+    /// Rope elements that went slack since the start (lumped model), count.
+    pub slack_events: u64,
+    /// Elements slack right now, count.
+    pub slack_elements: u32,
+    /// Sub-steps taken in the last tick.
+    pub substeps: u32,
+}

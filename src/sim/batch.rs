@@ -1,0 +1,64 @@
+//! Run one prescribed trip of a [`Model`] to its end plus the settle time.
+
+use super::summary::{Analyzer, Summary};
+use crate::plant::{step, Input, Model, Outputs};
+use std::time::Instant;
+
+/// What a batch run produces.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Outputs at the start and then every `trace_every`-th tick (and the last one).
+    pub trace: Vec<Outputs>,
+    /// Mechanical energy at the start, J.
+    pub initial_mechanical_j: f64,
+    /// Analysis of every tick.
+    pub summary: Summary,
+}
+
+/// Run the model's motion law in prescribed mode. `progress` is called every 1000 ticks
+/// with (ticks done, ticks total).
+pub fn run_trip(
+    model: &Model,
+    settle_s: f64,
+    trace_every: usize,
+    mut progress: impl FnMut(u64, u64),
+) -> RunResult {
+    let mut state = model.initial_state();
+    let total = ((model.motion.end_time_s() + settle_s) / model.dt_s).ceil() as u64;
+    let p = &model.params;
+    let closed = [
+        p.static_elongation_m(0, p.l0_m[0]),
+        p.static_elongation_m(1, p.l0_m[1]),
+    ];
+    let mut an = Analyzer::new(
+        model.label(),
+        &state.out,
+        state.initial_mechanical_j,
+        closed,
+        p.breaking_strength_n,
+    );
+    let mut trace = Vec::with_capacity(total as usize / trace_every.max(1) + 2);
+    trace.push(state.out);
+    let input = Input::prescribed();
+    let t0 = Instant::now();
+    let mut fault = None;
+    for k in 1..=total {
+        if let Err(f) = step(model, &mut state, &input) {
+            fault = Some(f.to_string());
+            break;
+        }
+        an.feed(&state.out);
+        if k % trace_every as u64 == 0 || k == total {
+            trace.push(state.out);
+        }
+        if k % 1000 == 0 {
+            progress(k, total);
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    RunResult {
+        trace,
+        initial_mechanical_j: state.initial_mechanical_j,
+        summary: an.finish(state.tick, wall, fault),
+    }
+}

@@ -1,0 +1,10 @@
+//! Batch simulation: run a whole prescribed trip faster than real time, analyse it, write
+//! the trace (CSV), the summary (JSON) and plots (PNG).
+
+pub mod batch;
+pub mod plot;
+pub mod summary;
+pub mod trace;
+
+pub use batch::{run_trip, RunResult};
+pub use summary::Summary;

@@ -1,0 +1,105 @@
+//! The trace file: one CSV header row, SI units in every column name, one row per traced
+//! tick. Floats are written in Rust's shortest round-trip form, so equal runs give equal
+//! bytes and a reader recovers the exact values.
+
+use crate::plant::Outputs;
+use std::io::{self, Write};
+
+/// Column names, in order (documented in README.md).
+pub const COLUMNS: &[&str] = &[
+    "t_s",
+    "drum_angle_rad",
+    "drum_speed_rad_s",
+    "drum_accel_rad_s2",
+    "drive_torque_nm",
+    "dry_friction_torque_nm",
+    "drum_stuck",
+    "cabin1_depth_m",
+    "cabin1_velocity_m_s",
+    "cabin1_accel_m_s2",
+    "cabin2_depth_m",
+    "cabin2_velocity_m_s",
+    "cabin2_accel_m_s2",
+    "length1_m",
+    "elongation1_m",
+    "elongation_rate1_m_s",
+    "tension1_drum_n",
+    "tension1_cabin_n",
+    "length2_m",
+    "elongation2_m",
+    "elongation_rate2_m_s",
+    "tension2_drum_n",
+    "tension2_cabin_n",
+    "kinetic_j",
+    "elastic_j",
+    "gravitational_j",
+    "dissipated_j",
+    "drive_work_j",
+    "friction_work_j",
+    "energy_residual_j",
+    "slack_events",
+    "slack_elements",
+    "substeps",
+];
+
+/// Write the header row.
+pub fn write_header<W: Write>(w: &mut W) -> io::Result<()> {
+    writeln!(w, "{}", COLUMNS.join(","))
+}
+
+/// Write one row.
+pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) -> io::Result<()> {
+    let e = &o.energy;
+    write!(
+        w,
+        "{},{},{},{},{},{},{},",
+        o.t_s,
+        o.drum_angle_rad,
+        o.drum_speed_rad_s,
+        o.drum_accel_rad_s2,
+        o.drive_torque_nm,
+        o.dry_friction_torque_nm,
+        o.drum_stuck as u8
+    )?;
+    for c in &o.cabin {
+        write!(
+            w,
+            "{},{},{},",
+            c.depth_m, c.velocity_m_s, c.acceleration_m_s2
+        )?;
+    }
+    for b in &o.branch {
+        write!(
+            w,
+            "{},{},{},{},{},",
+            b.length_m, b.elongation_m, b.elongation_rate_m_s, b.tension_drum_n, b.tension_cabin_n
+        )?;
+    }
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{}",
+        e.kinetic_j,
+        e.elastic_j,
+        e.gravitational_j,
+        e.dissipated_j,
+        e.drive_work_j,
+        e.friction_work_j,
+        e.residual_j(initial_mechanical_j),
+        o.slack_events,
+        o.slack_elements,
+        o.substeps
+    )
+}
+
+/// Write a whole trace.
+pub fn write_trace<W: Write>(
+    w: &mut W,
+    rows: &[Outputs],
+    initial_mechanical_j: f64,
+) -> io::Result<()> {
+    write_header(w)?;
+    for r in rows {
+        write_row(w, r, initial_mechanical_j)?;
+    }
+    Ok(())
+}
