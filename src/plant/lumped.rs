@@ -52,6 +52,10 @@ pub struct LumpedState {
     friction_work_j: f64,
     slack_events: u64,
     overflow: bool,
+    /// Torque of both branches on the wheel for the current configuration, N m.
+    tau_nm: f64,
+    /// Dissipated power for the current configuration, W.
+    diss_w: f64,
 }
 
 impl LumpedModel {
@@ -61,7 +65,10 @@ impl LumpedModel {
         // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
         let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
         let zeta = 0.5 * prm.eta_s * w;
-        let h_max = 0.8 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
+        // Linear stability needs w h < 2; the slack-taut impacts of an undamped rope rattling at
+        // the top of the shaft need more margin (n = 400 with w h = 1.2 was measured to drift
+        // and blow up), so keep w h <= 0.8.
+        let h_max = 0.4 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
         let substeps = (dt_s / h_max).ceil().max(1.0) as u32;
         Self {
             ds_m: ds,
@@ -127,6 +134,8 @@ impl LumpedModel {
             friction_work_j: 0.0,
             slack_events: 0,
             overflow: false,
+            tau_nm: 0.0,
+            diss_w: 0.0,
         }
     }
 
@@ -244,79 +253,103 @@ impl LumpedModel {
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
         let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
-        let h = dt_s / self.substeps as f64;
+        // A fixed sub-step: choosing it from the state (e.g. finer while slack) breaks the
+        // integrator's symplectic structure and was measured to pump energy into a rattling
+        // slack rope; see docs/validation.md.
+        let nsub = self.substeps;
+        let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = prm.wheel_and_rope_inertia_kg_m2();
         let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
         let bv = prm.viscous_friction_nm_per_rad_s;
-        for i in 0..self.substeps {
+        // Velocity Verlet (kick-drift-kick): synchronous velocities, so the sub-step may change
+        // between ticks without pumping energy; one force evaluation per sub-step.
+        for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let mut tau = 0.0;
-            let mut diss = 0.0;
-            for b in 0..2 {
-                let l = prm.branch_length_m(b, st.phi);
-                let c = BRANCH_SIGN[b] * r * st.omega;
-                let mut ev = st.slack_events;
-                diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut ev);
-                st.slack_events = ev;
-                tau += self.wheel_torque(prm, b, &st.chains[b]);
+            let (motor0, dry0, diss0) = (st.motor_nm, st.dry_nm, st.diss_w);
+            for ch in st.chains.iter_mut() {
+                for j in 0..ch.n {
+                    ch.v[j] += 0.5 * h * ch.acc[j];
+                }
             }
-            let omega0 = st.omega;
+            match input.drive {
+                Drive::Prescribed => st.omega = law.at(ts + 0.5 * h).v_m_s / r,
+                Drive::Torque { .. } => {
+                    if !st.stuck {
+                        let (w, stuck) =
+                            drum::clip_zero_crossing(st.omega, st.omega + 0.5 * h * st.alpha, cap);
+                        st.omega = w;
+                        st.stuck = stuck;
+                    }
+                }
+            }
+            let w_half = st.omega;
+            match input.drive {
+                Drive::Prescribed => st.phi = law.at(ts + h).s_m / r,
+                Drive::Torque { .. } => st.phi += h * w_half,
+            }
+            for b in 0..2 {
+                let ch = &mut st.chains[b];
+                for j in 0..ch.n {
+                    ch.y[j] += h * ch.v[j];
+                }
+                let l = prm.branch_length_m(b, st.phi);
+                self.remesh(ch, l, BRANCH_SIGN[b] * r * w_half, &mut st.overflow);
+            }
+            self.refresh(prm, st);
+            // Drum acceleration in the new configuration.
             match input.drive {
                 Drive::Prescribed => {
-                    let k0 = law.at(ts);
-                    let k1 = law.at(ts + h);
-                    st.alpha = k0.a_m_s2 / r;
-                    let dry = if omega0 != 0.0 {
-                        -prm.coulomb_friction_nm * omega0.signum()
+                    let k = law.at(ts + h);
+                    let w_end = k.v_m_s / r;
+                    st.alpha = k.a_m_s2 / r;
+                    st.dry_nm = if w_end != 0.0 {
+                        -prm.coulomb_friction_nm * w_end.signum()
                     } else {
                         0.0
                     };
-                    st.motor_nm = j_eff * st.alpha - tau + bv * omega0 - dry;
-                    st.dry_nm = dry;
-                    st.omega = k1.v_m_s / r;
-                    st.phi = k1.s_m / r;
+                    st.motor_nm = j_eff * st.alpha - st.tau_nm + bv * w_end - st.dry_nm;
                     st.stuck = false;
                 }
                 Drive::Torque { torque_nm } => {
                     st.motor_nm = torque_nm;
-                    let net = torque_nm - bv * omega0 + tau;
-                    if (st.stuck || omega0 == 0.0) && drum::holds(net, cap) {
+                    let net = torque_nm - bv * w_half + st.tau_nm;
+                    if (st.stuck || w_half == 0.0) && drum::holds(net, cap) {
                         st.stuck = true;
                         st.dry_nm = -net;
                         st.alpha = 0.0;
                     } else {
                         st.stuck = false;
-                        st.dry_nm = drum::sliding_torque_nm(omega0, net, cap);
+                        st.dry_nm = drum::sliding_torque_nm(w_half, net, cap);
                         st.alpha = (net + st.dry_nm) / j_eff;
+                    }
+                }
+            }
+            st.drive_work_j += 0.5 * (motor0 + st.motor_nm) * w_half * h;
+            st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + st.dry_nm) * w_half) * h;
+            st.dissipated_j += 0.5 * (diss0 + st.diss_w) * h;
+            for ch in st.chains.iter_mut() {
+                for j in 0..ch.n {
+                    ch.v[j] += 0.5 * h * ch.acc[j];
+                }
+            }
+            match input.drive {
+                Drive::Prescribed => st.omega = law.at(ts + h).v_m_s / r,
+                Drive::Torque { .. } => {
+                    if !st.stuck {
                         let (w, stuck) =
-                            drum::clip_zero_crossing(omega0, omega0 + st.alpha * h, cap);
+                            drum::clip_zero_crossing(w_half, w_half + 0.5 * h * st.alpha, cap);
                         st.omega = w;
                         st.stuck = stuck;
                     }
-                    st.phi += st.omega * h;
                 }
-            }
-            let w_avg = 0.5 * (omega0 + st.omega);
-            st.drive_work_j += st.motor_nm * w_avg * h;
-            st.friction_work_j += (bv * w_avg * w_avg - st.dry_nm * w_avg) * h;
-            st.dissipated_j += diss * h;
-            for b in 0..2 {
-                let ch = &mut st.chains[b];
-                for j in 0..ch.n {
-                    ch.v[j] += ch.acc[j] * h;
-                    ch.y[j] += ch.v[j] * h;
-                }
-                let l = prm.branch_length_m(b, st.phi);
-                let c = BRANCH_SIGN[b] * r * st.omega;
-                self.remesh(ch, l, c, &mut st.overflow);
             }
         }
         if st.overflow {
             return Err(PlantFault::Numerical);
         }
         self.fill_outputs(prm, st, t_s + dt_s, out);
-        out.substeps = self.substeps;
+        out.substeps = nsub;
         Ok(())
     }
 
@@ -384,13 +417,19 @@ impl LumpedModel {
         ch.y[..ch.n].to_vec()
     }
 
-    /// Recompute the element tensions of the current state without advancing (used once
-    /// after initialisation so the first outputs are consistent).
+    /// Element tensions, node accelerations, wheel torque and dissipation of the current
+    /// configuration (after every sub-step, so outputs and the next sub-step see fresh forces).
     pub fn refresh(&self, prm: &Params, st: &mut LumpedState) {
+        let r = prm.radius_m;
+        let mut tau = 0.0;
+        let mut diss = 0.0;
         for b in 0..2 {
             let l = prm.branch_length_m(b, st.phi);
-            let mut ev = 0;
-            self.forces(prm, b, &mut st.chains[b], l, 0.0, &mut ev);
+            let c = BRANCH_SIGN[b] * r * st.omega;
+            diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
+            tau += self.wheel_torque(prm, b, &st.chains[b]);
         }
+        st.tau_nm = tau;
+        st.diss_w = diss;
     }
 }

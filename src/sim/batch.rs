@@ -25,17 +25,11 @@ pub fn run_trip(
 ) -> RunResult {
     let mut state = model.initial_state();
     let total = ((model.motion.end_time_s() + settle_s) / model.dt_s).ceil() as u64;
-    let p = &model.params;
-    let closed = [
-        p.static_elongation_m(0, p.l0_m[0]),
-        p.static_elongation_m(1, p.l0_m[1]),
-    ];
     let mut an = Analyzer::new(
         model.label(),
+        &model.params,
         &state.out,
         state.initial_mechanical_j,
-        closed,
-        p.breaking_strength_n,
     );
     let mut trace = Vec::with_capacity(total as usize / trace_every.max(1) + 2);
     trace.push(state.out);

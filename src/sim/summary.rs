@@ -1,6 +1,7 @@
 //! Streaming analysis of a run, fed every tick (not only the traced ones), so extrema and
 //! oscillation amplitudes are found at full time resolution.
 
+use crate::model::Params;
 use crate::plant::Outputs;
 use serde::Serialize;
 
@@ -75,24 +76,29 @@ pub struct Summary {
     pub fault: Option<String>,
 }
 
+/// Extremum detector: extrema are located on a detection signal (the elongation minus its
+/// quasi-static part, so a slow trend is not a swing) and measured on the reported signal
+/// (the total elongation, the paper's definition).
 #[derive(Debug, Clone, Copy, Default)]
 struct Extrema {
     looking_for_peak: bool,
     cand: f64,
     cand_t: f64,
+    cand_x: f64,
     last: Option<(f64, f64)>,
     best: Swing,
     started: bool,
 }
 
 impl Extrema {
-    fn feed(&mut self, t: f64, x: f64) {
+    fn feed(&mut self, t: f64, x: f64, report: f64) {
         if !self.started {
             *self = Extrema {
                 looking_for_peak: true,
                 cand: x,
                 cand_t: t,
-                last: Some((t, x)),
+                cand_x: report,
+                last: Some((t, report)),
                 best: Swing::default(),
                 started: true,
             };
@@ -102,18 +108,20 @@ impl Extrema {
             if x > self.cand {
                 self.cand = x;
                 self.cand_t = t;
+                self.cand_x = report;
             }
             x < self.cand - EXTREMUM_HYSTERESIS_M
         } else {
             if x < self.cand {
                 self.cand = x;
                 self.cand_t = t;
+                self.cand_x = report;
             }
             x > self.cand + EXTREMUM_HYSTERESIS_M
         };
         if confirmed {
             if let Some((tl, xl)) = self.last {
-                let a = (self.cand - xl).abs();
+                let a = (self.cand_x - xl).abs();
                 if a > self.best.amplitude_m {
                     self.best = Swing {
                         amplitude_m: a,
@@ -122,16 +130,17 @@ impl Extrema {
                     };
                 }
             }
-            self.last = Some((self.cand_t, self.cand));
+            self.last = Some((self.cand_t, self.cand_x));
             self.looking_for_peak = !self.looking_for_peak;
             self.cand = x;
             self.cand_t = t;
+            self.cand_x = report;
         }
     }
 }
 
 /// Accumulates a [`Summary`] tick by tick.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Analyzer {
     s: Summary,
     ext: [Extrema; 2],
@@ -139,21 +148,30 @@ pub struct Analyzer {
     max_moved: f64,
     max_resid: f64,
     breaking_n: f64,
+    params: Params,
 }
 
 impl Analyzer {
     /// Start from the initial outputs.
     pub fn new(
         model: String,
+        params: &Params,
         initial: &Outputs,
         initial_mechanical_j: f64,
-        closed_form: [f64; 2],
-        breaking_n: f64,
     ) -> Self {
+        let closed_form = [
+            params.static_elongation_m(0, params.l0_m[0]),
+            params.static_elongation_m(1, params.l0_m[1]),
+        ];
+        let breaking_n = params.breaking_strength_n;
         let mut a = Analyzer {
             e0: initial_mechanical_j,
             breaking_n,
-            ..Default::default()
+            params: params.clone(),
+            s: Summary::default(),
+            ext: Default::default(),
+            max_moved: 0.0,
+            max_resid: 0.0,
         };
         a.s.model = model;
         for b in 0..2 {
@@ -174,6 +192,15 @@ impl Analyzer {
         a
     }
 
+    /// Elongation the branch would have moving rigidly with the wheel at its current length
+    /// and acceleration: g_eff (M l + rho l^2 / 2) / EA with g_eff = g - branch acceleration.
+    fn quasi_static_m(&self, b: usize, o: &Outputs) -> f64 {
+        let p = &self.params;
+        let l = o.branch[b].length_m;
+        let a_branch = crate::model::BRANCH_SIGN[b] * p.radius_m * o.drum_accel_rad_s2;
+        (p.g_m_s2 - a_branch) * (p.end_mass_kg(b, l) * l + 0.5 * p.rho_c_kg_m * l * l) / p.ea_n
+    }
+
     /// Feed one tick's outputs.
     pub fn feed(&mut self, o: &Outputs) {
         for b in 0..2 {
@@ -190,7 +217,8 @@ impl Analyzer {
             br.min_tension_drum_n = br.min_tension_drum_n.min(x.tension_drum_n);
             br.peak_tension_cabin_n = br.peak_tension_cabin_n.max(x.tension_cabin_n);
             br.min_tension_cabin_n = br.min_tension_cabin_n.min(x.tension_cabin_n);
-            self.ext[b].feed(o.t_s, x.elongation_m);
+            let dynamic = x.elongation_m - self.quasi_static_m(b, o);
+            self.ext[b].feed(o.t_s, dynamic, x.elongation_m);
         }
         self.s.peak_drive_torque_nm = self.s.peak_drive_torque_nm.max(o.drive_torque_nm.abs());
         self.s.final_depth1_m = o.cabin[0].depth_m;
@@ -241,7 +269,8 @@ mod tests {
         for i in 0..10000 {
             let t = i as f64 * 1e-3;
             let amp = if t < 5.0 { 0.1 } else { 0.4 };
-            e.feed(t, 3.0 + amp * (2.0 * std::f64::consts::PI * t).sin());
+            let x = 3.0 + amp * (2.0 * std::f64::consts::PI * t).sin();
+            e.feed(t, x, x);
         }
         // largest swing: from a trough of the small wave to a peak of the big one, or big to big
         assert!((e.best.amplitude_m - 0.8).abs() < 1e-3, "{:?}", e.best);

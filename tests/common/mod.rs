@@ -1,0 +1,57 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use hoistsim::config::{Config, RopeModelKind};
+use hoistsim::plant::{step, Input, Model, Outputs, State};
+use std::path::PathBuf;
+
+/// Path of a file in the repository.
+pub fn repo(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// A shipped config, loaded and validated.
+pub fn config(name: &str) -> Config {
+    Config::load(&repo(&format!("config/{name}"))).expect("shipped config loads")
+}
+
+/// Case 1 with the given model.
+pub fn case1(rope: RopeModelKind, resolution: usize) -> Config {
+    with_model(config("paper-case1.toml"), rope, resolution)
+}
+
+/// Set the rope model and its resolution.
+pub fn with_model(mut c: Config, rope: RopeModelKind, resolution: usize) -> Config {
+    c.model.rope = rope;
+    match rope {
+        RopeModelKind::Galerkin | RopeModelKind::GalerkinSc => c.model.modes = resolution,
+        RopeModelKind::Lumped => c.model.segments = resolution,
+        RopeModelKind::Massless => {}
+    }
+    c.validate().expect("valid");
+    c
+}
+
+/// Run `ticks` ticks with a fixed input, collecting every tick's outputs.
+pub fn run(model: &Model, state: &mut State, input: &Input, ticks: usize) -> Vec<Outputs> {
+    let mut v = Vec::with_capacity(ticks);
+    for _ in 0..ticks {
+        step(model, state, input).expect("plant steps");
+        v.push(state.out);
+    }
+    v
+}
+
+/// Mean period of `x(t) - mean` from its upward zero crossings (linear interpolation), s.
+pub fn period_s(t: &[f64], x: &[f64]) -> f64 {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let mut ups = Vec::new();
+    for i in 1..x.len() {
+        let (a, b) = (x[i - 1] - mean, x[i] - mean);
+        if a < 0.0 && b >= 0.0 {
+            ups.push(t[i - 1] + (t[i] - t[i - 1]) * (-a) / (b - a));
+        }
+    }
+    assert!(ups.len() >= 3, "too few oscillations to measure a period");
+    (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64
+}

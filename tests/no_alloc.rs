@@ -1,0 +1,62 @@
+//! The plant step must not touch the heap: a counting global allocator proves it.
+
+mod common;
+
+use common::*;
+use hoistsim::config::RopeModelKind::*;
+use hoistsim::plant::{step, Input, Model};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn plant_steps_allocate_nothing() {
+    for (rope, res) in [(Galerkin, 3), (GalerkinSc, 5), (Lumped, 100), (Massless, 0)] {
+        let mut c = case1(rope, res);
+        c.hoist_rope.damping_time_s = 0.002;
+        c.drum.coulomb_friction_torque_nm = 1000.0;
+        let m = Model::new(&c);
+        for input in [
+            Input::prescribed(),
+            Input::torque(4.0e5),
+            Input {
+                brake_torque_nm: 2e6,
+                ..Input::torque(0.0)
+            },
+        ] {
+            let mut st = m.initial_state();
+            step(&m, &mut st, &input).unwrap(); // warm-up
+            let before = ALLOCS.load(Ordering::SeqCst);
+            for _ in 0..3000 {
+                // 3 s: the lumped chain releases/absorbs nodes in prescribed mode
+                let _ = step(&m, &mut st, &input);
+            }
+            let after = ALLOCS.load(Ordering::SeqCst);
+            assert_eq!(
+                after - before,
+                0,
+                "{rope:?} {input:?}: {} allocations in 3000 steps",
+                after - before
+            );
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! Energy balance: conservation without damping, exact bookkeeping of what damping dissipates.
+
+mod common;
+
+use common::*;
+use hoistsim::config::RopeModelKind::{self, *};
+use hoistsim::plant::{Input, Model};
+
+/// Constant-length free vibration (drum held) from the equilibrium of a heavier payload.
+fn free_vibration(
+    rope: RopeModelKind,
+    res: usize,
+    eta_s: f64,
+    seconds: f64,
+) -> (f64, Vec<hoistsim::plant::Outputs>) {
+    let mut heavy = case1(rope, res);
+    heavy.trip.start_delay_s = 1e6;
+    heavy.hoist_rope.damping_time_s = eta_s;
+    heavy.cabins.payload1_kg += 5000.0;
+    let mut light = heavy.clone();
+    light.cabins.payload1_kg -= 5000.0;
+    let ml = Model::new(&light);
+    let mut st = Model::new(&heavy).initial_state();
+    let out = run(
+        &ml,
+        &mut st,
+        &Input::prescribed(),
+        (seconds / ml.dt_s) as usize,
+    );
+    // Reference: the first tick's energy plus what that tick dissipated.
+    let e0 = out[0].energy.mechanical_j() + out[0].energy.dissipated_j;
+    (e0, out)
+}
+
+#[test]
+fn undamped_constant_length_vibration_conserves_energy() {
+    for (rope, res, tol) in [
+        (Galerkin, 3, 1e-9),
+        (GalerkinSc, 3, 1e-9),
+        (Lumped, 100, 2e-5),
+        (Massless, 0, 2e-5),
+    ] {
+        let (e0, out) = free_vibration(rope, res, 0.0, 30.0);
+        let swing = out
+            .iter()
+            .map(|o| o.energy.elastic_j)
+            .fold(f64::MIN, f64::max)
+            - out
+                .iter()
+                .map(|o| o.energy.elastic_j)
+                .fold(f64::MAX, f64::min);
+        assert!(
+            swing > 1e3,
+            "{rope:?}: the cabin must really oscillate (elastic swing {swing} J)"
+        );
+        let drift = out
+            .iter()
+            .map(|o| (o.energy.mechanical_j() - e0).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            drift < tol * swing,
+            "{rope:?}: energy drift {drift} J vs oscillation {swing} J"
+        );
+    }
+}
+
+#[test]
+fn damped_vibration_dissipates_exactly_what_the_dissipation_function_says() {
+    for (rope, res, tol) in [
+        (Galerkin, 3, 1e-6),
+        (GalerkinSc, 3, 1e-6),
+        (Lumped, 100, 2e-3),
+        (Massless, 0, 2e-3),
+    ] {
+        let (e0, out) = free_vibration(rope, res, 0.005, 30.0);
+        let last = out.last().unwrap();
+        let lost = e0 - last.energy.mechanical_j();
+        let diss = last.energy.dissipated_j;
+        assert!(diss > 0.0 && lost > 0.0, "{rope:?}");
+        assert!(
+            (lost - diss).abs() < tol * diss,
+            "{rope:?}: energy lost {lost} J, dissipated {diss} J"
+        );
+    }
+}
+
+#[test]
+fn whole_trip_energy_balance_closes() {
+    // Prescribed case-1 trip: E(t) - E(0) = drive work - dissipated - friction.
+    for (rope, res, tol) in [
+        (Galerkin, 3, 1e-6),
+        (GalerkinSc, 3, 1e-6),
+        (Lumped, 100, 1e-3),
+        (Massless, 0, 1e-3),
+    ] {
+        let mut c = case1(rope, res);
+        c.hoist_rope.damping_time_s = 0.001;
+        c.drum.viscous_friction_nm_per_rad_s = 2000.0;
+        c.drum.coulomb_friction_torque_nm = 5000.0;
+        let m = Model::new(&c);
+        let r = hoistsim::sim::run_trip(&m, 2.0, 100, |_, _| {});
+        assert!(r.summary.fault.is_none());
+        assert!(
+            r.summary.max_energy_residual_rel < tol,
+            "{rope:?}: residual {} of the energy moved",
+            r.summary.max_energy_residual_rel
+        );
+        let last = r.trace.last().unwrap();
+        assert!(last.energy.friction_work_j > 0.0 && last.energy.dissipated_j > 0.0);
+    }
+}
+
+#[test]
+fn free_drum_released_from_rest_conserves_energy_while_the_lengths_change() {
+    // No brake, no drive, no friction: the heavier side runs away; T + U stays constant.
+    for (rope, res, tol) in [
+        (Galerkin, 3, 1e-8),
+        (GalerkinSc, 2, 1e-8),
+        (Lumped, 100, 2e-3),
+        (Massless, 0, 1e-4),
+    ] {
+        let mut c = case1(rope, res);
+        c.trip.start_depth1_m = 480.0; // mid-shaft: room to run away for 8 s
+        let m = Model::new(&c);
+        let mut st = m.initial_state();
+        let e0 = st.initial_mechanical_j;
+        let out = run(&m, &mut st, &Input::torque(0.0), 8000);
+        let last = out.last().unwrap();
+        assert!(
+            last.drum_speed_rad_s < -0.5,
+            "{rope:?}: cabin 1 (heavier) must run down"
+        );
+        let moved = last.energy.kinetic_j;
+        let drift = (last.energy.mechanical_j() - e0).abs();
+        assert!(
+            drift < tol * moved,
+            "{rope:?}: drift {drift} J vs kinetic {moved} J"
+        );
+    }
+}
