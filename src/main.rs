@@ -83,6 +83,15 @@ enum Cmd {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Run the paper's case studies 1-3 with every model: validation table and figures.
+    Paper {
+        /// Directory holding the paper-case*.toml configs.
+        #[arg(long, default_value = "config")]
+        config_dir: PathBuf,
+        /// Output directory for validation-table.md and the figures.
+        #[arg(long, default_value = "out/paper")]
+        out: PathBuf,
+    },
 }
 
 fn load(path: &std::path::Path, flags: Option<&ModelFlags>) -> Result<Config> {
@@ -166,6 +175,15 @@ fn main() -> Result<()> {
                 anyhow::bail!("run ended early: {f}");
             }
             println!("  wrote {}", out.display());
+        }
+        Cmd::Paper { config_dir, out } => {
+            let rows = app::paper::run_all(&config_dir).context("running the paper cases")?;
+            let table = app::paper::table(&rows);
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            std::fs::write(out.join("validation-table.md"), &table).context("writing the table")?;
+            app::paper::figures(&out, &rows)?;
+            print!("{table}");
+            println!("wrote {}", out.display());
         }
     }
     Ok(())

@@ -90,8 +90,8 @@ fn whole_trip_energy_balance_closes() {
     for (rope, res, tol) in [
         (Galerkin, 3, 1e-6),
         (GalerkinSc, 3, 1e-6),
-        (Lumped, 100, 1e-3),
-        (Massless, 0, 1e-3),
+        (Lumped, 100, 5e-5),
+        (Massless, 0, 5e-5),
     ] {
         let mut c = case1(rope, res);
         c.hoist_rope.damping_time_s = 0.001;
@@ -116,8 +116,8 @@ fn free_drum_released_from_rest_conserves_energy_while_the_lengths_change() {
     for (rope, res, tol) in [
         (Galerkin, 3, 1e-8),
         (GalerkinSc, 2, 1e-8),
-        (Lumped, 100, 2e-3),
-        (Massless, 0, 1e-4),
+        (Lumped, 100, 2e-4),
+        (Massless, 0, 2e-4),
     ] {
         let mut c = case1(rope, res);
         c.trip.start_depth1_m = 480.0; // mid-shaft: room to run away for 8 s

@@ -1,6 +1,7 @@
 //! Command implementations behind the thin binary (one file per command).
 
 pub mod check;
+pub mod paper;
 pub mod simulate;
 
 use crate::config::{Config, RopeModelKind};

@@ -208,7 +208,7 @@ impl LumpedModel {
     }
 
     /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
-    fn wheel_torque(&self, prm: &Params, b: usize, ch: &Chain) -> f64 {
+    fn wheel_torque(&self, prm: &Params, b: usize, ch: &Chain, l: f64) -> f64 {
         let sig = BRANCH_SIGN[b];
         let r = prm.radius_m;
         let top = ch.n - 1;
@@ -218,6 +218,7 @@ impl LumpedModel {
         sig * r * ch.pull - 0.5 * prm.rho_b_kg_m * sig * r * v0 * v0
             + 0.25 * prm.rho_c_kg_m * sig * r * vt * vt
             + 0.5 * prm.rho_c_kg_m * sig * r * prm.g_m_s2 * ch.y[top]
+            - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (ch.y[0] + prm.tail_length_m(l))
     }
 
     /// Move nodes between chain and wheel when the top element leaves [0.5, 1.5) ds.
@@ -427,7 +428,7 @@ impl LumpedModel {
             let l = prm.branch_length_m(b, st.phi);
             let c = BRANCH_SIGN[b] * r * st.omega;
             diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
-            tau += self.wheel_torque(prm, b, &st.chains[b]);
+            tau += self.wheel_torque(prm, b, &st.chains[b], l);
         }
         st.tau_nm = tau;
         st.diss_w = diss;

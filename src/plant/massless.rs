@@ -114,7 +114,8 @@ impl MasslessModel {
             st.acc[b] = (me * prm.g_m_s2 - t - mdot * st.v[b]) / me;
             // spring pull + rigid rope weight + variable tail mass (see docs/model.md)
             tau += sig * r * (pull + prm.rho_c_kg_m * prm.g_m_s2 * l)
-                - 0.5 * prm.rho_b_kg_m * sig * r * st.v[b] * st.v[b];
+                - 0.5 * prm.rho_b_kg_m * sig * r * st.v[b] * st.v[b]
+                - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (st.y[b] + prm.tail_length_m(l));
         }
         (tau, diss)
     }
