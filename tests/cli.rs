@@ -1,0 +1,117 @@
+//! The binary end to end: `check`, `simulate` (trace, summary, plots) and error exits.
+
+mod common;
+
+use common::repo;
+use std::process::Command;
+
+fn hoistsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+}
+
+#[test]
+fn check_prints_the_derived_quantities() {
+    let out = hoistsim()
+        .arg("check")
+        .arg(repo("config/paper-case1.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "21996.6 kg m^2",
+        "static elongation 3.7980 m",
+        "safety factor 1.367",
+        "f1 = 0.2582 Hz",
+        "At the trip end",
+    ] {
+        assert!(s.contains(needle), "missing {needle:?} in\n{s}");
+    }
+}
+
+#[test]
+fn simulate_writes_trace_summary_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = hoistsim()
+        .args(["simulate"])
+        .arg(repo("config/paper-case2-damped.toml"))
+        .args(["--model", "galerkin-sc", "--modes", "2", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
+    let header: Vec<&str> = trace.lines().next().unwrap().split(',').collect();
+    for col in [
+        "t_s",
+        "cabin1_depth_m",
+        "elongation1_m",
+        "elongation_rate1_m_s",
+        "tension1_drum_n",
+        "drum_speed_rad_s",
+        "drive_torque_nm",
+    ] {
+        assert!(header.contains(&col), "trace lacks {col}");
+    }
+    let rows = trace.lines().count();
+    assert!(rows > 1000, "{rows} rows");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let b1 = &summary["branch"][0];
+    assert!((b1["static_elongation_m"].as_f64().unwrap() - 3.798).abs() < 1e-3);
+    assert!(b1["max_elongation_m"].as_f64().unwrap() > 4.3);
+    assert!(b1["max_swing"]["amplitude_m"].as_f64().unwrap() > 1.0);
+    assert!(summary["slack_events"].as_u64().is_some());
+    let fonts = std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists();
+    if fonts {
+        for f in [
+            "elongation1.png",
+            "elongation_rate1.png",
+            "elongation2.png",
+            "tension.png",
+        ] {
+            let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+            assert!(m.len() > 10_000, "{f} is {} bytes", m.len());
+        }
+    } else {
+        eprintln!("no DejaVu font installed: PNG checks skipped (install fonts-dejavu-core)");
+    }
+}
+
+#[test]
+fn bad_config_and_bad_flags_exit_non_zero_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(repo("config/paper-case1.toml"))
+        .unwrap()
+        .replace("axial_stiffness_n = 1.5246e8", "axial_stiffness_n = -3.0");
+    std::fs::write(&bad, text).unwrap();
+    let out = hoistsim().arg("check").arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("hoist_rope.axial_stiffness_n") && err.contains("-3"),
+        "{err}"
+    );
+    let out = hoistsim()
+        .arg("simulate")
+        .arg(repo("config/paper-case1.toml"))
+        .args([
+            "--model",
+            "lumped",
+            "--segments",
+            "1",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("model.segments"));
+}
