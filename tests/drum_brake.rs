@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::{step, Drive, Input, Model};
+use hoistsim::plant::{Drive, Input, Model};
 
 const MODELS: [(RopeModelKind, usize); 3] = [(Lumped, 100), (GalerkinSc, 3), (Massless, 0)];
 
