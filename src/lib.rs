@@ -10,6 +10,7 @@
 
 pub mod analysis;
 pub mod app;
+pub mod can;
 pub mod config;
 pub mod model;
 pub mod plant;

@@ -1,0 +1,33 @@
+//! The transport interface: frames in, frames out, never blocking the caller. Signals are
+//! unknown here.
+
+use super::frame::Frame;
+use thiserror::Error;
+
+/// A bus failure. Kept `Copy` (no strings) so the real-time path can handle it without
+/// allocating; details go to the log from the non-real-time side.
+#[derive(Debug, Error, Clone, Copy, PartialEq, Eq)]
+pub enum BusError {
+    /// The transmit queue is full (SocketCAN ENOBUFS, a full client queue): frame dropped.
+    #[error("transmit queue full: frame dropped")]
+    TxFull,
+    /// The interface is down or gone (errno in `.0`, 0 if none).
+    #[error("bus down (errno {0})")]
+    Down(i32),
+    /// The other side of an in-process bus is gone.
+    #[error("bus closed")]
+    Closed,
+    /// Any other OS error (errno).
+    #[error("bus I/O error (errno {0})")]
+    Io(i32),
+}
+
+/// A CAN bus endpoint.
+pub trait Bus: Send {
+    /// Queue one frame; never blocks.
+    fn send(&mut self, frame: &Frame) -> Result<(), BusError>;
+    /// Take one received frame if there is one; never blocks.
+    fn recv(&mut self) -> Result<Option<Frame>, BusError>;
+    /// A short description for logs (`socketcan:vcan0`, `socketcand:127.0.0.1:29536`, ...).
+    fn describe(&self) -> String;
+}

@@ -1,0 +1,74 @@
+//! The codec generated at build time from `can-dbc/hoist.dbc` (see `build.rs`): one typed
+//! struct per message, no name lookups and no allocation in `encode`/`decode`. Pure: it never
+//! sees a socket.
+#![allow(clippy::all)]
+
+use thiserror::Error;
+
+/// A value that cannot be encoded (strict encoding).
+#[derive(Debug, Error, Clone, Copy, PartialEq)]
+#[error("{message}.{signal} = {value} is outside its DBC range [{min}, {max}] or not finite")]
+pub struct EncodeError {
+    /// Message name.
+    pub message: &'static str,
+    /// Signal name.
+    pub signal: &'static str,
+    /// Offending physical value.
+    pub value: f64,
+    /// DBC minimum.
+    pub min: f64,
+    /// DBC maximum.
+    pub max: f64,
+}
+
+/// A frame that cannot be decoded.
+#[derive(Debug, Error, Clone, Copy, PartialEq, Eq)]
+pub enum DecodeError {
+    /// Payload length differs from the DBC's.
+    #[error("{message}: payload of {got} bytes, the DBC says {expected}")]
+    Length {
+        /// Message name.
+        message: &'static str,
+        /// DBC length.
+        expected: usize,
+        /// Received length.
+        got: usize,
+    },
+    /// No message of the DBC has this identifier (and id type).
+    #[error("unknown CAN id 0x{id:X} (extended: {extended})")]
+    UnknownId {
+        /// Identifier.
+        id: u32,
+        /// Extended id.
+        extended: bool,
+    },
+}
+
+/// Static description of one signal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SignalInfo {
+    /// Message name.
+    pub message: &'static str,
+    /// Signal name.
+    pub signal: &'static str,
+    /// Message identifier.
+    pub id: u32,
+    /// Start bit (Intel).
+    pub start_bit: u64,
+    /// Size, bits.
+    pub size: u64,
+    /// Two's complement.
+    pub signed: bool,
+    /// Scale.
+    pub factor: f64,
+    /// Offset.
+    pub offset: f64,
+    /// Physical minimum.
+    pub min: f64,
+    /// Physical maximum.
+    pub max: f64,
+    /// Unit.
+    pub unit: &'static str,
+}
+
+include!(concat!(env!("OUT_DIR"), "/hoist_dbc.rs"));

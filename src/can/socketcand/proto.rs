@@ -1,0 +1,217 @@
+//! The socketcand ASCII protocol, pure (no sockets): splitting a byte stream into `< ... >`
+//! messages, parsing client commands, formatting frames.
+
+use crate::can::frame::{Frame, MAX_DATA};
+use std::fmt::Write as _;
+
+/// Longest message accepted, bytes (a `send` of 64 bytes is ~220).
+pub const MAX_MESSAGE: usize = 256;
+
+/// A client command.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Command {
+    /// `< open BUS >`.
+    Open(String),
+    /// `< rawmode >`.
+    Rawmode,
+    /// `< send ID LEN b0 ... >`.
+    Send(Frame),
+    /// `< echo >`.
+    Echo,
+}
+
+/// Why a message was not understood.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProtoError {
+    /// Not a known command.
+    Unknown,
+    /// A `send` with a bad id, length or byte.
+    BadSend,
+    /// Message longer than [`MAX_MESSAGE`].
+    TooLong,
+    /// Bytes outside `< >` or not ASCII.
+    Garbage,
+}
+
+/// Parse the text between `<` and `>`.
+pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
+    let mut it = msg.split_ascii_whitespace();
+    match it.next() {
+        Some("open") => it
+            .next()
+            .map(|n| Command::Open(n.to_string()))
+            .ok_or(ProtoError::Unknown),
+        Some("rawmode") => Ok(Command::Rawmode),
+        Some("echo") => Ok(Command::Echo),
+        Some("send") => {
+            let id_s = it.next().ok_or(ProtoError::BadSend)?;
+            if id_s.is_empty() || id_s.len() > 8 {
+                return Err(ProtoError::BadSend);
+            }
+            // SavvyCAN sets bit 31 on extended ids: mask to 29 bits.
+            let raw = u32::from_str_radix(id_s, 16).map_err(|_| ProtoError::BadSend)?;
+            let id = raw & 0x1FFF_FFFF;
+            let extended = id_s.len() > 3 || id > 0x7FF || raw & 0x8000_0000 != 0;
+            let len = usize::from_str_radix(it.next().ok_or(ProtoError::BadSend)?, 16)
+                .map_err(|_| ProtoError::BadSend)?;
+            if len > MAX_DATA {
+                return Err(ProtoError::BadSend);
+            }
+            let mut f = Frame {
+                id,
+                extended,
+                len: len as u8,
+                ..Default::default()
+            };
+            for i in 0..len {
+                let b = it.next().ok_or(ProtoError::BadSend)?;
+                if b.is_empty() || b.len() > 2 {
+                    return Err(ProtoError::BadSend);
+                }
+                f.data[i] = u8::from_str_radix(b, 16).map_err(|_| ProtoError::BadSend)?;
+            }
+            if it.next().is_some() {
+                return Err(ProtoError::BadSend);
+            }
+            Ok(Command::Send(f))
+        }
+        _ => Err(ProtoError::Unknown),
+    }
+}
+
+/// Splits a byte stream (arbitrary chunks) into messages.
+#[derive(Debug, Default)]
+pub struct Splitter {
+    buf: Vec<u8>,
+    inside: bool,
+    overflow: bool,
+}
+
+impl Splitter {
+    /// Feed bytes; `on` gets each complete message's inner text or an error.
+    pub fn push(&mut self, bytes: &[u8], mut on: impl FnMut(Result<&str, ProtoError>)) {
+        for &b in bytes {
+            match (self.inside, b) {
+                (_, b'<') => {
+                    if self.inside && !self.overflow {
+                        on(Err(ProtoError::Garbage)); // unterminated message
+                    }
+                    self.inside = true;
+                    self.overflow = false;
+                    self.buf.clear();
+                }
+                (true, b'>') => {
+                    self.inside = false;
+                    if self.overflow {
+                        continue;
+                    }
+                    match std::str::from_utf8(&self.buf) {
+                        Ok(s) if s.is_ascii() => on(Ok(s.trim())),
+                        _ => on(Err(ProtoError::Garbage)),
+                    }
+                    self.buf.clear();
+                }
+                (true, _) => {
+                    if self.buf.len() >= MAX_MESSAGE {
+                        if !self.overflow {
+                            on(Err(ProtoError::TooLong));
+                        }
+                        self.overflow = true;
+                    } else {
+                        self.buf.push(b);
+                    }
+                }
+                (false, b' ' | b'\n' | b'\r' | b'\t') => {}
+                (false, _) => on(Err(ProtoError::Garbage)),
+            }
+        }
+    }
+}
+
+/// `< frame ID SECS.USECS HEXDATA >` (3 hex digits for a standard id, 8 for extended).
+pub fn format_frame(out: &mut String, f: &Frame) {
+    out.clear();
+    if f.extended {
+        let _ = write!(out, "< frame {:08X} ", f.id & 0x1FFF_FFFF);
+    } else {
+        let _ = write!(out, "< frame {:03X} ", f.id & 0x7FF);
+    }
+    let _ = write!(out, "{}.{:06} ", f.t_us / 1_000_000, f.t_us % 1_000_000);
+    for b in f.payload() {
+        let _ = write!(out, "{b:02X}");
+    }
+    out.push_str(" >");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_what_python_can_and_savvycan_send() {
+        let c = parse_command("send 200 8 0 1 a ff 10 20 30 4").unwrap();
+        let Command::Send(f) = c else { panic!() };
+        assert_eq!((f.id, f.extended, f.len), (0x200, false, 8));
+        assert_eq!(f.payload(), &[0, 1, 0xA, 0xFF, 0x10, 0x20, 0x30, 4]);
+        let Command::Send(e) = parse_command("send 98FF0001 1 7").unwrap() else {
+            panic!()
+        };
+        assert_eq!((e.id, e.extended), (0x18FF_0001, true));
+        assert_eq!(
+            parse_command("open hoist0"),
+            Ok(Command::Open("hoist0".into()))
+        );
+        assert_eq!(parse_command("rawmode"), Ok(Command::Rawmode));
+        for bad in [
+            "send 200 8 0 1",
+            "send 200 2 0 1 2",
+            "send xyz 0",
+            "send 200 41",
+            "send 200 1 100",
+            "bogus",
+            "",
+        ] {
+            assert!(parse_command(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn splitter_handles_any_chunking_and_garbage() {
+        let stream = b"junk< open hoist0 >< rawmode ><send 200 1 5>< unterminated <echo>";
+        for chunk in 1..stream.len() {
+            let mut s = Splitter::default();
+            let mut got = Vec::new();
+            for c in stream.chunks(chunk) {
+                s.push(c, |m| got.push(m.map(str::to_string)));
+            }
+            let ok: Vec<_> = got
+                .iter()
+                .filter_map(|m| m.as_ref().ok().cloned())
+                .collect();
+            assert_eq!(
+                ok,
+                ["open hoist0", "rawmode", "send 200 1 5", "echo"],
+                "chunk {chunk}"
+            );
+            assert!(got.iter().filter(|m| m.is_err()).count() >= 2);
+        }
+        let mut s = Splitter::default();
+        let mut errs = 0;
+        let long = [b'<']
+            .into_iter()
+            .chain(std::iter::repeat(b'a').take(10_000))
+            .chain([b'>'])
+            .collect::<Vec<_>>();
+        s.push(&long, |m| errs += m.is_err() as u32);
+        assert_eq!(errs, 1, "one TooLong, not thousands");
+    }
+
+    #[test]
+    fn frame_format_matches_the_socketcand_wire_format() {
+        let mut s = String::new();
+        format_frame(&mut s, &Frame::new(0x100, false, &[1, 0xAB], 3_000_042));
+        assert_eq!(s, "< frame 100 3.000042 01AB >");
+        format_frame(&mut s, &Frame::new(0x123456, true, &[], 0));
+        assert_eq!(s, "< frame 00123456 0.000000  >");
+    }
+}
