@@ -1,0 +1,271 @@
+//! The socketcand server with raw TCP clients and with stock python-can.
+
+mod common;
+
+use common::repo;
+use hoistsim::can::command::{seal_command, CommandChecker};
+use hoistsim::can::dbc::{DriveCommand, PlantCabin1};
+use hoistsim::can::socketcand::{self, ServerConfig, SocketcandBus};
+use hoistsim::can::{Bus, Frame};
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::process::Command;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn server(rt: &tokio::runtime::Runtime) -> SocketcandBus {
+    let cfg = ServerConfig {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        ..Default::default()
+    };
+    socketcand::start(rt.handle(), cfg).unwrap()
+}
+
+/// Wait for an event (the timeout only turns a hang into a failure).
+fn wait_for(mut cond: impl FnMut() -> bool, what: &str) {
+    let t0 = Instant::now();
+    while !cond() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+struct Client {
+    s: TcpStream,
+    pending: Vec<u8>,
+}
+
+impl Client {
+    fn connect(bus: &SocketcandBus) -> Client {
+        let s = TcpStream::connect(bus.local_addr()).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        Client {
+            s,
+            pending: Vec::new(),
+        }
+    }
+    /// Next `< ... >` message.
+    fn next(&mut self) -> String {
+        loop {
+            if let Some(start) = self.pending.iter().position(|b| *b == b'<') {
+                if let Some(end) = self.pending[start..].iter().position(|b| *b == b'>') {
+                    let m =
+                        String::from_utf8(self.pending[start..start + end + 1].to_vec()).unwrap();
+                    self.pending.drain(..start + end + 1);
+                    return m;
+                }
+            }
+            let mut buf = [0u8; 4096];
+            let n = self.s.read(&mut buf).expect("server answers");
+            assert!(n > 0, "server closed the connection");
+            self.pending.extend_from_slice(&buf[..n]);
+        }
+    }
+    fn send(&mut self, text: &str) {
+        self.s.write_all(text.as_bytes()).unwrap();
+    }
+    fn handshake(bus: &SocketcandBus) -> Client {
+        let mut c = Client::connect(bus);
+        assert_eq!(c.next(), "< hi >");
+        c.send("< open hoist0 >");
+        assert_eq!(c.next(), "< ok >");
+        c.send("< rawmode >");
+        assert_eq!(c.next(), "< ok >");
+        c
+    }
+}
+
+fn command_frame(torque: i32, alive: u8) -> [u8; 8] {
+    let mut b = DriveCommand {
+        torque_command: torque,
+        drive_enable: true,
+        brake_release: true,
+        alive_counter: alive,
+        ..Default::default()
+    }
+    .encode()
+    .unwrap();
+    seal_command(&mut b);
+    b
+}
+
+fn send_line(b: &[u8]) -> String {
+    let bytes: Vec<String> = b.iter().map(|x| format!("{x:x}")).collect();
+    format!("< send 200 {:X} {} >", b.len(), bytes.join(" "))
+}
+
+#[test]
+fn handshake_plant_frames_to_clients_and_client_frames_to_plant_and_peers() {
+    let rt = runtime();
+    let mut bus = server(&rt);
+    let mut a = Client::handshake(&bus);
+    let mut b = Client::handshake(&bus);
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 2,
+        "two clients",
+    );
+    // plant -> every client, timestamped with simulation time
+    let payload = PlantCabin1 {
+        cabin1_depth_m: 930.0,
+        ..Default::default()
+    }
+    .encode()
+    .unwrap();
+    bus.send(&Frame::new(PlantCabin1::ID, false, &payload, 1_234_567))
+        .unwrap();
+    for c in [&mut a, &mut b] {
+        assert_eq!(c.next(), "< frame 100 1.234567 D0300E0000000000 >");
+    }
+    // client A -> plant and client B, not back to A
+    a.send(&send_line(&command_frame(400_000, 0)));
+    let mut got = None;
+    wait_for(
+        || {
+            got = bus.recv().unwrap();
+            got.is_some()
+        },
+        "the command at the plant",
+    );
+    let f = got.unwrap();
+    let mut checker = CommandChecker::new(3e6);
+    let cmd = checker.check(&f).expect("a valid command");
+    assert_eq!(cmd.torque_command, 400_000);
+    assert_eq!(f.t_us, 1_234_567, "client frames carry the simulation time");
+    assert!(b.next().starts_with("< frame 200 1.234567 "));
+    bus.send(&Frame::new(0x101, false, &[0; 8], 2_000_000))
+        .unwrap();
+    assert!(
+        a.next().starts_with("< frame 101 "),
+        "A sees the next plant frame, not its own send"
+    );
+}
+
+#[test]
+fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server() {
+    let rt = runtime();
+    let mut bus = server(&rt);
+    let mut good = Client::handshake(&bus);
+    // wrong bus name
+    let mut w = Client::connect(&bus);
+    assert_eq!(w.next(), "< hi >");
+    w.send("< open can9 >");
+    assert!(w.next().starts_with("< error"));
+    // 1 MB of garbage, then a valid frame on the same connection
+    let mut g = Client::handshake(&bus);
+    let junk: Vec<u8> = (0..1_000_000u32)
+        .map(|i| b"x<>< send zz 9 q >\xff"[(i % 19) as usize])
+        .collect();
+    g.s.write_all(&junk).unwrap();
+    g.send(&send_line(&command_frame(1, 0)));
+    // partial line, then disconnect mid-line
+    let mut p = Client::handshake(&bus);
+    p.send("< send 200 8 1 2 3");
+    drop(p);
+    drop(w);
+    let mut seen = None;
+    wait_for(
+        || {
+            if let Some(f) = bus.recv().unwrap() {
+                seen = Some(f)
+            }
+            seen.is_some()
+        },
+        "the valid frame after the garbage",
+    );
+    assert_eq!(seen.unwrap().id, 0x200);
+    assert!(bus.stats.protocol_errors.load(Ordering::Relaxed) > 1000);
+    // the good client is still served
+    bus.send(&Frame::new(0x130, false, &[0; 8], 5)).unwrap();
+    loop {
+        let m = good.next();
+        if m.starts_with("< frame 130") {
+            break;
+        }
+    }
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 2,
+        "the two dropped clients to be gone",
+    );
+}
+
+#[test]
+fn stock_python_can_receives_decodes_and_commands() {
+    let py = ["/usr/bin/python3", "python3"].into_iter().find(|p| {
+        Command::new(p)
+            .args(["-c", "import can, cantools"])
+            .status()
+            .is_ok_and(|s| s.success())
+    });
+    let Some(py) = py else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have python-can and cantools"
+        );
+        eprintln!("python-can not installed: skipped");
+        return;
+    };
+    let rt = runtime();
+    let mut bus = server(&rt);
+    let port = bus.local_addr().port();
+    let child = Command::new(py)
+        .arg(repo("tools/socketcand_client.py"))
+        .args(["127.0.0.1", &port.to_string()])
+        .arg(repo("can-dbc/hoist.dbc"))
+        .args(["--frames", "20", "--torque", "-250000", "--count", "3"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Play the plant: publish frames until the client's commands arrive.
+    let mut checker = CommandChecker::new(3e6);
+    let mut accepted = Vec::new();
+    let mut t_us = 0;
+    let t0 = Instant::now();
+    while accepted.len() < 3 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "python-can never sent its commands"
+        );
+        if bus.stats.clients_now.load(Ordering::Relaxed) > 0 {
+            t_us += 10_000;
+            let p = PlantCabin1 {
+                cabin1_depth_m: 930.0 - t_us as f64 * 1e-6,
+                cabin1_velocity_m_s: -1.0,
+                ..Default::default()
+            };
+            let _ = bus.send(&Frame::new(
+                PlantCabin1::ID,
+                false,
+                &p.encode().unwrap(),
+                t_us,
+            ));
+        }
+        while let Some(f) = bus.recv().unwrap() {
+            accepted.push(
+                checker
+                    .check(&f)
+                    .expect("python-can's frame passes every check"),
+            );
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["received"], 20);
+    assert_eq!(report["decoded"]["PlantCabin1"], 20);
+    assert!((report["last"]["Cabin1Velocity"].as_f64().unwrap() + 1.0).abs() < 1e-9);
+    assert!(accepted
+        .iter()
+        .all(|c| c.torque_command == -250_000 && c.drive_enable && c.brake_release));
+}
