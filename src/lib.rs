@@ -12,6 +12,8 @@ pub mod analysis;
 pub mod app;
 pub mod can;
 pub mod config;
+pub mod controller;
 pub mod model;
 pub mod plant;
+pub mod rt;
 pub mod sim;

@@ -36,6 +36,17 @@ impl MemoryBus {
     }
 }
 
+impl MemoryBus {
+    /// Wait up to `timeout` for a frame.
+    pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
+        match self.rx.recv_timeout(timeout) {
+            Ok(f) => Ok(Some(f)),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(BusError::Closed),
+        }
+    }
+}
+
 impl Bus for MemoryBus {
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
         match self.tx.try_send(*frame) {

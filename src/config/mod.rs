@@ -40,6 +40,42 @@ pub struct Config {
     /// Integration and run settings.
     #[serde(default)]
     pub sim: SimConfig,
+    /// Hardware-in-the-loop settings (bus-facing plant behaviour).
+    #[serde(default)]
+    pub hil: HilConfig,
+}
+
+/// Hardware-in-the-loop settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HilConfig {
+    /// Mechanical (safety) brake torque capacity when applied, N m. Must exceed the static
+    /// unbalance so an applied brake holds the shaft.
+    pub brake_torque_nm: f64,
+    /// Largest drive torque command accepted, N m (larger commands are rejected and counted).
+    pub max_drive_torque_nm: f64,
+    /// Watchdog: ticks without a valid command (after the first one) before the safe state.
+    pub watchdog_ticks: u32,
+    /// Lockstep mode: wall-clock silence before the watchdog trips and the plant runs on in
+    /// real time in its safe state, s.
+    pub lockstep_silence_s: f64,
+    /// Plant frames are published every this many ticks (lockstep: every tick).
+    pub publish_every_ticks: u32,
+    /// Drum encoder resolution, counts per revolution.
+    pub encoder_counts_per_rev: u32,
+}
+
+impl Default for HilConfig {
+    fn default() -> Self {
+        Self {
+            brake_torque_nm: 1.5e6,
+            max_drive_torque_nm: 3.0e6,
+            watchdog_ticks: 5,
+            lockstep_silence_s: 0.5,
+            publish_every_ticks: 10,
+            encoder_counts_per_rev: 8192,
+        }
+    }
 }
 
 /// Physical constants.

@@ -222,6 +222,30 @@ impl Config {
                 rule: "must be in 2..=2000".into(),
             });
         }
+        let h = &self.hil;
+        positive("hil.brake_torque_nm", h.brake_torque_nm)?;
+        positive("hil.max_drive_torque_nm", h.max_drive_torque_nm)?;
+        if h.max_drive_torque_nm > 8.388e6 {
+            return Err(bad(
+                "hil.max_drive_torque_nm",
+                h.max_drive_torque_nm,
+                "must fit the DBC's TorqueCommand range (<= 8.388e6 N m)",
+            ));
+        }
+        positive("hil.lockstep_silence_s", h.lockstep_silence_s)?;
+        for (key, v) in [
+            ("hil.watchdog_ticks", h.watchdog_ticks),
+            ("hil.publish_every_ticks", h.publish_every_ticks),
+            ("hil.encoder_counts_per_rev", h.encoder_counts_per_rev),
+        ] {
+            if v == 0 {
+                return Err(ConfigError::Invalid {
+                    key,
+                    value: "0".into(),
+                    rule: "must be >= 1".into(),
+                });
+            }
+        }
         let sim = &self.sim;
         positive("sim.dt_s", sim.dt_s)?;
         if sim.dt_s > 0.1 {

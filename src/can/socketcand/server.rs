@@ -98,6 +98,15 @@ impl Bus for SocketcandBus {
 }
 
 impl SocketcandBus {
+    /// Wait up to `timeout` for a frame from the clients.
+    pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
+        match self.from_clients.recv_timeout(timeout) {
+            Ok(f) => Ok(Some(f)),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(BusError::Closed),
+        }
+    }
+
     /// The address the server listens on (useful with port 0).
     pub fn local_addr(&self) -> SocketAddr {
         self.addr

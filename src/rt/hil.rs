@@ -1,0 +1,470 @@
+//! The HIL loop: the one place where the phases of a tick meet.
+//!
+//! read bus -> decode/check -> latch inputs -> step plant -> outputs -> encode due frames ->
+//! write bus -> record -> stats. Physics always uses the fixed `dt`, never the measured period.
+
+use super::io::{plant_frames, StatusFlags, Supervisor};
+use super::record::{Record, Recorder};
+use super::sched::{now_ns, period_ns, wait_until};
+use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
+use crate::can::command::{CommandChecker, Reject};
+use crate::can::{Bus, BusError, Frame};
+use crate::config::{Config, HilConfig};
+use crate::plant::{step, Input, Model, Outputs, State};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Most frames read in one tick (the rest wait for the next tick).
+pub const MAX_RX_PER_TICK: usize = 256;
+
+/// A snapshot for the live status line (updated with `try_lock`, never waited on).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Snapshot {
+    /// Latest outputs.
+    pub out: Outputs,
+    /// Plant mode code.
+    pub mode: u8,
+    /// Watchdog tripped.
+    pub watchdog: bool,
+}
+
+/// Everything one tick touches.
+pub struct HilLoop<B: Bus> {
+    /// The plant model.
+    pub model: Model,
+    /// The plant state.
+    pub state: State,
+    /// The bus.
+    pub bus: B,
+    /// Command checks.
+    pub checker: CommandChecker,
+    /// Latched command, watchdog, safe state.
+    pub sup: Supervisor,
+    /// HIL settings.
+    pub hil: HilConfig,
+    /// Counters.
+    pub counters: SharedCounters,
+    /// Histogram swap.
+    pub pipe: StatsPipe,
+    /// Recorder, if recording.
+    pub recorder: Option<Recorder>,
+    /// Publish every this many ticks.
+    pub publish_every: u64,
+    /// Trace every this many ticks.
+    pub trace_every: u64,
+    /// Live snapshot.
+    pub snapshot: Arc<Mutex<Snapshot>>,
+    flags: StatusFlags,
+    frames: [Frame; 6],
+    last_input: Option<Input>,
+    last_rejected: [u64; 10],
+}
+
+impl<B: Bus> HilLoop<B> {
+    /// Build the loop around `bus`.
+    pub fn new(
+        cfg: &Config,
+        bus: B,
+        counters: SharedCounters,
+        pipe: StatsPipe,
+        recorder: Option<Recorder>,
+        publish_every: u64,
+    ) -> Self {
+        let model = Model::new(cfg);
+        let state = model.initial_state();
+        let mut s = Self {
+            checker: CommandChecker::new(cfg.hil.max_drive_torque_nm),
+            model,
+            state,
+            bus,
+            sup: Supervisor::default(),
+            hil: cfg.hil.clone(),
+            counters,
+            pipe,
+            recorder,
+            publish_every: publish_every.max(1),
+            trace_every: cfg.sim.trace_every as u64,
+            snapshot: Arc::new(Mutex::new(Snapshot::default())),
+            flags: StatusFlags::default(),
+            frames: [Frame::default(); 6],
+            last_input: None,
+            last_rejected: [0; 10],
+        };
+        if let Some(r) = s.recorder.as_mut() {
+            r.push(Record::Trace(s.state.out));
+        }
+        s
+    }
+
+    /// Handle one received frame; true if it was a valid command.
+    pub fn on_frame(&mut self, f: Frame) -> bool {
+        Counters::add(&self.counters.frames_rx, 1);
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(Record::Rx(f));
+        }
+        match self.checker.check(&f) {
+            Ok(c) => {
+                self.sup.command(&c);
+                Counters::add(&self.counters.commands, 1);
+                true
+            }
+            Err(r) => {
+                self.reject(r);
+                false
+            }
+        }
+    }
+
+    fn reject(&mut self, r: Reject) {
+        Counters::add(&self.counters.rejected, 1);
+        Counters::add(&self.counters.rejected_by_kind[r as usize], 1);
+        self.flags.bad_input = true;
+    }
+
+    fn bus_error(&mut self, e: BusError) {
+        match e {
+            BusError::TxFull => {
+                Counters::add(&self.counters.tx_dropped, 1);
+                self.flags.tx_overflow = true;
+            }
+            _ => {
+                Counters::add(&self.counters.bus_errors, 1);
+                self.flags.bus_error = true;
+            }
+        }
+    }
+
+    /// Read phase (real-time mode): take what has arrived, non-blocking.
+    pub fn read_all(&mut self) {
+        for _ in 0..MAX_RX_PER_TICK {
+            match self.bus.recv() {
+                Ok(Some(f)) => {
+                    self.on_frame(f);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.bus_error(e);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Step and write phases; returns (step ns, write ns).
+    pub fn step_and_publish(&mut self, force_publish: bool) -> (u64, u64) {
+        let t1 = now_ns();
+        if self.sup.tick(self.hil.watchdog_ticks) {
+            Counters::add(&self.counters.watchdog_trips, 1);
+        }
+        let input = self.sup.input(&self.hil);
+        if self.last_input != Some(input) {
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Input {
+                    tick: self.state.tick + 1,
+                    input,
+                });
+            }
+            self.last_input = Some(input);
+        }
+        if self.sup.fault.is_none() {
+            if let Err(f) = step(&self.model, &mut self.state, &input) {
+                self.sup.fault = Some(f);
+            }
+        } else {
+            // frozen plant: time still advances so the status keeps ticking
+            self.state.tick += 1;
+        }
+        Counters::add(&self.counters.ticks, 1);
+        let t2 = now_ns();
+        let tick = self.state.tick;
+        if force_publish || tick % self.publish_every == 0 {
+            let sat = plant_frames(
+                &mut self.frames,
+                &self.state.out,
+                &self.sup,
+                self.flags,
+                tick,
+                self.checker.rejected.total(),
+                self.hil.encoder_counts_per_rev,
+                &input,
+            );
+            if sat > 0 {
+                Counters::add(&self.counters.saturated_signals, sat as u64);
+            }
+            self.flags = StatusFlags {
+                saturated: false,
+                ..StatusFlags::default()
+            };
+            for i in 0..self.frames.len() {
+                let f = self.frames[i];
+                match self.bus.send(&f) {
+                    Ok(()) => {
+                        Counters::add(&self.counters.frames_tx, 1);
+                        if let Some(r) = self.recorder.as_mut() {
+                            r.push(Record::Tx(f));
+                        }
+                    }
+                    Err(e) => self.bus_error(e),
+                }
+            }
+            if let Ok(mut s) = self.snapshot.try_lock() {
+                *s = Snapshot {
+                    out: self.state.out,
+                    mode: self.sup.mode() as u8,
+                    watchdog: self.sup.watchdog_fault,
+                };
+            }
+        }
+        if tick % self.trace_every == 0 {
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Trace(self.state.out));
+            }
+        }
+        let t3 = now_ns();
+        (t2 - t1, t3 - t2)
+    }
+
+    /// Rejection kinds that grew since the last call (for rate-limited logs off the RT thread).
+    pub fn new_rejections(&mut self) -> [u64; 10] {
+        let mut d = [0; 10];
+        for (i, v) in self.checker.rejected.by_kind.iter().enumerate() {
+            d[i] = v - self.last_rejected[i];
+        }
+        self.last_rejected = self.checker.rejected.by_kind;
+        d
+    }
+
+    /// Finish: the last trace row and the end marker.
+    pub fn finish(&mut self) {
+        let tick = self.state.tick;
+        if let Some(r) = self.recorder.as_mut() {
+            if tick % self.trace_every != 0 {
+                r.push(Record::Trace(self.state.out));
+            }
+            r.push(Record::End { ticks: tick });
+        }
+    }
+}
+
+/// When a run stops.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StopWhen {
+    /// After this many ticks.
+    pub max_ticks: Option<u64>,
+    /// Once in the safe state with the drum held for this long (simulated s).
+    pub safe_and_held_s: Option<f64>,
+}
+
+fn should_stop<B: Bus>(
+    lp: &HilLoop<B>,
+    stop: &AtomicBool,
+    w: &StopWhen,
+    held_since: &mut Option<f64>,
+) -> bool {
+    if stop.load(Ordering::Relaxed) {
+        return true;
+    }
+    if w.max_ticks.is_some_and(|m| lp.state.tick >= m) {
+        return true;
+    }
+    if let Some(h) = w.safe_and_held_s {
+        let safe = lp.sup.safe || lp.sup.fault.is_some();
+        if safe && lp.state.out.drum_stuck {
+            let t0 = *held_since.get_or_insert(lp.state.t_s);
+            return lp.state.t_s - t0 >= h;
+        }
+        *held_since = None;
+    }
+    false
+}
+
+/// Real-time mode: absolute deadlines at `rate_hz`, overrun policy "count missed cycles and
+/// skip ahead" (no catch-up bursts).
+pub fn run_realtime<B: Bus>(
+    lp: &mut HilLoop<B>,
+    rate_hz: f64,
+    spin_ns: u64,
+    stop: &AtomicBool,
+    when: StopWhen,
+) {
+    let period = period_ns(rate_hz);
+    let mut next = now_ns() + period;
+    let mut held = None;
+    let publish_ticks = (rate_hz as u64).max(1); // swap histograms once per second
+    loop {
+        let late = wait_until(next, spin_ns);
+        let t0 = now_ns();
+        lp.read_all();
+        let read = now_ns() - t0;
+        let (st, wr) = lp.step_and_publish(false);
+        let h: &mut PhaseHists = &mut lp.pipe.cur;
+        PhaseHists::record(&mut h.lateness, late);
+        PhaseHists::record(&mut h.read, read);
+        PhaseHists::record(&mut h.step, st);
+        PhaseHists::record(&mut h.write, wr);
+        if lp.state.tick % publish_ticks == 0 {
+            lp.pipe.publish();
+        }
+        let end = now_ns();
+        next += period;
+        if end > next {
+            let missed = (end - next) / period + 1;
+            Counters::add(&lp.counters.overruns, 1);
+            Counters::add(&lp.counters.missed_cycles, missed);
+            next += missed * period;
+        }
+        if should_stop(lp, stop, &when, &mut held) {
+            break;
+        }
+    }
+    lp.pipe.publish();
+}
+
+/// How a lockstep run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LockstepEnd {
+    /// A stop condition was met.
+    Stopped,
+    /// The controller went silent: the watchdog tripped; continue in real time.
+    Silence,
+}
+
+/// Lockstep (virtual-time) mode: one tick per valid command frame, every frame published each
+/// tick with `PlantStatus` last. A result does not depend on machine load.
+pub fn run_lockstep<B: Bus + RecvTimeout>(
+    lp: &mut HilLoop<B>,
+    stop: &AtomicBool,
+    when: StopWhen,
+) -> LockstepEnd {
+    let silence = Duration::from_secs_f64(lp.hil.lockstep_silence_s);
+    let mut held = None;
+    loop {
+        // Wait for one valid command; invalid frames are counted and skipped.
+        let t0 = now_ns();
+        let got = loop {
+            match lp.bus.recv_timeout(silence) {
+                Ok(Some(f)) => {
+                    if lp.on_frame(f) {
+                        break true;
+                    }
+                }
+                Ok(None) => break false,
+                Err(e) => {
+                    lp.bus_error(e);
+                    if stop.load(Ordering::Relaxed) {
+                        return LockstepEnd::Stopped;
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
+            if stop.load(Ordering::Relaxed) {
+                return LockstepEnd::Stopped;
+            }
+        };
+        if !got {
+            if stop.load(Ordering::Relaxed) {
+                return LockstepEnd::Stopped;
+            }
+            if lp.sup.armed {
+                lp.sup.trip_watchdog();
+                Counters::add(&lp.counters.watchdog_trips, 1);
+                return LockstepEnd::Silence;
+            }
+            continue; // still waiting for the first command
+        }
+        let read = now_ns() - t0;
+        // In lockstep the watchdog is wall-clock silence, not ticks.
+        lp.sup.ticks_since_valid = 0;
+        let (st, wr) = lp.step_and_publish(true);
+        let h = &mut lp.pipe.cur;
+        PhaseHists::record(&mut h.read, read);
+        PhaseHists::record(&mut h.step, st);
+        PhaseHists::record(&mut h.write, wr);
+        if lp.state.tick % 1000 == 0 {
+            lp.pipe.publish();
+        }
+        if should_stop(lp, stop, &when, &mut held) {
+            lp.pipe.publish();
+            return LockstepEnd::Stopped;
+        }
+    }
+}
+
+/// A bus that can wait for a frame.
+pub trait RecvTimeout {
+    /// Wait up to `timeout` for a frame.
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError>;
+}
+
+impl RecvTimeout for crate::can::memory::MemoryBus {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        self.recv_wait(timeout)
+    }
+}
+
+impl RecvTimeout for crate::can::socketcand::SocketcandBus {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        self.recv_wait(timeout)
+    }
+}
+
+/// Poll-based waiting for buses without a blocking receive (SocketCAN here).
+pub fn poll_recv_timeout<B: Bus>(
+    bus: &mut B,
+    timeout: Duration,
+) -> Result<Option<Frame>, BusError> {
+    let end = now_ns() + timeout.as_nanos() as u64;
+    loop {
+        if let Some(f) = bus.recv()? {
+            return Ok(Some(f));
+        }
+        if now_ns() >= end {
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_micros(50));
+    }
+}
+
+/// Build the loop's `Config`-derived publish period: every tick in lockstep.
+pub fn publish_every(cfg: &Config, lockstep: bool) -> u64 {
+    if lockstep {
+        1
+    } else {
+        cfg.hil.publish_every_ticks as u64
+    }
+}
+
+/// Run the plant in lockstep with the reference controller in this process over an in-memory
+/// bus, as fast as possible ("fast" mode for batch tests). Stops `after_done_ticks` ticks after
+/// the controller finished its trip, or at `max_ticks`.
+pub fn run_with_controller(
+    lp: &mut HilLoop<crate::can::memory::MemoryBus>,
+    ctrl_bus: &mut crate::can::memory::MemoryBus,
+    ctrl: &mut crate::controller::RefController,
+    after_done_ticks: u64,
+    max_ticks: u64,
+) {
+    let mut done_at = None;
+    while lp.state.tick < max_ticks {
+        while let Ok(Some(f)) = ctrl_bus.recv() {
+            ctrl.on_frame(&f);
+        }
+        if ctrl.done() {
+            let d = *done_at.get_or_insert(lp.state.tick);
+            if lp.state.tick >= d + after_done_ticks {
+                break;
+            }
+        }
+        let t_us = (lp.state.t_s * 1e6).round() as u64;
+        let _ = ctrl_bus.send(&ctrl.command(t_us));
+        while let Ok(Some(f)) = lp.bus.recv() {
+            if lp.on_frame(f) {
+                break;
+            }
+        }
+        lp.sup.ticks_since_valid = 0;
+        lp.step_and_publish(true);
+    }
+    lp.pipe.publish();
+}

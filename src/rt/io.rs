@@ -1,0 +1,329 @@
+//! The plant's bus-facing state: commands latched at tick boundaries, the watchdog and safe
+//! state, and the plant frames built from the outputs.
+//!
+//! Documented behaviour (README "HIL loop"):
+//! * Before the first valid command the plant is `Ready`: no drive torque, safety brake
+//!   applied (it holds the shaft), watchdog not armed.
+//! * A valid command is applied from the next tick boundary on (up to one tick of latency).
+//! * Watchdog: once armed, more than `watchdog_ticks` ticks without a valid command (or, in
+//!   lockstep, `lockstep_silence_s` of wall-clock silence) trips it: drive torque removed,
+//!   safety brake applied, `FaultWatchdog` set, mode `SafeState`. `EmergencyStop = 1` does the
+//!   same. Recovery needs a fresh enable edge: a valid command with `DriveEnable = 0`, then one
+//!   with `DriveEnable = 1` and `EmergencyStop = 0`.
+//! * A plant fault (numerical, geometry, bad input) latches mode `Fault`; the plant keeps
+//!   publishing its (frozen) state and status.
+
+use crate::can::dbc::{
+    DriveCommand, PlantCabin1, PlantCabin2, PlantDrum, PlantElongation, PlantStatus, PlantTensions,
+};
+use crate::can::Frame;
+use crate::config::HilConfig;
+use crate::plant::{Drive, Input, Outputs, PlantFault};
+
+/// Plant mode on the bus (`PlantStatus.PlantMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Waiting for the first valid command.
+    Ready = 1,
+    /// Applying commands.
+    Running = 2,
+    /// Watchdog or emergency stop: brake applied, no torque.
+    SafeState = 3,
+    /// Plant fault latched.
+    Fault = 4,
+}
+
+/// Latched command and supervision state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Supervisor {
+    /// Last valid command's torque, N m.
+    pub torque_nm: f64,
+    /// Last valid command's enable.
+    pub enable: bool,
+    /// Last valid command's brake release.
+    pub brake_release: bool,
+    /// Armed by the first valid command.
+    pub armed: bool,
+    /// Ticks since the last valid command.
+    pub ticks_since_valid: u32,
+    /// Safe state latched.
+    pub safe: bool,
+    /// The safe state came from the watchdog.
+    pub watchdog_fault: bool,
+    /// The safe state came from an emergency stop.
+    pub estop: bool,
+    /// A `DriveEnable = 0` was seen while safe (first half of the recovery edge).
+    pub saw_disable: bool,
+    /// Plant fault, if any.
+    pub fault: Option<PlantFault>,
+}
+
+impl Default for Supervisor {
+    fn default() -> Self {
+        Self {
+            torque_nm: 0.0,
+            enable: false,
+            brake_release: false,
+            armed: false,
+            ticks_since_valid: 0,
+            safe: false,
+            watchdog_fault: false,
+            estop: false,
+            saw_disable: false,
+            fault: None,
+        }
+    }
+}
+
+impl Supervisor {
+    /// Apply one valid command (already checked).
+    pub fn command(&mut self, c: &DriveCommand) {
+        self.armed = true;
+        self.ticks_since_valid = 0;
+        self.torque_nm = c.torque_command as f64;
+        self.enable = c.drive_enable;
+        self.brake_release = c.brake_release;
+        if c.emergency_stop {
+            self.safe = true;
+            self.estop = true;
+            self.saw_disable = false;
+        } else if self.safe {
+            if !c.drive_enable {
+                self.saw_disable = true;
+            } else if self.saw_disable {
+                self.safe = false;
+                self.estop = false;
+                self.watchdog_fault = false;
+                self.saw_disable = false;
+            }
+        }
+    }
+
+    /// Count a tick; trips the watchdog when due. Returns true on a new trip.
+    pub fn tick(&mut self, watchdog_ticks: u32) -> bool {
+        if !self.armed {
+            return false;
+        }
+        self.ticks_since_valid = self.ticks_since_valid.saturating_add(1);
+        if self.ticks_since_valid > watchdog_ticks && !self.watchdog_fault {
+            self.trip_watchdog();
+            return true;
+        }
+        false
+    }
+
+    /// Trip the watchdog now (lockstep silence).
+    pub fn trip_watchdog(&mut self) {
+        self.safe = true;
+        self.watchdog_fault = true;
+        self.saw_disable = false;
+    }
+
+    /// Mode for the status frame.
+    pub fn mode(&self) -> Mode {
+        if self.fault.is_some() {
+            Mode::Fault
+        } else if self.safe {
+            Mode::SafeState
+        } else if self.armed {
+            Mode::Running
+        } else {
+            Mode::Ready
+        }
+    }
+
+    /// The plant input this state gives.
+    pub fn input(&self, h: &HilConfig) -> Input {
+        let running = self.armed && !self.safe;
+        let torque = if running && self.enable {
+            self.torque_nm
+        } else {
+            0.0
+        };
+        let brake = if running && self.brake_release {
+            0.0
+        } else {
+            h.brake_torque_nm
+        };
+        Input {
+            drive: Drive::Torque { torque_nm: torque },
+            brake_torque_nm: brake,
+        }
+    }
+}
+
+/// Flags gathered between two status frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StatusFlags {
+    /// A command was rejected.
+    pub bad_input: bool,
+    /// The bus reported an error.
+    pub bus_error: bool,
+    /// A plant frame could not be queued.
+    pub tx_overflow: bool,
+    /// A signal was saturated.
+    pub saturated: bool,
+}
+
+/// Encode the plant frames of one publish instant, status last (lockstep controllers wait
+/// for it as the end-of-tick marker). Returns the number of saturated signals.
+#[allow(clippy::too_many_arguments)]
+pub fn plant_frames(
+    out: &mut [Frame; 6],
+    o: &Outputs,
+    sup: &Supervisor,
+    flags: StatusFlags,
+    tick: u64,
+    rejected_total: u64,
+    counts_per_rev: u32,
+    input: &Input,
+) -> u32 {
+    let mut sat = 0;
+    let t_us = (o.t_s * 1e6).round() as u64;
+    let c = |i: usize| &o.cabin[i];
+    let b = |i: usize| &o.branch[i];
+    let f1 = PlantCabin1 {
+        cabin1_depth_m: c(0).depth_m,
+        cabin1_velocity_m_s: c(0).velocity_m_s,
+        cabin1_accel_m_s2: c(0).acceleration_m_s2,
+    };
+    let f2 = PlantCabin2 {
+        cabin2_depth_m: c(1).depth_m,
+        cabin2_velocity_m_s: c(1).velocity_m_s,
+        cabin2_accel_m_s2: c(1).acceleration_m_s2,
+    };
+    let ft = PlantTensions {
+        tension1_drum_kn: b(0).tension_drum_n / 1e3,
+        tension1_cabin_kn: b(0).tension_cabin_n / 1e3,
+        tension2_drum_kn: b(1).tension_drum_n / 1e3,
+        tension2_cabin_kn: b(1).tension_cabin_n / 1e3,
+    };
+    let fe = PlantElongation {
+        elongation1_m: b(0).elongation_m,
+        elongation2_m: b(1).elongation_m,
+        elongation_rate1_m_s: b(0).elongation_rate_m_s,
+        elongation_rate2_m_s: b(1).elongation_rate_m_s,
+    };
+    let counts = (o.drum_angle_rad / std::f64::consts::TAU * counts_per_rev as f64).round();
+    let counts = if counts.is_finite() {
+        (counts as i64) as i32
+    } else {
+        0
+    }; // wraps like a 32-bit counter
+    let fd = PlantDrum {
+        drum_speed_rad_s: o.drum_speed_rad_s,
+        encoder_count: counts,
+        drive_torque_applied_knm: o.drive_torque_nm / 1e3,
+    };
+    let mode = sup.mode();
+    let fs = PlantStatus {
+        plant_mode: mode as u8,
+        drive_enabled: matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)
+            || (sup.enable && mode == Mode::Running),
+        brake_released: input.brake_torque_nm == 0.0,
+        drum_stuck: o.drum_stuck,
+        slack_rope: o.slack_elements > 0,
+        fault_watchdog: sup.watchdog_fault,
+        fault_numerical: sup.fault == Some(PlantFault::Numerical),
+        fault_geometry: sup.fault == Some(PlantFault::GeometryLimit),
+        fault_bad_input: flags.bad_input || sup.fault == Some(PlantFault::BadInput),
+        fault_bus_error: flags.bus_error,
+        emergency_stop_active: sup.estop,
+        fault_tx_overflow: flags.tx_overflow,
+        signal_saturated: flags.saturated,
+        tick_counter: (tick & 0xFFFF) as u16,
+        frames_rejected: (rejected_total & 0xFFFF) as u16,
+        supervision_bits: 0,
+    };
+    out[0] = Frame::new(
+        PlantCabin1::ID,
+        false,
+        &f1.encode_saturating(&mut sat),
+        t_us,
+    );
+    out[1] = Frame::new(
+        PlantCabin2::ID,
+        false,
+        &f2.encode_saturating(&mut sat),
+        t_us,
+    );
+    out[2] = Frame::new(
+        PlantTensions::ID,
+        false,
+        &ft.encode_saturating(&mut sat),
+        t_us,
+    );
+    out[3] = Frame::new(
+        PlantElongation::ID,
+        false,
+        &fe.encode_saturating(&mut sat),
+        t_us,
+    );
+    out[4] = Frame::new(PlantDrum::ID, false, &fd.encode_saturating(&mut sat), t_us);
+    let mut status_sat = 0;
+    let mut st = fs;
+    st.signal_saturated |= sat > 0;
+    out[5] = Frame::new(
+        PlantStatus::ID,
+        false,
+        &st.encode_saturating(&mut status_sat),
+        t_us,
+    );
+    sat + status_sat
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cmd(enable: bool, estop: bool) -> DriveCommand {
+        DriveCommand {
+            torque_command: 1000,
+            drive_enable: enable,
+            brake_release: true,
+            emergency_stop: estop,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn ready_running_watchdog_and_recovery_by_enable_edge() {
+        let h = HilConfig::default();
+        let mut s = Supervisor::default();
+        assert_eq!(s.mode(), Mode::Ready);
+        assert_eq!(
+            s.input(&h).brake_torque_nm,
+            h.brake_torque_nm,
+            "Ready holds the brake"
+        );
+        for _ in 0..100 {
+            assert!(!s.tick(5), "not armed before the first command");
+        }
+        s.command(&cmd(true, false));
+        assert_eq!(s.mode(), Mode::Running);
+        assert_eq!(
+            s.input(&h),
+            Input {
+                drive: Drive::Torque { torque_nm: 1000.0 },
+                brake_torque_nm: 0.0
+            }
+        );
+        for k in 0..5 {
+            assert!(!s.tick(5), "tick {k}");
+        }
+        assert!(s.tick(5), "6th silent tick trips");
+        assert_eq!(s.mode(), Mode::SafeState);
+        assert_eq!(s.input(&h).brake_torque_nm, h.brake_torque_nm);
+        s.command(&cmd(true, false));
+        assert_eq!(
+            s.mode(),
+            Mode::SafeState,
+            "enable held high does not recover"
+        );
+        s.command(&cmd(false, false));
+        s.command(&cmd(true, false));
+        assert_eq!(s.mode(), Mode::Running, "fresh enable edge recovers");
+        s.command(&cmd(true, true));
+        assert!(s.estop && s.mode() == Mode::SafeState);
+    }
+}

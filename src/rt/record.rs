@@ -1,0 +1,117 @@
+//! Recording, off the real-time thread: every frame in and out (candump log), the plant
+//! trace, and the plant inputs per tick (the replay file). The loop pushes `Copy` records into
+//! a bounded, preallocated queue; a full queue is counted, never waited on.
+
+use crate::can::candump;
+use crate::can::Frame;
+use crate::plant::{Drive, Input, Outputs};
+use crate::rt::stats::{Counters, SharedCounters};
+use crate::sim::trace;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+
+/// One record.
+#[derive(Debug, Clone, Copy)]
+pub enum Record {
+    /// A frame the plant received.
+    Rx(Frame),
+    /// A frame the plant sent.
+    Tx(Frame),
+    /// Plant outputs of a traced tick.
+    Trace(Outputs),
+    /// The input applied from this tick on (recorded when it changes).
+    Input {
+        /// Tick number (1 = the first step).
+        tick: u64,
+        /// The input.
+        input: Input,
+    },
+    /// End of the run after `ticks` ticks.
+    End {
+        /// Ticks run.
+        ticks: u64,
+    },
+}
+
+/// The loop's end of the recorder.
+pub struct Recorder {
+    tx: SyncSender<Record>,
+    counters: SharedCounters,
+}
+
+impl Recorder {
+    /// Queue a record; a full queue is counted.
+    #[inline]
+    pub fn push(&mut self, r: Record) {
+        if self.tx.try_send(r).is_err() {
+            Counters::add(&self.counters.record_dropped, 1);
+        }
+    }
+}
+
+/// File names inside a recording directory.
+pub const FRAMES: &str = "frames.log";
+/// Trace file.
+pub const TRACE: &str = "trace.csv";
+/// Inputs file (replay).
+pub const INPUTS: &str = "inputs.csv";
+/// Config copy.
+pub const CONFIG: &str = "config.toml";
+/// Run metadata.
+pub const META: &str = "meta.json";
+
+/// Start the writer thread for `dir` (created). `config_text` is stored for replay.
+pub fn start(
+    dir: &Path,
+    config_text: &str,
+    iface: &str,
+    initial_mechanical_j: f64,
+    capacity: usize,
+    counters: SharedCounters,
+) -> std::io::Result<(Recorder, std::thread::JoinHandle<std::io::Result<u64>>)> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join(CONFIG), config_text)?;
+    let (tx, rx) = sync_channel(capacity);
+    let dir: PathBuf = dir.to_path_buf();
+    let iface = iface.to_string();
+    let h = std::thread::Builder::new()
+        .name("recorder".into())
+        .spawn(move || writer(&dir, &iface, initial_mechanical_j, rx))?;
+    Ok((Recorder { tx, counters }, h))
+}
+
+fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<u64> {
+    let mut frames = BufWriter::new(std::fs::File::create(dir.join(FRAMES))?);
+    let mut tr = BufWriter::new(std::fs::File::create(dir.join(TRACE))?);
+    let mut inputs = BufWriter::new(std::fs::File::create(dir.join(INPUTS))?);
+    trace::write_header(&mut tr)?;
+    writeln!(inputs, "tick,drive_torque_nm,brake_torque_nm")?;
+    let mut line = String::with_capacity(64);
+    let mut ticks = 0;
+    for r in rx {
+        match r {
+            Record::Rx(f) | Record::Tx(f) => {
+                candump::format_line(&mut line, iface, &f);
+                writeln!(frames, "{line}")?;
+            }
+            Record::Trace(o) => trace::write_row(&mut tr, &o, e0)?,
+            Record::Input { tick, input } => {
+                let t = match input.drive {
+                    Drive::Torque { torque_nm } => torque_nm,
+                    Drive::Prescribed => f64::NAN,
+                };
+                writeln!(inputs, "{tick},{t},{}", input.brake_torque_nm)?;
+            }
+            Record::End { ticks: t } => {
+                ticks = t;
+                break;
+            }
+        }
+    }
+    frames.flush()?;
+    tr.flush()?;
+    inputs.flush()?;
+    std::fs::write(dir.join(META), format!("{{\"ticks\": {ticks}}}\n"))?;
+    Ok(ticks)
+}

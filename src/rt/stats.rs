@@ -1,0 +1,312 @@
+//! Loop statistics: per-phase duration and wake-up lateness histograms (hdrhistogram, ns),
+//! and counters. The real-time thread records into its own histograms and periodically swaps
+//! them for empty ones through two bounded channels (no allocation, no formatting on that
+//! thread); the statistics thread merges, logs and reports.
+
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::Arc;
+
+/// Histograms of one reporting interval, ns.
+#[derive(Debug, Clone)]
+pub struct PhaseHists {
+    /// Wake-up lateness after the deadline.
+    pub lateness: Histogram<u64>,
+    /// read bus + decode + latch.
+    pub read: Histogram<u64>,
+    /// plant step.
+    pub step: Histogram<u64>,
+    /// encode + write bus + record.
+    pub write: Histogram<u64>,
+}
+
+fn hist() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 10_000_000_000, 3).expect("static bounds are valid")
+}
+
+impl PhaseHists {
+    /// Empty histograms (1 ns .. 10 s, 3 significant digits).
+    pub fn new() -> Self {
+        Self {
+            lateness: hist(),
+            read: hist(),
+            step: hist(),
+            write: hist(),
+        }
+    }
+    fn reset(&mut self) {
+        self.lateness.reset();
+        self.read.reset();
+        self.step.reset();
+        self.write.reset();
+    }
+    /// Record without allocating (values saturate at the upper bound).
+    #[inline]
+    pub fn record(h: &mut Histogram<u64>, v_ns: u64) {
+        h.saturating_record(v_ns.max(1));
+    }
+}
+
+impl Default for PhaseHists {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Counters shared with the statistics side (relaxed atomics).
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Ticks run.
+    pub ticks: AtomicU64,
+    /// Ticks that ended after the next deadline.
+    pub overruns: AtomicU64,
+    /// Deadlines skipped by the overrun policy.
+    pub missed_cycles: AtomicU64,
+    /// Frames received.
+    pub frames_rx: AtomicU64,
+    /// Frames sent.
+    pub frames_tx: AtomicU64,
+    /// Frames the bus could not take (TX queue full).
+    pub tx_dropped: AtomicU64,
+    /// Bus errors (interface down, I/O).
+    pub bus_errors: AtomicU64,
+    /// Command frames rejected (all kinds; per kind in the checker's counters).
+    pub rejected: AtomicU64,
+    /// Valid commands applied.
+    pub commands: AtomicU64,
+    /// Records the recorder could not take.
+    pub record_dropped: AtomicU64,
+    /// Watchdog trips.
+    pub watchdog_trips: AtomicU64,
+    /// Plant signals sent saturated at their DBC range.
+    pub saturated_signals: AtomicU64,
+    /// Rejections by kind (indexed like `Reject::ALL`).
+    pub rejected_by_kind: [AtomicU64; 10],
+}
+
+impl Counters {
+    /// Add to a counter.
+    #[inline]
+    pub fn add(c: &AtomicU64, n: u64) {
+        c.fetch_add(n, Ordering::Relaxed);
+    }
+    /// Read a counter.
+    pub fn get(c: &AtomicU64) -> u64 {
+        c.load(Ordering::Relaxed)
+    }
+}
+
+/// Real-time side of the histogram swap.
+pub struct StatsPipe {
+    /// Histograms being recorded.
+    pub cur: Box<PhaseHists>,
+    full: SyncSender<Box<PhaseHists>>,
+    empty: Receiver<Box<PhaseHists>>,
+}
+
+/// Statistics side of the histogram swap.
+pub struct StatsSink {
+    full: Receiver<Box<PhaseHists>>,
+    empty: SyncSender<Box<PhaseHists>>,
+    /// Everything merged so far.
+    pub total: PhaseHists,
+}
+
+/// A connected pipe/sink pair with two spare histogram sets.
+pub fn stats_channel() -> (StatsPipe, StatsSink) {
+    let (ft, fr) = sync_channel(2);
+    let (et, er) = sync_channel(2);
+    for _ in 0..2 {
+        et.send(Box::new(PhaseHists::new()))
+            .expect("fresh channel has room");
+    }
+    (
+        StatsPipe {
+            cur: Box::new(PhaseHists::new()),
+            full: ft,
+            empty: er,
+        },
+        StatsSink {
+            full: fr,
+            empty: et,
+            total: PhaseHists::new(),
+        },
+    )
+}
+
+impl StatsPipe {
+    /// Hand the current histograms over if an empty set is available (never blocks).
+    pub fn publish(&mut self) {
+        if let Ok(fresh) = self.empty.try_recv() {
+            let full = std::mem::replace(&mut self.cur, fresh);
+            if let Err(e) = self.full.try_send(full) {
+                // cannot happen with the pool sizes above; keep recording into it
+                let back = match e {
+                    std::sync::mpsc::TrySendError::Full(b)
+                    | std::sync::mpsc::TrySendError::Disconnected(b) => b,
+                };
+                let fresh = std::mem::replace(&mut self.cur, back);
+                let _ = self.full.try_send(fresh);
+            }
+        }
+    }
+}
+
+impl StatsSink {
+    /// Merge every interval handed over; returns the last interval's lateness p99 and max, ns.
+    pub fn drain(&mut self) -> Option<(u64, u64, u64)> {
+        let mut last = None;
+        while let Ok(mut h) = self.full.try_recv() {
+            let _ = self.total.lateness.add(&h.lateness);
+            let _ = self.total.read.add(&h.read);
+            let _ = self.total.step.add(&h.step);
+            let _ = self.total.write.add(&h.write);
+            if !h.lateness.is_empty() {
+                last = Some((
+                    h.lateness.value_at_quantile(0.5),
+                    h.lateness.value_at_quantile(0.99),
+                    h.lateness.max(),
+                ));
+            }
+            h.reset();
+            let _ = self.empty.try_send(h);
+        }
+        last
+    }
+}
+
+/// Percentiles of one histogram, us.
+#[derive(Debug, Clone, Serialize)]
+pub struct Percentiles {
+    /// Samples.
+    pub count: u64,
+    /// Median, us.
+    pub p50_us: f64,
+    /// 99th percentile, us.
+    pub p99_us: f64,
+    /// 99.9th percentile, us.
+    pub p999_us: f64,
+    /// Maximum, us.
+    pub max_us: f64,
+}
+
+impl Percentiles {
+    /// From a ns histogram.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        let us = |v: u64| v as f64 / 1000.0;
+        if h.is_empty() {
+            return Self {
+                count: 0,
+                p50_us: 0.0,
+                p99_us: 0.0,
+                p999_us: 0.0,
+                max_us: 0.0,
+            };
+        }
+        Self {
+            count: h.len(),
+            p50_us: us(h.value_at_quantile(0.5)),
+            p99_us: us(h.value_at_quantile(0.99)),
+            p999_us: us(h.value_at_quantile(0.999)),
+            max_us: us(h.max()),
+        }
+    }
+}
+
+/// The final report (`--stats-json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Loop mode.
+    pub mode: String,
+    /// Tick rate, Hz.
+    pub rate_hz: f64,
+    /// Wake-up lateness (real-time mode).
+    pub lateness: Percentiles,
+    /// Read phase duration.
+    pub read: Percentiles,
+    /// Step phase duration.
+    pub step: Percentiles,
+    /// Write phase duration.
+    pub write: Percentiles,
+    /// Counters.
+    pub counters: std::collections::BTreeMap<String, u64>,
+    /// Real-time set-up achieved.
+    pub rt_setup: super::sched::RtSetup,
+}
+
+impl Report {
+    /// Build from the merged histograms and the counters.
+    pub fn new(
+        mode: &str,
+        rate_hz: f64,
+        h: &PhaseHists,
+        c: &Counters,
+        rt: super::sched::RtSetup,
+    ) -> Self {
+        let mut m = std::collections::BTreeMap::new();
+        let g = Counters::get;
+        for (k, v) in [
+            ("ticks", g(&c.ticks)),
+            ("overruns", g(&c.overruns)),
+            ("missed_cycles", g(&c.missed_cycles)),
+            ("frames_rx", g(&c.frames_rx)),
+            ("frames_tx", g(&c.frames_tx)),
+            ("tx_dropped", g(&c.tx_dropped)),
+            ("bus_errors", g(&c.bus_errors)),
+            ("commands_applied", g(&c.commands)),
+            ("frames_rejected", g(&c.rejected)),
+            ("record_dropped", g(&c.record_dropped)),
+            ("watchdog_trips", g(&c.watchdog_trips)),
+            ("saturated_signals", g(&c.saturated_signals)),
+        ] {
+            m.insert(k.to_string(), v);
+        }
+        for (i, r) in crate::can::command::Reject::ALL.iter().enumerate() {
+            m.insert(format!("rejected_{}", r.name()), g(&c.rejected_by_kind[i]));
+        }
+        Self {
+            mode: mode.into(),
+            rate_hz,
+            lateness: Percentiles::of(&h.lateness),
+            read: Percentiles::of(&h.read),
+            step: Percentiles::of(&h.step),
+            write: Percentiles::of(&h.write),
+            counters: m,
+            rt_setup: rt,
+        }
+    }
+
+    /// A plain-text table.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "loop statistics ({} mode, {} Hz)\n",
+            self.mode, self.rate_hz
+        );
+        s += &format!(
+            "  {:<10} {:>9} {:>9} {:>9} {:>9} {:>10}\n",
+            "phase [us]", "p50", "p99", "p99.9", "max", "samples"
+        );
+        for (n, p) in [
+            ("lateness", &self.lateness),
+            ("read", &self.read),
+            ("step", &self.step),
+            ("write", &self.write),
+        ] {
+            s += &format!(
+                "  {:<10} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>10}\n",
+                n, p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count
+            );
+        }
+        for (k, v) in &self.counters {
+            if *v > 0 || !k.starts_with("rejected_") {
+                s += &format!("  {k:<28} {v}\n");
+            }
+        }
+        s
+    }
+}
+
+/// Shared handle to the counters.
+pub type SharedCounters = Arc<Counters>;
