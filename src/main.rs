@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use hoistsim::app::{self, ModelOverride};
+use hoistsim::can::any::BusSpec;
 use hoistsim::config::{Config, RopeModelKind};
 use std::path::PathBuf;
 
@@ -82,6 +83,91 @@ enum Cmd {
         /// Skip the PNG plots.
         #[arg(long)]
         no_plots: bool,
+    },
+    /// The main job: plant on socketcand + the reference controller as a second process, a
+    /// full trip closed over CAN, live status, summary table and plot.
+    Demo {
+        /// Config file.
+        #[arg(default_value = "config/paper-case1.toml")]
+        config: PathBuf,
+        /// Lockstep (as fast as the processes exchange frames) instead of real time.
+        #[arg(long)]
+        lockstep: bool,
+        /// socketcand TCP port on 127.0.0.1.
+        #[arg(long, default_value_t = 29536)]
+        port: u16,
+        /// Output directory.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+    },
+    /// Run the plant on a bus: real time at --rate-hz, or lockstep (one tick per command).
+    Run {
+        /// Config file.
+        config: PathBuf,
+        /// socketcand:HOST:PORT (serve), socketcan:IFACE, or null.
+        #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
+        bus: BusSpec,
+        /// Tick rate; sets sim.dt_s = 1/rate (default: from the config).
+        #[arg(long)]
+        rate_hz: Option<f64>,
+        /// Lockstep (virtual time): one tick per valid command frame.
+        #[arg(long)]
+        lockstep: bool,
+        /// Record frames, trace and inputs into this directory (replayable).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Write loop statistics (JSON) here at exit.
+        #[arg(long)]
+        stats_json: Option<PathBuf>,
+        /// Stop after this much simulated time, s.
+        #[arg(long)]
+        duration_s: Option<f64>,
+        /// Exit once in the safe state with the drum held this long (simulated s).
+        #[arg(long)]
+        exit_on_safe_stop_s: Option<f64>,
+        /// SCHED_FIFO priority for the loop thread (warns and continues if refused).
+        #[arg(long)]
+        fifo: Option<i32>,
+        /// mlockall (warns and continues if refused).
+        #[arg(long)]
+        mlockall: bool,
+        /// Pin the loop thread to this CPU.
+        #[arg(long)]
+        cpu: Option<usize>,
+        /// Spin this long before each deadline, us.
+        #[arg(long, default_value_t = 100)]
+        spin_us: u64,
+        /// Live status line period, s (0 = off).
+        #[arg(long, default_value_t = 1.0)]
+        status_every_s: f64,
+    },
+    /// The reference drive controller as its own process, over a bus.
+    Controller {
+        /// Config file (the same shaft and trip the plant uses).
+        config: PathBuf,
+        /// socketcand:HOST:PORT (connect) or socketcan:IFACE.
+        #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
+        bus: BusSpec,
+        /// Lockstep: send one command, wait for the plant's status frame of that tick.
+        #[arg(long)]
+        lockstep: bool,
+        /// Command rate in real-time mode, Hz (default: from the config).
+        #[arg(long)]
+        rate_hz: Option<f64>,
+        /// Keep commanding (brake applied, drive disabled) this many ticks after the trip.
+        #[arg(long, default_value_t = 200)]
+        linger_ticks: u64,
+        /// Fault injection: stop dead after this many commands (exit code 3).
+        #[arg(long)]
+        die_after_commands: Option<u64>,
+    },
+    /// Re-run a recording offline and compare its trace bit for bit.
+    Replay {
+        /// Recording directory (from `run --record`).
+        dir: PathBuf,
+        /// Output trace (default DIR/replay-trace.csv).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Run the paper's case studies 1-3 with every model: validation table and figures.
     Paper {
@@ -175,6 +261,106 @@ fn main() -> Result<()> {
                 anyhow::bail!("run ended early: {f}");
             }
             println!("  wrote {}", out.display());
+        }
+        Cmd::Demo {
+            config,
+            lockstep,
+            port,
+            out,
+        } => {
+            hoistsim::app::run::install_signal_handlers();
+            let summary = app::demo::demo(&app::demo::DemoOptions {
+                config,
+                lockstep,
+                port,
+                out: out.clone(),
+            })?;
+            println!("{summary}");
+            println!("wrote {} (recording/, stats.json, demo.png)", out.display());
+        }
+        Cmd::Run {
+            config,
+            bus,
+            rate_hz,
+            lockstep,
+            record,
+            stats_json,
+            duration_s,
+            exit_on_safe_stop_s,
+            fifo,
+            mlockall,
+            cpu,
+            spin_us,
+            status_every_s,
+        } => {
+            let text = std::fs::read_to_string(&config)
+                .with_context(|| format!("reading {}", config.display()))?;
+            let mut cfg = load(&config, None)?;
+            if let Some(r) = rate_hz {
+                anyhow::ensure!(
+                    r.is_finite() && r > 0.0 && r <= 100_000.0,
+                    "--rate-hz must be in (0, 100000]"
+                );
+                cfg.sim.dt_s = 1.0 / r;
+                cfg.validate()?;
+            }
+            let text = if rate_hz.is_some() {
+                toml::to_string(&cfg)?
+            } else {
+                text
+            };
+            hoistsim::app::run::install_signal_handlers();
+            let opts = app::run::RunOptions {
+                bus,
+                rate_hz: 1.0 / cfg.sim.dt_s,
+                lockstep,
+                record,
+                stats_json,
+                duration_s,
+                exit_on_safe_stop_s,
+                rt: hoistsim::rt::sched::RtOptions {
+                    fifo_priority: fifo,
+                    mlockall,
+                    cpu,
+                },
+                spin_us,
+                status_every_s,
+            };
+            let o = app::run::run(&cfg, &text, &opts)?;
+            println!("{}", o.report.table());
+            if let Some(f) = o.fault {
+                println!("plant fault: {f}");
+            }
+        }
+        Cmd::Controller {
+            config,
+            bus,
+            lockstep,
+            rate_hz,
+            linger_ticks,
+            die_after_commands,
+        } => {
+            let cfg = load(&config, None)?;
+            let rate = rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
+            let r =
+                app::controller::run(&cfg, &bus, lockstep, rate, linger_ticks, die_after_commands)?;
+            println!("{}", serde_json::to_string(&r)?);
+            anyhow::ensure!(r.done, "controller ended before its trip was done");
+        }
+        Cmd::Replay { dir, out } => {
+            let r = app::replay::replay(&dir, out.as_deref())?;
+            if r.identical {
+                println!(
+                    "replay of {} ticks: trace identical to the live run",
+                    r.ticks
+                );
+            } else {
+                anyhow::bail!(
+                    "replay of {} ticks differs from the live trace at line {:?}",
+                    r.ticks,
+                    r.first_difference
+                );
+            }
         }
         Cmd::Paper { config_dir, out } => {
             let rows = app::paper::run_all(&config_dir).context("running the paper cases")?;

@@ -1,7 +1,11 @@
 //! Command implementations behind the thin binary (one file per command).
 
 pub mod check;
+pub mod controller;
+pub mod demo;
 pub mod paper;
+pub mod replay;
+pub mod run;
 pub mod simulate;
 
 use crate::config::{Config, RopeModelKind};

@@ -2,6 +2,7 @@
 //! behind one trait (SocketCAN, a socketcand-compatible TCP server, in-memory). The
 //! transport never knows signals; the codec never knows sockets.
 
+pub mod any;
 pub mod bus;
 pub mod candump;
 pub mod command;

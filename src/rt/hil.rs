@@ -167,14 +167,7 @@ impl<B: Bus> HilLoop<B> {
             }
             self.last_input = Some(input);
         }
-        if self.sup.fault.is_none() {
-            if let Err(f) = step(&self.model, &mut self.state, &input) {
-                self.sup.fault = Some(f);
-            }
-        } else {
-            // frozen plant: time still advances so the status keeps ticking
-            self.state.tick += 1;
-        }
+        advance_plant(&self.model, &mut self.state, &input, &mut self.sup.fault);
         Counters::add(&self.counters.ticks, 1);
         let t2 = now_ns();
         let tick = self.state.tick;
@@ -244,6 +237,24 @@ impl<B: Bus> HilLoop<B> {
             }
             r.push(Record::End { ticks: tick });
         }
+    }
+}
+
+/// One plant tick as the loop does it (shared with `replay`, so both take the same path): a
+/// plant fault latches and freezes the state while the tick count goes on.
+#[inline]
+pub fn advance_plant(
+    model: &Model,
+    state: &mut State,
+    input: &Input,
+    fault: &mut Option<crate::plant::PlantFault>,
+) {
+    if fault.is_none() {
+        if let Err(f) = step(model, state, input) {
+            *fault = Some(f);
+        }
+    } else {
+        state.tick += 1;
     }
 }
 
@@ -467,4 +478,10 @@ pub fn run_with_controller(
         lp.step_and_publish(true);
     }
     lp.pipe.publish();
+}
+
+impl RecvTimeout for crate::can::socketcand::client::SocketcandClient {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        self.recv_wait(timeout)
+    }
 }

@@ -103,3 +103,27 @@ pub fn write_trace<W: Write>(
     }
     Ok(())
 }
+
+/// Read the named columns of a trace file (tools and the demo summary).
+pub fn read_columns(path: &std::path::Path, names: &[&str]) -> io::Result<Vec<Vec<f64>>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .ok_or_else(|| io::Error::other(format!("{}: no column {n}", path.display())))
+        })
+        .collect::<io::Result<_>>()?;
+    let mut cols = vec![Vec::new(); names.len()];
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        for (c, &i) in idx.iter().enumerate() {
+            cols[c].push(f.get(i).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN));
+        }
+    }
+    Ok(cols)
+}

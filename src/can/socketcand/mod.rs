@@ -1,5 +1,6 @@
 //! socketcand-compatible TCP transport: protocol ([`proto`], pure) and server ([`server`]).
 
+pub mod client;
 pub mod proto;
 pub mod server;
 

@@ -1,0 +1,143 @@
+//! `hoistsim replay DIR`: re-run the plant offline with the inputs a live run applied, tick
+//! by tick, and compare the trace with the live one (bit-identical by construction: same
+//! config, same inputs, same code path).
+
+use crate::config::Config;
+use crate::plant::{Drive, Input, Model};
+use crate::rt::hil::advance_plant;
+use crate::rt::record::{CONFIG, INPUTS, META, TRACE};
+use crate::sim::trace;
+use std::io::Write;
+use std::path::Path;
+use thiserror::Error;
+
+/// Replay failure.
+#[derive(Debug, Error)]
+pub enum ReplayError {
+    /// Files.
+    #[error("{path}: {message}")]
+    File {
+        /// File.
+        path: String,
+        /// Problem.
+        message: String,
+    },
+    /// Config.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+}
+
+/// Outcome.
+#[derive(Debug)]
+pub struct ReplayOutcome {
+    /// Ticks replayed.
+    pub ticks: u64,
+    /// The replayed trace equals the recorded one byte for byte.
+    pub identical: bool,
+    /// First differing line (1-based), if any.
+    pub first_difference: Option<usize>,
+}
+
+fn file_err(p: &Path, m: impl ToString) -> ReplayError {
+    ReplayError::File {
+        path: p.display().to_string(),
+        message: m.to_string(),
+    }
+}
+
+/// Parse `inputs.csv`.
+pub fn read_inputs(path: &Path) -> Result<Vec<(u64, Input)>, ReplayError> {
+    let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
+    let mut v = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || {
+            file_err(
+                path,
+                format!(
+                    "line {}: expected tick,drive_torque_nm,brake_torque_nm",
+                    n + 1
+                ),
+            )
+        };
+        if f.len() != 3 {
+            return Err(bad());
+        }
+        let tick: u64 = f[0].parse().map_err(|_| bad())?;
+        let t: f64 = f[1].parse().map_err(|_| bad())?;
+        let b: f64 = f[2].parse().map_err(|_| bad())?;
+        let drive = if t.is_nan() {
+            Drive::Prescribed
+        } else {
+            Drive::Torque { torque_nm: t }
+        };
+        v.push((
+            tick,
+            Input {
+                drive,
+                brake_torque_nm: b,
+            },
+        ));
+    }
+    Ok(v)
+}
+
+/// Replay `dir`, writing `out` (default `DIR/replay-trace.csv`).
+pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayError> {
+    let cfg = Config::load(&dir.join(CONFIG))?;
+    let inputs = read_inputs(&dir.join(INPUTS))?;
+    let meta_p = dir.join(META);
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&meta_p).map_err(|e| file_err(&meta_p, e))?)
+            .map_err(|e| file_err(&meta_p, e))?;
+    let ticks = meta["ticks"]
+        .as_u64()
+        .ok_or_else(|| file_err(&meta_p, "no ticks"))?;
+    let model = Model::new(&cfg);
+    let mut state = model.initial_state();
+    let e0 = state.initial_mechanical_j;
+    let every = cfg.sim.trace_every as u64;
+    let out_p = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| dir.join("replay-trace.csv"));
+    let mut w =
+        std::io::BufWriter::new(std::fs::File::create(&out_p).map_err(|e| file_err(&out_p, e))?);
+    let io = |e: std::io::Error| file_err(&out_p, e);
+    trace::write_header(&mut w).map_err(io)?;
+    trace::write_row(&mut w, &state.out, e0).map_err(io)?;
+    let mut fault = None;
+    let mut k = 0;
+    let mut input = Input {
+        drive: Drive::Torque { torque_nm: 0.0 },
+        brake_torque_nm: cfg.hil.brake_torque_nm,
+    };
+    for tick in 1..=ticks {
+        while k < inputs.len() && inputs[k].0 <= tick {
+            input = inputs[k].1;
+            k += 1;
+        }
+        advance_plant(&model, &mut state, &input, &mut fault);
+        if tick % every == 0 || tick == ticks {
+            trace::write_row(&mut w, &state.out, e0).map_err(io)?;
+        }
+    }
+    w.flush().map_err(io)?;
+    drop(w);
+    let live_p = dir.join(TRACE);
+    let live = std::fs::read_to_string(&live_p).map_err(|e| file_err(&live_p, e))?;
+    let ours = std::fs::read_to_string(&out_p).map_err(|e| file_err(&out_p, e))?;
+    let first_difference = live
+        .lines()
+        .zip(ours.lines())
+        .position(|(a, b)| a != b)
+        .map(|i| i + 1)
+        .or_else(|| {
+            let (a, b) = (live.lines().count(), ours.lines().count());
+            (a != b).then_some(a.min(b) + 1)
+        });
+    Ok(ReplayOutcome {
+        ticks,
+        identical: first_difference.is_none(),
+        first_difference,
+    })
+}

@@ -1,0 +1,283 @@
+//! `hoistsim run`: the plant on a bus at a fixed rate (real time) or in lockstep.
+//!
+//! Threads: the real-time thread runs the loop (no allocation, no formatting after warm-up);
+//! this thread merges statistics, prints the live status line and the rate-limited warnings;
+//! a tokio runtime serves socketcand clients; the recorder writes files.
+
+use crate::can::any::{AnyBus, BusSpec};
+use crate::can::command::Reject;
+use crate::can::Bus;
+use crate::config::Config;
+use crate::rt::hil::{publish_every, run_lockstep, run_realtime, HilLoop, LockstepEnd, StopWhen};
+use crate::rt::record;
+use crate::rt::sched::{setup_current_thread, RtOptions, RtSetup};
+use crate::rt::stats::{stats_channel, Counters, Report};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Options of a run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Bus.
+    pub bus: BusSpec,
+    /// Tick rate, Hz (sets dt = 1/rate).
+    pub rate_hz: f64,
+    /// Lockstep instead of real time.
+    pub lockstep: bool,
+    /// Record into this directory.
+    pub record: Option<PathBuf>,
+    /// Write the statistics report here.
+    pub stats_json: Option<PathBuf>,
+    /// Stop after this much simulated time, s.
+    pub duration_s: Option<f64>,
+    /// Stop once safe and held this long (simulated s).
+    pub exit_on_safe_stop_s: Option<f64>,
+    /// Real-time thread options.
+    pub rt: RtOptions,
+    /// Spin this long before each deadline, us.
+    pub spin_us: u64,
+    /// Live status line period, s (0 = off).
+    pub status_every_s: f64,
+}
+
+/// A run that could not start.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The bus.
+    #[error("bus {spec}: {message}")]
+    Bus {
+        /// The spec.
+        spec: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// Files.
+    #[error("recording: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// What a finished run reports.
+pub struct RunOutcome {
+    /// Statistics.
+    pub report: Report,
+    /// Final plant outputs.
+    pub final_out: crate::plant::Outputs,
+    /// Plant fault, if any.
+    pub fault: Option<crate::plant::PlantFault>,
+    /// Watchdog tripped during the run.
+    pub watchdog_tripped: bool,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+/// Make SIGINT/SIGTERM stop the loop cleanly (statistics and recording are written).
+pub fn install_signal_handlers() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+/// The global stop flag (set by signals or by an embedding caller such as `demo`).
+pub fn stop_flag() -> &'static AtomicBool {
+    &STOP
+}
+
+fn open_bus(spec: &BusSpec, rt: &tokio::runtime::Runtime) -> Result<AnyBus, RunError> {
+    let err = |m: String| RunError::Bus {
+        spec: format!("{spec:?}"),
+        message: m,
+    };
+    match spec {
+        BusSpec::Socketcand(addr) => {
+            let bind = addr.parse().map_err(|e| {
+                err(format!(
+                    "{addr}: {e} (give an IP address, e.g. 127.0.0.1:29536)"
+                ))
+            })?;
+            let cfg = crate::can::socketcand::ServerConfig {
+                bind,
+                ..Default::default()
+            };
+            let bus = crate::can::socketcand::start(rt.handle(), cfg)
+                .map_err(|e| err(format!("cannot listen on {addr}: {e}")))?;
+            Ok(AnyBus::Server(bus))
+        }
+        #[cfg(all(target_os = "linux", feature = "socketcan"))]
+        BusSpec::SocketCan(iface) => crate::can::socketcan_bus::open(iface)
+            .map(AnyBus::SocketCan)
+            .map_err(|e| err(e.to_string())),
+        #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
+        BusSpec::SocketCan(iface) => Err(err(crate::can::socketcan_bus::open(iface)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default())),
+        BusSpec::Null => Ok(AnyBus::Null),
+    }
+}
+
+/// Run the plant. `config_text` is stored with a recording for replay.
+pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome, RunError> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .thread_name("hoistsim-io")
+        .enable_all()
+        .build()?;
+    let bus = open_bus(&o.bus, &rt)?;
+    if let AnyBus::Server(s) = &bus {
+        // Machine-readable line for scripts and tests (port 0 picks a free port).
+        println!("socketcand listening on {} (bus hoist0)", s.local_addr());
+    }
+    let describe = bus.describe();
+    let counters = Arc::new(Counters::default());
+    let (pipe, mut sink) = stats_channel();
+    let plant_model = crate::plant::Model::new(cfg);
+    let (recorder, rec_thread) = match &o.record {
+        Some(dir) => {
+            let e0 = plant_model.initial_state().initial_mechanical_j;
+            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())?;
+            (Some(r), Some(h))
+        }
+        None => (None, None),
+    };
+    let mut lp = HilLoop::new(
+        cfg,
+        bus,
+        counters.clone(),
+        pipe,
+        recorder,
+        publish_every(cfg, o.lockstep),
+    );
+    let snapshot = lp.snapshot.clone();
+    let mode = if o.lockstep { "lockstep" } else { "realtime" };
+    tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model.label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
+    let (rate, spin, lock, rt_opts) = (o.rate_hz, o.spin_us * 1000, o.lockstep, o.rt.clone());
+    let when = StopWhen {
+        max_ticks: o.duration_s.map(|d| (d * rate).round() as u64),
+        safe_and_held_s: o.exit_on_safe_stop_s,
+    };
+    let handle = std::thread::Builder::new()
+        .name("hoistsim-rt".into())
+        .spawn(move || -> (HilLoop<AnyBus>, RtSetup) {
+            let setup = setup_current_thread(&rt_opts);
+            if lock {
+                if run_lockstep(&mut lp, &STOP, when) == LockstepEnd::Silence {
+                    // The controller went silent: the watchdog tripped; keep the plant alive in real time.
+                    run_realtime(&mut lp, rate, spin, &STOP, when);
+                }
+            } else {
+                run_realtime(&mut lp, rate, spin, &STOP, when);
+            }
+            lp.finish();
+            (lp, setup)
+        })?;
+
+    // Statistics, status line and rate-limited warnings, off the real-time thread.
+    let mut last_status = Instant::now();
+    let mut last = [0u64; 6];
+    let mut last_rej = [0u64; 10];
+    while !handle.is_finished() {
+        std::thread::sleep(Duration::from_millis(50));
+        let interval = sink.drain();
+        let c = &counters;
+        let now = [
+            Counters::get(&c.overruns),
+            Counters::get(&c.tx_dropped),
+            Counters::get(&c.bus_errors),
+            Counters::get(&c.watchdog_trips),
+            Counters::get(&c.record_dropped),
+            Counters::get(&c.saturated_signals),
+        ];
+        if o.status_every_s > 0.0 && last_status.elapsed().as_secs_f64() >= o.status_every_s {
+            last_status = Instant::now();
+            let s = snapshot.lock().map(|g| *g).unwrap_or_default();
+            let (p50, p99, max) = interval.unwrap_or((0, 0, 0));
+            tracing::info!(
+                "t={:7.2}s mode={} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN cabin {:7.1} kN | T2 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | rx {} tx {} rej {}",
+                s.out.t_s,
+                ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
+                s.out.cabin[0].depth_m,
+                -s.out.cabin[0].velocity_m_s,
+                s.out.branch[0].tension_drum_n / 1e3,
+                s.out.branch[0].tension_cabin_n / 1e3,
+                s.out.branch[1].tension_drum_n / 1e3,
+                s.out.drive_torque_nm / 1e3,
+                p50 as f64 / 1e3,
+                p99 as f64 / 1e3,
+                max as f64 / 1e3,
+                Counters::get(&c.frames_rx),
+                Counters::get(&c.frames_tx),
+                Counters::get(&c.rejected),
+            );
+        }
+        let names = [
+            "overruns",
+            "tx_dropped",
+            "bus_errors",
+            "watchdog_trips",
+            "record_dropped",
+            "saturated_signals",
+        ];
+        for i in 0..now.len() {
+            if now[i] > last[i] {
+                tracing::warn!(
+                    counter = names[i],
+                    new = now[i] - last[i],
+                    total = now[i],
+                    "loop counter increased"
+                );
+            }
+        }
+        last = now;
+        for (i, r) in Reject::ALL.iter().enumerate() {
+            let v = Counters::get(&c.rejected_by_kind[i]);
+            if v > last_rej[i] {
+                tracing::warn!(
+                    kind = r.name(),
+                    new = v - last_rej[i],
+                    total = v,
+                    "command frames rejected (not applied)"
+                );
+                last_rej[i] = v;
+            }
+        }
+    }
+    let (lp, setup) = handle
+        .join()
+        .map_err(|_| std::io::Error::other("real-time thread panicked"))?;
+    for w in &setup.warnings {
+        tracing::warn!("{w}");
+    }
+    sink.drain();
+    drop(lp.recorder);
+    if let Some(h) = rec_thread {
+        match h.join() {
+            Ok(r) => {
+                r?;
+            }
+            Err(_) => return Err(std::io::Error::other("recorder thread panicked").into()),
+        }
+    }
+    let report = Report::new(mode, rate, &sink.total, &counters, setup);
+    if let Some(p) = &o.stats_json {
+        std::fs::write(
+            p,
+            serde_json::to_string_pretty(&report).expect("report serialises") + "\n",
+        )?;
+    }
+    drop(rt);
+    Ok(RunOutcome {
+        report,
+        final_out: lp.state.out,
+        fault: lp.sup.fault,
+        watchdog_tripped: lp.sup.watchdog_fault,
+    })
+}

@@ -1,0 +1,134 @@
+//! Bus selection from a command-line spec, as one enum (no boxing in the loop).
+
+use super::bus::{Bus, BusError};
+use super::frame::Frame;
+use super::memory::MemoryBus;
+use super::socketcand::client::SocketcandClient;
+use super::socketcand::SocketcandBus;
+use std::time::Duration;
+use thiserror::Error;
+
+/// A parsed `--bus` value.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BusSpec {
+    /// `socketcand:HOST:PORT`: serve (plant) or connect (controller).
+    Socketcand(String),
+    /// `socketcan:IFACE`.
+    SocketCan(String),
+    /// `null`: sends vanish, nothing arrives (loop timing benchmarks).
+    Null,
+}
+
+/// A `--bus` value that does not parse.
+#[derive(Debug, Error)]
+#[error("bad --bus {0:?}: expected socketcand:HOST:PORT, socketcan:IFACE or null")]
+pub struct BusSpecError(pub String);
+
+impl std::str::FromStr for BusSpec {
+    type Err = BusSpecError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "null" {
+            return Ok(BusSpec::Null);
+        }
+        match s.split_once(':') {
+            Some(("socketcand", a))
+                if a.rsplit_once(':')
+                    .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
+            {
+                Ok(BusSpec::Socketcand(a.to_string()))
+            }
+            Some(("socketcan", i)) if !i.is_empty() => Ok(BusSpec::SocketCan(i.to_string())),
+            _ => Err(BusSpecError(s.to_string())),
+        }
+    }
+}
+
+/// Any bus.
+pub enum AnyBus {
+    /// The plant's socketcand server.
+    Server(SocketcandBus),
+    /// A socketcand client.
+    Client(SocketcandClient),
+    /// SocketCAN.
+    #[cfg(all(target_os = "linux", feature = "socketcan"))]
+    SocketCan(super::socketcan_bus::SocketCanBus),
+    /// In memory.
+    Memory(MemoryBus),
+    /// Null.
+    Null,
+}
+
+impl Bus for AnyBus {
+    fn send(&mut self, f: &Frame) -> Result<(), BusError> {
+        match self {
+            AnyBus::Server(b) => b.send(f),
+            AnyBus::Client(b) => b.send(f),
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => b.send(f),
+            AnyBus::Memory(b) => b.send(f),
+            AnyBus::Null => Ok(()),
+        }
+    }
+    fn recv(&mut self) -> Result<Option<Frame>, BusError> {
+        match self {
+            AnyBus::Server(b) => b.recv(),
+            AnyBus::Client(b) => b.recv(),
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => b.recv(),
+            AnyBus::Memory(b) => b.recv(),
+            AnyBus::Null => Ok(None),
+        }
+    }
+    fn describe(&self) -> String {
+        match self {
+            AnyBus::Server(b) => b.describe(),
+            AnyBus::Client(b) => b.describe(),
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => b.describe(),
+            AnyBus::Memory(b) => b.describe(),
+            AnyBus::Null => "null".into(),
+        }
+    }
+}
+
+impl crate::rt::hil::RecvTimeout for AnyBus {
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        match self {
+            AnyBus::Server(b) => b.recv_wait(timeout),
+            AnyBus::Client(b) => b.recv_wait(timeout),
+            AnyBus::Memory(b) => b.recv_wait(timeout),
+            AnyBus::Null => {
+                std::thread::sleep(timeout);
+                Ok(None)
+            }
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => crate::rt::hil::poll_recv_timeout(b, timeout),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bus_specs_parse_or_explain() {
+        assert_eq!(
+            "socketcand:127.0.0.1:29536".parse::<BusSpec>().unwrap(),
+            BusSpec::Socketcand("127.0.0.1:29536".into())
+        );
+        assert_eq!(
+            "socketcan:vcan0".parse::<BusSpec>().unwrap(),
+            BusSpec::SocketCan("vcan0".into())
+        );
+        assert_eq!("null".parse::<BusSpec>().unwrap(), BusSpec::Null);
+        for bad in [
+            "socketcand:127.0.0.1",
+            "socketcan:",
+            "can0",
+            "socketcand::99999",
+        ] {
+            assert!(bad.parse::<BusSpec>().is_err(), "{bad}");
+        }
+    }
+}
