@@ -47,10 +47,13 @@ pub struct Config {
 
 /// Hardware-in-the-loop settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct HilConfig {
     /// Mechanical (safety) brake torque capacity when applied, N m. Must exceed the static
-    /// unbalance so an applied brake holds the shaft.
+    /// unbalance (0.49 MN m at the end of the paper's trip) so an applied brake holds the shaft,
+    /// and must not stop the light wheel faster than the ascending loaded cabin can follow:
+    /// 1.5 MN m at full speed was measured to throw the rope slack, 0.6-1.0 MN m do not.
+    /// Default 0.8 MN m.
     pub brake_torque_nm: f64,
     /// Largest drive torque command accepted, N m (larger commands are rejected and counted).
     pub max_drive_torque_nm: f64,
@@ -68,7 +71,7 @@ pub struct HilConfig {
 impl Default for HilConfig {
     fn default() -> Self {
         Self {
-            brake_torque_nm: 1.5e6,
+            brake_torque_nm: 0.8e6,
             max_drive_torque_nm: 3.0e6,
             watchdog_ticks: 5,
             lockstep_silence_s: 0.5,
@@ -80,7 +83,7 @@ impl Default for HilConfig {
 
 /// Physical constants.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
     /// Gravitational acceleration, m/s^2.
     pub gravity_m_s2: f64,
@@ -252,7 +255,7 @@ impl RopeModelKind {
 
 /// Rope model selection and resolution.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
     /// The rope model.
     pub rope: RopeModelKind,
@@ -274,7 +277,7 @@ impl Default for ModelConfig {
 
 /// Integration and run settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
     /// Plant tick, s (the fixed step every output is produced at; the models sub-step inside
     /// it as their stability requires).
