@@ -113,6 +113,9 @@ enum Cmd {
         /// Lockstep (virtual time): one tick per valid command frame.
         #[arg(long)]
         lockstep: bool,
+        /// As fast as possible with the built-in reference controller in this process (no bus).
+        #[arg(long, conflicts_with = "lockstep")]
+        fast: bool,
         /// Record frames, trace and inputs into this directory (replayable).
         #[arg(long)]
         record: Option<PathBuf>,
@@ -283,6 +286,7 @@ fn main() -> Result<()> {
             bus,
             rate_hz,
             lockstep,
+            fast,
             record,
             stats_json,
             duration_s,
@@ -309,6 +313,19 @@ fn main() -> Result<()> {
             } else {
                 text
             };
+            if fast {
+                let o = app::run::run_fast(&cfg, &text, record.as_deref(), 1000)?;
+                let c = &o.final_out.cabin[0];
+                println!(
+                    "fast run: {} ticks, cabin 1 at {:.3} m, {:+.3} m/s, drum held: {}",
+                    o.report.counters["ticks"], c.depth_m, c.velocity_m_s, o.final_out.drum_stuck
+                );
+                println!("{}", o.report.table());
+                if let Some(p) = &stats_json {
+                    std::fs::write(p, serde_json::to_string_pretty(&o.report)? + "\n")?;
+                }
+                return Ok(());
+            }
             hoistsim::app::run::install_signal_handlers();
             let opts = app::run::RunOptions {
                 bus,

@@ -245,6 +245,7 @@ fn candump_log_opens_in_python_can_and_decodes_with_cantools() {
     };
     assert_eq!(out["log_frames"], 3);
     assert_eq!(out["log_decoded"], 3);
+    assert_eq!(out["cli_decoded"], 3, "`cantools decode` reads the log");
 }
 
 fn hex(b: &[u8]) -> String {

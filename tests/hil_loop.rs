@@ -39,3 +39,89 @@ fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
     assert_eq!(Counters::get(&counters.rejected), 0);
     assert_eq!(lp.sup.fault, None);
 }
+
+#[test]
+fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
+    use hoistsim::can::command::{seal_command, Reject};
+    use hoistsim::can::dbc::{DriveCommand, PlantStatus};
+    use hoistsim::can::{Bus, Frame};
+    let cfg = config("paper-case1.toml");
+    let (plant_bus, mut ctrl) = MemoryBus::pair(64);
+    let counters = Arc::new(Counters::default());
+    let (pipe, _sink) = stats_channel();
+    let mut lp = HilLoop::new(&cfg, plant_bus, counters.clone(), pipe, None, 1);
+    let good = |torque: i32, alive: u8| {
+        let mut b = DriveCommand {
+            torque_command: torque,
+            drive_enable: true,
+            brake_release: true,
+            alive_counter: alive,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap();
+        seal_command(&mut b);
+        b
+    };
+    let status = |ctrl: &mut MemoryBus| {
+        let mut last = None;
+        while let Ok(Some(f)) = ctrl.recv() {
+            if f.id == PlantStatus::ID {
+                last = Some(PlantStatus::decode(f.payload()).unwrap());
+            }
+        }
+        last.expect("a status frame")
+    };
+    // one good command: Running
+    ctrl.send(&Frame::new(DriveCommand::ID, false, &good(100_000, 0), 0))
+        .unwrap();
+    lp.read_all();
+    lp.step_and_publish(true);
+    let s = status(&mut ctrl);
+    assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_RUNNING);
+    assert!(!s.fault_bad_input);
+    // bad ones: CRC, DLC, unknown id, extended id, RTR, alive frozen, torque beyond the limit
+    let mut bad_crc = good(999_999, 1);
+    bad_crc[7] ^= 0xFF;
+    let mut rtr = Frame::new(DriveCommand::ID, false, &good(999_999, 1), 0);
+    rtr.rtr = true;
+    let frames = [
+        Frame::new(DriveCommand::ID, false, &bad_crc, 0),
+        Frame::new(DriveCommand::ID, false, &good(999_999, 1)[..6], 0),
+        Frame::new(0x7AB, false, &[0; 8], 0),
+        Frame::new(DriveCommand::ID, true, &good(999_999, 1), 0),
+        rtr,
+        Frame::new(DriveCommand::ID, false, &good(999_999, 0), 0),
+        Frame::new(DriveCommand::ID, false, &good(8_000_000, 1), 0),
+    ];
+    for f in &frames {
+        ctrl.send(f).unwrap();
+    }
+    lp.read_all();
+    lp.step_and_publish(true);
+    let s = status(&mut ctrl);
+    assert!(s.fault_bad_input);
+    assert_eq!(s.frames_rejected, 7);
+    assert_eq!(
+        lp.sup.torque_nm, 100_000.0,
+        "no rejected torque was applied"
+    );
+    for r in [
+        Reject::Crc,
+        Reject::Dlc,
+        Reject::UnknownId,
+        Reject::IdType,
+        Reject::Remote,
+        Reject::AliveFrozen,
+        Reject::TorqueRange,
+    ] {
+        assert_eq!(lp.checker.rejected.get(r), 1, "{r:?}");
+    }
+    assert_eq!(Counters::get(&counters.rejected), 7);
+    // the flag clears on the next status after a clean interval
+    ctrl.send(&Frame::new(DriveCommand::ID, false, &good(100_000, 2), 0))
+        .unwrap();
+    lp.read_all();
+    lp.step_and_publish(true);
+    assert!(!status(&mut ctrl).fault_bad_input);
+}

@@ -30,6 +30,11 @@ def main() -> None:
 
         frames = list(can.LogReader(log))
         out["log_frames"] = len(frames)
+        import subprocess
+
+        with open(log) as f:  # the `cantools decode` command line must read it too
+            cli = subprocess.run([sys.executable, "-m", "cantools", "decode", sys.argv[1]], stdin=f, capture_output=True, text=True, check=True)
+        out["cli_decoded"] = sum(1 for line in cli.stdout.splitlines() if line.rstrip().endswith("::") and "#" in line)
         out["log_decoded"] = sum(1 for f in frames if f.arbitration_id in {m.frame_id for m in db.messages} and db.decode_message(f.arbitration_id, f.data) is not None)
     json.dump(out, sys.stdout)
 

@@ -184,6 +184,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
     let mut last_status = Instant::now();
     let mut last = [0u64; 6];
     let mut last_rej = [0u64; 10];
+    let mut last_warn = Instant::now();
     while !handle.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
         let interval = sink.drain();
@@ -218,36 +219,40 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
                 Counters::get(&c.rejected),
             );
         }
-        let names = [
-            "overruns",
-            "tx_dropped",
-            "bus_errors",
-            "watchdog_trips",
-            "record_dropped",
-            "saturated_signals",
-        ];
-        for i in 0..now.len() {
-            if now[i] > last[i] {
-                tracing::warn!(
-                    counter = names[i],
-                    new = now[i] - last[i],
-                    total = now[i],
-                    "loop counter increased"
-                );
+        // Warnings: at most one line per counter per second, summing what happened between.
+        if last_warn.elapsed() >= Duration::from_secs(1) {
+            let names = [
+                "overruns",
+                "tx_dropped",
+                "bus_errors",
+                "watchdog_trips",
+                "record_dropped",
+                "saturated_signals",
+            ];
+            for i in 0..now.len() {
+                if now[i] > last[i] {
+                    tracing::warn!(
+                        counter = names[i],
+                        new = now[i] - last[i],
+                        total = now[i],
+                        "loop counter increased"
+                    );
+                }
             }
-        }
-        last = now;
-        for (i, r) in Reject::ALL.iter().enumerate() {
-            let v = Counters::get(&c.rejected_by_kind[i]);
-            if v > last_rej[i] {
-                tracing::warn!(
-                    kind = r.name(),
-                    new = v - last_rej[i],
-                    total = v,
-                    "command frames rejected (not applied)"
-                );
-                last_rej[i] = v;
+            last = now;
+            for (i, r) in Reject::ALL.iter().enumerate() {
+                let v = Counters::get(&c.rejected_by_kind[i]);
+                if v > last_rej[i] {
+                    tracing::warn!(
+                        kind = r.name(),
+                        new = v - last_rej[i],
+                        total = v,
+                        "command frames rejected (not applied)"
+                    );
+                    last_rej[i] = v;
+                }
             }
+            last_warn = Instant::now();
         }
     }
     let (lp, setup) = handle
@@ -274,6 +279,54 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         )?;
     }
     drop(rt);
+    Ok(RunOutcome {
+        report,
+        final_out: lp.state.out,
+        fault: lp.sup.fault,
+        watchdog_tripped: lp.sup.watchdog_fault,
+    })
+}
+
+/// Scripted "as fast as possible" mode: the plant and the built-in reference controller in this
+/// process over an in-memory bus, in lockstep (batch tests, CI). Optionally recorded.
+pub fn run_fast(
+    cfg: &Config,
+    config_text: &str,
+    record_dir: Option<&std::path::Path>,
+    after_done_ticks: u64,
+) -> Result<RunOutcome, RunError> {
+    let counters = Arc::new(Counters::default());
+    let (pipe, mut sink) = stats_channel();
+    let (recorder, rec_thread) = match record_dir {
+        Some(dir) => {
+            let e0 = crate::plant::Model::new(cfg)
+                .initial_state()
+                .initial_mechanical_j;
+            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())?;
+            (Some(r), Some(h))
+        }
+        None => (None, None),
+    };
+    let (plant_bus, mut ctrl_bus) = crate::can::memory::MemoryBus::pair(256);
+    let mut lp = HilLoop::new(cfg, plant_bus, counters.clone(), pipe, recorder, 1);
+    let mut ctrl = crate::controller::RefController::new(cfg);
+    let limit = ((crate::plant::motion::MotionLaw::from_trip(&cfg.trip).end_time_s() + 60.0)
+        / cfg.sim.dt_s) as u64;
+    crate::rt::hil::run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, after_done_ticks, limit);
+    lp.finish();
+    sink.drain();
+    drop(lp.recorder.take());
+    if let Some(h) = rec_thread {
+        h.join()
+            .map_err(|_| std::io::Error::other("recorder thread panicked"))??;
+    }
+    let report = Report::new(
+        "fast",
+        1.0 / cfg.sim.dt_s,
+        &sink.total,
+        &counters,
+        RtSetup::default(),
+    );
     Ok(RunOutcome {
         report,
         final_out: lp.state.out,

@@ -300,6 +300,9 @@ pub fn run_realtime<B: Bus>(
     when: StopWhen,
 ) {
     let period = period_ns(rate_hz);
+    // Spin at most a quarter period: a SCHED_FIFO thread that never sleeps (spin >= period,
+    // e.g. 100 us at 10 kHz) is stopped by RT throttling for ~50 ms each second (measured).
+    let spin_ns = spin_ns.min(period / 4);
     let mut next = now_ns() + period;
     let mut held = None;
     let publish_ticks = (rate_hz as u64).max(1); // swap histograms once per second
