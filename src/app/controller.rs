@@ -77,6 +77,18 @@ pub fn run(
     let period = period_ns(rate_hz);
     let mut next = now_ns() + period;
     let silence = Duration::from_secs(10);
+    if lockstep {
+        // Wait for the plant's presence beacon (its status frame) before the first command.
+        let t0 = std::time::Instant::now();
+        loop {
+            match bus.recv_timeout(Duration::from_millis(200)) {
+                Ok(Some(fr)) if fr.id == PlantStatus::ID => break,
+                Ok(_) if t0.elapsed() < Duration::from_secs(30) => {}
+                Ok(_) => return Err(ControllerError::PlantSilent(t0.elapsed(), 0)),
+                Err(e) => return Err(ControllerError::Bus(e.to_string())),
+            }
+        }
+    }
     loop {
         if die_after.is_some_and(|d| sent >= d) {
             tracing::warn!(

@@ -218,6 +218,28 @@ impl<B: Bus> HilLoop<B> {
         (t2 - t1, t3 - t2)
     }
 
+    /// Publish only the status frame of the current state, without ticking (the lockstep
+    /// presence beacon before the first command: a controller waits for it, so no command is
+    /// sent before the plant listens; on SocketCAN such a frame would simply be lost).
+    pub fn publish_status_only(&mut self) {
+        let input = self.sup.input(&self.hil);
+        plant_frames(
+            &mut self.frames,
+            &self.state.out,
+            &self.sup,
+            self.flags,
+            self.state.tick,
+            self.checker.rejected.total(),
+            self.hil.encoder_counts_per_rev,
+            &input,
+        );
+        let f = self.frames[5];
+        match self.bus.send(&f) {
+            Ok(()) => Counters::add(&self.counters.frames_tx, 1),
+            Err(e) => self.bus_error(e),
+        }
+    }
+
     /// Rejection kinds that grew since the last call (for rate-limited logs off the RT thread).
     pub fn new_rejections(&mut self) -> [u64; 10] {
         let mut d = [0; 10];
@@ -356,8 +378,13 @@ pub fn run_lockstep<B: Bus + RecvTimeout>(
     loop {
         // Wait for one valid command; invalid frames are counted and skipped.
         let t0 = now_ns();
+        let wait = if lp.sup.armed {
+            silence
+        } else {
+            Duration::from_millis(100)
+        };
         let got = loop {
-            match lp.bus.recv_timeout(silence) {
+            match lp.bus.recv_timeout(wait) {
                 Ok(Some(f)) => {
                     if lp.on_frame(f) {
                         break true;
@@ -385,7 +412,8 @@ pub fn run_lockstep<B: Bus + RecvTimeout>(
                 Counters::add(&lp.counters.watchdog_trips, 1);
                 return LockstepEnd::Silence;
             }
-            continue; // still waiting for the first command
+            lp.publish_status_only(); // presence beacon while waiting for the first command
+            continue;
         }
         let read = now_ns() - t0;
         // In lockstep the watchdog is wall-clock silence, not ticks.

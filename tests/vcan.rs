@@ -1,0 +1,230 @@
+//! Real SocketCAN tests on vcan (feature `vcan-tests`; run them where the kernel has vcan, as
+//! root: `tools/vcan-vm` provides such a guest on CI runners without CAN). Each test uses its
+//! own interface. Timing inside a TCG guest is poor, so these check counts, order and content.
+
+#[cfg(not(feature = "vcan-tests"))]
+#[test]
+fn vcan_tests_need_the_vcan_tests_feature() {
+    eprintln!("vcan tests skipped: build with --features vcan-tests and run as root where vcan exists (tools/vcan-vm does this on CI)");
+}
+
+#[cfg(feature = "vcan-tests")]
+mod vcan {
+    use std::path::{Path, PathBuf};
+    use std::process::{Child, Command, Stdio};
+
+    fn repo(rel: &str) -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+    }
+    fn exe() -> &'static str {
+        env!("CARGO_BIN_EXE_hoistsim")
+    }
+    fn sh(cmd: &str) {
+        let st = Command::new("sh").args(["-c", cmd]).status().unwrap();
+        assert!(st.success(), "{cmd}");
+    }
+    fn vcan(name: &str) {
+        let _ = Command::new("ip")
+            .args(["link", "del", name])
+            .stderr(Stdio::null())
+            .status();
+        sh(&format!(
+            "ip link add dev {name} type vcan && ip link set up {name}"
+        ));
+    }
+    /// A short trip (50 m at 2 m/s) so a TCG guest runs it in well under a minute.
+    fn short_trip(dir: &Path) -> PathBuf {
+        let text = std::fs::read_to_string(repo("config/paper-case2-damped.toml"))
+            .unwrap()
+            .replace("target_depth1_m = 30.0", "target_depth1_m = 880.0")
+            .replace("max_speed_m_s = 9.31", "max_speed_m_s = 2.0")
+            .replace("acceleration_m_s2 = 0.7", "acceleration_m_s2 = 0.5")
+            .replace("segments = 100", "segments = 50");
+        let p = dir.join("short.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    fn plant(cfg: &Path, iface: &str, extra: &[&str]) -> Child {
+        Command::new(exe())
+            .arg("run")
+            .arg(cfg)
+            .args([
+                "--bus",
+                &format!("socketcan:{iface}"),
+                "--status-every-s",
+                "0",
+            ])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    }
+    fn stats(path: &Path) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn lockstep_trip_over_vcan_and_candump_decodes_to_the_plant_trace() {
+        let iface = "vcan11";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let cap = dir.path().join("capture.log");
+        let mut dump = Command::new("candump")
+            .args(["-L", iface])
+            .stdout(std::fs::File::create(&cap).unwrap())
+            .spawn()
+            .unwrap();
+        let rec = dir.path().join("rec");
+        let p = plant(
+            &cfg,
+            iface,
+            &[
+                "--lockstep",
+                "--exit-on-safe-stop-s",
+                "0.2",
+                "--record",
+                rec.to_str().unwrap(),
+            ],
+        );
+        let c = Command::new(exe())
+            .arg("controller")
+            .arg(&cfg)
+            .args(["--bus", &format!("socketcan:{iface}"), "--lockstep"])
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(c.success(), "controller finished its trip over vcan");
+        assert!(p.wait_with_output().unwrap().status.success());
+        let _ = dump.kill();
+        let _ = dump.wait();
+        // cantools decodes candump's capture; its depths match the plant's trace at the same times.
+        let py = r#"
+import sys, json, cantools, can
+db = cantools.database.load_file(sys.argv[1])
+out = [db.decode_message(m.arbitration_id, m.data)["Cabin1Depth"] for m in can.LogReader(sys.argv[2]) if m.arbitration_id == 0x100]
+json.dump(out, sys.stdout)
+"#;
+        // candump stamps wall time (the kernel, not the plant, stamps SocketCAN frames): match by order.
+        let o = Command::new("python3")
+            .args(["-c", py])
+            .arg(repo("can-dbc/hoist.dbc"))
+            .arg(&cap)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let depths: Vec<f64> = serde_json::from_slice(&o.stdout).unwrap();
+        let tr =
+            hoistsim::sim::trace::read_columns(&rec.join("trace.csv"), &["t_s", "cabin1_depth_m"])
+                .unwrap();
+        let ticks = tr[0].last().copied().unwrap() / 1e-3;
+        assert_eq!(
+            depths.len() as f64,
+            ticks.round(),
+            "one PlantCabin1 per tick on the wire, none lost"
+        );
+        // trace rows are every 10 ticks: row k is tick 10k, frame index 10k-1
+        for (k, want) in tr[1].iter().enumerate().skip(1).step_by(50) {
+            let got = depths[10 * k - 1];
+            assert!(
+                (got - want).abs() <= 0.0005 + 1e-9,
+                "tick {}: wire {got} m, trace {want} m",
+                10 * k
+            );
+        }
+    }
+
+    #[test]
+    fn bad_frames_from_cansend_are_rejected_and_counted() {
+        let iface = "vcan12";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let st = dir.path().join("stats.json");
+        let mut p = plant(
+            &cfg,
+            iface,
+            &["--duration-s", "6", "--stats-json", st.to_str().unwrap()],
+        );
+        // wait until the plant transmits
+        sh(&format!("candump -n 1 {iface} > /dev/null"));
+        for f in [
+            "200#0102",
+            "7AB#0011223344556677",
+            "00000200#0000000000000000",
+            "200#R",
+            "200#00000000000000FF",
+        ] {
+            sh(&format!("cansend {iface} {f}"));
+        }
+        assert!(p.wait().unwrap().success());
+        let s = stats(&st);
+        let c = &s["counters"];
+        for (k, n) in [
+            ("rejected_dlc", 1),
+            ("rejected_unknown_id", 1),
+            ("rejected_id_type", 1),
+            ("rejected_remote_frame", 1),
+            ("rejected_crc", 1),
+        ] {
+            assert_eq!(c[k].as_u64(), Some(n), "{k}: {c}");
+        }
+        assert_eq!(c["frames_rejected"].as_u64(), Some(5));
+        assert_eq!(c["commands_applied"].as_u64(), Some(0));
+    }
+
+    #[test]
+    fn interface_down_and_up_is_reported_and_survived() {
+        let iface = "vcan13";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let st = dir.path().join("stats.json");
+        let mut p = plant(
+            &cfg,
+            iface,
+            &["--duration-s", "8", "--stats-json", st.to_str().unwrap()],
+        );
+        sh(&format!("candump -n 1 {iface} > /dev/null"));
+        sh(&format!(
+            "ip link set down {iface} && sleep 1 && ip link set up {iface}"
+        ));
+        // it transmits again without a restart
+        sh(&format!("candump -n 20 {iface} > /dev/null"));
+        assert!(p.wait().unwrap().success());
+        let c = stats(&st)["counters"].clone();
+        assert!(
+            c["bus_errors"].as_u64().unwrap() > 0,
+            "the down interface was reported: {c}"
+        );
+    }
+
+    #[test]
+    fn a_full_tx_queue_is_counted_not_fatal() {
+        let iface = "vcan14";
+        vcan(iface);
+        // a qdisc that holds one frame for 200 ms: the plant's frame bursts overflow it (ENOBUFS)
+        sh(&format!(
+            "tc qdisc add dev {iface} root netem delay 200ms limit 1"
+        ));
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let st = dir.path().join("stats.json");
+        let p = plant(
+            &cfg,
+            iface,
+            &["--duration-s", "3", "--stats-json", st.to_str().unwrap()],
+        );
+        assert!(
+            p.wait_with_output().unwrap().status.success(),
+            "ENOBUFS is not fatal"
+        );
+        let c = stats(&st)["counters"].clone();
+        assert!(
+            c["tx_dropped"].as_u64().unwrap() > 0,
+            "dropped frames are counted: {c}"
+        );
+        assert!(c["frames_tx"].as_u64().unwrap() > 0);
+    }
+}
