@@ -35,7 +35,20 @@ pub struct ServerStats {
     pub slow_clients_dropped: AtomicU64,
     /// Malformed or unknown protocol messages.
     pub protocol_errors: AtomicU64,
+    /// Client frames not forwarded to the other clients by the per-client rate limit (a flood
+    /// faster than a CAN bus); the plant still receives them through its bounded queue.
+    pub flood_dropped: AtomicU64,
 }
+
+/// Frames per second of one client forwarded to the other clients: about what a 1 Mbit/s CAN
+/// bus carries (~8000/s), with margin. Beyond it frames are counted and not forwarded to peers
+/// (the plant still gets them, through its own bounded queue).
+pub const CLIENT_RATE_FPS: f64 = 10_000.0;
+/// A client whose socket accepts no data for this long is dropped (it stopped reading).
+pub const STALL_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Burst a client may send at once before the rate limit applies.
+pub const CLIENT_BURST: f64 = 1000.0;
 
 /// Server settings.
 #[derive(Debug, Clone)]
@@ -48,6 +61,9 @@ pub struct ServerConfig {
     pub client_buffer: usize,
     /// Frames buffered between the plant and the server, each way.
     pub plant_queue: usize,
+    /// Kernel send buffer per client socket, bytes: bounds how much a client that stops
+    /// reading can hide in the kernel before the server notices it falling behind.
+    pub send_buffer_bytes: usize,
 }
 
 impl Default for ServerConfig {
@@ -57,6 +73,7 @@ impl Default for ServerConfig {
             channel: "hoist0".into(),
             client_buffer: 4096,
             plant_queue: 4096,
+            send_buffer_bytes: 64 * 1024,
         }
     }
 }
@@ -145,6 +162,7 @@ pub fn start(rt: &tokio::runtime::Handle, cfg: ServerConfig) -> std::io::Result<
                 continue;
             };
             let _ = sock.set_nodelay(true);
+            limit_send_buffer(&sock, cfg.send_buffer_bytes);
             let id = next_id;
             next_id += 1;
             st.clients_total.fetch_add(1, Ordering::Relaxed);
@@ -174,6 +192,21 @@ pub fn start(rt: &tokio::runtime::Handle, cfg: ServerConfig) -> std::io::Result<
     })
 }
 
+fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
+    use std::os::fd::AsRawFd;
+    let v = bytes as libc::c_int;
+    // SAFETY: setsockopt on a valid, open socket fd with a correctly sized int option.
+    unsafe {
+        libc::setsockopt(
+            sock.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_SNDBUF,
+            &v as *const libc::c_int as *const libc::c_void,
+            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        );
+    }
+}
+
 #[derive(PartialEq)]
 enum Phase {
     Greeted,
@@ -200,6 +233,8 @@ async fn client(
     let mut buf = [0u8; 4096];
     let mut line = String::with_capacity(64);
     let mut last_error_log = std::time::Instant::now() - std::time::Duration::from_secs(2);
+    let mut tokens = CLIENT_BURST;
+    let mut refill = std::time::Instant::now();
     loop {
         tokio::select! {
             r = rd.read(&mut buf) => {
@@ -228,12 +263,23 @@ async fn client(
                         last_error_log = std::time::Instant::now();
                     }
                 }
+                let now = std::time::Instant::now();
+                tokens = (tokens + now.duration_since(refill).as_secs_f64() * CLIENT_RATE_FPS).min(CLIENT_BURST);
+                refill = now;
                 for mut f in frames {
                     f.t_us = clock.load(Ordering::Relaxed);
                     st.frames_from_clients.fetch_add(1, Ordering::Relaxed);
+                    // To the plant: its own bounded queue and per-tick read cap protect it.
                     if to_plant.try_send(f).is_err() {
                         st.to_plant_dropped.fetch_add(1, Ordering::Relaxed);
                     }
+                    // To the other clients: at most a CAN bus's rate, so a flood cannot push
+                    // well-behaved clients off the bus.
+                    if tokens < 1.0 {
+                        st.flood_dropped.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    tokens -= 1.0;
                     let _ = bcast.send((me, f));
                 }
             }
@@ -241,9 +287,20 @@ async fn client(
                 Ok((origin, f)) => {
                     if origin == me || phase != Phase::Raw { continue; }
                     format_frame(&mut line, &f);
-                    if wr.write_all(line.as_bytes()).await.is_err() { return "write failed"; }
+                    // A client that stops reading blocks this write once the socket buffers
+                    // are full; it would then never see its own lag. Bound the write instead.
+                    match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(line.as_bytes())).await {
+                        Ok(Ok(())) => {}
+                        Ok(Err(_)) => return "write failed",
+                        Err(_) => {
+                            st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
+                            tracing::warn!(client = me, "socketcand client stopped reading for {STALL_TIMEOUT:?}: dropping it");
+                            return "stalled: dropped";
+                        }
+                    }
                 }
                 Err(broadcast::error::RecvError::Lagged(n)) => {
+                    tracing::warn!(client = me, missed = n, from_clients = st.frames_from_clients.load(Ordering::Relaxed), flood_dropped = st.flood_dropped.load(Ordering::Relaxed), "socketcand client fell behind the bus: dropping it");
                     st.to_clients_dropped.fetch_add(n, Ordering::Relaxed);
                     st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
                     return "too slow: dropped";
