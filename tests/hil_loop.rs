@@ -125,3 +125,67 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
     lp.step_and_publish(true);
     assert!(!status(&mut ctrl).fault_bad_input);
 }
+
+#[test]
+fn a_plant_fault_latches_fault_mode_and_the_plant_keeps_serving_its_frozen_state() {
+    use hoistsim::can::command::seal_command;
+    use hoistsim::can::dbc::{DriveCommand, PlantStatus};
+    use hoistsim::can::{Bus, Frame};
+    let cfg = config("paper-case1.toml");
+    let (plant_bus, mut ctrl) = MemoryBus::pair(64);
+    let (pipe, _sink) = stats_channel();
+    let mut lp = HilLoop::new(
+        &cfg,
+        plant_bus,
+        Arc::new(Counters::default()),
+        pipe,
+        None,
+        1,
+    );
+    // Full drive torque upwards with the brake released: the loaded cabin runs into the headframe.
+    let mut last_status = None;
+    for k in 0..400_000u32 {
+        let mut b = DriveCommand {
+            torque_command: 2_500_000,
+            drive_enable: true,
+            brake_release: true,
+            alive_counter: (k % 16) as u8,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap();
+        seal_command(&mut b);
+        ctrl.send(&Frame::new(DriveCommand::ID, false, &b, 0))
+            .unwrap();
+        lp.read_all();
+        lp.step_and_publish(true);
+        while let Ok(Some(f)) = ctrl.recv() {
+            if f.id == PlantStatus::ID {
+                last_status = Some(PlantStatus::decode(f.payload()).unwrap());
+            }
+        }
+        if lp.sup.fault.is_some() && k % 1000 == 999 {
+            break;
+        }
+    }
+    let s = last_status.unwrap();
+    assert_eq!(
+        lp.sup.fault,
+        Some(hoistsim::plant::PlantFault::GeometryLimit)
+    );
+    assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_FAULT);
+    assert!(
+        s.fault_geometry && !s.brake_released && !s.drive_enabled,
+        "fault means the safe-state input"
+    );
+    let frozen = lp.state.out;
+    let tick = lp.state.tick;
+    lp.read_all();
+    lp.step_and_publish(true);
+    assert_eq!(lp.state.tick, tick + 1, "ticks go on");
+    assert_eq!(
+        lp.state.out.cabin[0].depth_m, frozen.cabin[0].depth_m,
+        "state frozen"
+    );
+    assert!(ctrl.recv().unwrap().is_some(), "frames still published");
+}

@@ -274,8 +274,9 @@ fn check_outputs(p: &Params, o: &Outputs) -> Result<(), PlantFault> {
             && br.tension_drum_n.is_finite()
             && br.tension_cabin_n.is_finite()
             && o.cabin[b].velocity_m_s.is_finite();
-        // An elongation beyond 5 % strain is far past rope failure: the integration exploded.
-        finite &= br.elongation_m.abs() < 0.05 * br.length_m.max(1.0) + 1.0;
+        // A stretch beyond 5 % strain is far past rope failure: the integration exploded.
+        // (A large negative elongation is a slack rope, which is physics, not a fault.)
+        finite &= br.elongation_m < 0.05 * br.length_m.max(1.0) + 1.0;
     }
     if !finite {
         return Err(PlantFault::Numerical);
@@ -284,7 +285,8 @@ fn check_outputs(p: &Params, o: &Outputs) -> Result<(), PlantFault> {
     let hi = p.depth_m - p.min_branch_m;
     for b in 0..2 {
         let l = o.branch[b].length_m;
-        if !(lo - 1e-9..=hi + 1e-9).contains(&l) {
+        // Nominal length outside the shaft, or a cabin thrown above the wheel on a slack rope.
+        if !(lo - 1e-9..=hi + 1e-9).contains(&l) || o.cabin[b].depth_m < 0.0 {
             return Err(PlantFault::GeometryLimit);
         }
     }

@@ -134,7 +134,7 @@ impl Supervisor {
 
     /// The plant input this state gives.
     pub fn input(&self, h: &HilConfig) -> Input {
-        let running = self.armed && !self.safe;
+        let running = self.armed && !self.safe && self.fault.is_none();
         let torque = if running && self.enable {
             self.torque_nm
         } else {
