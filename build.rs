@@ -326,11 +326,11 @@ fn main() {
             writeln!(w, "            \"{}\" => Some({e}),", s.name()).unwrap();
         }
         writeln!(w, "            _ => None,\n        }}\n    }}").unwrap();
-        writeln!(w, "    /// Set a signal by its DBC name (tools and tests only); false for an unknown name.\n    pub fn set(&mut self, signal: &str, v: f64) -> bool {{\n        match signal {{").unwrap();
+        writeln!(w, "    /// Set a signal by its DBC name (tools and tests only). False for an unknown name or a\n    /// value the field cannot hold exactly (never a silent cast).\n    pub fn set(&mut self, signal: &str, v: f64) -> bool {{\n        match signal {{").unwrap();
         for (s, field, ty, kind, _) in &fields {
             let e = match kind {
-                Kind::Bool => "v != 0.0".to_string(),
-                Kind::Int => format!("v as {ty}"),
+                Kind::Bool => "{ if v != 0.0 && v != 1.0 { return false; } v != 0.0 }".to_string(),
+                Kind::Int => format!("{{ if v.fract() != 0.0 || v < {ty}::MIN as f64 || v > {ty}::MAX as f64 {{ return false; }} v as {ty} }}"),
                 Kind::Float => "v".to_string(),
             };
             writeln!(w, "            \"{}\" => self.{field} = {e},", s.name()).unwrap();

@@ -19,6 +19,10 @@ fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
     let mut ctrl = RefController::new(&cfg);
     run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 2000, 200_000);
     assert!(ctrl.done(), "controller finished, phase {:?}", ctrl.phase);
+    assert_eq!(
+        ctrl.saturated_commands, 0,
+        "a normal trip stays inside the drive limit"
+    );
     let o = lp.state.out;
     let p = &lp.model.params;
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);

@@ -31,6 +31,8 @@ pub struct ControllerReport {
     pub done: bool,
     /// Last cabin 1 depth seen, m.
     pub cabin1_depth_m: f64,
+    /// Commands saturated at the drive torque limit.
+    pub saturated_commands: u64,
 }
 
 fn connect(spec: &BusSpec) -> Result<AnyBus, ControllerError> {
@@ -131,9 +133,17 @@ pub fn run(
             }
         }
     }
+    if ctrl.saturated_commands > 0 {
+        tracing::warn!(
+            count = ctrl.saturated_commands,
+            limit_nm = ctrl.torque_limit_nm,
+            "controller torque saturated at the drive limit"
+        );
+    }
     Ok(ControllerReport {
         commands: sent,
         done: ctrl.done(),
         cabin1_depth_m: ctrl.meas.cabin1_depth_m,
+        saturated_commands: ctrl.saturated_commands,
     })
 }

@@ -70,6 +70,10 @@ pub struct RefController {
     pub settle_s: f64,
     /// Last torque commanded, N m.
     pub last_torque_nm: f64,
+    /// Drive torque limit (the plant's `hil.max_drive_torque_nm`), N m.
+    pub torque_limit_nm: f64,
+    /// Commands whose torque was saturated at the limit (reported, never silent).
+    pub saturated_commands: u64,
 }
 
 impl RefController {
@@ -101,6 +105,8 @@ impl RefController {
             meas: Measured::default(),
             settle_s: 3.0,
             last_torque_nm: 0.0,
+            torque_limit_nm: cfg.hil.max_drive_torque_nm,
+            saturated_commands: 0,
         }
     }
 
@@ -176,7 +182,15 @@ impl RefController {
             self.phase = n;
             self.t_phase_s = 0.0;
         }
-        let torque = torque.clamp(-8.0e6, 8.0e6);
+        let lim = self.torque_limit_nm;
+        if torque.abs() > lim || !torque.is_finite() {
+            self.saturated_commands += 1;
+        }
+        let torque = if torque.is_finite() {
+            torque.clamp(-lim, lim)
+        } else {
+            0.0
+        };
         self.last_torque_nm = torque;
         let cmd = DriveCommand {
             torque_command: torque.round() as i32,
@@ -187,7 +201,9 @@ impl RefController {
             command_crc: 0,
         };
         self.alive = (self.alive + 1) & 0x0F;
-        let mut b = cmd.encode().expect("torque clamped into the DBC range");
+        let mut b = cmd
+            .encode()
+            .expect("the drive limit is validated to fit the DBC range");
         seal_command(&mut b);
         Frame::new(DriveCommand::ID, false, &b, t_us)
     }
