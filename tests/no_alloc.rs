@@ -6,21 +6,33 @@ use common::*;
 use hoistsim::config::RopeModelKind::*;
 use hoistsim::plant::{step, Input, Model};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// Counts allocations of this test's thread only (the harness's own threads allocate too, and
+/// counting them made the test flaky on a busy machine).
 struct Counting;
 static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! { static COUNTING: Cell<bool> = const { Cell::new(false) }; }
+
+fn counting() -> bool {
+    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -46,10 +58,12 @@ fn plant_steps_allocate_nothing() {
             let mut st = m.initial_state();
             step(&m, &mut st, &input).unwrap(); // warm-up
             let before = ALLOCS.load(Ordering::SeqCst);
+            COUNTING.with(|c| c.set(true));
             for _ in 0..3000 {
                 // 3 s: the lumped chain releases/absorbs nodes in prescribed mode
                 let _ = step(&m, &mut st, &input);
             }
+            COUNTING.with(|c| c.set(false));
             let after = ALLOCS.load(Ordering::SeqCst);
             assert_eq!(
                 after - before,
