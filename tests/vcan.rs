@@ -71,8 +71,10 @@ mod vcan {
         let dir = tempfile::tempdir().unwrap();
         let cfg = short_trip(dir.path());
         let cap = dir.path().join("capture.log");
+        // A 16 MB receive buffer: under TCG load candump itself was measured to drop a few
+        // frames with the default buffer (the plant cannot stop a listener from dropping).
         let mut dump = Command::new("candump")
-            .args(["-L", iface])
+            .args(["-L", "-r", "16777216", iface])
             .stdout(std::fs::File::create(&cap).unwrap())
             .spawn()
             .unwrap();
