@@ -31,3 +31,40 @@ pub trait Bus: Send {
     /// A short description for logs (`socketcan:vcan0`, `socketcand:127.0.0.1:29536`, ...).
     fn describe(&self) -> String;
 }
+
+/// `try_send` on a bounded in-process queue as a bus send (a full queue is counted in `dropped`).
+pub(crate) fn queue_send<T>(
+    r: Result<(), std::sync::mpsc::TrySendError<T>>,
+    dropped: &mut u64,
+) -> Result<(), BusError> {
+    match r {
+        Ok(()) => Ok(()),
+        Err(std::sync::mpsc::TrySendError::Full(_)) => {
+            *dropped += 1;
+            Err(BusError::TxFull)
+        }
+        Err(std::sync::mpsc::TrySendError::Disconnected(_)) => Err(BusError::Closed),
+    }
+}
+
+/// `try_recv` on an in-process queue as a bus receive.
+pub(crate) fn queue_recv(
+    r: Result<Frame, std::sync::mpsc::TryRecvError>,
+) -> Result<Option<Frame>, BusError> {
+    match r {
+        Ok(f) => Ok(Some(f)),
+        Err(std::sync::mpsc::TryRecvError::Empty) => Ok(None),
+        Err(std::sync::mpsc::TryRecvError::Disconnected) => Err(BusError::Closed),
+    }
+}
+
+/// `recv_timeout` on an in-process queue as a waiting bus receive.
+pub(crate) fn queue_wait(
+    r: Result<Frame, std::sync::mpsc::RecvTimeoutError>,
+) -> Result<Option<Frame>, BusError> {
+    match r {
+        Ok(f) => Ok(Some(f)),
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(BusError::Closed),
+    }
+}

@@ -1,9 +1,9 @@
 //! In-memory bus for tests: two endpoints joined by bounded, preallocated queues (std's
 //! array-flavoured `sync_channel`, no allocation per frame).
 
-use super::bus::{Bus, BusError};
+use super::bus::{queue_recv, queue_send, queue_wait, Bus, BusError};
 use super::frame::Frame;
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 /// One end of an in-memory bus.
 pub struct MemoryBus {
@@ -39,31 +39,16 @@ impl MemoryBus {
 impl MemoryBus {
     /// Wait up to `timeout` for a frame.
     pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
-        match self.rx.recv_timeout(timeout) {
-            Ok(f) => Ok(Some(f)),
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_wait(self.rx.recv_timeout(timeout))
     }
 }
 
 impl Bus for MemoryBus {
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
-        match self.tx.try_send(*frame) {
-            Ok(()) => Ok(()),
-            Err(TrySendError::Full(_)) => {
-                self.dropped += 1;
-                Err(BusError::TxFull)
-            }
-            Err(TrySendError::Disconnected(_)) => Err(BusError::Closed),
-        }
+        queue_send(self.tx.try_send(*frame), &mut self.dropped)
     }
     fn recv(&mut self) -> Result<Option<Frame>, BusError> {
-        match self.rx.try_recv() {
-            Ok(f) => Ok(Some(f)),
-            Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_recv(self.rx.try_recv())
     }
     fn describe(&self) -> String {
         format!("memory:{}", self.name)

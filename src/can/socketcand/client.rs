@@ -3,12 +3,12 @@
 //! sends are written straight to the socket.
 
 use super::proto::{Splitter, MAX_MESSAGE};
-use crate::can::bus::{Bus, BusError};
+use crate::can::bus::{queue_recv, queue_wait, Bus, BusError};
 use crate::can::frame::Frame;
 use std::fmt::Write as _;
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
+use std::sync::mpsc::{sync_channel, Receiver};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -114,11 +114,7 @@ impl SocketcandClient {
 
     /// Wait up to `timeout` for a frame.
     pub fn recv_wait(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
-        match self.rx.recv_timeout(timeout) {
-            Ok(f) => Ok(Some(f)),
-            Err(RecvTimeoutError::Timeout) => Ok(None),
-            Err(RecvTimeoutError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_wait(self.rx.recv_timeout(timeout))
     }
 }
 
@@ -171,11 +167,7 @@ impl Bus for SocketcandClient {
             .map_err(|e| BusError::Io(e.raw_os_error().unwrap_or(0)))
     }
     fn recv(&mut self) -> Result<Option<Frame>, BusError> {
-        match self.rx.try_recv() {
-            Ok(f) => Ok(Some(f)),
-            Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_recv(self.rx.try_recv())
     }
     fn describe(&self) -> String {
         format!("socketcand-client:{}", self.addr)

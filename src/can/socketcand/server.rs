@@ -9,11 +9,11 @@
 //! and counted; the plant is never blocked by a client.
 
 use super::proto::{format_frame, parse_command, Command, ProtoError, Splitter};
-use crate::can::bus::{Bus, BusError};
+use crate::can::bus::{queue_recv, queue_send, queue_wait, Bus, BusError};
 use crate::can::frame::Frame;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::Arc;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::sync::broadcast;
@@ -93,21 +93,10 @@ pub struct SocketcandBus {
 impl Bus for SocketcandBus {
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
         self.sim_time_us.store(frame.t_us, Ordering::Relaxed);
-        match self.to_clients.try_send(*frame) {
-            Ok(()) => Ok(()),
-            Err(TrySendError::Full(_)) => {
-                self.tx_dropped += 1;
-                Err(BusError::TxFull)
-            }
-            Err(TrySendError::Disconnected(_)) => Err(BusError::Closed),
-        }
+        queue_send(self.to_clients.try_send(*frame), &mut self.tx_dropped)
     }
     fn recv(&mut self) -> Result<Option<Frame>, BusError> {
-        match self.from_clients.try_recv() {
-            Ok(f) => Ok(Some(f)),
-            Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_recv(self.from_clients.try_recv())
     }
     fn describe(&self) -> String {
         format!("socketcand:{}", self.addr)
@@ -117,11 +106,7 @@ impl Bus for SocketcandBus {
 impl SocketcandBus {
     /// Wait up to `timeout` for a frame from the clients.
     pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
-        match self.from_clients.recv_timeout(timeout) {
-            Ok(f) => Ok(Some(f)),
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(BusError::Closed),
-        }
+        queue_wait(self.from_clients.recv_timeout(timeout))
     }
 
     /// The address the server listens on (useful with port 0).
