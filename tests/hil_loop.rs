@@ -193,3 +193,39 @@ fn a_plant_fault_latches_fault_mode_and_the_plant_keeps_serving_its_frozen_state
     );
     assert!(ctrl.recv().unwrap().is_some(), "frames still published");
 }
+
+#[test]
+fn reference_controller_follows_every_motion_law_to_the_target() {
+    use hoistsim::config::MotionLawKind;
+    for law in [
+        MotionLawKind::Trapezoid,
+        MotionLawKind::Sine,
+        MotionLawKind::SCurve,
+    ] {
+        let mut cfg = config("paper-case2-damped.toml");
+        cfg.trip.law = law;
+        cfg.trip.jerk_m_s3 = Some(0.5);
+        cfg.validate().unwrap();
+        let (plant_bus, mut ctrl_bus) = MemoryBus::pair(64);
+        let (pipe, _sink) = stats_channel();
+        let mut lp = HilLoop::new(
+            &cfg,
+            plant_bus,
+            Arc::new(Counters::default()),
+            pipe,
+            None,
+            1,
+        );
+        let mut ctrl = RefController::new(&cfg);
+        run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 1000, 200_000);
+        let p = &lp.model.params;
+        let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
+        let depth = lp.state.out.cabin[0].depth_m;
+        assert!(ctrl.done(), "{law:?}");
+        assert!(
+            (depth - target).abs() < 0.03,
+            "{law:?}: stopped at {depth} m, target {target} m"
+        );
+        assert_eq!(ctrl.saturated_commands, 0, "{law:?}");
+    }
+}
