@@ -93,3 +93,22 @@ fn brake_stops_a_running_drum() {
         );
     }
 }
+
+#[test]
+fn a_negative_or_non_finite_brake_torque_is_a_fault_not_a_silent_zero() {
+    use hoistsim::plant::{step, PlantFault};
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let m = Model::new(&case1(Lumped, 50));
+        let mut st = m.initial_state();
+        let input = Input {
+            brake_torque_nm: bad,
+            ..Input::torque(0.0)
+        };
+        assert_eq!(
+            step(&m, &mut st, &input),
+            Err(PlantFault::BadInput),
+            "{bad}"
+        );
+        assert_eq!(st.fault, Some(PlantFault::BadInput));
+    }
+}

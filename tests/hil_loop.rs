@@ -5,17 +5,13 @@ mod common;
 use common::*;
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::controller::RefController;
-use hoistsim::rt::hil::{run_with_controller, HilLoop};
-use hoistsim::rt::stats::{stats_channel, Counters};
-use std::sync::Arc;
+use hoistsim::rt::hil::run_with_controller;
+use hoistsim::rt::stats::Counters;
 
 #[test]
 fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
     let cfg = config("paper-case2-damped.toml");
-    let (plant_bus, mut ctrl_bus) = MemoryBus::pair(64);
-    let counters = Arc::new(Counters::default());
-    let (pipe, _sink) = stats_channel();
-    let mut lp = HilLoop::new(&cfg, plant_bus, counters.clone(), pipe, None, 1);
+    let (mut lp, mut ctrl_bus, counters) = memory_loop(&cfg);
     let mut ctrl = RefController::new(&cfg);
     run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 2000, 200_000);
     assert!(ctrl.done(), "controller finished, phase {:?}", ctrl.phase);
@@ -46,25 +42,14 @@ fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
 
 #[test]
 fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
-    use hoistsim::can::command::{seal_command, Reject};
+    use hoistsim::can::command::Reject;
     use hoistsim::can::dbc::{DriveCommand, PlantStatus};
     use hoistsim::can::{Bus, Frame};
     let cfg = config("paper-case1.toml");
-    let (plant_bus, mut ctrl) = MemoryBus::pair(64);
-    let counters = Arc::new(Counters::default());
-    let (pipe, _sink) = stats_channel();
-    let mut lp = HilLoop::new(&cfg, plant_bus, counters.clone(), pipe, None, 1);
+    let (mut lp, mut ctrl, counters) = memory_loop(&cfg);
     let good = |torque: i32, alive: u8| {
-        let mut b = DriveCommand {
-            torque_command: torque,
-            drive_enable: true,
-            brake_release: true,
-            alive_counter: alive,
-            ..Default::default()
-        }
-        .encode()
-        .unwrap();
-        seal_command(&mut b);
+        let mut b = [0u8; 8];
+        b.copy_from_slice(command_frame(torque, true, true, alive).payload());
         b
     };
     let status = |ctrl: &mut MemoryBus| {
@@ -132,34 +117,14 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
 
 #[test]
 fn a_plant_fault_latches_fault_mode_and_the_plant_keeps_serving_its_frozen_state() {
-    use hoistsim::can::command::seal_command;
-    use hoistsim::can::dbc::{DriveCommand, PlantStatus};
-    use hoistsim::can::{Bus, Frame};
+    use hoistsim::can::dbc::PlantStatus;
+    use hoistsim::can::Bus;
     let cfg = config("paper-case1.toml");
-    let (plant_bus, mut ctrl) = MemoryBus::pair(64);
-    let (pipe, _sink) = stats_channel();
-    let mut lp = HilLoop::new(
-        &cfg,
-        plant_bus,
-        Arc::new(Counters::default()),
-        pipe,
-        None,
-        1,
-    );
+    let (mut lp, mut ctrl, _counters) = memory_loop(&cfg);
     // Full drive torque upwards with the brake released: the loaded cabin runs into the headframe.
     let mut last_status = None;
     for k in 0..400_000u32 {
-        let mut b = DriveCommand {
-            torque_command: 2_500_000,
-            drive_enable: true,
-            brake_release: true,
-            alive_counter: (k % 16) as u8,
-            ..Default::default()
-        }
-        .encode()
-        .unwrap();
-        seal_command(&mut b);
-        ctrl.send(&Frame::new(DriveCommand::ID, false, &b, 0))
+        ctrl.send(&command_frame(2_500_000, true, true, (k % 16) as u8))
             .unwrap();
         lp.read_all();
         lp.step_and_publish(true);
@@ -206,16 +171,7 @@ fn reference_controller_follows_every_motion_law_to_the_target() {
         cfg.trip.law = law;
         cfg.trip.jerk_m_s3 = Some(0.5);
         cfg.validate().unwrap();
-        let (plant_bus, mut ctrl_bus) = MemoryBus::pair(64);
-        let (pipe, _sink) = stats_channel();
-        let mut lp = HilLoop::new(
-            &cfg,
-            plant_bus,
-            Arc::new(Counters::default()),
-            pipe,
-            None,
-            1,
-        );
+        let (mut lp, mut ctrl_bus, _counters) = memory_loop(&cfg);
         let mut ctrl = RefController::new(&cfg);
         run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 1000, 200_000);
         let p = &lp.model.params;

@@ -3,8 +3,8 @@
 mod common;
 
 use common::repo;
-use hoistsim::can::command::{seal_command, CommandChecker};
-use hoistsim::can::dbc::{DriveCommand, PlantCabin1};
+use hoistsim::can::command::CommandChecker;
+use hoistsim::can::dbc::PlantCabin1;
 use hoistsim::can::socketcand::{self, ServerConfig, SocketcandBus};
 use hoistsim::can::{Bus, Frame};
 use std::io::{Read, Write};
@@ -86,18 +86,10 @@ impl Client {
     }
 }
 
-fn command_frame(torque: i32, alive: u8) -> [u8; 8] {
-    let mut b = DriveCommand {
-        torque_command: torque,
-        drive_enable: true,
-        brake_release: true,
-        alive_counter: alive,
-        ..Default::default()
-    }
-    .encode()
-    .unwrap();
-    seal_command(&mut b);
-    b
+fn command_bytes(torque: i32, alive: u8) -> Vec<u8> {
+    common::command_frame(torque, true, true, alive)
+        .payload()
+        .to_vec()
 }
 
 fn send_line(b: &[u8]) -> String {
@@ -128,7 +120,7 @@ fn handshake_plant_frames_to_clients_and_client_frames_to_plant_and_peers() {
         assert_eq!(c.next(), "< frame 100 1.234567 D0300E0000000000 >");
     }
     // client A -> plant and client B, not back to A
-    a.send(&send_line(&command_frame(400_000, 0)));
+    a.send(&send_line(&command_bytes(400_000, 0)));
     let mut got = None;
     wait_for(
         || {
@@ -167,7 +159,7 @@ fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server(
         .map(|i| b"x<>< send zz 9 q >\xff"[(i % 19) as usize])
         .collect();
     g.s.write_all(&junk).unwrap();
-    g.send(&send_line(&command_frame(1, 0)));
+    g.send(&send_line(&command_bytes(1, 0)));
     // partial line, then disconnect mid-line
     let mut p = Client::handshake(&bus);
     p.send("< send 200 8 1 2 3");

@@ -492,7 +492,7 @@ impl GalerkinModel {
         }
         let nsub = nsub as u32;
         let h = dt_s / nsub as f64;
-        let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
+        let cap = prm.coulomb_friction_nm + input.brake_torque_nm;
         let mut ok = true;
         let mut last_mode = DrumMode::Law;
         for i in 0..nsub {

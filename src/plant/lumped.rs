@@ -261,7 +261,7 @@ impl LumpedModel {
         let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = prm.wheel_and_rope_inertia_kg_m2();
-        let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
+        let cap = prm.coulomb_friction_nm + input.brake_torque_nm;
         let bv = prm.viscous_friction_nm_per_rad_s;
         // Velocity Verlet (kick-drift-kick): synchronous velocities, so the sub-step may change
         // between ticks without pumping energy; one force evaluation per sub-step.

@@ -132,7 +132,7 @@ impl MasslessModel {
         let h = dt_s / self.substeps as f64;
         let r = prm.radius_m;
         let j_eff = Self::j_eff(prm);
-        let cap = prm.coulomb_friction_nm + input.brake_torque_nm.max(0.0);
+        let cap = prm.coulomb_friction_nm + input.brake_torque_nm;
         let bv = prm.viscous_friction_nm_per_rad_s;
         for i in 0..self.substeps {
             let ts = t_s + i as f64 * h;

@@ -38,7 +38,8 @@ pub enum Drive {
 pub struct Input {
     /// Drive.
     pub drive: Drive,
-    /// Mechanical brake torque capacity acting now, N m (>= 0; 0 = released).
+    /// Mechanical brake torque capacity acting now, N m (>= 0; 0 = released; negative is a
+    /// `BadInput` fault, never silently taken as 0).
     pub brake_torque_nm: f64,
 }
 
@@ -70,8 +71,8 @@ pub enum PlantFault {
     /// headframe or the sump.
     #[error("geometry limit: a branch left the shaft's allowed length range")]
     GeometryLimit,
-    /// An input was not a finite number.
-    #[error("bad input: drive or brake torque is not finite")]
+    /// An input was not a finite number, or the brake torque was negative.
+    #[error("bad input: drive or brake torque is not finite, or the brake torque is negative")]
     BadInput,
 }
 
@@ -237,7 +238,7 @@ pub fn step(model: &Model, state: &mut State, input: &Input) -> Result<(), Plant
         Drive::Torque { torque_nm } => torque_nm.is_finite(),
         Drive::Prescribed => true,
     };
-    if !torque_ok || !input.brake_torque_nm.is_finite() {
+    if !torque_ok || !input.brake_torque_nm.is_finite() || input.brake_torque_nm < 0.0 {
         state.fault = Some(PlantFault::BadInput);
         return Err(PlantFault::BadInput);
     }

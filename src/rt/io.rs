@@ -235,40 +235,16 @@ pub fn plant_frames(
         frames_rejected: (rejected_total & 0xFFFF) as u16,
         supervision_bits: 0,
     };
-    out[0] = Frame::new(
-        PlantCabin1::ID,
-        false,
-        &f1.encode_saturating(&mut sat),
-        t_us,
-    );
-    out[1] = Frame::new(
-        PlantCabin2::ID,
-        false,
-        &f2.encode_saturating(&mut sat),
-        t_us,
-    );
-    out[2] = Frame::new(
-        PlantTensions::ID,
-        false,
-        &ft.encode_saturating(&mut sat),
-        t_us,
-    );
-    out[3] = Frame::new(
-        PlantElongation::ID,
-        false,
-        &fe.encode_saturating(&mut sat),
-        t_us,
-    );
-    out[4] = Frame::new(PlantDrum::ID, false, &fd.encode_saturating(&mut sat), t_us);
+    let frame = |id: u32, bytes: [u8; 8]| Frame::new(id, false, &bytes, t_us);
+    out[0] = frame(PlantCabin1::ID, f1.encode_saturating(&mut sat));
+    out[1] = frame(PlantCabin2::ID, f2.encode_saturating(&mut sat));
+    out[2] = frame(PlantTensions::ID, ft.encode_saturating(&mut sat));
+    out[3] = frame(PlantElongation::ID, fe.encode_saturating(&mut sat));
+    out[4] = frame(PlantDrum::ID, fd.encode_saturating(&mut sat));
     let mut status_sat = 0;
     let mut st = fs;
     st.signal_saturated |= sat > 0;
-    out[5] = Frame::new(
-        PlantStatus::ID,
-        false,
-        &st.encode_saturating(&mut status_sat),
-        t_us,
-    );
+    out[5] = frame(PlantStatus::ID, st.encode_saturating(&mut status_sat));
     sat + status_sat
 }
 

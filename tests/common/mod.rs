@@ -55,3 +55,39 @@ pub fn period_s(t: &[f64], x: &[f64]) -> f64 {
     assert!(ups.len() >= 3, "too few oscillations to measure a period");
     (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64
 }
+
+/// A sealed (CRC-filled) DriveCommand frame.
+pub fn command_frame(
+    torque_nm: i32,
+    enable: bool,
+    brake_release: bool,
+    alive: u8,
+) -> hoistsim::can::Frame {
+    use hoistsim::can::dbc::DriveCommand;
+    let mut b = DriveCommand {
+        torque_command: torque_nm,
+        drive_enable: enable,
+        brake_release,
+        alive_counter: alive & 0x0F,
+        ..Default::default()
+    }
+    .encode()
+    .expect("test commands are in range");
+    hoistsim::can::command::seal_command(&mut b);
+    hoistsim::can::Frame::new(DriveCommand::ID, false, &b, 0)
+}
+
+/// A HIL loop on an in-memory bus (publishing every tick, no recorder) and the controller's end.
+pub fn memory_loop(
+    cfg: &Config,
+) -> (
+    hoistsim::rt::hil::HilLoop<hoistsim::can::memory::MemoryBus>,
+    hoistsim::can::memory::MemoryBus,
+    std::sync::Arc<hoistsim::rt::stats::Counters>,
+) {
+    let (plant_bus, ctrl_bus) = hoistsim::can::memory::MemoryBus::pair(64);
+    let counters = std::sync::Arc::new(hoistsim::rt::stats::Counters::default());
+    let (pipe, _sink) = hoistsim::rt::stats::stats_channel();
+    let lp = hoistsim::rt::hil::HilLoop::new(cfg, plant_bus, counters.clone(), pipe, None, 1);
+    (lp, ctrl_bus, counters)
+}
