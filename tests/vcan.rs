@@ -229,4 +229,76 @@ json.dump(out, sys.stdout)
         );
         assert!(c["frames_tx"].as_u64().unwrap() > 0);
     }
+
+    #[test]
+    fn canplayer_replays_a_recording_frame_for_frame() {
+        let iface = "vcan15";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let rec = dir.path().join("rec");
+        let st = Command::new(exe())
+            .arg("run")
+            .arg(&cfg)
+            .args(["--fast", "--record"])
+            .arg(&rec)
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let log = std::fs::read_to_string(rec.join("frames.log")).unwrap();
+        let head: Vec<&str> = log.lines().take(600).collect();
+        let head_path = dir.path().join("head.log");
+        std::fs::write(&head_path, head.join("\n") + "\n").unwrap();
+        // Synchronise on frames, not sleeps: markers (ids 0x7FD/0x7FE, not in the DBC) bracket the play.
+        let cap = dir.path().join("cap.log");
+        let mut dump = Command::new("candump")
+            .args(["-L", "-r", "16777216", iface])
+            .stdout(std::fs::File::create(&cap).unwrap())
+            .spawn()
+            .unwrap();
+        let seen = |marker: &str| {
+            std::fs::read_to_string(&cap)
+                .unwrap_or_default()
+                .contains(marker)
+        };
+        let until_seen = |id_data: &str| {
+            let t0 = std::time::Instant::now();
+            while !seen(id_data) {
+                assert!(
+                    t0.elapsed() < std::time::Duration::from_secs(30),
+                    "candump never saw {id_data}"
+                );
+                sh(&format!("cansend {iface} {id_data}"));
+                std::thread::sleep(std::time::Duration::from_millis(50)); // polling cadence, not synchronisation
+            }
+        };
+        until_seen("7FE#01");
+        let play = Command::new("canplayer")
+            .arg("-I")
+            .arg(&head_path)
+            .args(["-t", &format!("{iface}=hoist0")])
+            .status()
+            .unwrap();
+        assert!(play.success(), "canplayer reads the recording");
+        until_seen("7FD#02");
+        let _ = dump.kill();
+        let _ = dump.wait();
+        let got: String = std::fs::read_to_string(&cap)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.contains(" 7FE#") && !l.contains(" 7FD#"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let frames = |text: &str| {
+            text.lines()
+                .filter_map(|l| l.split_whitespace().nth(2).map(str::to_string))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            frames(&got),
+            frames(&head.join("\n")),
+            "same frames, same order"
+        );
+    }
 }
