@@ -16,4 +16,5 @@ pub mod controller;
 pub mod model;
 pub mod plant;
 pub mod rt;
+pub mod scenario;
 pub mod sim;

@@ -27,6 +27,7 @@ fn encode(message: &str, values: &[(&str, f64)]) -> [u8; 8] {
         "PlantElongation" => enc!(dbc::PlantElongation),
         "PlantDrum" => enc!(dbc::PlantDrum),
         "PlantStatus" => enc!(dbc::PlantStatus),
+        "PlantSupervision" => enc!(dbc::PlantSupervision),
         "DriveCommand" => enc!(dbc::DriveCommand),
         m => panic!("message {m} not covered by the test: add it"),
     }
@@ -41,6 +42,7 @@ fn decode(message: &str, id: u32, data: &[u8], signal: &str) -> f64 {
         dbc::Message::PlantElongation(x) => x.get(signal),
         dbc::Message::PlantDrum(x) => x.get(signal),
         dbc::Message::PlantStatus(x) => x.get(signal),
+        dbc::Message::PlantSupervision(x) => x.get(signal),
         dbc::Message::DriveCommand(x) => x.get(signal),
     };
     v.unwrap_or_else(|| panic!("{message}.{signal}"))

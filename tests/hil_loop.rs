@@ -119,7 +119,15 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
 fn a_plant_fault_latches_fault_mode_and_the_plant_keeps_serving_its_frozen_state() {
     use hoistsim::can::dbc::PlantStatus;
     use hoistsim::can::Bus;
-    let cfg = config("paper-case1.toml");
+    let mut cfg = config("paper-case1.toml");
+    // Supervision set to report only: nothing brakes the runaway, the geometry limit ends it.
+    use hoistsim::config::TripAction::Report;
+    let v = &mut cfg.supervision;
+    v.overwind_action = Report;
+    v.overspeed_action = Report;
+    v.slack_action = Report;
+    v.overload_action = Report;
+    v.slip_action = Report;
     let (mut lp, mut ctrl, _counters) = memory_loop(&cfg);
     // Full drive torque upwards with the brake released: the loaded cabin runs into the headframe.
     let mut last_status = None;

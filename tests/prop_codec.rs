@@ -22,6 +22,7 @@ fn round_trip(message: &str, signal: &str, v: f64) -> Option<f64> {
         "PlantElongation" => rt!(dbc::PlantElongation),
         "PlantDrum" => rt!(dbc::PlantDrum),
         "PlantStatus" => rt!(dbc::PlantStatus),
+        "PlantSupervision" => rt!(dbc::PlantSupervision),
         "DriveCommand" => rt!(dbc::DriveCommand),
         _ => None,
     }

@@ -3,9 +3,11 @@
 //! config, same inputs, same code path).
 
 use crate::config::Config;
+use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::{Hoist, HoistState};
 use crate::plant::{Drive, Input, Model};
-use crate::rt::hil::advance_plant;
-use crate::rt::record::{CONFIG, INPUTS, META, TRACE};
+use crate::rt::hil::{advance_plant, replay_fault};
+use crate::rt::record::{CONFIG, FAULTS, INPUTS, META, TRACE};
 use crate::sim::trace;
 use std::io::Write;
 use std::path::Path;
@@ -82,6 +84,29 @@ pub fn read_inputs(path: &Path) -> Result<Vec<(u64, Input)>, ReplayError> {
     Ok(v)
 }
 
+/// Parse `faults.csv` (absent in recordings made before fault injection existed: none).
+pub fn read_faults(path: &Path) -> Result<Vec<(u64, bool, PlantFaultEvent)>, ReplayError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
+    let mut v = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let row = PlantFaultEvent::parse_csv_row(line).ok_or_else(|| {
+            file_err(
+                path,
+                format!(
+                    "line {}: expected {}",
+                    n + 1,
+                    crate::plant::faults::CSV_HEADER
+                ),
+            )
+        })?;
+        v.push(row);
+    }
+    Ok(v)
+}
+
 /// Replay `dir`, writing `out` (default `DIR/replay-trace.csv`).
 pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayError> {
     let cfg = Config::load(&dir.join(CONFIG))?;
@@ -95,6 +120,10 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         .ok_or_else(|| file_err(&meta_p, "no ticks"))?;
     let model = Model::new(&cfg);
     let mut state = model.initial_state();
+    let hoist = Hoist::new(&cfg, &model);
+    let mut hs = HoistState::new(&hoist, &model, &mut state);
+    let faults = read_faults(&dir.join(FAULTS))?;
+    let mut kf = 0;
     let e0 = state.initial_mechanical_j;
     let every = cfg.sim.trace_every as u64;
     let out_p = out
@@ -116,7 +145,12 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
             input = inputs[k].1;
             k += 1;
         }
-        advance_plant(&model, &mut state, &input, &mut fault);
+        while kf < faults.len() && faults[kf].0 <= tick {
+            let (_, on, f) = faults[kf];
+            replay_fault(&hoist, &model, &mut hs, &f, on);
+            kf += 1;
+        }
+        advance_plant(&hoist, &model, &mut state, &mut hs, &input, &mut fault);
         if tick % every == 0 || tick == ticks {
             trace::write_row(&mut w, &state.out, e0).map_err(io)?;
         }

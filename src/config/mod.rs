@@ -5,11 +5,13 @@
 //! everything else (branch lengths of the Koepe geometry, inertia, static tensions) from it,
 //! so no length is typed twice. Validation lives in [`validate`].
 
+pub mod hoist;
 pub mod validate;
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use hoist::{ActuatorsConfig, SensorsConfig, SupervisionConfig, TractionConfig, TripAction};
 pub use validate::ConfigError;
 
 /// The whole configuration file.
@@ -43,6 +45,18 @@ pub struct Config {
     /// Hardware-in-the-loop settings (bus-facing plant behaviour).
     #[serde(default)]
     pub hil: HilConfig,
+    /// Rope slip on the friction wheel.
+    #[serde(default)]
+    pub traction: TractionConfig,
+    /// Drive and safety brake actuators.
+    #[serde(default)]
+    pub actuators: ActuatorsConfig,
+    /// Sensors between the plant's truth and the bus.
+    #[serde(default)]
+    pub sensors: SensorsConfig,
+    /// Hoist supervision functions.
+    #[serde(default)]
+    pub supervision: SupervisionConfig,
 }
 
 /// Hardware-in-the-loop settings.

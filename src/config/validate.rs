@@ -252,6 +252,7 @@ impl Config {
             return Err(bad("sim.dt_s", sim.dt_s, "must be <= 0.1 s"));
         }
         non_negative("sim.settle_s", sim.settle_s)?;
+        self.validate_hoist()?;
         if sim.trace_every == 0 {
             return Err(ConfigError::Invalid {
                 key: "sim.trace_every",
@@ -259,6 +260,100 @@ impl Config {
                 rule: "must be >= 1".into(),
             });
         }
+        Ok(())
+    }
+}
+
+impl Config {
+    fn validate_hoist(&self) -> Result<(), ConfigError> {
+        let t = &self.traction;
+        positive("traction.mu_static", t.mu_static)?;
+        positive("traction.mu_kinetic", t.mu_kinetic)?;
+        if t.mu_kinetic > t.mu_static {
+            return Err(bad(
+                "traction.mu_kinetic",
+                t.mu_kinetic,
+                format!("must be <= traction.mu_static = {}", t.mu_static),
+            ));
+        }
+        if t.mu_static > 1.0 {
+            return Err(bad(
+                "traction.mu_static",
+                t.mu_static,
+                "must be <= 1 (rope on a lined wheel is 0.2-0.3)",
+            ));
+        }
+        let a = &self.actuators;
+        if let Some(l) = a.drive_torque_limit_nm {
+            positive("actuators.drive_torque_limit_nm", l)?;
+        }
+        for (key, v) in [
+            ("actuators.drive_time_constant_s", a.drive_time_constant_s),
+            ("actuators.brake_apply_delay_s", a.brake_apply_delay_s),
+            ("actuators.brake_rise_time_s", a.brake_rise_time_s),
+            ("actuators.brake_release_delay_s", a.brake_release_delay_s),
+            ("actuators.brake_release_time_s", a.brake_release_time_s),
+        ] {
+            non_negative(key, v)?;
+            if v > 10.0 {
+                return Err(bad(key, v, "must be <= 10 s"));
+            }
+        }
+        let s = &self.sensors;
+        non_negative(
+            "sensors.shaft_position_resolution_m",
+            s.shaft_position_resolution_m,
+        )?;
+        non_negative("sensors.load_cell_noise_n", s.load_cell_noise_n)?;
+        non_negative("sensors.load_cell_filter_time_s", s.load_cell_filter_time_s)?;
+        non_negative("sensors.slowdown_distance_m", s.slowdown_distance_m)?;
+        non_negative("sensors.limit_overtravel_m", s.limit_overtravel_m)?;
+        let v = &self.supervision;
+        non_negative("supervision.overwind_margin_m", v.overwind_margin_m)?;
+        non_negative("supervision.underwind_margin_m", v.underwind_margin_m)?;
+        for (key, d) in [
+            ("supervision.overwind_depth_m", v.overwind_depth_m),
+            ("supervision.underwind_depth_m", v.underwind_depth_m),
+        ] {
+            if let Some(d) = d {
+                finite(key, d)?;
+                if d < 0.0 || d > self.shaft.depth_m {
+                    return Err(bad(
+                        key,
+                        d,
+                        format!("must lie in [0, shaft.depth_m = {}] m", self.shaft.depth_m),
+                    ));
+                }
+            }
+        }
+        positive("supervision.overspeed_factor", v.overspeed_factor)?;
+        non_negative("supervision.overspeed_creep_m_s", v.overspeed_creep_m_s)?;
+        if let Some(a) = v.overspeed_decel_m_s2 {
+            positive("supervision.overspeed_decel_m_s2", a)?;
+        }
+        if let Some(x) = v.slack_tension_n {
+            non_negative("supervision.slack_tension_n", x)?;
+        }
+        if let Some(x) = v.overload_tension_n {
+            positive("supervision.overload_tension_n", x)?;
+        }
+        non_negative(
+            "supervision.min_static_safety_factor",
+            v.min_static_safety_factor,
+        )?;
+        positive("supervision.brake_decel_max_m_s2", v.brake_decel_max_m_s2)?;
+        non_negative("supervision.brake_decel_min_m_s2", v.brake_decel_min_m_s2)?;
+        if v.brake_decel_min_m_s2 >= v.brake_decel_max_m_s2 {
+            return Err(bad(
+                "supervision.brake_decel_min_m_s2",
+                v.brake_decel_min_m_s2,
+                format!(
+                    "must be < supervision.brake_decel_max_m_s2 = {}",
+                    v.brake_decel_max_m_s2
+                ),
+            ));
+        }
+        positive("supervision.brake_decel_window_s", v.brake_decel_window_s)?;
         Ok(())
     }
 }

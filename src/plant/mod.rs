@@ -5,21 +5,27 @@
 //! basis), [`lumped`] (n masses joined by massless Kelvin-Voigt elements, the high-fidelity
 //! model) and [`massless`] (the weightless-spring baseline).
 
+pub mod actuator;
 pub mod basis;
 pub mod drum;
+pub mod faults;
 pub mod galerkin;
+pub mod hoist;
 pub mod linalg;
 pub mod lumped;
 pub mod massless;
 pub mod motion;
 pub mod output;
+pub mod sensors;
+pub mod supervision;
+pub mod traction;
 
 use crate::config::{Config, RopeModelKind};
 use crate::model::params::Params;
 use motion::MotionLaw;
 use thiserror::Error;
 
-pub use output::{BranchOut, CabinOut, Energy, Outputs};
+pub use output::{BranchOut, CabinOut, Energy, HoistOut, Outputs, Sensed};
 
 /// How the drum is driven this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,6 +237,19 @@ impl Model {
 /// Advance the plant by one tick of `model.dt_s`. No allocation, no I/O, no panics: a
 /// failure latches a [`PlantFault`] and freezes the state.
 pub fn step(model: &Model, state: &mut State, input: &Input) -> Result<(), PlantFault> {
+    step_with(model, &model.params, state, input)
+}
+
+/// [`step`] with the physical parameters in force now (`params` instead of `model.params`):
+/// the hoist layer passes a copy changed by an injected fault (payload, rope stiffness) or
+/// the rope-side parameters while the rope slips on the wheel. The discretisation (basis,
+/// segments, sub-steps) stays the model's.
+pub fn step_with(
+    model: &Model,
+    params: &Params,
+    state: &mut State,
+    input: &Input,
+) -> Result<(), PlantFault> {
     if let Some(f) = state.fault {
         return Err(f);
     }
@@ -242,7 +261,7 @@ pub fn step(model: &Model, state: &mut State, input: &Input) -> Result<(), Plant
         state.fault = Some(PlantFault::BadInput);
         return Err(PlantFault::BadInput);
     }
-    let p = &model.params;
+    let p = params;
     let cx = StepCtx {
         params: p,
         law: &model.motion,

@@ -89,4 +89,43 @@ pub struct Outputs {
     pub slack_elements: u32,
     /// Sub-steps taken in the last tick.
     pub substeps: u32,
+    /// What the hoist layer adds (actuators, traction, sensors, supervision); zero when the
+    /// rope model is stepped on its own (batch `simulate`).
+    pub hoist: HoistOut,
+}
+
+/// Sensor readings: what the bus carries (the rest of [`Outputs`] is the plant's truth).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sensed {
+    /// Wheel encoder count since the start (wraps as i32), counts.
+    pub encoder_count: i32,
+    /// Shaft position measurement of cabins 1 and 2, m (quantised).
+    pub cabin_depth_m: [f64; 2],
+    /// Load cells, `[branch][end]` with end 0 = at the wheel, 1 = at the cabin, N (noisy, filtered).
+    pub tension_n: [[f64; 2]; 2],
+    /// Slow-down and limit switches, one bit each (see `plant::sensors::SW_*`).
+    pub switches: u8,
+}
+
+/// The hoist layer's part of the outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HoistOut {
+    /// Drive torque the controller demanded (after the validity checks), N m.
+    pub drive_demand_nm: f64,
+    /// The demand exceeded the drive's torque limit this tick.
+    pub drive_limited: bool,
+    /// Safety brake torque capacity acting now, N m.
+    pub brake_torque_nm: f64,
+    /// Rope speed at the wheel (rope travel, positive raising cabin 1), m/s.
+    pub rope_speed_m_s: f64,
+    /// Wheel surface travel minus rope travel since the start (accumulated slip), m.
+    pub slip_m: f64,
+    /// The rope slips on the wheel now.
+    pub slipping: bool,
+    /// Tension ratio across the wheel, high over low (infinite if the low side is slack), -.
+    pub traction_ratio: f64,
+    /// Sensor readings.
+    pub sensed: Sensed,
+    /// Supervision bits latched (see `plant::supervision::Function`).
+    pub supervision_bits: u16,
 }

@@ -3,14 +3,20 @@
 //! read bus -> decode/check -> latch inputs -> step plant -> outputs -> encode due frames ->
 //! write bus -> record -> stats. Physics always uses the fixed `dt`, never the measured period.
 
-use super::io::{plant_frames, StatusFlags, Supervisor};
+use super::busfault::BusFaults;
+use super::io::{plant_frames, StatusFlags, Supervisor, PLANT_FRAMES};
 use super::record::{Record, Recorder};
 use super::sched::{now_ns, period_ns, wait_until};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
 use crate::can::command::{CommandChecker, Reject};
 use crate::can::{Bus, BusError, Frame};
 use crate::config::{Config, HilConfig};
-use crate::plant::{step, Input, Model, Outputs, State};
+use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::{self, Hoist, HoistState};
+use crate::plant::{Input, Model, Outputs, PlantFault, State};
+use crate::scenario::event::Action;
+use crate::scenario::expect::Flag;
+use crate::scenario::EventEngine;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -35,6 +41,16 @@ pub struct HilLoop<B: Bus> {
     pub model: Model,
     /// The plant state.
     pub state: State,
+    /// Actuators, traction, sensors and supervision around the rope model.
+    pub hoist: Hoist,
+    /// Their state.
+    pub hs: HoistState,
+    /// Injected bus-side faults.
+    pub faults: BusFaults,
+    /// Scenario events, live injections and expectations.
+    pub events: EventEngine,
+    /// Live injections from `hoistsim inject` (see [`super::inject`]).
+    pub inject_rx: Option<std::sync::mpsc::Receiver<super::inject::Injection>>,
     /// The bus.
     pub bus: B,
     /// Command checks.
@@ -56,7 +72,7 @@ pub struct HilLoop<B: Bus> {
     /// Live snapshot.
     pub snapshot: Arc<Mutex<Snapshot>>,
     flags: StatusFlags,
-    frames: [Frame; 6],
+    frames: [Frame; PLANT_FRAMES],
     last_input: Option<Input>,
     last_rejected: [u64; 10],
 }
@@ -72,8 +88,15 @@ impl<B: Bus> HilLoop<B> {
         publish_every: u64,
     ) -> Self {
         let model = Model::new(cfg);
-        let state = model.initial_state();
+        let mut state = model.initial_state();
+        let hoist = Hoist::new(cfg, &model);
+        let hs = HoistState::new(&hoist, &model, &mut state);
         let mut s = Self {
+            hoist,
+            hs,
+            faults: BusFaults::new(cfg.sensors.seed),
+            events: EventEngine::default(),
+            inject_rx: None,
             checker: CommandChecker::new(cfg.hil.max_drive_torque_nm),
             model,
             state,
@@ -87,7 +110,7 @@ impl<B: Bus> HilLoop<B> {
             trace_every: cfg.sim.trace_every as u64,
             snapshot: Arc::new(Mutex::new(Snapshot::default())),
             flags: StatusFlags::default(),
-            frames: [Frame::default(); 6],
+            frames: [Frame::default(); PLANT_FRAMES],
             last_input: None,
             last_rejected: [0; 10],
         };
@@ -97,12 +120,31 @@ impl<B: Bus> HilLoop<B> {
         s
     }
 
-    /// Handle one received frame; true if it was a valid command.
+    /// Handle one received frame (recorded as it arrived, then through the injected bus
+    /// faults); true if it was a valid command.
     pub fn on_frame(&mut self, f: Frame) -> bool {
         Counters::add(&self.counters.frames_rx, 1);
         if let Some(r) = self.recorder.as_mut() {
             r.push(Record::Rx(f));
         }
+        let (d0, c0) = (self.faults.dropped_rx, self.faults.corrupted);
+        let seen = self.faults.on_rx(f, self.state.tick);
+        Counters::add(
+            &self.counters.injected_rx_dropped,
+            self.faults.dropped_rx - d0,
+        );
+        Counters::add(
+            &self.counters.injected_corrupted,
+            self.faults.corrupted - c0,
+        );
+        match seen {
+            Some(f) => self.accept(f),
+            None => false,
+        }
+    }
+
+    /// Check and apply a frame that got past the bus faults.
+    fn accept(&mut self, f: Frame) -> bool {
         match self.checker.check(&f) {
             Ok(c) => {
                 self.sup.command(&c);
@@ -135,6 +177,94 @@ impl<B: Bus> HilLoop<B> {
         }
     }
 
+    /// Start of a tick: apply live injections, scenario events due now, and delayed frames
+    /// now due. Returns true if a delayed valid command was released.
+    pub fn pre_tick(&mut self) -> bool {
+        let tick = self.state.tick;
+        if let Some(rx) = self.inject_rx.as_ref() {
+            while let Ok(inj) = rx.try_recv() {
+                let d = inj.duration_s.map(|d| (d / self.model.dt_s).round() as u64);
+                self.events.inject(inj.action, d, tick);
+            }
+        }
+        let radius = self.hs.live.radius_m;
+        let dt = self.model.dt_s;
+        let t = self.state.t_s;
+        let n = self.events.poll(tick, t, &self.state.out, dt, radius).len();
+        for i in 0..n {
+            let (a, on) = self.events.action_at(i);
+            self.apply(a, on);
+        }
+        let mut got = false;
+        while let Some(f) = self.faults.due(tick) {
+            got |= self.accept(f);
+        }
+        got
+    }
+
+    /// Apply (or undo) one event action.
+    pub fn apply(&mut self, a: Action, on: bool) {
+        Counters::add(&self.counters.events_applied, 1);
+        match a {
+            Action::Plant(p) => {
+                p.apply(&self.hoist, &self.model, &mut self.hs, on);
+                if let Some(r) = self.recorder.as_mut() {
+                    r.push(Record::Fault {
+                        tick: self.state.tick + 1,
+                        fault: p,
+                        on,
+                    });
+                }
+            }
+            Action::CommandDrop { probability } => {
+                self.faults.command_drop = if on { probability } else { 0.0 }
+            }
+            Action::CommandDelay { delay_s } => {
+                self.faults.command_delay_ticks = if on {
+                    ((delay_s / self.model.dt_s).round() as u32).max(1)
+                } else {
+                    0
+                }
+            }
+            Action::CommandCorrupt => self.faults.command_corrupt = on,
+            Action::PlantFrameDrop { probability } => {
+                self.faults.plant_drop = if on { probability } else { 0.0 }
+            }
+            Action::BusOff => {
+                self.faults.bus_off = on;
+                self.flags.bus_error = true;
+            }
+            Action::ControllerSilence => self.faults.controller_silence = on,
+            Action::EmergencyStop => {
+                if on {
+                    self.sup.emergency_stop();
+                }
+            }
+        }
+    }
+
+    /// Flags an expectation can watch, now.
+    pub fn flag_set(&self) -> u8 {
+        let mut f = 0u8;
+        let mut set = |x: Flag, on: bool| {
+            if on {
+                f |= x.bit();
+            }
+        };
+        set(Flag::Watchdog, self.sup.watchdog_fault);
+        set(Flag::EmergencyStop, self.sup.estop);
+        set(Flag::SafeState, self.sup.safe);
+        set(Flag::SafetyCircuit, self.sup.supervision_trip);
+        set(
+            Flag::NumericalFault,
+            self.sup.fault == Some(PlantFault::Numerical),
+        );
+        set(Flag::PlantFault, self.sup.fault.is_some());
+        set(Flag::BadInput, self.flags.bad_input);
+        set(Flag::DrumHeld, self.state.out.drum_stuck);
+        f
+    }
+
     /// Read phase (real-time mode): take what has arrived, non-blocking.
     pub fn read_all(&mut self) {
         for _ in 0..MAX_RX_PER_TICK {
@@ -157,6 +287,10 @@ impl<B: Bus> HilLoop<B> {
         if self.sup.tick(self.hil.watchdog_ticks) {
             Counters::add(&self.counters.watchdog_trips, 1);
         }
+        if self.sup.recovered {
+            self.sup.recovered = false;
+            self.hs.sup.reset();
+        }
         let input = self.sup.input(&self.hil);
         if self.last_input != Some(input) {
             if let Some(r) = self.recorder.as_mut() {
@@ -167,8 +301,29 @@ impl<B: Bus> HilLoop<B> {
             }
             self.last_input = Some(input);
         }
-        advance_plant(&self.model, &mut self.state, &input, &mut self.sup.fault);
+        advance_plant(
+            &self.hoist,
+            &self.model,
+            &mut self.state,
+            &mut self.hs,
+            &input,
+            &mut self.sup.fault,
+        );
         Counters::add(&self.counters.ticks, 1);
+        let new_trips = self.hs.sup.new_trips;
+        if new_trips != 0 {
+            Counters::add(
+                &self.counters.supervision_trips,
+                new_trips.count_ones() as u64,
+            );
+            if self.hs.sup.trip_request && !self.sup.supervision_trip {
+                self.sup.trip_supervision();
+                Counters::add(&self.counters.safety_circuit_trips, 1);
+            }
+        }
+        let flags = self.flag_set();
+        self.events
+            .observe(&self.state.out, self.hs.live.radius_m, new_trips, flags);
         let t2 = now_ns();
         let tick = self.state.tick;
         if force_publish || tick % self.publish_every == 0 {
@@ -179,8 +334,10 @@ impl<B: Bus> HilLoop<B> {
                 self.flags,
                 tick,
                 self.checker.rejected.total(),
-                self.hil.encoder_counts_per_rev,
                 &input,
+                &self.hs.sup,
+                self.hs.faults_active > 0 || self.faults.any() || self.events.any_active(),
+                self.hs.live.radius_m,
             );
             if sat > 0 {
                 Counters::add(&self.counters.saturated_signals, sat as u64);
@@ -191,6 +348,10 @@ impl<B: Bus> HilLoop<B> {
             };
             for i in 0..self.frames.len() {
                 let f = self.frames[i];
+                if !self.faults.on_tx() {
+                    Counters::add(&self.counters.injected_tx_dropped, 1);
+                    continue;
+                }
                 match self.bus.send(&f) {
                     Ok(()) => {
                         Counters::add(&self.counters.frames_tx, 1);
@@ -230,10 +391,12 @@ impl<B: Bus> HilLoop<B> {
             self.flags,
             self.state.tick,
             self.checker.rejected.total(),
-            self.hil.encoder_counts_per_rev,
             &input,
+            &self.hs.sup,
+            false,
+            self.hs.live.radius_m,
         );
-        let f = self.frames[5];
+        let f = self.frames[PLANT_FRAMES - 1];
         match self.bus.send(&f) {
             Ok(()) => Counters::add(&self.counters.frames_tx, 1),
             Err(e) => self.bus_error(e),
@@ -266,18 +429,33 @@ impl<B: Bus> HilLoop<B> {
 /// plant fault latches and freezes the state while the tick count goes on.
 #[inline]
 pub fn advance_plant(
+    hoist: &Hoist,
     model: &Model,
     state: &mut State,
+    hs: &mut HoistState,
     input: &Input,
-    fault: &mut Option<crate::plant::PlantFault>,
+    fault: &mut Option<PlantFault>,
 ) {
     if fault.is_none() {
-        if let Err(f) = step(model, state, input) {
+        if let Err(f) = hoist::step(hoist, model, state, hs, input) {
             *fault = Some(f);
         }
     } else {
         state.tick += 1;
+        state.t_s = model.dt_s * state.tick as f64;
+        state.out.t_s = state.t_s;
     }
+}
+
+/// Apply a recorded plant fault (replay).
+pub fn replay_fault(
+    hoist: &Hoist,
+    model: &Model,
+    hs: &mut HoistState,
+    f: &PlantFaultEvent,
+    on: bool,
+) {
+    f.apply(hoist, model, hs, on);
 }
 
 /// When a run stops.
@@ -331,6 +509,7 @@ pub fn run_realtime<B: Bus>(
     loop {
         let late = wait_until(next, spin_ns);
         let t0 = now_ns();
+        lp.pre_tick();
         lp.read_all();
         let read = now_ns() - t0;
         let (st, wr) = lp.step_and_publish(false);
@@ -378,31 +557,33 @@ pub fn run_lockstep<B: Bus + RecvTimeout>(
     loop {
         // Wait for one valid command; invalid frames are counted and skipped.
         let t0 = now_ns();
+        let released = lp.pre_tick();
         let wait = if lp.sup.armed {
             silence
         } else {
             Duration::from_millis(100)
         };
-        let got = loop {
-            match lp.bus.recv_timeout(wait) {
-                Ok(Some(f)) => {
-                    if lp.on_frame(f) {
-                        break true;
+        let got = released
+            || loop {
+                match lp.bus.recv_timeout(wait) {
+                    Ok(Some(f)) => {
+                        if lp.on_frame(f) {
+                            break true;
+                        }
+                    }
+                    Ok(None) => break false,
+                    Err(e) => {
+                        lp.bus_error(e);
+                        if stop.load(Ordering::Relaxed) {
+                            return LockstepEnd::Stopped;
+                        }
+                        std::thread::sleep(Duration::from_millis(1));
                     }
                 }
-                Ok(None) => break false,
-                Err(e) => {
-                    lp.bus_error(e);
-                    if stop.load(Ordering::Relaxed) {
-                        return LockstepEnd::Stopped;
-                    }
-                    std::thread::sleep(Duration::from_millis(1));
+                if stop.load(Ordering::Relaxed) {
+                    return LockstepEnd::Stopped;
                 }
-            }
-            if stop.load(Ordering::Relaxed) {
-                return LockstepEnd::Stopped;
-            }
-        };
+            };
         if !got {
             if stop.load(Ordering::Relaxed) {
                 return LockstepEnd::Stopped;
@@ -499,13 +680,12 @@ pub fn run_with_controller(
             }
         }
         let t_us = (lp.state.t_s * 1e6).round() as u64;
-        let _ = ctrl_bus.send(&ctrl.command(t_us));
-        while let Ok(Some(f)) = lp.bus.recv() {
-            if lp.on_frame(f) {
-                break;
-            }
+        let cmd = ctrl.command(t_us);
+        if !lp.faults.controller_silence {
+            let _ = ctrl_bus.send(&cmd);
         }
-        lp.sup.ticks_since_valid = 0;
+        lp.pre_tick();
+        lp.read_all();
         lp.step_and_publish(true);
     }
     lp.pipe.publish();

@@ -4,6 +4,7 @@
 
 use crate::can::candump;
 use crate::can::Frame;
+use crate::plant::faults::PlantFaultEvent;
 use crate::plant::{Drive, Input, Outputs};
 use crate::rt::stats::{Counters, SharedCounters};
 use crate::sim::trace;
@@ -11,8 +12,10 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
-/// One record.
+/// One record. Passed by value through a preallocated channel (boxing the large trace variant
+/// would allocate on the real-time thread).
 #[derive(Debug, Clone, Copy)]
+#[allow(clippy::large_enum_variant)]
 pub enum Record {
     /// A frame the plant received.
     Rx(Frame),
@@ -26,6 +29,15 @@ pub enum Record {
         tick: u64,
         /// The input.
         input: Input,
+    },
+    /// A plant fault started (`on`) or ended before tick `tick`.
+    Fault {
+        /// Tick number it applies from.
+        tick: u64,
+        /// The fault.
+        fault: PlantFaultEvent,
+        /// Start or end.
+        on: bool,
     },
     /// End of the run after `ticks` ticks.
     End {
@@ -56,6 +68,8 @@ pub const FRAMES: &str = "frames.log";
 pub const TRACE: &str = "trace.csv";
 /// Inputs file (replay).
 pub const INPUTS: &str = "inputs.csv";
+/// Plant faults file (replay).
+pub const FAULTS: &str = "faults.csv";
 /// Config copy.
 pub const CONFIG: &str = "config.toml";
 /// Run metadata.
@@ -85,6 +99,8 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
     let mut frames = BufWriter::new(std::fs::File::create(dir.join(FRAMES))?);
     let mut tr = BufWriter::new(std::fs::File::create(dir.join(TRACE))?);
     let mut inputs = BufWriter::new(std::fs::File::create(dir.join(INPUTS))?);
+    let mut faults = BufWriter::new(std::fs::File::create(dir.join(FAULTS))?);
+    writeln!(faults, "{}", crate::plant::faults::CSV_HEADER)?;
     trace::write_header(&mut tr)?;
     writeln!(inputs, "tick,drive_torque_nm,brake_torque_nm")?;
     let mut line = String::with_capacity(64);
@@ -103,6 +119,10 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
                 };
                 writeln!(inputs, "{tick},{t},{}", input.brake_torque_nm)?;
             }
+            Record::Fault { tick, fault, on } => {
+                tracing::info!(tick, fault = fault.name(), on, "plant fault injected");
+                writeln!(faults, "{}", fault.csv_row(tick, on))?;
+            }
             Record::End { ticks: t } => {
                 ticks = t;
                 break;
@@ -112,6 +132,7 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
     frames.flush()?;
     tr.flush()?;
     inputs.flush()?;
+    faults.flush()?;
     std::fs::write(dir.join(META), format!("{{\"ticks\": {ticks}}}\n"))?;
     Ok(ticks)
 }

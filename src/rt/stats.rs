@@ -84,6 +84,18 @@ pub struct Counters {
     pub saturated_signals: AtomicU64,
     /// Rejections by kind (indexed like `Reject::ALL`).
     pub rejected_by_kind: [AtomicU64; 10],
+    /// Supervision trips (all functions; per function in the plant's supervision state).
+    pub supervision_trips: AtomicU64,
+    /// Safety-circuit openings by supervision functions whose action is `trip`.
+    pub safety_circuit_trips: AtomicU64,
+    /// Faults and events injected (scenario events and live injections, starts and ends).
+    pub events_applied: AtomicU64,
+    /// Received frames an injected bus fault dropped.
+    pub injected_rx_dropped: AtomicU64,
+    /// Plant frames an injected bus fault kept off the bus.
+    pub injected_tx_dropped: AtomicU64,
+    /// Command frames an injected fault corrupted.
+    pub injected_corrupted: AtomicU64,
 }
 
 impl Counters {
@@ -260,6 +272,12 @@ impl Report {
             ("record_dropped", g(&c.record_dropped)),
             ("watchdog_trips", g(&c.watchdog_trips)),
             ("saturated_signals", g(&c.saturated_signals)),
+            ("supervision_trips", g(&c.supervision_trips)),
+            ("safety_circuit_trips", g(&c.safety_circuit_trips)),
+            ("events_applied", g(&c.events_applied)),
+            ("injected_rx_dropped", g(&c.injected_rx_dropped)),
+            ("injected_tx_dropped", g(&c.injected_tx_dropped)),
+            ("injected_corrupted", g(&c.injected_corrupted)),
         ] {
             m.insert(k.to_string(), v);
         }

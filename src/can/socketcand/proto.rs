@@ -199,7 +199,7 @@ mod tests {
         let mut errs = 0;
         let long = [b'<']
             .into_iter()
-            .chain(std::iter::repeat(b'a').take(10_000))
+            .chain(std::iter::repeat_n(b'a', 10_000))
             .chain([b'>'])
             .collect::<Vec<_>>();
         s.push(&long, |m| errs += m.is_err() as u32);

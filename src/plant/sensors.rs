@@ -1,0 +1,228 @@
+//! Sensors between the plant's truth and the bus: the wheel encoder (count resolution, can be
+//! frozen or drift), the shaft position measurement of each cabin (a second, independent
+//! position: it sees rope stretch and slip that the encoder cannot), load cells at both ends
+//! of both branches (seeded Gaussian noise, first-order filter, can stick or be offset), and
+//! slow-down and limit switches at configured depths. Deterministic: the noise comes from a
+//! seeded generator stepped once per tick.
+
+use super::Outputs;
+use crate::config::Config;
+use std::f64::consts::TAU;
+
+/// Switch bits of [`super::Sensed::switches`]: cabin 1 slow-down at the top.
+pub const SW_C1_SLOWDOWN_TOP: u8 = 1 << 0;
+/// Cabin 1 limit switch at the top (beyond the stop).
+pub const SW_C1_LIMIT_TOP: u8 = 1 << 1;
+/// Cabin 1 slow-down at the bottom.
+pub const SW_C1_SLOWDOWN_BOTTOM: u8 = 1 << 2;
+/// Cabin 1 limit switch at the bottom.
+pub const SW_C1_LIMIT_BOTTOM: u8 = 1 << 3;
+/// Cabin 2 slow-down at the top (cabin 2's bits are cabin 1's shifted by 4).
+pub const SW_C2_SLOWDOWN_TOP: u8 = 1 << 4;
+
+/// Small, fast, seedable generator (SplitMix64); never allocates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// Seeded generator.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in (0, 1].
+    pub fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+    /// Standard normal (Box-Muller, one value per call).
+    pub fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+    }
+}
+
+/// Immutable sensor parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorParams {
+    /// Encoder counts per wheel revolution.
+    pub counts_per_rev: f64,
+    /// Shaft position resolution, m.
+    pub position_resolution_m: f64,
+    /// Load cell noise, N (1 sigma).
+    pub load_noise_n: f64,
+    /// Load cell filter time constant, s.
+    pub load_tau_s: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Per cabin: slow-down switch depths (top, bottom), m.
+    pub slowdown_m: [[f64; 2]; 2],
+    /// Per cabin: limit switch depths (top, bottom), m.
+    pub limit_m: [[f64; 2]; 2],
+}
+
+impl SensorParams {
+    /// From a validated configuration and each cabin's normal stop depths `[top, bottom]`.
+    pub fn from_config(cfg: &Config, stops_m: [[f64; 2]; 2]) -> Self {
+        let s = &cfg.sensors;
+        let mut slowdown_m = [[0.0; 2]; 2];
+        let mut limit_m = [[0.0; 2]; 2];
+        for c in 0..2 {
+            slowdown_m[c] = [
+                stops_m[c][0] + s.slowdown_distance_m,
+                stops_m[c][1] - s.slowdown_distance_m,
+            ];
+            limit_m[c] = [
+                stops_m[c][0] - s.limit_overtravel_m,
+                stops_m[c][1] + s.limit_overtravel_m,
+            ];
+        }
+        Self {
+            counts_per_rev: cfg.hil.encoder_counts_per_rev as f64,
+            position_resolution_m: s.shaft_position_resolution_m,
+            load_noise_n: s.load_cell_noise_n,
+            load_tau_s: s.load_cell_filter_time_s,
+            seed: s.seed,
+            slowdown_m,
+            limit_m,
+        }
+    }
+}
+
+/// Sensor state, including the injected sensor faults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorState {
+    /// Noise generator.
+    pub rng: SplitMix64,
+    /// Encoder frozen at this count (injected fault).
+    pub encoder_frozen: Option<i32>,
+    /// Encoder drift (injected), counts/s.
+    pub encoder_drift_counts_s: f64,
+    /// Drift accumulated, counts.
+    pub encoder_drift_counts: f64,
+    /// Filtered load cell values, `[branch][end]`, N.
+    pub load_filtered_n: [[f64; 2]; 2],
+    /// Load cell stuck at its value (injected).
+    pub load_stuck: [[bool; 2]; 2],
+    /// Load cell offset (injected), N.
+    pub load_offset_n: [[f64; 2]; 2],
+    started: bool,
+}
+
+impl SensorState {
+    /// Fresh sensors.
+    pub fn new(p: &SensorParams) -> Self {
+        Self {
+            rng: SplitMix64::new(p.seed),
+            encoder_frozen: None,
+            encoder_drift_counts_s: 0.0,
+            encoder_drift_counts: 0.0,
+            load_filtered_n: [[0.0; 2]; 2],
+            load_stuck: [[false; 2]; 2],
+            load_offset_n: [[0.0; 2]; 2],
+            started: false,
+        }
+    }
+
+    /// Current raw encoder count (without freeze), counts.
+    pub fn encoder_raw(&self, p: &SensorParams, wheel_angle_rad: f64) -> i32 {
+        let c = (wheel_angle_rad / TAU * p.counts_per_rev + self.encoder_drift_counts).floor();
+        if c.is_finite() {
+            (c as i64) as i32 // wraps like a 32-bit counter
+        } else {
+            0
+        }
+    }
+
+    /// Read every sensor from the truth in `out` into `out.hoist.sensed`.
+    pub fn read(&mut self, p: &SensorParams, dt_s: f64, out: &mut Outputs) {
+        self.encoder_drift_counts += self.encoder_drift_counts_s * dt_s;
+        let count = match self.encoder_frozen {
+            Some(c) => c,
+            None => self.encoder_raw(p, out.drum_angle_rad),
+        };
+        let sensed = &mut out.hoist.sensed;
+        sensed.encoder_count = count;
+        let res = p.position_resolution_m;
+        let mut sw = 0u8;
+        for c in 0..2 {
+            let d = out.cabin[c].depth_m;
+            sensed.cabin_depth_m[c] = if res > 0.0 {
+                (d / res).round() * res
+            } else {
+                d
+            };
+            let bits = [
+                d <= p.slowdown_m[c][0],
+                d <= p.limit_m[c][0],
+                d >= p.slowdown_m[c][1],
+                d >= p.limit_m[c][1],
+            ];
+            for (k, on) in bits.iter().enumerate() {
+                if *on {
+                    sw |= 1 << (k + 4 * c);
+                }
+            }
+        }
+        sensed.switches = sw;
+        let k = if p.load_tau_s > 0.0 {
+            1.0 - (-dt_s / p.load_tau_s).exp()
+        } else {
+            1.0
+        };
+        for b in 0..2 {
+            let truth = [out.branch[b].tension_drum_n, out.branch[b].tension_cabin_n];
+            for e in 0..2 {
+                // The generator advances every tick for every cell, so a stuck cell does not
+                // shift the other cells' noise (faults stay local).
+                let noise = p.load_noise_n * self.rng.normal();
+                if self.load_stuck[b][e] {
+                    continue;
+                }
+                let raw = truth[e] + noise;
+                let f = &mut self.load_filtered_n[b][e];
+                if self.started {
+                    *f += (raw - *f) * k;
+                } else {
+                    *f = raw;
+                }
+            }
+        }
+        self.started = true;
+        for b in 0..2 {
+            for e in 0..2 {
+                out.hoist.sensed.tension_n[b][e] =
+                    self.load_filtered_n[b][e] + self.load_offset_n[b][e];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generator_is_seeded_and_normal_has_unit_variance() {
+        let mut a = SplitMix64::new(7);
+        let mut b = SplitMix64::new(7);
+        assert_eq!(a.next_u64(), b.next_u64());
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0, 0.0);
+        for _ in 0..n {
+            let x = a.normal();
+            s += x;
+            s2 += x * x;
+        }
+        let mean = s / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.02, "variance {var}");
+    }
+}

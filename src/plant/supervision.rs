@@ -1,0 +1,349 @@
+//! Hoist supervision: the protections mine-hoist rules require, evaluated on the plant's truth
+//! after every tick. Each function trips on the rising edge of its condition: it latches its
+//! status bit (until the loop's recovery edge resets it), counts, records the time and the
+//! value that tripped it, and, if its action is `trip`, asks the loop to open the safety
+//! circuit (drive off, safety brake on).
+//!
+//! | function | condition | value |
+//! |---|---|---|
+//! | overwind | a cabin shallower than its overwind limit | cabin depth, m |
+//! | underwind | a cabin deeper than its underwind limit | cabin depth, m |
+//! | overspeed | wheel surface speed above the speed-versus-depth envelope | speed, m/s |
+//! | slack-rope | a rope tension below the slack threshold, or a lumped element slack | lowest tension, N |
+//! | overload | a tension above the overload limit, or the static safety factor too low | tension, N |
+//! | rope-slip | the rope slips on the wheel (capstan limit exceeded) | tension ratio, - |
+//! | brake-decel-high / -low | a safety-brake stop decelerates faster / slower than allowed | deceleration, m/s^2 |
+
+use super::Outputs;
+use crate::config::{Config, TripAction};
+use crate::model::params::Params;
+
+/// A supervision function; its discriminant is its bit in `SupervisionBits`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Function {
+    /// Cabin beyond its top limit.
+    Overwind = 0,
+    /// Cabin beyond its bottom limit.
+    Underwind = 1,
+    /// Speed above the envelope.
+    Overspeed = 2,
+    /// Slack rope.
+    SlackRope = 3,
+    /// Rope overload.
+    Overload = 4,
+    /// Rope slip on the friction wheel.
+    RopeSlip = 5,
+    /// Safety-brake deceleration too high.
+    BrakeDecelHigh = 6,
+    /// Safety-brake deceleration too low.
+    BrakeDecelLow = 7,
+}
+
+/// Every function, in bit order.
+pub const FUNCTIONS: [Function; 8] = [
+    Function::Overwind,
+    Function::Underwind,
+    Function::Overspeed,
+    Function::SlackRope,
+    Function::Overload,
+    Function::RopeSlip,
+    Function::BrakeDecelHigh,
+    Function::BrakeDecelLow,
+];
+
+impl Function {
+    /// Name used in config, scenario files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Function::Overwind => "overwind",
+            Function::Underwind => "underwind",
+            Function::Overspeed => "overspeed",
+            Function::SlackRope => "slack-rope",
+            Function::Overload => "overload",
+            Function::RopeSlip => "rope-slip",
+            Function::BrakeDecelHigh => "brake-decel-high",
+            Function::BrakeDecelLow => "brake-decel-low",
+        }
+    }
+    /// Unit of the value that tripped it.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Function::Overwind | Function::Underwind => "m",
+            Function::Overspeed => "m/s",
+            Function::SlackRope | Function::Overload => "N",
+            Function::RopeSlip => "-",
+            Function::BrakeDecelHigh | Function::BrakeDecelLow => "m/s^2",
+        }
+    }
+    /// By name.
+    pub fn parse(s: &str) -> Option<Self> {
+        FUNCTIONS.iter().copied().find(|f| f.name() == s)
+    }
+    /// Its status bit.
+    pub fn bit(self) -> u16 {
+        1 << self as u8
+    }
+}
+
+/// Per-site limits, derived once from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupervisionParams {
+    /// Normal stop depth of each cabin, `[top, bottom]`, m.
+    pub stops_m: [[f64; 2]; 2],
+    /// Overwind limit per cabin, m.
+    pub overwind_m: [f64; 2],
+    /// Underwind limit per cabin, m.
+    pub underwind_m: [f64; 2],
+    /// Envelope: mid-shaft speed limit, m/s.
+    pub speed_mid_m_s: f64,
+    /// Envelope: creep speed at a stop, m/s.
+    pub speed_creep_m_s: f64,
+    /// Envelope: deceleration near the ends, m/s^2.
+    pub speed_decel_m_s2: f64,
+    /// Slack threshold, N.
+    pub slack_n: f64,
+    /// Overload threshold, N.
+    pub overload_n: f64,
+    /// Minimum static safety factor, -.
+    pub min_static_sf: f64,
+    /// Breaking strength, N.
+    pub breaking_n: f64,
+    /// Brake stop deceleration limits (min, max), m/s^2.
+    pub decel_min_max_m_s2: (f64, f64),
+    /// Brake stop measuring window, s.
+    pub decel_window_s: f64,
+    /// Action of each function, in bit order.
+    pub actions: [TripAction; 8],
+}
+
+impl SupervisionParams {
+    /// Limits from a validated configuration; `stops_m` from the trip's end points.
+    pub fn from_config(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> Self {
+        let s = &cfg.supervision;
+        let mut overwind_m = [0.0; 2];
+        let mut underwind_m = [0.0; 2];
+        for c in 0..2 {
+            overwind_m[c] = s
+                .overwind_depth_m
+                .unwrap_or(stops_m[c][0] - s.overwind_margin_m);
+            underwind_m[c] = s
+                .underwind_depth_m
+                .unwrap_or(stops_m[c][1] + s.underwind_margin_m);
+        }
+        Self {
+            stops_m,
+            overwind_m,
+            underwind_m,
+            speed_mid_m_s: s.overspeed_factor * cfg.trip.max_speed_m_s,
+            speed_creep_m_s: s.overspeed_creep_m_s,
+            speed_decel_m_s2: s
+                .overspeed_decel_m_s2
+                .unwrap_or(1.5 * cfg.trip.acceleration_m_s2),
+            slack_n: s
+                .slack_tension_n
+                .unwrap_or(0.05 * cfg.cabins.empty_mass_kg * p.g_m_s2),
+            overload_n: s.overload_tension_n.unwrap_or(0.9 * p.breaking_strength_n),
+            min_static_sf: s.min_static_safety_factor,
+            breaking_n: p.breaking_strength_n,
+            decel_min_max_m_s2: (s.brake_decel_min_m_s2, s.brake_decel_max_m_s2),
+            decel_window_s: s.brake_decel_window_s,
+            actions: [
+                s.overwind_action,
+                s.underwind_action,
+                s.overspeed_action,
+                s.slack_action,
+                s.overload_action,
+                s.slip_action,
+                s.brake_decel_action,
+                s.brake_decel_action,
+            ],
+        }
+    }
+
+    /// Speed limit of the envelope with cabin 1 at `depth1_m`, m/s.
+    pub fn speed_limit_m_s(&self, depth1_m: f64) -> f64 {
+        let [top, bottom] = self.stops_m[0];
+        let d = (depth1_m - top).max(0.0).min((bottom - depth1_m).max(0.0));
+        let near = (self.speed_creep_m_s.powi(2) + 2.0 * self.speed_decel_m_s2 * d).sqrt();
+        near.min(self.speed_mid_m_s)
+    }
+}
+
+/// One trip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trip {
+    /// Which function.
+    pub function: Function,
+    /// Plant time, s.
+    pub t_s: f64,
+    /// The value that tripped it (unit: [`Function::unit`]).
+    pub value: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct BrakeStop {
+    active: bool,
+    full: bool,
+    evaluated: bool,
+    t_full_s: f64,
+    v_full_m_s: f64,
+}
+
+/// Supervision state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SupervisionState {
+    /// Bits latched since the last reset.
+    pub latched: u16,
+    /// Conditions true now.
+    pub active: u16,
+    /// Trips per function since the start, count.
+    pub counts: [u64; 8],
+    /// First trip of each function since the start.
+    pub first: [Option<Trip>; 8],
+    /// The latest trip.
+    pub last: Option<Trip>,
+    /// Functions that tripped in the last evaluation.
+    pub new_trips: u16,
+    /// A function whose action is `trip` tripped in the last evaluation.
+    pub trip_request: bool,
+    /// Safety-brake stops seen, count.
+    pub brake_stops: u64,
+    /// Deceleration of the last evaluated safety-brake stop, m/s^2.
+    pub last_stop_decel_m_s2: f64,
+    stop: BrakeStop,
+    was_apply: bool,
+}
+
+impl SupervisionState {
+    /// Clear the latched bits (the loop's recovery edge).
+    pub fn reset(&mut self) {
+        self.latched = 0;
+    }
+
+    fn trip(&mut self, p: &SupervisionParams, f: Function, t_s: f64, value: f64) {
+        let i = f as usize;
+        let t = Trip {
+            function: f,
+            t_s,
+            value,
+        };
+        self.latched |= f.bit();
+        self.new_trips |= f.bit();
+        self.counts[i] += 1;
+        if self.first[i].is_none() {
+            self.first[i] = Some(t);
+        }
+        self.last = Some(t);
+        if p.actions[i] == TripAction::Trip {
+            self.trip_request = true;
+        }
+    }
+
+    fn edge(&mut self, p: &SupervisionParams, f: Function, cond: bool, t_s: f64, value: f64) {
+        let was = self.active & f.bit() != 0;
+        if cond {
+            self.active |= f.bit();
+            if !was {
+                self.trip(p, f, t_s, value);
+            }
+        } else {
+            self.active &= !f.bit();
+        }
+    }
+
+    /// Evaluate every function on the outputs of the tick just done. `brake_apply` is the
+    /// brake demand, `brake_full` whether the brake has reached its full torque.
+    pub fn evaluate(
+        &mut self,
+        p: &SupervisionParams,
+        radius_m: f64,
+        out: &Outputs,
+        brake_apply: bool,
+        brake_full: bool,
+    ) {
+        self.new_trips = 0;
+        self.trip_request = false;
+        let t = out.t_s;
+        // Overwind / underwind: the shallowest and the deepest offender.
+        let (mut ow, mut owv, mut uw, mut uwv) = (false, f64::INFINITY, false, f64::NEG_INFINITY);
+        for c in 0..2 {
+            let d = out.cabin[c].depth_m;
+            if d < p.overwind_m[c] {
+                ow = true;
+                owv = owv.min(d);
+            }
+            if d > p.underwind_m[c] {
+                uw = true;
+                uwv = uwv.max(d);
+            }
+        }
+        self.edge(p, Function::Overwind, ow, t, owv);
+        self.edge(p, Function::Underwind, uw, t, uwv);
+        let v = (out.drum_speed_rad_s * radius_m).abs();
+        let lim = p.speed_limit_m_s(out.cabin[0].depth_m);
+        self.edge(p, Function::Overspeed, v > lim, t, v);
+        let mut tmin = f64::INFINITY;
+        let mut tmax = f64::NEG_INFINITY;
+        for b in &out.branch {
+            for x in [b.tension_drum_n, b.tension_cabin_n] {
+                tmin = tmin.min(x);
+                tmax = tmax.max(x);
+            }
+        }
+        let slack = tmin < p.slack_n || out.slack_elements > 0;
+        self.edge(p, Function::SlackRope, slack, t, tmin.max(0.0));
+        let held = out.drum_stuck && !out.hoist.slipping;
+        let static_low = held && tmax > 0.0 && p.breaking_n / tmax < p.min_static_sf;
+        self.edge(
+            p,
+            Function::Overload,
+            tmax > p.overload_n || static_low,
+            t,
+            tmax,
+        );
+        self.edge(
+            p,
+            Function::RopeSlip,
+            out.hoist.slipping,
+            t,
+            out.hoist.traction_ratio,
+        );
+        // Safety-brake stops: the brake demanded while the wheel moves.
+        if brake_apply && !self.was_apply && v > 0.5 {
+            self.stop = BrakeStop {
+                active: true,
+                ..BrakeStop::default()
+            };
+            self.brake_stops += 1;
+        }
+        if !brake_apply {
+            self.stop.active = false;
+        }
+        self.was_apply = brake_apply;
+        if self.stop.active && !self.stop.evaluated {
+            if brake_full && !self.stop.full {
+                self.stop.full = true;
+                self.stop.t_full_s = t;
+                self.stop.v_full_m_s = v;
+                // Stopped (or nearly) before the brake was at full torque: nothing to judge.
+                self.stop.evaluated = v < 0.5;
+            }
+            if self.stop.full && !self.stop.evaluated {
+                let dt = t - self.stop.t_full_s;
+                let stopped = v < 0.05;
+                if dt >= p.decel_window_s || (stopped && dt >= 0.05) {
+                    let decel = (self.stop.v_full_m_s - v) / dt;
+                    self.stop.evaluated = true;
+                    self.last_stop_decel_m_s2 = decel;
+                    let (lo, hi) = p.decel_min_max_m_s2;
+                    if decel > hi {
+                        self.trip(p, Function::BrakeDecelHigh, t, decel);
+                    } else if decel < lo {
+                        self.trip(p, Function::BrakeDecelLow, t, decel);
+                    }
+                }
+            }
+        }
+    }
+}

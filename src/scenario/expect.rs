@@ -1,0 +1,340 @@
+//! Expectations: what must follow in a rehearsal, tracked tick by tick (no allocation) and
+//! judged at the end with the measured value beside the limit.
+
+use super::signal::Signal;
+use crate::plant::supervision::Function;
+use crate::plant::Outputs;
+
+/// Which supervision function(s).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FunctionSel {
+    /// Any function.
+    Any,
+    /// This one.
+    One(Function),
+}
+
+impl FunctionSel {
+    fn mask(self) -> u16 {
+        match self {
+            FunctionSel::Any => 0xFF,
+            FunctionSel::One(f) => f.bit(),
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            FunctionSel::Any => "any",
+            FunctionSel::One(f) => f.name(),
+        }
+    }
+}
+
+/// A loop flag an expectation can watch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Flag {
+    /// Watchdog tripped.
+    Watchdog = 0,
+    /// Emergency stop latched.
+    EmergencyStop = 1,
+    /// Safe state (any cause).
+    SafeState = 2,
+    /// Safety circuit opened by a supervision trip.
+    SafetyCircuit = 3,
+    /// Numerical fault.
+    NumericalFault = 4,
+    /// Any plant fault.
+    PlantFault = 5,
+    /// A command was rejected this tick.
+    BadInput = 6,
+    /// The wheel is held by the brake.
+    DrumHeld = 7,
+}
+
+const FLAG_NAMES: [(Flag, &str); 8] = [
+    (Flag::Watchdog, "watchdog"),
+    (Flag::EmergencyStop, "emergency-stop"),
+    (Flag::SafeState, "safe-state"),
+    (Flag::SafetyCircuit, "safety-circuit"),
+    (Flag::NumericalFault, "numerical-fault"),
+    (Flag::PlantFault, "plant-fault"),
+    (Flag::BadInput, "bad-input"),
+    (Flag::DrumHeld, "drum-held"),
+];
+
+impl Flag {
+    /// By name.
+    pub fn parse(s: &str) -> Option<Self> {
+        FLAG_NAMES.iter().find(|(_, n)| *n == s).map(|(f, _)| *f)
+    }
+    /// Name.
+    pub fn name(self) -> &'static str {
+        FLAG_NAMES[self as usize].1
+    }
+    /// Bit in a flag set.
+    pub fn bit(self) -> u8 {
+        1 << self as u8
+    }
+}
+
+/// Where an expectation's clock starts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// At the start of the run.
+    Start,
+    /// When the named event fires.
+    Event(String),
+    /// When cabin `cabin` first passes `depth_m`.
+    Depth {
+        /// Cabin index.
+        cabin: usize,
+        /// Depth, m.
+        depth_m: f64,
+    },
+}
+
+/// What is expected.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ExpectKind {
+    /// The function trips after the reference (within `within_s`, if given).
+    Trip {
+        /// Function.
+        function: FunctionSel,
+        /// Deadline after the reference, s.
+        within_s: Option<f64>,
+    },
+    /// The function never trips (after the reference).
+    NoTrip {
+        /// Function.
+        function: FunctionSel,
+    },
+    /// The signal's peak stays below a value.
+    Max {
+        /// Signal.
+        signal: Signal,
+        /// Limit.
+        below: f64,
+    },
+    /// The signal's low stays above a value.
+    Min {
+        /// Signal.
+        signal: Signal,
+        /// Limit.
+        above: f64,
+    },
+    /// The signal's value at the end lies within bounds.
+    Final {
+        /// Signal.
+        signal: Signal,
+        /// Lower bound.
+        above: Option<f64>,
+        /// Upper bound.
+        below: Option<f64>,
+    },
+    /// Cabin 1 travels less than this after the reference (the stopping distance), m.
+    StopDistance {
+        /// Limit, m.
+        below_m: f64,
+    },
+    /// The flag is set after the reference (within `within_s`), or at the end if no window.
+    Flag {
+        /// Flag.
+        flag: Flag,
+        /// Deadline after the reference, s.
+        within_s: Option<f64>,
+    },
+}
+
+/// One expectation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expect {
+    /// Row label for the report.
+    pub label: String,
+    /// What.
+    pub kind: ExpectKind,
+    /// From when.
+    pub reference: Reference,
+}
+
+/// Tracking state of one expectation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExpectState {
+    /// Reference time, once known, s.
+    pub t_ref_s: Option<f64>,
+    /// Event index for `Reference::Event`.
+    pub event_index: Option<usize>,
+    /// First hit after the reference (trip, flag), s.
+    pub t_hit_s: Option<f64>,
+    /// A hit before the reference.
+    pub early_hit_s: Option<f64>,
+    /// Peak / low / final / distance so far.
+    pub value: f64,
+    /// Cabin 1 depth at the reference, m.
+    pub d0_m: f64,
+    prev_depth_m: f64,
+    started: bool,
+}
+
+impl ExpectState {
+    /// Fresh.
+    pub fn new(x: &Expect, event_index: Option<usize>) -> Self {
+        let value = match x.kind {
+            ExpectKind::Max { .. } => f64::NEG_INFINITY,
+            ExpectKind::Min { .. } => f64::INFINITY,
+            _ => 0.0,
+        };
+        Self {
+            t_ref_s: matches!(x.reference, Reference::Start).then_some(0.0),
+            event_index,
+            t_hit_s: None,
+            early_hit_s: None,
+            value,
+            d0_m: f64::NAN,
+            prev_depth_m: f64::NAN,
+            started: false,
+        }
+    }
+
+    /// Track one tick. `fired_s` is the fire time of the referenced event, if fired;
+    /// `new_trips` the supervision trips of this tick; `flags` the loop flags now.
+    pub fn observe(
+        &mut self,
+        x: &Expect,
+        out: &Outputs,
+        radius_m: f64,
+        fired_s: Option<f64>,
+        new_trips: u16,
+        flags: u8,
+    ) {
+        let t = out.t_s;
+        if self.t_ref_s.is_none() {
+            match &x.reference {
+                Reference::Start => {}
+                Reference::Event(_) => self.t_ref_s = fired_s,
+                Reference::Depth { cabin, depth_m } => {
+                    let d = out.cabin[*cabin].depth_m;
+                    let p = self.prev_depth_m;
+                    if p.is_finite() && (p - depth_m) * (d - depth_m) <= 0.0 && p != d {
+                        self.t_ref_s = Some(t);
+                    }
+                    self.prev_depth_m = d;
+                }
+            }
+        }
+        let after = self.t_ref_s.is_some();
+        if after && !self.started {
+            self.started = true;
+            self.d0_m = out.cabin[0].depth_m;
+        }
+        match x.kind {
+            ExpectKind::Trip { function, .. } | ExpectKind::NoTrip { function }
+                if new_trips & function.mask() != 0 =>
+            {
+                if after {
+                    self.t_hit_s.get_or_insert(t);
+                } else {
+                    self.early_hit_s.get_or_insert(t);
+                }
+            }
+            ExpectKind::Flag { flag, .. } => {
+                let on = flags & flag.bit() != 0;
+                if on && after {
+                    self.t_hit_s.get_or_insert(t);
+                }
+                self.value = if on { 1.0 } else { 0.0 };
+            }
+            ExpectKind::Max { signal, .. } if after => {
+                self.value = self.value.max(signal.value(out, radius_m));
+            }
+            ExpectKind::Min { signal, .. } if after => {
+                self.value = self.value.min(signal.value(out, radius_m));
+            }
+            ExpectKind::Final { signal, .. } => self.value = signal.value(out, radius_m),
+            ExpectKind::StopDistance { .. } if after => {
+                self.value = self.value.max((out.cabin[0].depth_m - self.d0_m).abs());
+            }
+            _ => {}
+        }
+    }
+
+    /// Judge at the end: (pass, what was measured).
+    pub fn judge(&self, x: &Expect) -> (bool, String) {
+        let rel = |t: f64| match self.t_ref_s {
+            Some(r) => t - r,
+            None => f64::NAN,
+        };
+        match x.kind {
+            ExpectKind::Trip { function, within_s } => match (self.t_ref_s, self.t_hit_s) {
+                (None, _) => (false, "the reference never happened".into()),
+                (Some(_), Some(t)) => {
+                    let d = rel(t);
+                    let ok = within_s.is_none_or(|w| d <= w + 1e-9);
+                    (
+                        ok,
+                        format!(
+                            "{} tripped {:.3} s after the reference (t = {t:.3} s)",
+                            function.name(),
+                            d
+                        ),
+                    )
+                }
+                (Some(_), None) => match self.early_hit_s {
+                    Some(t) => (
+                        false,
+                        format!(
+                            "{} tripped at t = {t:.3} s, before the reference, and not again",
+                            function.name()
+                        ),
+                    ),
+                    None => (false, format!("{} never tripped", function.name())),
+                },
+            },
+            ExpectKind::NoTrip { function } => match self.t_hit_s {
+                Some(t) => (
+                    false,
+                    format!("{} tripped at t = {t:.3} s", function.name()),
+                ),
+                None => (true, format!("{} did not trip", function.name())),
+            },
+            ExpectKind::Max { signal, below } => (
+                self.value < below,
+                format!("peak {} = {:.4}", signal.name(), self.value),
+            ),
+            ExpectKind::Min { signal, above } => (
+                self.value > above,
+                format!("lowest {} = {:.4}", signal.name(), self.value),
+            ),
+            ExpectKind::Final {
+                signal,
+                above,
+                below,
+            } => (
+                above.is_none_or(|a| self.value > a) && below.is_none_or(|b| self.value < b),
+                format!("final {} = {:.4}", signal.name(), self.value),
+            ),
+            ExpectKind::StopDistance { below_m } => match self.t_ref_s {
+                None => (false, "the reference never happened".into()),
+                Some(_) => (
+                    self.value < below_m,
+                    format!("cabin 1 travelled {:.3} m after the reference", self.value),
+                ),
+            },
+            ExpectKind::Flag { flag, within_s } => match within_s {
+                Some(w) => match self.t_hit_s {
+                    Some(t) => (
+                        rel(t) <= w + 1e-9,
+                        format!("{} set {:.3} s after the reference", flag.name(), rel(t)),
+                    ),
+                    None => (
+                        false,
+                        format!("{} never set after the reference", flag.name()),
+                    ),
+                },
+                None => (
+                    self.value > 0.5,
+                    format!("{} at the end: {}", flag.name(), self.value > 0.5),
+                ),
+            },
+        }
+    }
+}

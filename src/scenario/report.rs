@@ -1,0 +1,155 @@
+//! The rehearsal report: what fired, what tripped and when, every expectation with its
+//! measured value, and the peaks a commissioning engineer asks for first.
+
+use serde::Serialize;
+
+/// One event as it happened.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventLine {
+    /// Name.
+    pub name: String,
+    /// Kind.
+    pub kind: String,
+    /// Fire time, s (None: never fired).
+    pub fired_s: Option<f64>,
+    /// Cabin 1 depth when it fired, m.
+    pub depth1_m: Option<f64>,
+}
+
+/// One supervision trip (the first of its function) and how often it tripped.
+#[derive(Debug, Clone, Serialize)]
+pub struct TripLine {
+    /// Function.
+    pub function: String,
+    /// First trip, s.
+    pub first_s: f64,
+    /// Its value.
+    pub value: f64,
+    /// Unit of the value.
+    pub unit: String,
+    /// Trips, count.
+    pub count: u64,
+    /// Configured action.
+    pub action: String,
+}
+
+/// One expectation judged.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExpectLine {
+    /// Row label.
+    pub label: String,
+    /// Passed.
+    pub pass: bool,
+    /// What was measured.
+    pub measured: String,
+}
+
+/// The report.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScenarioReport {
+    /// Scenario name.
+    pub name: String,
+    /// Its description.
+    pub description: String,
+    /// Rope model.
+    pub model: String,
+    /// Plant time run, s.
+    pub run_s: f64,
+    /// Every expectation passed.
+    pub passed: bool,
+    /// Events.
+    pub events: Vec<EventLine>,
+    /// Trips.
+    pub trips: Vec<TripLine>,
+    /// Expectations.
+    pub expects: Vec<ExpectLine>,
+    /// Highest rope tension, N.
+    pub peak_tension_n: f64,
+    /// Lowest rope tension, N.
+    pub min_tension_n: f64,
+    /// Highest wheel surface speed, m/s.
+    pub peak_speed_m_s: f64,
+    /// Largest accumulated slip, m.
+    pub max_slip_m: f64,
+    /// Cabin 1 depth at the end, m.
+    pub final_depth1_m: f64,
+    /// Plant mode at the end.
+    pub final_mode: String,
+    /// Deceleration of the last safety-brake stop, m/s^2 (0 if none).
+    pub last_brake_stop_decel_m_s2: f64,
+    /// Notable counters (frames dropped by injected faults, rejections, watchdog trips).
+    pub counters: std::collections::BTreeMap<String, u64>,
+}
+
+impl ScenarioReport {
+    /// Plain-text report.
+    pub fn text(&self) -> String {
+        let mut s = format!("scenario: {}  [{}]\n", self.name, self.model);
+        if !self.description.is_empty() {
+            s += &format!("  {}\n", self.description);
+        }
+        s += &format!(
+            "  ran {:.3} s of plant time; final mode {}; cabin 1 at {:.3} m\n",
+            self.run_s, self.final_mode, self.final_depth1_m
+        );
+        s += "events:\n";
+        if self.events.is_empty() {
+            s += "  (none)\n";
+        }
+        for e in &self.events {
+            match e.fired_s {
+                Some(t) => {
+                    s += &format!(
+                        "  {:<24} {:<20} fired at {:>9.3} s, cabin 1 at {:.3} m\n",
+                        e.name,
+                        e.kind,
+                        t,
+                        e.depth1_m.unwrap_or(f64::NAN)
+                    )
+                }
+                None => s += &format!("  {:<24} {:<20} never fired\n", e.name, e.kind),
+            }
+        }
+        s += "supervision trips:\n";
+        if self.trips.is_empty() {
+            s += "  (none)\n";
+        }
+        for t in &self.trips {
+            s += &format!(
+                "  {:<18} first at {:>9.3} s, value {:.4} {} ({}x, action {})\n",
+                t.function, t.first_s, t.value, t.unit, t.count, t.action
+            );
+        }
+        s += &format!(
+            "peaks: tension {:.1} kN (lowest {:.1} kN), wheel speed {:.3} m/s, slip {:.4} m, last brake-stop deceleration {:.3} m/s^2\n",
+            self.peak_tension_n / 1e3,
+            self.min_tension_n / 1e3,
+            self.peak_speed_m_s,
+            self.max_slip_m,
+            self.last_brake_stop_decel_m_s2
+        );
+        let nz: Vec<String> = self
+            .counters
+            .iter()
+            .filter(|(_, v)| **v > 0)
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        if !nz.is_empty() {
+            s += &format!("counters: {}\n", nz.join(" "));
+        }
+        s += "expectations:\n";
+        if self.expects.is_empty() {
+            s += "  (none)\n";
+        }
+        for x in &self.expects {
+            s += &format!(
+                "  [{}] {}: {}\n",
+                if x.pass { "PASS" } else { "FAIL" },
+                x.label,
+                x.measured
+            );
+        }
+        s += &format!("result: {}\n", if self.passed { "PASS" } else { "FAIL" });
+        s
+    }
+}

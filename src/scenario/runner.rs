@@ -1,0 +1,256 @@
+//! Run a scenario against the reference controller in virtual time: plant and controller
+//! in one process over an in-memory bus, one command per plant tick, the plant publishing at
+//! its configured rate. Deterministic: the same scenario gives the same report, whatever the
+//! machine's load.
+
+use super::file::{ControllerOverrides, Scenario, ScenarioError};
+use super::report::{EventLine, ExpectLine, ScenarioReport, TripLine};
+use super::EventEngine;
+use crate::can::memory::MemoryBus;
+use crate::can::Bus;
+use crate::config::{Config, TripAction};
+use crate::controller::RefController;
+use crate::plant::motion::MotionLaw;
+use crate::plant::supervision::FUNCTIONS;
+use crate::rt::hil::HilLoop;
+use crate::rt::stats::{stats_channel, Counters, SharedCounters};
+
+/// The controller's configuration: the plant's with the scenario's `[controller]` overrides.
+pub fn controller_config(cfg: &Config, o: &ControllerOverrides) -> Result<Config, ScenarioError> {
+    let mut c = cfg.clone();
+    if let Some(a) = o.acceleration_m_s2 {
+        c.trip.acceleration_m_s2 = a;
+    }
+    if let Some(v) = o.max_speed_m_s {
+        c.trip.max_speed_m_s = v;
+    }
+    if let Some(t) = o.target_depth1_m {
+        c.trip.target_depth1_m = t;
+    }
+    c.validate().map_err(|e| ScenarioError::Invalid {
+        row: "[controller]".into(),
+        message: format!("the overridden trip is not valid: {e}"),
+    })?;
+    Ok(c)
+}
+
+/// Default run length: the controller's trip, its settle and brake phases, and 10 s, s.
+pub fn default_duration_s(ctrl_cfg: &Config, settle_s: f64) -> f64 {
+    let mut trip = ctrl_cfg.trip.clone();
+    trip.start_delay_s = 0.0;
+    MotionLaw::from_trip(&trip).end_time_s() + 0.2 + settle_s + 0.5 + 10.0
+}
+
+/// Run `s` on the shaft `cfg`; `record` writes a recording (frames, trace, inputs, faults).
+pub fn run(
+    s: &Scenario,
+    cfg: &Config,
+    record: Option<&std::path::Path>,
+) -> Result<(ScenarioReport, HilLoop<MemoryBus>), ScenarioError> {
+    let ctrl_cfg = controller_config(cfg, &s.controller)?;
+    let mut ctrl = RefController::new(&ctrl_cfg);
+    if let Some(st) = s.controller.settle_s {
+        ctrl.settle_s = st;
+    }
+    let duration = s
+        .duration_s
+        .unwrap_or_else(|| default_duration_s(&ctrl_cfg, ctrl.settle_s));
+    let (plant_bus, mut ctrl_bus) = MemoryBus::pair(4096);
+    let counters: SharedCounters = Default::default();
+    let (pipe, _sink) = stats_channel();
+    let mut rec_handle = None;
+    let recorder = match record {
+        Some(dir) => {
+            let text = toml::to_string(cfg).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+            let m = crate::plant::Model::new(cfg);
+            let e0 = m.initial_state().initial_mechanical_j;
+            let (r, h) =
+                crate::rt::record::start(dir, &text, "vcan0", e0, 1 << 16, counters.clone())
+                    .map_err(|e| ScenarioError::Io {
+                        path: dir.display().to_string(),
+                        message: e.to_string(),
+                    })?;
+            rec_handle = Some(h);
+            Some(r)
+        }
+        None => None,
+    };
+    let mut lp = HilLoop::new(
+        cfg,
+        plant_bus,
+        counters.clone(),
+        pipe,
+        recorder,
+        cfg.hil.publish_every_ticks as u64,
+    );
+    lp.events = EventEngine::from_scenario(s);
+    let max_ticks = (duration / cfg.sim.dt_s).round() as u64;
+    let r = lp.hoist.supervision.stops_m; // keep the borrow checker calm below
+    let _ = r;
+    let radius = lp.hs.live.radius_m;
+    let mut peak_t = f64::NEG_INFINITY;
+    let mut min_t = f64::INFINITY;
+    let mut peak_v: f64 = 0.0;
+    let mut max_slip: f64 = 0.0;
+    let mut done_at = None;
+    let mut held_since: Option<f64> = None;
+    while lp.state.tick < max_ticks {
+        while let Ok(Some(f)) = ctrl_bus.recv() {
+            ctrl.on_frame(&f);
+        }
+        let t_us = (lp.state.t_s * 1e6).round() as u64;
+        let cmd = ctrl.command(t_us);
+        if !lp.faults.controller_silence {
+            let _ = ctrl_bus.send(&cmd);
+        }
+        lp.pre_tick();
+        lp.read_all();
+        lp.step_and_publish(false);
+        let o = &lp.state.out;
+        for b in &o.branch {
+            peak_t = peak_t.max(b.tension_drum_n.max(b.tension_cabin_n));
+            min_t = min_t.min(b.tension_drum_n.min(b.tension_cabin_n));
+        }
+        peak_v = peak_v.max((o.drum_speed_rad_s * radius).abs());
+        max_slip = max_slip.max(o.hoist.slip_m.abs());
+        let new = lp.hs.sup.new_trips;
+        if new != 0 {
+            for f in FUNCTIONS {
+                if new & f.bit() != 0 {
+                    let v = lp.hs.sup.last.map(|t| t.value).unwrap_or(f64::NAN);
+                    tracing::warn!(
+                        t_s = o.t_s,
+                        function = f.name(),
+                        value = v,
+                        unit = f.unit(),
+                        "supervision trip"
+                    );
+                }
+            }
+        }
+        // Stop early once the rehearsal is over: the controller finished, or the plant is in
+        // its safe state with the wheel held, for 5 s.
+        if ctrl.done() {
+            let d = *done_at.get_or_insert(lp.state.t_s);
+            if lp.state.t_s - d >= 5.0 && s.duration_s.is_none() {
+                break;
+            }
+        }
+        let safe = lp.sup.safe || lp.sup.fault.is_some();
+        if safe && lp.state.out.drum_stuck && s.duration_s.is_none() {
+            let h0 = *held_since.get_or_insert(lp.state.t_s);
+            if lp.state.t_s - h0 >= 5.0 {
+                break;
+            }
+        } else {
+            held_since = None;
+        }
+    }
+    lp.finish();
+    if let Some(h) = rec_handle {
+        // The recorder ends at the End record; dropping the loop's sender is not needed.
+        let _ = h;
+    }
+    let report = build_report(s, cfg, &lp, peak_t, min_t, peak_v, max_slip);
+    Ok((report, lp))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_report(
+    s: &Scenario,
+    cfg: &Config,
+    lp: &HilLoop<MemoryBus>,
+    peak_t: f64,
+    min_t: f64,
+    peak_v: f64,
+    max_slip: f64,
+) -> ScenarioReport {
+    let ev = &lp.events;
+    let events = ev
+        .events
+        .iter()
+        .zip(&ev.runs)
+        .map(|(e, r)| EventLine {
+            name: e.name.clone(),
+            kind: e.action.name().into(),
+            fired_s: r.fired_s,
+            depth1_m: r.fired_s.map(|_| r.fired_depth1_m),
+        })
+        .collect();
+    let sup = &lp.hs.sup;
+    let trips = FUNCTIONS
+        .iter()
+        .filter_map(|f| {
+            let i = *f as usize;
+            sup.first[i].map(|t| TripLine {
+                function: f.name().into(),
+                first_s: t.t_s,
+                value: t.value,
+                unit: f.unit().into(),
+                count: sup.counts[i],
+                action: match lp.hoist.supervision.actions[i] {
+                    TripAction::Trip => "trip".into(),
+                    TripAction::Report => "report".into(),
+                },
+            })
+        })
+        .collect();
+    let expects: Vec<ExpectLine> = ev
+        .expects
+        .iter()
+        .zip(&ev.states)
+        .map(|(x, st)| {
+            let (pass, measured) = st.judge(x);
+            ExpectLine {
+                label: x.label.clone(),
+                pass,
+                measured,
+            }
+        })
+        .collect();
+    let c = &lp.counters;
+    let g = Counters::get;
+    let mut counters = std::collections::BTreeMap::new();
+    for (k, v) in [
+        ("ticks", g(&c.ticks)),
+        ("commands_applied", g(&c.commands)),
+        ("frames_rejected", g(&c.rejected)),
+        ("watchdog_trips", g(&c.watchdog_trips)),
+        ("supervision_trips", g(&c.supervision_trips)),
+        ("safety_circuit_trips", g(&c.safety_circuit_trips)),
+        ("events_applied", g(&c.events_applied)),
+        ("injected_rx_dropped", g(&c.injected_rx_dropped)),
+        ("injected_tx_dropped", g(&c.injected_tx_dropped)),
+        ("injected_corrupted", g(&c.injected_corrupted)),
+        ("saturated_signals", g(&c.saturated_signals)),
+        ("drive_limited_ticks", lp.hs.act.drive_limited_ticks),
+        ("slip_episodes", lp.hs.wheel.slip_events),
+    ] {
+        counters.insert(k.to_string(), v);
+    }
+    let mode = match lp.sup.mode() {
+        crate::rt::io::Mode::Ready => "Ready",
+        crate::rt::io::Mode::Running => "Running",
+        crate::rt::io::Mode::SafeState => "SafeState",
+        crate::rt::io::Mode::Fault => "Fault",
+    };
+    let model = crate::plant::Model::new(cfg).label();
+    ScenarioReport {
+        name: s.name.clone(),
+        description: s.description.clone(),
+        model,
+        run_s: lp.state.t_s,
+        passed: expects.iter().all(|x| x.pass),
+        events,
+        trips,
+        expects,
+        peak_tension_n: peak_t,
+        min_tension_n: min_t,
+        peak_speed_m_s: peak_v,
+        max_slip_m: max_slip,
+        final_depth1_m: lp.state.out.cabin[0].depth_m,
+        final_mode: mode.into(),
+        last_brake_stop_decel_m_s2: lp.hs.sup.last_stop_decel_m_s2,
+        counters,
+    }
+}
