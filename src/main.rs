@@ -143,6 +143,51 @@ enum Cmd {
         /// Live status line period, s (0 = off).
         #[arg(long, default_value_t = 1.0)]
         status_every_s: f64,
+        /// Run this scenario's events and expectations inside the loop (against whatever
+        /// controller is on the bus); the report is printed at the end.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Serve `hoistsim inject` on this unix socket (host-local).
+        #[arg(long, default_value_os_t = hoistsim::rt::inject::default_socket())]
+        inject_socket: PathBuf,
+        /// Do not serve live injections.
+        #[arg(long)]
+        no_inject: bool,
+    },
+    /// Run a commissioning rehearsal (scenario file) against the reference controller and
+    /// print its pass/fail report (exit code 1 on a failed expectation).
+    Scenario {
+        /// Scenario file (TOML), e.g. config/scenarios/estop-full-speed-up.toml.
+        file: PathBuf,
+        /// Shaft config (default: the scenario's `config`).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Real time over socketcand with the controller as a second process (default:
+        /// virtual time, deterministic).
+        #[arg(long)]
+        realtime: bool,
+        /// socketcand port for --realtime.
+        #[arg(long, default_value_t = 29537)]
+        port: u16,
+        /// Record frames, trace, inputs and faults (replayable).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Also write the report as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Inject a fault into a running plant: KIND then key=value pairs, e.g.
+    /// `hoistsim inject encoder-freeze duration_s=2` or `hoistsim inject payload cabin=1 mass_kg=15000`.
+    Inject {
+        /// Event kind (payload, rope-stiffness, rope-damping, brake-fade, encoder-freeze,
+        /// encoder-drift, load-cell-stuck, load-cell-offset, command-drop, command-delay,
+        /// command-corrupt, plant-frame-drop, bus-off, controller-silence, emergency-stop).
+        kind: String,
+        /// Parameters as key=value (e.g. duration_s=2, cabin=1, end=wheel).
+        params: Vec<String>,
+        /// The plant's socket.
+        #[arg(long, default_value_os_t = hoistsim::rt::inject::default_socket())]
+        socket: PathBuf,
     },
     /// The reference drive controller as its own process, over a bus.
     Controller {
@@ -296,6 +341,9 @@ fn main() -> Result<()> {
             cpu,
             spin_us,
             status_every_s,
+            scenario,
+            inject_socket,
+            no_inject,
         } => {
             let text = std::fs::read_to_string(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
@@ -342,11 +390,20 @@ fn main() -> Result<()> {
                 },
                 spin_us,
                 status_every_s,
+                scenario: scenario
+                    .as_deref()
+                    .map(hoistsim::scenario::Scenario::load)
+                    .transpose()?,
+                inject_socket: (!no_inject).then_some(inject_socket),
             };
             let o = app::run::run(&cfg, &text, &opts)?;
             println!("{}", o.report.table());
             if let Some(f) = o.fault {
                 println!("plant fault: {f}");
+            }
+            if let Some(r) = &o.scenario {
+                print!("{}", r.text());
+                anyhow::ensure!(r.passed, "scenario failed");
             }
         }
         Cmd::Controller {
@@ -363,6 +420,43 @@ fn main() -> Result<()> {
                 app::controller::run(&cfg, &bus, lockstep, rate, linger_ticks, die_after_commands)?;
             println!("{}", serde_json::to_string(&r)?);
             anyhow::ensure!(r.done, "controller ended before its trip was done");
+        }
+        Cmd::Scenario {
+            file,
+            config,
+            realtime,
+            port,
+            record,
+            json,
+        } => {
+            if realtime {
+                hoistsim::app::run::install_signal_handlers();
+            }
+            let r = app::scenario::scenario(&app::scenario::ScenarioOptions {
+                file,
+                config,
+                realtime,
+                port,
+                record,
+            })?;
+            print!("{}", r.text());
+            if let Some(p) = json {
+                std::fs::write(&p, serde_json::to_string_pretty(&r)? + "\n")
+                    .with_context(|| format!("writing {}", p.display()))?;
+            }
+            if !r.passed {
+                std::process::exit(1);
+            }
+        }
+        Cmd::Inject {
+            kind,
+            params,
+            socket,
+        } => {
+            let line = app::inject_line(&kind, &params).map_err(anyhow::Error::msg)?;
+            let answer = hoistsim::rt::inject::send(&socket, &line)?;
+            println!("{answer}");
+            anyhow::ensure!(answer.starts_with("ok"), "the plant refused the injection");
         }
         Cmd::Replay { dir, out } => {
             let r = app::replay::replay(&dir, out.as_deref())?;

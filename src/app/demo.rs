@@ -52,6 +52,8 @@ pub fn demo(o: &DemoOptions) -> anyhow::Result<String> {
         rt: RtOptions::default(),
         spin_us: 100,
         status_every_s: 1.0,
+        scenario: None,
+        inject_socket: None,
     };
     let plant_cfg = cfg.clone();
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, &opts));

@@ -6,6 +6,7 @@ pub mod demo;
 pub mod paper;
 pub mod replay;
 pub mod run;
+pub mod scenario;
 pub mod simulate;
 
 use crate::config::{Config, RopeModelKind};
@@ -40,4 +41,25 @@ impl ModelOverride {
         }
         cfg.validate()
     }
+}
+
+/// The request line of `hoistsim inject KIND key=value...`: an inline TOML table body.
+/// Values that parse as numbers stay numbers; anything else is quoted as a string.
+pub fn inject_line(kind: &str, params: &[String]) -> Result<String, String> {
+    let mut parts = vec![format!("kind = {kind:?}")];
+    for p in params {
+        let (k, v) = p
+            .split_once('=')
+            .ok_or_else(|| format!("{p:?}: parameters are key=value"))?;
+        let (k, v) = (k.trim(), v.trim());
+        if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(format!("{k:?} is not a parameter name"));
+        }
+        if v.parse::<f64>().is_ok() {
+            parts.push(format!("{k} = {v}"));
+        } else {
+            parts.push(format!("{k} = {v:?}"));
+        }
+    }
+    Ok(parts.join(", "))
 }

@@ -41,6 +41,10 @@ pub struct RunOptions {
     pub spin_us: u64,
     /// Live status line period, s (0 = off).
     pub status_every_s: f64,
+    /// A scenario whose events and expectations run inside the loop.
+    pub scenario: Option<crate::scenario::Scenario>,
+    /// Serve live injections (`hoistsim inject`) on this unix socket.
+    pub inject_socket: Option<PathBuf>,
 }
 
 /// A run that could not start.
@@ -69,6 +73,8 @@ pub struct RunOutcome {
     pub fault: Option<crate::plant::PlantFault>,
     /// Watchdog tripped during the run.
     pub watchdog_tripped: bool,
+    /// The scenario report, if a scenario ran.
+    pub scenario: Option<crate::scenario::report::ScenarioReport>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -156,6 +162,16 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         recorder,
         publish_every(cfg, o.lockstep),
     );
+    if let Some(s) = &o.scenario {
+        lp.events = crate::scenario::EventEngine::from_scenario(s);
+    }
+    if let Some(p) = &o.inject_socket {
+        lp.inject_rx = Some(crate::rt::inject::listen(p).map_err(|e| RunError::Bus {
+            spec: format!("inject socket {}", p.display()),
+            message: e.to_string(),
+        })?);
+        tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
+    }
     let snapshot = lp.snapshot.clone();
     let mode = if o.lockstep { "lockstep" } else { "realtime" };
     tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model.label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
@@ -183,6 +199,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
     // Statistics, status line and rate-limited warnings, off the real-time thread.
     let mut last_status = Instant::now();
     let mut last = [0u64; 6];
+    let mut last_trips = 0u64;
     let mut last_rej = [0u64; 10];
     let mut last_warn = Instant::now();
     while !handle.is_finished() {
@@ -218,6 +235,21 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
                 Counters::get(&c.frames_tx),
                 Counters::get(&c.rejected),
             );
+        }
+        let trips = Counters::get(&c.supervision_trips);
+        if trips > last_trips {
+            last_trips = trips;
+            let s = snapshot.lock().map(|g| *g).unwrap_or_default();
+            if let Some(t) = s.last_trip {
+                tracing::warn!(
+                    function = t.function.name(),
+                    t_s = t.t_s,
+                    value = t.value,
+                    unit = t.function.unit(),
+                    total = trips,
+                    "supervision trip"
+                );
+            }
         }
         // Warnings: at most one line per counter per second, summing what happened between.
         if last_warn.elapsed() >= Duration::from_secs(1) {
@@ -255,14 +287,14 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
             last_warn = Instant::now();
         }
     }
-    let (lp, setup) = handle
+    let (mut lp, setup) = handle
         .join()
         .map_err(|_| std::io::Error::other("real-time thread panicked"))?;
     for w in &setup.warnings {
         tracing::warn!("{w}");
     }
     sink.drain();
-    drop(lp.recorder);
+    drop(lp.recorder.take());
     if let Some(h) = rec_thread {
         match h.join() {
             Ok(r) => {
@@ -272,6 +304,13 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         }
     }
     let report = Report::new(mode, rate, &sink.total, &counters, setup);
+    let scenario = o
+        .scenario
+        .as_ref()
+        .map(|s| crate::scenario::runner::report_of(s, cfg, &lp));
+    if let Some(p) = &o.inject_socket {
+        let _ = std::fs::remove_file(p);
+    }
     if let Some(p) = &o.stats_json {
         std::fs::write(
             p,
@@ -284,6 +323,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         final_out: lp.state.out,
         fault: lp.sup.fault,
         watchdog_tripped: lp.sup.watchdog_fault,
+        scenario,
     })
 }
 
@@ -332,5 +372,6 @@ pub fn run_fast(
         final_out: lp.state.out,
         fault: lp.sup.fault,
         watchdog_tripped: lp.sup.watchdog_fault,
+        scenario: None,
     })
 }

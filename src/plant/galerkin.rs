@@ -689,3 +689,15 @@ impl GalerkinModel {
         (0..self.tables.n).map(|k| st.y[self.ip(b, k)]).collect()
     }
 }
+
+impl GalerkinState {
+    /// Drum (rope travel) speed, rad/s.
+    pub fn drum_speed_rad_s(&self) -> f64 {
+        self.y[I_OMEGA]
+    }
+    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
+    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
+        self.y[I_OMEGA] = omega;
+        self.stuck = false;
+    }
+}

@@ -434,3 +434,15 @@ impl LumpedModel {
         st.diss_w = diss;
     }
 }
+
+impl LumpedState {
+    /// Drum (rope travel) speed, rad/s.
+    pub fn drum_speed_rad_s(&self) -> f64 {
+        self.omega
+    }
+    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
+    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
+        self.omega = omega;
+        self.stuck = false;
+    }
+}

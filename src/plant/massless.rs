@@ -237,3 +237,15 @@ impl MasslessModel {
         out.slack_elements = st.slack.iter().filter(|s| **s).count() as u32;
     }
 }
+
+impl MasslessState {
+    /// Drum (rope travel) speed, rad/s.
+    pub fn drum_speed_rad_s(&self) -> f64 {
+        self.omega
+    }
+    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
+    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
+        self.omega = omega;
+        self.stuck = false;
+    }
+}

@@ -151,6 +151,19 @@ pub struct State {
     pub rope: RopeState,
 }
 
+impl State {
+    /// Set the rope model's drum (rope travel) speed: the rope grips the wheel again after a
+    /// slip and both move at their common speed, rad/s.
+    pub fn set_rope_speed_rad_s(&mut self, omega: f64) {
+        match &mut self.rope {
+            RopeState::Galerkin(s) => s.set_drum_speed_rad_s(omega),
+            RopeState::Lumped(s) => s.set_drum_speed_rad_s(omega),
+            RopeState::Massless(s) => s.set_drum_speed_rad_s(omega),
+        }
+        self.out.drum_speed_rad_s = omega;
+    }
+}
+
 impl Model {
     /// Build from a validated configuration.
     pub fn new(cfg: &Config) -> Self {

@@ -8,11 +8,16 @@
 //! |---|---|---|
 //! | overwind | a cabin shallower than its overwind limit | cabin depth, m |
 //! | underwind | a cabin deeper than its underwind limit | cabin depth, m |
-//! | overspeed | wheel surface speed above the speed-versus-depth envelope | speed, m/s |
+//! | overspeed | a cabin's speed above the speed-versus-depth envelope | speed, m/s |
 //! | slack-rope | a rope tension below the slack threshold, or a lumped element slack | lowest tension, N |
 //! | overload | a tension above the overload limit, or the static safety factor too low | tension, N |
 //! | rope-slip | the rope slips on the wheel (capstan limit exceeded) | tension ratio, - |
-//! | brake-decel-high / -low | a safety-brake stop decelerates faster / slower than allowed | deceleration, m/s^2 |
+//! | brake-decel-high / -low | a safety-brake stop decelerates cabin 1 faster / slower than allowed | deceleration, m/s^2 |
+//!
+//! Speeds are the conveyances' (the shaft position measurement's view), not the wheel's: the
+//! wheel surface of a light wheel on an elastic rope overshoots by metres per second for a
+//! few hundred milliseconds when the drive torque drops, and slips under a hard brake, while
+//! the cabins carry the kinetic energy that matters.
 
 use super::Outputs;
 use crate::config::{Config, TripAction};
@@ -211,6 +216,11 @@ pub struct SupervisionState {
     pub brake_stops: u64,
     /// Deceleration of the last evaluated safety-brake stop, m/s^2.
     pub last_stop_decel_m_s2: f64,
+    /// Highest rope tension, low-pass filtered (1 s), for the static safety factor, N.
+    pub static_tension_n: f64,
+    /// The wheel has been held this long, s.
+    pub held_s: f64,
+    last_t_s: f64,
     stop: BrakeStop,
     was_apply: bool,
 }
@@ -280,7 +290,11 @@ impl SupervisionState {
         }
         self.edge(p, Function::Overwind, ow, t, owv);
         self.edge(p, Function::Underwind, uw, t, uwv);
-        let v = (out.drum_speed_rad_s * radius_m).abs();
+        let _ = radius_m;
+        let v = out.cabin[0]
+            .velocity_m_s
+            .abs()
+            .max(out.cabin[1].velocity_m_s.abs());
         let lim = p.speed_limit_m_s(out.cabin[0].depth_m);
         self.edge(p, Function::Overspeed, v > lim, t, v);
         let mut tmin = f64::INFINITY;
@@ -293,8 +307,20 @@ impl SupervisionState {
         }
         let slack = tmin < p.slack_n || out.slack_elements > 0;
         self.edge(p, Function::SlackRope, slack, t, tmin.max(0.0));
+        // Static safety factor: on the filtered tension once the wheel has been held for 2 s
+        // (the rope's oscillation after a stop is dynamic load, judged by the overload limit).
+        let dt = (t - self.last_t_s).max(0.0);
+        self.last_t_s = t;
+        let k = if self.static_tension_n == 0.0 {
+            1.0
+        } else {
+            1.0 - (-dt / 1.0).exp()
+        };
+        self.static_tension_n += (tmax - self.static_tension_n) * k;
         let held = out.drum_stuck && !out.hoist.slipping;
-        let static_low = held && tmax > 0.0 && p.breaking_n / tmax < p.min_static_sf;
+        self.held_s = if held { self.held_s + dt } else { 0.0 };
+        let ts = self.static_tension_n;
+        let static_low = self.held_s >= 2.0 && ts > 0.0 && p.breaking_n / ts < p.min_static_sf;
         self.edge(
             p,
             Function::Overload,
@@ -309,7 +335,8 @@ impl SupervisionState {
             t,
             out.hoist.traction_ratio,
         );
-        // Safety-brake stops: the brake demanded while the wheel moves.
+        // Safety-brake stops: the brake demanded while cabin 1 moves.
+        let v = out.cabin[0].velocity_m_s.abs();
         if brake_apply && !self.was_apply && v > 0.5 {
             self.stop = BrakeStop {
                 active: true,
@@ -331,7 +358,7 @@ impl SupervisionState {
             }
             if self.stop.full && !self.stop.evaluated {
                 let dt = t - self.stop.t_full_s;
-                let stopped = v < 0.05;
+                let stopped = v < 0.05 || out.drum_stuck;
                 if dt >= p.decel_window_s || (stopped && dt >= 0.05) {
                     let decel = (self.stop.v_full_m_s - v) / dt;
                     self.stop.evaluated = true;

@@ -62,6 +62,10 @@ pub struct WheelState {
     pub dry_nm: f64,
     /// Accumulated slip (wheel surface minus rope travel), m.
     pub slip_m: f64,
+    /// Rope travel angle (the rope model's drum coordinate), rad.
+    pub rope_angle_rad: f64,
+    /// Rope travel speed at the wheel, rad/s.
+    pub rope_speed_rad_s: f64,
     /// Slip episodes since the start, count.
     pub slip_events: u64,
     /// Tension ratio across the wheel after the last tick, -.
@@ -118,6 +122,8 @@ pub fn step(
         };
         let r0 = step_with(model, live, state, &input);
         let o = &state.out;
+        w.rope_angle_rad = o.drum_angle_rad;
+        w.rope_speed_rad_s = o.drum_speed_rad_s;
         w.speed_rad_s = o.drum_speed_rad_s;
         w.accel_rad_s2 = o.drum_accel_rad_s2;
         w.angle_rad = o.drum_angle_rad + w.slip_m / r;
@@ -137,8 +143,8 @@ pub fn step(
         state.out.branch[1].tension_drum_n.max(0.0),
     );
     let fk = (tp.e_kinetic - 1.0) / (tp.e_kinetic + 1.0) * (t1 + t2);
-    let rope_w0 = state.out.drum_speed_rad_s;
-    let rope_phi0 = state.out.drum_angle_rad;
+    let rope_w0 = w.rope_speed_rad_s;
+    let rope_phi0 = w.rope_angle_rad;
     let v_rel0 = w.speed_rad_s - rope_w0;
     let dir = if v_rel0 != 0.0 {
         v_rel0.signum()
@@ -147,8 +153,10 @@ pub fn step(
     };
     let on_rope_nm = r * fk * dir;
     let res = step_with(model, rope_side, state, &Input::torque(on_rope_nm));
-    let rope_dphi = state.out.drum_angle_rad - rope_phi0;
-    let rope_w1 = state.out.drum_speed_rad_s;
+    w.rope_angle_rad = state.out.drum_angle_rad;
+    w.rope_speed_rad_s = state.out.drum_speed_rad_s;
+    let rope_dphi = w.rope_angle_rad - rope_phi0;
+    let rope_w1 = w.rope_speed_rad_s;
     // The wheel: J w' = motor - R F_k dir - b w - dry.
     let j = live.wheel_inertia_kg_m2;
     let bv = live.viscous_friction_nm_per_rad_s;
@@ -180,9 +188,15 @@ pub fn step(
     res?;
     let v_rel1 = w.speed_rad_s - rope_w1;
     if (v_rel1 == 0.0 || v_rel1.signum() != dir) && w.ratio <= tp.e_static {
-        // Grip again: the wheel takes the rope's speed (a short sticking impact).
-        w.extra_friction_j += 0.5 * j * (w.speed_rad_s * w.speed_rad_s - rope_w1 * rope_w1);
-        w.speed_rad_s = rope_w1;
+        // Grip again: a perfectly inelastic impact of the wheel and the rope arc lying on it
+        // (momentum kept, the kinetic energy of the difference goes to the lining).
+        let ja = live.rho_c_kg_m * live.rope_on_wheel_m * r * r;
+        let wc = (j * w.speed_rad_s + ja * rope_w1) / (j + ja);
+        w.extra_friction_j += 0.5 * j * (w.speed_rad_s * w.speed_rad_s - wc * wc)
+            + 0.5 * ja * (rope_w1 * rope_w1 - wc * wc);
+        w.speed_rad_s = wc;
+        w.rope_speed_rad_s = wc;
+        state.set_rope_speed_rad_s(wc);
         w.slipping = false;
     }
     Ok(())
@@ -192,7 +206,7 @@ pub fn step(
 /// `hoist.rope_speed_m_s`; energy terms include the wheel while apart).
 pub fn fill_outputs(live: &Params, w: &WheelState, motor_nm: f64, out: &mut super::Outputs) {
     let r = live.radius_m;
-    out.hoist.rope_speed_m_s = out.drum_speed_rad_s * r;
+    out.hoist.rope_speed_m_s = w.rope_speed_rad_s * r;
     out.hoist.slip_m = w.slip_m;
     out.hoist.slipping = w.slipping;
     out.hoist.traction_ratio = w.ratio;

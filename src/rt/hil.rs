@@ -33,6 +33,8 @@ pub struct Snapshot {
     pub mode: u8,
     /// Watchdog tripped.
     pub watchdog: bool,
+    /// Latest supervision trip.
+    pub last_trip: Option<crate::plant::supervision::Trip>,
 }
 
 /// Everything one tick touches.
@@ -367,6 +369,7 @@ impl<B: Bus> HilLoop<B> {
                     out: self.state.out,
                     mode: self.sup.mode() as u8,
                     watchdog: self.sup.watchdog_fault,
+                    last_trip: self.hs.sup.last,
                 };
             }
         }

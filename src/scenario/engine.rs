@@ -52,6 +52,14 @@ pub struct EventEngine {
     pub actions_deferred: u64,
     actions: [(Action, bool); MAX_ACTIONS_PER_TICK],
     n_actions: usize,
+    /// Highest rope tension seen, N.
+    pub peak_tension_n: f64,
+    /// Lowest rope tension seen, N.
+    pub min_tension_n: f64,
+    /// Highest wheel surface speed seen, m/s.
+    pub peak_speed_m_s: f64,
+    /// Largest accumulated slip seen, m.
+    pub max_slip_m: f64,
 }
 
 impl Default for EventEngine {
@@ -84,6 +92,10 @@ impl EventEngine {
             actions_deferred: 0,
             actions: [(Action::BusOff, false); MAX_ACTIONS_PER_TICK],
             n_actions: 0,
+            peak_tension_n: f64::NEG_INFINITY,
+            min_tension_n: f64::INFINITY,
+            peak_speed_m_s: 0.0,
+            max_slip_m: 0.0,
         }
     }
 
@@ -192,6 +204,18 @@ impl EventEngine {
 
     /// Track the expectations on the outputs of the tick just done.
     pub fn observe(&mut self, out: &Outputs, radius_m: f64, new_trips: u16, flags: u8) {
+        for b in &out.branch {
+            self.peak_tension_n = self
+                .peak_tension_n
+                .max(b.tension_drum_n.max(b.tension_cabin_n));
+            self.min_tension_n = self
+                .min_tension_n
+                .min(b.tension_drum_n.min(b.tension_cabin_n));
+        }
+        self.peak_speed_m_s = self
+            .peak_speed_m_s
+            .max((out.drum_speed_rad_s * radius_m).abs());
+        self.max_slip_m = self.max_slip_m.max(out.hoist.slip_m.abs());
         for i in 0..self.expects.len() {
             let fired = self.states[i]
                 .event_index

@@ -59,6 +59,9 @@ struct RawFile {
     duration_s: Option<f64>,
     #[serde(default)]
     controller: ControllerOverrides,
+    /// Keys merged over the shaft config for this rehearsal (e.g. `[plant.hil]`
+    /// `brake_torque_nm = ...`); validated like the config itself.
+    plant: Option<toml::Table>,
     #[serde(default, rename = "event")]
     events: Vec<RawEvent>,
     #[serde(default, rename = "expect")]
@@ -129,6 +132,8 @@ pub struct Scenario {
     pub duration_s: Option<f64>,
     /// Reference controller overrides.
     pub controller: ControllerOverrides,
+    /// Config keys merged over the shaft config (`[plant]`).
+    pub plant: Option<toml::Table>,
     /// Events.
     pub events: Vec<Event>,
     /// Expectations.
@@ -543,6 +548,7 @@ impl Scenario {
             config: raw.config.map(|c| dir.join(c)),
             duration_s: raw.duration_s,
             controller: raw.controller,
+            plant: raw.plant,
             events,
             expects,
         })
@@ -556,5 +562,38 @@ impl Scenario {
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         Self::from_toml_str(&text, dir)
+    }
+}
+
+fn merge(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+impl Scenario {
+    /// The shaft config for this rehearsal: `config_text` with the scenario's `[plant]` keys
+    /// merged over it, parsed and validated (an unknown key is an error, as in any config).
+    pub fn shaft_config(
+        &self,
+        config_text: &str,
+    ) -> Result<crate::config::Config, crate::config::ConfigError> {
+        let Some(over) = &self.plant else {
+            return crate::config::Config::from_toml_str(config_text);
+        };
+        let mut base: toml::Table =
+            toml::from_str(config_text).map_err(|e| crate::config::ConfigError::Parse {
+                message: e.to_string(),
+            })?;
+        merge(&mut base, over);
+        let text = toml::to_string(&base).map_err(|e| crate::config::ConfigError::Parse {
+            message: e.to_string(),
+        })?;
+        crate::config::Config::from_toml_str(&text)
     }
 }

@@ -85,13 +85,6 @@ pub fn run(
     );
     lp.events = EventEngine::from_scenario(s);
     let max_ticks = (duration / cfg.sim.dt_s).round() as u64;
-    let r = lp.hoist.supervision.stops_m; // keep the borrow checker calm below
-    let _ = r;
-    let radius = lp.hs.live.radius_m;
-    let mut peak_t = f64::NEG_INFINITY;
-    let mut min_t = f64::INFINITY;
-    let mut peak_v: f64 = 0.0;
-    let mut max_slip: f64 = 0.0;
     let mut done_at = None;
     let mut held_since: Option<f64> = None;
     while lp.state.tick < max_ticks {
@@ -107,12 +100,6 @@ pub fn run(
         lp.read_all();
         lp.step_and_publish(false);
         let o = &lp.state.out;
-        for b in &o.branch {
-            peak_t = peak_t.max(b.tension_drum_n.max(b.tension_cabin_n));
-            min_t = min_t.min(b.tension_drum_n.min(b.tension_cabin_n));
-        }
-        peak_v = peak_v.max((o.drum_speed_rad_s * radius).abs());
-        max_slip = max_slip.max(o.hoist.slip_m.abs());
         let new = lp.hs.sup.new_trips;
         if new != 0 {
             for f in FUNCTIONS {
@@ -147,24 +134,23 @@ pub fn run(
         }
     }
     lp.finish();
+    drop(lp.recorder.take());
     if let Some(h) = rec_handle {
-        // The recorder ends at the End record; dropping the loop's sender is not needed.
-        let _ = h;
+        let r = h.join().map_err(|_| ScenarioError::Io {
+            path: "recording".into(),
+            message: "recorder thread panicked".into(),
+        })?;
+        r.map_err(|e| ScenarioError::Io {
+            path: "recording".into(),
+            message: e.to_string(),
+        })?;
     }
-    let report = build_report(s, cfg, &lp, peak_t, min_t, peak_v, max_slip);
+    let report = report_of(s, cfg, &lp);
     Ok((report, lp))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn build_report(
-    s: &Scenario,
-    cfg: &Config,
-    lp: &HilLoop<MemoryBus>,
-    peak_t: f64,
-    min_t: f64,
-    peak_v: f64,
-    max_slip: f64,
-) -> ScenarioReport {
+/// The report of a loop that ran scenario `s` (any bus, any mode).
+pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> ScenarioReport {
     let ev = &lp.events;
     let events = ev
         .events
@@ -244,10 +230,10 @@ fn build_report(
         events,
         trips,
         expects,
-        peak_tension_n: peak_t,
-        min_tension_n: min_t,
-        peak_speed_m_s: peak_v,
-        max_slip_m: max_slip,
+        peak_tension_n: ev.peak_tension_n,
+        min_tension_n: ev.min_tension_n,
+        peak_speed_m_s: ev.peak_speed_m_s,
+        max_slip_m: ev.max_slip_m,
         final_depth1_m: lp.state.out.cabin[0].depth_m,
         final_mode: mode.into(),
         last_brake_stop_decel_m_s2: lp.hs.sup.last_stop_decel_m_s2,

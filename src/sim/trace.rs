@@ -40,6 +40,22 @@ pub const COLUMNS: &[&str] = &[
     "slack_events",
     "slack_elements",
     "substeps",
+    "drive_demand_nm",
+    "drive_limited",
+    "brake_torque_nm",
+    "rope_speed_m_s",
+    "slip_m",
+    "slipping",
+    "traction_ratio",
+    "sensed_encoder_count",
+    "sensed_cabin1_depth_m",
+    "sensed_cabin2_depth_m",
+    "sensed_tension1_drum_n",
+    "sensed_tension1_cabin_n",
+    "sensed_tension2_drum_n",
+    "sensed_tension2_cabin_n",
+    "switches",
+    "supervision_bits",
 ];
 
 /// Write the header row.
@@ -75,9 +91,9 @@ pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) ->
             b.length_m, b.elongation_m, b.elongation_rate_m_s, b.tension_drum_n, b.tension_cabin_n
         )?;
     }
-    writeln!(
+    write!(
         w,
-        "{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},",
         e.kinetic_j,
         e.elastic_j,
         e.gravitational_j,
@@ -88,6 +104,28 @@ pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) ->
         o.slack_events,
         o.slack_elements,
         o.substeps
+    )?;
+    let h = &o.hoist;
+    let s = &h.sensed;
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        h.drive_demand_nm,
+        h.drive_limited as u8,
+        h.brake_torque_nm,
+        h.rope_speed_m_s,
+        h.slip_m,
+        h.slipping as u8,
+        h.traction_ratio,
+        s.encoder_count,
+        s.cabin_depth_m[0],
+        s.cabin_depth_m[1],
+        s.tension_n[0][0],
+        s.tension_n[0][1],
+        s.tension_n[1][0],
+        s.tension_n[1][1],
+        s.switches,
+        h.supervision_bits
     )
 }
 
