@@ -115,3 +115,50 @@ fn bad_config_and_bad_flags_exit_non_zero_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("model.segments"));
 }
+
+#[test]
+fn scenario_prints_a_report_and_its_exit_code_says_pass_or_fail() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("report.json");
+    let out = hoistsim()
+        .arg("scenario")
+        .arg(repo("config/scenarios/overwind-at-top.toml"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(out.status.success(), "{s}");
+    for needle in ["supervision trips:", "overwind", "[PASS]", "result: PASS"] {
+        assert!(s.contains(needle), "missing {needle:?} in\n{s}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["passed"], true);
+    // The same rehearsal with an expectation it cannot meet fails with exit code 1.
+    let failing = dir.path().join("failing.toml");
+    let text = std::fs::read_to_string(repo("config/scenarios/overwind-at-top.toml"))
+        .unwrap()
+        .replace(
+            "config = \"../",
+            &format!("config = \"{}/", repo("config").display()),
+        )
+        + "\n[[expect]]\nkind = \"no-trip\"\nfunction = \"overwind\"\n";
+    std::fs::write(&failing, text).unwrap();
+    let out = hoistsim().arg("scenario").arg(&failing).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8(out.stdout).unwrap().contains("[FAIL]"));
+}
+
+#[test]
+fn inject_without_a_running_plant_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = hoistsim()
+        .args(["inject", "encoder-freeze", "--socket"])
+        .arg(dir.path().join("none.sock"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8(out.stderr).unwrap();
+    assert!(e.contains("cannot reach a running plant"), "{e}");
+}

@@ -8,6 +8,11 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
+/// The two end-to-end tests each run a plant and a controller process in lockstep; run in
+/// parallel on a 2-core machine they starve each other past the plant's lockstep-silence
+/// watchdog (0.5 s of wall-clock silence). One at a time.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_hoistsim")
 }
@@ -66,6 +71,7 @@ fn columns(dir: &Path, names: &[&str]) -> Vec<Vec<f64>> {
 
 #[test]
 fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_identically() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("rec");
     let (p, port) = plant("config/paper-case2-damped.toml", &rec, 1.0);
@@ -96,6 +102,7 @@ fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_ident
 
 #[test]
 fn controller_silence_trips_the_watchdog_and_the_safety_brake_stops_the_cabin_without_slack() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("rec");
     let (p, port) = plant("config/paper-case2-damped.toml", &rec, 3.0);

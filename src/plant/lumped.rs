@@ -62,6 +62,16 @@ impl LumpedModel {
     /// Build for `segments` elements over the shaft depth, tick `dt_s`.
     pub fn new(prm: &Params, segments: usize, dt_s: f64) -> Self {
         let ds = prm.depth_m / segments as f64;
+        Self {
+            ds_m: ds,
+            capacity: segments + 3,
+            substeps: Self::substeps_for(ds, prm, dt_s),
+        }
+    }
+
+    /// Sub-steps per tick for the parameters in force (an injected stiffness or damping
+    /// change re-derives it; it never depends on the state).
+    pub fn substeps_for(ds: f64, prm: &Params, dt_s: f64) -> u32 {
         // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
         let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
         let zeta = 0.5 * prm.eta_s * w;
@@ -69,11 +79,11 @@ impl LumpedModel {
         // the top of the shaft need more margin (n = 400 with w h = 1.2 was measured to drift
         // and blow up), so keep w h <= 0.8.
         let h_max = 0.4 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
-        let substeps = (dt_s / h_max).ceil().max(1.0) as u32;
-        Self {
-            ds_m: ds,
-            capacity: segments + 3,
-            substeps,
+        let n = (dt_s / h_max).ceil();
+        if n.is_finite() {
+            n.clamp(1.0, 1.0e6) as u32
+        } else {
+            1
         }
     }
 
@@ -257,7 +267,7 @@ impl LumpedModel {
         // A fixed sub-step: choosing it from the state (e.g. finer while slack) breaks the
         // integrator's symplectic structure and was measured to pump energy into a rattling
         // slack rope; see docs/validation.md.
-        let nsub = self.substeps;
+        let nsub = Self::substeps_for(self.ds_m, prm, dt_s);
         let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = prm.wheel_and_rope_inertia_kg_m2();

@@ -39,12 +39,22 @@ pub struct MasslessState {
 impl MasslessModel {
     /// Build; the sub-step resolves the stiffest cabin mode at the shortest branch.
     pub fn new(prm: &Params, dt_s: f64) -> Self {
+        Self {
+            substeps: Self::substeps_for(prm, dt_s),
+        }
+    }
+
+    /// Sub-steps per tick for the parameters in force (re-derived after an injected fault).
+    pub fn substeps_for(prm: &Params, dt_s: f64) -> u32 {
         let m_min = prm.cabin_mass_kg[0].min(prm.cabin_mass_kg[1]);
         let w = (prm.ea_n / (prm.min_branch_m * 0.5 * m_min)).sqrt();
         let zeta = 0.5 * prm.eta_s * w;
         let h_max = 0.5 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
-        Self {
-            substeps: (dt_s / h_max).ceil().max(1.0) as u32,
+        let n = (dt_s / h_max).ceil();
+        if n.is_finite() {
+            n.clamp(1.0, 1.0e6) as u32
+        } else {
+            1
         }
     }
 
@@ -129,12 +139,13 @@ impl MasslessModel {
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
         let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
-        let h = dt_s / self.substeps as f64;
+        let nsub = Self::substeps_for(prm, dt_s);
+        let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = Self::j_eff(prm);
         let cap = prm.coulomb_friction_nm + input.brake_torque_nm;
         let bv = prm.viscous_friction_nm_per_rad_s;
-        for i in 0..self.substeps {
+        for i in 0..nsub {
             let ts = t_s + i as f64 * h;
             let (tau, diss) = self.forces(prm, st);
             let omega0 = st.omega;
@@ -184,7 +195,7 @@ impl MasslessModel {
         }
         self.forces(prm, st);
         self.fill_outputs(prm, st, t_s + dt_s, out);
-        out.substeps = self.substeps;
+        out.substeps = nsub;
         Ok(())
     }
 
