@@ -88,7 +88,7 @@ enum Cmd {
     /// full trip closed over CAN, live status, summary table and plot.
     Demo {
         /// Config file.
-        #[arg(default_value = "config/paper-case1.toml")]
+        #[arg(default_value = "config/paper-case2-damped.toml")]
         config: PathBuf,
         /// Lockstep (as fast as the processes exchange frames) instead of real time.
         #[arg(long)]

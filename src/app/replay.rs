@@ -50,24 +50,35 @@ fn file_err(p: &Path, m: impl ToString) -> ReplayError {
 /// Parse `inputs.csv`.
 pub fn read_inputs(path: &Path) -> Result<Vec<(u64, Input)>, ReplayError> {
     let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
-    let mut v = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
+    parse_inputs(&text).map_err(|m| file_err(path, m))
+}
+
+/// Parse the text of `inputs.csv` (header, then `tick,drive_torque_nm,brake_torque_nm` rows with
+/// strictly increasing ticks; NaN torque = prescribed). The error names the line.
+pub fn parse_inputs(text: &str) -> Result<Vec<(u64, Input)>, String> {
+    let mut v: Vec<(u64, Input)> = Vec::new();
+    let mut lines = text.lines();
+    match lines.next() {
+        Some("tick,drive_torque_nm,brake_torque_nm") => {}
+        _ => return Err("line 1: expected the header tick,drive_torque_nm,brake_torque_nm".into()),
+    }
+    for (n, line) in lines.enumerate() {
         let bad = || {
-            file_err(
-                path,
-                format!(
-                    "line {}: expected tick,drive_torque_nm,brake_torque_nm",
-                    n + 1
-                ),
+            format!(
+                "line {}: expected tick,drive_torque_nm,brake_torque_nm",
+                n + 2
             )
         };
+        let f: Vec<&str> = line.split(',').collect();
         if f.len() != 3 {
             return Err(bad());
         }
         let tick: u64 = f[0].parse().map_err(|_| bad())?;
         let t: f64 = f[1].parse().map_err(|_| bad())?;
         let b: f64 = f[2].parse().map_err(|_| bad())?;
+        if v.last().is_some_and(|(last, _)| *last >= tick) {
+            return Err(format!("line {}: tick {tick} does not increase", n + 2));
+        }
         let drive = if t.is_nan() {
             Drive::Prescribed
         } else {
@@ -90,18 +101,30 @@ pub fn read_faults(path: &Path) -> Result<Vec<(u64, bool, PlantFaultEvent)>, Rep
         return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
-    let mut v = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
+    parse_faults(&text).map_err(|m| file_err(path, m))
+}
+
+/// Parse the text of `faults.csv`; ticks must not decrease. The error names the line.
+pub fn parse_faults(text: &str) -> Result<Vec<(u64, bool, PlantFaultEvent)>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(crate::plant::faults::CSV_HEADER) {
+        return Err(format!(
+            "line 1: expected the header {}",
+            crate::plant::faults::CSV_HEADER
+        ));
+    }
+    let mut v: Vec<(u64, bool, PlantFaultEvent)> = Vec::new();
+    for (n, line) in lines.enumerate() {
         let row = PlantFaultEvent::parse_csv_row(line).ok_or_else(|| {
-            file_err(
-                path,
-                format!(
-                    "line {}: expected {}",
-                    n + 1,
-                    crate::plant::faults::CSV_HEADER
-                ),
+            format!(
+                "line {}: expected {}",
+                n + 2,
+                crate::plant::faults::CSV_HEADER
             )
         })?;
+        if v.last().is_some_and(|(last, _, _)| *last > row.0) {
+            return Err(format!("line {}: tick {} goes back", n + 2, row.0));
+        }
         v.push(row);
     }
     Ok(v)

@@ -1,8 +1,9 @@
 //! Real SocketCAN (`can0`, `vcan0`) through the `socketcan` crate, non-blocking. Linux only and
 //! behind the `socketcan` cargo feature; elsewhere [`open`] reports that it is unavailable.
 
-use super::bus::{Bus, BusError};
-use super::frame::Frame;
+use super::bus::BusError;
+#[cfg(all(target_os = "linux", feature = "socketcan"))]
+use super::{bus::Bus, frame::Frame};
 use thiserror::Error;
 
 /// Why a SocketCAN interface could not be opened.

@@ -97,15 +97,18 @@ impl PlantFaultEvent {
         let a: f64 = f[3].parse().ok()?;
         let b: f64 = f[4].parse().ok()?;
         let c: f64 = f[5].parse().ok()?;
+        if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+            return None;
+        }
         let idx = |x: f64| -> Option<usize> { (x == 0.0 || x == 1.0).then_some(x as usize) };
         let ev = match f[2] {
             "payload" => PlantFaultEvent::Payload {
                 cabin: idx(a)?,
                 delta_kg: b,
             },
-            "rope-stiffness" => PlantFaultEvent::RopeStiffness { factor: a },
-            "rope-damping" => PlantFaultEvent::RopeDamping { factor: a },
-            "brake-fade" => PlantFaultEvent::BrakeFade { remaining: a },
+            "rope-stiffness" if a > 0.0 => PlantFaultEvent::RopeStiffness { factor: a },
+            "rope-damping" if a > 0.0 => PlantFaultEvent::RopeDamping { factor: a },
+            "brake-fade" if (0.0..=1.0).contains(&a) => PlantFaultEvent::BrakeFade { remaining: a },
             "encoder-freeze" => PlantFaultEvent::EncoderFreeze,
             "encoder-drift" => PlantFaultEvent::EncoderDrift { counts_per_s: a },
             "load-cell-stuck" => PlantFaultEvent::LoadCellStuck {
