@@ -9,8 +9,12 @@ use hoistsim::plant::{Input, Model};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    let Ok(cfg) = Config::from_toml_str(text) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(cfg) = Config::from_toml_str(text) else {
+        return;
+    };
     // Keep a case cheap enough to fuzz: the model's own limits allow 2000 segments.
     if cfg.model.segments > 200 || cfg.sim.dt_s < 1e-4 {
         return;

@@ -15,7 +15,11 @@ fuzz_target!(|data: &[u8]| {
     let flags = data[4];
     // A frame as a bus can deliver it: 29-bit ids only when extended, 11-bit otherwise.
     let raw = u32::from_le_bytes([data[0], data[1], data[2], data[3]]);
-    let id = if flags & 1 != 0 { raw & 0x1FFF_FFFF } else { raw & 0x7FF };
+    let id = if flags & 1 != 0 {
+        raw & 0x1FFF_FFFF
+    } else {
+        raw & 0x7FF
+    };
     let len = (data[5] as usize) % 65;
     let payload = &data[6..];
     // The codec takes any slice (a CAN FD length included) and must refuse, not panic.
@@ -31,9 +35,13 @@ fuzz_target!(|data: &[u8]| {
     let mut line = String::new();
     hoistsim::can::candump::format_line(&mut line, "vcan0", &f);
     if !f.rtr && !f.error {
-        let (iface, back) = hoistsim::can::candump::parse_line(&line).expect("own candump line parses");
+        let (iface, back) =
+            hoistsim::can::candump::parse_line(&line).expect("own candump line parses");
         assert_eq!(iface, "vcan0");
-        assert_eq!((back.id, back.extended, back.payload()), (f.id, f.extended, f.payload()));
+        assert_eq!(
+            (back.id, back.extended, back.payload()),
+            (f.id, f.extended, f.payload())
+        );
     }
     let mut s = String::new();
     hoistsim::can::socketcand::proto::format_frame(&mut s, &f);

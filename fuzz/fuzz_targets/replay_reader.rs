@@ -6,8 +6,13 @@ use hoistsim::app::replay::{parse_faults, parse_inputs};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    for prefix in ["tick,drive_torque_nm,brake_torque_nm\n", hoistsim::plant::faults::CSV_HEADER] {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    for prefix in [
+        "tick,drive_torque_nm,brake_torque_nm\n",
+        hoistsim::plant::faults::CSV_HEADER,
+    ] {
         let doc = format!("{prefix}\n{text}");
         let _ = parse_inputs(&doc);
         if let Ok(v) = parse_faults(&doc) {

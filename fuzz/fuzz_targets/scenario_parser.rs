@@ -8,7 +8,9 @@ use hoistsim::scenario::{EventEngine, Scenario};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     let _ = parse_live(text);
     if let Ok(s) = Scenario::from_toml_str(text, std::path::Path::new(".")) {
         let mut e = EventEngine::from_scenario(&s);

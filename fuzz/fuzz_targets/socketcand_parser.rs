@@ -10,7 +10,9 @@ fn messages(chunks: &[&[u8]]) -> Vec<Result<String, String>> {
     let mut sp = Splitter::default();
     let mut out = Vec::new();
     for c in chunks {
-        sp.push(c, |m| out.push(m.map(str::to_string).map_err(|e| format!("{e:?}"))));
+        sp.push(c, |m| {
+            out.push(m.map(str::to_string).map_err(|e| format!("{e:?}")))
+        });
     }
     out
 }

@@ -532,7 +532,16 @@ impl GalerkinModel {
                 }
                 DrumMode::Held => st.y[I_OMEGA] = 0.0,
                 DrumMode::Torque { .. } => {
-                    let (w, stuck) = drum::clip_zero_crossing(omega0, st.y[I_OMEGA], cap);
+                    let before = st.y[I_OMEGA];
+                    let (w, stuck) = drum::clip_zero_crossing(omega0, before, cap);
+                    if stuck {
+                        // The drum coordinate carries the rope's and cabins' rigid motion: the
+                        // kinetic energy the stop removes went into the brake (friction work).
+                        let k0 = self.energy(prm, &st.y, before).0;
+                        let k1 = self.energy(prm, &st.y, w).0;
+                        let iw = self.iw();
+                        st.y[iw + 2] += k0 - k1;
+                    }
                     st.y[I_OMEGA] = w;
                     st.stuck = stuck;
                 }
@@ -567,6 +576,11 @@ impl GalerkinModel {
         out.slack_events = st.slack_events;
         out.slack_elements = now;
         Ok(())
+    }
+
+    /// Kinetic energy of state `st` if its drum coordinate moved at `omega`, J.
+    pub fn kinetic_at(&self, prm: &Params, st: &GalerkinState, omega: f64) -> f64 {
+        self.energy(prm, &st.y, omega).0
     }
 
     /// Energy terms of state `y` (kinetic, elastic, gravitational), J.

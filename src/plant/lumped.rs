@@ -455,4 +455,16 @@ impl LumpedState {
         self.omega = omega;
         self.stuck = false;
     }
+    /// The drum's inertia or drive torque changes between ticks (the rope starts or stops
+    /// slipping): recompute the acceleration the next half-kick uses, so that it matches the
+    /// inertia and torque it will be integrated with (velocity Verlet carries it over).
+    pub fn retarget_drum(&mut self, prm: &Params, torque_nm: f64) {
+        if self.stuck {
+            return;
+        }
+        let j = prm.wheel_and_rope_inertia_kg_m2();
+        self.motor_nm = torque_nm;
+        self.dry_nm = 0.0;
+        self.alpha = (torque_nm - prm.viscous_friction_nm_per_rad_s * self.omega + self.tau_nm) / j;
+    }
 }

@@ -58,6 +58,12 @@ impl MasslessModel {
         }
     }
 
+    /// The part of the kinetic energy that depends on the drum speed, at `omega`, J (the
+    /// cabins' kinetic energy does not depend on it).
+    pub fn drum_kinetic_at(prm: &Params, omega: f64) -> f64 {
+        0.5 * Self::j_eff(prm) * omega * omega
+    }
+
     fn j_eff(prm: &Params) -> f64 {
         prm.wheel_and_rope_inertia_kg_m2() + prm.rho_c_kg_m * prm.depth_m * prm.radius_m.powi(2)
     }
@@ -176,8 +182,14 @@ impl MasslessModel {
                         st.stuck = false;
                         st.dry_nm = drum::sliding_torque_nm(omega0, net, cap);
                         st.alpha = (net + st.dry_nm) / j_eff;
-                        let (w, stuck) =
-                            drum::clip_zero_crossing(omega0, omega0 + st.alpha * h, cap);
+                        let w_dyn = omega0 + st.alpha * h;
+                        let (w, stuck) = drum::clip_zero_crossing(omega0, w_dyn, cap);
+                        if stuck {
+                            // The stop ends the sub-step at rest instead of at w_dyn: the work
+                            // below (trapezoid over the clipped speed) misses -J w0 w_dyn / 2,
+                            // which the brake took.
+                            st.friction_work_j += -0.5 * j_eff * omega0 * w_dyn;
+                        }
                         st.omega = w;
                         st.stuck = stuck;
                     }

@@ -162,9 +162,30 @@ impl State {
         }
         self.out.drum_speed_rad_s = omega;
     }
+
+    /// The drum coordinate's inertia or drive torque changes at this tick boundary (slip
+    /// starts or ends): let a model that carries its acceleration across ticks recompute it.
+    pub fn retarget_drum(&mut self, params: &Params, torque_nm: f64) {
+        if let RopeState::Lumped(s) = &mut self.rope {
+            s.retarget_drum(params, torque_nm);
+        }
+    }
 }
 
 impl Model {
+    /// Kinetic energy of `state` as if its drum (rope travel) coordinate moved at `omega`,
+    /// with parameters `params`, up to a term that does not depend on `omega`, J. Used to make
+    /// the rope gripping the wheel again an exactly booked, momentum-keeping impact.
+    pub fn rope_kinetic_at(&self, params: &Params, state: &State, omega: f64) -> f64 {
+        match (&self.rope, &state.rope) {
+            (RopeModel::Galerkin(m), RopeState::Galerkin(s)) => m.kinetic_at(params, s, omega),
+            (RopeModel::Lumped(_), _) => {
+                0.5 * params.wheel_and_rope_inertia_kg_m2() * omega * omega
+            }
+            _ => massless::MasslessModel::drum_kinetic_at(params, omega),
+        }
+    }
+
     /// Build from a validated configuration.
     pub fn new(cfg: &Config) -> Self {
         let params = Params::from_config(cfg);

@@ -66,15 +66,30 @@ pub struct WheelState {
     pub rope_angle_rad: f64,
     /// Rope travel speed at the wheel, rad/s.
     pub rope_speed_rad_s: f64,
+    /// Rope speed and tension sum at the wheel, low-pass filtered over [`CONTACT_TAU_S`]: what
+    /// the lining's friction responds to while slipping.
+    pub contact_speed_rad_s: f64,
+    /// See `contact_speed_rad_s`: the two wheel-end tensions, N.
+    pub contact_tension_n: [f64; 2],
     /// Slip episodes since the start, count.
     pub slip_events: u64,
     /// Tension ratio across the wheel after the last tick, -.
     pub ratio: f64,
+    /// The bodies parted or joined at the end of the last tick.
+    pub switched: bool,
     /// Energy corrections for the energy balance while apart, J (cumulative).
     pub extra_drive_j: f64,
     /// See `extra_drive_j`.
     pub extra_friction_j: f64,
 }
+
+/// Time constant of the rope-lining contact while slipping, s. The rope arc on the wheel is
+/// light (tens of kg at the rim) and rings against the rope's stiffness at several hundred
+/// rad/s; the friction the lining transmits follows the arc's mean motion and the mean
+/// tensions over this time, not each ring of the arc. Without it the kinetic friction,
+/// applied once per tick from the previous tick's state, pumps that ringing (measured: an
+/// undamped 200 m shaft gained 0.3 MJ in 60 ms).
+pub const CONTACT_TAU_S: f64 = 0.01;
 
 /// Tension ratio high/low of the two drum-end tensions (infinite if the low side is slack
 /// while the high side pulls, 1 if both are slack).
@@ -120,6 +135,10 @@ pub fn step(
                 brake_torque_nm: brake_nm,
             }
         };
+        if w.switched && !prescribed {
+            state.retarget_drum(live, motor_nm);
+        }
+        w.switched = false;
         let r0 = step_with(model, live, state, &input);
         let o = &state.out;
         w.rope_angle_rad = o.drum_angle_rad;
@@ -133,26 +152,36 @@ pub fn step(
         r0?;
         if tp.enabled && !prescribed && w.ratio > tp.e_static {
             w.slipping = true;
+            w.switched = true;
             w.slip_events += 1;
+            w.contact_speed_rad_s = w.rope_speed_rad_s;
+            w.contact_tension_n = [
+                o.branch[0].tension_drum_n.max(0.0),
+                o.branch[1].tension_drum_n.max(0.0),
+            ];
         }
         return Ok(());
     }
     // Apart: the lining's kinetic friction couples the two bodies.
-    let (t1, t2) = (
-        state.out.branch[0].tension_drum_n.max(0.0),
-        state.out.branch[1].tension_drum_n.max(0.0),
-    );
-    let fk = (tp.e_kinetic - 1.0) / (tp.e_kinetic + 1.0) * (t1 + t2);
-    let rope_w0 = w.rope_speed_rad_s;
+    let [c1, c2] = w.contact_tension_n;
+    let fk = (tp.e_kinetic - 1.0) / (tp.e_kinetic + 1.0) * (c1 + c2);
     let rope_phi0 = w.rope_angle_rad;
-    let v_rel0 = w.speed_rad_s - rope_w0;
+    let v_rel0 = w.speed_rad_s - w.contact_speed_rad_s;
     let dir = if v_rel0 != 0.0 {
         v_rel0.signum()
     } else {
-        (state.out.branch[0].tension_drum_n - state.out.branch[1].tension_drum_n).signum()
+        (c1 - c2).signum()
     };
     let on_rope_nm = r * fk * dir;
+    // What the rope model has booked as drive work so far (its outputs carry our extra terms
+    // on top: see `fill_outputs`).
+    if w.switched {
+        state.retarget_drum(rope_side, on_rope_nm);
+    }
+    w.switched = false;
+    let booked0 = state.out.energy.drive_work_j - w.extra_drive_j;
     let res = step_with(model, rope_side, state, &Input::torque(on_rope_nm));
+    let booked = state.out.energy.drive_work_j - booked0;
     w.rope_angle_rad = state.out.drum_angle_rad;
     w.rope_speed_rad_s = state.out.drum_speed_rad_s;
     let rope_dphi = w.rope_angle_rad - rope_phi0;
@@ -178,26 +207,38 @@ pub fn step(
     let dphi = 0.5 * (w0 + w.speed_rad_s) * dt;
     w.angle_rad += dphi;
     w.slip_m += r * (dphi - rope_dphi);
-    // Energy: the rope model booked on_rope * rope_dphi as drive work; the true drive work is
-    // motor * dphi; the lining dissipates on_rope * (dphi - rope_dphi); the wheel's own
-    // friction takes the rest.
-    w.extra_drive_j += motor_nm * dphi - on_rope_nm * rope_dphi;
-    w.extra_friction_j += on_rope_nm * (dphi - rope_dphi) + (bv * w0 - w.dry_nm) * dphi;
+    // Energy: the rope model booked `booked` (= on_rope * rope_dphi up to its quadrature) as
+    // drive work; the true drive work is motor * dphi; the lining dissipates what the wheel
+    // gave it minus what the rope got; the wheel's own friction takes the rest.
+    let _ = rope_dphi;
+    w.extra_drive_j += motor_nm * dphi - booked;
+    w.extra_friction_j += on_rope_nm * dphi - booked + (bv * w0 - w.dry_nm) * dphi;
     let o = &state.out;
     w.ratio = tension_ratio(o.branch[0].tension_drum_n, o.branch[1].tension_drum_n);
+    let k = 1.0 - (-dt / CONTACT_TAU_S).exp();
+    w.contact_speed_rad_s += (rope_w1 - w.contact_speed_rad_s) * k;
+    for (b, c) in w.contact_tension_n.iter_mut().enumerate() {
+        *c += (o.branch[b].tension_drum_n.max(0.0) - *c) * k;
+    }
     res?;
-    let v_rel1 = w.speed_rad_s - rope_w1;
-    if (v_rel1 == 0.0 || v_rel1.signum() != dir) && w.ratio <= tp.e_static {
-        // Grip again: a perfectly inelastic impact of the wheel and the rope arc lying on it
-        // (momentum kept, the kinetic energy of the difference goes to the lining).
-        let ja = live.rho_c_kg_m * live.rope_on_wheel_m * r * r;
-        let wc = (j * w.speed_rad_s + ja * rope_w1) / (j + ja);
-        w.extra_friction_j += 0.5 * j * (w.speed_rad_s * w.speed_rad_s - wc * wc)
-            + 0.5 * ja * (rope_w1 * rope_w1 - wc * wc);
+    let v_rel1 = w.speed_rad_s - w.contact_speed_rad_s;
+    let [c1, c2] = w.contact_tension_n;
+    if (v_rel1 == 0.0 || v_rel1.signum() != dir) && tension_ratio(c1, c2) <= tp.e_static {
+        // Grip again: a perfectly inelastic impact of the wheel and the rope side in the drum
+        // coordinate. The rope side's inertia M there is the curvature of its kinetic energy in
+        // the drum speed (the rope arc for the lumped model, arc plus rigid rope motion for the
+        // Galerkin and massless models); momentum is kept and the kinetic energy lost is booked
+        // to the lining, exactly.
+        let k = |om: f64| model.rope_kinetic_at(rope_side, state, om);
+        let m = (k(rope_w1 + 1.0) + k(rope_w1 - 1.0) - 2.0 * k(rope_w1)).max(0.0);
+        let wc = (j * w.speed_rad_s + m * rope_w1) / (j + m);
+        w.extra_friction_j +=
+            k(rope_w1) + 0.5 * j * w.speed_rad_s * w.speed_rad_s - k(wc) - 0.5 * j * wc * wc;
         w.speed_rad_s = wc;
         w.rope_speed_rad_s = wc;
         state.set_rope_speed_rad_s(wc);
         w.slipping = false;
+        w.switched = true;
     }
     Ok(())
 }

@@ -91,3 +91,14 @@ pub fn memory_loop(
     let lp = hoistsim::rt::hil::HilLoop::new(cfg, plant_bus, counters.clone(), pipe, None, 1);
     (lp, ctrl_bus, counters)
 }
+
+/// [`with_model`] that reports an invalid result instead of panicking (property tests).
+pub fn with_model_checked(mut c: Config, rope: RopeModelKind, resolution: usize) -> Option<Config> {
+    c.model.rope = rope;
+    match rope {
+        RopeModelKind::Galerkin | RopeModelKind::GalerkinSc => c.model.modes = resolution,
+        RopeModelKind::Lumped => c.model.segments = resolution,
+        RopeModelKind::Massless => {}
+    }
+    c.validate().ok().map(|_| c)
+}
