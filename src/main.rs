@@ -153,6 +153,13 @@ enum Cmd {
         /// Do not serve live injections.
         #[arg(long)]
         no_inject: bool,
+        /// Append a JSON line of interval statistics (lateness percentiles, overruns, frames,
+        /// RSS) to this file every --stats-every-s (soak runs).
+        #[arg(long)]
+        stats_log: Option<PathBuf>,
+        /// Interval of --stats-log, s.
+        #[arg(long, default_value_t = 60.0)]
+        stats_every_s: f64,
     },
     /// Run a commissioning rehearsal (scenario file) against the reference controller and
     /// print its pass/fail report (exit code 1 on a failed expectation).
@@ -208,6 +215,9 @@ enum Cmd {
         /// Fault injection: stop dead after this many commands (exit code 3).
         #[arg(long)]
         die_after_commands: Option<u64>,
+        /// Shuttle: after each trip (and --linger-ticks) drive back, forever (soak runs).
+        #[arg(long)]
+        shuttle: bool,
     },
     /// Re-run a recording offline and compare its trace bit for bit.
     Replay {
@@ -344,6 +354,8 @@ fn main() -> Result<()> {
             scenario,
             inject_socket,
             no_inject,
+            stats_log,
+            stats_every_s,
         } => {
             let text = std::fs::read_to_string(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
@@ -395,6 +407,8 @@ fn main() -> Result<()> {
                     .map(hoistsim::scenario::Scenario::load)
                     .transpose()?,
                 inject_socket: (!no_inject).then_some(inject_socket),
+                stats_log,
+                stats_every_s,
             };
             let o = app::run::run(&cfg, &text, &opts)?;
             println!("{}", o.report.table());
@@ -413,11 +427,19 @@ fn main() -> Result<()> {
             rate_hz,
             linger_ticks,
             die_after_commands,
+            shuttle,
         } => {
             let cfg = load(&config, None)?;
             let rate = rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
-            let r =
-                app::controller::run(&cfg, &bus, lockstep, rate, linger_ticks, die_after_commands)?;
+            let r = app::controller::run(
+                &cfg,
+                &bus,
+                lockstep,
+                rate,
+                linger_ticks,
+                die_after_commands,
+                shuttle,
+            )?;
             println!("{}", serde_json::to_string(&r)?);
             anyhow::ensure!(r.done, "controller ended before its trip was done");
         }

@@ -193,3 +193,46 @@ fn reference_controller_follows_every_motion_law_to_the_target() {
         assert_eq!(ctrl.saturated_commands, 0, "{law:?}");
     }
 }
+
+#[test]
+fn the_shuttling_reference_controller_drives_there_and_back() {
+    use hoistsim::can::Bus;
+    let mut cfg = config("rehearsal-shaft.toml");
+    cfg.trip.target_depth1_m = 700.0; // a short trip: 230 m up, then back down
+    cfg.validate().unwrap();
+    let (mut lp, mut bus, _c) = memory_loop(&cfg);
+    let mut ctrl = hoistsim::controller::RefController::new(&cfg);
+    let p = hoistsim::model::Params::from_config(&cfg);
+    let mut depth_after_first = None;
+    for _ in 0..200_000 {
+        while let Ok(Some(f)) = bus.recv() {
+            ctrl.on_frame(&f);
+        }
+        if ctrl.done() {
+            if ctrl.trips_done == 0 {
+                depth_after_first = Some(lp.state.out.cabin[0].depth_m);
+                ctrl.next_trip();
+            } else {
+                break;
+            }
+        }
+        let _ = bus.send(&ctrl.command((lp.state.t_s * 1e6) as u64));
+        lp.read_all();
+        lp.step_and_publish(true);
+    }
+    let up = depth_after_first.expect("the first trip ended");
+    let back = lp.state.out.cabin[0].depth_m;
+    let target_up = 700.0 + p.static_elongation_m(0, 700.0);
+    let target_back = 930.0 + p.static_elongation_m(0, 930.0);
+    // Measured the tick the controller is done, with the cabin still bouncing on its rope.
+    assert!((up - target_up).abs() < 0.25, "up: {up} vs {target_up}");
+    assert!(
+        (back - target_back).abs() < 0.25,
+        "back: {back} vs {target_back}"
+    );
+    assert!(
+        lp.hs.sup.counts.iter().all(|c| *c == 0),
+        "nothing tripped: {:?}",
+        lp.hs.sup.counts
+    );
+}

@@ -16,10 +16,12 @@ fuzz_target!(|data: &[u8]| {
         let doc = format!("{prefix}\n{text}");
         let _ = parse_inputs(&doc);
         if let Ok(v) = parse_faults(&doc) {
-            for (tick, on, f) in v {
-                let row = f.csv_row(tick, on);
-                let back = hoistsim::plant::faults::PlantFaultEvent::parse_csv_row(&row);
-                assert_eq!(back, Some((tick, on, f)), "{row}");
+            for r in v {
+                if let hoistsim::app::replay::FaultRow::Fault(tick, on, f) = r {
+                    let row = f.csv_row(tick, on);
+                    let back = hoistsim::plant::faults::PlantFaultEvent::parse_csv_row(&row);
+                    assert_eq!(back, Some((tick, on, f)), "{row}");
+                }
             }
         }
     }

@@ -71,6 +71,7 @@ pub fn run(
     rate_hz: f64,
     linger_ticks: u64,
     die_after: Option<u64>,
+    shuttle: bool,
 ) -> Result<ControllerReport, ControllerError> {
     let mut bus = connect(spec)?;
     let mut ctrl = RefController::new(cfg);
@@ -101,7 +102,11 @@ pub fn run(
         }
         if ctrl.done() {
             after_done += 1;
-            if after_done > linger_ticks {
+            if shuttle && after_done > linger_ticks {
+                ctrl.next_trip();
+                after_done = 0;
+                tracing::info!(trips = ctrl.trips_done, "shuttle: next trip");
+            } else if after_done > linger_ticks {
                 break;
             }
         }

@@ -54,6 +54,8 @@ pub fn demo(o: &DemoOptions) -> anyhow::Result<String> {
         status_every_s: 1.0,
         scenario: None,
         inject_socket: None,
+        stats_log: None,
+        stats_every_s: 60.0,
     };
     let plant_cfg = cfg.clone();
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, &opts));

@@ -95,8 +95,26 @@ pub fn parse_inputs(text: &str) -> Result<Vec<(u64, Input)>, String> {
     Ok(v)
 }
 
+/// One row of `faults.csv`: a plant fault starting or ending, or a supervision reset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultRow {
+    /// A plant fault (start or end).
+    Fault(u64, bool, PlantFaultEvent),
+    /// The supervision latches were reset (recovery edge).
+    Reset(u64),
+}
+
+impl FaultRow {
+    /// Its tick.
+    pub fn tick(&self) -> u64 {
+        match self {
+            FaultRow::Fault(t, _, _) | FaultRow::Reset(t) => *t,
+        }
+    }
+}
+
 /// Parse `faults.csv` (absent in recordings made before fault injection existed: none).
-pub fn read_faults(path: &Path) -> Result<Vec<(u64, bool, PlantFaultEvent)>, ReplayError> {
+pub fn read_faults(path: &Path) -> Result<Vec<FaultRow>, ReplayError> {
     if !path.exists() {
         return Ok(Vec::new());
     }
@@ -105,25 +123,25 @@ pub fn read_faults(path: &Path) -> Result<Vec<(u64, bool, PlantFaultEvent)>, Rep
 }
 
 /// Parse the text of `faults.csv`; ticks must not decrease. The error names the line.
-pub fn parse_faults(text: &str) -> Result<Vec<(u64, bool, PlantFaultEvent)>, String> {
+pub fn parse_faults(text: &str) -> Result<Vec<FaultRow>, String> {
+    let header = crate::plant::faults::CSV_HEADER;
     let mut lines = text.lines();
-    if lines.next() != Some(crate::plant::faults::CSV_HEADER) {
-        return Err(format!(
-            "line 1: expected the header {}",
-            crate::plant::faults::CSV_HEADER
-        ));
+    if lines.next() != Some(header) {
+        return Err(format!("line 1: expected the header {header}"));
     }
-    let mut v: Vec<(u64, bool, PlantFaultEvent)> = Vec::new();
+    let reset = format!(",1,{},0.0,0.0,0.0", crate::plant::faults::RESET_KIND);
+    let mut v: Vec<FaultRow> = Vec::new();
     for (n, line) in lines.enumerate() {
-        let row = PlantFaultEvent::parse_csv_row(line).ok_or_else(|| {
-            format!(
-                "line {}: expected {}",
-                n + 2,
-                crate::plant::faults::CSV_HEADER
-            )
-        })?;
-        if v.last().is_some_and(|(last, _, _)| *last > row.0) {
-            return Err(format!("line {}: tick {} goes back", n + 2, row.0));
+        let bad = || format!("line {}: expected {header}", n + 2);
+        let row = match line.strip_suffix(reset.as_str()) {
+            Some(t) => FaultRow::Reset(t.parse().map_err(|_| bad())?),
+            None => {
+                let (t, on, f) = PlantFaultEvent::parse_csv_row(line).ok_or_else(bad)?;
+                FaultRow::Fault(t, on, f)
+            }
+        };
+        if v.last().is_some_and(|last| last.tick() > row.tick()) {
+            return Err(format!("line {}: tick {} goes back", n + 2, row.tick()));
         }
         v.push(row);
     }
@@ -168,9 +186,11 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
             input = inputs[k].1;
             k += 1;
         }
-        while kf < faults.len() && faults[kf].0 <= tick {
-            let (_, on, f) = faults[kf];
-            replay_fault(&hoist, &model, &mut hs, &f, on);
+        while kf < faults.len() && faults[kf].tick() <= tick {
+            match faults[kf] {
+                FaultRow::Fault(_, on, f) => replay_fault(&hoist, &model, &mut hs, &f, on),
+                FaultRow::Reset(_) => hs.sup.reset(),
+            }
             kf += 1;
         }
         advance_plant(&hoist, &model, &mut state, &mut hs, &input, &mut fault);

@@ -45,6 +45,10 @@ pub struct RunOptions {
     pub scenario: Option<crate::scenario::Scenario>,
     /// Serve live injections (`hoistsim inject`) on this unix socket.
     pub inject_socket: Option<PathBuf>,
+    /// Append one JSON line of interval statistics here every `stats_every_s` (soak runs).
+    pub stats_log: Option<PathBuf>,
+    /// Interval of `stats_log`, s (wall clock).
+    pub stats_every_s: f64,
 }
 
 /// A run that could not start.
@@ -200,6 +204,22 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
     let mut last_status = Instant::now();
     let mut last = [0u64; 6];
     let mut last_trips = 0u64;
+    let mut stats_log = match &o.stats_log {
+        Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
+        None => None,
+    };
+    let started = Instant::now();
+    let mut last_log = Instant::now();
+    let mut last_log_counts = [0u64; 6];
+    if let Some(w) = stats_log.as_mut() {
+        use std::io::Write;
+        writeln!(
+            w,
+            "{}",
+            serde_json::json!({"t_s": 0.0, "rss_kb": crate::rt::stats::rss_kb(), "start": true})
+        )?;
+        w.flush()?;
+    }
     let mut last_rej = [0u64; 10];
     let mut last_warn = Instant::now();
     while !handle.is_finished() {
@@ -235,6 +255,44 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
                 Counters::get(&c.frames_tx),
                 Counters::get(&c.rejected),
             );
+        }
+        if let Some(w) = stats_log.as_mut() {
+            if last_log.elapsed().as_secs_f64() >= o.stats_every_s {
+                use std::io::Write;
+                last_log = Instant::now();
+                let (lat, step) = sink.take_interval();
+                let g = |x: &std::sync::atomic::AtomicU64| Counters::get(x);
+                let now_c = [
+                    g(&c.ticks),
+                    g(&c.overruns),
+                    g(&c.frames_rx),
+                    g(&c.frames_tx),
+                    g(&c.tx_dropped),
+                    g(&c.record_dropped),
+                ];
+                let d: Vec<u64> = now_c
+                    .iter()
+                    .zip(&last_log_counts)
+                    .map(|(a, b)| a - b)
+                    .collect();
+                last_log_counts = now_c;
+                writeln!(
+                    w,
+                    "{}",
+                    serde_json::json!({
+                        "t_s": started.elapsed().as_secs_f64(),
+                        "ticks": d[0], "overruns": d[1], "frames_rx": d[2], "frames_tx": d[3],
+                        "tx_dropped": d[4], "record_dropped": d[5],
+                        "missed_cycles_total": g(&c.missed_cycles),
+                        "catch_up_ticks_total": g(&c.catch_up_ticks),
+                        "watchdog_trips_total": g(&c.watchdog_trips),
+                        "lateness_us": {"p50": lat.p50_us, "p99": lat.p99_us, "p999": lat.p999_us, "max": lat.max_us},
+                        "step_us": {"p50": step.p50_us, "p99": step.p99_us, "max": step.max_us},
+                        "rss_kb": crate::rt::stats::rss_kb(),
+                    })
+                )?;
+                w.flush()?;
+            }
         }
         let trips = Counters::get(&c.supervision_trips);
         if trips > last_trips {

@@ -86,6 +86,8 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioReport> {
         status_every_s: 1.0,
         scenario: Some(s.clone()),
         inject_socket: None,
+        stats_log: None,
+        stats_every_s: 60.0,
     };
     let plant_cfg = cfg.clone();
     let _ = text;

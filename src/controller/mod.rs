@@ -74,6 +74,11 @@ pub struct RefController {
     pub torque_limit_nm: f64,
     /// Commands whose torque was saturated at the limit (reported, never silent).
     pub saturated_commands: u64,
+    /// Rope travel at the start of the current trip (0 for the first), m.
+    pub origin_m: f64,
+    /// Trips completed.
+    pub trips_done: u64,
+    trip: crate::config::TripConfig,
 }
 
 impl RefController {
@@ -84,6 +89,7 @@ impl RefController {
         let mut trip = cfg.trip.clone();
         trip.start_delay_s = 0.0;
         let law = MotionLaw::from_trip(&trip);
+        let trip_cfg = trip.clone();
         let r = p.radius_m;
         let m_rigid = p.wheel_and_rope_inertia_kg_m2() / (r * r)
             + p.cabin_mass_kg[0]
@@ -107,7 +113,25 @@ impl RefController {
             last_torque_nm: 0.0,
             torque_limit_nm: cfg.hil.max_drive_torque_nm,
             saturated_commands: 0,
+            origin_m: 0.0,
+            trips_done: 0,
+            trip: trip_cfg,
         }
+    }
+
+    /// Start the trip back (shuttle mode, e.g. `tools/soak`): from where the last trip ended
+    /// to where it started, same law. Call when [`Self::done`].
+    pub fn next_trip(&mut self) {
+        let end = self.law.at(self.law.end_time_s() + 1.0).s_m;
+        self.origin_m += end;
+        std::mem::swap(
+            &mut self.trip.start_depth1_m,
+            &mut self.trip.target_depth1_m,
+        );
+        self.law = MotionLaw::from_trip(&self.trip);
+        self.phase = Phase::Enable;
+        self.t_phase_s = 0.0;
+        self.trips_done += 1;
     }
 
     /// Take in one plant frame.
@@ -150,7 +174,7 @@ impl RefController {
     pub fn command(&mut self, t_us: u64) -> Frame {
         let r = self.params.radius_m;
         let (torque, enable, release) = match self.phase {
-            Phase::Enable => (self.holding_torque_nm(0.0), true, false),
+            Phase::Enable => (self.holding_torque_nm(self.origin_m), true, false),
             Phase::Trip | Phase::Settle | Phase::Brake => {
                 let t = if self.phase == Phase::Trip {
                     self.t_phase_s
@@ -158,8 +182,9 @@ impl RefController {
                     f64::INFINITY
                 };
                 let k = self.law.at(t.min(self.law.end_time_s() + 1.0));
-                let ff = self.holding_torque_nm(k.s_m) + self.m_rigid_kg * r * k.a_m_s2;
-                let e = k.s_m / r - self.meas.drum_angle_rad;
+                let s = self.origin_m + k.s_m;
+                let ff = self.holding_torque_nm(s) + self.m_rigid_kg * r * k.a_m_s2;
+                let e = s / r - self.meas.drum_angle_rad;
                 let ed = k.v_m_s / r - self.meas.drum_speed_rad_s;
                 (
                     ff + self.kp_nm_per_rad * e + self.kd_nm_s_per_rad * ed,
@@ -175,7 +200,9 @@ impl RefController {
             Phase::Enable if self.t_phase_s >= 0.2 => Some(Phase::Trip),
             Phase::Trip if self.t_phase_s >= self.law.end_time_s() => Some(Phase::Settle),
             Phase::Settle if self.t_phase_s >= self.settle_s => Some(Phase::Brake),
-            Phase::Brake if self.t_phase_s >= 0.5 => Some(Phase::Done),
+            // Long enough for a safety brake to reach its full torque (dead time + rise
+            // up to 1.4 s) before the drive lets go.
+            Phase::Brake if self.t_phase_s >= 1.5 => Some(Phase::Done),
             _ => None,
         };
         if let Some(n) = next {

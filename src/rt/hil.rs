@@ -292,6 +292,11 @@ impl<B: Bus> HilLoop<B> {
         if self.sup.recovered {
             self.sup.recovered = false;
             self.hs.sup.reset();
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Reset {
+                    tick: self.state.tick + 1,
+                });
+            }
         }
         let input = self.sup.input(&self.hil);
         if self.last_input != Some(input) {
@@ -493,8 +498,13 @@ fn should_stop<B: Bus>(
     false
 }
 
-/// Real-time mode: absolute deadlines at `rate_hz`, overrun policy "count missed cycles and
-/// skip ahead" (no catch-up bursts).
+/// Most missed deadlines the real-time loop catches up back to back after a stall (50 ms at
+/// 1 kHz: longer than the 1-8 ms the host steals here); beyond that it skips ahead.
+pub const MAX_CATCH_UP_TICKS: u64 = 50;
+
+/// Real-time mode: absolute deadlines at `rate_hz`. Overrun policy: count the overrun, run the
+/// missed ticks back to back (up to [`MAX_CATCH_UP_TICKS`]) so plant time keeps up with the
+/// wall clock, and skip (and count) any further missed cycles.
 pub fn run_realtime<B: Bus>(
     lp: &mut HilLoop<B>,
     rate_hz: f64,
@@ -527,10 +537,17 @@ pub fn run_realtime<B: Bus>(
         let end = now_ns();
         next += period;
         if end > next {
-            let missed = (end - next) / period + 1;
+            // Deadlines already passed: run them back to back (a tick costs microseconds), so
+            // the plant's time stays locked to the wall clock the controller lives on; a stall
+            // longer than MAX_CATCH_UP_TICKS skips the rest (counted).
+            let behind = (end - next) / period + 1;
             Counters::add(&lp.counters.overruns, 1);
-            Counters::add(&lp.counters.missed_cycles, missed);
-            next += missed * period;
+            if behind > MAX_CATCH_UP_TICKS {
+                let skip = behind - MAX_CATCH_UP_TICKS;
+                Counters::add(&lp.counters.missed_cycles, skip);
+                next += skip * period;
+            }
+            Counters::add(&lp.counters.catch_up_ticks, behind.min(MAX_CATCH_UP_TICKS));
         }
         if should_stop(lp, stop, &when, &mut held) {
             break;

@@ -39,6 +39,11 @@ pub enum Record {
         /// Start or end.
         on: bool,
     },
+    /// The supervision latches were reset (recovery edge) before tick `tick`.
+    Reset {
+        /// Tick number it applies from.
+        tick: u64,
+    },
     /// End of the run after `ticks` ticks.
     End {
         /// Ticks run.
@@ -122,6 +127,13 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
             Record::Fault { tick, fault, on } => {
                 tracing::info!(tick, fault = fault.name(), on, "plant fault injected");
                 writeln!(faults, "{}", fault.csv_row(tick, on))?;
+            }
+            Record::Reset { tick } => {
+                writeln!(
+                    faults,
+                    "{tick},1,{},0.0,0.0,0.0",
+                    crate::plant::faults::RESET_KIND
+                )?;
             }
             Record::End { ticks: t } => {
                 ticks = t;

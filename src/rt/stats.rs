@@ -62,8 +62,10 @@ pub struct Counters {
     pub ticks: AtomicU64,
     /// Ticks that ended after the next deadline.
     pub overruns: AtomicU64,
-    /// Deadlines skipped by the overrun policy.
+    /// Deadlines skipped by the overrun policy (stalls beyond the catch-up limit).
     pub missed_cycles: AtomicU64,
+    /// Ticks run back to back after an overrun to catch up with the wall clock.
+    pub catch_up_ticks: AtomicU64,
     /// Frames received.
     pub frames_rx: AtomicU64,
     /// Frames sent.
@@ -124,6 +126,8 @@ pub struct StatsSink {
     empty: SyncSender<Box<PhaseHists>>,
     /// Everything merged so far.
     pub total: PhaseHists,
+    /// Merged since the last [`StatsSink::take_interval`] (per-minute soak statistics).
+    pub interval: PhaseHists,
 }
 
 /// A connected pipe/sink pair with two spare histogram sets.
@@ -144,6 +148,7 @@ pub fn stats_channel() -> (StatsPipe, StatsSink) {
             full: fr,
             empty: et,
             total: PhaseHists::new(),
+            interval: PhaseHists::new(),
         },
     )
 }
@@ -167,6 +172,16 @@ impl StatsPipe {
 }
 
 impl StatsSink {
+    /// Lateness and step percentiles since the last call, then start a new interval.
+    pub fn take_interval(&mut self) -> (Percentiles, Percentiles) {
+        let r = (
+            Percentiles::of(&self.interval.lateness),
+            Percentiles::of(&self.interval.step),
+        );
+        self.interval.reset();
+        r
+    }
+
     /// Merge every interval handed over; returns the last interval's lateness p99 and max, ns.
     pub fn drain(&mut self) -> Option<(u64, u64, u64)> {
         let mut last = None;
@@ -175,6 +190,8 @@ impl StatsSink {
             let _ = self.total.read.add(&h.read);
             let _ = self.total.step.add(&h.step);
             let _ = self.total.write.add(&h.write);
+            let _ = self.interval.lateness.add(&h.lateness);
+            let _ = self.interval.step.add(&h.step);
             if !h.lateness.is_empty() {
                 last = Some((
                     h.lateness.value_at_quantile(0.5),
@@ -263,6 +280,7 @@ impl Report {
             ("ticks", g(&c.ticks)),
             ("overruns", g(&c.overruns)),
             ("missed_cycles", g(&c.missed_cycles)),
+            ("catch_up_ticks", g(&c.catch_up_ticks)),
             ("frames_rx", g(&c.frames_rx)),
             ("frames_tx", g(&c.frames_tx)),
             ("tx_dropped", g(&c.tx_dropped)),
@@ -328,3 +346,26 @@ impl Report {
 
 /// Shared handle to the counters.
 pub type SharedCounters = Arc<Counters>;
+
+/// Resident set size of this process, kB (Linux `/proc/self/statm`; 0 elsewhere).
+pub fn rss_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .nth(1)
+                .and_then(|p| p.parse::<u64>().ok())
+        })
+        .map(|pages| pages * (page_size() / 1024))
+        .unwrap_or(0)
+}
+
+fn page_size() -> u64 {
+    // SAFETY: sysconf has no preconditions.
+    let p = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
+    if p > 0 {
+        p as u64
+    } else {
+        4096
+    }
+}

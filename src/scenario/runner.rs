@@ -38,7 +38,7 @@ pub fn controller_config(cfg: &Config, o: &ControllerOverrides) -> Result<Config
 pub fn default_duration_s(ctrl_cfg: &Config, settle_s: f64) -> f64 {
     let mut trip = ctrl_cfg.trip.clone();
     trip.start_delay_s = 0.0;
-    MotionLaw::from_trip(&trip).end_time_s() + 0.2 + settle_s + 0.5 + 10.0
+    MotionLaw::from_trip(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0
 }
 
 /// Run `s` on the shaft `cfg`; `record` writes a recording (frames, trace, inputs, faults).
