@@ -58,6 +58,9 @@ pub struct LumpedState {
     diss_w: f64,
 }
 
+/// Most sub-steps a tick may take before the parameters count as a numerical fault.
+pub const MAX_SUBSTEPS: u32 = 100_000;
+
 impl LumpedModel {
     /// Build for `segments` elements over the shaft depth, tick `dt_s`.
     pub fn new(prm: &Params, segments: usize, dt_s: f64) -> Self {
@@ -268,6 +271,11 @@ impl LumpedModel {
         // integrator's symplectic structure and was measured to pump energy into a rattling
         // slack rope; see docs/validation.md.
         let nsub = Self::substeps_for(self.ds_m, prm, dt_s);
+        if nsub > MAX_SUBSTEPS {
+            // Parameters (an injected stiffness, a huge tick) this chain cannot integrate
+            // stably within a tick in real time: a numerical fault, not a stalled loop.
+            return Err(PlantFault::Numerical);
+        }
         let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = prm.wheel_and_rope_inertia_kg_m2();

@@ -146,6 +146,9 @@ impl MasslessModel {
     ) -> Result<(), PlantFault> {
         let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
         let nsub = Self::substeps_for(prm, dt_s);
+        if nsub > super::lumped::MAX_SUBSTEPS {
+            return Err(PlantFault::Numerical);
+        }
         let h = dt_s / nsub as f64;
         let r = prm.radius_m;
         let j_eff = Self::j_eff(prm);
