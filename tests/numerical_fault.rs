@@ -24,7 +24,8 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         let cfg = with_model(config("rehearsal-shaft.toml"), kind, res);
         let (mut lp, mut ctrl, _) = common::memory_loop(&cfg);
         let mut k = 0u32;
-        let mut tick = |lp: &mut hoistsim::rt::hil::HilLoop<_>, ctrl: &mut hoistsim::can::memory::MemoryBus| {
+        let mut tick = |lp: &mut hoistsim::rt::hil::HilLoop<_>,
+                        ctrl: &mut hoistsim::can::memory::MemoryBus| {
             while let Ok(Some(_)) = ctrl.recv() {}
             let _ = ctrl.send(&command_frame(400_000, true, true, (k % 16) as u8));
             k += 1;
@@ -36,7 +37,10 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
             tick(&mut lp, &mut ctrl);
         }
         assert!(lp.sup.fault.is_none(), "{kind:?}: healthy before");
-        lp.apply(Action::Plant(PlantFaultEvent::RopeStiffness { factor: 1e12 }), true);
+        lp.apply(
+            Action::Plant(PlantFaultEvent::RopeStiffness { factor: 1e12 }),
+            true,
+        );
         for _ in 0..3 {
             tick(&mut lp, &mut ctrl);
         }
@@ -48,7 +52,10 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         }
         assert_eq!(lp.state.tick, t0 + 100, "{kind:?}: still ticking");
         let input = lp.sup.input(&lp.hil);
-        assert!(input.brake_torque_nm > 0.0, "{kind:?}: safe state demands the brake");
+        assert!(
+            input.brake_torque_nm > 0.0,
+            "{kind:?}: safe state demands the brake"
+        );
         let mut status = None;
         let mut frames = 0;
         while let Ok(Some(f)) = ctrl.recv() {
@@ -63,6 +70,8 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         assert!(s.fault_numerical, "{kind:?}");
         assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_FAULT, "{kind:?}");
         let o = &lp.state.out;
-        assert!(o.drum_speed_rad_s.is_finite() && o.branch.iter().all(|b| b.tension_drum_n.is_finite()));
+        assert!(
+            o.drum_speed_rad_s.is_finite() && o.branch.iter().all(|b| b.tension_drum_n.is_finite())
+        );
     }
 }

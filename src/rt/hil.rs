@@ -699,16 +699,28 @@ pub fn run_with_controller(
                 break;
             }
         }
-        let t_us = (lp.state.t_s * 1e6).round() as u64;
-        let cmd = ctrl.command(t_us);
-        if !lp.faults.controller_silence {
-            let _ = ctrl_bus.send(&cmd);
-        }
-        lp.pre_tick();
-        lp.read_all();
-        lp.step_and_publish(true);
+        tick_with_controller(lp, ctrl_bus, ctrl, true);
     }
     lp.pipe.publish();
+}
+
+/// One virtual-time tick with the in-process reference controller: it sends its command for
+/// this tick (unless an injected `controller-silence` mutes it), then the plant ticks. The
+/// controller reads the plant's frames before its next command (the caller's loop).
+pub fn tick_with_controller(
+    lp: &mut HilLoop<crate::can::memory::MemoryBus>,
+    ctrl_bus: &mut crate::can::memory::MemoryBus,
+    ctrl: &mut crate::controller::RefController,
+    force_publish: bool,
+) {
+    let t_us = (lp.state.t_s * 1e6).round() as u64;
+    let cmd = ctrl.command(t_us);
+    if !lp.faults.controller_silence {
+        let _ = ctrl_bus.send(&cmd);
+    }
+    lp.pre_tick();
+    lp.read_all();
+    lp.step_and_publish(force_publish);
 }
 
 impl RecvTimeout for crate::can::socketcand::client::SocketcandClient {

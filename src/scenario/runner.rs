@@ -91,14 +91,7 @@ pub fn run(
         while let Ok(Some(f)) = ctrl_bus.recv() {
             ctrl.on_frame(&f);
         }
-        let t_us = (lp.state.t_s * 1e6).round() as u64;
-        let cmd = ctrl.command(t_us);
-        if !lp.faults.controller_silence {
-            let _ = ctrl_bus.send(&cmd);
-        }
-        lp.pre_tick();
-        lp.read_all();
-        lp.step_and_publish(false);
+        crate::rt::hil::tick_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, false);
         let o = &lp.state.out;
         let new = lp.hs.sup.new_trips;
         if new != 0 {
