@@ -21,6 +21,8 @@ pub struct ActuatorParams {
     pub release_delay_s: f64,
     /// Fall time full -> 0, s.
     pub fall_s: f64,
+    /// Per-tick gain of the drive's first-order response, 1 - e^(-dt/tau) (1 = instantaneous).
+    pub drive_gain: f64,
 }
 
 impl ActuatorParams {
@@ -37,6 +39,11 @@ impl ActuatorParams {
             rise_s: a.brake_rise_time_s,
             release_delay_s: a.brake_release_delay_s,
             fall_s: a.brake_release_time_s,
+            drive_gain: if a.drive_time_constant_s > 0.0 {
+                1.0 - (-cfg.sim.dt_s / a.drive_time_constant_s).exp()
+            } else {
+                1.0
+            },
         }
     }
 }
@@ -85,13 +92,8 @@ impl ActuatorState {
             self.drive_limited_ticks += 1;
         }
         let target = demand_nm.clamp(-p.drive_limit_nm, p.drive_limit_nm);
-        if p.drive_tau_s > 0.0 {
-            // Exact zero-order-hold response of tau T' + T = target.
-            let k = 1.0 - (-dt_s / p.drive_tau_s).exp();
-            self.drive_nm += (target - self.drive_nm) * k;
-        } else {
-            self.drive_nm = target;
-        }
+        // Exact zero-order-hold response of tau T' + T = target (gain computed at start-up).
+        self.drive_nm += (target - self.drive_nm) * p.drive_gain;
         if brake_apply != self.brake_apply {
             self.brake_apply = brake_apply;
             self.since_change_s = 0.0;
@@ -146,6 +148,7 @@ mod tests {
             rise_s: 0.2,
             release_delay_s: 0.05,
             fall_s: 0.1,
+            drive_gain: 1.0 - (-0.001f64 / 0.02).exp(),
         }
     }
 

@@ -59,6 +59,8 @@ pub struct SensorParams {
     pub load_noise_n: f64,
     /// Load cell filter time constant, s.
     pub load_tau_s: f64,
+    /// Per-tick gain of the load cells' filter, 1 - e^(-dt/tau) (1 = unfiltered).
+    pub load_gain: f64,
     /// Seed.
     pub seed: u64,
     /// Per cabin: slow-down switch depths (top, bottom), m.
@@ -88,6 +90,11 @@ impl SensorParams {
             position_resolution_m: s.shaft_position_resolution_m,
             load_noise_n: s.load_cell_noise_n,
             load_tau_s: s.load_cell_filter_time_s,
+            load_gain: if s.load_cell_filter_time_s > 0.0 {
+                1.0 - (-cfg.sim.dt_s / s.load_cell_filter_time_s).exp()
+            } else {
+                1.0
+            },
             seed: s.seed,
             slowdown_m,
             limit_m,
@@ -171,11 +178,7 @@ impl SensorState {
             }
         }
         sensed.switches = sw;
-        let k = if p.load_tau_s > 0.0 {
-            1.0 - (-dt_s / p.load_tau_s).exp()
-        } else {
-            1.0
-        };
+        let k = p.load_gain;
         for b in 0..2 {
             let truth = [out.branch[b].tension_drum_n, out.branch[b].tension_cabin_n];
             for e in 0..2 {
