@@ -73,5 +73,33 @@ fn whole_trip(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant_tick, whole_trip);
+/// The whole hoist layer around the rope model (actuators, slip check, sensors with seeded
+/// noise, supervision) on the same mid-trip state: what a HIL tick costs beyond the rope.
+fn hoist_tick(c: &mut Criterion) {
+    use hoistsim::plant::hoist::{self, Hoist, HoistState};
+    let mut g = c.benchmark_group("hoist_tick_1ms");
+    for &(rope, res, name) in &[
+        (RopeModelKind::Galerkin, 3, "galerkin N=3"),
+        (RopeModelKind::Lumped, 100, "lumped n=100"),
+    ] {
+        let cfg = config(rope, res);
+        let m = Model::new(&cfg);
+        let h = Hoist::new(&cfg, &m);
+        let mut base = state_at(&m, 55.0);
+        let hs0 = HoistState::new(&h, &m, &mut base);
+        let input = Input::torque(base.out.drive_torque_nm);
+        g.bench_function(name, |b| {
+            let (mut st, mut hs) = (base.clone(), hs0.clone());
+            b.iter(|| {
+                if hoist::step(&h, &m, &mut st, &mut hs, black_box(&input)).is_err() {
+                    st = base.clone();
+                    hs = hs0.clone();
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plant_tick, whole_trip, hoist_tick);
 criterion_main!(benches);
