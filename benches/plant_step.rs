@@ -86,7 +86,12 @@ fn hoist_tick(c: &mut Criterion) {
         let m = Model::new(&cfg);
         let h = Hoist::new(&cfg, &m);
         let mut base = state_at(&m, 55.0);
-        let hs0 = HoistState::new(&h, &m, &mut base);
+        let mut hs0 = HoistState::new(&h, &m, &mut base);
+        // Running: brake released, the drive at the torque the trip needs here.
+        hs0.act.brake_apply = false;
+        hs0.act.brake_level = 0.0;
+        hs0.act.drive_nm = base.out.drive_torque_nm;
+        hs0.wheel.stuck = false;
         let input = Input::torque(base.out.drive_torque_nm);
         g.bench_function(name, |b| {
             let (mut st, mut hs) = (base.clone(), hs0.clone());
