@@ -359,3 +359,35 @@ fn a_payload_beyond_the_overload_limit_trips_overload() {
     );
     assert!(lp.state.out.hoist.supervision_bits & f.bit() != 0);
 }
+
+#[test]
+fn switches_sit_at_their_configured_depths() {
+    use hoistsim::plant::sensors::{SW_C1_LIMIT_TOP, SW_C1_SLOWDOWN_BOTTOM, SW_C1_SLOWDOWN_TOP};
+    // Cabin 1 rests at 933.80 m (bottom stop): the default bottom slow-down (10 m before) is on.
+    let cfg = shaft();
+    let (mut lp, mut ctrl, _) = memory_loop(&cfg);
+    settle(&mut lp, &mut ctrl, 10, |_| 0.0);
+    let sw = lp.state.out.hoist.sensed.switches;
+    assert!(
+        sw & SW_C1_SLOWDOWN_BOTTOM != 0 && sw & SW_C1_SLOWDOWN_TOP == 0,
+        "{sw:08b}"
+    );
+    // Configured absolute depths override: a top limit switch deeper than the cabin is on.
+    let mut cfg = shaft();
+    cfg.sensors.limit_top_depth_m = Some(940.0);
+    cfg.sensors.slowdown_bottom_depth_m = Some(950.0);
+    cfg.validate().unwrap();
+    let (mut lp, mut ctrl, _) = memory_loop(&cfg);
+    settle(&mut lp, &mut ctrl, 10, |_| 0.0);
+    let sw = lp.state.out.hoist.sensed.switches;
+    assert!(
+        sw & SW_C1_LIMIT_TOP != 0 && sw & SW_C1_SLOWDOWN_BOTTOM == 0,
+        "{sw:08b}"
+    );
+    cfg.sensors.limit_top_depth_m = Some(-1.0);
+    assert!(cfg
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("sensors.limit_top_depth_m"));
+}

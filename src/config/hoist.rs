@@ -77,6 +77,14 @@ pub struct SensorsConfig {
     pub slowdown_distance_m: f64,
     /// Limit switches: this far beyond each cabin's normal stop, m.
     pub limit_overtravel_m: f64,
+    /// Top slow-down switch as an absolute cabin depth for both cabins, m (overrides the distance).
+    pub slowdown_top_depth_m: Option<f64>,
+    /// Bottom slow-down switch as an absolute cabin depth, m.
+    pub slowdown_bottom_depth_m: Option<f64>,
+    /// Top limit switch as an absolute cabin depth, m (overrides the overtravel).
+    pub limit_top_depth_m: Option<f64>,
+    /// Bottom limit switch as an absolute cabin depth, m.
+    pub limit_bottom_depth_m: Option<f64>,
 }
 
 impl Default for SensorsConfig {
@@ -88,6 +96,10 @@ impl Default for SensorsConfig {
             load_cell_filter_time_s: 0.02,
             slowdown_distance_m: 10.0,
             limit_overtravel_m: 0.3,
+            slowdown_top_depth_m: None,
+            slowdown_bottom_depth_m: None,
+            limit_top_depth_m: None,
+            limit_bottom_depth_m: None,
         }
     }
 }

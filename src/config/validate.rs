@@ -308,6 +308,23 @@ impl Config {
         non_negative("sensors.load_cell_filter_time_s", s.load_cell_filter_time_s)?;
         non_negative("sensors.slowdown_distance_m", s.slowdown_distance_m)?;
         non_negative("sensors.limit_overtravel_m", s.limit_overtravel_m)?;
+        for (key, d) in [
+            ("sensors.slowdown_top_depth_m", s.slowdown_top_depth_m),
+            ("sensors.slowdown_bottom_depth_m", s.slowdown_bottom_depth_m),
+            ("sensors.limit_top_depth_m", s.limit_top_depth_m),
+            ("sensors.limit_bottom_depth_m", s.limit_bottom_depth_m),
+        ] {
+            if let Some(d) = d {
+                finite(key, d)?;
+                if d < 0.0 || d > self.shaft.depth_m {
+                    return Err(bad(
+                        key,
+                        d,
+                        format!("must lie in [0, shaft.depth_m = {}] m", self.shaft.depth_m),
+                    ));
+                }
+            }
+        }
         let v = &self.supervision;
         non_negative("supervision.overwind_margin_m", v.overwind_margin_m)?;
         non_negative("supervision.underwind_margin_m", v.underwind_margin_m)?;

@@ -77,12 +77,16 @@ impl SensorParams {
         let mut limit_m = [[0.0; 2]; 2];
         for c in 0..2 {
             slowdown_m[c] = [
-                stops_m[c][0] + s.slowdown_distance_m,
-                stops_m[c][1] - s.slowdown_distance_m,
+                s.slowdown_top_depth_m
+                    .unwrap_or(stops_m[c][0] + s.slowdown_distance_m),
+                s.slowdown_bottom_depth_m
+                    .unwrap_or(stops_m[c][1] - s.slowdown_distance_m),
             ];
             limit_m[c] = [
-                stops_m[c][0] - s.limit_overtravel_m,
-                stops_m[c][1] + s.limit_overtravel_m,
+                s.limit_top_depth_m
+                    .unwrap_or(stops_m[c][0] - s.limit_overtravel_m),
+                s.limit_bottom_depth_m
+                    .unwrap_or(stops_m[c][1] + s.limit_overtravel_m),
             ];
         }
         Self {
