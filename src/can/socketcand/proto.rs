@@ -1,7 +1,10 @@
 //! The socketcand ASCII protocol, pure (no sockets): splitting a byte stream into `< ... >`
 //! messages, parsing client commands, formatting frames.
 
-use crate::can::frame::{Frame, MAX_DATA};
+use crate::can::frame::Frame;
+
+/// Data bytes of a classic CAN frame, the most a `send` may carry.
+pub const CLASSIC_MAX_DATA: usize = 8;
 use std::fmt::Write as _;
 
 /// Longest message accepted, bytes (a `send` of 64 bytes is ~220).
@@ -54,7 +57,9 @@ pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
             let extended = id_s.len() > 3 || id > 0x7FF || raw & 0x8000_0000 != 0;
             let len = usize::from_str_radix(it.next().ok_or(ProtoError::BadSend)?, 16)
                 .map_err(|_| ProtoError::BadSend)?;
-            if len > MAX_DATA {
+            // `send` carries a classic CAN frame: at most 8 data bytes (found by fuzzing: 64
+            // was accepted, the frame buffer's size, and forwarded to the other clients).
+            if len > CLASSIC_MAX_DATA {
                 return Err(ProtoError::BadSend);
             }
             let mut f = Frame {
@@ -146,6 +151,16 @@ pub fn format_frame(out: &mut String, f: &Frame) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn send_carries_at_most_eight_data_bytes() {
+        assert!(parse_command("send 200 8 0 1 2 3 4 5 6 7").is_ok());
+        assert_eq!(
+            parse_command("send 200 9 0 1 2 3 4 5 6 7 8"),
+            Err(ProtoError::BadSend)
+        );
+        assert_eq!(parse_command("send 200 40"), Err(ProtoError::BadSend));
+    }
 
     #[test]
     fn parses_what_python_can_and_savvycan_send() {
