@@ -498,9 +498,12 @@ fn should_stop<B: Bus>(
     false
 }
 
-/// Most missed deadlines the real-time loop catches up back to back after a stall (50 ms at
-/// 1 kHz: longer than the 1-8 ms the host steals here); beyond that it skips ahead.
-pub const MAX_CATCH_UP_TICKS: u64 = 50;
+/// Most missed deadlines the real-time loop catches up back to back after a stall (0.5 s at
+/// 1 kHz, a burst of about 2 ms of computing); beyond that (a debugger, SIGSTOP) it skips ahead.
+/// The host here stalls the VM for up to 150 ms now and then; with a 50-tick limit the
+/// plant fell behind the controller's clock at those stalls, and the reference controller's
+/// position loop answered with a torque step that slipped the rope (the 1-hour soak).
+pub const MAX_CATCH_UP_TICKS: u64 = 500;
 
 /// Real-time mode: absolute deadlines at `rate_hz`. Overrun policy: count the overrun, run the
 /// missed ticks back to back (up to [`MAX_CATCH_UP_TICKS`]) so plant time keeps up with the
