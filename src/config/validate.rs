@@ -265,6 +265,20 @@ impl Config {
 }
 
 impl Config {
+    /// An optional absolute depth must lie inside the shaft.
+    fn in_shaft(&self, key: &'static str, d: Option<f64>) -> Result<(), ConfigError> {
+        let Some(d) = d else { return Ok(()) };
+        finite(key, d)?;
+        if d < 0.0 || d > self.shaft.depth_m {
+            return Err(bad(
+                key,
+                d,
+                format!("must lie in [0, shaft.depth_m = {}] m", self.shaft.depth_m),
+            ));
+        }
+        Ok(())
+    }
+
     fn validate_hoist(&self) -> Result<(), ConfigError> {
         let t = &self.traction;
         positive("traction.mu_static", t.mu_static)?;
@@ -314,16 +328,7 @@ impl Config {
             ("sensors.limit_top_depth_m", s.limit_top_depth_m),
             ("sensors.limit_bottom_depth_m", s.limit_bottom_depth_m),
         ] {
-            if let Some(d) = d {
-                finite(key, d)?;
-                if d < 0.0 || d > self.shaft.depth_m {
-                    return Err(bad(
-                        key,
-                        d,
-                        format!("must lie in [0, shaft.depth_m = {}] m", self.shaft.depth_m),
-                    ));
-                }
-            }
+            self.in_shaft(key, d)?;
         }
         let v = &self.supervision;
         non_negative("supervision.overwind_margin_m", v.overwind_margin_m)?;
@@ -332,16 +337,7 @@ impl Config {
             ("supervision.overwind_depth_m", v.overwind_depth_m),
             ("supervision.underwind_depth_m", v.underwind_depth_m),
         ] {
-            if let Some(d) = d {
-                finite(key, d)?;
-                if d < 0.0 || d > self.shaft.depth_m {
-                    return Err(bad(
-                        key,
-                        d,
-                        format!("must lie in [0, shaft.depth_m = {}] m", self.shaft.depth_m),
-                    ));
-                }
-            }
+            self.in_shaft(key, d)?;
         }
         positive("supervision.overspeed_factor", v.overspeed_factor)?;
         non_negative("supervision.overspeed_creep_m_s", v.overspeed_creep_m_s)?;

@@ -4,6 +4,15 @@
 
 use crate::config::Config;
 
+/// Per-tick gain `1 - e^(-dt/tau)` of an exactly discretised first-order lag (1 for tau = 0).
+pub fn first_order_gain(dt_s: f64, tau_s: f64) -> f64 {
+    if tau_s > 0.0 {
+        1.0 - (-dt_s / tau_s).exp()
+    } else {
+        1.0
+    }
+}
+
 /// Immutable actuator parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActuatorParams {
@@ -39,11 +48,7 @@ impl ActuatorParams {
             rise_s: a.brake_rise_time_s,
             release_delay_s: a.brake_release_delay_s,
             fall_s: a.brake_release_time_s,
-            drive_gain: if a.drive_time_constant_s > 0.0 {
-                1.0 - (-cfg.sim.dt_s / a.drive_time_constant_s).exp()
-            } else {
-                1.0
-            },
+            drive_gain: first_order_gain(cfg.sim.dt_s, a.drive_time_constant_s),
         }
     }
 }

@@ -94,11 +94,7 @@ impl SensorParams {
             position_resolution_m: s.shaft_position_resolution_m,
             load_noise_n: s.load_cell_noise_n,
             load_tau_s: s.load_cell_filter_time_s,
-            load_gain: if s.load_cell_filter_time_s > 0.0 {
-                1.0 - (-cfg.sim.dt_s / s.load_cell_filter_time_s).exp()
-            } else {
-                1.0
-            },
+            load_gain: super::actuator::first_order_gain(cfg.sim.dt_s, s.load_cell_filter_time_s),
             seed: s.seed,
             slowdown_m,
             limit_m,
