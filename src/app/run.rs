@@ -202,7 +202,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
 
     // Statistics, status line and rate-limited warnings, off the real-time thread.
     let mut last_status = Instant::now();
-    let mut last = [0u64; 6];
+    let mut last = [0u64; 7];
     let mut last_trips = 0u64;
     let mut stats_log = match &o.stats_log {
         Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
@@ -233,6 +233,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
             Counters::get(&c.watchdog_trips),
             Counters::get(&c.record_dropped),
             Counters::get(&c.saturated_signals),
+            Counters::get(&c.injections_refused),
         ];
         if o.status_every_s > 0.0 && last_status.elapsed().as_secs_f64() >= o.status_every_s {
             last_status = Instant::now();
@@ -318,6 +319,7 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
                 "watchdog_trips",
                 "record_dropped",
                 "saturated_signals",
+                "injections_refused",
             ];
             for i in 0..now.len() {
                 if now[i] > last[i] {

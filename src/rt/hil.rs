@@ -186,7 +186,9 @@ impl<B: Bus> HilLoop<B> {
         if let Some(rx) = self.inject_rx.as_ref() {
             while let Ok(inj) = rx.try_recv() {
                 let d = inj.duration_s.map(|d| (d / self.model.dt_s).round() as u64);
-                self.events.inject(inj.action, d, tick);
+                if !self.events.inject(inj.action, d, tick) {
+                    Counters::add(&self.counters.injections_refused, 1);
+                }
             }
         }
         let radius = self.hs.live.radius_m;

@@ -92,6 +92,8 @@ pub struct Counters {
     pub safety_circuit_trips: AtomicU64,
     /// Faults and events injected (scenario events and live injections, starts and ends).
     pub events_applied: AtomicU64,
+    /// Live injections refused because every timed-injection slot was busy.
+    pub injections_refused: AtomicU64,
     /// Received frames an injected bus fault dropped.
     pub injected_rx_dropped: AtomicU64,
     /// Plant frames an injected bus fault kept off the bus.
@@ -293,6 +295,7 @@ impl Report {
             ("supervision_trips", g(&c.supervision_trips)),
             ("safety_circuit_trips", g(&c.safety_circuit_trips)),
             ("events_applied", g(&c.events_applied)),
+            ("injections_refused", g(&c.injections_refused)),
             ("injected_rx_dropped", g(&c.injected_rx_dropped)),
             ("injected_tx_dropped", g(&c.injected_tx_dropped)),
             ("injected_corrupted", g(&c.injected_corrupted)),

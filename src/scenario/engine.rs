@@ -115,14 +115,15 @@ impl EventEngine {
         }
     }
 
-    /// Queue a live injection for the next tick; false if every slot is busy (counted).
+    /// Queue a live injection for the next tick; false if it is timed and every slot is busy
+    /// (counted here and, by the loop, in `injections_refused`, which the status thread logs).
     pub fn inject(&mut self, action: Action, duration_ticks: Option<u64>, tick: u64) -> bool {
-        let Some(i) = self.live.iter().position(|s| s.is_none()) else {
-            self.live_refused += 1;
-            return false;
-        };
         if let Some(d) = duration_ticks {
-            // Permanent injections need no slot: nothing to undo later.
+            // A timed injection needs a slot to be undone later.
+            let Some(i) = self.live.iter().position(|s| s.is_none()) else {
+                self.live_refused += 1;
+                return false;
+            };
             self.live[i] = Some(Live {
                 action,
                 end_tick: Some(tick + d.max(1)),
@@ -228,5 +229,33 @@ impl EventEngine {
     pub fn any_active(&self) -> bool {
         self.live.iter().any(|l| l.is_some())
             || self.runs.iter().any(|r| r.fired_s.is_some() && !r.undone)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timed_injections_beyond_the_slots_are_refused_permanent_ones_never() {
+        let mut e = EventEngine::default();
+        for _ in 0..LIVE_SLOTS {
+            assert!(e.inject(Action::BusOff, Some(100), 0));
+        }
+        assert!(!e.inject(Action::BusOff, Some(100), 0), "every slot busy");
+        assert_eq!(e.live_refused, 1);
+        assert!(
+            e.inject(Action::EmergencyStop, None, 0),
+            "a permanent one needs no slot"
+        );
+        let out = Outputs::default();
+        let n = e.poll(0, 0.0, &out, 0.001, 2.25).len();
+        assert_eq!(
+            n,
+            LIVE_SLOTS + 1,
+            "the accepted ones apply at the next tick"
+        );
+        let undone = e.poll(100, 0.1, &out, 0.001, 2.25).len();
+        assert_eq!(undone, LIVE_SLOTS, "and the timed ones are undone on time");
     }
 }
