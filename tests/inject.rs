@@ -13,7 +13,7 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     let sock = dir.path().join("plant.sock");
     let cfg = config("rehearsal-shaft.toml");
     let (mut lp, _ctrl, _) = memory_loop(&cfg);
-    lp.inject_rx = Some(inject::listen(&sock).unwrap());
+    lp.inject_rx = Some(inject::listen(&sock, &cfg).unwrap());
     let line = hoistsim::app::inject_line(
         "encoder-drift",
         &["counts_per_s=500".into(), "duration_s=0.01".into()],
@@ -43,6 +43,10 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
         ("kind = \"payload\", mass_kg = 1000", "needs `cabin`"),
         ("kind = \"bus-off\", at_s = 3", "fires now"),
         ("this is not toml", "does not parse"),
+        (
+            "kind = \"payload\", cabin = 2, mass_kg = -40000",
+            "would leave cabin 2 with",
+        ),
     ] {
         let a = inject::send(&sock, bad).unwrap();
         assert!(a.starts_with("error") && a.contains(why), "{bad} -> {a}");
@@ -50,5 +54,5 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     lp.pre_tick();
     assert_eq!(lp.hs.faults_active, 0);
     // A second plant cannot take over a live socket.
-    assert!(inject::listen(&sock).is_err());
+    assert!(inject::listen(&sock, &cfg).is_err());
 }

@@ -334,3 +334,26 @@ duration_s = 2.0"#,
         assert!(e.to_string().contains(want), "{text}\n -> {e}");
     }
 }
+
+#[test]
+fn a_payload_that_would_empty_a_cabin_is_refused_against_the_shaft() {
+    let (s, cfg) = scenario(
+        r#"
+        config = "../rehearsal-shaft.toml"
+        [[event]]
+        name = "unload"
+        kind = "payload"
+        cabin = 2
+        mass_kg = -40000.0
+        at_s = 1.0
+        "#,
+    );
+    let Err(e) = runner::run(&s, &cfg, None) else {
+        panic!("a payload emptying cabin 2 was accepted")
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("event \"unload\"") && e.contains("would leave cabin 2"),
+        "{e}"
+    );
+}

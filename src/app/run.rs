@@ -167,13 +167,19 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         publish_every(cfg, o.lockstep),
     );
     if let Some(s) = &o.scenario {
+        s.check_against(cfg).map_err(|e| RunError::Bus {
+            spec: "scenario".into(),
+            message: e.to_string(),
+        })?;
         lp.events = crate::scenario::EventEngine::from_scenario(s);
     }
     if let Some(p) = &o.inject_socket {
-        lp.inject_rx = Some(crate::rt::inject::listen(p).map_err(|e| RunError::Bus {
-            spec: format!("inject socket {}", p.display()),
-            message: e.to_string(),
-        })?);
+        lp.inject_rx = Some(
+            crate::rt::inject::listen(p, cfg).map_err(|e| RunError::Bus {
+                spec: format!("inject socket {}", p.display()),
+                message: e.to_string(),
+            })?,
+        );
         tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
     }
     let snapshot = lp.snapshot.clone();

@@ -49,6 +49,7 @@ pub fn load(file: &Path, config: Option<&Path>) -> anyhow::Result<(Scenario, Con
             cfg_path.display()
         )
     })?;
+    s.check_against(&cfg)?;
     Ok((s, cfg, text))
 }
 

@@ -5,7 +5,7 @@
 //! thread only receives `Copy` values from a bounded channel at its next tick.
 
 use crate::scenario::event::Action;
-use crate::scenario::file::parse_live;
+use crate::scenario::file::{check_payload, parse_live};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
@@ -36,7 +36,8 @@ pub fn default_socket() -> PathBuf {
 
 /// Bind `path` (a stale socket of a dead plant is removed; a live one is an error) and serve
 /// it on a thread. Returns the loop's receiving end.
-pub fn listen(path: &Path) -> std::io::Result<Receiver<Injection>> {
+pub fn listen(path: &Path, cfg: &crate::config::Config) -> std::io::Result<Receiver<Injection>> {
+    let cfg = cfg.clone();
     if path.exists() {
         if UnixStream::connect(path).is_ok() {
             return Err(std::io::Error::new(
@@ -53,7 +54,7 @@ pub fn listen(path: &Path) -> std::io::Result<Receiver<Injection>> {
         .spawn(move || {
             for conn in listener.incoming() {
                 match conn {
-                    Ok(s) => serve(s, &tx),
+                    Ok(s) => serve(s, &tx, &cfg),
                     Err(e) => tracing::warn!(error = %e, "inject socket: accept failed"),
                 }
             }
@@ -61,7 +62,7 @@ pub fn listen(path: &Path) -> std::io::Result<Receiver<Injection>> {
     Ok(rx)
 }
 
-fn serve(s: UnixStream, tx: &SyncSender<Injection>) {
+fn serve(s: UnixStream, tx: &SyncSender<Injection>, cfg: &crate::config::Config) {
     let _ = s.set_read_timeout(Some(std::time::Duration::from_secs(5)));
     let Ok(mut w) = s.try_clone() else { return };
     let r = BufReader::new(s);
@@ -74,7 +75,9 @@ fn serve(s: UnixStream, tx: &SyncSender<Injection>) {
         if line.trim().is_empty() {
             continue;
         }
-        let answer = match parse_live(&line) {
+        let parsed = parse_live(&line)
+            .and_then(|ev| check_payload(&ev.action, cfg, "injection").map(|_| ev));
+        let answer = match parsed {
             Ok(ev) => {
                 let inj = Injection {
                     action: ev.action,

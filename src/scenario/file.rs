@@ -597,3 +597,41 @@ impl Scenario {
         crate::config::Config::from_toml_str(&text)
     }
 }
+
+impl Scenario {
+    /// Checks that need the shaft: a payload event may not take a cabin's mass to zero or below.
+    pub fn check_against(&self, cfg: &crate::config::Config) -> Result<(), ScenarioError> {
+        for e in &self.events {
+            check_payload(&e.action, cfg, &format!("event {:?}", e.name))?;
+        }
+        Ok(())
+    }
+}
+
+/// Refuse a payload change that would leave cabin `cabin` with no mass.
+pub fn check_payload(
+    a: &Action,
+    cfg: &crate::config::Config,
+    row: &str,
+) -> Result<(), ScenarioError> {
+    if let Action::Plant(PlantFaultEvent::Payload { cabin, delta_kg }) = *a {
+        let c = &cfg.cabins;
+        let m = c.empty_mass_kg
+            + if cabin == 0 {
+                c.payload1_kg
+            } else {
+                c.payload2_kg
+            };
+        if m + delta_kg <= 0.0 {
+            return Err(invalid(
+                row.into(),
+                format!(
+                    "`mass_kg` = {delta_kg} would leave cabin {} with {} kg",
+                    cabin + 1,
+                    m + delta_kg
+                ),
+            ));
+        }
+    }
+    Ok(())
+}

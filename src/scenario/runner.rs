@@ -47,6 +47,7 @@ pub fn run(
     cfg: &Config,
     record: Option<&std::path::Path>,
 ) -> Result<(ScenarioReport, HilLoop<MemoryBus>), ScenarioError> {
+    s.check_against(cfg)?;
     let ctrl_cfg = controller_config(cfg, &s.controller)?;
     let mut ctrl = RefController::new(&ctrl_cfg);
     if let Some(st) = s.controller.settle_s {
