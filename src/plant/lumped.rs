@@ -106,11 +106,7 @@ impl LumpedModel {
     pub fn init_state(&self, prm: &Params) -> LumpedState {
         let mk = |b: usize| {
             let l = prm.l0_m[b];
-            let full = if l / self.ds_m >= 0.5 {
-                (l / self.ds_m - 0.5).floor() as usize
-            } else {
-                0
-            };
+            let full = self.top_index(l);
             let mut ch = Chain {
                 n: full + 1,
                 y: vec![0.0; self.capacity],
@@ -234,27 +230,44 @@ impl LumpedModel {
             - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (ch.y[0] + prm.tail_length_m(l))
     }
 
-    /// Move nodes between chain and wheel when the top element leaves [0.5, 1.5) ds.
+    /// Index of the top node for nominal branch length `l`: the one rule that places the top
+    /// element's unstretched length in [0.5, 1.5) ds, k = floor(l / ds - 0.5) (at least 0).
+    /// Insert and absorb both follow from this single number, so at a length where the two
+    /// interval tests would both hold in floating point (l - k ds rounding across 0.5 ds or
+    /// 1.5 ds) remeshing still decides once; testing the two ends separately alternated insert
+    /// and absorb forever at such lengths (case 2 with 800 segments, l = 511.5 m).
+    fn top_index(&self, l: f64) -> usize {
+        let k = (l / self.ds_m - 0.5).floor();
+        if k >= 0.0 {
+            // Saturates for absurd lengths; the capacity check below turns that into a fault.
+            k.min(usize::MAX as f64 / 2.0) as usize
+        } else {
+            0 // also NaN: the output check reports the non-finite state
+        }
+    }
+
+    /// Move nodes between chain and wheel so that the top node index is [`Self::top_index`].
+    /// Bounded: at most one insert or absorb per node boundary crossed, never more than the
+    /// chain's capacity; a target beyond the capacity sets `overflow` (a numerical fault).
     fn remesh(&self, ch: &mut Chain, l: f64, c: f64, overflow: &mut bool) {
         let ds = self.ds_m;
-        loop {
+        let want = self.top_index(l) + 1;
+        if want > ch.y.len() {
+            *overflow = true;
+            return;
+        }
+        if want < ch.n {
+            ch.n = want; // absorbed by the wheel: their rope is now on the drum
+            return;
+        }
+        while ch.n < want {
             let top = ch.n - 1;
             let lam = l - top as f64 * ds;
-            if lam < 0.5 * ds && ch.n > 1 {
-                ch.n -= 1;
-            } else if lam >= 1.5 * ds {
-                if ch.n >= ch.y.len() {
-                    *overflow = true;
-                    return;
-                }
-                let f = (lam - ds) / lam;
-                ch.y[ch.n] = f * ch.y[top];
-                ch.v[ch.n] = (1.0 - f) * c + f * ch.v[top];
-                ch.slack[ch.n] = ch.slack[top];
-                ch.n += 1;
-            } else {
-                return;
-            }
+            let f = (lam - ds) / lam;
+            ch.y[ch.n] = f * ch.y[top];
+            ch.v[ch.n] = (1.0 - f) * c + f * ch.v[top];
+            ch.slack[ch.n] = ch.slack[top];
+            ch.n += 1;
         }
     }
 
