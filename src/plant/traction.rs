@@ -77,6 +77,11 @@ pub struct WheelState {
     pub ratio: f64,
     /// The bodies parted or joined at the end of the last tick.
     pub switched: bool,
+    /// The rope model was stepped apart from the wheel (with the rope-side parameters) this
+    /// tick, so its energy outputs leave the wheel's kinetic energy out. Not `slipping`: at
+    /// the tick slip starts the step was still coupled, at the tick the rope grips it was
+    /// apart.
+    pub stepped_apart: bool,
     /// Energy corrections for the energy balance while apart, J (cumulative).
     pub extra_drive_j: f64,
     /// See `extra_drive_j`.
@@ -139,6 +144,7 @@ pub fn step(
             state.retarget_drum(live, motor_nm);
         }
         w.switched = false;
+        w.stepped_apart = false;
         let r0 = step_with(model, live, state, &input);
         let o = &state.out;
         w.rope_angle_rad = o.drum_angle_rad;
@@ -179,6 +185,7 @@ pub fn step(
         state.retarget_drum(rope_side, on_rope_nm);
     }
     w.switched = false;
+    w.stepped_apart = true;
     let booked0 = state.out.energy.drive_work_j - w.extra_drive_j;
     let res = step_with(model, rope_side, state, &Input::torque(on_rope_nm));
     let booked = state.out.energy.drive_work_j - booked0;
@@ -234,6 +241,8 @@ pub fn step(
         let wc = (j * w.speed_rad_s + m * rope_w1) / (j + m);
         w.extra_friction_j +=
             k(rope_w1) + 0.5 * j * w.speed_rad_s * w.speed_rad_s - k(wc) - 0.5 * j * wc * wc;
+        // This tick's outputs were filled at the rope speed before the impact.
+        state.out.energy.kinetic_j += k(wc) - k(rope_w1);
         w.speed_rad_s = wc;
         w.rope_speed_rad_s = wc;
         state.set_rope_speed_rad_s(wc);
@@ -253,8 +262,10 @@ pub fn fill_outputs(live: &Params, w: &WheelState, motor_nm: f64, out: &mut supe
     out.hoist.traction_ratio = w.ratio;
     out.energy.drive_work_j += w.extra_drive_j;
     out.energy.friction_work_j += w.extra_friction_j;
-    if w.slipping {
+    if w.stepped_apart {
         out.energy.kinetic_j += 0.5 * live.wheel_inertia_kg_m2 * w.speed_rad_s * w.speed_rad_s;
+    }
+    if w.slipping {
         out.drum_angle_rad = w.angle_rad;
         out.drum_speed_rad_s = w.speed_rad_s;
         out.drum_accel_rad_s2 = w.accel_rad_s2;
