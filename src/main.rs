@@ -6,6 +6,9 @@ use hoistsim::app::{self, ModelOverride};
 use hoistsim::can::any::BusSpec;
 use hoistsim::config::{Config, RopeModelKind};
 use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -99,6 +102,9 @@ enum Cmd {
         /// Output directory.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
+        /// Do not ask for real-time scheduling (SCHED_FIFO, mlockall, CPU pinning).
+        #[arg(long)]
+        no_rt: bool,
     },
     /// Run the plant on a bus: real time at --rate-hz, or lockstep (one tick per command).
     Run {
@@ -148,7 +154,7 @@ enum Cmd {
         #[arg(long)]
         scenario: Option<PathBuf>,
         /// Serve `hoistsim inject` on this unix socket (host-local).
-        #[arg(long, default_value_os_t = hoistsim::rt::inject::default_socket())]
+        #[arg(long, default_value_os_t = hoistsim::scenario::live::default_socket())]
         inject_socket: PathBuf,
         /// Do not serve live injections.
         #[arg(long)]
@@ -193,7 +199,7 @@ enum Cmd {
         /// Parameters as key=value (e.g. duration_s=2, cabin=1, end=wheel).
         params: Vec<String>,
         /// The plant's socket.
-        #[arg(long, default_value_os_t = hoistsim::rt::inject::default_socket())]
+        #[arg(long, default_value_os_t = hoistsim::scenario::live::default_socket())]
         socket: PathBuf,
     },
     /// The reference drive controller as its own process, over a bus.
@@ -218,6 +224,13 @@ enum Cmd {
         /// Shuttle: after each trip (and --linger-ticks) drive back, forever (soak runs).
         #[arg(long)]
         shuttle: bool,
+        /// SCHED_FIFO priority for the controller (with mlockall; warns and continues if
+        /// refused).
+        #[arg(long)]
+        fifo: Option<i32>,
+        /// Pin the controller to this CPU.
+        #[arg(long)]
+        cpu: Option<usize>,
     },
     /// Re-run a recording offline and compare its trace bit for bit.
     Replay {
@@ -248,14 +261,48 @@ fn load(path: &std::path::Path, flags: Option<&ModelFlags>) -> Result<Config> {
     Ok(cfg)
 }
 
-fn main() -> Result<()> {
+/// How a command ended (the exit code follows: 0 pass, 1 failed).
+enum Ended {
+    Pass,
+    Failed,
+}
+
+fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .with_writer(std::io::stderr)
         .init();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            // --help and --version are not errors; everything else is usage (2).
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match dispatch(cli) {
+        Ok(Ended::Pass) => ExitCode::SUCCESS,
+        Ok(Ended::Failed) => ExitCode::from(1),
+        Err(e) => {
+            // The chain of causes, never a backtrace (panics still print theirs).
+            eprintln!("error: {e:#}");
+            ExitCode::from(app::exit_code_of(&e))
+        }
+    }
+}
+
+fn verdict_end(v: &app::verdict::Verdict) -> Ended {
+    print!("{}", v.text());
+    if v.passed() {
+        Ended::Pass
+    } else {
+        Ended::Failed
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<Ended> {
     match cli.cmd {
         Cmd::Check { config } => {
             let cfg = load(&config, None)?;
@@ -315,26 +362,32 @@ fn main() -> Result<()> {
                 s.slack_events,
                 s.max_energy_residual_rel
             );
-            if let Some(f) = &s.fault {
-                anyhow::bail!("run ended early: {f}");
-            }
             println!("  wrote {}", out.display());
+            if let Some(f) = &s.fault {
+                println!("verdict: FAILED\n  - the run ended early: {f}");
+                return Ok(Ended::Failed);
+            }
         }
         Cmd::Demo {
             config,
             lockstep,
             port,
             out,
+            no_rt,
         } => {
-            hoistsim::app::run::install_signal_handlers();
-            let summary = app::demo::demo(&app::demo::DemoOptions {
+            let stop = Arc::new(AtomicBool::new(false));
+            app::run::stop_on_signals(&stop)?;
+            let d = app::demo::demo(&app::demo::DemoOptions {
                 config,
                 lockstep,
                 port,
                 out: out.clone(),
+                stop,
+                realtime_scheduling: !no_rt,
             })?;
-            println!("{summary}");
+            println!("{}", d.summary);
             println!("wrote {} (recording/, stats.json, demo.png)", out.display());
+            return Ok(verdict_end(&d.verdict));
         }
         Cmd::Run {
             config,
@@ -357,16 +410,26 @@ fn main() -> Result<()> {
             stats_log,
             stats_every_s,
         } => {
-            let text = std::fs::read_to_string(&config)
+            let text = app::read_config_text(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
             let mut cfg = load(&config, None)?;
             if let Some(r) = rate_hz {
-                anyhow::ensure!(
-                    r.is_finite() && r > 0.0 && r <= 100_000.0,
-                    "--rate-hz must be in (0, 100000]"
-                );
+                if !(r.is_finite() && (10.0..=100_000.0).contains(&r)) {
+                    return Err(app::UsageError(format!(
+                        "--rate-hz {r}: must be in [10, 100000] Hz"
+                    ))
+                    .into());
+                }
                 cfg.sim.dt_s = 1.0 / r;
                 cfg.validate()?;
+            }
+            if let Some(d) = duration_s {
+                if !(d.is_finite() && d > 0.0 && d <= 1.0e6) {
+                    return Err(app::UsageError(format!(
+                        "--duration-s {d}: must be in (0, 1e6] s"
+                    ))
+                    .into());
+                }
             }
             let text = if rate_hz.is_some() {
                 toml::to_string(&cfg)?
@@ -382,24 +445,28 @@ fn main() -> Result<()> {
                 );
                 println!("{}", o.report.table());
                 if let Some(p) = &stats_json {
-                    std::fs::write(p, serde_json::to_string_pretty(&o.report)? + "\n")?;
+                    std::fs::write(p, serde_json::to_string_pretty(&o.report)? + "\n")
+                        .with_context(|| format!("writing {}", p.display()))?;
                 }
-                return Ok(());
+                let v = app::verdict::of_loop(&o.events, &o.report, cfg.hil.max_stall_ms, true);
+                return Ok(verdict_end(&v));
             }
-            hoistsim::app::run::install_signal_handlers();
+            let stop = Arc::new(AtomicBool::new(false));
+            app::run::stop_on_signals(&stop)?;
+            let rt = hoistsim::rt::sched::RtOptions {
+                fifo_priority: fifo,
+                mlockall,
+                cpu,
+            };
+            let open = app::run::open_bus(&bus, &app::run::io_thread_options(&rt))?;
             let opts = app::run::RunOptions {
-                bus,
                 rate_hz: 1.0 / cfg.sim.dt_s,
                 lockstep,
                 record,
                 stats_json,
                 duration_s,
                 exit_on_safe_stop_s,
-                rt: hoistsim::rt::sched::RtOptions {
-                    fifo_priority: fifo,
-                    mlockall,
-                    cpu,
-                },
+                rt,
                 spin_us,
                 status_every_s,
                 scenario: scenario
@@ -409,16 +476,16 @@ fn main() -> Result<()> {
                 inject_socket: (!no_inject).then_some(inject_socket),
                 stats_log,
                 stats_every_s,
+                stop,
             };
-            let o = app::run::run(&cfg, &text, &opts)?;
+            let o = app::run::run(&cfg, &text, open, &opts)?;
             println!("{}", o.report.table());
-            if let Some(f) = o.fault {
-                println!("plant fault: {f}");
-            }
+            let mut v = app::verdict::of_loop(&o.events, &o.report, cfg.hil.max_stall_ms, false);
             if let Some(r) = &o.scenario {
                 print!("{}", r.text());
-                anyhow::ensure!(r.passed, "scenario failed");
+                v.merge(app::scenario::verdict_of(r));
             }
+            return Ok(verdict_end(&v));
         }
         Cmd::Controller {
             config,
@@ -428,20 +495,42 @@ fn main() -> Result<()> {
             linger_ticks,
             die_after_commands,
             shuttle,
+            fifo,
+            cpu,
         } => {
             let cfg = load(&config, None)?;
             let rate = rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
+            if !(rate.is_finite() && (1.0..=100_000.0).contains(&rate)) {
+                return Err(app::UsageError(format!(
+                    "--rate-hz {rate}: must be in [1, 100000] Hz"
+                ))
+                .into());
+            }
             let r = app::controller::run(
                 &cfg,
-                &bus,
-                lockstep,
-                rate,
-                linger_ticks,
-                die_after_commands,
-                shuttle,
+                &app::controller::ControllerOptions {
+                    bus,
+                    lockstep,
+                    rate_hz: rate,
+                    linger_ticks,
+                    die_after: die_after_commands,
+                    shuttle,
+                    rt: hoistsim::rt::sched::RtOptions {
+                        fifo_priority: fifo,
+                        mlockall: fifo.is_some(),
+                        cpu,
+                    },
+                },
             )?;
+            let v = r.verdict();
+            eprint!("{}", v.text());
+            // The last stdout line is the machine-readable report (the demo reads it).
             println!("{}", serde_json::to_string(&r)?);
-            anyhow::ensure!(r.done, "controller ended before its trip was done");
+            return Ok(if v.passed() {
+                Ended::Pass
+            } else {
+                Ended::Failed
+            });
         }
         Cmd::Scenario {
             file,
@@ -451,34 +540,37 @@ fn main() -> Result<()> {
             record,
             json,
         } => {
+            let stop = Arc::new(AtomicBool::new(false));
             if realtime {
-                hoistsim::app::run::install_signal_handlers();
+                app::run::stop_on_signals(&stop)?;
             }
-            let r = app::scenario::scenario(&app::scenario::ScenarioOptions {
+            let o = app::scenario::scenario(&app::scenario::ScenarioOptions {
                 file,
                 config,
                 realtime,
                 port,
                 record,
+                stop,
             })?;
-            print!("{}", r.text());
+            print!("{}", o.report.text());
             if let Some(p) = json {
-                std::fs::write(&p, serde_json::to_string_pretty(&r)? + "\n")
+                std::fs::write(&p, serde_json::to_string_pretty(&o.report)? + "\n")
                     .with_context(|| format!("writing {}", p.display()))?;
             }
-            if !r.passed {
-                std::process::exit(1);
-            }
+            return Ok(verdict_end(&o.verdict));
         }
         Cmd::Inject {
             kind,
             params,
             socket,
         } => {
-            let line = app::inject_line(&kind, &params).map_err(anyhow::Error::msg)?;
-            let answer = hoistsim::rt::inject::send(&socket, &line)?;
+            let line = app::inject_line(&kind, &params).map_err(app::UsageError)?;
+            let answer = hoistsim::scenario::live::send(&socket, &line)?;
             println!("{answer}");
-            anyhow::ensure!(answer.starts_with("ok"), "the plant refused the injection");
+            if !answer.starts_with("ok") {
+                eprintln!("the plant refused the injection");
+                return Ok(Ended::Failed);
+            }
         }
         Cmd::Replay { dir, out } => {
             let r = app::replay::replay(&dir, out.as_deref())?;
@@ -488,11 +580,12 @@ fn main() -> Result<()> {
                     r.ticks
                 );
             } else {
-                anyhow::bail!(
-                    "replay of {} ticks differs from the live trace at line {:?}",
+                println!(
+                    "replay of {} ticks differs from the live trace at line {}",
                     r.ticks,
-                    r.first_difference
+                    r.first_difference.map_or("?".into(), |l| l.to_string())
                 );
+                return Ok(Ended::Failed);
             }
         }
         Cmd::Paper { config_dir, out } => {
@@ -505,5 +598,5 @@ fn main() -> Result<()> {
             println!("wrote {}", out.display());
         }
     }
-    Ok(())
+    Ok(Ended::Pass)
 }

@@ -77,7 +77,10 @@ fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_ident
     let (p, port) = plant("config/paper-case2-damped.toml", &rec, 1.0);
     assert!(controller("config/paper-case2-damped.toml", port, &[]).success());
     let out = p.wait_with_output().unwrap();
-    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("verdict: PASS"), "{stdout}");
+    assert!(stdout.contains("after parking the hoist"), "{stdout}");
     let c = columns(&rec, &["cabin1_depth_m", "drum_stuck", "slack_events"]);
     let n = c[0].len();
     let cfg = hoistsim::config::Config::load(&repo("config/paper-case2-damped.toml")).unwrap();
@@ -114,8 +117,16 @@ fn controller_silence_trips_the_watchdog_and_the_safety_brake_stops_the_cabin_wi
     );
     assert_eq!(st.code(), Some(3));
     let out = p.wait_with_output().unwrap();
-    assert!(out.status.success());
+    // A watchdog trip at full speed is a failed run: exit code 1 and the reason.
+    assert_eq!(out.status.code(), Some(1));
     let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("verdict: FAILED"), "{table}");
+    assert!(
+        table
+            .lines()
+            .any(|l| l.contains("- SafeState at t = 40.") && l.contains("watchdog")),
+        "{table}"
+    );
     assert!(
         table
             .lines()

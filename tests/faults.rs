@@ -8,9 +8,12 @@ use hoistsim::can::dbc::PlantStatus;
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::can::Bus;
 use hoistsim::plant::faults::PlantFaultEvent as P;
-use hoistsim::rt::hil::HilLoop;
+use hoistsim::rt::hooks::NoHooks;
 use hoistsim::rt::stats::Counters;
+use hoistsim::rt::HilLoop;
 use hoistsim::scenario::event::Action;
+
+type Lp = HilLoop<MemoryBus, NoHooks>;
 
 fn shaft() -> hoistsim::config::Config {
     config("rehearsal-shaft.toml")
@@ -18,17 +21,10 @@ fn shaft() -> hoistsim::config::Config {
 
 /// Tick the loop `n` times with no commands (Ready: brake applied) and return the mean of
 /// `f` over the last half.
-fn settle(
-    lp: &mut HilLoop<MemoryBus>,
-    ctrl: &mut MemoryBus,
-    n: usize,
-    f: impl Fn(&HilLoop<MemoryBus>) -> f64,
-) -> f64 {
+fn settle(lp: &mut Lp, ctrl: &mut MemoryBus, n: usize, f: impl Fn(&Lp) -> f64) -> f64 {
     let mut acc = 0.0;
     for k in 0..n {
-        lp.pre_tick();
-        lp.read_all();
-        lp.step_and_publish(false);
+        common::vtick(lp);
         while let Ok(Some(_)) = ctrl.recv() {}
         if k >= n / 2 {
             acc += f(lp);
@@ -44,8 +40,8 @@ fn payload_stiffness_and_damping_change_the_rope_as_the_closed_forms_say() {
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
     // A heavily damped rope (eta x 100 = 0.1 s) settles within the averaging windows.
     lp.apply(Action::Plant(P::RopeDamping { factor: 100.0 }), true);
-    let t_cabin = |lp: &HilLoop<MemoryBus>| lp.state.out.branch[0].tension_cabin_n;
-    let u = |lp: &HilLoop<MemoryBus>| lp.state.out.branch[0].elongation_m;
+    let t_cabin = |lp: &Lp| lp.outputs().branch[0].tension_cabin_n;
+    let u = |lp: &Lp| lp.outputs().branch[0].elongation_m;
     let t0 = settle(&mut lp, &mut ctrl, 4000, t_cabin);
     let u0 = settle(&mut lp, &mut ctrl, 4000, u);
     lp.apply(
@@ -75,16 +71,16 @@ fn payload_stiffness_and_damping_change_the_rope_as_the_closed_forms_say() {
     assert!(u1 > u0, "more payload, more stretch");
     // The sudden change shakes the hoist (the rope even slips a little on the wheel), so the
     // branch ends a little longer: compare with the closed form at the length it has now.
-    let l1 = lp.state.out.branch[0].length_m;
-    let closed = lp.hs.live.static_elongation_m(0, l1);
-    assert!((closed / lp.model.params.static_elongation_m(0, l1) - 2.0).abs() < 1e-12);
+    let l1 = lp.outputs().branch[0].length_m;
+    let closed = lp.hoist_state().live.static_elongation_m(0, l1);
+    assert!((closed / lp.model().params.static_elongation_m(0, l1) - 2.0).abs() < 1e-12);
     assert!((u2 / closed - 1.0).abs() < 0.01, "half the stiffness, twice the static stretch: {u0} -> {u2} (closed form {closed} at l1 = {l1} m)");
     // Damping: the same payload step dissipates more with a 20x damping time.
     let diss = |factor: f64| {
         let (mut lp, mut ctrl, _) = memory_loop(&cfg);
         lp.apply(Action::Plant(P::RopeDamping { factor }), true);
         settle(&mut lp, &mut ctrl, 100, u);
-        let d0 = lp.state.out.energy.dissipated_j;
+        let d0 = lp.outputs().energy.dissipated_j;
         lp.apply(
             Action::Plant(P::Payload {
                 cabin: 0,
@@ -93,7 +89,7 @@ fn payload_stiffness_and_damping_change_the_rope_as_the_closed_forms_say() {
             true,
         );
         settle(&mut lp, &mut ctrl, 3000, u);
-        lp.state.out.energy.dissipated_j - d0
+        lp.outputs().energy.dissipated_j - d0
     };
     let (d1, d20) = (diss(1.0), diss(20.0));
     assert!(
@@ -106,20 +102,20 @@ fn payload_stiffness_and_damping_change_the_rope_as_the_closed_forms_say() {
 fn brake_fade_lets_the_unbalance_run_the_hoist() {
     let cfg = shaft();
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
-    let d0 = settle(&mut lp, &mut ctrl, 500, |lp| lp.state.out.cabin[0].depth_m);
+    let d0 = settle(&mut lp, &mut ctrl, 500, |lp| lp.outputs().cabin[0].depth_m);
     assert!(
-        lp.state.out.drum_stuck,
+        lp.outputs().drum_stuck,
         "the healthy brake holds the 0.44 MN m unbalance"
     );
     lp.apply(Action::Plant(P::BrakeFade { remaining: 0.3 }), true);
     settle(&mut lp, &mut ctrl, 2000, |_| 0.0);
     assert_eq!(
-        lp.state.out.hoist.brake_torque_nm,
+        lp.outputs().hoist.brake_torque_nm,
         0.3 * cfg.hil.brake_torque_nm
     );
-    assert!(!lp.state.out.drum_stuck, "0.24 MN m cannot hold it");
+    assert!(!lp.outputs().drum_stuck, "0.24 MN m cannot hold it");
     assert!(
-        lp.state.out.cabin[0].depth_m > d0 + 0.5,
+        lp.outputs().cabin[0].depth_m > d0 + 0.5,
         "the loaded cabin descends"
     );
 }
@@ -131,19 +127,19 @@ fn encoder_freeze_and_drift_change_only_the_measurement() {
     lp.apply(Action::Plant(P::BrakeFade { remaining: 0.3 }), true); // let the wheel turn
     settle(&mut lp, &mut ctrl, 500, |_| 0.0);
     lp.apply(Action::Plant(P::EncoderFreeze), true);
-    let c0 = lp.state.out.hoist.sensed.encoder_count;
-    let a0 = lp.state.out.drum_angle_rad;
+    let c0 = lp.outputs().hoist.sensed.encoder_count;
+    let a0 = lp.outputs().drum_angle_rad;
     settle(&mut lp, &mut ctrl, 1000, |_| 0.0);
-    assert_eq!(lp.state.out.hoist.sensed.encoder_count, c0, "frozen");
+    assert_eq!(lp.outputs().hoist.sensed.encoder_count, c0, "frozen");
     assert!(
-        (lp.state.out.drum_angle_rad - a0).abs() > 0.01,
+        (lp.outputs().drum_angle_rad - a0).abs() > 0.01,
         "while the wheel turns"
     );
     lp.apply(Action::Plant(P::EncoderFreeze), false);
     // Drift at rest: a held wheel, 1000 counts/s for 1 s.
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
     settle(&mut lp, &mut ctrl, 200, |_| 0.0);
-    let c0 = lp.state.out.hoist.sensed.encoder_count;
+    let c0 = lp.outputs().hoist.sensed.encoder_count;
     lp.apply(
         Action::Plant(P::EncoderDrift {
             counts_per_s: 1000.0,
@@ -151,7 +147,7 @@ fn encoder_freeze_and_drift_change_only_the_measurement() {
         true,
     );
     settle(&mut lp, &mut ctrl, 1000, |_| 0.0);
-    let dc = lp.state.out.hoist.sensed.encoder_count - c0;
+    let dc = lp.outputs().hoist.sensed.encoder_count - c0;
     assert!((dc - 1000).abs() <= 2, "drifted {dc} counts in 1 s");
 }
 
@@ -161,7 +157,7 @@ fn load_cells_stick_and_offset() {
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
     settle(&mut lp, &mut ctrl, 500, |_| 0.0);
     lp.apply(Action::Plant(P::LoadCellStuck { branch: 0, end: 1 }), true);
-    let stuck = lp.state.out.hoist.sensed.tension_n[0][1];
+    let stuck = lp.outputs().hoist.sensed.tension_n[0][1];
     lp.apply(
         Action::Plant(P::LoadCellOffset {
             branch: 1,
@@ -178,14 +174,15 @@ fn load_cells_stick_and_offset() {
         true,
     );
     let off = settle(&mut lp, &mut ctrl, 4000, |lp| {
-        let o = &lp.state.out;
+        let o = &lp.outputs();
         o.hoist.sensed.tension_n[1][0] - o.branch[1].tension_drum_n
     });
     let truth = settle(&mut lp, &mut ctrl, 4000, |lp| {
-        lp.state.out.branch[0].tension_cabin_n
+        lp.outputs().branch[0].tension_cabin_n
     });
     assert_eq!(
-        lp.state.out.hoist.sensed.tension_n[0][1], stuck,
+        lp.outputs().hoist.sensed.tension_n[0][1],
+        stuck,
         "stuck cell holds its value"
     );
     assert!(
@@ -209,12 +206,10 @@ fn status_of(ctrl: &mut MemoryBus) -> Option<PlantStatus> {
 }
 
 /// One tick with a valid command sent first.
-fn tick_with_command(lp: &mut HilLoop<MemoryBus>, ctrl: &mut MemoryBus, k: u32) {
+fn tick_with_command(lp: &mut Lp, ctrl: &mut MemoryBus, k: u32) {
     while let Ok(Some(_)) = ctrl.recv() {} // keep only this tick's frames
     let _ = ctrl.send(&command_frame(400_000, true, false, (k % 16) as u8));
-    lp.pre_tick();
-    lp.read_all();
-    lp.step_and_publish(true);
+    common::vtick(lp);
 }
 
 #[test]
@@ -228,18 +223,22 @@ fn dropped_commands_and_controller_silence_trip_the_watchdog() {
         for k in 0..50 {
             tick_with_command(&mut lp, &mut ctrl, k);
         }
-        assert!(!lp.sup.watchdog_fault);
+        assert!(!lp.latch_state().watchdog_fault);
         lp.apply(action, true);
         let mut tripped_after = None;
         for k in 50..70 {
             tick_with_command(&mut lp, &mut ctrl, k);
-            if lp.sup.watchdog_fault && tripped_after.is_none() {
+            if lp.latch_state().watchdog_fault && tripped_after.is_none() {
                 tripped_after = Some(k - 49);
             }
         }
-        // The tick of the last valid command counts as the first (as in the unit test of the
-        // supervisor): the watchdog trips on the watchdog_ticks-th silent tick.
-        assert_eq!(tripped_after, Some(cfg.hil.watchdog_ticks), "{action:?}");
+        // The watchdog trips when the loop has listened 5 ms (SocketCAN-like default, 5 ticks
+        // at 1 kHz) without a valid command: on the 5th silent tick.
+        assert_eq!(
+            tripped_after,
+            Some((cfg.hil.watchdog_socketcan_ms / (cfg.sim.dt_s * 1e3)).round() as u32),
+            "{action:?}"
+        );
         assert_eq!(
             Counters::get(&counters.injected_rx_dropped),
             20,
@@ -256,8 +255,8 @@ fn delayed_commands_arrive_late_and_in_order() {
     let mut armed_at = None;
     for k in 0..100 {
         tick_with_command(&mut lp, &mut ctrl, k);
-        if lp.sup.armed && armed_at.is_none() {
-            armed_at = Some(lp.state.tick);
+        if lp.latch_state().armed && armed_at.is_none() {
+            armed_at = Some(lp.ticks());
         }
     }
     assert_eq!(
@@ -266,7 +265,7 @@ fn delayed_commands_arrive_late_and_in_order() {
         "the first command is applied 50 ticks late"
     );
     assert_eq!(
-        lp.checker.rejected.total(),
+        lp.rejections().total(),
         0,
         "in order: no alive-counter jumps"
     );
@@ -280,9 +279,9 @@ fn corrupted_commands_fail_their_crc() {
     for k in 0..10 {
         tick_with_command(&mut lp, &mut ctrl, k);
     }
-    assert_eq!(lp.checker.rejected.get(Reject::Crc), 10);
+    assert_eq!(lp.rejections().get(Reject::Crc), 10);
     assert_eq!(Counters::get(&counters.injected_corrupted), 10);
-    assert!(!lp.sup.armed, "no corrupted command was applied");
+    assert!(!lp.latch_state().armed, "no corrupted command was applied");
     assert!(status_of(&mut ctrl).unwrap().fault_bad_input);
 }
 
@@ -311,7 +310,7 @@ fn dropped_plant_frames_and_bus_off_are_counted_and_reported() {
         tick_with_command(&mut lp, &mut ctrl, k);
     }
     assert!(status_of(&mut ctrl).is_none(), "bus-off: nothing sent");
-    assert!(lp.sup.watchdog_fault || Counters::get(&counters.injected_rx_dropped) == 3);
+    assert!(lp.latch_state().watchdog_fault || Counters::get(&counters.injected_rx_dropped) == 3);
     lp.apply(Action::BusOff, false);
     tick_with_command(&mut lp, &mut ctrl, 14);
     let s = status_of(&mut ctrl).expect("back on the bus");
@@ -319,7 +318,7 @@ fn dropped_plant_frames_and_bus_off_are_counted_and_reported() {
         s.fault_bus_error,
         "the first status after bus-off reports it"
     );
-    assert!(s.fault_injected || !lp.faults.any());
+    assert!(s.fault_injected || !lp.bus_faults_active());
 }
 
 #[test]
@@ -350,14 +349,14 @@ fn a_payload_beyond_the_overload_limit_trips_overload() {
     );
     settle(&mut lp, &mut ctrl, 3000, |_| 0.0);
     let f = hoistsim::plant::supervision::Function::Overload;
-    assert!(lp.hs.sup.counts[f as usize] >= 1);
-    let t = lp.hs.sup.first[f as usize].unwrap();
+    assert!(lp.hoist_state().sup.counts[f as usize] >= 1);
+    let t = lp.hoist_state().sup.first[f as usize].unwrap();
     assert!(
         t.value > 0.9 * cfg.hoist_rope.breaking_strength_n,
         "value {}",
         t.value
     );
-    assert!(lp.state.out.hoist.supervision_bits & f.bit() != 0);
+    assert!(lp.outputs().hoist.supervision_bits & f.bit() != 0);
 }
 
 #[test]
@@ -367,7 +366,7 @@ fn switches_sit_at_their_configured_depths() {
     let cfg = shaft();
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
     settle(&mut lp, &mut ctrl, 10, |_| 0.0);
-    let sw = lp.state.out.hoist.sensed.switches;
+    let sw = lp.outputs().hoist.sensed.switches;
     assert!(
         sw & SW_C1_SLOWDOWN_BOTTOM != 0 && sw & SW_C1_SLOWDOWN_TOP == 0,
         "{sw:08b}"
@@ -379,7 +378,7 @@ fn switches_sit_at_their_configured_depths() {
     cfg.validate().unwrap();
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);
     settle(&mut lp, &mut ctrl, 10, |_| 0.0);
-    let sw = lp.state.out.hoist.sensed.switches;
+    let sw = lp.outputs().hoist.sensed.switches;
     assert!(
         sw & SW_C1_LIMIT_TOP != 0 && sw & SW_C1_SLOWDOWN_BOTTOM == 0,
         "{sw:08b}"

@@ -3,8 +3,11 @@
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::can::Bus;
 use hoistsim::controller::RefController;
-use hoistsim::rt::hil::HilLoop;
+use hoistsim::rt::clock::MonotonicClock;
+use hoistsim::rt::hooks::NoHooks;
+use hoistsim::rt::settings::{LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters, PhaseHists};
+use hoistsim::rt::HilLoop;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -37,34 +40,61 @@ static A: Counting = Counting;
 
 #[test]
 fn a_hil_tick_allocates_nothing_after_warm_up() {
+    use hoistsim::rt::pacer::Stall;
+    use hoistsim::rt::{Read, TickTime};
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/paper-case1.toml");
     let cfg = hoistsim::config::Config::load(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
     let (plant_bus, mut ctrl_bus) = MemoryBus::pair(256);
     let (pipe, mut sink) = stats_channel();
+    let counters = Arc::new(Counters::default());
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, rec_h) =
+        hoistsim::rt::record::start(dir.path(), &text, "hoist0", 0.0, 1 << 20, counters.clone())
+            .unwrap();
+    let settings = LoopSettings::from_config(&cfg, Transport::InProcess, false);
     let mut lp = HilLoop::new(
         &cfg,
+        settings,
         plant_bus,
-        Arc::new(Counters::default()),
+        NoHooks,
+        counters.clone(),
         pipe,
-        None,
-        1,
+        Some(rec),
     );
     let mut ctrl = RefController::new(&cfg);
-    let mut tick = |lp: &mut HilLoop<MemoryBus>, count: bool| {
+    let mut window = PhaseHists::new();
+    let clock = MonotonicClock;
+    let mut n = 0u64;
+    let mut tick = |lp: &mut HilLoop<MemoryBus, NoHooks>, count: bool| {
         while let Ok(Some(f)) = ctrl_bus.recv() {
             ctrl.on_frame(&f);
         }
-        let _ = ctrl_bus.send(&ctrl.command(0));
+        let _ = ctrl_bus.send(&ctrl.command(lp.t_s()));
+        n += 1;
+        // Alternate the drivers' tick kinds: virtual time, real time (with now and then a
+        // stall and a catch-up tick, which log an event).
+        let t = if n % 2 == 0 {
+            TickTime::virtual_time(1_000_000, false)
+        } else {
+            TickTime {
+                read: Read::UpTo(u64::MAX - 1),
+                listened_ns: 1_000_000,
+                late_ns: Some(5_000),
+                catch_up: n % 101 == 0,
+                skipped: 0,
+                stall: (n % 997 == 0).then_some(Stall {
+                    ns: 60_000_000,
+                    skipped: 0,
+                    paused_ns: 0,
+                }),
+                force_publish: false,
+            }
+        };
         COUNTING.with(|c| c.set(count));
-        lp.read_all();
-        let (s, w) = lp.step_and_publish(false);
-        PhaseHists::record(&mut lp.pipe.cur.step, s);
-        PhaseHists::record(&mut lp.pipe.cur.write, w);
-        if lp.state.tick % 1000 == 0 {
-            lp.pipe.publish();
-        }
+        lp.tick(&t, &clock);
         COUNTING.with(|c| c.set(false));
-        sink.drain();
+        sink.drain(&mut window);
     };
     for _ in 0..2000 {
         tick(&mut lp, false);
@@ -75,7 +105,11 @@ fn a_hil_tick_allocates_nothing_after_warm_up() {
     }
     assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
     assert!(
-        lp.state.out.cabin[0].velocity_m_s < -5.0,
+        lp.outputs().cabin[0].velocity_m_s < -5.0,
         "the trip really ran"
     );
+    assert!(Counters::get(&counters.stalls) >= 10, "the stall path ran");
+    lp.finish();
+    lp.close_recorder();
+    rec_h.join().unwrap().unwrap();
 }

@@ -5,28 +5,36 @@ mod common;
 use common::*;
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::controller::RefController;
-use hoistsim::rt::hil::run_with_controller;
+use hoistsim::rt::clock::MonotonicClock;
 use hoistsim::rt::stats::Counters;
+use hoistsim::rt::virtual_time::run_virtual;
 
 #[test]
 fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
     let cfg = config("paper-case2-damped.toml");
     let (mut lp, mut ctrl_bus, counters) = memory_loop(&cfg);
     let mut ctrl = RefController::new(&cfg);
-    run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 2000, 200_000);
+    run_virtual(
+        &mut lp,
+        &mut ctrl_bus,
+        &mut ctrl,
+        &MonotonicClock,
+        2000,
+        200_000,
+    );
     assert!(ctrl.done(), "controller finished, phase {:?}", ctrl.phase);
     assert_eq!(
         ctrl.saturated_commands, 0,
         "a normal trip stays inside the drive limit"
     );
-    let o = lp.state.out;
-    let p = &lp.model.params;
+    let o = *lp.outputs();
+    let p = &lp.model().params;
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     eprintln!(
         "final depth {} target {} ticks {} stuck {} rejected {}",
         o.cabin[0].depth_m,
         target,
-        lp.state.tick,
+        lp.ticks(),
         o.drum_stuck,
         Counters::get(&counters.rejected)
     );
@@ -37,7 +45,7 @@ fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
     );
     assert!(o.drum_stuck, "brake holds at the end");
     assert_eq!(Counters::get(&counters.rejected), 0);
-    assert_eq!(lp.sup.fault, None);
+    assert_eq!(lp.fault(), None);
 }
 
 #[test]
@@ -64,8 +72,7 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
     // one good command: Running
     ctrl.send(&Frame::new(DriveCommand::ID, false, &good(100_000, 0), 0))
         .unwrap();
-    lp.read_all();
-    lp.step_and_publish(true);
+    common::vtick(&mut lp);
     let s = status(&mut ctrl);
     assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_RUNNING);
     assert!(!s.fault_bad_input);
@@ -86,13 +93,13 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
     for f in &frames {
         ctrl.send(f).unwrap();
     }
-    lp.read_all();
-    lp.step_and_publish(true);
+    common::vtick(&mut lp);
     let s = status(&mut ctrl);
     assert!(s.fault_bad_input);
     assert_eq!(s.frames_rejected, 7);
     assert_eq!(
-        lp.sup.torque_nm, 100_000.0,
+        lp.latch_state().torque_nm,
+        100_000.0,
         "no rejected torque was applied"
     );
     for r in [
@@ -104,14 +111,13 @@ fn rejected_commands_are_not_applied_and_show_in_the_status_frame() {
         Reject::AliveFrozen,
         Reject::TorqueRange,
     ] {
-        assert_eq!(lp.checker.rejected.get(r), 1, "{r:?}");
+        assert_eq!(lp.rejections().get(r), 1, "{r:?}");
     }
     assert_eq!(Counters::get(&counters.rejected), 7);
     // the flag clears on the next status after a clean interval
     ctrl.send(&Frame::new(DriveCommand::ID, false, &good(100_000, 2), 0))
         .unwrap();
-    lp.read_all();
-    lp.step_and_publish(true);
+    common::vtick(&mut lp);
     assert!(!status(&mut ctrl).fault_bad_input);
 }
 
@@ -134,34 +140,30 @@ fn a_plant_fault_latches_fault_mode_and_the_plant_keeps_serving_its_frozen_state
     for k in 0..400_000u32 {
         ctrl.send(&command_frame(2_500_000, true, true, (k % 16) as u8))
             .unwrap();
-        lp.read_all();
-        lp.step_and_publish(true);
+        common::vtick(&mut lp);
         while let Ok(Some(f)) = ctrl.recv() {
             if f.id == PlantStatus::ID {
                 last_status = Some(PlantStatus::decode(f.payload()).unwrap());
             }
         }
-        if lp.sup.fault.is_some() && k % 1000 == 999 {
+        if lp.fault().is_some() && k % 1000 == 999 {
             break;
         }
     }
     let s = last_status.unwrap();
-    assert_eq!(
-        lp.sup.fault,
-        Some(hoistsim::plant::PlantFault::GeometryLimit)
-    );
+    assert_eq!(lp.fault(), Some(hoistsim::plant::PlantFault::GeometryLimit));
     assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_FAULT);
     assert!(
         s.fault_geometry && !s.brake_released && !s.drive_enabled,
         "fault means the safe-state input"
     );
-    let frozen = lp.state.out;
-    let tick = lp.state.tick;
-    lp.read_all();
-    lp.step_and_publish(true);
-    assert_eq!(lp.state.tick, tick + 1, "ticks go on");
+    let frozen = *lp.outputs();
+    let tick = lp.ticks();
+    common::vtick(&mut lp);
+    assert_eq!(lp.ticks(), tick + 1, "ticks go on");
     assert_eq!(
-        lp.state.out.cabin[0].depth_m, frozen.cabin[0].depth_m,
+        lp.outputs().cabin[0].depth_m,
+        frozen.cabin[0].depth_m,
         "state frozen"
     );
     assert!(ctrl.recv().unwrap().is_some(), "frames still published");
@@ -181,10 +183,17 @@ fn reference_controller_follows_every_motion_law_to_the_target() {
         cfg.validate().unwrap();
         let (mut lp, mut ctrl_bus, _counters) = memory_loop(&cfg);
         let mut ctrl = RefController::new(&cfg);
-        run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, 1000, 200_000);
-        let p = &lp.model.params;
+        run_virtual(
+            &mut lp,
+            &mut ctrl_bus,
+            &mut ctrl,
+            &MonotonicClock,
+            1000,
+            200_000,
+        );
+        let p = &lp.model().params;
         let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
-        let depth = lp.state.out.cabin[0].depth_m;
+        let depth = lp.outputs().cabin[0].depth_m;
         assert!(ctrl.done(), "{law:?}");
         assert!(
             (depth - target).abs() < 0.03,
@@ -210,18 +219,17 @@ fn the_shuttling_reference_controller_drives_there_and_back() {
         }
         if ctrl.done() {
             if ctrl.trips_done == 0 {
-                depth_after_first = Some(lp.state.out.cabin[0].depth_m);
+                depth_after_first = Some(lp.outputs().cabin[0].depth_m);
                 ctrl.next_trip();
             } else {
                 break;
             }
         }
-        let _ = bus.send(&ctrl.command((lp.state.t_s * 1e6) as u64));
-        lp.read_all();
-        lp.step_and_publish(true);
+        let _ = bus.send(&ctrl.command(lp.t_s()));
+        common::vtick(&mut lp);
     }
     let up = depth_after_first.expect("the first trip ended");
-    let back = lp.state.out.cabin[0].depth_m;
+    let back = lp.outputs().cabin[0].depth_m;
     let target_up = 700.0 + p.static_elongation_m(0, 700.0);
     let target_back = 930.0 + p.static_elongation_m(0, 930.0);
     // Measured the tick the controller is done, with the cabin still bouncing on its rope.
@@ -231,8 +239,8 @@ fn the_shuttling_reference_controller_drives_there_and_back() {
         "back: {back} vs {target_back}"
     );
     assert!(
-        lp.hs.sup.counts.iter().all(|c| *c == 0),
+        lp.hoist_state().sup.counts.iter().all(|c| *c == 0),
         "nothing tripped: {:?}",
-        lp.hs.sup.counts
+        lp.hoist_state().sup.counts
     );
 }

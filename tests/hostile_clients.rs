@@ -9,14 +9,19 @@ use common::{config, repo};
 use hoistsim::can::any::AnyBus;
 use hoistsim::can::dbc::PlantStatus;
 use hoistsim::can::socketcand::{self, ServerConfig};
-use hoistsim::rt::hil::{run_realtime, HilLoop, StopWhen};
+use hoistsim::rt::clock::MonotonicClock;
+use hoistsim::rt::hooks::NoHooks;
+use hoistsim::rt::realtime::run_realtime;
 use hoistsim::rt::record;
+use hoistsim::rt::settings::{pacer_config, LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters};
+use hoistsim::rt::stop::StopWhen;
+use hoistsim::rt::HilLoop;
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn handshake(addr: std::net::SocketAddr) -> TcpStream {
     let mut s = TcpStream::connect(addr).unwrap();
@@ -111,18 +116,27 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
     let (pipe, _sink) = stats_channel();
     let mut lp = HilLoop::new(
         &cfg,
+        LoopSettings::from_config(&cfg, Transport::Socketcand, true),
         AnyBus::Server(bus),
+        NoHooks,
         counters.clone(),
         pipe,
         Some(rec),
-        1,
     );
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = stop.clone();
+    let pacing = pacer_config(&cfg);
     let plant = std::thread::spawn(move || {
-        run_realtime(&mut lp, 1000.0, 100_000, &stop2, StopWhen::default());
+        run_realtime(
+            &mut lp,
+            &MonotonicClock,
+            pacing,
+            100_000,
+            &stop2,
+            StopWhen::default(),
+        );
         lp.finish();
-        lp.state.tick
+        lp.ticks()
     });
 
     // The good client: collects every status frame's tick counter.
@@ -179,14 +193,11 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
     // buffer is fixed small before connecting (autotuning would let it hide ~800k frames in
     // up to tcp_rmem's 32 MB first, delaying, not preventing, the drop).
     let _deaf = deaf_client(addr);
-    let t0 = Instant::now();
-    while stats.slow_clients_dropped.load(Ordering::Relaxed) == 0 {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "the deaf client was never dropped"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_for(
+        "the deaf client to be dropped",
+        Duration::from_secs(60),
+        || stats.slow_clients_dropped.load(Ordering::Relaxed) > 0,
+    );
 
     let ticks = good_ticks.join().unwrap();
     stop.store(true, Ordering::Relaxed);

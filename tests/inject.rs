@@ -5,7 +5,7 @@
 mod common;
 
 use common::{config, memory_loop};
-use hoistsim::rt::inject;
+use hoistsim::scenario::live as inject;
 
 #[test]
 fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_duration() {
@@ -13,7 +13,7 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     let sock = dir.path().join("plant.sock");
     let cfg = config("rehearsal-shaft.toml");
     let (mut lp, _ctrl, _) = memory_loop(&cfg);
-    lp.inject_rx = Some(inject::listen(&sock, &cfg).unwrap());
+    lp.set_injections(inject::listen(&sock, &cfg).unwrap());
     let line = hoistsim::app::inject_line(
         "encoder-drift",
         &["counts_per_s=500".into(), "duration_s=0.01".into()],
@@ -25,18 +25,18 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     );
     // The answer comes after the listener queued it, so the next tick sees it.
     assert_eq!(inject::send(&sock, &line).unwrap(), "ok encoder-drift");
-    lp.pre_tick();
-    assert_eq!(lp.hs.sens.encoder_drift_counts_s, 500.0);
-    assert_eq!(lp.hs.faults_active, 1);
+    common::vtick(&mut lp);
+    assert_eq!(lp.hoist_state().sens.encoder_drift_counts_s, 500.0);
+    assert_eq!(lp.hoist_state().faults_active, 1);
     for _ in 0..10 {
-        lp.step_and_publish(false);
-        lp.pre_tick();
+        common::vtick(&mut lp);
     }
     assert_eq!(
-        lp.hs.sens.encoder_drift_counts_s, 0.0,
+        lp.hoist_state().sens.encoder_drift_counts_s,
+        0.0,
         "undone after 10 ticks"
     );
-    assert_eq!(lp.hs.faults_active, 0);
+    assert_eq!(lp.hoist_state().faults_active, 0);
     // Refusals name the problem and change nothing.
     for (bad, why) in [
         ("kind = \"levitate\"", "unknown kind"),
@@ -51,8 +51,8 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
         let a = inject::send(&sock, bad).unwrap();
         assert!(a.starts_with("error") && a.contains(why), "{bad} -> {a}");
     }
-    lp.pre_tick();
-    assert_eq!(lp.hs.faults_active, 0);
+    common::vtick(&mut lp);
+    assert_eq!(lp.hoist_state().faults_active, 0);
     // A second plant cannot take over a live socket.
     assert!(inject::listen(&sock, &cfg).is_err());
 }

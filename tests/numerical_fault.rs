@@ -24,19 +24,17 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         let cfg = with_model(config("rehearsal-shaft.toml"), kind, res);
         let (mut lp, mut ctrl, _) = common::memory_loop(&cfg);
         let mut k = 0u32;
-        let mut tick = |lp: &mut hoistsim::rt::hil::HilLoop<_>,
+        let mut tick = |lp: &mut hoistsim::rt::HilLoop<_, hoistsim::rt::hooks::NoHooks>,
                         ctrl: &mut hoistsim::can::memory::MemoryBus| {
             while let Ok(Some(_)) = ctrl.recv() {}
             let _ = ctrl.send(&command_frame(400_000, true, true, (k % 16) as u8));
             k += 1;
-            lp.pre_tick();
-            lp.read_all();
-            lp.step_and_publish(true);
+            common::vtick(lp);
         };
         for _ in 0..300 {
             tick(&mut lp, &mut ctrl);
         }
-        assert!(lp.sup.fault.is_none(), "{kind:?}: healthy before");
+        assert!(lp.fault().is_none(), "{kind:?}: healthy before");
         lp.apply(
             Action::Plant(PlantFaultEvent::RopeStiffness { factor: 1e12 }),
             true,
@@ -44,14 +42,16 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         for _ in 0..3 {
             tick(&mut lp, &mut ctrl);
         }
-        assert_eq!(lp.sup.fault, Some(PlantFault::Numerical), "{kind:?}");
+        assert_eq!(lp.fault(), Some(PlantFault::Numerical), "{kind:?}");
         // The plant keeps ticking and publishing finite values with the fault flagged.
-        let t0 = lp.state.tick;
+        let t0 = lp.ticks();
         for _ in 0..100 {
             tick(&mut lp, &mut ctrl);
         }
-        assert_eq!(lp.state.tick, t0 + 100, "{kind:?}: still ticking");
-        let input = lp.sup.input(&lp.hil);
+        assert_eq!(lp.ticks(), t0 + 100, "{kind:?}: still ticking");
+        let input = lp
+            .latch_state()
+            .input(lp.fault().is_some(), lp.settings().brake_torque_nm);
         assert!(
             input.brake_torque_nm > 0.0,
             "{kind:?}: safe state demands the brake"
@@ -69,7 +69,7 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         let s = status.expect("status frame");
         assert!(s.fault_numerical, "{kind:?}");
         assert_eq!(s.plant_mode, PlantStatus::PLANT_MODE_FAULT, "{kind:?}");
-        let o = &lp.state.out;
+        let o = &lp.outputs();
         assert!(
             o.drum_speed_rad_s.is_finite() && o.branch.iter().all(|b| b.tension_drum_n.is_finite())
         );

@@ -155,7 +155,7 @@ fn emergency_stop_at_full_speed_matches_the_hand_calculation() {
         "#,
     );
     let (r, lp) = runner::run(&s, &cfg, None).unwrap();
-    let p = &lp.model.params;
+    let p = &lp.model().params;
     assert!(
         r.max_slip_m < 1e-3,
         "precondition: no slip ({} m)",
@@ -184,10 +184,10 @@ fn emergency_stop_at_full_speed_matches_the_hand_calculation() {
     let a_full = (unbalance + brake) / m_eq;
     let t2_static = g * end2;
     let t2_braking = end2 * (g + a_full);
-    let fired = lp.events.runs[0].fired_s.expect("the e-stop fired");
+    let fired = lp.hooks().runs[0].fired_s.expect("the e-stop fired");
     // Stopping distance: cabin 1's largest travel after the e-stop (it then rests on, and
     // bounces back a little on, its rope).
-    let d_stop = lp.events.states[0].value;
+    let d_stop = lp.hooks().states[0].value;
     println!(
         "e-stop at {v0} m/s, cabin 1 at 480 m rising: hand {s_hand:.2} m in {t_hand:.2} s (a = {a_full:.2} m/s^2), simulated {d_stop:.2} m; \
          wheel tension branch 2: static {:.1} kN, braking {:.1} kN, simulated peak {:.1} kN; fired at {fired:.3} s",

@@ -1,13 +1,18 @@
 //! `hoistsim controller`: the reference drive controller as its own process, like a real PLC,
-//! over any bus (a socketcand client, or SocketCAN).
+//! over any bus (a socketcand client, or SocketCAN). It ends with a verdict on its own trip.
+//!
+//! Real time: one command per period at absolute deadlines on its own monotonic clock; after
+//! a stall of its own it skips the missed periods (counted) instead of sending a burst of
+//! commands computed from the same stale measurements.
 
+use super::verdict::Verdict;
 use crate::can::any::{AnyBus, BusSpec};
 use crate::can::dbc::PlantStatus;
 use crate::can::Bus;
 use crate::config::Config;
 use crate::controller::RefController;
-use crate::rt::hil::RecvTimeout;
-use crate::rt::sched::{now_ns, period_ns, wait_until};
+use crate::rt::clock::{Clock, MonotonicClock};
+use crate::rt::sched::{period_ns, setup_current_thread, RtOptions};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -22,17 +27,100 @@ pub enum ControllerError {
     PlantSilent(Duration, u64),
 }
 
+/// Options.
+#[derive(Debug, Clone)]
+pub struct ControllerOptions {
+    /// Bus.
+    pub bus: BusSpec,
+    /// Lockstep.
+    pub lockstep: bool,
+    /// Command rate in real time, Hz.
+    pub rate_hz: f64,
+    /// Keep commanding (brake applied, drive disabled) this many periods after the trip.
+    pub linger_ticks: u64,
+    /// Stop dead after this many commands (fault injection for tests).
+    pub die_after: Option<u64>,
+    /// Shuttle trips forever (soak).
+    pub shuttle: bool,
+    /// Scheduling of the controller's thread.
+    pub rt: RtOptions,
+}
+
 /// Summary of a controller run.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ControllerReport {
     /// Commands sent.
     pub commands: u64,
-    /// Trip finished (brake applied, drive disabled).
+    /// Trip finished as planned (brake applied, drive disabled).
     pub done: bool,
+    /// The plant's frames stopped for longer than the controller's limit: trip abandoned.
+    pub feedback_lost: bool,
     /// Last cabin 1 depth seen, m.
     pub cabin1_depth_m: f64,
+    /// The target including the static stretch there, m.
+    pub target_depth1_m: f64,
     /// Commands saturated at the drive torque limit.
     pub saturated_commands: u64,
+    /// Commands held to the torque slew limit.
+    pub slew_limited_commands: u64,
+    /// Commands computed without fresh measurements.
+    pub stale_commands: u64,
+    /// Periods skipped after a stall of the controller itself.
+    pub skipped_periods: u64,
+    /// The longest gap between two of its own commands, ms (real time).
+    pub max_command_gap_ms: f64,
+    /// Status frames that reported the plant in `SafeState` or `Fault`.
+    pub plant_safe_frames: u64,
+    /// Scheduling achieved.
+    pub rt_setup: crate::rt::sched::RtSetup,
+}
+
+/// Largest stop error at the target before a trip counts as missed, m.
+pub const TARGET_TOLERANCE_M: f64 = 0.05;
+
+impl ControllerReport {
+    /// The controller's verdict on its trip.
+    pub fn verdict(&self) -> Verdict {
+        let mut v = Verdict::default();
+        if self.feedback_lost {
+            v.fail("the plant's frames stopped: trip abandoned (brake applied, drive disabled)");
+        } else if !self.done {
+            v.fail("the trip did not finish");
+        }
+        let err = self.cabin1_depth_m - self.target_depth1_m;
+        if self.done && err.abs() > TARGET_TOLERANCE_M {
+            v.fail(format!(
+                "target missed by {:+.1} mm (tolerance {:.0} mm)",
+                err * 1e3,
+                TARGET_TOLERANCE_M * 1e3
+            ));
+        }
+        if self.plant_safe_frames > 0 {
+            v.fail(format!(
+                "the plant reported SafeState or Fault in {} status frame(s)",
+                self.plant_safe_frames
+            ));
+        }
+        if self.saturated_commands > 0 {
+            v.note(format!(
+                "{} command(s) saturated at the drive limit",
+                self.saturated_commands
+            ));
+        }
+        if self.stale_commands > 0 {
+            v.note(format!(
+                "{} command(s) without fresh measurements (feedback held)",
+                self.stale_commands
+            ));
+        }
+        if self.skipped_periods > 0 {
+            v.note(format!(
+                "{} period(s) skipped after stalls of the controller (longest gap {:.1} ms)",
+                self.skipped_periods, self.max_command_gap_ms
+            ));
+        }
+        v
+    }
 }
 
 fn connect(spec: &BusSpec) -> Result<AnyBus, ControllerError> {
@@ -63,24 +151,40 @@ fn connect(spec: &BusSpec) -> Result<AnyBus, ControllerError> {
 }
 
 /// Run the controller until its trip is done (plus `linger_ticks`), or until it is told to
-/// die after `die_after` commands (fault-injection for tests: it just stops sending).
-pub fn run(
-    cfg: &Config,
-    spec: &BusSpec,
-    lockstep: bool,
-    rate_hz: f64,
-    linger_ticks: u64,
-    die_after: Option<u64>,
-    shuttle: bool,
-) -> Result<ControllerReport, ControllerError> {
-    let mut bus = connect(spec)?;
+/// die after `die_after` commands (fault injection for tests: it just stops sending).
+pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, ControllerError> {
+    let setup = setup_current_thread(&o.rt);
+    for w in &setup.warnings {
+        tracing::warn!("controller: {w}");
+    }
+    let mut bus = connect(&o.bus)?;
     let mut ctrl = RefController::new(cfg);
+    let p = crate::model::Params::from_config(cfg);
+    let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let mut sent = 0u64;
     let mut after_done = 0u64;
-    let period = period_ns(rate_hz);
-    let mut next = now_ns() + period;
+    let mut safe_frames = 0u64;
+    let period = period_ns(o.rate_hz);
+    let dt_s = period as f64 / 1e9;
+    let clock = MonotonicClock;
+    let t0 = clock.now_ns();
+    let mut next = t0 + period;
+    let mut skipped = 0u64;
+    let mut max_gap_ns = 0u64;
+    let mut last_send: Option<u64> = None;
     let silence = Duration::from_secs(10);
-    if lockstep {
+    let mut on_frame = |ctrl: &mut RefController, fr: &crate::can::Frame| {
+        ctrl.on_frame(fr);
+        if fr.id == PlantStatus::ID
+            && matches!(
+                ctrl.meas.mode,
+                PlantStatus::PLANT_MODE_SAFE_STATE | PlantStatus::PLANT_MODE_FAULT
+            )
+        {
+            safe_frames += 1;
+        }
+    };
+    if o.lockstep {
         // Wait for the plant's presence beacon (its status frame) before the first command.
         let t0 = std::time::Instant::now();
         loop {
@@ -93,7 +197,7 @@ pub fn run(
         }
     }
     loop {
-        if die_after.is_some_and(|d| sent >= d) {
+        if o.die_after.is_some_and(|d| sent >= d) {
             tracing::warn!(
                 commands = sent,
                 "controller dying on purpose (--die-after-commands)"
@@ -102,26 +206,32 @@ pub fn run(
         }
         if ctrl.done() {
             after_done += 1;
-            if shuttle && after_done > linger_ticks {
+            if o.shuttle && after_done > o.linger_ticks && ctrl.succeeded() {
                 ctrl.next_trip();
                 after_done = 0;
                 tracing::info!(trips = ctrl.trips_done, "shuttle: next trip");
-            } else if after_done > linger_ticks {
+            } else if after_done > o.linger_ticks {
                 break;
             }
         }
-        let f = ctrl.command(sent * period / 1000);
+        // Lockstep: the controller's clock is the tick count; real time: its own clock.
+        let t_s = if o.lockstep {
+            sent as f64 * dt_s
+        } else {
+            (clock.now_ns() - t0) as f64 / 1e9
+        };
+        let f = ctrl.command(t_s);
         if bus.send(&f).is_err() {
             return Err(ControllerError::Bus("send failed: plant gone".into()));
         }
         sent += 1;
-        if lockstep {
+        if o.lockstep {
             // Wait for this tick's status frame (the plant publishes it last).
             let want = (sent & 0xFFFF) as u16;
             loop {
                 match bus.recv_timeout(silence) {
                     Ok(Some(fr)) => {
-                        ctrl.on_frame(&fr);
+                        on_frame(&mut ctrl, &fr);
                         if fr.id == PlantStatus::ID && ctrl.meas.tick == want {
                             break;
                         }
@@ -131,10 +241,22 @@ pub fn run(
                 }
             }
         } else {
-            wait_until(next, 100_000);
+            let now = clock.now_ns();
+            if let Some(l) = last_send {
+                max_gap_ns = max_gap_ns.max(now - l);
+            }
+            last_send = Some(now);
+            clock.wait_until(next, 100_000);
+            let now = clock.now_ns();
             next += period;
+            if now > next {
+                // Stalled: skip the missed periods, compute the next command fresh.
+                let missed = (now - next) / period + 1;
+                skipped += missed;
+                next += missed * period;
+            }
             while let Ok(Some(fr)) = bus.recv() {
-                ctrl.on_frame(&fr);
+                on_frame(&mut ctrl, &fr);
             }
         }
     }
@@ -147,8 +269,16 @@ pub fn run(
     }
     Ok(ControllerReport {
         commands: sent,
-        done: ctrl.done(),
+        done: ctrl.succeeded(),
+        feedback_lost: ctrl.feedback_lost,
         cabin1_depth_m: ctrl.meas.cabin1_depth_m,
+        target_depth1_m: target,
         saturated_commands: ctrl.saturated_commands,
+        slew_limited_commands: ctrl.slew_limited_commands,
+        stale_commands: ctrl.stale_commands,
+        skipped_periods: skipped,
+        max_command_gap_ms: max_gap_ns as f64 / 1e6,
+        plant_safe_frames: safe_frames,
+        rt_setup: setup,
     })
 }

@@ -1,15 +1,22 @@
 //! `hoistsim demo`: the main job on a fresh machine. The plant serves socketcand on
-//! 127.0.0.1, the reference controller runs as a second process and closes the loop over CAN
-//! frames, a live status line shows the trip, and a summary table and a PNG plot end it.
-//! No CAN hardware, no vcan, no root.
+//! 127.0.0.1 (bound before anything starts), the reference controller runs as a second
+//! process and closes the loop over CAN frames, a live status line shows the trip, and a
+//! verdict, a summary table and a PNG plot end it. No CAN hardware, no vcan, no root needed
+//! (as root it takes SCHED_FIFO, mlockall and a CPU each for plant and controller).
 
-use super::run::{run, stop_flag, RunOptions};
+use super::child::ChildGuard;
+use super::run::{io_thread_options, open_bus, run, RunOptions};
+use super::verdict::{self, Verdict};
 use crate::can::any::BusSpec;
 use crate::config::Config;
+use crate::rt::latch::Mode;
+use crate::rt::log::{LoopEvent, LoopEventKind};
 use crate::rt::sched::RtOptions;
 use crate::sim::{plot, trace};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
 
 /// Demo options.
 #[derive(Debug, Clone)]
@@ -22,72 +29,169 @@ pub struct DemoOptions {
     pub port: u16,
     /// Output directory (recording, statistics, plot).
     pub out: PathBuf,
+    /// Set to stop (signals).
+    pub stop: Arc<AtomicBool>,
+    /// Ask for real-time scheduling (SCHED_FIFO, mlockall, one CPU each).
+    pub realtime_scheduling: bool,
 }
 
-/// Run the demo; returns the summary text.
-pub fn demo(o: &DemoOptions) -> anyhow::Result<String> {
-    use anyhow::Context;
-    let text = std::fs::read_to_string(&o.config)
-        .with_context(|| format!("reading {}", o.config.display()))?;
-    let mut cfg = Config::from_toml_str(&text)?;
-    if !o.lockstep {
-        // The controller is an ordinary (not real-time) process talking TCP: give the watchdog
-        // 100 ms instead of a few cycles so scheduling hiccups of this VM do not trip it.
-        cfg.hil.watchdog_ticks = cfg.hil.watchdog_ticks.max(100);
+/// What the demo reports.
+pub struct DemoOutcome {
+    /// Summary text (table, loop statistics).
+    pub summary: String,
+    /// The verdict.
+    pub verdict: Verdict,
+}
+
+/// The scheduling the demo asks for: plant loop FIFO 80 with memory locked on the last CPU,
+/// its I/O one below, the controller FIFO 70 on CPU 0 (with one CPU: no pinning).
+fn demo_scheduling() -> (RtOptions, Vec<String>) {
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let plant = RtOptions {
+        fifo_priority: Some(80),
+        mlockall: true,
+        cpu: (cpus > 1).then_some(cpus - 1),
+    };
+    let mut ctrl = vec!["--fifo".to_string(), "70".to_string()];
+    if cpus > 1 {
+        ctrl.extend(["--cpu".to_string(), "0".to_string()]);
     }
+    (plant, ctrl)
+}
+
+fn describe(s: &crate::rt::sched::RtSetup) -> String {
+    let mut parts = Vec::new();
+    parts.push(match s.fifo_priority {
+        Some(p) => format!("SCHED_FIFO {p}"),
+        None => "normal scheduling".into(),
+    });
+    if s.memory_locked {
+        parts.push("memory locked".into());
+    }
+    if let Some(c) = s.cpu {
+        parts.push(format!("CPU {c}"));
+    }
+    parts.join(", ")
+}
+
+/// Run the demo.
+pub fn demo(o: &DemoOptions) -> anyhow::Result<DemoOutcome> {
+    use anyhow::Context;
+    let text = super::read_config_text(&o.config)?;
+    let cfg =
+        Config::from_toml_str(&text).with_context(|| format!("loading {}", o.config.display()))?;
     let cfg_text = toml::to_string(&cfg)?;
-    std::fs::create_dir_all(&o.out)?;
+    std::fs::create_dir_all(&o.out).with_context(|| format!("creating {}", o.out.display()))?;
     let cfg_path = o.out.join("demo-config.toml");
-    std::fs::write(&cfg_path, &cfg_text)?;
+    std::fs::write(&cfg_path, &cfg_text)
+        .with_context(|| format!("writing {}", cfg_path.display()))?;
     let addr = format!("127.0.0.1:{}", o.port);
+    let (plant_rt, ctrl_rt) = if o.realtime_scheduling && !o.lockstep {
+        demo_scheduling()
+    } else {
+        (RtOptions::default(), Vec::new())
+    };
+    // Bind first: a taken port fails here, before a controller could reach someone else's
+    // plant.
+    let open = open_bus(
+        &BusSpec::Socketcand(addr.clone()),
+        &io_thread_options(&plant_rt),
+    )?;
     let rate = 1.0 / cfg.sim.dt_s;
     let opts = RunOptions {
-        bus: BusSpec::Socketcand(addr.clone()),
         rate_hz: rate,
         lockstep: o.lockstep,
         record: Some(o.out.join("recording")),
         stats_json: Some(o.out.join("stats.json")),
         duration_s: None,
         exit_on_safe_stop_s: None,
-        rt: RtOptions::default(),
+        rt: plant_rt,
         spin_us: 100,
         status_every_s: 1.0,
         scenario: None,
         inject_socket: None,
         stats_log: None,
         stats_every_s: 60.0,
+        stop: Arc::new(AtomicBool::new(false)),
     };
+    let plant_stop = opts.stop.clone();
     let plant_cfg = cfg.clone();
-    let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, &opts));
+    let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
     let exe = std::env::current_exe()?;
     let mut cmd = std::process::Command::new(exe);
     cmd.arg("controller")
         .arg(&cfg_path)
-        .args(["--bus", &format!("socketcand:{addr}")]);
+        .args(["--bus", &format!("socketcand:{addr}")])
+        .args(&ctrl_rt)
+        .stdout(std::process::Stdio::piped());
     if o.lockstep {
         cmd.arg("--lockstep");
     }
-    let status = cmd.status().context("starting the controller process")?;
-    stop_flag().store(true, Ordering::Relaxed);
+    let mut child = ChildGuard::spawn(&mut cmd).context("starting the controller process")?;
+    // Wait for the controller; stop it if the plant ends first or we are told to stop.
+    let status = loop {
+        if let Some(s) = child.try_wait()? {
+            break Some(s);
+        }
+        if plant.is_finished() || o.stop.load(Ordering::Relaxed) {
+            child.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let ctrl_out = child.take_stdout();
+    plant_stop.store(true, Ordering::Relaxed);
     let outcome = plant
         .join()
         .map_err(|_| anyhow::anyhow!("plant thread panicked"))??;
-    anyhow::ensure!(status.success(), "controller process failed: {status}");
+    println!(
+        "scheduling: plant loop {}",
+        describe(&outcome.report.rt_setup)
+    );
+    let mut v = verdict::of_loop(&outcome.events, &outcome.report, cfg.hil.max_stall_ms, true);
+    match status {
+        Some(s) if s.success() => {}
+        Some(s) => v.fail(format!("controller process failed: {s}")),
+        None if o.stop.load(Ordering::Relaxed) => {
+            v.fail("stopped by a signal before the trip ended")
+        }
+        None => v.fail("the plant ended before the controller finished its trip"),
+    }
+    let ctrl_report: Option<super::controller::ControllerReport> = ctrl_out
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok());
+    if let Some(r) = &ctrl_report {
+        println!("scheduling: controller {}", describe(&r.rt_setup));
+        v.merge(r.verdict());
+    }
     let rec = o.out.join("recording");
-    let summary = summarize(&cfg, &rec.join(trace_file()), &outcome.report)?;
-    plot_trip(&rec.join(trace_file()), &o.out.join("demo.png"))?;
-    Ok(summary)
+    let trace_p = rec.join(crate::rt::record::TRACE);
+    let p = crate::model::Params::from_config(&cfg);
+    let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
+    let (summary, final_depth) = summarize(&trace_p, target, &outcome.report)?;
+    let err = final_depth - target;
+    if err.abs() > super::controller::TARGET_TOLERANCE_M
+        && !v.reasons.iter().any(|r| r.starts_with("target missed"))
+    {
+        v.fail(format!(
+            "target missed by {:+.1} mm (cabin 1 at {final_depth:.3} m, target {target:.3} m)",
+            err * 1e3
+        ));
+    }
+    plot_trip(&trace_p, &o.out.join("demo.png"), target, &outcome.events)?;
+    Ok(DemoOutcome {
+        summary,
+        verdict: v,
+    })
 }
 
-fn trace_file() -> &'static str {
-    crate::rt::record::TRACE
-}
-
+/// Summary text and the final cabin-1 depth.
 fn summarize(
-    cfg: &Config,
     trace_path: &Path,
+    target: f64,
     report: &crate::rt::stats::Report,
-) -> anyhow::Result<String> {
+) -> anyhow::Result<(String, f64)> {
     let c = trace::read_columns(
         trace_path,
         &[
@@ -101,6 +205,7 @@ fn summarize(
         ],
     )?;
     let n = c[0].len();
+    anyhow::ensure!(n > 0, "{}: no trace rows", trace_path.display());
     let (imax, umax) =
         c[2].iter().enumerate().fold(
             (0, f64::MIN),
@@ -108,8 +213,6 @@ fn summarize(
         );
     let tmax = c[3].iter().chain(&c[4]).cloned().fold(f64::MIN, f64::max);
     let tmin = c[3].iter().chain(&c[4]).cloned().fold(f64::MAX, f64::min);
-    let p = crate::model::Params::from_config(cfg);
-    let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let mut s = String::from(
         "\nDemo summary (paper case trip closed over CAN by the reference controller)\n",
     );
@@ -130,10 +233,38 @@ fn summarize(
     );
     s += &format!("  slack events                   {:10}\n", c[6][n - 1]);
     s += &report.table();
-    Ok(s)
+    Ok((s, c[1][n - 1]))
 }
 
-fn plot_trip(trace_path: &Path, png: &Path) -> anyhow::Result<()> {
+/// Safe-state intervals from the loop events, s.
+pub fn safe_intervals(events: &[LoopEvent], end_s: f64) -> Vec<(f64, f64)> {
+    let mut v = Vec::new();
+    let mut from = None;
+    for e in events {
+        if let LoopEventKind::Mode { mode, .. } = e.kind {
+            let safe = matches!(mode, Mode::SafeState | Mode::Fault);
+            match (safe, from) {
+                (true, None) => from = Some(e.t_s),
+                (false, Some(a)) => {
+                    v.push((a, e.t_s));
+                    from = None;
+                }
+                _ => {}
+            }
+        }
+    }
+    if let Some(a) = from {
+        v.push((a, end_s));
+    }
+    v
+}
+
+fn plot_trip(
+    trace_path: &Path,
+    png: &Path,
+    target_m: f64,
+    events: &[LoopEvent],
+) -> anyhow::Result<()> {
     let c = trace::read_columns(
         trace_path,
         &["t_s", "elongation1_m", "tension1_drum_n", "cabin1_depth_m"],
@@ -144,7 +275,13 @@ fn plot_trip(trace_path: &Path, png: &Path) -> anyhow::Result<()> {
             .map(|(t, v)| (*t, v * k))
             .collect::<Vec<_>>()
     };
-    plot::line_plot(
+    let end = c[0].last().copied().unwrap_or(0.0);
+    let trips: Vec<f64> = events
+        .iter()
+        .filter(|e| matches!(e.kind, LoopEventKind::SupervisionTrip { .. }))
+        .map(|e| e.t_s)
+        .collect();
+    plot::line_plot_marked(
         png,
         "HIL demo: trip closed over CAN (socketcand)",
         "t [s]",
@@ -163,6 +300,13 @@ fn plot_trip(trace_path: &Path, png: &Path) -> anyhow::Result<()> {
                 points: pts(3, 1e-3),
             },
         ],
+        &plot::Marks {
+            shaded: safe_intervals(events, end),
+            shaded_label: "SafeState / Fault",
+            hlines: vec![(target_m * 1e-3, "cabin 1 target depth [km]")],
+            vlines: trips,
+            vlines_label: "supervision trip",
+        },
     )?;
     Ok(())
 }

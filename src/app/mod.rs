@@ -1,6 +1,7 @@
 //! Command implementations behind the thin binary (one file per command).
 
 pub mod check;
+pub mod child;
 pub mod controller;
 pub mod demo;
 pub mod paper;
@@ -8,8 +9,15 @@ pub mod replay;
 pub mod run;
 pub mod scenario;
 pub mod simulate;
+pub mod verdict;
 
 use crate::config::{Config, RopeModelKind};
+
+/// Read a config or scenario file: a regular file of at most [`crate::config::MAX_FILE_BYTES`]
+/// (a device, a FIFO or a huge file is refused, never read until memory runs out).
+pub fn read_config_text(path: &std::path::Path) -> Result<String, crate::config::ConfigError> {
+    crate::config::read_text(path)
+}
 
 /// Model overrides from the command line (flags win over the config file).
 #[derive(Debug, Clone, Default)]
@@ -62,4 +70,32 @@ pub fn inject_line(kind: &str, params: &[String]) -> Result<String, String> {
         }
     }
     Ok(parts.join(", "))
+}
+
+/// A command line that asks for something impossible (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// The exit code of a failed command: 2 for a usage or config error (the input is wrong: fix
+/// it and run again), 3 for a runtime or I/O error (README "Exit codes").
+pub fn exit_code_of(e: &anyhow::Error) -> u8 {
+    for c in e.chain() {
+        if c.is::<UsageError>()
+            || c.is::<crate::config::ConfigError>()
+            || c.is::<crate::can::any::BusSpecError>()
+        {
+            return 2;
+        }
+        if let Some(s) = c.downcast_ref::<crate::scenario::ScenarioError>() {
+            return match s {
+                crate::scenario::ScenarioError::Io { .. } => 3,
+                _ => 2,
+            };
+        }
+        if let Some(crate::app::run::RunError::Scenario(_)) = c.downcast_ref() {
+            return 2;
+        }
+    }
+    3
 }

@@ -6,8 +6,8 @@ use crate::config::Config;
 use crate::plant::faults::PlantFaultEvent;
 use crate::plant::hoist::{Hoist, HoistState};
 use crate::plant::{Drive, Input, Model};
-use crate::rt::hil::{advance_plant, replay_fault};
 use crate::rt::record::{CONFIG, FAULTS, INPUTS, META, TRACE};
+use crate::rt::tick::{advance_plant, replay_fault};
 use crate::sim::trace;
 use std::io::Write;
 use std::path::Path;
@@ -175,7 +175,6 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     let io = |e: std::io::Error| file_err(&out_p, e);
     trace::write_header(&mut w).map_err(io)?;
     trace::write_row(&mut w, &state.out, e0).map_err(io)?;
-    let mut fault = None;
     let mut k = 0;
     let mut input = Input {
         drive: Drive::Torque { torque_nm: 0.0 },
@@ -193,7 +192,7 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
             }
             kf += 1;
         }
-        advance_plant(&hoist, &model, &mut state, &mut hs, &input, &mut fault);
+        advance_plant(&hoist, &model, &mut state, &mut hs, &input);
         if tick % every == 0 || tick == ticks {
             trace::write_row(&mut w, &state.out, e0).map_err(io)?;
         }

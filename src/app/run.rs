@@ -2,27 +2,36 @@
 //!
 //! Threads: the real-time thread runs the loop (no allocation, no formatting after warm-up);
 //! this thread merges statistics, prints the live status line and the rate-limited warnings;
-//! a tokio runtime serves socketcand clients; the recorder writes files.
+//! a tokio runtime serves socketcand clients (with the same real-time scheduling as the loop,
+//! one priority below, when `--fifo` is given); the recorder writes files.
+//!
+//! The bus is opened (a socketcand port bound) by [`open_bus`] before anything else starts, so
+//! a taken port fails at once.
 
 use crate::can::any::{AnyBus, BusSpec};
 use crate::can::command::Reject;
 use crate::can::Bus;
 use crate::config::Config;
-use crate::rt::hil::{publish_every, run_lockstep, run_realtime, HilLoop, LockstepEnd, StopWhen};
+use crate::rt::clock::MonotonicClock;
+use crate::rt::lockstep::{run_lockstep, LockstepEnd};
+use crate::rt::log::LoopEvent;
+use crate::rt::realtime::run_realtime;
 use crate::rt::record;
 use crate::rt::sched::{setup_current_thread, RtOptions, RtSetup};
-use crate::rt::stats::{stats_channel, Counters, Report};
+use crate::rt::settings::{pacer_config, watchdog_ms, LoopSettings, Transport};
+use crate::rt::stats::{stats_channel, Counters, Percentiles, PhaseHists, Report};
+use crate::rt::stop::StopWhen;
+use crate::rt::HilLoop;
+use crate::scenario::EventEngine;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
 /// Options of a run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Bus.
-    pub bus: BusSpec,
     /// Tick rate, Hz (sets dt = 1/rate).
     pub rate_hz: f64,
     /// Lockstep instead of real time.
@@ -49,12 +58,14 @@ pub struct RunOptions {
     pub stats_log: Option<PathBuf>,
     /// Interval of `stats_log`, s (wall clock).
     pub stats_every_s: f64,
+    /// Set to stop the run (signals, an embedding caller).
+    pub stop: Arc<AtomicBool>,
 }
 
-/// A run that could not start.
+/// A run that could not start or went wrong at run time.
 #[derive(Debug, Error)]
 pub enum RunError {
-    /// The bus.
+    /// The bus could not be opened.
     #[error("bus {spec}: {message}")]
     Bus {
         /// The spec.
@@ -62,9 +73,36 @@ pub enum RunError {
         /// What went wrong.
         message: String,
     },
-    /// Files.
-    #[error("recording: {0}")]
-    Io(#[from] std::io::Error),
+    /// The scenario does not fit the shaft.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The live-injection socket.
+    #[error("inject socket {path}: {source}")]
+    Inject {
+        /// Its path.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The recording directory or its files.
+    #[error("recording {path}: {source}")]
+    Recording {
+        /// The directory.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A statistics file (`--stats-json`, `--stats-log`).
+    #[error("statistics file {path}: {source}")]
+    Stats {
+        /// The file.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A thread of the run.
+    #[error("{0}")]
+    Thread(String),
 }
 
 /// What a finished run reports.
@@ -77,35 +115,50 @@ pub struct RunOutcome {
     pub fault: Option<crate::plant::PlantFault>,
     /// Watchdog tripped during the run.
     pub watchdog_tripped: bool,
+    /// The loop's events (mode changes with causes, stalls, supervision trips).
+    pub events: Vec<LoopEvent>,
     /// The scenario report, if a scenario ran.
     pub scenario: Option<crate::scenario::report::ScenarioReport>,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
+/// Make SIGINT/SIGTERM set `stop` (the run then ends cleanly: statistics and recording are
+/// written).
+pub fn stop_on_signals(stop: &Arc<AtomicBool>) -> std::io::Result<()> {
+    signal_hook::flag::register(libc::SIGINT, stop.clone())?;
+    signal_hook::flag::register(libc::SIGTERM, stop.clone())?;
+    Ok(())
 }
 
-/// Make SIGINT/SIGTERM stop the loop cleanly (statistics and recording are written).
-pub fn install_signal_handlers() {
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+/// An opened bus and the runtime that serves it.
+pub struct OpenBus {
+    bus: AnyBus,
+    runtime: Option<tokio::runtime::Runtime>,
+    transport: Transport,
+    io_warnings: Arc<Mutex<Vec<String>>>,
+}
+
+impl OpenBus {
+    /// The socketcand address, when serving one.
+    pub fn socketcand_addr(&self) -> Option<std::net::SocketAddr> {
+        match &self.bus {
+            AnyBus::Server(s) => Some(s.local_addr()),
+            _ => None,
+        }
+    }
+    /// The transport.
+    pub fn transport(&self) -> Transport {
+        self.transport
     }
 }
 
-/// The global stop flag (set by signals or by an embedding caller such as `demo`).
-pub fn stop_flag() -> &'static AtomicBool {
-    &STOP
-}
-
-fn open_bus(spec: &BusSpec, rt: &tokio::runtime::Runtime) -> Result<AnyBus, RunError> {
+/// Open the bus now: bind a socketcand port (a taken one fails here), open a SocketCAN
+/// interface. `io_rt`: scheduling for the socketcand I/O threads.
+pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> {
     let err = |m: String| RunError::Bus {
         spec: format!("{spec:?}"),
         message: m,
     };
+    let io_warnings: Arc<Mutex<Vec<String>>> = Arc::default();
     match spec {
         BusSpec::Socketcand(addr) => {
             let bind = addr.parse().map_err(|e| {
@@ -117,191 +170,178 @@ fn open_bus(spec: &BusSpec, rt: &tokio::runtime::Runtime) -> Result<AnyBus, RunE
                 bind,
                 ..Default::default()
             };
-            let bus = crate::can::socketcand::start(rt.handle(), cfg)
+            let bound = crate::can::socketcand::server::bind(cfg)
                 .map_err(|e| err(format!("cannot listen on {addr}: {e}")))?;
-            Ok(AnyBus::Server(bus))
+            let io = io_rt.clone();
+            let w = io_warnings.clone();
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .thread_name("hoistsim-io")
+                .on_thread_start(move || {
+                    let s = setup_current_thread(&io);
+                    if let Ok(mut g) = w.lock() {
+                        g.extend(s.warnings);
+                    }
+                })
+                .enable_all()
+                .build()
+                .map_err(|e| err(format!("starting the I/O runtime: {e}")))?;
+            let bus = crate::can::socketcand::server::serve(runtime.handle(), bound)
+                .map_err(|e| err(format!("serving {addr}: {e}")))?;
+            Ok(OpenBus {
+                bus: AnyBus::Server(bus),
+                runtime: Some(runtime),
+                transport: Transport::Socketcand,
+                io_warnings,
+            })
         }
         #[cfg(all(target_os = "linux", feature = "socketcan"))]
-        BusSpec::SocketCan(iface) => crate::can::socketcan_bus::open(iface)
-            .map(AnyBus::SocketCan)
-            .map_err(|e| err(e.to_string())),
+        BusSpec::SocketCan(iface) => Ok(OpenBus {
+            bus: crate::can::socketcan_bus::open(iface)
+                .map(AnyBus::SocketCan)
+                .map_err(|e| err(e.to_string()))?,
+            runtime: None,
+            transport: Transport::SocketCan,
+            io_warnings,
+        }),
         #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
         BusSpec::SocketCan(iface) => Err(err(crate::can::socketcan_bus::open(iface)
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default())),
-        BusSpec::Null => Ok(AnyBus::Null),
+        BusSpec::Null => Ok(OpenBus {
+            bus: AnyBus::Null,
+            runtime: None,
+            transport: Transport::Null,
+            io_warnings,
+        }),
     }
 }
 
-/// Run the plant. `config_text` is stored with a recording for replay.
-pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome, RunError> {
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .thread_name("hoistsim-io")
-        .enable_all()
-        .build()?;
-    let bus = open_bus(&o.bus, &rt)?;
-    if let AnyBus::Server(s) = &bus {
+/// The scheduling of the socketcand I/O threads for a loop scheduled `rt`: the same, one
+/// FIFO priority below the loop, not pinned (they share the other CPU with the controller).
+pub fn io_thread_options(rt: &RtOptions) -> RtOptions {
+    RtOptions {
+        fifo_priority: rt.fifo_priority.map(|p| (p - 1).max(1)),
+        mlockall: false,
+        cpu: None,
+    }
+}
+
+/// Run the plant on an opened bus. `config_text` is stored with a recording for replay.
+pub fn run(
+    cfg: &Config,
+    config_text: &str,
+    open: OpenBus,
+    o: &RunOptions,
+) -> Result<RunOutcome, RunError> {
+    let OpenBus {
+        bus,
+        runtime,
+        transport,
+        io_warnings,
+    } = open;
+    if let Some(a) = match &bus {
+        AnyBus::Server(s) => Some(s.local_addr()),
+        _ => None,
+    } {
         // Machine-readable line for scripts and tests (port 0 picks a free port).
-        println!("socketcand listening on {} (bus hoist0)", s.local_addr());
+        println!("socketcand listening on {a} (bus hoist0)");
     }
     let describe = bus.describe();
+    let server_stats = match &bus {
+        AnyBus::Server(s) => Some(s.stats.clone()),
+        _ => None,
+    };
     let counters = Arc::new(Counters::default());
     let (pipe, mut sink) = stats_channel();
-    let plant_model = crate::plant::Model::new(cfg);
+    let rec_err = |dir: &std::path::Path| {
+        let p = dir.display().to_string();
+        move |source| RunError::Recording { path: p, source }
+    };
     let (recorder, rec_thread) = match &o.record {
         Some(dir) => {
-            let e0 = plant_model.initial_state().initial_mechanical_j;
-            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())?;
+            let e0 = crate::plant::Model::new(cfg)
+                .initial_state()
+                .initial_mechanical_j;
+            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
+                .map_err(rec_err(dir))?;
             (Some(r), Some(h))
         }
         None => (None, None),
     };
-    let mut lp = HilLoop::new(
-        cfg,
-        bus,
-        counters.clone(),
-        pipe,
-        recorder,
-        publish_every(cfg, o.lockstep),
-    );
-    if let Some(s) = &o.scenario {
-        s.check_against(cfg).map_err(|e| RunError::Bus {
-            spec: "scenario".into(),
-            message: e.to_string(),
-        })?;
-        lp.events = crate::scenario::EventEngine::from_scenario(s);
-    }
+    let hooks = match &o.scenario {
+        Some(s) => {
+            s.check_against(cfg)?;
+            Some(EventEngine::from_scenario(s))
+        }
+        None => None,
+    };
+    let settings = LoopSettings::from_config(cfg, transport, o.lockstep);
+    let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, recorder);
     if let Some(p) = &o.inject_socket {
-        lp.inject_rx = Some(
-            crate::rt::inject::listen(p, cfg).map_err(|e| RunError::Bus {
-                spec: format!("inject socket {}", p.display()),
-                message: e.to_string(),
-            })?,
-        );
+        let rx = crate::scenario::live::listen(p, cfg).map_err(|source| RunError::Inject {
+            path: p.display().to_string(),
+            source,
+        })?;
+        lp.set_injections(rx);
         tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
     }
-    let snapshot = lp.snapshot.clone();
+    let snapshot = lp.snapshot();
     let mode = if o.lockstep { "lockstep" } else { "realtime" };
-    tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model.label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
-    let (rate, spin, lock, rt_opts) = (o.rate_hz, o.spin_us * 1000, o.lockstep, o.rt.clone());
+    let wd_ms = watchdog_ms(cfg, transport);
+    tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model().label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
+    if o.lockstep {
+        tracing::info!(
+            silence_s = cfg.hil.lockstep_silence_s,
+            "watchdog in force: lockstep, wall-clock silence"
+        );
+    } else {
+        tracing::info!(
+            watchdog_ms = wd_ms,
+            transport = transport.name(),
+            max_stall_ms = cfg.hil.max_stall_ms,
+            stall_policy = ?cfg.hil.stall_policy,
+            "watchdog in force"
+        );
+    }
+    let pacing = pacer_config(cfg);
+    let silence = Duration::from_secs_f64(cfg.hil.lockstep_silence_s);
+    let (spin, lock, rt_opts) = (o.spin_us * 1000, o.lockstep, o.rt.clone());
     let when = StopWhen {
-        max_ticks: o.duration_s.map(|d| (d * rate).round() as u64),
+        max_ticks: o.duration_s.map(|d| (d * o.rate_hz).round() as u64),
         safe_and_held_s: o.exit_on_safe_stop_s,
     };
+    let stop = o.stop.clone();
     let handle = std::thread::Builder::new()
         .name("hoistsim-rt".into())
-        .spawn(move || -> (HilLoop<AnyBus>, RtSetup) {
+        .spawn(move || -> (HilLoop<AnyBus, Option<EventEngine>>, RtSetup) {
             let setup = setup_current_thread(&rt_opts);
-            if lock {
-                if run_lockstep(&mut lp, &STOP, when) == LockstepEnd::Silence {
-                    // The controller went silent: the watchdog tripped; keep the plant alive in real time.
-                    run_realtime(&mut lp, rate, spin, &STOP, when);
-                }
-            } else {
-                run_realtime(&mut lp, rate, spin, &STOP, when);
+            let clock = MonotonicClock;
+            if !lock || run_lockstep(&mut lp, &clock, silence, &stop, when) == LockstepEnd::Silence
+            {
+                // Real time, or the lockstep controller went silent: the watchdog tripped;
+                // keep the plant alive in real time.
+                run_realtime(&mut lp, &clock, pacing, spin, &stop, when);
             }
             lp.finish();
             (lp, setup)
-        })?;
+        })
+        .map_err(|e| RunError::Thread(format!("starting the real-time thread: {e}")))?;
 
-    // Statistics, status line and rate-limited warnings, off the real-time thread.
-    let mut last_status = Instant::now();
-    let mut last = [0u64; 7];
+    let mut status = StatusLine::new(o.status_every_s);
+    let mut stats_log = StatsLog::open(o)?;
+    let mut warn = Warnings::default();
     let mut last_trips = 0u64;
-    let mut stats_log = match &o.stats_log {
-        Some(p) => Some(std::io::BufWriter::new(std::fs::File::create(p)?)),
-        None => None,
-    };
-    let started = Instant::now();
-    let mut last_log = Instant::now();
-    let mut last_log_counts = [0u64; 6];
-    if let Some(w) = stats_log.as_mut() {
-        use std::io::Write;
-        writeln!(
-            w,
-            "{}",
-            serde_json::json!({"t_s": 0.0, "rss_kb": crate::rt::stats::rss_kb(), "start": true})
-        )?;
-        w.flush()?;
-    }
-    let mut last_rej = [0u64; 10];
-    let mut last_warn = Instant::now();
+    let mut window = PhaseHists::new();
     while !handle.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
-        let interval = sink.drain();
-        let c = &counters;
-        let now = [
-            Counters::get(&c.overruns),
-            Counters::get(&c.tx_dropped),
-            Counters::get(&c.bus_errors),
-            Counters::get(&c.watchdog_trips),
-            Counters::get(&c.record_dropped),
-            Counters::get(&c.saturated_signals),
-            Counters::get(&c.injections_refused),
-        ];
-        if o.status_every_s > 0.0 && last_status.elapsed().as_secs_f64() >= o.status_every_s {
-            last_status = Instant::now();
-            let s = snapshot.lock().map(|g| *g).unwrap_or_default();
-            let (p50, p99, max) = interval.unwrap_or((0, 0, 0));
-            tracing::info!(
-                "t={:7.2}s mode={} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN cabin {:7.1} kN | T2 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | rx {} tx {} rej {}",
-                s.out.t_s,
-                ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
-                s.out.cabin[0].depth_m,
-                -s.out.cabin[0].velocity_m_s,
-                s.out.branch[0].tension_drum_n / 1e3,
-                s.out.branch[0].tension_cabin_n / 1e3,
-                s.out.branch[1].tension_drum_n / 1e3,
-                s.out.drive_torque_nm / 1e3,
-                p50 as f64 / 1e3,
-                p99 as f64 / 1e3,
-                max as f64 / 1e3,
-                Counters::get(&c.frames_rx),
-                Counters::get(&c.frames_tx),
-                Counters::get(&c.rejected),
-            );
+        sink.drain(&mut window);
+        status.maybe_print(&snapshot, &counters, server_stats.as_deref(), &mut window);
+        if let Some(l) = stats_log.as_mut() {
+            l.maybe_write(&mut sink, &counters)?;
         }
-        if let Some(w) = stats_log.as_mut() {
-            if last_log.elapsed().as_secs_f64() >= o.stats_every_s {
-                use std::io::Write;
-                last_log = Instant::now();
-                let (lat, step) = sink.take_interval();
-                let g = |x: &std::sync::atomic::AtomicU64| Counters::get(x);
-                let now_c = [
-                    g(&c.ticks),
-                    g(&c.overruns),
-                    g(&c.frames_rx),
-                    g(&c.frames_tx),
-                    g(&c.tx_dropped),
-                    g(&c.record_dropped),
-                ];
-                let d: Vec<u64> = now_c
-                    .iter()
-                    .zip(&last_log_counts)
-                    .map(|(a, b)| a - b)
-                    .collect();
-                last_log_counts = now_c;
-                writeln!(
-                    w,
-                    "{}",
-                    serde_json::json!({
-                        "t_s": started.elapsed().as_secs_f64(),
-                        "ticks": d[0], "overruns": d[1], "frames_rx": d[2], "frames_tx": d[3],
-                        "tx_dropped": d[4], "record_dropped": d[5],
-                        "missed_cycles_total": g(&c.missed_cycles),
-                        "catch_up_ticks_total": g(&c.catch_up_ticks),
-                        "watchdog_trips_total": g(&c.watchdog_trips),
-                        "lateness_us": {"p50": lat.p50_us, "p99": lat.p99_us, "p999": lat.p999_us, "max": lat.max_us},
-                        "step_us": {"p50": step.p50_us, "p99": step.p99_us, "max": step.max_us},
-                        "rss_kb": crate::rt::stats::rss_kb(),
-                    })
-                )?;
-                w.flush()?;
-            }
-        }
-        let trips = Counters::get(&c.supervision_trips);
+        let trips = Counters::get(&counters.supervision_trips);
         if trips > last_trips {
             last_trips = trips;
             let s = snapshot.lock().map(|g| *g).unwrap_or_default();
@@ -316,60 +356,33 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
                 );
             }
         }
-        // Warnings: at most one line per counter per second, summing what happened between.
-        if last_warn.elapsed() >= Duration::from_secs(1) {
-            let names = [
-                "overruns",
-                "tx_dropped",
-                "bus_errors",
-                "watchdog_trips",
-                "record_dropped",
-                "saturated_signals",
-                "injections_refused",
-            ];
-            for i in 0..now.len() {
-                if now[i] > last[i] {
-                    tracing::warn!(
-                        counter = names[i],
-                        new = now[i] - last[i],
-                        total = now[i],
-                        "loop counter increased"
-                    );
-                }
-            }
-            last = now;
-            for (i, r) in Reject::ALL.iter().enumerate() {
-                let v = Counters::get(&c.rejected_by_kind[i]);
-                if v > last_rej[i] {
-                    tracing::warn!(
-                        kind = r.name(),
-                        new = v - last_rej[i],
-                        total = v,
-                        "command frames rejected (not applied)"
-                    );
-                    last_rej[i] = v;
-                }
-            }
-            last_warn = Instant::now();
-        }
+        warn.maybe_log(&counters);
     }
     let (mut lp, setup) = handle
         .join()
-        .map_err(|_| std::io::Error::other("real-time thread panicked"))?;
+        .map_err(|_| RunError::Thread("the real-time thread panicked".into()))?;
     for w in &setup.warnings {
         tracing::warn!("{w}");
     }
-    sink.drain();
-    drop(lp.recorder.take());
-    if let Some(h) = rec_thread {
-        match h.join() {
-            Ok(r) => {
-                r?;
-            }
-            Err(_) => return Err(std::io::Error::other("recorder thread panicked").into()),
+    if let Ok(w) = io_warnings.lock() {
+        for w in w.iter() {
+            tracing::warn!("socketcand I/O thread: {w}");
         }
     }
-    let report = Report::new(mode, rate, &sink.total, &counters, setup);
+    sink.drain(&mut window);
+    lp.close_recorder();
+    let mut rec_result = Ok(());
+    if let (Some(h), Some(dir)) = (rec_thread, o.record.as_ref()) {
+        rec_result = match h.join() {
+            Ok(r) => r.map(|_| ()).map_err(rec_err(dir)),
+            Err(_) => Err(RunError::Thread("the recorder thread panicked".into())),
+        };
+    }
+    let mut report = Report::new(mode, o.rate_hz, &sink.total, &counters, setup)
+        .with_watchdog(if o.lockstep { 0.0 } else { wd_ms }, transport.name());
+    if let AnyBus::Server(s) = lp.bus() {
+        report = report.with_server(&s.stats, s.clients(), &counters);
+    }
     let scenario = o
         .scenario
         .as_ref()
@@ -381,20 +394,256 @@ pub fn run(cfg: &Config, config_text: &str, o: &RunOptions) -> Result<RunOutcome
         std::fs::write(
             p,
             serde_json::to_string_pretty(&report).expect("report serialises") + "\n",
-        )?;
+        )
+        .map_err(|source| RunError::Stats {
+            path: p.display().to_string(),
+            source,
+        })?;
     }
-    drop(rt);
+    rec_result?;
+    drop(runtime);
     Ok(RunOutcome {
         report,
-        final_out: lp.state.out,
-        fault: lp.sup.fault,
-        watchdog_tripped: lp.sup.watchdog_fault,
+        final_out: *lp.outputs(),
+        fault: lp.fault(),
+        watchdog_tripped: lp.latch_state().watchdog_fault,
+        events: lp.log().iter().copied().collect(),
         scenario,
     })
 }
 
+/// The live status line: the last window's lateness percentiles, stalls and overruns.
+struct StatusLine {
+    every: Duration,
+    last: Instant,
+    prev: [u64; 5],
+}
+
+impl StatusLine {
+    fn new(every_s: f64) -> Self {
+        Self {
+            every: Duration::from_secs_f64(every_s.max(0.0)),
+            last: Instant::now(),
+            prev: [0; 5],
+        }
+    }
+    fn maybe_print(
+        &mut self,
+        snapshot: &Arc<Mutex<crate::rt::tick::Snapshot>>,
+        c: &Counters,
+        server: Option<&crate::can::socketcand::ServerStats>,
+        window: &mut PhaseHists,
+    ) {
+        if self.every.is_zero() || self.last.elapsed() < self.every {
+            return;
+        }
+        self.last = Instant::now();
+        let s = snapshot.lock().map(|g| *g).unwrap_or_default();
+        let g = Counters::get;
+        let now = [
+            g(&c.overruns),
+            g(&c.catch_up_ticks),
+            g(&c.stalls),
+            g(&c.frames_rx),
+            g(&c.rejected),
+        ];
+        let d: Vec<u64> = now.iter().zip(&self.prev).map(|(a, b)| a - b).collect();
+        self.prev = now;
+        let lat = Percentiles::of(&window.lateness);
+        let gap = Percentiles::of(&window.command_gap);
+        window.reset();
+        let srv = server
+            .map(|st| {
+                let g =
+                    |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
+                format!(
+                    " | clients {} refused {} dropped {}",
+                    g(&st.clients_now),
+                    g(&st.refused),
+                    g(&st.to_plant_dropped) + g(&st.slow_clients_dropped)
+                )
+            })
+            .unwrap_or_default();
+        tracing::info!(
+            "t={:7.2}s {:9} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | cmd gap max {:.1} ms | overruns {} catch-up {} stalls {} | rx {} rej {}{}",
+            s.out.t_s,
+            ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
+            s.out.cabin[0].depth_m,
+            -s.out.cabin[0].velocity_m_s,
+            s.out.branch[0].tension_drum_n / 1e3,
+            s.out.drive_torque_nm / 1e3,
+            lat.p50_us,
+            lat.p99_us,
+            lat.max_us,
+            gap.max_us / 1e3,
+            d[0],
+            d[1],
+            d[2],
+            d[3],
+            d[4],
+            srv,
+        );
+    }
+}
+
+/// `--stats-log`: one JSON line of interval statistics per interval.
+struct StatsLog {
+    w: std::io::BufWriter<std::fs::File>,
+    path: String,
+    every_s: f64,
+    last: Instant,
+    started: Instant,
+    prev: [u64; 8],
+}
+
+impl StatsLog {
+    fn open(o: &RunOptions) -> Result<Option<Self>, RunError> {
+        let Some(p) = &o.stats_log else {
+            return Ok(None);
+        };
+        let path = p.display().to_string();
+        let err = |source| RunError::Stats {
+            path: path.clone(),
+            source,
+        };
+        let f = std::fs::File::create(p).map_err(err)?;
+        let mut l = Self {
+            w: std::io::BufWriter::new(f),
+            path: path.clone(),
+            every_s: o.stats_every_s,
+            last: Instant::now(),
+            started: Instant::now(),
+            prev: [0; 8],
+        };
+        l.line(
+            serde_json::json!({"t_s": 0.0, "rss_kb": crate::rt::stats::rss_kb(), "start": true}),
+        )?;
+        Ok(Some(l))
+    }
+    fn line(&mut self, v: serde_json::Value) -> Result<(), RunError> {
+        use std::io::Write;
+        let r = writeln!(self.w, "{v}").and_then(|_| self.w.flush());
+        r.map_err(|source| RunError::Stats {
+            path: self.path.clone(),
+            source,
+        })
+    }
+    fn maybe_write(
+        &mut self,
+        sink: &mut crate::rt::stats::StatsSink,
+        c: &Counters,
+    ) -> Result<(), RunError> {
+        if self.last.elapsed().as_secs_f64() < self.every_s {
+            return Ok(());
+        }
+        self.last = Instant::now();
+        let (lat, step) = sink.take_interval();
+        let g = Counters::get;
+        let now = [
+            g(&c.ticks),
+            g(&c.overruns),
+            g(&c.frames_rx),
+            g(&c.frames_tx),
+            g(&c.tx_dropped),
+            g(&c.record_dropped),
+            g(&c.catch_up_ticks),
+            g(&c.stalls),
+        ];
+        let d: Vec<u64> = now.iter().zip(&self.prev).map(|(a, b)| a - b).collect();
+        self.prev = now;
+        self.line(serde_json::json!({
+            "t_s": self.started.elapsed().as_secs_f64(),
+            "ticks": d[0], "overruns": d[1], "frames_rx": d[2], "frames_tx": d[3],
+            "tx_dropped": d[4], "record_dropped": d[5], "catch_up_ticks": d[6], "stalls": d[7],
+            "missed_cycles_total": g(&c.missed_cycles),
+            "catch_up_ticks_total": g(&c.catch_up_ticks),
+            "stalls_total": g(&c.stalls),
+            "max_stall_ms": g(&c.max_stall_ns) as f64 / 1e6,
+            "watchdog_trips_total": g(&c.watchdog_trips),
+            "supervision_trips_total": g(&c.supervision_trips),
+            "lateness_us": {"p50": lat.p50_us, "p99": lat.p99_us, "p999": lat.p999_us, "max": lat.max_us},
+            "step_us": {"p50": step.p50_us, "p99": step.p99_us, "max": step.max_us},
+            "rss_kb": crate::rt::stats::rss_kb(),
+        }))
+    }
+}
+
+/// Rate-limited warnings: at most one line per counter per second, summing what happened
+/// between.
+#[derive(Default)]
+struct Warnings {
+    last: Option<Instant>,
+    prev: [u64; 8],
+    prev_rej: [u64; Reject::ALL.len()],
+}
+
+impl Warnings {
+    fn maybe_log(&mut self, c: &Counters) {
+        if self
+            .last
+            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let g = Counters::get;
+        let now = [
+            g(&c.overruns),
+            g(&c.stalls),
+            g(&c.tx_dropped),
+            g(&c.bus_errors),
+            g(&c.watchdog_trips),
+            g(&c.record_dropped),
+            g(&c.saturated_signals),
+            g(&c.injections_refused),
+        ];
+        let names = [
+            "overruns",
+            "stalls",
+            "tx_dropped",
+            "bus_errors",
+            "watchdog_trips",
+            "record_dropped",
+            "saturated_signals",
+            "injections_refused",
+        ];
+        for i in 0..now.len() {
+            if now[i] > self.prev[i] {
+                if names[i] == "stalls" {
+                    tracing::warn!(
+                        new = now[i] - self.prev[i],
+                        total = now[i],
+                        max_stall_ms = g(&c.max_stall_ns) as f64 / 1e6,
+                        "the loop stalled (host stall, SIGSTOP or debugger): timing invalid"
+                    );
+                } else {
+                    tracing::warn!(
+                        counter = names[i],
+                        new = now[i] - self.prev[i],
+                        total = now[i],
+                        "loop counter increased"
+                    );
+                }
+            }
+        }
+        self.prev = now;
+        for (i, r) in Reject::ALL.iter().enumerate() {
+            let v = g(&c.rejected_by_kind[i]);
+            if v > self.prev_rej[i] {
+                tracing::warn!(
+                    kind = r.name(),
+                    new = v - self.prev_rej[i],
+                    total = v,
+                    "command frames rejected (not applied)"
+                );
+                self.prev_rej[i] = v;
+            }
+        }
+    }
+}
+
 /// Scripted "as fast as possible" mode: the plant and the built-in reference controller in this
-/// process over an in-memory bus, in lockstep (batch tests, CI). Optionally recorded.
+/// process over an in-memory bus, in virtual time (batch tests, CI). Optionally recorded.
 pub fn run_fast(
     cfg: &Config,
     config_text: &str,
@@ -403,28 +652,51 @@ pub fn run_fast(
 ) -> Result<RunOutcome, RunError> {
     let counters = Arc::new(Counters::default());
     let (pipe, mut sink) = stats_channel();
+    let rec_err = |dir: &std::path::Path| {
+        let p = dir.display().to_string();
+        move |source| RunError::Recording { path: p, source }
+    };
     let (recorder, rec_thread) = match record_dir {
         Some(dir) => {
             let e0 = crate::plant::Model::new(cfg)
                 .initial_state()
                 .initial_mechanical_j;
-            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())?;
+            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
+                .map_err(rec_err(dir))?;
             (Some(r), Some(h))
         }
         None => (None, None),
     };
     let (plant_bus, mut ctrl_bus) = crate::can::memory::MemoryBus::pair(256);
-    let mut lp = HilLoop::new(cfg, plant_bus, counters.clone(), pipe, recorder, 1);
+    let settings = LoopSettings::from_config(cfg, Transport::InProcess, true);
+    let mut lp = HilLoop::new(
+        cfg,
+        settings,
+        plant_bus,
+        crate::rt::hooks::NoHooks,
+        counters.clone(),
+        pipe,
+        recorder,
+    );
     let mut ctrl = crate::controller::RefController::new(cfg);
     let limit = ((crate::plant::motion::MotionLaw::from_trip(&cfg.trip).end_time_s() + 60.0)
         / cfg.sim.dt_s) as u64;
-    crate::rt::hil::run_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, after_done_ticks, limit);
+    crate::rt::virtual_time::run_virtual(
+        &mut lp,
+        &mut ctrl_bus,
+        &mut ctrl,
+        &crate::rt::clock::MonotonicClock,
+        after_done_ticks,
+        limit,
+    );
     lp.finish();
-    sink.drain();
-    drop(lp.recorder.take());
-    if let Some(h) = rec_thread {
+    let mut window = PhaseHists::new();
+    sink.drain(&mut window);
+    lp.close_recorder();
+    if let (Some(h), Some(dir)) = (rec_thread, record_dir) {
         h.join()
-            .map_err(|_| std::io::Error::other("recorder thread panicked"))??;
+            .map_err(|_| RunError::Thread("the recorder thread panicked".into()))?
+            .map_err(rec_err(dir))?;
     }
     let report = Report::new(
         "fast",
@@ -435,9 +707,10 @@ pub fn run_fast(
     );
     Ok(RunOutcome {
         report,
-        final_out: lp.state.out,
-        fault: lp.sup.fault,
-        watchdog_tripped: lp.sup.watchdog_fault,
+        final_out: *lp.outputs(),
+        fault: lp.fault(),
+        watchdog_tripped: lp.latch_state().watchdog_fault,
+        events: lp.log().iter().copied().collect(),
         scenario: None,
     })
 }

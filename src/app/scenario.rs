@@ -3,7 +3,9 @@
 //! machine goes); `--realtime` runs the plant's real-time loop on socketcand with the
 //! reference controller as a second process, as a controller under test would be connected.
 
-use super::run::{run, stop_flag, RunOptions};
+use super::child::ChildGuard;
+use super::run::{open_bus, run, RunOptions};
+use super::verdict::Verdict;
 use crate::can::any::BusSpec;
 use crate::config::Config;
 use crate::rt::sched::RtOptions;
@@ -12,7 +14,8 @@ use crate::scenario::runner;
 use crate::scenario::Scenario;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 /// Options.
 #[derive(Debug, Clone)]
@@ -27,6 +30,8 @@ pub struct ScenarioOptions {
     pub port: u16,
     /// Record into this directory.
     pub record: Option<PathBuf>,
+    /// Set to stop (signals).
+    pub stop: Arc<AtomicBool>,
 }
 
 /// Load the scenario and the shaft config it names.
@@ -53,29 +58,45 @@ pub fn load(file: &Path, config: Option<&Path>) -> anyhow::Result<(Scenario, Con
     Ok((s, cfg, text))
 }
 
-/// Run one scenario; returns its report.
-pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioReport> {
-    let (s, mut cfg, text) = load(&o.file, o.config.as_deref())?;
+/// A scenario's outcome: its report and the verdict (expectations, and in real time the
+/// loop's timing).
+pub struct ScenarioOutcome {
+    /// The report.
+    pub report: ScenarioReport,
+    /// The verdict.
+    pub verdict: Verdict,
+}
+
+/// The verdict of a report: every failed expectation is a reason.
+pub fn verdict_of(r: &ScenarioReport) -> Verdict {
+    let mut v = Verdict::default();
+    for x in r.expects.iter().filter(|x| !x.pass) {
+        v.fail(format!("expectation failed: {}: {}", x.label, x.measured));
+    }
+    v
+}
+
+/// Run one scenario.
+pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
+    let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     if !o.realtime {
         let (report, _) = runner::run(&s, &cfg, o.record.as_deref())?;
-        return Ok(report);
+        let verdict = verdict_of(&report);
+        return Ok(ScenarioOutcome { report, verdict });
     }
-    // Real time: the controller is an ordinary process on TCP; give the watchdog 100 ms.
-    cfg.hil.watchdog_ticks = cfg.hil.watchdog_ticks.max(100);
     let ctrl_cfg = runner::controller_config(&cfg, &s.controller)?;
-    let dir = o.record.clone().unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("hoistsim-scenario-{}", std::process::id()))
-    });
-    std::fs::create_dir_all(&dir)?;
-    let ctrl_path = dir.join("controller-config.toml");
-    std::fs::write(&ctrl_path, toml::to_string(&ctrl_cfg)?)?;
+    // Bind first: a taken port fails here, before the controller starts.
     let addr = format!("127.0.0.1:{}", o.port);
+    let open = open_bus(&BusSpec::Socketcand(addr.clone()), &RtOptions::default())?;
+    let tmp = tempdir_for_controller()?;
+    let ctrl_path = tmp.join("controller-config.toml");
+    std::fs::write(&ctrl_path, toml::to_string(&ctrl_cfg)?)
+        .with_context(|| format!("writing {}", ctrl_path.display()))?;
     let settle = s.controller.settle_s.unwrap_or(3.0);
     let duration = s
         .duration_s
         .unwrap_or_else(|| runner::default_duration_s(&ctrl_cfg, settle));
     let opts = RunOptions {
-        bus: BusSpec::Socketcand(addr.clone()),
         rate_hz: 1.0 / cfg.sim.dt_s,
         lockstep: false,
         record: o.record.clone(),
@@ -89,25 +110,51 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioReport> {
         inject_socket: None,
         stats_log: None,
         stats_every_s: 60.0,
+        stop: o.stop.clone(),
     };
     let plant_cfg = cfg.clone();
-    let _ = text;
     let cfg_text = toml::to_string(&cfg)?;
-    let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, &opts));
+    let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
     let exe = std::env::current_exe()?;
-    let mut child = std::process::Command::new(exe)
-        .arg("controller")
-        .arg(&ctrl_path)
-        .args(["--bus", &format!("socketcand:{addr}")])
-        .spawn()
-        .context("starting the controller process")?;
+    let mut child = ChildGuard::spawn(
+        std::process::Command::new(exe)
+            .arg("controller")
+            .arg(&ctrl_path)
+            .args(["--bus", &format!("socketcand:{addr}")])
+            .stdout(std::process::Stdio::null()),
+    )
+    .context("starting the controller process")?;
     let outcome = plant
         .join()
-        .map_err(|_| anyhow::anyhow!("plant thread panicked"))??;
-    stop_flag().store(true, Ordering::Relaxed);
-    let _ = child.kill();
-    let _ = child.wait();
-    outcome
+        .map_err(|_| anyhow::anyhow!("plant thread panicked"))?;
+    child.kill();
+    let _ = std::fs::remove_dir_all(&tmp);
+    let outcome = outcome?;
+    let report = outcome
         .scenario
-        .context("the run did not return a scenario report")
+        .context("the run did not return a scenario report")?;
+    let mut verdict = verdict_of(&report);
+    // Real time: the loop's timing decides whether the result counts.
+    let lv = super::verdict::of_loop(
+        &outcome.events,
+        &outcome.report,
+        cfg.hil.max_stall_ms,
+        false,
+    );
+    for r in lv
+        .reasons
+        .into_iter()
+        .filter(|r| r.starts_with("timing invalid") || r.starts_with("recording"))
+    {
+        verdict.fail(r);
+    }
+    Ok(ScenarioOutcome { report, verdict })
+}
+
+/// A private directory for the controller's config.
+fn tempdir_for_controller() -> anyhow::Result<PathBuf> {
+    use anyhow::Context;
+    let d = std::env::temp_dir().join(format!("hoistsim-scenario-{}", std::process::id()));
+    std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+    Ok(d)
 }

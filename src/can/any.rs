@@ -43,7 +43,9 @@ impl std::str::FromStr for BusSpec {
     }
 }
 
-/// Any bus.
+/// Any bus. Built once per run and never moved in the loop: the variants keep their size
+/// (boxing the server would add a pointer chase to every frame read).
+#[allow(clippy::large_enum_variant)]
 pub enum AnyBus {
     /// The plant's socketcand server.
     Server(SocketcandBus),
@@ -79,6 +81,34 @@ impl Bus for AnyBus {
             AnyBus::Null => Ok(None),
         }
     }
+    fn recv_until(&mut self, not_after_ns: u64) -> Result<Option<Frame>, BusError> {
+        match self {
+            AnyBus::Server(b) => b.recv_until(not_after_ns),
+            AnyBus::Client(b) => b.recv_until(not_after_ns),
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => b.recv_until(not_after_ns),
+            AnyBus::Memory(b) => b.recv_until(not_after_ns),
+            AnyBus::Null => Ok(None),
+        }
+    }
+    fn begin_read(&mut self) {
+        if let AnyBus::Server(b) = self {
+            b.begin_read()
+        }
+    }
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        match self {
+            AnyBus::Server(b) => b.recv_timeout(timeout),
+            AnyBus::Client(b) => b.recv_timeout(timeout),
+            AnyBus::Memory(b) => b.recv_timeout(timeout),
+            AnyBus::Null => {
+                std::thread::sleep(timeout);
+                Ok(None)
+            }
+            #[cfg(all(target_os = "linux", feature = "socketcan"))]
+            AnyBus::SocketCan(b) => b.recv_timeout(timeout),
+        }
+    }
     fn describe(&self) -> String {
         match self {
             AnyBus::Server(b) => b.describe(),
@@ -87,22 +117,6 @@ impl Bus for AnyBus {
             AnyBus::SocketCan(b) => b.describe(),
             AnyBus::Memory(b) => b.describe(),
             AnyBus::Null => "null".into(),
-        }
-    }
-}
-
-impl crate::rt::hil::RecvTimeout for AnyBus {
-    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
-        match self {
-            AnyBus::Server(b) => b.recv_wait(timeout),
-            AnyBus::Client(b) => b.recv_wait(timeout),
-            AnyBus::Memory(b) => b.recv_wait(timeout),
-            AnyBus::Null => {
-                std::thread::sleep(timeout);
-                Ok(None)
-            }
-            #[cfg(all(target_os = "linux", feature = "socketcan"))]
-            AnyBus::SocketCan(b) => crate::rt::hil::poll_recv_timeout(b, timeout),
         }
     }
 }

@@ -2,6 +2,7 @@
 //! unknown here.
 
 use super::frame::Frame;
+use std::time::Duration;
 use thiserror::Error;
 
 /// A bus failure. Kept `Copy` (no strings) so the real-time path can handle it without
@@ -30,6 +31,33 @@ pub trait Bus: Send {
     fn recv(&mut self) -> Result<Option<Frame>, BusError>;
     /// A short description for logs (`socketcan:vcan0`, `socketcand:127.0.0.1:29536`, ...).
     fn describe(&self) -> String;
+
+    /// Take one received frame that arrived no later than `not_after_ns` (CLOCK_MONOTONIC,
+    /// [`super::frame::monotonic_ns`]); a later one stays queued for a later call. Never
+    /// blocks. A bus that does not stamp arrivals treats every frame as on time.
+    fn recv_until(&mut self, not_after_ns: u64) -> Result<Option<Frame>, BusError> {
+        let _ = not_after_ns;
+        self.recv()
+    }
+
+    /// Start a new read window (one plant tick): a bus with per-client read quotas resets
+    /// them here.
+    fn begin_read(&mut self) {}
+
+    /// Wait up to `timeout` for a frame (not for the real-time path: lockstep and
+    /// controllers). The default polls every 50 us.
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        let end = super::frame::monotonic_ns().saturating_add(timeout.as_nanos() as u64);
+        loop {
+            if let Some(f) = self.recv()? {
+                return Ok(Some(f));
+            }
+            if super::frame::monotonic_ns() >= end {
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    }
 }
 
 /// `try_send` on a bounded in-process queue as a bus send (a full queue is counted in `dropped`).

@@ -36,13 +36,6 @@ impl MemoryBus {
     }
 }
 
-impl MemoryBus {
-    /// Wait up to `timeout` for a frame.
-    pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
-        queue_wait(self.rx.recv_timeout(timeout))
-    }
-}
-
 impl Bus for MemoryBus {
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
         queue_send(self.tx.try_send(*frame), &mut self.dropped)
@@ -52,6 +45,9 @@ impl Bus for MemoryBus {
     }
     fn describe(&self) -> String {
         format!("memory:{}", self.name)
+    }
+    fn recv_timeout(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
+        queue_wait(self.rx.recv_timeout(timeout))
     }
 }
 

@@ -71,11 +71,24 @@ pub struct HilConfig {
     pub brake_torque_nm: f64,
     /// Largest drive torque command accepted, N m (larger commands are rejected and counted).
     pub max_drive_torque_nm: f64,
-    /// Watchdog: ticks without a valid command (after the first one) before the safe state.
-    pub watchdog_ticks: u32,
+    /// Watchdog for every transport, ms of the loop's listening time without a valid command
+    /// (unset: the transport's own default below).
+    pub watchdog_ms: Option<f64>,
+    /// Watchdog on SocketCAN and in virtual time, ms: hardware-like.
+    pub watchdog_socketcan_ms: f64,
+    /// Watchdog on socketcand (TCP), ms: a soft-real-time default sized from the command gaps
+    /// measured on a shared 2-core VM (README "Timing").
+    pub watchdog_socketcand_ms: f64,
     /// Lockstep mode: wall-clock silence before the watchdog trips and the plant runs on in
     /// real time in its safe state, s.
     pub lockstep_silence_s: f64,
+    /// A gap between two tick starts longer than the period plus this is a stall: flagged
+    /// (`TimingDegraded`), counted, logged, and the run's timing is invalid, ms.
+    pub max_stall_ms: f64,
+    /// What a stall does: `catch-up`, `pause` or `trip` (README "Timing").
+    pub stall_policy: StallPolicy,
+    /// Most missed deadlines run back to back after a stall; the rest are skipped (counted).
+    pub max_catch_up_ticks: u32,
     /// Plant frames are published every this many ticks (lockstep: every tick).
     pub publish_every_ticks: u32,
     /// Drum encoder resolution, counts per revolution.
@@ -87,12 +100,32 @@ impl Default for HilConfig {
         Self {
             brake_torque_nm: 0.8e6,
             max_drive_torque_nm: 3.0e6,
-            watchdog_ticks: 5,
+            watchdog_ms: None,
+            watchdog_socketcan_ms: 5.0,
+            watchdog_socketcand_ms: 100.0,
             lockstep_silence_s: 0.5,
+            max_stall_ms: 50.0,
+            stall_policy: StallPolicy::CatchUp,
+            max_catch_up_ticks: 500,
             publish_every_ticks: 10,
             encoder_counts_per_rev: 8192,
         }
     }
+}
+
+/// What the real-time loop does about a stall of its own (`hil.stall_policy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StallPolicy {
+    /// Run the missed ticks back to back (up to `max_catch_up_ticks`): plant time stays
+    /// locked to the wall clock the controller lives on. The stall is flagged. The default.
+    CatchUp,
+    /// Plant time stops for the stall and resumes: no catch-up, the plant falls behind the
+    /// wall clock by the stall. The stall is flagged.
+    Pause,
+    /// Catch up as `catch-up`, then open the safety circuit: the run is not trusted past a
+    /// stall.
+    Trip,
 }
 
 /// Physical constants.
@@ -322,12 +355,42 @@ impl Config {
         Ok(cfg)
     }
 
-    /// Read, parse and validate a file.
+    /// Read, parse and validate a file (see [`read_text`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml_str(&text)
+        Self::from_toml_str(&read_text(path)?)
     }
+}
+
+/// Largest config or scenario file read, bytes (the shipped ones are a few kB).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// Read a config or scenario file: a regular file of at most [`MAX_FILE_BYTES`]. A device
+/// (`/dev/zero`), a FIFO or a larger file is refused with a clear error, never read until
+/// memory runs out or blocked on.
+pub fn read_text(path: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let io = |m: String| ConfigError::Io {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(io("not a regular file".into()));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(io(format!(
+            "{} bytes: larger than the {} byte limit",
+            meta.len(),
+            MAX_FILE_BYTES
+        )));
+    }
+    let f = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+    let mut text = String::new();
+    f.take(MAX_FILE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| io(e.to_string()))?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(io(format!("larger than the {MAX_FILE_BYTES} byte limit")));
+    }
+    Ok(text)
 }

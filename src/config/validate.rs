@@ -57,6 +57,22 @@ fn positive(key: &'static str, v: f64) -> Result<f64, ConfigError> {
     }
 }
 
+/// A finite value in `[lo, hi]` (`unit` names the unit in the message).
+pub(crate) fn in_range(
+    key: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<f64, ConfigError> {
+    finite(key, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(bad(key, v, format!("must be in [{lo}, {hi}] {unit}")))
+    }
+}
+
 fn non_negative(key: &'static str, v: f64) -> Result<f64, ConfigError> {
     finite(key, v)?;
     if v >= 0.0 {
@@ -232,9 +248,39 @@ impl Config {
                 "must fit the DBC's TorqueCommand range (<= 8.388e6 N m)",
             ));
         }
-        positive("hil.lockstep_silence_s", h.lockstep_silence_s)?;
+        in_range(
+            "hil.lockstep_silence_s",
+            h.lockstep_silence_s,
+            0.01,
+            3600.0,
+            "s",
+        )?;
+        if let Some(w) = h.watchdog_ms {
+            in_range("hil.watchdog_ms", w, 0.1, 60_000.0, "ms")?;
+        }
+        in_range(
+            "hil.watchdog_socketcan_ms",
+            h.watchdog_socketcan_ms,
+            0.1,
+            60_000.0,
+            "ms",
+        )?;
+        in_range(
+            "hil.watchdog_socketcand_ms",
+            h.watchdog_socketcand_ms,
+            0.1,
+            60_000.0,
+            "ms",
+        )?;
+        in_range("hil.max_stall_ms", h.max_stall_ms, 0.1, 60_000.0, "ms")?;
+        in_range(
+            "hil.max_catch_up_ticks",
+            h.max_catch_up_ticks as f64,
+            0.0,
+            100_000.0,
+            "ticks",
+        )?;
         for (key, v) in [
-            ("hil.watchdog_ticks", h.watchdog_ticks),
             ("hil.publish_every_ticks", h.publish_every_ticks),
             ("hil.encoder_counts_per_rev", h.encoder_counts_per_rev),
         ] {

@@ -3,10 +3,24 @@
 //!
 //! Sequence: enable with the brake applied and the static holding torque (0.2 s), release the
 //! brake and follow the configured trip profile (trapezoid, sine, S-curve) with drum position
-//! and speed feedback (PD on the encoder, collocated, so it stays stable with any rope model)
+//! and speed feedback (PID on the encoder, collocated, so it stays stable with any rope model)
 //! and torque feed-forward (rigid-body inertia + the static unbalance along the trip), hold the
 //! target for `settle_s`, apply the brake, disable. Gains follow from the rigid-body mass and a
 //! 2 rad/s position bandwidth.
+//!
+//! It survives gaps (a stalled host, lost plant frames, its own stall):
+//! * its reference runs on its own clock (the time passed to [`RefController::command`]), so a
+//!   stall of the controller skips ahead instead of replaying missed commands against stale
+//!   measurements;
+//! * the torque it commands moves at most [`SLEW_NM_PER_S`] (a drive's torque ramp);
+//! * the position measurement is carried forward by its age at the measured speed;
+//! * an integral term trims the static error at the target (Settle phase only), clamped to
+//!   [`INTEGRAL_MAX_NM`] and stopped while the output is limited or the measurements are
+//!   stale (anti-windup);
+//! * measurements older than [`STALE_S`] are not fed back: the feedback torque is held at its
+//!   last fresh value while the feed-forward goes on (counted in `stale_commands`); older than
+//!   [`LOST_S`], the plant counts as lost: the controller applies the brake, disables the drive
+//!   and ends its trip as failed (`feedback_lost`).
 
 use crate::can::command::seal_command;
 use crate::can::dbc::{DriveCommand, Message};
@@ -15,6 +29,17 @@ use crate::config::Config;
 use crate::model::Params;
 use crate::plant::motion::MotionLaw;
 use std::f64::consts::TAU;
+
+/// Largest change of the commanded torque per second, N m/s: a drive's torque ramp (the full
+/// 3 MN m in 0.15 s). The position loop's own torque rate on the elastic rope needs more
+/// than 5 MN m/s: a 5 MN m/s limit was measured to limit-cycle into overload trips.
+pub const SLEW_NM_PER_S: f64 = 20.0e6;
+/// Measurements older than this are not fed back, s (5 publish periods at 100 Hz).
+pub const STALE_S: f64 = 0.05;
+/// Largest torque of the integral term (anti-windup clamp), N m.
+pub const INTEGRAL_MAX_NM: f64 = 1.0e5;
+/// Measurements older than this mean the plant is lost, s.
+pub const LOST_S: f64 = 0.5;
 
 /// Controller phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +54,8 @@ pub enum Phase {
     Brake,
     /// Disabled: trip complete.
     Done,
+    /// The plant's frames stopped for longer than [`LOST_S`]: brake applied, drive disabled.
+    Aborted,
 }
 
 /// Latest plant measurements decoded from the bus.
@@ -46,6 +73,10 @@ pub struct Measured {
     pub status_frames: u64,
     /// Plant mode.
     pub mode: u8,
+    /// The plant reports a stall (`TimingDegraded`).
+    pub timing_degraded: bool,
+    /// Controller time of the last drum frame, s.
+    pub at_s: Option<f64>,
     last_count: Option<i32>,
     turns: i64,
 }
@@ -56,13 +87,14 @@ pub struct RefController {
     params: Params,
     law: MotionLaw,
     counts_per_rev: f64,
-    dt_s: f64,
     kp_nm_per_rad: f64,
     kd_nm_s_per_rad: f64,
+    ki_nm_per_rad_s: f64,
     m_rigid_kg: f64,
     /// Current phase.
     pub phase: Phase,
-    t_phase_s: f64,
+    phase_start_s: Option<f64>,
+    now_s: f64,
     alive: u8,
     /// Latest measurements.
     pub meas: Measured,
@@ -70,10 +102,19 @@ pub struct RefController {
     pub settle_s: f64,
     /// Last torque commanded, N m.
     pub last_torque_nm: f64,
+    last_t_s: Option<f64>,
+    integral_nm: f64,
+    held_feedback_nm: f64,
     /// Drive torque limit (the plant's `hil.max_drive_torque_nm`), N m.
     pub torque_limit_nm: f64,
     /// Commands whose torque was saturated at the limit (reported, never silent).
     pub saturated_commands: u64,
+    /// Commands whose torque change was held to the slew limit.
+    pub slew_limited_commands: u64,
+    /// Commands computed without fresh measurements (feedback held).
+    pub stale_commands: u64,
+    /// The plant's frames stopped for longer than [`LOST_S`] (the trip was abandoned).
+    pub feedback_lost: bool,
     /// Rope travel at the start of the current trip (0 for the first), m.
     pub origin_m: f64,
     /// Trips completed.
@@ -89,7 +130,6 @@ impl RefController {
         let mut trip = cfg.trip.clone();
         trip.start_delay_s = 0.0;
         let law = MotionLaw::from_trip(&trip);
-        let trip_cfg = trip.clone();
         let r = p.radius_m;
         let m_rigid = p.wheel_and_rope_inertia_kg_m2() / (r * r)
             + p.cabin_mass_kg[0]
@@ -97,25 +137,34 @@ impl RefController {
             + (p.rho_c_kg_m + p.rho_b_kg_m) * p.depth_m;
         let wc = 2.0;
         let j = m_rigid * r * r;
+        let kp = j * wc * wc;
         Self {
             params: p,
             law,
             counts_per_rev: cfg.hil.encoder_counts_per_rev as f64,
-            dt_s: cfg.sim.dt_s,
-            kp_nm_per_rad: j * wc * wc,
+            kp_nm_per_rad: kp,
             kd_nm_s_per_rad: 2.0 * 0.9 * wc * j,
+            // Integral time 5 s: a tenth of the bandwidth, it only trims the static error.
+            ki_nm_per_rad_s: kp / 5.0,
             m_rigid_kg: m_rigid,
             phase: Phase::Enable,
-            t_phase_s: 0.0,
+            phase_start_s: None,
+            now_s: 0.0,
             alive: 0,
             meas: Measured::default(),
             settle_s: 3.0,
             last_torque_nm: 0.0,
+            last_t_s: None,
+            integral_nm: 0.0,
+            held_feedback_nm: 0.0,
             torque_limit_nm: cfg.hil.max_drive_torque_nm,
             saturated_commands: 0,
+            slew_limited_commands: 0,
+            stale_commands: 0,
+            feedback_lost: false,
             origin_m: 0.0,
             trips_done: 0,
-            trip: trip_cfg,
+            trip,
         }
     }
 
@@ -130,11 +179,12 @@ impl RefController {
         );
         self.law = MotionLaw::from_trip(&self.trip);
         self.phase = Phase::Enable;
-        self.t_phase_s = 0.0;
+        self.phase_start_s = None;
+        self.integral_nm = 0.0;
         self.trips_done += 1;
     }
 
-    /// Take in one plant frame.
+    /// Take in one plant frame (received at the controller's current time).
     pub fn on_frame(&mut self, f: &Frame) {
         let Ok(m) = Message::decode(f.id, f.extended, f.payload()) else {
             return;
@@ -151,11 +201,13 @@ impl RefController {
                 self.meas.last_count = Some(c);
                 self.meas.drum_angle_rad = self.meas.turns as f64 / self.counts_per_rev * TAU;
                 self.meas.drum_speed_rad_s = d.drum_speed_rad_s;
+                self.meas.at_s = Some(self.now_s);
             }
             Message::PlantCabin1(c) => self.meas.cabin1_depth_m = c.cabin1_depth_m,
             Message::PlantStatus(s) => {
                 self.meas.tick = s.tick_counter;
                 self.meas.mode = s.plant_mode;
+                self.meas.timing_degraded = s.timing_degraded;
                 self.meas.status_frames += 1;
             }
             _ => {}
@@ -170,57 +222,97 @@ impl RefController {
         ))
     }
 
-    /// The next command (advance the controller clock by one tick).
-    pub fn command(&mut self, t_us: u64) -> Frame {
+    /// Age of the last drum measurement at the controller's time `t_s`, s (infinite before
+    /// the first).
+    pub fn measurement_age_s(&self, t_s: f64) -> f64 {
+        self.meas.at_s.map_or(f64::INFINITY, |a| t_s - a)
+    }
+
+    /// The command at controller time `t_s` (monotonic, s; the plant's time in virtual time).
+    pub fn command(&mut self, t_s: f64) -> Frame {
+        let dt = self.last_t_s.map_or(0.0, |l| (t_s - l).max(0.0));
+        self.last_t_s = Some(t_s);
+        self.now_s = t_s;
+        let start = *self.phase_start_s.get_or_insert(t_s);
+        let elapsed = t_s - start;
         let r = self.params.radius_m;
-        let (torque, enable, release) = match self.phase {
+        let age = self.measurement_age_s(t_s);
+        let moving = matches!(self.phase, Phase::Trip | Phase::Settle | Phase::Brake);
+        if moving && age > LOST_S && !self.feedback_lost {
+            self.feedback_lost = true;
+            self.phase = Phase::Aborted;
+            tracing::warn!(
+                age_s = age,
+                "controller: no plant frames for longer than {LOST_S} s: brake applied, drive disabled, trip abandoned"
+            );
+        }
+        let lim = self.torque_limit_nm;
+        let (target, enable, release) = match self.phase {
             Phase::Enable => (self.holding_torque_nm(self.origin_m), true, false),
             Phase::Trip | Phase::Settle | Phase::Brake => {
                 let t = if self.phase == Phase::Trip {
-                    self.t_phase_s
+                    elapsed
                 } else {
                     f64::INFINITY
                 };
                 let k = self.law.at(t.min(self.law.end_time_s() + 1.0));
                 let s = self.origin_m + k.s_m;
                 let ff = self.holding_torque_nm(s) + self.m_rigid_kg * r * k.a_m_s2;
-                let e = s / r - self.meas.drum_angle_rad;
-                let ed = k.v_m_s / r - self.meas.drum_speed_rad_s;
-                (
-                    ff + self.kp_nm_per_rad * e + self.kd_nm_s_per_rad * ed,
-                    true,
-                    self.phase != Phase::Brake,
-                )
+                let fb = if age <= STALE_S {
+                    // The encoder reading is `age` old: carry it forward at the measured
+                    // speed (frames come every publish period, 10 ms by default).
+                    let theta = self.meas.drum_angle_rad + self.meas.drum_speed_rad_s * age;
+                    let e = s / r - theta;
+                    let ed = k.v_m_s / r - self.meas.drum_speed_rad_s;
+                    // The integral trims the static error at the target only (while moving it
+                    // would integrate the loop's own delay into an overshoot); anti-windup: it
+                    // stops while the output is limited and is clamped.
+                    let limited = self.last_torque_nm.abs() >= lim;
+                    if self.phase == Phase::Settle && !limited {
+                        self.integral_nm = (self.integral_nm + self.ki_nm_per_rad_s * e * dt)
+                            .clamp(-INTEGRAL_MAX_NM, INTEGRAL_MAX_NM);
+                    }
+                    let fb = self.kp_nm_per_rad * e + self.kd_nm_s_per_rad * ed + self.integral_nm;
+                    self.held_feedback_nm = fb;
+                    fb
+                } else {
+                    self.stale_commands += 1;
+                    self.held_feedback_nm
+                };
+                (ff + fb, true, self.phase != Phase::Brake)
             }
-            Phase::Done => (0.0, false, false),
+            Phase::Done | Phase::Aborted => (0.0, false, false),
         };
-        // phase transitions on the controller clock
-        self.t_phase_s += self.dt_s;
         let next = match self.phase {
-            Phase::Enable if self.t_phase_s >= 0.2 => Some(Phase::Trip),
-            Phase::Trip if self.t_phase_s >= self.law.end_time_s() => Some(Phase::Settle),
-            Phase::Settle if self.t_phase_s >= self.settle_s => Some(Phase::Brake),
+            Phase::Enable if elapsed + 1e-9 >= 0.2 => Some(Phase::Trip),
+            Phase::Trip if elapsed + 1e-9 >= self.law.end_time_s() => Some(Phase::Settle),
+            Phase::Settle if elapsed + 1e-9 >= self.settle_s => Some(Phase::Brake),
             // Long enough for a safety brake to reach its full torque (dead time + rise
             // up to 1.4 s) before the drive lets go.
-            Phase::Brake if self.t_phase_s >= 1.5 => Some(Phase::Done),
+            Phase::Brake if elapsed + 1e-9 >= 1.5 => Some(Phase::Done),
             _ => None,
         };
         if let Some(n) = next {
             self.phase = n;
-            self.t_phase_s = 0.0;
+            self.phase_start_s = Some(t_s);
         }
-        let lim = self.torque_limit_nm;
-        if torque.abs() > lim || !torque.is_finite() {
+        let mut torque = if target.is_finite() { target } else { 0.0 };
+        if !target.is_finite() || target.abs() > lim {
             self.saturated_commands += 1;
+            torque = torque.clamp(-lim, lim);
         }
-        let torque = if torque.is_finite() {
-            torque.clamp(-lim, lim)
-        } else {
-            0.0
-        };
-        self.last_torque_nm = torque;
+        // Slew limit (the first command starts from wherever it must).
+        if dt > 0.0 && enable {
+            let step = SLEW_NM_PER_S * dt;
+            let d = torque - self.last_torque_nm;
+            if d.abs() > step {
+                torque = self.last_torque_nm + step.copysign(d);
+                self.slew_limited_commands += 1;
+            }
+        }
+        self.last_torque_nm = if enable { torque } else { 0.0 };
         let cmd = DriveCommand {
-            torque_command: torque.round() as i32,
+            torque_command: self.last_torque_nm.round() as i32,
             drive_enable: enable,
             brake_release: release,
             emergency_stop: false,
@@ -232,11 +324,28 @@ impl RefController {
             .encode()
             .expect("the drive limit is validated to fit the DBC range");
         seal_command(&mut b);
-        Frame::new(DriveCommand::ID, false, &b, t_us)
+        Frame::new(DriveCommand::ID, false, &b, (t_s * 1e6).round() as u64)
     }
 
-    /// Trip complete.
+    /// Trip complete (or abandoned: see [`Self::feedback_lost`]).
     pub fn done(&self) -> bool {
+        matches!(self.phase, Phase::Done | Phase::Aborted)
+    }
+
+    /// Trip complete as planned.
+    pub fn succeeded(&self) -> bool {
         self.phase == Phase::Done
+    }
+}
+
+impl crate::rt::hooks::InProcessController for RefController {
+    fn on_frame(&mut self, f: &Frame) {
+        RefController::on_frame(self, f)
+    }
+    fn command(&mut self, t_s: f64) -> Frame {
+        RefController::command(self, t_s)
+    }
+    fn done(&self) -> bool {
+        RefController::done(self)
     }
 }

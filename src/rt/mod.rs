@@ -1,10 +1,26 @@
-//! Real-time side: absolute-deadline scheduler, lockstep (virtual-time) mode, watchdog and
-//! safe state, per-phase timing and lateness histograms, recording.
+//! Real-time side: the staged tick over private state ([`tick`]), its drivers ([`realtime`],
+//! [`lockstep`], [`virtual_time`]) behind a [`clock::Clock`], the pacing and stall policy
+//! ([`pacer`]), the command latch and watchdog ([`latch`]), plant frame encoding
+//! ([`frames`]), actions and injections ([`action`]), the traits that scenarios and
+//! controllers implement ([`hooks`]), statistics, recording and thread set-up.
 
+pub mod action;
 pub mod busfault;
-pub mod hil;
-pub mod inject;
-pub mod io;
+pub mod clock;
+pub mod flags;
+pub mod frames;
+pub mod hooks;
+pub mod latch;
+pub mod lockstep;
+pub mod log;
+pub mod pacer;
+pub mod realtime;
 pub mod record;
 pub mod sched;
+pub mod settings;
 pub mod stats;
+pub mod stop;
+pub mod tick;
+pub mod virtual_time;
+
+pub use tick::{HilLoop, Read, TickOutcome, TickTime};

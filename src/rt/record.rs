@@ -39,6 +39,8 @@ pub enum Record {
         /// Start or end.
         on: bool,
     },
+    /// A loop event (mode change, stall, supervision trip).
+    Event(super::log::LoopEvent),
     /// The supervision latches were reset (recovery edge) before tick `tick`.
     Reset {
         /// Tick number it applies from.
@@ -50,6 +52,9 @@ pub enum Record {
         ticks: u64,
     },
 }
+
+/// Header of `events.csv`.
+pub const EVENTS_HEADER: &str = "tick,t_s,kind,detail";
 
 /// The loop's end of the recorder.
 pub struct Recorder {
@@ -75,6 +80,8 @@ pub const TRACE: &str = "trace.csv";
 pub const INPUTS: &str = "inputs.csv";
 /// Plant faults file (replay).
 pub const FAULTS: &str = "faults.csv";
+/// Loop events (mode changes with causes, stalls, supervision trips).
+pub const EVENTS: &str = "events.csv";
 /// Config copy.
 pub const CONFIG: &str = "config.toml";
 /// Run metadata.
@@ -105,6 +112,8 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
     let mut tr = BufWriter::new(std::fs::File::create(dir.join(TRACE))?);
     let mut inputs = BufWriter::new(std::fs::File::create(dir.join(INPUTS))?);
     let mut faults = BufWriter::new(std::fs::File::create(dir.join(FAULTS))?);
+    let mut events = BufWriter::new(std::fs::File::create(dir.join(EVENTS))?);
+    writeln!(events, "{EVENTS_HEADER}")?;
     writeln!(faults, "{}", crate::plant::faults::CSV_HEADER)?;
     trace::write_header(&mut tr)?;
     writeln!(inputs, "tick,drive_torque_nm,brake_torque_nm")?;
@@ -128,6 +137,16 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
                 tracing::info!(tick, fault = fault.name(), on, "plant fault injected");
                 writeln!(faults, "{}", fault.csv_row(tick, on))?;
             }
+            Record::Event(e) => {
+                writeln!(
+                    events,
+                    "{},{},{},{}",
+                    e.tick,
+                    e.t_s,
+                    e.kind.name(),
+                    e.kind.detail().replace(',', ";")
+                )?;
+            }
             Record::Reset { tick } => {
                 writeln!(
                     faults,
@@ -145,6 +164,7 @@ fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Re
     tr.flush()?;
     inputs.flush()?;
     faults.flush()?;
+    events.flush()?;
     std::fs::write(dir.join(META), format!("{{\"ticks\": {ticks}}}\n"))?;
     Ok(ticks)
 }

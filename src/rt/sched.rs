@@ -1,55 +1,11 @@
-//! Absolute-deadline scheduling on CLOCK_MONOTONIC and the real-time thread set-up.
-//!
-//! The wait is `clock_nanosleep(TIMER_ABSTIME)` to `spin` before the deadline, then a busy
-//! wait: on this VM that gave p99 wake-up lateness ~7 us, where sleeping to the deadline
-//! gives 54-75 us. Timer slack is set to 1 ns. SCHED_FIFO, mlockall and CPU pinning are
-//! optional; each warns and continues when not permitted.
+//! The real-time thread set-up: timer slack 1 ns, SCHED_FIFO, mlockall and CPU pinning, each
+//! optional and each reported (warn and continue when not permitted). The absolute-deadline
+//! wait is [`super::clock::wait_until`].
 
 use std::time::Duration;
 
-/// Monotonic time, ns.
-#[inline]
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-/// Sleep until `deadline_ns` (absolute, CLOCK_MONOTONIC), waking `spin_ns` early and spinning.
-/// Returns the lateness after the deadline, ns (0 if woken exactly on time).
-#[inline]
-pub fn wait_until(deadline_ns: u64, spin_ns: u64) -> u64 {
-    let wake = deadline_ns.saturating_sub(spin_ns);
-    if now_ns() < wake {
-        let ts = libc::timespec {
-            tv_sec: (wake / 1_000_000_000) as libc::time_t,
-            tv_nsec: (wake % 1_000_000_000) as libc::c_long,
-        };
-        // SAFETY: absolute sleep on a valid timespec; EINTR just ends the sleep early.
-        unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            );
-        }
-    }
-    loop {
-        let t = now_ns();
-        if t >= deadline_ns {
-            return t - deadline_ns;
-        }
-        std::hint::spin_loop();
-    }
-}
-
 /// What the real-time set-up achieved (each item warns and continues when refused).
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct RtSetup {
     /// PR_SET_TIMERSLACK to 1 ns succeeded.
     pub timer_slack_1ns: bool,
@@ -133,19 +89,4 @@ pub fn setup_current_thread(o: &RtOptions) -> RtSetup {
 /// Period of a rate, ns.
 pub fn period_ns(rate_hz: f64) -> u64 {
     Duration::from_secs_f64(1.0 / rate_hz).as_nanos() as u64
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wait_until_never_returns_early() {
-        for _ in 0..50 {
-            let d = now_ns() + 200_000;
-            wait_until(d, 50_000);
-            assert!(now_ns() >= d);
-        }
-        assert_eq!(period_ns(1000.0), 1_000_000);
-    }
 }

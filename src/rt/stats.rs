@@ -20,6 +20,9 @@ pub struct PhaseHists {
     pub step: Histogram<u64>,
     /// encode + write bus + record.
     pub write: Histogram<u64>,
+    /// Gap between the arrivals of consecutive valid commands (stamped arrivals, or the
+    /// tick times at which they were read).
+    pub command_gap: Histogram<u64>,
 }
 
 fn hist() -> Histogram<u64> {
@@ -34,13 +37,24 @@ impl PhaseHists {
             read: hist(),
             step: hist(),
             write: hist(),
+            command_gap: hist(),
         }
     }
-    fn reset(&mut self) {
+    /// Empty them (no allocation).
+    pub fn reset(&mut self) {
         self.lateness.reset();
         self.read.reset();
         self.step.reset();
         self.write.reset();
+        self.command_gap.reset();
+    }
+    /// Add another set.
+    pub fn add(&mut self, o: &PhaseHists) {
+        let _ = self.lateness.add(&o.lateness);
+        let _ = self.read.add(&o.read);
+        let _ = self.step.add(&o.step);
+        let _ = self.write.add(&o.write);
+        let _ = self.command_gap.add(&o.command_gap);
     }
     /// Record without allocating (values saturate at the upper bound).
     #[inline]
@@ -56,16 +70,22 @@ impl Default for PhaseHists {
 }
 
 /// Counters shared with the statistics side (relaxed atomics).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Counters {
     /// Ticks run.
     pub ticks: AtomicU64,
-    /// Ticks that ended after the next deadline.
+    /// Ticks that ended after the next tick's deadline.
     pub overruns: AtomicU64,
-    /// Deadlines skipped by the overrun policy (stalls beyond the catch-up limit).
+    /// Deadlines skipped without a tick (beyond the catch-up limit).
     pub missed_cycles: AtomicU64,
-    /// Ticks run back to back after an overrun to catch up with the wall clock.
+    /// Ticks that started a whole period or more behind their deadline (run back to back).
     pub catch_up_ticks: AtomicU64,
+    /// Gaps between tick starts longer than the period plus `hil.max_stall_ms`.
+    pub stalls: AtomicU64,
+    /// The longest stall, ns.
+    pub max_stall_ns: AtomicU64,
+    /// Plant time stood still for stalls (policy `pause`), ns.
+    pub paused_ns: AtomicU64,
     /// Frames received.
     pub frames_rx: AtomicU64,
     /// Frames sent.
@@ -100,9 +120,53 @@ pub struct Counters {
     pub injected_tx_dropped: AtomicU64,
     /// Command frames an injected fault corrupted.
     pub injected_corrupted: AtomicU64,
+    /// Valid commands by client (index `Frame::client`: 0 = unknown or single peer).
+    pub client_commands: [AtomicU64; Counters::CLIENT_SLOTS],
+    /// Rejected frames by client (as `client_commands`).
+    pub client_rejected: [AtomicU64; Counters::CLIENT_SLOTS],
+}
+
+impl Default for Counters {
+    fn default() -> Self {
+        Self {
+            ticks: AtomicU64::new(0),
+            overruns: AtomicU64::new(0),
+            missed_cycles: AtomicU64::new(0),
+            catch_up_ticks: AtomicU64::new(0),
+            stalls: AtomicU64::new(0),
+            max_stall_ns: AtomicU64::new(0),
+            paused_ns: AtomicU64::new(0),
+            frames_rx: AtomicU64::new(0),
+            frames_tx: AtomicU64::new(0),
+            tx_dropped: AtomicU64::new(0),
+            bus_errors: AtomicU64::new(0),
+            rejected: AtomicU64::new(0),
+            commands: AtomicU64::new(0),
+            record_dropped: AtomicU64::new(0),
+            watchdog_trips: AtomicU64::new(0),
+            saturated_signals: AtomicU64::new(0),
+            rejected_by_kind: std::array::from_fn(|_| AtomicU64::new(0)),
+            supervision_trips: AtomicU64::new(0),
+            safety_circuit_trips: AtomicU64::new(0),
+            events_applied: AtomicU64::new(0),
+            injections_refused: AtomicU64::new(0),
+            injected_rx_dropped: AtomicU64::new(0),
+            injected_tx_dropped: AtomicU64::new(0),
+            injected_corrupted: AtomicU64::new(0),
+            client_commands: std::array::from_fn(|_| AtomicU64::new(0)),
+            client_rejected: std::array::from_fn(|_| AtomicU64::new(0)),
+        }
+    }
 }
 
 impl Counters {
+    /// Client slots counted (socketcand's 64 clients and "unknown").
+    pub const CLIENT_SLOTS: usize = crate::can::socketcand::server::MAX_CLIENTS + 1;
+    /// Raise a counter to `v` if it is below.
+    #[inline]
+    pub fn max(c: &AtomicU64, v: u64) {
+        c.fetch_max(v, Ordering::Relaxed);
+    }
     /// Add to a counter.
     #[inline]
     pub fn add(c: &AtomicU64, n: u64) {
@@ -184,27 +248,16 @@ impl StatsSink {
         r
     }
 
-    /// Merge every interval handed over; returns the last interval's lateness p99 and max, ns.
-    pub fn drain(&mut self) -> Option<(u64, u64, u64)> {
-        let mut last = None;
+    /// Merge every set handed over into the totals, the soak interval and `status` (the
+    /// status line's window, which its caller resets when it prints).
+    pub fn drain(&mut self, status: &mut PhaseHists) {
         while let Ok(mut h) = self.full.try_recv() {
-            let _ = self.total.lateness.add(&h.lateness);
-            let _ = self.total.read.add(&h.read);
-            let _ = self.total.step.add(&h.step);
-            let _ = self.total.write.add(&h.write);
-            let _ = self.interval.lateness.add(&h.lateness);
-            let _ = self.interval.step.add(&h.step);
-            if !h.lateness.is_empty() {
-                last = Some((
-                    h.lateness.value_at_quantile(0.5),
-                    h.lateness.value_at_quantile(0.99),
-                    h.lateness.max(),
-                ));
-            }
+            self.total.add(&h);
+            self.interval.add(&h);
+            status.add(&h);
             h.reset();
             let _ = self.empty.try_send(h);
         }
-        last
     }
 }
 
@@ -261,10 +314,31 @@ pub struct Report {
     pub step: Percentiles,
     /// Write phase duration.
     pub write: Percentiles,
+    /// Gaps between consecutive valid commands.
+    pub command_gap: Percentiles,
+    /// The watchdog in force, ms, and the transport it was chosen for.
+    pub watchdog_ms: f64,
+    /// See `watchdog_ms`.
+    pub transport: String,
     /// Counters.
     pub counters: std::collections::BTreeMap<String, u64>,
     /// Real-time set-up achieved.
     pub rt_setup: super::sched::RtSetup,
+    /// The socketcand server's connections, if it served (per client: rx, tx, over quota,
+    /// throttled, forward drops; and the plant's per-client commands and rejections).
+    pub clients: Vec<ClientReport>,
+}
+
+/// One client connection in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClientReport {
+    /// The server's view.
+    #[serde(flatten)]
+    pub server: crate::can::socketcand::server::ClientSummary,
+    /// Valid commands the plant took from this client's slot (all its connections).
+    pub commands_applied: u64,
+    /// Frames the plant rejected from this slot (all its connections).
+    pub frames_rejected: u64,
 }
 
 impl Report {
@@ -283,6 +357,9 @@ impl Report {
             ("overruns", g(&c.overruns)),
             ("missed_cycles", g(&c.missed_cycles)),
             ("catch_up_ticks", g(&c.catch_up_ticks)),
+            ("stalls", g(&c.stalls)),
+            ("max_stall_us", g(&c.max_stall_ns) / 1000),
+            ("paused_us", g(&c.paused_ns) / 1000),
             ("frames_rx", g(&c.frames_rx)),
             ("frames_tx", g(&c.frames_tx)),
             ("tx_dropped", g(&c.tx_dropped)),
@@ -312,9 +389,42 @@ impl Report {
             read: Percentiles::of(&h.read),
             step: Percentiles::of(&h.step),
             write: Percentiles::of(&h.write),
+            command_gap: Percentiles::of(&h.command_gap),
+            watchdog_ms: 0.0,
+            transport: String::new(),
             counters: m,
             rt_setup: rt,
+            clients: Vec::new(),
         }
+    }
+
+    /// Add the watchdog in force.
+    pub fn with_watchdog(mut self, ms: f64, transport: &str) -> Self {
+        self.watchdog_ms = ms;
+        self.transport = transport.into();
+        self
+    }
+
+    /// Add the socketcand server's counters and connections.
+    pub fn with_server(
+        mut self,
+        stats: &crate::can::socketcand::ServerStats,
+        clients: Vec<crate::can::socketcand::server::ClientSummary>,
+        c: &Counters,
+    ) -> Self {
+        for (k, v) in stats.totals() {
+            self.counters.insert(k.to_string(), v);
+        }
+        let g = Counters::get;
+        self.clients = clients
+            .into_iter()
+            .map(|s| ClientReport {
+                commands_applied: g(&c.client_commands[s.slot + 1]),
+                frames_rejected: g(&c.client_rejected[s.slot + 1]),
+                server: s,
+            })
+            .collect();
+        self
     }
 
     /// A plain-text table.
@@ -332,15 +442,46 @@ impl Report {
             ("read", &self.read),
             ("step", &self.step),
             ("write", &self.write),
+            ("cmd gap", &self.command_gap),
         ] {
             s += &format!(
                 "  {:<10} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>10}\n",
                 n, p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count
             );
         }
+        if self.watchdog_ms > 0.0 {
+            s += &format!(
+                "  {:<28} {} ms ({})\n",
+                "watchdog", self.watchdog_ms, self.transport
+            );
+        }
         for (k, v) in &self.counters {
-            if *v > 0 || !k.starts_with("rejected_") {
+            if *v > 0 || !(k.starts_with("rejected_") || k.starts_with("server_")) {
                 s += &format!("  {k:<28} {v}\n");
+            }
+        }
+        if !self.clients.is_empty() {
+            s += &format!(
+                "  {:<6} {:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}  ended\n",
+                "client", "peer", "rx", "tx", "applied", "rejected", "over-quota", "throttled"
+            );
+            for c in &self.clients {
+                s += &format!(
+                    "  {:<6} {:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}  {}\n",
+                    c.server.slot + 1,
+                    c.server.peer,
+                    c.server.rx,
+                    c.server.tx,
+                    c.commands_applied,
+                    c.frames_rejected,
+                    c.server.over_quota,
+                    c.server.throttled,
+                    if c.server.connected {
+                        "connected"
+                    } else {
+                        &c.server.ended
+                    }
+                );
             }
         }
         s

@@ -1,16 +1,13 @@
-//! The event engine inside the HIL tick: fires scenario events on their triggers and live
-//! injections at the next tick, undoes timed ones, and tracks the expectations. Everything is
-//! sized at construction; a tick neither allocates nor formats.
+//! The event engine inside the HIL tick ([`TickHooks`]): fires scenario events on their
+//! triggers, undoes timed ones, and tracks the expectations. Everything is sized at
+//! construction; a tick neither allocates nor formats.
 
-use super::event::{Action, Trigger};
+use super::event::Trigger;
 use super::expect::{Expect, ExpectState, Reference};
 use super::file::{Event, Scenario};
 use crate::plant::Outputs;
-
-/// Live injections that can be active at once.
-pub const LIVE_SLOTS: usize = 16;
-/// Most actions applied in one tick.
-pub const MAX_ACTIONS_PER_TICK: usize = 32;
+use crate::rt::action::ActionQueue;
+use crate::rt::hooks::{TickHooks, TickView};
 
 /// Run state of one event.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -26,12 +23,6 @@ pub struct EventRun {
     prev: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Live {
-    action: Action,
-    end_tick: Option<u64>,
-}
-
 /// Engine state.
 #[derive(Debug, Clone)]
 pub struct EventEngine {
@@ -43,15 +34,6 @@ pub struct EventEngine {
     pub expects: Vec<Expect>,
     /// Their tracking state.
     pub states: Vec<ExpectState>,
-    live: [Option<Live>; LIVE_SLOTS],
-    /// Live injections refused because every slot was busy, count.
-    pub live_refused: u64,
-    /// Live injections applied, count.
-    pub live_applied: u64,
-    /// Actions that could not be applied in their tick (more than [`MAX_ACTIONS_PER_TICK`]), count.
-    pub actions_deferred: u64,
-    actions: [(Action, bool); MAX_ACTIONS_PER_TICK],
-    n_actions: usize,
     /// Highest rope tension seen, N.
     pub peak_tension_n: f64,
     /// Lowest rope tension seen, N.
@@ -86,12 +68,6 @@ impl EventEngine {
             events,
             expects,
             states,
-            live: [None; LIVE_SLOTS],
-            live_refused: 0,
-            live_applied: 0,
-            actions_deferred: 0,
-            actions: [(Action::BusOff, false); MAX_ACTIONS_PER_TICK],
-            n_actions: 0,
             peak_tension_n: f64::NEG_INFINITY,
             min_tension_n: f64::INFINITY,
             peak_speed_m_s: 0.0,
@@ -104,37 +80,8 @@ impl EventEngine {
         Self::new(s.events.clone(), s.expects.clone())
     }
 
-    fn push(&mut self, a: Action, on: bool) -> bool {
-        if self.n_actions < MAX_ACTIONS_PER_TICK {
-            self.actions[self.n_actions] = (a, on);
-            self.n_actions += 1;
-            true
-        } else {
-            self.actions_deferred += 1;
-            false
-        }
-    }
-
-    /// Queue a live injection for the next tick; false if it is timed and every slot is busy
-    /// (counted here and, by the loop, in `injections_refused`, which the status thread logs).
-    pub fn inject(&mut self, action: Action, duration_ticks: Option<u64>, tick: u64) -> bool {
-        if let Some(d) = duration_ticks {
-            // A timed injection needs a slot to be undone later.
-            let Some(i) = self.live.iter().position(|s| s.is_none()) else {
-                self.live_refused += 1;
-                return false;
-            };
-            self.live[i] = Some(Live {
-                action,
-                end_tick: Some(tick + d.max(1)),
-            });
-        }
-        self.live_applied += 1;
-        self.push(action, true)
-    }
-
-    /// Decide what happens at the start of tick `tick` (plant time `t_s`, outputs of the last
-    /// tick `out`): returns the actions to apply, `(action, start)`; `start = false` undoes.
+    /// Queue what happens at the start of tick `tick` (plant time `t_s`, outputs of the last
+    /// tick `out`); `start = false` undoes.
     pub fn poll(
         &mut self,
         tick: u64,
@@ -142,16 +89,8 @@ impl EventEngine {
         out: &Outputs,
         dt_s: f64,
         radius_m: f64,
-    ) -> &[(Action, bool)] {
-        // Live injections were pushed by `inject`; keep them, then add this tick's.
-        for i in 0..self.live.len() {
-            if let Some(l) = self.live[i] {
-                if l.end_tick.is_some_and(|e| tick >= e) {
-                    self.live[i] = None;
-                    self.push(l.action, false);
-                }
-            }
-        }
+        q: &mut ActionQueue,
+    ) {
         for i in 0..self.events.len() {
             let e = &self.events[i];
             let r = &mut self.runs[i];
@@ -184,27 +123,20 @@ impl EventEngine {
                     let r = &mut self.runs[i];
                     r.fired_s = Some(t_s);
                     r.fired_depth1_m = out.cabin[0].depth_m;
-                    r.end_tick = dur.map(|d| tick + ((d / dt_s).round() as u64).max(1));
-                    self.push(action, true);
+                    r.end_tick = dur
+                        .map(|d| tick.saturating_add(((d / dt_s).round().clamp(1.0, 1e18)) as u64));
+                    q.push(action, true);
                 }
             } else if !r.undone && r.end_tick.is_some_and(|t| tick >= t) {
                 r.undone = true;
                 let action = e.action;
-                self.push(action, false);
+                q.push(action, false);
             }
         }
-        let n = self.n_actions;
-        self.n_actions = 0;
-        &self.actions[..n]
-    }
-
-    /// The `i`-th action of the last [`Self::poll`].
-    pub fn action_at(&self, i: usize) -> (Action, bool) {
-        self.actions[i]
     }
 
     /// Track the expectations on the outputs of the tick just done.
-    pub fn observe(&mut self, out: &Outputs, radius_m: f64, new_trips: u16, flags: u8) {
+    pub fn observe(&mut self, out: &Outputs, radius_m: f64, new_trips: u16, flags: u16) {
         for b in &out.branch {
             self.peak_tension_n = self
                 .peak_tension_n
@@ -225,37 +157,24 @@ impl EventEngine {
         }
     }
 
-    /// Any event or live injection in force (fired, not undone, with a duration) or permanent.
+    /// Any event in force (fired, not undone, with a duration) or permanent.
     pub fn any_active(&self) -> bool {
-        self.live.iter().any(|l| l.is_some())
-            || self.runs.iter().any(|r| r.fired_s.is_some() && !r.undone)
+        self.runs.iter().any(|r| r.fired_s.is_some() && !r.undone)
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn timed_injections_beyond_the_slots_are_refused_permanent_ones_never() {
-        let mut e = EventEngine::default();
-        for _ in 0..LIVE_SLOTS {
-            assert!(e.inject(Action::BusOff, Some(100), 0));
-        }
-        assert!(!e.inject(Action::BusOff, Some(100), 0), "every slot busy");
-        assert_eq!(e.live_refused, 1);
-        assert!(
-            e.inject(Action::EmergencyStop, None, 0),
-            "a permanent one needs no slot"
-        );
-        let out = Outputs::default();
-        let n = e.poll(0, 0.0, &out, 0.001, 2.25).len();
-        assert_eq!(
-            n,
-            LIVE_SLOTS + 1,
-            "the accepted ones apply at the next tick"
-        );
-        let undone = e.poll(100, 0.1, &out, 0.001, 2.25).len();
-        assert_eq!(undone, LIVE_SLOTS, "and the timed ones are undone on time");
+impl TickHooks for EventEngine {
+    fn max_actions_per_tick(&self) -> usize {
+        // Each event fires or is undone at most once per tick.
+        self.events.len()
+    }
+    fn due(&mut self, at: &TickView<'_>, q: &mut ActionQueue) {
+        self.poll(at.tick, at.t_s, at.out, at.dt_s, at.radius_m, q);
+    }
+    fn observe(&mut self, at: &TickView<'_>, new_trips: u16, flags: u16) {
+        EventEngine::observe(self, at.out, at.radius_m, new_trips, flags);
+    }
+    fn any_active(&self) -> bool {
+        EventEngine::any_active(self)
     }
 }

@@ -29,53 +29,7 @@ impl FunctionSel {
     }
 }
 
-/// A loop flag an expectation can watch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Flag {
-    /// Watchdog tripped.
-    Watchdog = 0,
-    /// Emergency stop latched.
-    EmergencyStop = 1,
-    /// Safe state (any cause).
-    SafeState = 2,
-    /// Safety circuit opened by a supervision trip.
-    SafetyCircuit = 3,
-    /// Numerical fault.
-    NumericalFault = 4,
-    /// Any plant fault.
-    PlantFault = 5,
-    /// A command was rejected this tick.
-    BadInput = 6,
-    /// The wheel is held by the brake.
-    DrumHeld = 7,
-}
-
-const FLAG_NAMES: [(Flag, &str); 8] = [
-    (Flag::Watchdog, "watchdog"),
-    (Flag::EmergencyStop, "emergency-stop"),
-    (Flag::SafeState, "safe-state"),
-    (Flag::SafetyCircuit, "safety-circuit"),
-    (Flag::NumericalFault, "numerical-fault"),
-    (Flag::PlantFault, "plant-fault"),
-    (Flag::BadInput, "bad-input"),
-    (Flag::DrumHeld, "drum-held"),
-];
-
-impl Flag {
-    /// By name.
-    pub fn parse(s: &str) -> Option<Self> {
-        FLAG_NAMES.iter().find(|(_, n)| *n == s).map(|(f, _)| *f)
-    }
-    /// Name.
-    pub fn name(self) -> &'static str {
-        FLAG_NAMES[self as usize].1
-    }
-    /// Bit in a flag set.
-    pub fn bit(self) -> u8 {
-        1 << self as u8
-    }
-}
+pub use crate::rt::flags::LoopFlag as Flag;
 
 /// Where an expectation's clock starts.
 #[derive(Debug, Clone, PartialEq)]
@@ -204,7 +158,7 @@ impl ExpectState {
         radius_m: f64,
         fired_s: Option<f64>,
         new_trips: u16,
-        flags: u8,
+        flags: u16,
     ) {
         let t = out.t_s;
         if self.t_ref_s.is_none() {

@@ -9,6 +9,7 @@ pub mod engine;
 pub mod event;
 pub mod expect;
 pub mod file;
+pub mod live;
 pub mod report;
 pub mod runner;
 pub mod signal;

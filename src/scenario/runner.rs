@@ -12,8 +12,10 @@ use crate::config::{Config, TripAction};
 use crate::controller::RefController;
 use crate::plant::motion::MotionLaw;
 use crate::plant::supervision::FUNCTIONS;
-use crate::rt::hil::HilLoop;
+use crate::rt::hooks::TickHooks;
+use crate::rt::settings::{LoopSettings, Transport};
 use crate::rt::stats::{stats_channel, Counters, SharedCounters};
+use crate::rt::HilLoop;
 
 /// The controller's configuration: the plant's with the scenario's `[controller]` overrides.
 pub fn controller_config(cfg: &Config, o: &ControllerOverrides) -> Result<Config, ScenarioError> {
@@ -46,7 +48,7 @@ pub fn run(
     s: &Scenario,
     cfg: &Config,
     record: Option<&std::path::Path>,
-) -> Result<(ScenarioReport, HilLoop<MemoryBus>), ScenarioError> {
+) -> Result<(ScenarioReport, HilLoop<MemoryBus, EventEngine>), ScenarioError> {
     s.check_against(cfg)?;
     let ctrl_cfg = controller_config(cfg, &s.controller)?;
     let mut ctrl = RefController::new(&ctrl_cfg);
@@ -76,29 +78,33 @@ pub fn run(
         }
         None => None,
     };
+    let settings = LoopSettings::from_config(cfg, Transport::InProcess, false);
     let mut lp = HilLoop::new(
         cfg,
+        settings,
         plant_bus,
+        EventEngine::from_scenario(s),
         counters.clone(),
         pipe,
         recorder,
-        cfg.hil.publish_every_ticks as u64,
     );
-    lp.events = EventEngine::from_scenario(s);
     let max_ticks = (duration / cfg.sim.dt_s).round() as u64;
     let mut done_at = None;
     let mut held_since: Option<f64> = None;
-    while lp.state.tick < max_ticks {
-        while let Ok(Some(f)) = ctrl_bus.recv() {
-            ctrl.on_frame(&f);
-        }
-        crate::rt::hil::tick_with_controller(&mut lp, &mut ctrl_bus, &mut ctrl, false);
-        let o = &lp.state.out;
-        let new = lp.hs.sup.new_trips;
+    let clock = crate::rt::clock::MonotonicClock;
+    while lp.ticks() < max_ticks {
+        crate::rt::virtual_time::tick_virtual(&mut lp, &mut ctrl_bus, &mut ctrl, &clock, false);
+        let o = lp.outputs();
+        let new = lp.hoist_state().sup.new_trips;
         if new != 0 {
             for f in FUNCTIONS {
                 if new & f.bit() != 0 {
-                    let v = lp.hs.sup.last.map(|t| t.value).unwrap_or(f64::NAN);
+                    let v = lp
+                        .hoist_state()
+                        .sup
+                        .last
+                        .map(|t| t.value)
+                        .unwrap_or(f64::NAN);
                     tracing::warn!(
                         t_s = o.t_s,
                         function = f.name(),
@@ -112,15 +118,14 @@ pub fn run(
         // Stop early once the rehearsal is over: the controller finished, or the plant is in
         // its safe state with the wheel held, for 5 s.
         if ctrl.done() {
-            let d = *done_at.get_or_insert(lp.state.t_s);
-            if lp.state.t_s - d >= 5.0 && s.duration_s.is_none() {
+            let d = *done_at.get_or_insert(lp.t_s());
+            if lp.t_s() - d >= 5.0 && s.duration_s.is_none() {
                 break;
             }
         }
-        let safe = lp.sup.safe || lp.sup.fault.is_some();
-        if safe && lp.state.out.drum_stuck && s.duration_s.is_none() {
-            let h0 = *held_since.get_or_insert(lp.state.t_s);
-            if lp.state.t_s - h0 >= 5.0 {
+        if lp.is_safe() && lp.outputs().drum_stuck && s.duration_s.is_none() {
+            let h0 = *held_since.get_or_insert(lp.t_s());
+            if lp.t_s() - h0 >= 5.0 {
                 break;
             }
         } else {
@@ -128,7 +133,7 @@ pub fn run(
         }
     }
     lp.finish();
-    drop(lp.recorder.take());
+    lp.close_recorder();
     if let Some(h) = rec_handle {
         let r = h.join().map_err(|_| ScenarioError::Io {
             path: "recording".into(),
@@ -143,9 +148,30 @@ pub fn run(
     Ok((report, lp))
 }
 
+/// The event engine of a loop's hooks.
+pub trait HasEngine {
+    /// The engine, if the loop runs one.
+    fn engine(&self) -> Option<&EventEngine>;
+}
+impl HasEngine for EventEngine {
+    fn engine(&self) -> Option<&EventEngine> {
+        Some(self)
+    }
+}
+impl HasEngine for Option<EventEngine> {
+    fn engine(&self) -> Option<&EventEngine> {
+        self.as_ref()
+    }
+}
+
 /// The report of a loop that ran scenario `s` (any bus, any mode).
-pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> ScenarioReport {
-    let ev = &lp.events;
+pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
+    s: &Scenario,
+    cfg: &Config,
+    lp: &HilLoop<B, H>,
+) -> ScenarioReport {
+    let empty = EventEngine::default();
+    let ev = lp.hooks().engine().unwrap_or(&empty);
     let events = ev
         .events
         .iter()
@@ -157,7 +183,7 @@ pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> Scenari
             depth1_m: r.fired_s.map(|_| r.fired_depth1_m),
         })
         .collect();
-    let sup = &lp.hs.sup;
+    let sup = &lp.hoist_state().sup;
     let trips = FUNCTIONS
         .iter()
         .filter_map(|f| {
@@ -168,7 +194,7 @@ pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> Scenari
                 value: t.value,
                 unit: f.unit().into(),
                 count: sup.counts[i],
-                action: match lp.hoist.supervision.actions[i] {
+                action: match lp.hoist().supervision.actions[i] {
                     TripAction::Trip => "trip".into(),
                     TripAction::Report => "report".into(),
                 },
@@ -188,7 +214,7 @@ pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> Scenari
             }
         })
         .collect();
-    let c = &lp.counters;
+    let c = lp.counters();
     let g = Counters::get;
     let mut counters = std::collections::BTreeMap::new();
     for (k, v) in [
@@ -203,23 +229,22 @@ pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> Scenari
         ("injected_tx_dropped", g(&c.injected_tx_dropped)),
         ("injected_corrupted", g(&c.injected_corrupted)),
         ("saturated_signals", g(&c.saturated_signals)),
-        ("drive_limited_ticks", lp.hs.act.drive_limited_ticks),
-        ("slip_episodes", lp.hs.wheel.slip_events),
+        (
+            "drive_limited_ticks",
+            lp.hoist_state().act.drive_limited_ticks,
+        ),
+        ("slip_episodes", lp.hoist_state().wheel.slip_events),
+        ("stalls", g(&c.stalls)),
     ] {
         counters.insert(k.to_string(), v);
     }
-    let mode = match lp.sup.mode() {
-        crate::rt::io::Mode::Ready => "Ready",
-        crate::rt::io::Mode::Running => "Running",
-        crate::rt::io::Mode::SafeState => "SafeState",
-        crate::rt::io::Mode::Fault => "Fault",
-    };
+    let mode = lp.mode().name();
     let model = crate::plant::Model::new(cfg).label();
     ScenarioReport {
         name: s.name.clone(),
         description: s.description.clone(),
         model,
-        run_s: lp.state.t_s,
+        run_s: lp.t_s(),
         passed: expects.iter().all(|x| x.pass),
         events,
         trips,
@@ -228,9 +253,9 @@ pub fn report_of<B: Bus>(s: &Scenario, cfg: &Config, lp: &HilLoop<B>) -> Scenari
         min_tension_n: ev.min_tension_n,
         peak_speed_m_s: ev.peak_speed_m_s,
         max_slip_m: ev.max_slip_m,
-        final_depth1_m: lp.state.out.cabin[0].depth_m,
+        final_depth1_m: lp.outputs().cabin[0].depth_m,
         final_mode: mode.into(),
-        last_brake_stop_decel_m_s2: lp.hs.sup.last_stop_decel_m_s2,
+        last_brake_stop_decel_m_s2: lp.hoist_state().sup.last_stop_decel_m_s2,
         counters,
     }
 }

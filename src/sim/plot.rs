@@ -66,6 +66,21 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(23, 190, 207),
 ];
 
+/// What a plot marks besides its lines.
+#[derive(Debug, Clone, Default)]
+pub struct Marks<'a> {
+    /// Shaded x intervals, e.g. the plant in its safe state: (from, to).
+    pub shaded: Vec<(f64, f64)>,
+    /// Legend label of the shaded intervals.
+    pub shaded_label: &'a str,
+    /// Horizontal lines: (y, label).
+    pub hlines: Vec<(f64, &'a str)>,
+    /// Vertical lines, e.g. supervision trips: x.
+    pub vlines: Vec<f64>,
+    /// Legend label of the vertical lines.
+    pub vlines_label: &'a str,
+}
+
 /// Draw `series` as lines into a 1000x600 PNG.
 pub fn line_plot(
     path: &Path,
@@ -73,6 +88,18 @@ pub fn line_plot(
     x_label: &str,
     y_label: &str,
     series: &[Series<'_>],
+) -> Result<(), PlotError> {
+    line_plot_marked(path, title, x_label, y_label, series, &Marks::default())
+}
+
+/// [`line_plot`] with shaded intervals and horizontal and vertical marker lines.
+pub fn line_plot_marked(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series<'_>],
+    marks: &Marks<'_>,
 ) -> Result<(), PlotError> {
     ensure_font()?;
     let err = |e: String| PlotError::Draw {
@@ -88,6 +115,12 @@ pub fn line_plot(
                 y0 = y0.min(y);
                 y1 = y1.max(y);
             }
+        }
+    }
+    for &(y, _) in &marks.hlines {
+        if y.is_finite() {
+            y0 = y0.min(y);
+            y1 = y1.max(y);
         }
     }
     if x0 >= x1 {
@@ -111,6 +144,51 @@ pub fn line_plot(
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| err(e.to_string()))?;
+    let shade = RGBColor(255, 160, 160).mix(0.35);
+    for (k, &(a, b)) in marks.shaded.iter().enumerate() {
+        let r = chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a.max(x0), y0), (b.min(x1), y1)],
+                shade.filled(),
+            )))
+            .map_err(|e| err(e.to_string()))?;
+        if k == 0 && !marks.shaded_label.is_empty() {
+            r.label(marks.shaded_label).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade.filled())
+            });
+        }
+    }
+    let trip = RGBColor(255, 127, 14);
+    for (k, &x) in marks.vlines.iter().enumerate() {
+        let r = chart
+            .draw_series(LineSeries::new(
+                vec![(x, y0), (x, y1)],
+                trip.stroke_width(1),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+        if k == 0 && !marks.vlines_label.is_empty() {
+            r.label(marks.vlines_label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], trip.stroke_width(1))
+            });
+        }
+    }
+    for (k, &(y, label)) in marks.hlines.iter().enumerate() {
+        let c = if k % 2 == 0 {
+            BLACK
+        } else {
+            RGBColor(120, 120, 120)
+        };
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x0, y), (x1, y)],
+                8,
+                6,
+                c.stroke_width(1),
+            ))
+            .map_err(|e| err(e.to_string()))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(1)));
+    }
     for (i, s) in series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         chart
@@ -124,7 +202,7 @@ pub fn line_plot(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    if series.len() > 1 {
+    if series.len() > 1 || !marks.hlines.is_empty() || !marks.shaded.is_empty() {
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))

@@ -77,19 +77,44 @@ pub fn command_frame(
     hoistsim::can::Frame::new(DriveCommand::ID, false, &b, 0)
 }
 
-/// A HIL loop on an in-memory bus (publishing every tick, no recorder) and the controller's end.
+/// A HIL loop on an in-memory bus (publishing every tick, no recorder, no hooks) and the
+/// controller's end.
 pub fn memory_loop(
     cfg: &Config,
 ) -> (
-    hoistsim::rt::hil::HilLoop<hoistsim::can::memory::MemoryBus>,
+    hoistsim::rt::HilLoop<hoistsim::can::memory::MemoryBus, hoistsim::rt::hooks::NoHooks>,
     hoistsim::can::memory::MemoryBus,
     std::sync::Arc<hoistsim::rt::stats::Counters>,
 ) {
     let (plant_bus, ctrl_bus) = hoistsim::can::memory::MemoryBus::pair(64);
     let counters = std::sync::Arc::new(hoistsim::rt::stats::Counters::default());
     let (pipe, _sink) = hoistsim::rt::stats::stats_channel();
-    let lp = hoistsim::rt::hil::HilLoop::new(cfg, plant_bus, counters.clone(), pipe, None, 1);
+    let settings = hoistsim::rt::settings::LoopSettings::from_config(
+        cfg,
+        hoistsim::rt::settings::Transport::InProcess,
+        true,
+    );
+    let lp = hoistsim::rt::HilLoop::new(
+        cfg,
+        settings,
+        plant_bus,
+        hoistsim::rt::hooks::NoHooks,
+        counters.clone(),
+        pipe,
+        None,
+    );
     (lp, ctrl_bus, counters)
+}
+
+/// One virtual-time tick (1 ms credited to the watchdog), every frame published.
+pub fn vtick<B: hoistsim::can::Bus, H: hoistsim::rt::hooks::TickHooks>(
+    lp: &mut hoistsim::rt::HilLoop<B, H>,
+) {
+    let period = (lp.model().dt_s * 1e9).round() as u64;
+    lp.tick(
+        &hoistsim::rt::TickTime::virtual_time(period, true),
+        &hoistsim::rt::clock::MonotonicClock,
+    );
 }
 
 /// [`with_model`] that reports an invalid result instead of panicking (property tests).
@@ -101,4 +126,16 @@ pub fn with_model_checked(mut c: Config, rope: RopeModelKind, resolution: usize)
         RopeModelKind::Massless => {}
     }
     c.validate().ok().map(|_| c)
+}
+
+/// Wait until `cond` holds, polling every 10 ms; a hang guard, not a timing assertion: past
+/// `limit` the test fails saying what never happened.
+pub fn wait_for(what: &str, limit: std::time::Duration, mut cond: impl FnMut() -> bool) {
+    let deadline = std::time::Instant::now() + limit;
+    while !cond() {
+        if std::time::Instant::now() > deadline {
+            panic!("gave up waiting for {what} after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
 }

@@ -111,11 +111,6 @@ impl SocketcandClient {
             line: String::with_capacity(MAX_MESSAGE),
         })
     }
-
-    /// Wait up to `timeout` for a frame.
-    pub fn recv_wait(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
-        queue_wait(self.rx.recv_timeout(timeout))
-    }
 }
 
 /// `frame ID SECS.USECS HEX` -> Frame (None for other messages).
@@ -171,6 +166,9 @@ impl Bus for SocketcandClient {
     }
     fn describe(&self) -> String {
         format!("socketcand-client:{}", self.addr)
+    }
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        queue_wait(self.rx.recv_timeout(timeout))
     }
 }
 

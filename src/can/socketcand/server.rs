@@ -1,33 +1,75 @@
 //! A socketcand-compatible TCP server built into hoistsim, so stock python-can
 //! (`interface="socketcand"`), `cantools monitor` and SavvyCAN connect without kernel CAN.
 //!
-//! Threads: the plant side holds a [`SocketcandBus`] (bounded std queues, never blocks); a
-//! forwarder thread moves plant frames into a tokio broadcast; one task per client does the
-//! handshake (`< hi >`, `< open BUS >`/`< ok >`, `< rawmode >`/`< ok >`, each reply its own
-//! write) and then streams frames. A frame sent by one client reaches the plant and every
-//! other client, as on a bus. A client that falls behind the broadcast buffer is dropped
-//! and counted; the plant is never blocked by a client.
+//! Threads: the plant side holds a [`SocketcandBus`]; a forwarder thread moves plant frames
+//! into a tokio broadcast; one task per client does the handshake (`< hi >`, `< open BUS >`/
+//! `< ok >`, `< rawmode >`/`< ok >`, each reply its own write) and then streams frames.
+//!
+//! Fairness and bounds, so that no client can crowd out another or the plant:
+//! * each client has its own bounded ring into the plant (wait-free, [`rtrb`]); the plant reads
+//!   the rings round-robin with a per-client quota per tick ([`ServerConfig::read_quota`]); a
+//!   frame that finds its client's ring full is dropped and counted for that client;
+//! * a client's input is read at most at [`ServerConfig::ingress_bytes_per_s`] (token bucket;
+//!   about 13 000 `send` messages a second): beyond it the server stops reading that socket
+//!   for a while, so TCP flow control slows the sender instead of the server burning a core
+//!   parsing a flood (counted: `throttled`);
+//! * a client's frames reach the other clients at most at [`ServerConfig::forward_fps`], about
+//!   the spare capacity of a 500 kbit/s bus (counted: `forward_dropped`);
+//! * at most [`ServerConfig::max_clients`] connections; one more is told so and closed; a
+//!   connection that has not finished the handshake in [`ServerConfig::handshake_timeout`] is
+//!   closed; plant frames go only to clients in raw mode; at the file-descriptor limit the
+//!   accept loop backs off (100 ms) and logs, instead of spinning;
+//! * a client that stops reading is dropped (counted), never waited for.
 
 use super::proto::{format_frame, parse_command, Command, ProtoError, Splitter};
-use crate::can::bus::{queue_recv, queue_send, queue_wait, Bus, BusError};
-use crate::can::frame::Frame;
+use crate::can::bus::{queue_send, Bus, BusError};
+use crate::can::frame::{monotonic_ns, Frame};
+use serde::Serialize;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::sync::broadcast;
 
-/// Server counters (read by the statistics side).
+/// Most clients a server can ever hold (the slot table's size; one bit each in a mask).
+pub const MAX_CLIENTS: usize = 64;
+
+/// A client whose socket accepts no data for this long is dropped (it stopped reading).
+pub const STALL_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Per-client counters (one per slot; they accumulate over the connections a slot serves).
 #[derive(Debug, Default)]
+pub struct ClientCounters {
+    /// Frames received from the client.
+    pub rx: AtomicU64,
+    /// Frames sent to the client.
+    pub tx: AtomicU64,
+    /// Frames dropped because the client's ring into the plant was full (over its quota).
+    pub over_quota: AtomicU64,
+    /// Times the server paused reading the client's socket (ingress rate budget spent).
+    pub throttled: AtomicU64,
+    /// Frames not forwarded to the other clients (forward rate budget spent).
+    pub forward_dropped: AtomicU64,
+}
+
+/// Server counters (read by the statistics side).
+#[derive(Debug)]
 pub struct ServerStats {
     /// Clients connected now.
     pub clients_now: AtomicU64,
     /// Clients accepted since start.
     pub clients_total: AtomicU64,
+    /// Connections refused at the client limit.
+    pub refused: AtomicU64,
+    /// Connections closed because the handshake did not finish in time.
+    pub handshake_timeouts: AtomicU64,
+    /// `accept` failures (e.g. EMFILE at the file-descriptor limit).
+    pub accept_errors: AtomicU64,
     /// Frames received from clients.
     pub frames_from_clients: AtomicU64,
-    /// Client frames dropped because the plant's receive queue was full.
+    /// Client frames dropped because their client's ring into the plant was full.
     pub to_plant_dropped: AtomicU64,
     /// Frames a slow client missed before it was dropped.
     pub to_clients_dropped: AtomicU64,
@@ -35,20 +77,74 @@ pub struct ServerStats {
     pub slow_clients_dropped: AtomicU64,
     /// Malformed or unknown protocol messages.
     pub protocol_errors: AtomicU64,
-    /// Client frames not forwarded to the other clients by the per-client rate limit (a flood
-    /// faster than a CAN bus); the plant still receives them through its bounded queue.
+    /// Client frames not forwarded to the other clients (per-client forward rate limit).
     pub flood_dropped: AtomicU64,
+    /// Per slot.
+    pub clients: [ClientCounters; MAX_CLIENTS],
 }
 
-/// Frames per second of one client forwarded to the other clients: about what a 1 Mbit/s CAN
-/// bus carries (~8000/s), with margin. Beyond it frames are counted and not forwarded to peers
-/// (the plant still gets them, through its own bounded queue).
-pub const CLIENT_RATE_FPS: f64 = 10_000.0;
-/// A client whose socket accepts no data for this long is dropped (it stopped reading).
-pub const STALL_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+impl Default for ServerStats {
+    fn default() -> Self {
+        let z = || AtomicU64::new(0);
+        Self {
+            clients_now: z(),
+            clients_total: z(),
+            refused: z(),
+            handshake_timeouts: z(),
+            accept_errors: z(),
+            frames_from_clients: z(),
+            to_plant_dropped: z(),
+            to_clients_dropped: z(),
+            slow_clients_dropped: z(),
+            protocol_errors: z(),
+            flood_dropped: z(),
+            clients: std::array::from_fn(|_| ClientCounters::default()),
+        }
+    }
+}
 
-/// Burst a client may send at once before the rate limit applies.
-pub const CLIENT_BURST: f64 = 1000.0;
+impl ServerStats {
+    /// A flat map for reports (`--stats-json`, the exit table).
+    pub fn totals(&self) -> Vec<(&'static str, u64)> {
+        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        vec![
+            ("server_clients_now", g(&self.clients_now)),
+            ("server_clients_total", g(&self.clients_total)),
+            ("server_refused", g(&self.refused)),
+            ("server_handshake_timeouts", g(&self.handshake_timeouts)),
+            ("server_accept_errors", g(&self.accept_errors)),
+            ("server_frames_from_clients", g(&self.frames_from_clients)),
+            ("server_to_plant_dropped", g(&self.to_plant_dropped)),
+            ("server_to_clients_dropped", g(&self.to_clients_dropped)),
+            ("server_slow_clients_dropped", g(&self.slow_clients_dropped)),
+            ("server_protocol_errors", g(&self.protocol_errors)),
+            ("server_forward_dropped", g(&self.flood_dropped)),
+        ]
+    }
+}
+
+/// One connection as the report lists it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClientSummary {
+    /// Slot (frames from it carry `client = slot + 1`).
+    pub slot: usize,
+    /// Peer address.
+    pub peer: String,
+    /// Still connected at the time of the report.
+    pub connected: bool,
+    /// Why it ended ("" while connected).
+    pub ended: String,
+    /// Counters of the slot while this connection held it.
+    pub rx: u64,
+    /// See `rx`.
+    pub tx: u64,
+    /// See `rx`.
+    pub over_quota: u64,
+    /// See `rx`.
+    pub throttled: u64,
+    /// See `rx`.
+    pub forward_dropped: u64,
+}
 
 /// Server settings.
 #[derive(Debug, Clone)]
@@ -59,8 +155,24 @@ pub struct ServerConfig {
     pub channel: String,
     /// Frames buffered towards clients before a lagging client is dropped.
     pub client_buffer: usize,
-    /// Frames buffered between the plant and the server, each way.
+    /// Frames buffered from the plant to the server.
     pub plant_queue: usize,
+    /// Frames buffered from one client to the plant (its ring).
+    pub client_queue: usize,
+    /// Frames the plant takes from one client per tick (the rest wait in its ring).
+    pub read_quota: u32,
+    /// Bytes per second read from one client's socket (a 1 kHz controller sends ~40 kB/s).
+    pub ingress_bytes_per_s: f64,
+    /// Burst of the ingress budget, bytes.
+    pub ingress_burst_bytes: f64,
+    /// Frames per second of one client forwarded to the other clients.
+    pub forward_fps: f64,
+    /// Burst of the forward budget, frames.
+    pub forward_burst: f64,
+    /// Most connections at once (at most [`MAX_CLIENTS`]).
+    pub max_clients: usize,
+    /// Time a new connection has to reach raw mode.
+    pub handshake_timeout: Duration,
     /// Kernel send buffer per client socket, bytes: bounds how much a client that stops
     /// reading can hide in the kernel before the server notices it falling behind.
     pub send_buffer_bytes: usize,
@@ -73,7 +185,44 @@ impl Default for ServerConfig {
             channel: "hoist0".into(),
             client_buffer: 4096,
             plant_queue: 4096,
+            client_queue: 1024,
+            read_quota: 16,
+            ingress_bytes_per_s: 512.0 * 1024.0,
+            ingress_burst_bytes: 64.0 * 1024.0,
+            forward_fps: 2000.0,
+            forward_burst: 200.0,
+            max_clients: MAX_CLIENTS,
+            handshake_timeout: Duration::from_secs(5),
             send_buffer_bytes: 64 * 1024,
+        }
+    }
+}
+
+/// State shared by the plant's end and the I/O tasks.
+struct Shared {
+    stats: Arc<ServerStats>,
+    /// Bit per slot held by a connection.
+    live: AtomicU64,
+    /// The plant thread is waiting in `recv_timeout` (lockstep): wake it after a push.
+    waiting: AtomicBool,
+    waiter: Mutex<Option<std::thread::Thread>>,
+    /// Producers of free slots (`None` while a connection holds it).
+    free: Mutex<Vec<Option<rtrb::Producer<Frame>>>>,
+    /// Connections that ended, and the peers of the live ones.
+    history: Mutex<Vec<ClientSummary>>,
+    peers: Mutex<Vec<String>>,
+    /// Simulation time of the last plant frame, us (timestamps of client frames).
+    sim_time_us: AtomicU64,
+}
+
+impl Shared {
+    fn wake_plant(&self) {
+        if self.waiting.load(Ordering::Acquire) {
+            if let Ok(g) = self.waiter.lock() {
+                if let Some(t) = g.as_ref() {
+                    t.unpark();
+                }
+            }
         }
     }
 }
@@ -81,8 +230,13 @@ impl Default for ServerConfig {
 /// The plant's end of the socketcand server.
 pub struct SocketcandBus {
     to_clients: SyncSender<Frame>,
-    from_clients: Receiver<Frame>,
-    sim_time_us: Arc<AtomicU64>,
+    rings: Vec<rtrb::Consumer<Frame>>,
+    taken: [u32; MAX_CLIENTS],
+    quota: u32,
+    next: usize,
+    seen: u64,
+    leftover: u64,
+    shared: Arc<Shared>,
     addr: SocketAddr,
     /// Counters.
     pub stats: Arc<ServerStats>,
@@ -92,11 +246,71 @@ pub struct SocketcandBus {
 
 impl Bus for SocketcandBus {
     fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
-        self.sim_time_us.store(frame.t_us, Ordering::Relaxed);
+        self.shared.sim_time_us.store(frame.t_us, Ordering::Relaxed);
         queue_send(self.to_clients.try_send(*frame), &mut self.tx_dropped)
     }
     fn recv(&mut self) -> Result<Option<Frame>, BusError> {
-        queue_recv(self.from_clients.try_recv())
+        self.recv_until(u64::MAX)
+    }
+    fn recv_until(&mut self, not_after_ns: u64) -> Result<Option<Frame>, BusError> {
+        let live = self.shared.live.load(Ordering::Acquire);
+        // A slot whose client left may still hold its last frames: drain them too.
+        self.leftover |= self.seen & !live;
+        self.seen = live;
+        let mut scan = live | self.leftover;
+        if scan == 0 {
+            return Ok(None);
+        }
+        // Round-robin from the slot after the last one served.
+        scan = scan.rotate_right(self.next as u32);
+        while scan != 0 {
+            let k = scan.trailing_zeros() as usize;
+            scan &= scan - 1;
+            let i = (k + self.next) % MAX_CLIENTS;
+            if self.taken[i] >= self.quota {
+                continue;
+            }
+            let ring = &mut self.rings[i];
+            match ring.peek() {
+                Ok(f) if f.rx_ns <= not_after_ns => {
+                    let f = ring.pop().expect("peeked");
+                    self.taken[i] += 1;
+                    self.next = (i + 1) % MAX_CLIENTS;
+                    return Ok(Some(f));
+                }
+                Ok(_) => {}
+                Err(_) => self.leftover &= !(1u64 << i),
+            }
+        }
+        Ok(None)
+    }
+    fn begin_read(&mut self) {
+        self.taken = [0; MAX_CLIENTS];
+    }
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        let end = Instant::now() + timeout;
+        {
+            let mut w = self.shared.waiter.lock().map_err(|_| BusError::Closed)?;
+            if w.is_none() {
+                *w = Some(std::thread::current());
+            }
+        }
+        loop {
+            self.shared.waiting.store(true, Ordering::Release);
+            self.taken = [0; MAX_CLIENTS];
+            if let Some(f) = self.recv_until(u64::MAX)? {
+                self.shared.waiting.store(false, Ordering::Release);
+                return Ok(Some(f));
+            }
+            let now = Instant::now();
+            if now >= end {
+                self.shared.waiting.store(false, Ordering::Release);
+                return Ok(None);
+            }
+            // A push after the check above unparks us (a token unpark before the park
+            // makes it return at once).
+            std::thread::park_timeout((end - now).min(Duration::from_millis(50)));
+        }
     }
     fn describe(&self) -> String {
         format!("socketcand:{}", self.addr)
@@ -104,27 +318,103 @@ impl Bus for SocketcandBus {
 }
 
 impl SocketcandBus {
-    /// Wait up to `timeout` for a frame from the clients.
-    pub fn recv_wait(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
-        queue_wait(self.from_clients.recv_timeout(timeout))
-    }
-
     /// The address the server listens on (useful with port 0).
     pub fn local_addr(&self) -> SocketAddr {
         self.addr
     }
+
+    /// Every connection so far (ended ones with their counters, then the live ones).
+    pub fn clients(&self) -> Vec<ClientSummary> {
+        let mut v = self
+            .shared
+            .history
+            .lock()
+            .map(|h| h.clone())
+            .unwrap_or_default();
+        let live = self.shared.live.load(Ordering::Acquire);
+        let peers = self
+            .shared
+            .peers
+            .lock()
+            .map(|p| p.clone())
+            .unwrap_or_default();
+        for slot in 0..MAX_CLIENTS {
+            if live & (1u64 << slot) != 0 {
+                let c = &self.stats.clients[slot];
+                let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+                v.push(ClientSummary {
+                    slot,
+                    peer: peers.get(slot).cloned().unwrap_or_default(),
+                    connected: true,
+                    ended: String::new(),
+                    rx: g(&c.rx),
+                    tx: g(&c.tx),
+                    over_quota: g(&c.over_quota),
+                    throttled: g(&c.throttled),
+                    forward_dropped: g(&c.forward_dropped),
+                });
+            }
+        }
+        v
+    }
 }
 
-/// Start the server on `rt`. Binding errors are returned synchronously.
+/// A bound but not yet serving listener: bind first (a taken port fails here, before anything
+/// else starts), serve later with [`serve`].
+pub struct Bound {
+    listener: std::net::TcpListener,
+    cfg: ServerConfig,
+}
+
+impl Bound {
+    /// The bound address.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.listener.local_addr()
+    }
+}
+
+/// Bind `cfg.bind`.
+pub fn bind(cfg: ServerConfig) -> std::io::Result<Bound> {
+    let listener = std::net::TcpListener::bind(cfg.bind)?;
+    listener.set_nonblocking(true)?;
+    Ok(Bound { listener, cfg })
+}
+
+/// Bind and serve on `rt` (binding errors are returned synchronously).
 pub fn start(rt: &tokio::runtime::Handle, cfg: ServerConfig) -> std::io::Result<SocketcandBus> {
-    let std_listener = std::net::TcpListener::bind(cfg.bind)?;
-    std_listener.set_nonblocking(true)?;
+    serve(rt, bind(cfg)?)
+}
+
+/// Serve a bound listener on `rt`.
+pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<SocketcandBus> {
+    let Bound {
+        listener: std_listener,
+        mut cfg,
+    } = b;
+    cfg.max_clients = cfg.max_clients.clamp(1, MAX_CLIENTS);
+    cfg.client_queue = cfg.client_queue.max(1);
+    cfg.read_quota = cfg.read_quota.max(1);
     let addr = std_listener.local_addr()?;
-    let (to_clients, plant_rx) = sync_channel::<Frame>(cfg.plant_queue);
-    let (plant_tx, from_clients) = sync_channel::<Frame>(cfg.plant_queue);
-    let (bcast, _) = broadcast::channel::<(u64, Frame)>(cfg.client_buffer);
+    let (to_clients, plant_rx) = sync_channel::<Frame>(cfg.plant_queue.max(1));
+    let (bcast, _) = broadcast::channel::<(usize, Frame)>(cfg.client_buffer.max(1));
     let stats = Arc::new(ServerStats::default());
-    let sim_time_us = Arc::new(AtomicU64::new(0));
+    let mut rings = Vec::with_capacity(MAX_CLIENTS);
+    let mut producers = Vec::with_capacity(MAX_CLIENTS);
+    for _ in 0..MAX_CLIENTS {
+        let (p, c) = rtrb::RingBuffer::new(cfg.client_queue);
+        producers.push(Some(p));
+        rings.push(c);
+    }
+    let shared = Arc::new(Shared {
+        stats: stats.clone(),
+        live: AtomicU64::new(0),
+        waiting: AtomicBool::new(false),
+        waiter: Mutex::new(None),
+        free: Mutex::new(producers),
+        history: Mutex::new(Vec::new()),
+        peers: Mutex::new(vec![String::new(); MAX_CLIENTS]),
+        sim_time_us: AtomicU64::new(0),
+    });
 
     // Plant -> broadcast. Ends when the plant drops its bus.
     let fwd = bcast.clone();
@@ -132,49 +422,127 @@ pub fn start(rt: &tokio::runtime::Handle, cfg: ServerConfig) -> std::io::Result<
         .name("socketcand-fwd".into())
         .spawn(move || {
             while let Ok(f) = plant_rx.recv() {
-                let _ = fwd.send((0, f)); // no subscriber yet is fine
+                let _ = fwd.send((usize::MAX, f)); // no subscriber yet is fine
             }
         })?;
 
     let _guard = rt.enter();
     let listener = tokio::net::TcpListener::from_std(std_listener)?;
-    let st = stats.clone();
-    let clock = sim_time_us.clone();
+    let sh = shared.clone();
+    let quota = cfg.read_quota;
+    let cfg = Arc::new(cfg);
     rt.spawn(async move {
-        let mut next_id = 1u64;
+        let mut last_refusal_log: Option<Instant> = None;
+        let mut refused_since_log = 0u64;
+        let mut last_accept_log: Option<Instant> = None;
         loop {
-            let Ok((sock, peer)) = listener.accept().await else {
+            let (sock, peer) = match listener.accept().await {
+                Ok(x) => x,
+                Err(e) => {
+                    sh.stats.accept_errors.fetch_add(1, Ordering::Relaxed);
+                    if last_accept_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                        tracing::warn!(error = %e, total = sh.stats.accept_errors.load(Ordering::Relaxed), "socketcand: accept failed; backing off 100 ms (at the file-descriptor limit? raise `ulimit -n`)");
+                        last_accept_log = Some(Instant::now());
+                    }
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                    continue;
+                }
+            };
+            let Some((slot, producer)) = take_slot(&sh, cfg.max_clients) else {
+                sh.stats.refused.fetch_add(1, Ordering::Relaxed);
+                refused_since_log += 1;
+                if last_refusal_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                    tracing::warn!(%peer, refused = refused_since_log, limit = cfg.max_clients, "socketcand: client limit reached, connection refused");
+                    last_refusal_log = Some(Instant::now());
+                    refused_since_log = 0;
+                }
+                tokio::spawn(async move {
+                    let mut sock = sock;
+                    let msg = b"< error too many clients >";
+                    let _ = tokio::time::timeout(Duration::from_secs(1), sock.write_all(msg)).await;
+                });
                 continue;
             };
             let _ = sock.set_nodelay(true);
             limit_send_buffer(&sock, cfg.send_buffer_bytes);
-            let id = next_id;
-            next_id += 1;
-            st.clients_total.fetch_add(1, Ordering::Relaxed);
-            st.clients_now.fetch_add(1, Ordering::Relaxed);
-            tracing::info!(%peer, client = id, "socketcand client connected");
-            let (st2, b2, p2, c2, ch) = (
-                st.clone(),
-                bcast.clone(),
-                plant_tx.clone(),
-                clock.clone(),
-                cfg.channel.clone(),
-            );
+            sh.stats.clients_total.fetch_add(1, Ordering::Relaxed);
+            sh.stats.clients_now.fetch_add(1, Ordering::Relaxed);
+            let base = snapshot_counters(&sh.stats.clients[slot]);
+            if let Ok(mut p) = sh.peers.lock() {
+                p[slot] = peer.to_string();
+            }
+            sh.live.fetch_or(1u64 << slot, Ordering::AcqRel);
+            tracing::info!(%peer, client = slot + 1, "socketcand client connected");
+            let (sh2, b2, cfg2) = (sh.clone(), bcast.clone(), cfg.clone());
             tokio::spawn(async move {
-                let reason = client(sock, id, ch, b2, p2, c2, st2.clone()).await;
-                st2.clients_now.fetch_sub(1, Ordering::Relaxed);
-                tracing::info!(%peer, client = id, reason, "socketcand client disconnected");
+                let mut producer = producer;
+                let reason = client(sock, slot, &cfg2, &b2, &mut producer, &sh2).await;
+                sh2.live.fetch_and(!(1u64 << slot), Ordering::AcqRel);
+                sh2.stats.clients_now.fetch_sub(1, Ordering::Relaxed);
+                let now = snapshot_counters(&sh2.stats.clients[slot]);
+                if let Ok(mut h) = sh2.history.lock() {
+                    h.push(ClientSummary {
+                        slot,
+                        peer: peer.to_string(),
+                        connected: false,
+                        ended: reason.into(),
+                        rx: now[0] - base[0],
+                        tx: now[1] - base[1],
+                        over_quota: now[2] - base[2],
+                        throttled: now[3] - base[3],
+                        forward_dropped: now[4] - base[4],
+                    });
+                    // Bounded: the oldest go first past 1024 connections.
+                    if h.len() > 1024 {
+                        h.remove(0);
+                    }
+                }
+                if let Ok(mut f) = sh2.free.lock() {
+                    f[slot] = Some(producer);
+                }
+                tracing::info!(%peer, client = slot + 1, reason, "socketcand client disconnected");
             });
         }
     });
     Ok(SocketcandBus {
         to_clients,
-        from_clients,
-        sim_time_us,
+        rings,
+        taken: [0; MAX_CLIENTS],
+        quota,
+        next: 0,
+        seen: 0,
+        leftover: 0,
+        shared,
         addr,
         stats,
         tx_dropped: 0,
     })
+}
+
+fn snapshot_counters(c: &ClientCounters) -> [u64; 5] {
+    let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+    [
+        g(&c.rx),
+        g(&c.tx),
+        g(&c.over_quota),
+        g(&c.throttled),
+        g(&c.forward_dropped),
+    ]
+}
+
+/// A free slot whose ring the plant has emptied (frames of an earlier client never reach the
+/// plant under a new client's number).
+fn take_slot(sh: &Shared, max: usize) -> Option<(usize, rtrb::Producer<Frame>)> {
+    let mut free = sh.free.lock().ok()?;
+    let held = free.iter().filter(|p| p.is_none()).count();
+    if held >= max {
+        return None;
+    }
+    let i = free.iter().position(|p| {
+        p.as_ref()
+            .is_some_and(|p| p.slots() == p.buffer().capacity())
+    })?;
+    free[i].take().map(|p| (i, p))
 }
 
 fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
@@ -199,37 +567,80 @@ enum Phase {
     Raw,
 }
 
+/// A token bucket, frames.
+struct Budget {
+    tokens: f64,
+    rate: f64,
+    burst: f64,
+    at: Instant,
+}
+
+impl Budget {
+    fn new(rate: f64, burst: f64) -> Self {
+        Self {
+            tokens: burst,
+            rate,
+            burst,
+            at: Instant::now(),
+        }
+    }
+    fn refill(&mut self) {
+        let now = Instant::now();
+        self.tokens =
+            (self.tokens + now.duration_since(self.at).as_secs_f64() * self.rate).min(self.burst);
+        self.at = now;
+    }
+    /// Time until one token is there.
+    fn wait(&self) -> Duration {
+        Duration::from_secs_f64(((1.0 - self.tokens) / self.rate).clamp(0.0, 1.0))
+    }
+}
+
 async fn client(
     sock: tokio::net::TcpStream,
-    me: u64,
-    channel: String,
-    bcast: broadcast::Sender<(u64, Frame)>,
-    to_plant: SyncSender<Frame>,
-    clock: Arc<AtomicU64>,
-    st: Arc<ServerStats>,
+    slot: usize,
+    cfg: &ServerConfig,
+    bcast: &broadcast::Sender<(usize, Frame)>,
+    to_plant: &mut rtrb::Producer<Frame>,
+    sh: &Shared,
 ) -> &'static str {
+    let st = &sh.stats;
+    let me = &st.clients[slot];
     let (mut rd, mut wr) = sock.into_split();
     if wr.write_all(b"< hi >").await.is_err() {
         return "write failed";
     }
-    let mut sub = bcast.subscribe();
+    let handshake_end = tokio::time::Instant::now() + cfg.handshake_timeout;
+    // Subscribed to the plant's frames only once in raw mode.
+    let mut sub: Option<broadcast::Receiver<(usize, Frame)>> = None;
     let mut phase = Phase::Greeted;
     let mut split = Splitter::default();
     let mut buf = [0u8; 4096];
     let mut line = String::with_capacity(64);
-    let mut last_error_log = std::time::Instant::now() - std::time::Duration::from_secs(2);
-    let mut tokens = CLIENT_BURST;
-    let mut refill = std::time::Instant::now();
+    let mut last_error_log: Option<Instant> = None;
+    let mut ingress = Budget::new(cfg.ingress_bytes_per_s, cfg.ingress_burst_bytes);
+    let mut forward = Budget::new(cfg.forward_fps, cfg.forward_burst);
+    let client_no = (slot + 1) as u16;
     loop {
+        ingress.refill();
+        let can_read = ingress.tokens >= 1.0;
         tokio::select! {
-            r = rd.read(&mut buf) => {
+            _ = tokio::time::sleep_until(handshake_end), if phase != Phase::Raw => {
+                st.handshake_timeouts.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(client = slot + 1, timeout_s = cfg.handshake_timeout.as_secs_f64(), "socketcand client did not finish the handshake in time: closing it");
+                return "handshake timeout";
+            }
+            _ = tokio::time::sleep(ingress.wait()), if !can_read => {
+                me.throttled.fetch_add(1, Ordering::Relaxed);
+            }
+            r = rd.read(&mut buf), if can_read => {
                 let n = match r { Ok(0) | Err(_) => return "closed by client", Ok(n) => n };
                 let mut replies: Vec<&'static [u8]> = Vec::new();
                 let mut errors = 0u64;
                 let mut frames = Vec::new();
                 split.push(&buf[..n], |m| match m.and_then(parse_command) {
                     Ok(Command::Open(name)) if phase == Phase::Greeted => {
-                        if name == channel { phase = Phase::Open; replies.push(b"< ok >"); }
+                        if name == cfg.channel { phase = Phase::Open; replies.push(b"< ok >"); }
                         else { replies.push(b"< error could not open bus >"); }
                     }
                     Ok(Command::Rawmode) if phase == Phase::Open => { phase = Phase::Raw; replies.push(b"< ok >"); }
@@ -238,54 +649,68 @@ async fn client(
                     Ok(_) => { errors += 1; replies.push(b"< error command not allowed now >"); }
                     Err(ProtoError::Garbage) | Err(ProtoError::TooLong) | Err(ProtoError::Unknown) | Err(ProtoError::BadSend) => errors += 1,
                 });
+                // Subscribe before the `< ok >` of rawmode goes out: a client may expect the
+                // very next plant frame.
+                if phase == Phase::Raw && sub.is_none() {
+                    sub = Some(bcast.subscribe());
+                }
                 for r in replies {
                     if wr.write_all(r).await.is_err() { return "write failed"; }
                 }
                 if errors > 0 {
                     st.protocol_errors.fetch_add(errors, Ordering::Relaxed);
-                    if last_error_log.elapsed().as_secs() >= 1 {
-                        tracing::warn!(client = me, errors, "socketcand: malformed or unexpected messages ignored");
-                        last_error_log = std::time::Instant::now();
+                    if last_error_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                        tracing::warn!(client = slot + 1, errors, "socketcand: malformed or unexpected messages ignored");
+                        last_error_log = Some(Instant::now());
                     }
                 }
-                let now = std::time::Instant::now();
-                tokens = (tokens + now.duration_since(refill).as_secs_f64() * CLIENT_RATE_FPS).min(CLIENT_BURST);
-                refill = now;
+                // Every byte read is paid for, garbage too: a flood of junk is slowed as well.
+                ingress.tokens -= n as f64;
+                forward.refill();
+                let t_us = sh.sim_time_us.load(Ordering::Relaxed);
+                let mut pushed = false;
                 for mut f in frames {
-                    f.t_us = clock.load(Ordering::Relaxed);
+                    f.t_us = t_us;
+                    f.rx_ns = monotonic_ns();
+                    f.client = client_no;
                     st.frames_from_clients.fetch_add(1, Ordering::Relaxed);
-                    // To the plant: its own bounded queue and per-tick read cap protect it.
-                    if to_plant.try_send(f).is_err() {
+                    me.rx.fetch_add(1, Ordering::Relaxed);
+                    if to_plant.push(f).is_err() {
+                        me.over_quota.fetch_add(1, Ordering::Relaxed);
                         st.to_plant_dropped.fetch_add(1, Ordering::Relaxed);
+                    } else {
+                        pushed = true;
                     }
-                    // To the other clients: at most a CAN bus's rate, so a flood cannot push
-                    // well-behaved clients off the bus.
-                    if tokens < 1.0 {
+                    if forward.tokens < 1.0 {
+                        me.forward_dropped.fetch_add(1, Ordering::Relaxed);
                         st.flood_dropped.fetch_add(1, Ordering::Relaxed);
                         continue;
                     }
-                    tokens -= 1.0;
-                    let _ = bcast.send((me, f));
+                    forward.tokens -= 1.0;
+                    let _ = bcast.send((slot, f));
+                }
+                if pushed {
+                    sh.wake_plant();
                 }
             }
-            m = sub.recv() => match m {
+            m = async { match sub.as_mut() { Some(s) => s.recv().await, None => std::future::pending().await } } => match m {
                 Ok((origin, f)) => {
-                    if origin == me || phase != Phase::Raw { continue; }
+                    if origin == slot { continue; }
                     format_frame(&mut line, &f);
                     // A client that stops reading blocks this write once the socket buffers
                     // are full; it would then never see its own lag. Bound the write instead.
                     match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(line.as_bytes())).await {
-                        Ok(Ok(())) => {}
+                        Ok(Ok(())) => { me.tx.fetch_add(1, Ordering::Relaxed); }
                         Ok(Err(_)) => return "write failed",
                         Err(_) => {
                             st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
-                            tracing::warn!(client = me, "socketcand client stopped reading for {STALL_TIMEOUT:?}: dropping it");
+                            tracing::warn!(client = slot + 1, "socketcand client stopped reading for {STALL_TIMEOUT:?}: dropping it");
                             return "stalled: dropped";
                         }
                     }
                 }
                 Err(broadcast::error::RecvError::Lagged(n)) => {
-                    tracing::warn!(client = me, missed = n, from_clients = st.frames_from_clients.load(Ordering::Relaxed), flood_dropped = st.flood_dropped.load(Ordering::Relaxed), "socketcand client fell behind the bus: dropping it");
+                    tracing::warn!(client = slot + 1, missed = n, "socketcand client fell behind the bus: dropping it");
                     st.to_clients_dropped.fetch_add(n, Ordering::Relaxed);
                     st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
                     return "too slow: dropped";

@@ -1,24 +1,15 @@
 //! Live fault injection: `hoistsim inject EVENT` talks to a running plant over a unix socket
-//! (local to the host, never on the network). One line per request, the keys of a scenario
+//! (local to the host, never on the network); the loop takes [`crate::rt::action::Injection`]s. One line per request, the keys of a scenario
 //! event row without a trigger (`kind = "encoder-freeze", duration_s = 2`); the answer is one
 //! line, `ok <kind>` or `error <why>`. The listener thread parses and validates; the real-time
 //! thread only receives `Copy` values from a bounded channel at its next tick.
 
-use crate::scenario::event::Action;
+use crate::rt::action::Injection;
 use crate::scenario::file::{check_payload, parse_live};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
-
-/// One injection for the loop.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Injection {
-    /// What.
-    pub action: Action,
-    /// Undone after this long, s (None = stays).
-    pub duration_s: Option<f64>,
-}
 
 /// Queue depth between the listener and the loop.
 pub const QUEUE: usize = 16;

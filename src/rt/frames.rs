@@ -1,0 +1,161 @@
+//! The plant frames of one publish instant, encoded from the outputs and the loop's state
+//! (pure: no bus, no clock). Sensor values (shaft position, load cells, encoder) go on the
+//! bus; the truth stays in the trace.
+
+use super::latch::{CommandLatch, Mode};
+use crate::can::dbc::{
+    PlantCabin1, PlantCabin2, PlantDrum, PlantElongation, PlantStatus, PlantSupervision,
+    PlantTensions,
+};
+use crate::can::Frame;
+use crate::plant::supervision::SupervisionState;
+use crate::plant::{Drive, Input, Outputs, PlantFault};
+
+/// Flags gathered between two status frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StatusFlags {
+    /// A command was rejected.
+    pub bad_input: bool,
+    /// The bus reported an error.
+    pub bus_error: bool,
+    /// A plant frame could not be queued.
+    pub tx_overflow: bool,
+    /// A signal was saturated.
+    pub saturated: bool,
+    /// The loop stalled beyond `hil.max_stall_ms` within the hold time.
+    pub timing_degraded: bool,
+}
+
+/// Number of plant frames per publish instant.
+pub const PLANT_FRAMES: usize = 7;
+
+/// What the status frame reports besides the outputs.
+#[derive(Debug, Clone, Copy)]
+pub struct StatusView<'a> {
+    /// The latch (mode, causes).
+    pub latch: &'a CommandLatch,
+    /// The plant's latched fault.
+    pub fault: Option<PlantFault>,
+    /// Flags since the last status frame.
+    pub flags: StatusFlags,
+}
+
+/// Encode the plant frames of one publish instant, status last (lockstep controllers wait
+/// for it as the end-of-tick marker). Returns the number of saturated signals.
+#[allow(clippy::too_many_arguments)]
+pub fn plant_frames(
+    out: &mut [Frame; PLANT_FRAMES],
+    o: &Outputs,
+    view: StatusView<'_>,
+    tick: u64,
+    rejected_total: u64,
+    input: &Input,
+    hsup: &SupervisionState,
+    fault_injected: bool,
+    radius_m: f64,
+) -> u32 {
+    let mut sat = 0;
+    let t_us = (o.t_s * 1e6).round() as u64;
+    let c = |i: usize| &o.cabin[i];
+    let b = |i: usize| &o.branch[i];
+    let s = &o.hoist.sensed;
+    let f1 = PlantCabin1 {
+        cabin1_depth_m: s.cabin_depth_m[0],
+        cabin1_velocity_m_s: c(0).velocity_m_s,
+        cabin1_accel_m_s2: c(0).acceleration_m_s2,
+    };
+    let f2 = PlantCabin2 {
+        cabin2_depth_m: s.cabin_depth_m[1],
+        cabin2_velocity_m_s: c(1).velocity_m_s,
+        cabin2_accel_m_s2: c(1).acceleration_m_s2,
+    };
+    let ft = PlantTensions {
+        tension1_drum_kn: s.tension_n[0][0] / 1e3,
+        tension1_cabin_kn: s.tension_n[0][1] / 1e3,
+        tension2_drum_kn: s.tension_n[1][0] / 1e3,
+        tension2_cabin_kn: s.tension_n[1][1] / 1e3,
+    };
+    let fe = PlantElongation {
+        elongation1_m: b(0).elongation_m,
+        elongation2_m: b(1).elongation_m,
+        elongation_rate1_m_s: b(0).elongation_rate_m_s,
+        elongation_rate2_m_s: b(1).elongation_rate_m_s,
+    };
+    let fd = PlantDrum {
+        drum_speed_rad_s: o.drum_speed_rad_s,
+        encoder_count: s.encoder_count,
+        drive_torque_applied_knm: o.drive_torque_nm / 1e3,
+    };
+    let (trip_function, trip_value) = match hsup.last {
+        Some(t) => {
+            let v = match t.function.unit() {
+                "N" => t.value / 1e3,
+                _ => t.value,
+            };
+            (t.function as u8 + 1, if v.is_finite() { v } else { 0.0 })
+        }
+        None => (0, 0.0),
+    };
+    let sw = s.switches;
+    let bit = |k: u8| sw & (1 << k) != 0;
+    let ratio = o.hoist.traction_ratio;
+    let fsv = PlantSupervision {
+        trip_function,
+        trip_value,
+        traction_ratio: if ratio.is_finite() { ratio } else { 5.1 },
+        slip_speed_m_s: o.drum_speed_rad_s * radius_m - o.hoist.rope_speed_m_s,
+        cabin1_slowdown_top: bit(0),
+        cabin1_limit_top: bit(1),
+        cabin1_slowdown_bottom: bit(2),
+        cabin1_limit_bottom: bit(3),
+        cabin2_slowdown_top: bit(4),
+        cabin2_limit_top: bit(5),
+        cabin2_slowdown_bottom: bit(6),
+        cabin2_limit_bottom: bit(7),
+    };
+    let (sup, flags, fault) = (view.latch, view.flags, view.fault);
+    let mode = sup.mode(fault.is_some());
+    let lb = |f: crate::plant::supervision::Function| hsup.latched & f.bit() != 0;
+    use crate::plant::supervision::Function as F;
+    let fs = PlantStatus {
+        plant_mode: mode as u8,
+        drive_enabled: matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)
+            || (sup.enable && mode == Mode::Running),
+        brake_released: o.hoist.brake_torque_nm == 0.0,
+        drum_stuck: o.drum_stuck,
+        slack_rope: o.slack_elements > 0,
+        fault_watchdog: sup.watchdog_fault,
+        fault_numerical: fault == Some(PlantFault::Numerical),
+        fault_geometry: fault == Some(PlantFault::GeometryLimit),
+        fault_bad_input: flags.bad_input || fault == Some(PlantFault::BadInput),
+        fault_bus_error: flags.bus_error,
+        emergency_stop_active: sup.estop,
+        fault_tx_overflow: flags.tx_overflow,
+        signal_saturated: flags.saturated,
+        tick_counter: (tick & 0xFFFF) as u16,
+        frames_rejected: (rejected_total & 0xFFFF) as u16,
+        overwind: lb(F::Overwind),
+        underwind: lb(F::Underwind),
+        overspeed: lb(F::Overspeed),
+        slack_rope_trip: lb(F::SlackRope),
+        overload: lb(F::Overload),
+        rope_slip: lb(F::RopeSlip),
+        brake_decel_high: lb(F::BrakeDecelHigh),
+        brake_decel_low: lb(F::BrakeDecelLow),
+        safety_circuit_open: sup.supervision_trip || sup.stall_trip,
+        fault_injected,
+        timing_degraded: flags.timing_degraded,
+    };
+    let frame = |id: u32, bytes: [u8; 8]| Frame::new(id, false, &bytes, t_us);
+    out[0] = frame(PlantCabin1::ID, f1.encode_saturating(&mut sat));
+    out[1] = frame(PlantCabin2::ID, f2.encode_saturating(&mut sat));
+    out[2] = frame(PlantTensions::ID, ft.encode_saturating(&mut sat));
+    out[3] = frame(PlantElongation::ID, fe.encode_saturating(&mut sat));
+    out[4] = frame(PlantDrum::ID, fd.encode_saturating(&mut sat));
+    out[5] = frame(PlantSupervision::ID, fsv.encode_saturating(&mut sat));
+    let mut status_sat = 0;
+    let mut st = fs;
+    st.signal_saturated |= sat > 0;
+    out[6] = frame(PlantStatus::ID, st.encode_saturating(&mut status_sat));
+    sat + status_sat
+}

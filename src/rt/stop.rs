@@ -1,0 +1,50 @@
+//! When a run stops: a shutdown flag (signals, an embedding caller), a tick limit, or the
+//! plant resting in its safe state.
+
+use super::hooks::TickHooks;
+use super::tick::HilLoop;
+use crate::can::Bus;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Stop conditions.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StopWhen {
+    /// After this many ticks.
+    pub max_ticks: Option<u64>,
+    /// Once in the safe state with the drum held for this long (simulated s).
+    pub safe_and_held_s: Option<f64>,
+}
+
+/// Tracks [`StopWhen`] over a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StopCheck {
+    when: StopWhen,
+    held_since: Option<f64>,
+}
+
+impl StopCheck {
+    /// For these conditions.
+    pub fn new(when: StopWhen) -> Self {
+        Self {
+            when,
+            held_since: None,
+        }
+    }
+    /// Should the run stop now?
+    pub fn now<B: Bus, H: TickHooks>(&mut self, lp: &HilLoop<B, H>, stop: &AtomicBool) -> bool {
+        if stop.load(Ordering::Relaxed) {
+            return true;
+        }
+        if self.when.max_ticks.is_some_and(|m| lp.ticks() >= m) {
+            return true;
+        }
+        if let Some(h) = self.when.safe_and_held_s {
+            if lp.is_safe() && lp.outputs().drum_stuck {
+                let t0 = *self.held_since.get_or_insert(lp.t_s());
+                return lp.t_s() - t0 >= h;
+            }
+            self.held_since = None;
+        }
+        false
+    }
+}

@@ -1,0 +1,817 @@
+//! The HIL loop's one tick: the only place where its stages meet.
+//!
+//! `actions -> read -> latch -> step -> supervise -> publish -> record -> stats`, each a
+//! named function over the loop's private state. Physics always uses the fixed `dt`, never
+//! the measured period. The drivers ([`super::realtime`], [`super::lockstep`],
+//! [`super::virtual_time`]) differ only in how they wait and what they tell the tick in its
+//! [`TickTime`]. After warm-up a tick allocates nothing, formats nothing and never blocks
+//! (`tests/hil_alloc.rs`).
+
+use super::action::Injection;
+use super::action::{Action, ActionQueue, LiveActions, LIVE_SLOTS};
+use super::busfault::BusFaults;
+use super::clock::Clock;
+use super::flags::LoopFlag;
+use super::frames::{plant_frames, StatusFlags, StatusView, PLANT_FRAMES};
+use super::hooks::{TickHooks, TickView};
+use super::latch::{CommandLatch, Mode, SafeCause};
+use super::log::{LoopEvent, LoopEventKind, LoopLog};
+use super::pacer::{Stall, StallPolicy};
+use super::record::{Record, Recorder};
+use super::settings::LoopSettings;
+use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
+use crate::can::command::{CommandChecker, Reject, RejectCounters};
+use crate::can::{Bus, BusError, Frame};
+use crate::config::Config;
+use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::{self, Hoist, HoistState};
+use crate::plant::{Input, Model, Outputs, PlantFault, State};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// How a tick reads its frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Read {
+    /// Real time: every frame that arrived by this monotonic time (ns), up to the per-tick cap.
+    UpTo(u64),
+    /// Virtual time: everything queued now.
+    All,
+    /// Lockstep: wait up to this long for one valid command (invalid frames are counted and
+    /// skipped); without one the tick ends after reading ([`TickOutcome::NoCommand`]).
+    OneCommand(Duration),
+}
+
+/// What the driver tells the tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickTime {
+    /// How to read.
+    pub read: Read,
+    /// Listening time the watchdog credits if no valid command arrives, ns.
+    pub listened_ns: u64,
+    /// Wake-up lateness (real time only), ns.
+    pub late_ns: Option<u64>,
+    /// A catch-up tick.
+    pub catch_up: bool,
+    /// Deadlines skipped before it.
+    pub skipped: u64,
+    /// The loop just woke from this stall.
+    pub stall: Option<Stall>,
+    /// Publish every plant frame this tick (lockstep), whatever the publish period.
+    pub force_publish: bool,
+}
+
+impl TickTime {
+    /// A virtual-time tick of `period_ns` (the watchdog credits the period).
+    pub fn virtual_time(period_ns: u64, force_publish: bool) -> Self {
+        Self {
+            read: Read::All,
+            listened_ns: period_ns,
+            late_ns: None,
+            catch_up: false,
+            skipped: 0,
+            stall: None,
+            force_publish,
+        }
+    }
+}
+
+/// How a tick ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickOutcome {
+    /// The plant stepped.
+    Stepped,
+    /// Lockstep: no valid command came in time; nothing stepped.
+    NoCommand,
+}
+
+/// Most frames read in one tick (the rest wait for the next tick).
+pub const MAX_RX_PER_TICK: usize = 256;
+
+/// A snapshot for the live status line (updated with `try_lock`, never waited on).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Snapshot {
+    /// Latest outputs.
+    pub out: Outputs,
+    /// Plant mode code.
+    pub mode: u8,
+    /// Watchdog tripped.
+    pub watchdog: bool,
+    /// Latest supervision trip.
+    pub last_trip: Option<crate::plant::supervision::Trip>,
+}
+
+/// Everything one tick touches (private: callers read accessors or reports).
+pub struct HilLoop<B: Bus, H: TickHooks> {
+    model: Model,
+    state: State,
+    hoist: Hoist,
+    hs: HoistState,
+    faults: BusFaults,
+    hooks: H,
+    live: LiveActions,
+    actions: ActionQueue,
+    inject_rx: Option<std::sync::mpsc::Receiver<Injection>>,
+    bus: B,
+    checker: CommandChecker,
+    latch: CommandLatch,
+    settings: LoopSettings,
+    counters: SharedCounters,
+    pipe: StatsPipe,
+    recorder: Option<Recorder>,
+    snapshot: Arc<Mutex<Snapshot>>,
+    log: LoopLog,
+    flags: StatusFlags,
+    frames: [Frame; PLANT_FRAMES],
+    last_input: Option<Input>,
+    last_mode: Mode,
+    last_rejected: [u64; Reject::ALL.len()],
+    /// Ticks the TimingDegraded bit stays up after a stall.
+    degraded_until: u64,
+    /// Arrival of the last valid command, ns (its stamp, or the tick's time when unstamped).
+    last_command_ns: Option<u64>,
+    got_command: bool,
+    phase_t0: u64,
+}
+
+impl<B: Bus, H: TickHooks> HilLoop<B, H> {
+    /// Build the loop around `bus` (the only allocations of the loop's life).
+    pub fn new(
+        cfg: &Config,
+        settings: LoopSettings,
+        bus: B,
+        hooks: H,
+        counters: SharedCounters,
+        pipe: StatsPipe,
+        recorder: Option<Recorder>,
+    ) -> Self {
+        let model = Model::new(cfg);
+        let mut state = model.initial_state();
+        let hoist = Hoist::new(cfg, &model);
+        let hs = HoistState::new(&hoist, &model, &mut state);
+        let actions = ActionQueue::new(hooks.max_actions_per_tick() + 2 * LIVE_SLOTS + 16);
+        let mut s = Self {
+            hoist,
+            hs,
+            faults: BusFaults::new(cfg.sensors.seed),
+            hooks,
+            live: LiveActions::default(),
+            actions,
+            inject_rx: None,
+            checker: CommandChecker::new(cfg.hil.max_drive_torque_nm),
+            model,
+            state,
+            bus,
+            latch: CommandLatch::default(),
+            settings,
+            counters,
+            pipe,
+            recorder,
+            snapshot: Arc::new(Mutex::new(Snapshot::default())),
+            log: LoopLog::default(),
+            flags: StatusFlags::default(),
+            frames: [Frame::default(); PLANT_FRAMES],
+            last_input: None,
+            last_mode: Mode::Ready,
+            last_rejected: [0; Reject::ALL.len()],
+            degraded_until: 0,
+            last_command_ns: None,
+            got_command: false,
+            phase_t0: 0,
+        };
+        if let Some(r) = s.recorder.as_mut() {
+            r.push(Record::Trace(s.state.out));
+        }
+        s
+    }
+
+    /// Serve live injections from this channel (see [`super::inject`]).
+    pub fn set_injections(&mut self, rx: std::sync::mpsc::Receiver<Injection>) {
+        self.inject_rx = Some(rx);
+    }
+
+    /// One tick. See the module documentation for the stages.
+    pub fn tick(&mut self, t: &TickTime, clock: &impl Clock) -> TickOutcome {
+        self.phase_t0 = clock.now_ns();
+        let released = self.actions();
+        if !self.read(t, released, clock) {
+            return TickOutcome::NoCommand;
+        }
+        let t1 = clock.now_ns();
+        self.latch(t);
+        self.step();
+        self.supervise();
+        let t2 = clock.now_ns();
+        self.publish(t.force_publish);
+        self.record();
+        let t3 = clock.now_ns();
+        self.stats(t, [t1 - self.phase_t0, t2 - t1, t3 - t2]);
+        TickOutcome::Stepped
+    }
+
+    // ---- stages ---------------------------------------------------------------------
+
+    /// Live injections, hook actions due now, undos, and delayed frames now due. Returns
+    /// true if a delayed valid command was released.
+    fn actions(&mut self) -> bool {
+        let tick = self.state.tick;
+        self.actions.clear();
+        if let Some(rx) = self.inject_rx.as_ref() {
+            while let Ok(inj) = rx.try_recv() {
+                let d = inj.duration_ticks(self.model.dt_s);
+                if !self.live.inject(&mut self.actions, inj.action, d, tick) {
+                    Counters::add(&self.counters.injections_refused, 1);
+                }
+            }
+        }
+        self.live.due(&mut self.actions, tick);
+        let view = TickView {
+            tick,
+            t_s: self.state.t_s,
+            dt_s: self.model.dt_s,
+            out: &self.state.out,
+            radius_m: self.hs.live.radius_m,
+        };
+        self.hooks.due(&view, &mut self.actions);
+        for i in 0..self.actions.as_slice().len() {
+            let (a, on) = self.actions.as_slice()[i];
+            self.apply(a, on);
+        }
+        let mut got = false;
+        while let Some(f) = self.faults.due(tick) {
+            got |= self.accept(f);
+        }
+        got
+    }
+
+    /// Frames in, through the injected bus faults, checked and counted. False only for a
+    /// lockstep tick that got no valid command.
+    fn read(&mut self, t: &TickTime, released: bool, clock: &impl Clock) -> bool {
+        self.got_command = released;
+        self.bus.begin_read();
+        match t.read {
+            Read::UpTo(limit) => self.read_available(limit),
+            Read::All => self.read_available(u64::MAX),
+            Read::OneCommand(wait) => {
+                if released {
+                    return true;
+                }
+                loop {
+                    match self.bus.recv_timeout(wait) {
+                        Ok(Some(f)) => {
+                            if self.on_frame(f, clock.now_ns()) {
+                                return true;
+                            }
+                        }
+                        Ok(None) => return false,
+                        Err(e) => {
+                            self.bus_error(e);
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    fn read_available(&mut self, not_after_ns: u64) {
+        for _ in 0..MAX_RX_PER_TICK {
+            match self.bus.recv_until(not_after_ns) {
+                Ok(Some(f)) => {
+                    let at = if not_after_ns == u64::MAX {
+                        0
+                    } else {
+                        not_after_ns
+                    };
+                    self.on_frame(f, at);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.bus_error(e);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Commands latched; the watchdog credited with this tick's listening time; recovery;
+    /// a stall flagged (and, under policy `trip`, the safety circuit opened).
+    fn latch(&mut self, t: &TickTime) {
+        if let Some(s) = t.stall {
+            Counters::add(&self.counters.stalls, 1);
+            Counters::max(&self.counters.max_stall_ns, s.ns);
+            Counters::add(&self.counters.paused_ns, s.paused_ns);
+            self.degraded_until = self.state.tick + self.settings.timing_hold_ticks;
+            self.event(LoopEventKind::Stall { ns: s.ns });
+            if self.settings.stall_policy == StallPolicy::Trip && !self.latch.stall_trip {
+                self.latch.trip_stall();
+            }
+        }
+        if !self.got_command && self.latch.listen(t.listened_ns, self.settings.watchdog_ns) {
+            Counters::add(&self.counters.watchdog_trips, 1);
+        }
+        if self.latch.recovered {
+            self.latch.recovered = false;
+            self.hs.sup.reset();
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Reset {
+                    tick: self.state.tick + 1,
+                });
+            }
+        }
+    }
+
+    /// `plant::hoist::step` with the latched input (recorded when it changes).
+    fn step(&mut self) {
+        let input = self.input();
+        if self.last_input != Some(input) {
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Input {
+                    tick: self.state.tick + 1,
+                    input,
+                });
+            }
+            self.last_input = Some(input);
+        }
+        advance_plant(
+            &self.hoist,
+            &self.model,
+            &mut self.state,
+            &mut self.hs,
+            &input,
+        );
+        Counters::add(&self.counters.ticks, 1);
+    }
+
+    /// Supervision trips routed to the safe state; mode changes logged; the hooks observe.
+    fn supervise(&mut self) {
+        let new_trips = self.hs.sup.new_trips;
+        if new_trips != 0 {
+            Counters::add(
+                &self.counters.supervision_trips,
+                new_trips.count_ones() as u64,
+            );
+            if let Some(tr) = self.hs.sup.last {
+                self.event(LoopEventKind::SupervisionTrip {
+                    function: tr.function,
+                    value: tr.value,
+                });
+            }
+            if self.hs.sup.trip_request && !self.latch.supervision_trip {
+                self.latch.trip_supervision();
+                Counters::add(&self.counters.safety_circuit_trips, 1);
+            }
+        }
+        let mode = self.mode();
+        if mode != self.last_mode {
+            self.last_mode = mode;
+            self.event(LoopEventKind::Mode {
+                mode,
+                cause: self.latch.cause,
+                fault: self.state.fault,
+                parked: !self.latch.enable && !self.latch.brake_release,
+            });
+        }
+        let flags = self.flag_set();
+        let view = TickView {
+            tick: self.state.tick,
+            t_s: self.state.t_s,
+            dt_s: self.model.dt_s,
+            out: &self.state.out,
+            radius_m: self.hs.live.radius_m,
+        };
+        self.hooks.observe(&view, new_trips, flags);
+    }
+
+    /// Encode the due plant frames and write them; the live snapshot.
+    fn publish(&mut self, force: bool) {
+        let tick = self.state.tick;
+        if !(force || tick % self.settings.publish_every == 0) {
+            return;
+        }
+        self.flags.timing_degraded = tick < self.degraded_until;
+        let input = self.last_input.unwrap_or_else(|| self.input());
+        let sat = plant_frames(
+            &mut self.frames,
+            &self.state.out,
+            StatusView {
+                latch: &self.latch,
+                fault: self.state.fault,
+                flags: self.flags,
+            },
+            tick,
+            self.checker.rejected.total(),
+            &input,
+            &self.hs.sup,
+            self.hs.faults_active > 0
+                || self.faults.any()
+                || self.live.any_active()
+                || self.hooks.any_active(),
+            self.hs.live.radius_m,
+        );
+        if sat > 0 {
+            Counters::add(&self.counters.saturated_signals, sat as u64);
+        }
+        self.flags = StatusFlags::default();
+        for i in 0..self.frames.len() {
+            let f = self.frames[i];
+            if !self.faults.on_tx() {
+                Counters::add(&self.counters.injected_tx_dropped, 1);
+                continue;
+            }
+            match self.bus.send(&f) {
+                Ok(()) => {
+                    Counters::add(&self.counters.frames_tx, 1);
+                    if let Some(r) = self.recorder.as_mut() {
+                        r.push(Record::Tx(f));
+                    }
+                }
+                Err(e) => self.bus_error(e),
+            }
+        }
+        if let Ok(mut s) = self.snapshot.try_lock() {
+            *s = Snapshot {
+                out: self.state.out,
+                mode: self.mode() as u8,
+                watchdog: self.latch.watchdog_fault,
+                last_trip: self.hs.sup.last,
+            };
+        }
+    }
+
+    /// The trace row of this tick, if traced.
+    fn record(&mut self) {
+        if self.state.tick % self.settings.trace_every == 0 {
+            if let Some(r) = self.recorder.as_mut() {
+                r.push(Record::Trace(self.state.out));
+            }
+        }
+    }
+
+    /// Phase and lateness histograms and pacing counters; the histograms are handed off the
+    /// thread once a second of ticks.
+    fn stats(&mut self, t: &TickTime, phases_ns: [u64; 3]) {
+        let h: &mut PhaseHists = &mut self.pipe.cur;
+        if let Some(l) = t.late_ns {
+            PhaseHists::record(&mut h.lateness, l);
+        }
+        PhaseHists::record(&mut h.read, phases_ns[0]);
+        PhaseHists::record(&mut h.step, phases_ns[1]);
+        PhaseHists::record(&mut h.write, phases_ns[2]);
+        if t.catch_up {
+            Counters::add(&self.counters.catch_up_ticks, 1);
+        }
+        if t.skipped > 0 {
+            Counters::add(&self.counters.missed_cycles, t.skipped);
+        }
+        if self.state.tick % self.settings.swap_every == 0 {
+            self.pipe.publish();
+        }
+    }
+
+    // ---- frames -----------------------------------------------------------------------
+
+    /// Handle one received frame (recorded as it arrived, then through the injected bus
+    /// faults); true if it was a valid command. `tick_ns`: the tick's time, for frames
+    /// without an arrival stamp (0 = unknown: no command-gap statistics).
+    fn on_frame(&mut self, f: Frame, tick_ns: u64) -> bool {
+        Counters::add(&self.counters.frames_rx, 1);
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(Record::Rx(f));
+        }
+        let (d0, c0) = (self.faults.dropped_rx, self.faults.corrupted);
+        let seen = self.faults.on_rx(f, self.state.tick);
+        Counters::add(
+            &self.counters.injected_rx_dropped,
+            self.faults.dropped_rx - d0,
+        );
+        Counters::add(
+            &self.counters.injected_corrupted,
+            self.faults.corrupted - c0,
+        );
+        match seen {
+            Some(f) => {
+                let ok = self.accept(f);
+                if ok {
+                    let at = if f.rx_ns != 0 { f.rx_ns } else { tick_ns };
+                    if at != 0 {
+                        if let Some(prev) = self.last_command_ns {
+                            PhaseHists::record(
+                                &mut self.pipe.cur.command_gap,
+                                at.saturating_sub(prev),
+                            );
+                        }
+                        self.last_command_ns = Some(at);
+                    }
+                }
+                ok
+            }
+            None => false,
+        }
+    }
+
+    /// Check and apply a frame that got past the bus faults.
+    fn accept(&mut self, f: Frame) -> bool {
+        let client = (f.client as usize).min(Counters::CLIENT_SLOTS - 1);
+        match self.checker.check(&f) {
+            Ok(c) => {
+                self.latch.command(&c);
+                self.got_command = true;
+                Counters::add(&self.counters.commands, 1);
+                Counters::add(&self.counters.client_commands[client], 1);
+                true
+            }
+            Err(r) => {
+                Counters::add(&self.counters.rejected, 1);
+                Counters::add(&self.counters.rejected_by_kind[r as usize], 1);
+                Counters::add(&self.counters.client_rejected[client], 1);
+                self.flags.bad_input = true;
+                false
+            }
+        }
+    }
+
+    fn bus_error(&mut self, e: BusError) {
+        match e {
+            BusError::TxFull => {
+                Counters::add(&self.counters.tx_dropped, 1);
+                self.flags.tx_overflow = true;
+            }
+            _ => {
+                Counters::add(&self.counters.bus_errors, 1);
+                self.flags.bus_error = true;
+            }
+        }
+    }
+
+    fn event(&mut self, kind: LoopEventKind) {
+        let e = LoopEvent {
+            tick: self.state.tick,
+            t_s: self.state.t_s,
+            kind,
+        };
+        self.log.push(e);
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(Record::Event(e));
+        }
+    }
+
+    fn input(&self) -> Input {
+        self.latch
+            .input(self.state.fault.is_some(), self.settings.brake_torque_nm)
+    }
+
+    // ---- actions ----------------------------------------------------------------------
+
+    /// Apply (or undo) one action now (scenario events, injections, tests).
+    pub fn apply(&mut self, a: Action, on: bool) {
+        Counters::add(&self.counters.events_applied, 1);
+        match a {
+            Action::Plant(p) => {
+                p.apply(&self.hoist, &self.model, &mut self.hs, on);
+                if let Some(r) = self.recorder.as_mut() {
+                    r.push(Record::Fault {
+                        tick: self.state.tick + 1,
+                        fault: p,
+                        on,
+                    });
+                }
+            }
+            Action::CommandDrop { probability } => {
+                self.faults.command_drop = if on { probability } else { 0.0 }
+            }
+            Action::CommandDelay { delay_s } => {
+                self.faults.command_delay_ticks = if on {
+                    ((delay_s / self.model.dt_s).round() as u32).max(1)
+                } else {
+                    0
+                }
+            }
+            Action::CommandCorrupt => self.faults.command_corrupt = on,
+            Action::PlantFrameDrop { probability } => {
+                self.faults.plant_drop = if on { probability } else { 0.0 }
+            }
+            Action::BusOff => {
+                self.faults.bus_off = on;
+                self.flags.bus_error = true;
+            }
+            Action::ControllerSilence => self.faults.controller_silence = on,
+            Action::EmergencyStop => {
+                if on {
+                    self.latch.emergency_stop();
+                }
+            }
+        }
+    }
+
+    /// Flags an expectation can watch, now ([`LoopFlag`] bits).
+    pub fn flag_set(&self) -> u16 {
+        let mut f = 0u16;
+        let mut set = |x: LoopFlag, on: bool| {
+            if on {
+                f |= x.bit();
+            }
+        };
+        let l = &self.latch;
+        set(LoopFlag::Watchdog, l.watchdog_fault);
+        set(LoopFlag::EmergencyStop, l.estop);
+        set(LoopFlag::SafeState, l.safe);
+        set(LoopFlag::SafetyCircuit, l.supervision_trip || l.stall_trip);
+        set(
+            LoopFlag::NumericalFault,
+            self.state.fault == Some(PlantFault::Numerical),
+        );
+        set(LoopFlag::PlantFault, self.state.fault.is_some());
+        set(LoopFlag::BadInput, self.flags.bad_input);
+        set(LoopFlag::DrumHeld, self.state.out.drum_stuck);
+        set(
+            LoopFlag::TimingDegraded,
+            self.state.tick < self.degraded_until,
+        );
+        f
+    }
+
+    /// Publish only the status frame of the current state, without ticking (the lockstep
+    /// presence beacon before the first command: a controller waits for it, so no command is
+    /// sent before the plant listens; on SocketCAN such a frame would simply be lost).
+    pub fn publish_status_only(&mut self) {
+        let input = self.input();
+        plant_frames(
+            &mut self.frames,
+            &self.state.out,
+            StatusView {
+                latch: &self.latch,
+                fault: self.state.fault,
+                flags: self.flags,
+            },
+            self.state.tick,
+            self.checker.rejected.total(),
+            &input,
+            &self.hs.sup,
+            false,
+            self.hs.live.radius_m,
+        );
+        let f = self.frames[PLANT_FRAMES - 1];
+        match self.bus.send(&f) {
+            Ok(()) => Counters::add(&self.counters.frames_tx, 1),
+            Err(e) => self.bus_error(e),
+        }
+    }
+
+    /// Trip the watchdog from the driver (lockstep wall-clock silence).
+    pub fn trip_watchdog(&mut self) {
+        if !self.latch.watchdog_fault {
+            self.latch.trip_watchdog();
+            Counters::add(&self.counters.watchdog_trips, 1);
+        }
+    }
+
+    /// Hand the histograms gathered so far to the statistics side.
+    pub fn publish_stats(&mut self) {
+        self.pipe.publish();
+    }
+
+    /// Finish: the last trace row and the end marker.
+    pub fn finish(&mut self) {
+        let tick = self.state.tick;
+        if let Some(r) = self.recorder.as_mut() {
+            if tick % self.settings.trace_every != 0 {
+                r.push(Record::Trace(self.state.out));
+            }
+            r.push(Record::End { ticks: tick });
+        }
+        self.pipe.publish();
+    }
+
+    /// Close the recording (the writer thread then finishes its files).
+    pub fn close_recorder(&mut self) {
+        self.recorder = None;
+    }
+
+    // ---- read-only views --------------------------------------------------------------
+
+    /// Outputs after the last tick.
+    pub fn outputs(&self) -> &Outputs {
+        &self.state.out
+    }
+    /// Ticks done.
+    pub fn ticks(&self) -> u64 {
+        self.state.tick
+    }
+    /// Plant time, s.
+    pub fn t_s(&self) -> f64 {
+        self.state.t_s
+    }
+    /// Plant mode now.
+    pub fn mode(&self) -> Mode {
+        self.latch.mode(self.state.fault.is_some())
+    }
+    /// The plant's latched fault.
+    pub fn fault(&self) -> Option<PlantFault> {
+        self.state.fault
+    }
+    /// In the safe state or faulted.
+    pub fn is_safe(&self) -> bool {
+        self.latch.safe || self.state.fault.is_some()
+    }
+    /// The latched command and safe-state causes.
+    pub fn latch_state(&self) -> &CommandLatch {
+        &self.latch
+    }
+    /// Cause of the safe state in force.
+    pub fn safe_cause(&self) -> Option<SafeCause> {
+        self.latch.cause
+    }
+    /// The plant model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// The hoist parameters.
+    pub fn hoist(&self) -> &Hoist {
+        &self.hoist
+    }
+    /// The hoist state (supervision, actuators, sensors, wheel).
+    pub fn hoist_state(&self) -> &HoistState {
+        &self.hs
+    }
+    /// The hooks (e.g. a scenario's event engine with its expectations).
+    pub fn hooks(&self) -> &H {
+        &self.hooks
+    }
+    /// The bus (e.g. the socketcand server's per-client counters).
+    pub fn bus(&self) -> &B {
+        &self.bus
+    }
+    /// The bus, mutably (tests; a driver's own frames).
+    pub fn bus_mut(&mut self) -> &mut B {
+        &mut self.bus
+    }
+    /// Command rejections by kind.
+    pub fn rejections(&self) -> &RejectCounters {
+        &self.checker.rejected
+    }
+    /// The counters.
+    pub fn counters(&self) -> &SharedCounters {
+        &self.counters
+    }
+    /// The live snapshot.
+    pub fn snapshot(&self) -> Arc<Mutex<Snapshot>> {
+        self.snapshot.clone()
+    }
+    /// Loop events so far (mode changes with their causes, stalls, supervision trips).
+    pub fn log(&self) -> &LoopLog {
+        &self.log
+    }
+    /// The settings in force.
+    pub fn settings(&self) -> &LoopSettings {
+        &self.settings
+    }
+    /// The injected controller-silence fault is in force (the in-process controller stops
+    /// sending).
+    pub fn controller_silenced(&self) -> bool {
+        self.faults.controller_silence
+    }
+    /// Any bus-side fault in force.
+    pub fn bus_faults_active(&self) -> bool {
+        self.faults.any()
+    }
+    /// Rejection kinds that grew since the last call (for rate-limited logs off the RT thread).
+    pub fn new_rejections(&mut self) -> [u64; Reject::ALL.len()] {
+        let mut d = [0; Reject::ALL.len()];
+        for (i, v) in self.checker.rejected.by_kind.iter().enumerate() {
+            d[i] = v - self.last_rejected[i];
+        }
+        self.last_rejected = self.checker.rejected.by_kind;
+        d
+    }
+}
+
+/// One plant tick as the loop does it (shared with `replay`, so both take the same path): a
+/// plant fault latches in the plant state and freezes it while the tick count goes on.
+#[inline]
+pub fn advance_plant(
+    hoist: &Hoist,
+    model: &Model,
+    state: &mut State,
+    hs: &mut HoistState,
+    input: &Input,
+) {
+    if state.fault.is_none() {
+        let _ = hoist::step(hoist, model, state, hs, input);
+    } else {
+        state.tick += 1;
+        state.t_s = model.dt_s * state.tick as f64;
+        state.out.t_s = state.t_s;
+    }
+}
+
+/// Apply a recorded plant fault (replay).
+pub fn replay_fault(
+    hoist: &Hoist,
+    model: &Model,
+    hs: &mut HoistState,
+    f: &PlantFaultEvent,
+    on: bool,
+) {
+    f.apply(hoist, model, hs, on);
+}
