@@ -162,3 +162,92 @@ fn inject_without_a_running_plant_says_so() {
     let e = String::from_utf8(out.stderr).unwrap();
     assert!(e.contains("cannot reach a running plant"), "{e}");
 }
+
+/// The exit-code contract (README "Exit codes"): 0 pass, 1 failed verdict, failed expectation
+/// or differing replay, 2 usage or config error, 3 runtime or I/O error; user errors print
+/// the chain of causes and never a backtrace, even with RUST_BACKTRACE set.
+#[test]
+fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
+    let dir = tempfile::tempdir().unwrap();
+    let code = |args: &[&str]| {
+        let out = hoistsim()
+            .args(args)
+            .env("RUST_BACKTRACE", "1")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!err.contains("stack backtrace"), "{args:?}: {err}");
+        (out.status.code(), err)
+    };
+    let p = |s: &str| repo(s).display().to_string();
+    let bad_cfg = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad_cfg,
+        std::fs::read_to_string(repo("config/paper-case1.toml"))
+            .unwrap()
+            .replace("axial_stiffness_n = 1.5246e8", "axial_stiffness_n = -3.0"),
+    )
+    .unwrap();
+    let bad = bad_cfg.display().to_string();
+    // 0: a good check; --help and --version.
+    assert_eq!(code(&["check", &p("config/paper-case1.toml")]).0, Some(0));
+    assert_eq!(code(&["--version"]).0, Some(0));
+    // 2: usage and config errors.
+    assert_eq!(code(&["no-such-command"]).0, Some(2));
+    let (c, e) = code(&["check", &bad]);
+    assert_eq!(c, Some(2));
+    assert!(e.contains("hoist_rope.axial_stiffness_n"), "{e}");
+    assert_eq!(code(&["check", "/nonexistent.toml"]).0, Some(2));
+    assert_eq!(
+        code(&["check", "/dev/zero"]).0,
+        Some(2),
+        "not a regular file"
+    );
+    assert_eq!(
+        code(&[
+            "run",
+            &p("config/paper-case1.toml"),
+            "--rate-hz",
+            "1",
+            "--bus",
+            "null"
+        ])
+        .0,
+        Some(2)
+    );
+    assert_eq!(
+        code(&["run", &p("config/paper-case1.toml"), "--bus", "bogus"]).0,
+        Some(2)
+    );
+    // 3: runtime and I/O errors (a missing recording, an unreachable plant).
+    assert_eq!(code(&["replay", "/nonexistent-recording"]).0, Some(3));
+    let (c, e) = code(&[
+        "controller",
+        &p("config/paper-case1.toml"),
+        "--bus",
+        "socketcan:nosuchcan0",
+    ]);
+    assert_eq!(c, Some(3), "{e}");
+    // 1: a differing replay.
+    let rec = dir.path().join("rec");
+    assert_eq!(
+        code(&[
+            "run",
+            &p("config/paper-case2-damped.toml"),
+            "--fast",
+            "--record",
+            rec.to_str().unwrap()
+        ])
+        .0,
+        Some(0)
+    );
+    assert_eq!(code(&["replay", rec.to_str().unwrap()]).0, Some(0));
+    let inputs = rec.join("inputs.csv");
+    let t = std::fs::read_to_string(&inputs).unwrap();
+    let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
+    let last = lines.len() - 1;
+    lines[last] = lines[last].replacen(',', ",1", 1); // a different torque
+    std::fs::write(&inputs, lines.join("\n") + "\n").unwrap();
+    let (c, _) = code(&["replay", rec.to_str().unwrap()]);
+    assert_eq!(c, Some(1), "a replay that differs");
+}

@@ -33,6 +33,7 @@ fn every_scenario_of_the_library_passes() {
         "slip-under-overload.toml",
         "encoder-failure.toml",
         "controller-silence.toml",
+        "feedback-gap.toml",
     ] {
         assert!(
             names.iter().any(|n| n == required),

@@ -261,3 +261,180 @@ fn stock_python_can_receives_decodes_and_commands() {
         .iter()
         .all(|c| c.torque_command == -250_000 && c.drive_enable && c.brake_release));
 }
+
+fn server_with(rt: &tokio::runtime::Runtime, f: impl FnOnce(&mut ServerConfig)) -> SocketcandBus {
+    let mut cfg = ServerConfig {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        ..Default::default()
+    };
+    f(&mut cfg);
+    socketcand::start(rt.handle(), cfg).unwrap()
+}
+
+#[test]
+fn connections_beyond_the_limit_are_refused_with_a_reply_and_counted() {
+    let rt = runtime();
+    let bus = server_with(&rt, |c| c.max_clients = 3);
+    let held: Vec<Client> = (0..3).map(|_| Client::handshake(&bus)).collect();
+    let mut extra = Client::connect(&bus);
+    assert_eq!(extra.next(), "< error too many clients >");
+    let mut rest = Vec::new();
+    assert_eq!(extra.s.read_to_end(&mut rest).unwrap(), 0, "then closed");
+    assert_eq!(bus.stats.refused.load(Ordering::Relaxed), 1);
+    // A place that frees up is taken by the next client.
+    drop(held);
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 0,
+        "the three to leave",
+    );
+    let _again = Client::handshake(&bus);
+}
+
+#[test]
+fn a_connection_that_never_finishes_the_handshake_is_closed_and_sees_no_frames() {
+    let rt = runtime();
+    let mut bus = server_with(&rt, |c| c.handshake_timeout = Duration::from_millis(300));
+    let mut lurker = Client::connect(&bus);
+    assert_eq!(lurker.next(), "< hi >");
+    // Plant frames go out meanwhile; only raw-mode clients get them.
+    let mut good = Client::handshake(&bus);
+    bus.send(&Frame::new(0x130, false, &[0; 8], 1)).unwrap();
+    assert!(good.next().starts_with("< frame 130"));
+    let mut rest = Vec::new();
+    lurker.s.read_to_end(&mut rest).unwrap();
+    assert!(rest.is_empty(), "nothing but the greeting: {rest:?}");
+    assert_eq!(bus.stats.handshake_timeouts.load(Ordering::Relaxed), 1);
+    assert!(
+        good.s.write_all(b"< echo >").is_ok(),
+        "the good client stays"
+    );
+    assert_eq!(good.next(), "< echo >");
+}
+
+#[test]
+fn a_flood_from_one_client_cannot_crowd_out_another() {
+    let rt = runtime();
+    let mut bus = server_with(&rt, |_| {});
+    let mut flood = Client::handshake(&bus);
+    let mut good = Client::handshake(&bus);
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 2,
+        "two clients",
+    );
+    // Fill the flooder's ring far beyond one tick's quota, then one frame from the other.
+    let line = send_line(&[0u8; 8]).repeat(2000);
+    flood.send(&line);
+    wait_for(
+        || bus.stats.clients[0].rx.load(Ordering::Relaxed) >= 1024,
+        "the flood to reach the server",
+    );
+    good.send(&send_line(&command_bytes(1, 0)));
+    wait_for(
+        || bus.stats.clients[1].rx.load(Ordering::Relaxed) == 1,
+        "the good frame to reach the server",
+    );
+    // One tick's read: the quota lets the good client's frame through in the same tick.
+    bus.begin_read();
+    let mut from = [0u32; 3];
+    while let Some(f) = bus.recv_until(u64::MAX).unwrap() {
+        from[f.client as usize] += 1;
+    }
+    assert_eq!(from[2], 1, "the other client's frame got through: {from:?}");
+    assert_eq!(from[1], 16, "the flooder got its per-tick quota");
+    assert!(
+        bus.stats.clients[0].over_quota.load(Ordering::Relaxed) > 0,
+        "its ring overflowed and that was counted for it"
+    );
+}
+
+#[test]
+fn at_the_file_descriptor_limit_the_server_backs_off_logs_and_recovers() {
+    use std::io::BufRead;
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().unwrap();
+    let stats = dir.path().join("stats.json");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hoistsim"));
+    cmd.arg("run")
+        .arg(repo("config/rehearsal-shaft.toml"))
+        .args([
+            "--bus",
+            "socketcand:127.0.0.1:0",
+            "--status-every-s",
+            "0",
+            "--no-inject",
+            "--stats-json",
+        ])
+        .arg(&stats)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    // SAFETY: setrlimit between fork and exec, no allocation.
+    unsafe {
+        cmd.pre_exec(|| {
+            let l = libc::rlimit {
+                rlim_cur: 64,
+                rlim_max: 64,
+            };
+            if libc::setrlimit(libc::RLIMIT_NOFILE, &l) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let mut plant = cmd.spawn().unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(plant.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port: u16 = line
+        .split("127.0.0.1:")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|p| p.parse().ok())
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let err = plant.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            let _ = tx.send(l);
+        }
+    });
+    // More connections than the plant has descriptors (the kernel still queues them).
+    let conns: Vec<TcpStream> = (0..80)
+        .map(|_| TcpStream::connect(("127.0.0.1", port)).unwrap())
+        .collect();
+    loop {
+        let l = rx
+            .recv_timeout(Duration::from_secs(30))
+            .expect("the plant never logged the accept failure");
+        if l.contains("accept failed; backing off") {
+            break;
+        }
+    }
+    drop(conns);
+    // Descriptors free again: a new client is greeted.
+    let mut greeted = false;
+    for _ in 0..100 {
+        let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let mut b = [0u8; 16];
+        if matches!(s.read(&mut b), Ok(n) if &b[..n] == b"< hi >") {
+            greeted = true;
+            break;
+        }
+    }
+    assert!(
+        greeted,
+        "no client was greeted after the descriptors were freed"
+    );
+    // SAFETY: SIGINT to our own child.
+    unsafe { libc::kill(plant.id() as i32, libc::SIGINT) };
+    plant.wait().unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let errors = v["counters"]["server_accept_errors"].as_u64().unwrap();
+    assert!(errors > 0);
+    assert!(
+        errors < 1000,
+        "{errors} accept errors: it spun instead of backing off"
+    );
+}

@@ -166,23 +166,26 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
                     "{addr}: {e} (give an IP address, e.g. 127.0.0.1:29536)"
                 ))
             })?;
+            // The I/O threads get the loop's real-time treatment (one priority below).
+            let io = io_rt.clone();
+            let w = io_warnings.clone();
+            let setup: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
+                let s = setup_current_thread(&io);
+                if let Ok(mut g) = w.lock() {
+                    g.extend(s.warnings);
+                }
+            });
             let cfg = crate::can::socketcand::ServerConfig {
                 bind,
+                thread_setup: Some(crate::can::socketcand::server::ThreadSetup(setup.clone())),
                 ..Default::default()
             };
             let bound = crate::can::socketcand::server::bind(cfg)
                 .map_err(|e| err(format!("cannot listen on {addr}: {e}")))?;
-            let io = io_rt.clone();
-            let w = io_warnings.clone();
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(1)
                 .thread_name("hoistsim-io")
-                .on_thread_start(move || {
-                    let s = setup_current_thread(&io);
-                    if let Ok(mut g) = w.lock() {
-                        g.extend(s.warnings);
-                    }
-                })
+                .on_thread_start(move || setup())
                 .enable_all()
                 .build()
                 .map_err(|e| err(format!("starting the I/O runtime: {e}")))?;
@@ -266,7 +269,8 @@ pub fn run(
                 .initial_mechanical_j;
             let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
                 .map_err(rec_err(dir))?;
-            (Some(r), Some(h))
+            // Lockstep has no deadline to protect: never lose a record there.
+            (Some(if o.lockstep { r.lossless() } else { r }), Some(h))
         }
         None => (None, None),
     };
@@ -364,9 +368,11 @@ pub fn run(
     for w in &setup.warnings {
         tracing::warn!("{w}");
     }
-    if let Ok(w) = io_warnings.lock() {
+    if let Ok(mut w) = io_warnings.lock() {
+        w.sort();
+        w.dedup();
         for w in w.iter() {
-            tracing::warn!("socketcand I/O thread: {w}");
+            tracing::warn!("socketcand I/O threads: {w}");
         }
     }
     sink.drain(&mut window);
@@ -663,7 +669,7 @@ pub fn run_fast(
                 .initial_mechanical_j;
             let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
                 .map_err(rec_err(dir))?;
-            (Some(r), Some(h))
+            (Some(r.lossless()), Some(h))
         }
         None => (None, None),
     };

@@ -102,7 +102,7 @@ impl Default for HilConfig {
             max_drive_torque_nm: 3.0e6,
             watchdog_ms: None,
             watchdog_socketcan_ms: 5.0,
-            watchdog_socketcand_ms: 100.0,
+            watchdog_socketcand_ms: 200.0,
             lockstep_silence_s: 0.5,
             max_stall_ms: 50.0,
             stall_policy: StallPolicy::CatchUp,

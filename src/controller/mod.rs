@@ -349,3 +349,92 @@ impl crate::rt::hooks::InProcessController for RefController {
         RefController::done(self)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::can::dbc::{DriveCommand, PlantDrum};
+
+    fn cfg() -> Config {
+        let p =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/rehearsal-shaft.toml");
+        Config::load(&p).unwrap()
+    }
+
+    fn drum(count: i32, speed: f64) -> Frame {
+        let b = PlantDrum {
+            drum_speed_rad_s: speed,
+            encoder_count: count,
+            drive_torque_applied_knm: 0.0,
+        }
+        .encode()
+        .unwrap();
+        Frame::new(PlantDrum::ID, false, &b, 0)
+    }
+
+    fn decoded(f: &Frame) -> DriveCommand {
+        DriveCommand::decode(f.payload()).unwrap()
+    }
+
+    /// Into the trip (brake released), measurements fresh, at `t_s`.
+    fn tripping() -> (RefController, f64) {
+        let mut c = RefController::new(&cfg());
+        let mut t = 0.0;
+        while t < 1.0 {
+            c.on_frame(&drum(0, 0.0));
+            c.command(t);
+            t += 0.001;
+        }
+        assert_eq!(c.phase, Phase::Trip);
+        (c, t)
+    }
+
+    #[test]
+    fn stale_measurements_hold_the_feedback_and_lost_ones_abandon_the_trip() {
+        let (mut c, mut t) = tripping();
+        // No more frames: within STALE_S the feedback still acts, then it is held.
+        let mut held = None;
+        while t < 1.0 + LOST_S + 0.01 {
+            let f = c.command(t);
+            let age = c.measurement_age_s(t);
+            if age > STALE_S && held.is_none() {
+                held = Some(c.held_feedback_nm);
+            }
+            if let Some(h) = held {
+                if c.phase == Phase::Trip {
+                    assert_eq!(c.held_feedback_nm, h, "held at {t}");
+                }
+            }
+            t += 0.001;
+            if c.done() {
+                let d = decoded(&f);
+                assert!(
+                    !d.drive_enable && !d.brake_release,
+                    "brake applied, drive off"
+                );
+                break;
+            }
+        }
+        assert!(c.stale_commands > 0);
+        assert!(c.feedback_lost && c.phase == Phase::Aborted && !c.succeeded());
+    }
+
+    #[test]
+    fn the_commanded_torque_moves_at_most_the_slew_rate() {
+        let (mut c, mut t) = tripping();
+        let mut last = c.last_torque_nm;
+        // A wild measurement (a jump of a whole revolution) asks for a huge step.
+        for k in 0..50 {
+            c.on_frame(&drum(if k % 2 == 0 { 100_000 } else { -100_000 }, 0.0));
+            let f = c.command(t);
+            let tq = decoded(&f).torque_command as f64;
+            assert!(
+                (tq - last).abs() <= SLEW_NM_PER_S * 0.001 + 1.0,
+                "{last} -> {tq}"
+            );
+            last = tq;
+            t += 0.001;
+        }
+        assert!(c.slew_limited_commands > 0);
+    }
+}

@@ -60,15 +60,28 @@ pub const EVENTS_HEADER: &str = "tick,t_s,kind,detail";
 pub struct Recorder {
     tx: SyncSender<Record>,
     counters: SharedCounters,
+    lossless: bool,
 }
 
 impl Recorder {
-    /// Queue a record; a full queue is counted.
+    /// Queue a record; a full queue is counted (real time), or waited for ([`Self::lossless`]).
     #[inline]
     pub fn push(&mut self, r: Record) {
-        if self.tx.try_send(r).is_err() {
+        let lost = if self.lossless {
+            self.tx.send(r).is_err()
+        } else {
+            self.tx.try_send(r).is_err()
+        };
+        if lost {
             Counters::add(&self.counters.record_dropped, 1);
         }
+    }
+
+    /// Wait for room instead of dropping: for virtual-time runs, which have no deadline and
+    /// would otherwise outrun the writer and lose records.
+    pub fn lossless(mut self) -> Self {
+        self.lossless = true;
+        self
     }
 }
 
@@ -104,7 +117,14 @@ pub fn start(
     let h = std::thread::Builder::new()
         .name("recorder".into())
         .spawn(move || writer(&dir, &iface, initial_mechanical_j, rx))?;
-    Ok((Recorder { tx, counters }, h))
+    Ok((
+        Recorder {
+            tx,
+            counters,
+            lossless: false,
+        },
+        h,
+    ))
 }
 
 fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<u64> {

@@ -20,6 +20,8 @@ pub struct PhaseHists {
     pub step: Histogram<u64>,
     /// encode + write bus + record.
     pub write: Histogram<u64>,
+    /// The whole tick (actions to stats).
+    pub tick: Histogram<u64>,
     /// Gap between the arrivals of consecutive valid commands (stamped arrivals, or the
     /// tick times at which they were read).
     pub command_gap: Histogram<u64>,
@@ -37,6 +39,7 @@ impl PhaseHists {
             read: hist(),
             step: hist(),
             write: hist(),
+            tick: hist(),
             command_gap: hist(),
         }
     }
@@ -46,6 +49,7 @@ impl PhaseHists {
         self.read.reset();
         self.step.reset();
         self.write.reset();
+        self.tick.reset();
         self.command_gap.reset();
     }
     /// Add another set.
@@ -54,6 +58,7 @@ impl PhaseHists {
         let _ = self.read.add(&o.read);
         let _ = self.step.add(&o.step);
         let _ = self.write.add(&o.write);
+        let _ = self.tick.add(&o.tick);
         let _ = self.command_gap.add(&o.command_gap);
     }
     /// Record without allocating (values saturate at the upper bound).
@@ -314,6 +319,8 @@ pub struct Report {
     pub step: Percentiles,
     /// Write phase duration.
     pub write: Percentiles,
+    /// Whole tick duration.
+    pub tick: Percentiles,
     /// Gaps between consecutive valid commands.
     pub command_gap: Percentiles,
     /// The watchdog in force, ms, and the transport it was chosen for.
@@ -389,6 +396,7 @@ impl Report {
             read: Percentiles::of(&h.read),
             step: Percentiles::of(&h.step),
             write: Percentiles::of(&h.write),
+            tick: Percentiles::of(&h.tick),
             command_gap: Percentiles::of(&h.command_gap),
             watchdog_ms: 0.0,
             transport: String::new(),
@@ -442,6 +450,7 @@ impl Report {
             ("read", &self.read),
             ("step", &self.step),
             ("write", &self.write),
+            ("tick", &self.tick),
             ("cmd gap", &self.command_gap),
         ] {
             s += &format!(

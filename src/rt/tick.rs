@@ -301,7 +301,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             Counters::add(&self.counters.stalls, 1);
             Counters::max(&self.counters.max_stall_ns, s.ns);
             Counters::add(&self.counters.paused_ns, s.paused_ns);
-            self.degraded_until = self.state.tick + self.settings.timing_hold_ticks;
+            self.degraded_until = self.state.tick + 1 + self.settings.timing_hold_ticks;
             self.event(LoopEventKind::Stall { ns: s.ns });
             if self.settings.stall_policy == StallPolicy::Trip && !self.latch.stall_trip {
                 self.latch.trip_stall();
@@ -458,6 +458,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         PhaseHists::record(&mut h.read, phases_ns[0]);
         PhaseHists::record(&mut h.step, phases_ns[1]);
         PhaseHists::record(&mut h.write, phases_ns[2]);
+        PhaseHists::record(&mut h.tick, phases_ns[0] + phases_ns[1] + phases_ns[2]);
         if t.catch_up {
             Counters::add(&self.counters.catch_up_ticks, 1);
         }

@@ -74,7 +74,7 @@ pub fn run(
                         message: e.to_string(),
                     })?;
             rec_handle = Some(h);
-            Some(r)
+            Some(r.lossless())
         }
         None => None,
     };

@@ -139,3 +139,34 @@ pub fn wait_for(what: &str, limit: std::time::Duration, mut cond: impl FnMut() -
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
 }
+
+/// A Python interpreter that imports `modules`, or None. Without them a test cannot run: in
+/// CI (`CI` set) that is a failure; elsewhere the test says SKIPPED on the real stderr (past
+/// the test harness's capture, so it shows in the normal output) and returns.
+pub fn python_with(modules: &[&str]) -> Option<&'static str> {
+    use std::io::Write;
+    let code = format!("import {}", modules.join(", "));
+    let found = ["/usr/bin/python3", "python3"].into_iter().find(|p| {
+        std::process::Command::new(p)
+            .args(["-c", &code])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    });
+    if found.is_none() {
+        let msg = format!(
+            "needs Python with {} (pip install python-can cantools)",
+            modules.join(", ")
+        );
+        if std::env::var_os("CI").is_some() {
+            panic!("{msg}: missing in CI");
+        }
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED {}: {msg}",
+            std::thread::current().name().unwrap_or("?")
+        );
+    }
+    found
+}

@@ -146,6 +146,17 @@ pub struct ClientSummary {
     pub forward_dropped: u64,
 }
 
+/// Something to run at the start of each of the server's own threads (e.g. real-time
+/// scheduling for the I/O path; the transport does not know what it does).
+#[derive(Clone)]
+pub struct ThreadSetup(pub Arc<dyn Fn() + Send + Sync>);
+
+impl std::fmt::Debug for ThreadSetup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ThreadSetup")
+    }
+}
+
 /// Server settings.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
@@ -176,6 +187,8 @@ pub struct ServerConfig {
     /// Kernel send buffer per client socket, bytes: bounds how much a client that stops
     /// reading can hide in the kernel before the server notices it falling behind.
     pub send_buffer_bytes: usize,
+    /// Run at the start of the server's forwarder thread.
+    pub thread_setup: Option<ThreadSetup>,
 }
 
 impl Default for ServerConfig {
@@ -194,6 +207,7 @@ impl Default for ServerConfig {
             max_clients: MAX_CLIENTS,
             handshake_timeout: Duration::from_secs(5),
             send_buffer_bytes: 64 * 1024,
+            thread_setup: None,
         }
     }
 }
@@ -418,9 +432,13 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
 
     // Plant -> broadcast. Ends when the plant drops its bus.
     let fwd = bcast.clone();
+    let setup = cfg.thread_setup.clone();
     std::thread::Builder::new()
         .name("socketcand-fwd".into())
         .spawn(move || {
+            if let Some(s) = setup {
+                (s.0)();
+            }
             while let Ok(f) = plant_rx.recv() {
                 let _ = fwd.send((usize::MAX, f)); // no subscriber yet is fine
             }
@@ -545,6 +563,24 @@ fn take_slot(sh: &Shared, max: usize) -> Option<(usize, rtrb::Producer<Frame>)> 
     free[i].take().map(|p| (i, p))
 }
 
+/// Acknowledge at once what was read (Linux `TCP_QUICKACK`, which the kernel clears again
+/// after a while, so it is set after every read). A client that leaves Nagle's algorithm on
+/// (python-can without `tcp_tune`) then sends its next small frame without waiting for our
+/// delayed ACK, instead of batching 1 kHz commands into bursts.
+fn quick_ack(fd: std::os::fd::RawFd) {
+    let one: libc::c_int = 1;
+    // SAFETY: setsockopt on a valid, open socket fd with a correctly sized int option.
+    unsafe {
+        libc::setsockopt(
+            fd,
+            libc::IPPROTO_TCP,
+            libc::TCP_QUICKACK,
+            &one as *const libc::c_int as *const libc::c_void,
+            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        );
+    }
+}
+
 fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
     use std::os::fd::AsRawFd;
     let v = bytes as libc::c_int;
@@ -606,6 +642,10 @@ async fn client(
 ) -> &'static str {
     let st = &sh.stats;
     let me = &st.clients[slot];
+    let fd = {
+        use std::os::fd::AsRawFd;
+        sock.as_raw_fd()
+    };
     let (mut rd, mut wr) = sock.into_split();
     if wr.write_all(b"< hi >").await.is_err() {
         return "write failed";
@@ -635,6 +675,7 @@ async fn client(
             }
             r = rd.read(&mut buf), if can_read => {
                 let n = match r { Ok(0) | Err(_) => return "closed by client", Ok(n) => n };
+                quick_ack(fd);
                 let mut replies: Vec<&'static [u8]> = Vec::new();
                 let mut errors = 0u64;
                 let mut frames = Vec::new();
