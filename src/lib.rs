@@ -13,8 +13,11 @@ pub mod app;
 pub mod can;
 pub mod config;
 pub mod controller;
+pub mod error;
 pub mod model;
 pub mod plant;
 pub mod rt;
 pub mod scenario;
 pub mod sim;
+
+pub use error::{Error, Result};

@@ -288,9 +288,29 @@ fn main() -> ExitCode {
         Err(e) => {
             // The chain of causes, never a backtrace (panics still print theirs).
             eprintln!("error: {e:#}");
-            ExitCode::from(app::exit_code_of(&e))
+            ExitCode::from(exit_code_of(&e))
         }
     }
+}
+
+/// The exit code of a failed command: 2 for a usage or config error (the input is wrong: fix
+/// it and run again), 3 for a runtime or I/O error (README "Exit codes").
+fn exit_code_of(e: &anyhow::Error) -> u8 {
+    for c in e.chain() {
+        if let Some(h) = c.downcast_ref::<hoistsim::Error>() {
+            return h.exit_code();
+        }
+        if c.is::<hoistsim::config::ConfigError>() || c.is::<hoistsim::can::any::BusSpecError>() {
+            return 2;
+        }
+        if let Some(s) = c.downcast_ref::<hoistsim::scenario::ScenarioError>() {
+            return hoistsim::Error::Scenario(s.clone()).exit_code();
+        }
+        if let Some(app::run::RunError::Scenario(_)) = c.downcast_ref() {
+            return 2;
+        }
+    }
+    3
 }
 
 fn verdict_end(v: &app::verdict::Verdict) -> Ended {
@@ -415,7 +435,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             let mut cfg = load(&config, None)?;
             if let Some(r) = rate_hz {
                 if !(r.is_finite() && (10.0..=100_000.0).contains(&r)) {
-                    return Err(app::UsageError(format!(
+                    return Err(hoistsim::Error::Usage(format!(
                         "--rate-hz {r}: must be in [10, 100000] Hz"
                     ))
                     .into());
@@ -425,7 +445,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             }
             if let Some(d) = duration_s {
                 if !(d.is_finite() && d > 0.0 && d <= 1.0e6) {
-                    return Err(app::UsageError(format!(
+                    return Err(hoistsim::Error::Usage(format!(
                         "--duration-s {d}: must be in (0, 1e6] s"
                     ))
                     .into());
@@ -501,7 +521,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             let cfg = load(&config, None)?;
             let rate = rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
             if !(rate.is_finite() && (1.0..=100_000.0).contains(&rate)) {
-                return Err(app::UsageError(format!(
+                return Err(hoistsim::Error::Usage(format!(
                     "--rate-hz {rate}: must be in [1, 100000] Hz"
                 ))
                 .into());
@@ -564,7 +584,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             params,
             socket,
         } => {
-            let line = app::inject_line(&kind, &params).map_err(app::UsageError)?;
+            let line = app::inject_line(&kind, &params).map_err(hoistsim::Error::Usage)?;
             let answer = hoistsim::scenario::live::send(&socket, &line)?;
             println!("{answer}");
             if !answer.starts_with("ok") {

@@ -25,6 +25,9 @@ pub enum ControllerError {
     /// The plant stopped answering in lockstep.
     #[error("plant silent for {0:?} waiting for tick {1}")]
     PlantSilent(Duration, u64),
+    /// `--die-after-commands`: it stopped sending on purpose (fault injection for tests).
+    #[error("stopped on purpose after {0} commands (--die-after-commands)")]
+    DiedOnPurpose(u64),
 }
 
 /// Options.
@@ -202,7 +205,7 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
                 commands = sent,
                 "controller dying on purpose (--die-after-commands)"
             );
-            std::process::exit(3);
+            return Err(ControllerError::DiedOnPurpose(sent));
         }
         if ctrl.done() {
             after_done += 1;

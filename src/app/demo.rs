@@ -13,6 +13,7 @@ use crate::rt::latch::Mode;
 use crate::rt::log::{LoopEvent, LoopEventKind};
 use crate::rt::sched::RtOptions;
 use crate::sim::{plot, trace};
+use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -75,16 +76,18 @@ fn describe(s: &crate::rt::sched::RtSetup) -> String {
 }
 
 /// Run the demo.
-pub fn demo(o: &DemoOptions) -> anyhow::Result<DemoOutcome> {
-    use anyhow::Context;
-    let text = super::read_config_text(&o.config)?;
-    let cfg =
-        Config::from_toml_str(&text).with_context(|| format!("loading {}", o.config.display()))?;
-    let cfg_text = toml::to_string(&cfg)?;
-    std::fs::create_dir_all(&o.out).with_context(|| format!("creating {}", o.out.display()))?;
+pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
+    let config_err = |source| Error::Config {
+        path: o.config.display().to_string(),
+        source,
+    };
+    let text = super::read_config_text(&o.config).map_err(config_err)?;
+    let cfg = Config::from_toml_str(&text).map_err(config_err)?;
+    let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
+    std::fs::create_dir_all(&o.out).map_err(Error::io(format!("creating {}", o.out.display())))?;
     let cfg_path = o.out.join("demo-config.toml");
     std::fs::write(&cfg_path, &cfg_text)
-        .with_context(|| format!("writing {}", cfg_path.display()))?;
+        .map_err(Error::io(format!("writing {}", cfg_path.display())))?;
     let addr = format!("127.0.0.1:{}", o.port);
     let (plant_rt, ctrl_rt) = if o.realtime_scheduling && !o.lockstep {
         demo_scheduling()
@@ -117,7 +120,7 @@ pub fn demo(o: &DemoOptions) -> anyhow::Result<DemoOutcome> {
     let plant_stop = opts.stop.clone();
     let plant_cfg = cfg.clone();
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
-    let exe = std::env::current_exe()?;
+    let exe = std::env::current_exe().map_err(Error::io("finding this executable"))?;
     let mut cmd = std::process::Command::new(exe);
     cmd.arg("controller")
         .arg(&cfg_path)
@@ -127,10 +130,14 @@ pub fn demo(o: &DemoOptions) -> anyhow::Result<DemoOutcome> {
     if o.lockstep {
         cmd.arg("--lockstep");
     }
-    let mut child = ChildGuard::spawn(&mut cmd).context("starting the controller process")?;
+    let mut child =
+        ChildGuard::spawn(&mut cmd).map_err(Error::io("starting the controller process"))?;
     // Wait for the controller; stop it if the plant ends first or we are told to stop.
     let status = loop {
-        if let Some(s) = child.try_wait()? {
+        if let Some(s) = child
+            .try_wait()
+            .map_err(Error::io("waiting for the controller process"))?
+        {
             break Some(s);
         }
         if plant.is_finished() || o.stop.load(Ordering::Relaxed) {
@@ -143,7 +150,7 @@ pub fn demo(o: &DemoOptions) -> anyhow::Result<DemoOutcome> {
     plant_stop.store(true, Ordering::Relaxed);
     let outcome = plant
         .join()
-        .map_err(|_| anyhow::anyhow!("plant thread panicked"))??;
+        .map_err(|_| Error::Thread("the plant thread panicked".into()))??;
     println!(
         "scheduling: plant loop {}",
         describe(&outcome.report.rt_setup)
@@ -191,7 +198,7 @@ fn summarize(
     trace_path: &Path,
     target: f64,
     report: &crate::rt::stats::Report,
-) -> anyhow::Result<(String, f64)> {
+) -> Result<(String, f64)> {
     let c = trace::read_columns(
         trace_path,
         &[
@@ -203,9 +210,15 @@ fn summarize(
             "drive_torque_nm",
             "slack_events",
         ],
-    )?;
+    )
+    .map_err(Error::io(format!("reading {}", trace_path.display())))?;
     let n = c[0].len();
-    anyhow::ensure!(n > 0, "{}: no trace rows", trace_path.display());
+    if n == 0 {
+        return Err(Error::Io {
+            what: format!("reading {}", trace_path.display()),
+            source: std::io::Error::other("no trace rows"),
+        });
+    }
     let (imax, umax) =
         c[2].iter().enumerate().fold(
             (0, f64::MIN),
@@ -259,16 +272,12 @@ pub fn safe_intervals(events: &[LoopEvent], end_s: f64) -> Vec<(f64, f64)> {
     v
 }
 
-fn plot_trip(
-    trace_path: &Path,
-    png: &Path,
-    target_m: f64,
-    events: &[LoopEvent],
-) -> anyhow::Result<()> {
+fn plot_trip(trace_path: &Path, png: &Path, target_m: f64, events: &[LoopEvent]) -> Result<()> {
     let c = trace::read_columns(
         trace_path,
         &["t_s", "elongation1_m", "tension1_drum_n", "cabin1_depth_m"],
-    )?;
+    )
+    .map_err(Error::io(format!("reading {}", trace_path.display())))?;
     let pts = |i: usize, k: f64| {
         c[0].iter()
             .zip(&c[i])

@@ -71,31 +71,3 @@ pub fn inject_line(kind: &str, params: &[String]) -> Result<String, String> {
     }
     Ok(parts.join(", "))
 }
-
-/// A command line that asks for something impossible (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
-
-/// The exit code of a failed command: 2 for a usage or config error (the input is wrong: fix
-/// it and run again), 3 for a runtime or I/O error (README "Exit codes").
-pub fn exit_code_of(e: &anyhow::Error) -> u8 {
-    for c in e.chain() {
-        if c.is::<UsageError>()
-            || c.is::<crate::config::ConfigError>()
-            || c.is::<crate::can::any::BusSpecError>()
-        {
-            return 2;
-        }
-        if let Some(s) = c.downcast_ref::<crate::scenario::ScenarioError>() {
-            return match s {
-                crate::scenario::ScenarioError::Io { .. } => 3,
-                _ => 2,
-            };
-        }
-        if let Some(crate::app::run::RunError::Scenario(_)) = c.downcast_ref() {
-            return 2;
-        }
-    }
-    3
-}

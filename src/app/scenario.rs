@@ -12,7 +12,7 @@ use crate::rt::sched::RtOptions;
 use crate::scenario::report::ScenarioReport;
 use crate::scenario::runner;
 use crate::scenario::Scenario;
-use anyhow::Context;
+use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -35,25 +35,23 @@ pub struct ScenarioOptions {
 }
 
 /// Load the scenario and the shaft config it names.
-pub fn load(file: &Path, config: Option<&Path>) -> anyhow::Result<(Scenario, Config, String)> {
+pub fn load(file: &Path, config: Option<&Path>) -> Result<(Scenario, Config, String)> {
     let s = Scenario::load(file)?;
     let cfg_path = config
         .map(Path::to_path_buf)
         .or_else(|| s.config.clone())
-        .with_context(|| {
-            format!(
+        .ok_or_else(|| {
+            Error::Usage(format!(
                 "{}: no `config` in the scenario and no --config given",
                 file.display()
-            )
+            ))
         })?;
-    let text = std::fs::read_to_string(&cfg_path)
-        .with_context(|| format!("reading {}", cfg_path.display()))?;
-    let cfg = s.shaft_config(&text).with_context(|| {
-        format!(
-            "loading {} with the scenario's [plant] keys",
-            cfg_path.display()
-        )
-    })?;
+    let config_err = |source| Error::Config {
+        path: format!("{} (with the scenario's [plant] keys)", cfg_path.display()),
+        source,
+    };
+    let text = super::read_config_text(&cfg_path).map_err(config_err)?;
+    let cfg = s.shaft_config(&text).map_err(config_err)?;
     s.check_against(&cfg)?;
     Ok((s, cfg, text))
 }
@@ -77,7 +75,7 @@ pub fn verdict_of(r: &ScenarioReport) -> Verdict {
 }
 
 /// Run one scenario.
-pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
+pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     if !o.realtime {
         let (report, _) = runner::run(&s, &cfg, o.record.as_deref())?;
@@ -90,8 +88,11 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
     let open = open_bus(&BusSpec::Socketcand(addr.clone()), &RtOptions::default())?;
     let tmp = tempdir_for_controller()?;
     let ctrl_path = tmp.join("controller-config.toml");
-    std::fs::write(&ctrl_path, toml::to_string(&ctrl_cfg)?)
-        .with_context(|| format!("writing {}", ctrl_path.display()))?;
+    std::fs::write(
+        &ctrl_path,
+        toml::to_string(&ctrl_cfg).expect("a validated config serialises"),
+    )
+    .map_err(Error::io(format!("writing {}", ctrl_path.display())))?;
     let settle = s.controller.settle_s.unwrap_or(3.0);
     let duration = s
         .duration_s
@@ -113,9 +114,9 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
         stop: o.stop.clone(),
     };
     let plant_cfg = cfg.clone();
-    let cfg_text = toml::to_string(&cfg)?;
+    let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
-    let exe = std::env::current_exe()?;
+    let exe = std::env::current_exe().map_err(Error::io("finding this executable"))?;
     let mut child = ChildGuard::spawn(
         std::process::Command::new(exe)
             .arg("controller")
@@ -123,16 +124,16 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
             .args(["--bus", &format!("socketcand:{addr}")])
             .stdout(std::process::Stdio::null()),
     )
-    .context("starting the controller process")?;
+    .map_err(Error::io("starting the controller process"))?;
     let outcome = plant
         .join()
-        .map_err(|_| anyhow::anyhow!("plant thread panicked"))?;
+        .map_err(|_| Error::Thread("the plant thread panicked".into()))?;
     child.kill();
     let _ = std::fs::remove_dir_all(&tmp);
     let outcome = outcome?;
     let report = outcome
         .scenario
-        .context("the run did not return a scenario report")?;
+        .ok_or_else(|| Error::Thread("the run did not return a scenario report".into()))?;
     let mut verdict = verdict_of(&report);
     // Real time: the loop's timing decides whether the result counts.
     let lv = super::verdict::of_loop(
@@ -152,9 +153,8 @@ pub fn scenario(o: &ScenarioOptions) -> anyhow::Result<ScenarioOutcome> {
 }
 
 /// A private directory for the controller's config.
-fn tempdir_for_controller() -> anyhow::Result<PathBuf> {
-    use anyhow::Context;
+fn tempdir_for_controller() -> Result<PathBuf> {
     let d = std::env::temp_dir().join(format!("hoistsim-scenario-{}", std::process::id()));
-    std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+    std::fs::create_dir_all(&d).map_err(Error::io(format!("creating {}", d.display())))?;
     Ok(d)
 }

@@ -1,0 +1,76 @@
+//! The library's error type: one enum whose variants carry their source, so a caller (the
+//! binary) can print the whole chain and pick the exit code (README "Exit codes"): 2 when the
+//! input is wrong (config, scenario, command line), 3 when running failed (I/O, threads, the
+//! bus).
+
+use thiserror::Error;
+
+/// What went wrong.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A config file.
+    #[error("loading {path}")]
+    Config {
+        /// The file.
+        path: String,
+        /// Why.
+        #[source]
+        source: crate::config::ConfigError,
+    },
+    /// A scenario.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// A run (bus, recording, threads).
+    #[error(transparent)]
+    Run(#[from] crate::app::run::RunError),
+    /// The controller process's own work.
+    #[error(transparent)]
+    Controller(#[from] crate::app::controller::ControllerError),
+    /// A replay.
+    #[error(transparent)]
+    Replay(#[from] crate::app::replay::ReplayError),
+    /// Writing results or plots.
+    #[error(transparent)]
+    Output(#[from] crate::app::simulate::OutputError),
+    /// A plot.
+    #[error(transparent)]
+    Plot(#[from] crate::sim::plot::PlotError),
+    /// The command line asks for something impossible.
+    #[error("{0}")]
+    Usage(String),
+    /// A file or process operation.
+    #[error("{what}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// Why it failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A thread of the run died.
+    #[error("{0}")]
+    Thread(String),
+}
+
+impl Error {
+    /// An I/O error with what was being done.
+    pub fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
+        let what = what.into();
+        move |source| Error::Io { what, source }
+    }
+
+    /// The exit code: 2 for a usage, config or scenario error, 3 for everything else.
+    pub fn exit_code(&self) -> u8 {
+        use crate::scenario::ScenarioError as S;
+        match self {
+            Error::Config { .. } | Error::Usage(_) => 2,
+            Error::Scenario(S::Io { .. }) => 3,
+            Error::Scenario(_) => 2,
+            Error::Run(crate::app::run::RunError::Scenario(_)) => 2,
+            _ => 3,
+        }
+    }
+}
+
+/// The library's result.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
