@@ -66,7 +66,8 @@ impl Error {
             Error::Config { .. } | Error::Usage(_) => 2,
             Error::Scenario(S::Io { .. }) => 3,
             Error::Scenario(_) => 2,
-            Error::Run(crate::app::run::RunError::Scenario(_)) => 2,
+            Error::Run(crate::app::run::RunError::Scenario(_))
+            | Error::Run(crate::app::run::RunError::NotPermitted(_)) => 2,
             _ => 3,
         }
     }

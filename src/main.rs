@@ -68,6 +68,8 @@ impl ModelFlags {
 }
 
 #[derive(Subcommand)]
+// Parsed once per process; the `Run` variant's flags make it the large one.
+#[allow(clippy::large_enum_variant)]
 enum Cmd {
     /// Validate a config and print its derived quantities.
     Check {
@@ -166,6 +168,17 @@ enum Cmd {
         /// Interval of --stats-log, s.
         #[arg(long, default_value_t = 60.0)]
         stats_every_s: f64,
+        /// Let socketcand listen on an address other than loopback (other hosts can then
+        /// reach the plant: see README "Security").
+        #[arg(long)]
+        allow_remote: bool,
+        /// Only this peer address may connect to socketcand (repeatable).
+        #[arg(long, value_name = "IP")]
+        allow_client: Vec<std::net::IpAddr>,
+        /// Only this peer may command (IP, or IP:PORT); every other client's commands are
+        /// rejected and counted.
+        #[arg(long, value_name = "IP[:PORT]")]
+        command_client: Option<PeerArg>,
     },
     /// Run a commissioning rehearsal (scenario file) against the reference controller and
     /// print its pass/fail report (exit code 1 on a failed expectation).
@@ -251,6 +264,23 @@ enum Cmd {
     },
 }
 
+/// `IP` or `IP:PORT`.
+#[derive(Clone, Copy, Debug)]
+struct PeerArg(std::net::SocketAddr);
+
+impl std::str::FromStr for PeerArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        s.parse::<std::net::SocketAddr>()
+            .or_else(|_| {
+                s.parse::<std::net::IpAddr>()
+                    .map(|ip| std::net::SocketAddr::new(ip, 0))
+            })
+            .map(PeerArg)
+            .map_err(|_| format!("{s:?}: give an IP address or IP:PORT"))
+    }
+}
+
 fn load(path: &std::path::Path, flags: Option<&ModelFlags>) -> Result<Config> {
     let mut cfg = Config::load(path).with_context(|| format!("loading {}", path.display()))?;
     if let Some(f) = flags {
@@ -306,7 +336,9 @@ fn exit_code_of(e: &anyhow::Error) -> u8 {
         if let Some(s) = c.downcast_ref::<hoistsim::scenario::ScenarioError>() {
             return hoistsim::Error::Scenario(s.clone()).exit_code();
         }
-        if let Some(app::run::RunError::Scenario(_)) = c.downcast_ref() {
+        if let Some(app::run::RunError::Scenario(_) | app::run::RunError::NotPermitted(_)) =
+            c.downcast_ref()
+        {
             return 2;
         }
     }
@@ -429,6 +461,9 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             no_inject,
             stats_log,
             stats_every_s,
+            allow_remote,
+            allow_client,
+            command_client,
         } => {
             let text = app::read_config_text(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
@@ -478,7 +513,12 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 mlockall,
                 cpu,
             };
-            let open = app::run::open_bus(&bus, &app::run::io_thread_options(&rt))?;
+            let access = app::run::Access {
+                allow_remote,
+                allow: (!allow_client.is_empty()).then_some(allow_client),
+                commander: command_client.map(|c| c.0),
+            };
+            let open = app::run::open_bus(&bus, &app::run::io_thread_options(&rt), &access)?;
             let opts = app::run::RunOptions {
                 rate_hz: 1.0 / cfg.sim.dt_s,
                 lockstep,

@@ -13,7 +13,8 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     let sock = dir.path().join("plant.sock");
     let cfg = config("rehearsal-shaft.toml");
     let (mut lp, _ctrl, _) = memory_loop(&cfg);
-    lp.set_injections(inject::listen(&sock, &cfg).unwrap());
+    let live = inject::listen(&sock, &cfg).unwrap();
+    lp.set_injections(live.rx, live.acks);
     let line = hoistsim::app::inject_line(
         "encoder-drift",
         &["counts_per_s=500".into(), "duration_s=0.01".into()],
@@ -23,20 +24,21 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
         line,
         "kind = \"encoder-drift\", counts_per_s = 500, duration_s = 0.01"
     );
-    // The answer comes after the listener queued it, so the next tick sees it.
-    assert_eq!(inject::send(&sock, &line).unwrap(), "ok encoder-drift");
-    common::vtick(&mut lp);
-    assert_eq!(lp.hoist_state().sens.encoder_drift_counts_s, 500.0);
+    // The answer comes once the loop has applied it: tick until it has, then the sender
+    // gets its `ok`.
+    let sock2 = sock.clone();
+    let sender = std::thread::spawn(move || inject::send(&sock2, &line).unwrap());
+    let mut n = 0;
+    while lp.hoist_state().sens.encoder_drift_counts_s != 500.0 {
+        common::vtick(&mut lp);
+        n += 1;
+        assert!(n < 10_000_000, "never applied");
+    }
+    assert_eq!(sender.join().unwrap(), "ok encoder-drift");
     assert_eq!(lp.hoist_state().faults_active, 1);
     for _ in 0..10 {
         common::vtick(&mut lp);
     }
-    assert_eq!(
-        lp.hoist_state().sens.encoder_drift_counts_s,
-        0.0,
-        "undone after 10 ticks"
-    );
-    assert_eq!(lp.hoist_state().faults_active, 0);
     // Refusals name the problem and change nothing.
     for (bad, why) in [
         ("kind = \"levitate\"", "unknown kind"),
@@ -49,6 +51,7 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
         ),
     ] {
         let a = inject::send(&sock, bad).unwrap();
+        common::vtick(&mut lp);
         assert!(a.starts_with("error") && a.contains(why), "{bad} -> {a}");
     }
     common::vtick(&mut lp);

@@ -99,6 +99,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     let open = open_bus(
         &BusSpec::Socketcand(addr.clone()),
         &io_thread_options(&plant_rt),
+        &super::run::Access::default(),
     )?;
     let rate = 1.0 / cfg.sim.dt_s;
     let opts = RunOptions {

@@ -103,6 +103,10 @@ pub enum RunError {
     /// A thread of the run.
     #[error("{0}")]
     Thread(String),
+    /// Asked for something the safe defaults refuse (e.g. a non-loopback address without
+    /// `--allow-remote`).
+    #[error("{0}")]
+    NotPermitted(String),
 }
 
 /// What a finished run reports.
@@ -129,12 +133,24 @@ pub fn stop_on_signals(stop: &Arc<AtomicBool>) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Who may reach the bus (socketcand; README "Security").
+#[derive(Debug, Clone, Default)]
+pub struct Access {
+    /// Listening on an address other than loopback is allowed (`--allow-remote`).
+    pub allow_remote: bool,
+    /// Only these peers may connect (`--allow-client`).
+    pub allow: Option<Vec<std::net::IpAddr>>,
+    /// The one client allowed to command (`--command-client`).
+    pub commander: Option<std::net::SocketAddr>,
+}
+
 /// An opened bus and the runtime that serves it.
 pub struct OpenBus {
     bus: AnyBus,
     runtime: Option<tokio::runtime::Runtime>,
     transport: Transport,
     io_warnings: Arc<Mutex<Vec<String>>>,
+    fixed_source: Option<u16>,
 }
 
 impl OpenBus {
@@ -153,7 +169,7 @@ impl OpenBus {
 
 /// Open the bus now: bind a socketcand port (a taken one fails here), open a SocketCAN
 /// interface. `io_rt`: scheduling for the socketcand I/O threads.
-pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> {
+pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions, access: &Access) -> Result<OpenBus, RunError> {
     let err = |m: String| RunError::Bus {
         spec: format!("{spec:?}"),
         message: m,
@@ -161,11 +177,29 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
     let io_warnings: Arc<Mutex<Vec<String>>> = Arc::default();
     match spec {
         BusSpec::Socketcand(addr) => {
-            let bind = addr.parse().map_err(|e| {
+            let bind: std::net::SocketAddr = addr.parse().map_err(|e| {
                 err(format!(
                     "{addr}: {e} (give an IP address, e.g. 127.0.0.1:29536)"
                 ))
             })?;
+            if !bind.ip().is_loopback() {
+                if !access.allow_remote {
+                    return Err(RunError::NotPermitted(format!(
+                        "listening on {bind} would let other hosts drive the hoist; pass --allow-remote to mean it (README \"Security\")"
+                    )));
+                }
+                tracing::warn!(
+                    %bind,
+                    allow = ?access.allow,
+                    commander = ?access.commander,
+                    "SOCKETCAND IS LISTENING BEYOND THIS HOST (--allow-remote): anyone who reaches {bind} can connect; only an authenticated tunnel makes that safe, and nothing here replaces a hard-wired safety circuit"
+                );
+            }
+            let reserved_ids = crate::can::dbc::MESSAGES
+                .iter()
+                .filter(|(_, id, ext)| !ext && *id != crate::can::dbc::DriveCommand::ID)
+                .map(|(_, id, _)| *id)
+                .collect();
             // The I/O threads get the loop's real-time treatment (one priority below).
             let io = io_rt.clone();
             let w = io_warnings.clone();
@@ -178,6 +212,9 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
             let cfg = crate::can::socketcand::ServerConfig {
                 bind,
                 thread_setup: Some(crate::can::socketcand::server::ThreadSetup(setup.clone())),
+                allow: access.allow.clone(),
+                commander: access.commander,
+                reserved_ids,
                 ..Default::default()
             };
             let bound = crate::can::socketcand::server::bind(cfg)
@@ -196,6 +233,7 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
                 runtime: Some(runtime),
                 transport: Transport::Socketcand,
                 io_warnings,
+                fixed_source: access.commander.map(|_| 1),
             })
         }
         #[cfg(all(target_os = "linux", feature = "socketcan"))]
@@ -206,6 +244,7 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
             runtime: None,
             transport: Transport::SocketCan,
             io_warnings,
+            fixed_source: None,
         }),
         #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
         BusSpec::SocketCan(iface) => Err(err(crate::can::socketcan_bus::open(iface)
@@ -217,6 +256,7 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions) -> Result<OpenBus, RunError> 
             runtime: None,
             transport: Transport::Null,
             io_warnings,
+            fixed_source: None,
         }),
     }
 }
@@ -243,6 +283,7 @@ pub fn run(
         runtime,
         transport,
         io_warnings,
+        fixed_source,
     } = open;
     if let Some(a) = match &bus {
         AnyBus::Server(s) => Some(s.local_addr()),
@@ -281,14 +322,15 @@ pub fn run(
         }
         None => None,
     };
-    let settings = LoopSettings::from_config(cfg, transport, o.lockstep);
+    let settings =
+        LoopSettings::from_config(cfg, transport, o.lockstep).with_fixed_source(fixed_source);
     let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, recorder);
     if let Some(p) = &o.inject_socket {
-        let rx = crate::scenario::live::listen(p, cfg).map_err(|source| RunError::Inject {
+        let live = crate::scenario::live::listen(p, cfg).map_err(|source| RunError::Inject {
             path: p.display().to_string(),
             source,
         })?;
-        lp.set_injections(rx);
+        lp.set_injections(live.rx, live.acks);
         tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
     }
     let snapshot = lp.snapshot();
@@ -337,6 +379,7 @@ pub fn run(
     let mut stats_log = StatsLog::open(o)?;
     let mut warn = Warnings::default();
     let mut last_trips = 0u64;
+    let mut last_source_changes = 0u64;
     let mut window = PhaseHists::new();
     while !handle.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
@@ -361,6 +404,15 @@ pub fn run(
             }
         }
         warn.maybe_log(&counters);
+        let changes = Counters::get(&counters.command_source_changes);
+        if changes > last_source_changes {
+            last_source_changes = changes;
+            tracing::warn!(
+                client = Counters::get(&counters.command_source),
+                changes,
+                "audit: command source is now this client (its connection is logged above); commands from any other client are rejected"
+            );
+        }
     }
     let (mut lp, setup) = handle
         .join()

@@ -85,7 +85,11 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let ctrl_cfg = runner::controller_config(&cfg, &s.controller)?;
     // Bind first: a taken port fails here, before the controller starts.
     let addr = format!("127.0.0.1:{}", o.port);
-    let open = open_bus(&BusSpec::Socketcand(addr.clone()), &RtOptions::default())?;
+    let open = open_bus(
+        &BusSpec::Socketcand(addr.clone()),
+        &RtOptions::default(),
+        &super::run::Access::default(),
+    )?;
     let tmp = tempdir_for_controller()?;
     let ctrl_path = tmp.join("controller-config.toml");
     std::fs::write(

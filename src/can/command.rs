@@ -29,11 +29,17 @@ pub enum Reject {
     AliveJump,
     /// Torque command beyond the configured drive limit or not finite.
     TorqueRange,
+    /// A valid command from a client that is not the command source (another client holds
+    /// it, or `--command-client` names another).
+    NotCommandSource,
 }
+
+/// Kinds of [`Reject`], the size of every per-kind table.
+pub const REJECT_KINDS: usize = 11;
 
 impl Reject {
     /// Every kind, in counter order.
-    pub const ALL: [Reject; 10] = [
+    pub const ALL: [Reject; REJECT_KINDS] = [
         Reject::UnknownId,
         Reject::NotACommand,
         Reject::IdType,
@@ -44,6 +50,7 @@ impl Reject {
         Reject::AliveFrozen,
         Reject::AliveJump,
         Reject::TorqueRange,
+        Reject::NotCommandSource,
     ];
     /// Short name for logs and statistics.
     pub fn name(self) -> &'static str {
@@ -58,6 +65,7 @@ impl Reject {
             Reject::AliveFrozen => "alive_frozen",
             Reject::AliveJump => "alive_jump",
             Reject::TorqueRange => "torque_range",
+            Reject::NotCommandSource => "not_command_source",
         }
     }
 }
@@ -66,7 +74,7 @@ impl Reject {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RejectCounters {
     /// Counts indexed like [`Reject::ALL`].
-    pub by_kind: [u64; 10],
+    pub by_kind: [u64; REJECT_KINDS],
 }
 
 impl RejectCounters {
@@ -84,7 +92,10 @@ impl RejectCounters {
 #[derive(Debug, Clone)]
 pub struct CommandChecker {
     max_torque_nm: f64,
+    max_alive_delta: u8,
     last_alive: Option<u8>,
+    /// Command-id frames rejected since the last valid one (their counters are unknown).
+    lost_since_valid: u8,
     /// Rejections so far.
     pub rejected: RejectCounters,
     /// Frames accepted.
@@ -97,19 +108,31 @@ pub fn seal_command(bytes: &mut [u8; 8]) {
 }
 
 impl CommandChecker {
-    /// Accept torque commands up to `max_torque_nm` in magnitude.
+    /// Accept torque commands up to `max_torque_nm` in magnitude, an alive counter that
+    /// advances by exactly 1.
     pub fn new(max_torque_nm: f64) -> Self {
+        Self::with_alive_delta(max_torque_nm, 1)
+    }
+
+    /// As [`Self::new`], accepting alive-counter steps of 1 to `max_alive_delta` (E2E
+    /// protection profiles allow a configured delta for lost frames). Frames of the command
+    /// id that were rejected before the alive check (bad CRC, bad DLC) widen the allowed step
+    /// by one each: a corrupted frame never costs the next good one.
+    pub fn with_alive_delta(max_torque_nm: f64, max_alive_delta: u8) -> Self {
         Self {
             max_torque_nm,
+            max_alive_delta: max_alive_delta.clamp(1, 14),
             last_alive: None,
+            lost_since_valid: 0,
             rejected: RejectCounters::default(),
             accepted: 0,
         }
     }
 
-    /// Forget the alive-counter reference (after a watchdog trip or a reconnect).
+    /// Forget the alive-counter reference (a new command source).
     pub fn resync(&mut self) {
         self.last_alive = None;
+        self.lost_since_valid = 0;
     }
 
     fn reject(&mut self, r: Reject) -> Result<DriveCommand, Reject> {
@@ -119,6 +142,13 @@ impl CommandChecker {
 
     /// Check one received frame; `Ok` only for a valid drive command.
     pub fn check(&mut self, f: &Frame) -> Result<DriveCommand, Reject> {
+        let c = self.check_frame(f)?;
+        self.check_sequence(&c)
+    }
+
+    /// The checks of the frame alone (kind, id, length, CRC): `Ok` for a well-formed drive
+    /// command, whoever sent it.
+    pub fn check_frame(&mut self, f: &Frame) -> Result<DriveCommand, Reject> {
         if f.error {
             return self.reject(Reject::ErrorFrame);
         }
@@ -140,22 +170,46 @@ impl CommandChecker {
         }
         let cmd = match DriveCommand::decode(f.payload()) {
             Ok(c) => c,
-            Err(_) => return self.reject(Reject::Dlc),
+            Err(_) => {
+                self.lost_since_valid = self.lost_since_valid.saturating_add(1);
+                return self.reject(Reject::Dlc);
+            }
         };
         if crc8_sae_j1850(&f.data[..7]) != f.data[7] {
+            self.lost_since_valid = self.lost_since_valid.saturating_add(1);
             return self.reject(Reject::Crc);
         }
+        Ok(cmd)
+    }
+
+    /// A command from a client that is not the command source (counted, not applied).
+    pub fn reject_source(&mut self) -> Reject {
+        self.rejected.by_kind[Reject::NotCommandSource as usize] += 1;
+        Reject::NotCommandSource
+    }
+
+    /// The checks of the sequence (alive counter, torque range) of the command source's
+    /// well-formed commands.
+    pub fn check_sequence(&mut self, cmd: &DriveCommand) -> Result<DriveCommand, Reject> {
+        let cmd = *cmd;
         let alive = cmd.alive_counter & 0x0F;
         if let Some(last) = self.last_alive {
-            if alive == last {
+            let step = alive.wrapping_sub(last) & 0x0F;
+            if step == 0 {
                 return self.reject(Reject::AliveFrozen);
             }
-            if alive != (last + 1) & 0x0F {
+            let allowed = self
+                .max_alive_delta
+                .saturating_add(self.lost_since_valid)
+                .min(15);
+            if step > allowed {
                 self.last_alive = Some(alive);
+                self.lost_since_valid = 0;
                 return self.reject(Reject::AliveJump);
             }
         }
         self.last_alive = Some(alive);
+        self.lost_since_valid = 0;
         let t = cmd.torque_command as f64;
         if t.abs() > self.max_torque_nm {
             return self.reject(Reject::TorqueRange);
@@ -224,9 +278,35 @@ mod tests {
             c.check(&Frame::new(0x100, false, &[0; 8], 0)),
             Err(Reject::NotACommand)
         );
+        assert_eq!(c.reject_source(), Reject::NotCommandSource);
         for r in Reject::ALL {
             assert_eq!(c.rejected.get(r), 1, "{r:?}");
         }
         assert_eq!(c.accepted, 3);
+    }
+
+    #[test]
+    fn a_bad_frame_never_costs_the_next_good_one() {
+        let mut c = CommandChecker::new(3.0e6);
+        assert!(c.check(&frame(&cmd(1, 0))).is_ok());
+        // Alive 1 arrives corrupted; alive 2 is the next good frame: a step of 2, accepted.
+        let mut bad = frame(&cmd(1, 1));
+        bad.data[2] ^= 0x40;
+        assert_eq!(c.check(&bad), Err(Reject::Crc));
+        assert!(
+            c.check(&frame(&cmd(1, 2))).is_ok(),
+            "the good frame after a bad one"
+        );
+        // A step of 2 without a bad frame in between is still a jump (delta 1, as before).
+        assert_eq!(c.check(&frame(&cmd(1, 4))), Err(Reject::AliveJump));
+        // A configured delta accepts lost frames up to it, across the wrap.
+        let mut d = CommandChecker::with_alive_delta(3.0e6, 3);
+        assert!(d.check(&frame(&cmd(1, 14))).is_ok());
+        assert!(
+            d.check(&frame(&cmd(1, 1))).is_ok(),
+            "14 -> 1 is a step of 3"
+        );
+        assert_eq!(d.check(&frame(&cmd(1, 5))), Err(Reject::AliveJump));
+        assert_eq!(d.check(&frame(&cmd(1, 5))), Err(Reject::AliveFrozen));
     }
 }

@@ -89,6 +89,10 @@ pub struct HilConfig {
     pub stall_policy: StallPolicy,
     /// Most missed deadlines run back to back after a stall; the rest are skipped (counted).
     pub max_catch_up_ticks: u32,
+    /// Largest alive-counter step a command may take (1 = every frame; more lets a protocol
+    /// lose frames, as E2E profiles allow). A frame rejected for its CRC or length widens the
+    /// next step by one in any case.
+    pub max_alive_delta: u8,
     /// Plant frames are published every this many ticks (lockstep: every tick).
     pub publish_every_ticks: u32,
     /// Drum encoder resolution, counts per revolution.
@@ -107,6 +111,7 @@ impl Default for HilConfig {
             max_stall_ms: 50.0,
             stall_policy: StallPolicy::CatchUp,
             max_catch_up_ticks: 500,
+            max_alive_delta: 1,
             publish_every_ticks: 10,
             encoder_counts_per_rev: 8192,
         }

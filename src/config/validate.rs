@@ -274,6 +274,13 @@ impl Config {
         )?;
         in_range("hil.max_stall_ms", h.max_stall_ms, 0.1, 60_000.0, "ms")?;
         in_range(
+            "hil.max_alive_delta",
+            h.max_alive_delta as f64,
+            1.0,
+            14.0,
+            "counts",
+        )?;
+        in_range(
             "hil.max_catch_up_ticks",
             h.max_catch_up_ticks as f64,
             0.0,

@@ -57,6 +57,8 @@ pub struct Injection {
     pub action: Action,
     /// Undone after this long, s (None = stays).
     pub duration_s: Option<f64>,
+    /// Its number, for the acknowledgement ([`InjectionAcks`]).
+    pub seq: u64,
 }
 
 impl Injection {
@@ -64,6 +66,40 @@ impl Injection {
     pub fn duration_ticks(&self, dt_s: f64) -> Option<u64> {
         self.duration_s
             .map(|d| ((d / dt_s).round().clamp(1.0, u64::MAX as f64 / 2.0)) as u64)
+    }
+}
+
+/// Acknowledgements the loop writes for the injections it took (applied or refused), so the
+/// sender can answer `ok` only for what really happened. Fixed size, atomics only: the loop
+/// writes without allocating; the sender polls for its number.
+#[derive(Debug)]
+pub struct InjectionAcks {
+    slots: [std::sync::atomic::AtomicU64; ACK_SLOTS],
+}
+
+/// Acknowledgement slots (more injections in flight than this overwrite the oldest).
+pub const ACK_SLOTS: usize = 64;
+
+impl Default for InjectionAcks {
+    fn default() -> Self {
+        Self {
+            slots: std::array::from_fn(|_| std::sync::atomic::AtomicU64::new(u64::MAX)),
+        }
+    }
+}
+
+impl InjectionAcks {
+    /// The loop took injection `seq`: applied or refused.
+    pub fn record(&self, seq: u64, applied: bool) {
+        self.slots[(seq as usize) % ACK_SLOTS].store(
+            seq << 1 | applied as u64,
+            std::sync::atomic::Ordering::Release,
+        );
+    }
+    /// What the loop did with `seq`, if it has taken it.
+    pub fn get(&self, seq: u64) -> Option<bool> {
+        let v = self.slots[(seq as usize) % ACK_SLOTS].load(std::sync::atomic::Ordering::Acquire);
+        (v != u64::MAX && v >> 1 == seq).then_some(v & 1 == 1)
     }
 }
 

@@ -26,6 +26,13 @@ pub enum LoopEventKind {
         /// Gap beyond one period, ns.
         ns: u64,
     },
+    /// A client became the command source.
+    CommandSource {
+        /// The new source (client number).
+        client: u16,
+        /// The one before (0 = none).
+        previous: u16,
+    },
     /// A supervision function tripped.
     SupervisionTrip {
         /// Which.
@@ -41,6 +48,7 @@ impl LoopEventKind {
         match self {
             LoopEventKind::Mode { .. } => "mode",
             LoopEventKind::Stall { .. } => "stall",
+            LoopEventKind::CommandSource { .. } => "command-source",
             LoopEventKind::SupervisionTrip { .. } => "supervision-trip",
         }
     }
@@ -57,6 +65,10 @@ impl LoopEventKind {
                 _ => mode.name().to_string(),
             },
             LoopEventKind::Stall { ns } => format!("{:.1} ms", *ns as f64 / 1e6),
+            LoopEventKind::CommandSource { client, previous } => match previous {
+                0 => format!("client {client} commands"),
+                p => format!("client {client} commands (after client {p} went silent)"),
+            },
             LoopEventKind::SupervisionTrip { function, value } => {
                 format!("{} at {:.4} {}", function.name(), value, function.unit())
             }

@@ -18,6 +18,7 @@ pub mod realtime;
 pub mod record;
 pub mod sched;
 pub mod settings;
+pub mod source;
 pub mod stats;
 pub mod stop;
 pub mod tick;

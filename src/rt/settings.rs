@@ -48,6 +48,10 @@ pub struct LoopSettings {
     pub swap_every: u64,
     /// The transport the watchdog was chosen for.
     pub transport: Transport,
+    /// Only this client may command (`--command-client`; the server gives it number 1).
+    pub fixed_source: Option<u16>,
+    /// Largest alive-counter step accepted (`hil.max_alive_delta`).
+    pub max_alive_delta: u8,
 }
 
 impl LoopSettings {
@@ -68,6 +72,16 @@ impl LoopSettings {
             timing_hold_ticks: rate,
             swap_every: rate,
             transport,
+            fixed_source: None,
+            max_alive_delta: h.max_alive_delta,
+        }
+    }
+
+    /// Only client `c` may command.
+    pub fn with_fixed_source(self, c: Option<u16>) -> Self {
+        Self {
+            fixed_source: c,
+            ..self
         }
     }
 

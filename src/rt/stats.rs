@@ -110,7 +110,7 @@ pub struct Counters {
     /// Plant signals sent saturated at their DBC range.
     pub saturated_signals: AtomicU64,
     /// Rejections by kind (indexed like `Reject::ALL`).
-    pub rejected_by_kind: [AtomicU64; 10],
+    pub rejected_by_kind: [AtomicU64; crate::can::command::REJECT_KINDS],
     /// Supervision trips (all functions; per function in the plant's supervision state).
     pub supervision_trips: AtomicU64,
     /// Safety-circuit openings by supervision functions whose action is `trip`.
@@ -125,6 +125,10 @@ pub struct Counters {
     pub injected_tx_dropped: AtomicU64,
     /// Command frames an injected fault corrupted.
     pub injected_corrupted: AtomicU64,
+    /// The client commanding now (0 = none, or a bus without clients).
+    pub command_source: AtomicU64,
+    /// Changes of the command source.
+    pub command_source_changes: AtomicU64,
     /// Valid commands by client (index `Frame::client`: 0 = unknown or single peer).
     pub client_commands: [AtomicU64; Counters::CLIENT_SLOTS],
     /// Rejected frames by client (as `client_commands`).
@@ -158,6 +162,8 @@ impl Default for Counters {
             injected_rx_dropped: AtomicU64::new(0),
             injected_tx_dropped: AtomicU64::new(0),
             injected_corrupted: AtomicU64::new(0),
+            command_source: AtomicU64::new(0),
+            command_source_changes: AtomicU64::new(0),
             client_commands: std::array::from_fn(|_| AtomicU64::new(0)),
             client_rejected: std::array::from_fn(|_| AtomicU64::new(0)),
         }
@@ -383,6 +389,7 @@ impl Report {
             ("injected_rx_dropped", g(&c.injected_rx_dropped)),
             ("injected_tx_dropped", g(&c.injected_tx_dropped)),
             ("injected_corrupted", g(&c.injected_corrupted)),
+            ("command_source_changes", g(&c.command_source_changes)),
         ] {
             m.insert(k.to_string(), v);
         }

@@ -110,9 +110,13 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     hooks: H,
     live: LiveActions,
     actions: ActionQueue,
-    inject_rx: Option<std::sync::mpsc::Receiver<Injection>>,
+    inject_rx: Option<(
+        std::sync::mpsc::Receiver<Injection>,
+        Arc<super::action::InjectionAcks>,
+    )>,
     bus: B,
     checker: CommandChecker,
+    source: super::source::CommandArbiter,
     latch: CommandLatch,
     settings: LoopSettings,
     counters: SharedCounters,
@@ -157,7 +161,11 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             live: LiveActions::default(),
             actions,
             inject_rx: None,
-            checker: CommandChecker::new(cfg.hil.max_drive_torque_nm),
+            checker: CommandChecker::with_alive_delta(
+                cfg.hil.max_drive_torque_nm,
+                settings.max_alive_delta,
+            ),
+            source: super::source::CommandArbiter::new(settings.fixed_source),
             model,
             state,
             bus,
@@ -184,9 +192,13 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         s
     }
 
-    /// Serve live injections from this channel (see [`super::inject`]).
-    pub fn set_injections(&mut self, rx: std::sync::mpsc::Receiver<Injection>) {
-        self.inject_rx = Some(rx);
+    /// Take live injections from this channel and acknowledge each (applied or refused).
+    pub fn set_injections(
+        &mut self,
+        rx: std::sync::mpsc::Receiver<Injection>,
+        acks: Arc<super::action::InjectionAcks>,
+    ) {
+        self.inject_rx = Some((rx, acks));
     }
 
     /// One tick. See the module documentation for the stages.
@@ -215,12 +227,14 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     fn actions(&mut self) -> bool {
         let tick = self.state.tick;
         self.actions.clear();
-        if let Some(rx) = self.inject_rx.as_ref() {
+        if let Some((rx, acks)) = self.inject_rx.as_ref() {
             while let Ok(inj) = rx.try_recv() {
                 let d = inj.duration_ticks(self.model.dt_s);
-                if !self.live.inject(&mut self.actions, inj.action, d, tick) {
+                let applied = self.live.inject(&mut self.actions, inj.action, d, tick);
+                if !applied {
                     Counters::add(&self.counters.injections_refused, 1);
                 }
+                acks.record(inj.seq, applied);
             }
         }
         self.live.due(&mut self.actions, tick);
@@ -511,10 +525,30 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
     }
 
-    /// Check and apply a frame that got past the bus faults.
+    /// Check and apply a frame that got past the bus faults: the frame's own checks, then
+    /// whether its client is the command source, then the sequence (alive counter, range).
     fn accept(&mut self, f: Frame) -> bool {
+        use super::source::Admit;
         let client = (f.client as usize).min(Counters::CLIENT_SLOTS - 1);
-        match self.checker.check(&f) {
+        let checked = self.checker.check_frame(&f).and_then(|c| {
+            match self.source.admit(client as u16, self.latch.watchdog_fault) {
+                Admit::Source => {}
+                Admit::NewSource { previous } => {
+                    self.checker.resync();
+                    Counters::add(&self.counters.command_source_changes, 1);
+                    self.counters
+                        .command_source
+                        .store(client as u64, std::sync::atomic::Ordering::Relaxed);
+                    self.event(LoopEventKind::CommandSource {
+                        client: client as u16,
+                        previous,
+                    });
+                }
+                Admit::Reject => return Err(self.checker.reject_source()),
+            }
+            self.checker.check_sequence(&c)
+        });
+        match checked {
             Ok(c) => {
                 self.latch.command(&c);
                 self.got_command = true;

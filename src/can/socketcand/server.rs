@@ -50,8 +50,10 @@ pub struct ClientCounters {
     pub over_quota: AtomicU64,
     /// Times the server paused reading the client's socket (ingress rate budget spent).
     pub throttled: AtomicU64,
-    /// Frames not forwarded to the other clients (forward rate budget spent).
+    /// Frames not forwarded to the other clients (forward rate budget spent, or a plant id).
     pub forward_dropped: AtomicU64,
+    /// Frames with one of the plant's own ids (never forwarded).
+    pub reserved_ids: AtomicU64,
 }
 
 /// Server counters (read by the statistics side).
@@ -63,6 +65,10 @@ pub struct ServerStats {
     pub clients_total: AtomicU64,
     /// Connections refused at the client limit.
     pub refused: AtomicU64,
+    /// Connections refused by the allow-list.
+    pub not_allowed: AtomicU64,
+    /// Client frames with the plant's own ids (never forwarded).
+    pub reserved_id_frames: AtomicU64,
     /// Connections closed because the handshake did not finish in time.
     pub handshake_timeouts: AtomicU64,
     /// `accept` failures (e.g. EMFILE at the file-descriptor limit).
@@ -90,6 +96,8 @@ impl Default for ServerStats {
             clients_now: z(),
             clients_total: z(),
             refused: z(),
+            not_allowed: z(),
+            reserved_id_frames: z(),
             handshake_timeouts: z(),
             accept_errors: z(),
             frames_from_clients: z(),
@@ -111,6 +119,11 @@ impl ServerStats {
             ("server_clients_now", g(&self.clients_now)),
             ("server_clients_total", g(&self.clients_total)),
             ("server_refused", g(&self.refused)),
+            ("server_not_allowed", g(&self.not_allowed)),
+            (
+                "server_plant_id_frames_from_clients",
+                g(&self.reserved_id_frames),
+            ),
             ("server_handshake_timeouts", g(&self.handshake_timeouts)),
             ("server_accept_errors", g(&self.accept_errors)),
             ("server_frames_from_clients", g(&self.frames_from_clients)),
@@ -189,6 +202,14 @@ pub struct ServerConfig {
     pub send_buffer_bytes: usize,
     /// Run at the start of the server's forwarder thread.
     pub thread_setup: Option<ThreadSetup>,
+    /// Only these peer addresses may connect (None: any that reaches the bind address).
+    pub allow: Option<Vec<std::net::IpAddr>>,
+    /// This peer (an address, and a port if non-zero) gets client number 1, which no one
+    /// else is ever given: the one commander when the app names it.
+    pub commander: Option<SocketAddr>,
+    /// Frame ids (standard) that only the plant sends: a client's frame with one of these
+    /// reaches the plant (which rejects it) but never the other clients.
+    pub reserved_ids: Vec<u32>,
 }
 
 impl Default for ServerConfig {
@@ -208,6 +229,9 @@ impl Default for ServerConfig {
             handshake_timeout: Duration::from_secs(5),
             send_buffer_bytes: 64 * 1024,
             thread_setup: None,
+            allow: None,
+            commander: None,
+            reserved_ids: Vec::new(),
         }
     }
 }
@@ -466,7 +490,20 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
                     continue;
                 }
             };
-            let Some((slot, producer)) = take_slot(&sh, cfg.max_clients) else {
+            if cfg.allow.as_ref().is_some_and(|a| !a.contains(&peer.ip())) {
+                sh.stats.not_allowed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(%peer, "socketcand: connection refused: not on the allow-list");
+                tokio::spawn(async move {
+                    let mut sock = sock;
+                    let msg = b"< error not allowed >";
+                    let _ = tokio::time::timeout(Duration::from_secs(1), sock.write_all(msg)).await;
+                });
+                continue;
+            }
+            let is_commander = cfg.commander.is_some_and(|c| {
+                c.ip() == peer.ip() && (c.port() == 0 || c.port() == peer.port())
+            });
+            let Some((slot, producer)) = take_slot(&sh, cfg.max_clients, is_commander, cfg.commander.is_some()) else {
                 sh.stats.refused.fetch_add(1, Ordering::Relaxed);
                 refused_since_log += 1;
                 if last_refusal_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
@@ -549,17 +586,29 @@ fn snapshot_counters(c: &ClientCounters) -> [u64; 5] {
 }
 
 /// A free slot whose ring the plant has emptied (frames of an earlier client never reach the
-/// plant under a new client's number).
-fn take_slot(sh: &Shared, max: usize) -> Option<(usize, rtrb::Producer<Frame>)> {
+/// plant under a new client's number). With a named commander, slot 0 (client 1) is its
+/// alone.
+fn take_slot(
+    sh: &Shared,
+    max: usize,
+    commander: bool,
+    reserve_first: bool,
+) -> Option<(usize, rtrb::Producer<Frame>)> {
     let mut free = sh.free.lock().ok()?;
     let held = free.iter().filter(|p| p.is_none()).count();
     if held >= max {
         return None;
     }
-    let i = free.iter().position(|p| {
+    let empty = |p: &Option<rtrb::Producer<Frame>>| {
         p.as_ref()
             .is_some_and(|p| p.slots() == p.buffer().capacity())
-    })?;
+    };
+    let first = if reserve_first && !commander { 1 } else { 0 };
+    let i = if commander && empty(&free[0]) {
+        0
+    } else {
+        first + free[first..].iter().position(empty)?
+    };
     free[i].take().map(|p| (i, p))
 }
 
@@ -721,6 +770,14 @@ async fn client(
                         st.to_plant_dropped.fetch_add(1, Ordering::Relaxed);
                     } else {
                         pushed = true;
+                    }
+                    if cfg.reserved_ids.contains(&f.id) && !f.extended {
+                        // The plant's own id from a client: the plant rejects it; the other
+                        // clients must never take it for the plant's.
+                        me.reserved_ids.fetch_add(1, Ordering::Relaxed);
+                        me.forward_dropped.fetch_add(1, Ordering::Relaxed);
+                        st.reserved_id_frames.fetch_add(1, Ordering::Relaxed);
+                        continue;
                     }
                     if forward.tokens < 1.0 {
                         me.forward_dropped.fetch_add(1, Ordering::Relaxed);
