@@ -55,11 +55,59 @@ enum Kind {
     Float,
 }
 
+/// FNV-1a, 64 bit (the same function as `hoistsim::provenance::fnv64`).
+fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The DBC's hash and the git commit the binary is built from, for `--version` and every
+/// recording and summary.
+fn provenance(dbc_text: &str) {
+    println!(
+        "cargo:rustc-env=HOISTSIM_DBC_FNV64={:016x}",
+        fnv64(dbc_text.as_bytes())
+    );
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let commit = match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(c) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{c}-dirty")
+            } else {
+                c
+            }
+        }
+        None => "unknown".into(),
+    };
+    println!("cargo:rustc-env=HOISTSIM_GIT_COMMIT={commit}");
+    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/index");
+        if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
+            println!("cargo:rerun-if-changed={dir}/{r}");
+        }
+    }
+}
+
 fn main() {
     let path = "can-dbc/hoist.dbc";
     println!("cargo:rerun-if-changed={path}");
     println!("cargo:rerun-if-changed=build.rs");
     let text = std::fs::read_to_string(path).expect("read can-dbc/hoist.dbc");
+    provenance(&text);
     let dbc =
         Dbc::try_from(text.as_str()).unwrap_or_else(|e| panic!("{path} does not parse: {e:?}"));
 

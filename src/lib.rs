@@ -16,6 +16,8 @@ pub mod controller;
 pub mod error;
 pub mod model;
 pub mod plant;
+pub mod provenance;
+pub mod record;
 pub mod rt;
 pub mod scenario;
 pub mod sim;

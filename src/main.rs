@@ -88,6 +88,9 @@ enum Cmd {
         /// Skip the PNG plots.
         #[arg(long)]
         no_plots: bool,
+        /// Write a trace of more than 2 000 000 rows (see README "Reliability").
+        #[arg(long)]
+        allow_large_output: bool,
     },
     /// The main job: plant on socketcand + the reference controller as a second process, a
     /// full trip closed over CAN, live status, summary table and plot.
@@ -127,6 +130,9 @@ enum Cmd {
         /// Record frames, trace and inputs into this directory (replayable).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Overwrite an existing recording in --record DIR.
+        #[arg(long)]
+        force: bool,
         /// Write loop statistics (JSON) here at exit.
         #[arg(long)]
         stats_json: Option<PathBuf>,
@@ -198,6 +204,9 @@ enum Cmd {
         /// Record frames, trace, inputs and faults (replayable).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Overwrite an existing recording in --record DIR.
+        #[arg(long)]
+        force: bool,
         /// Also write the report as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -282,7 +291,8 @@ impl std::str::FromStr for PeerArg {
 }
 
 fn load(path: &std::path::Path, flags: Option<&ModelFlags>) -> Result<Config> {
-    let mut cfg = Config::load(path).with_context(|| format!("loading {}", path.display()))?;
+    let mut cfg = hoistsim::model::load_config(path)
+        .with_context(|| format!("loading {}", path.display()))?;
     if let Some(f) = flags {
         f.to_override()
             .apply(&mut cfg)
@@ -365,8 +375,10 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             flags,
             out,
             no_plots,
+            allow_large_output,
         } => {
             let cfg = load(&config, Some(&flags))?;
+            app::simulate::check_output_size(&cfg, allow_large_output)?;
             let bar = indicatif::ProgressBar::new(0);
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
@@ -448,6 +460,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             lockstep,
             fast,
             record,
+            force,
             stats_json,
             duration_s,
             exit_on_safe_stop_s,
@@ -492,7 +505,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 text
             };
             if fast {
-                let o = app::run::run_fast(&cfg, &text, record.as_deref(), 1000)?;
+                let o = app::run::run_fast(&cfg, &text, record.as_deref(), force, 1000)?;
                 let c = &o.final_out.cabin[0];
                 println!(
                     "fast run: {} ticks, cabin 1 at {:.3} m, {:+.3} m/s, drum held: {}",
@@ -503,7 +516,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                     std::fs::write(p, serde_json::to_string_pretty(&o.report)? + "\n")
                         .with_context(|| format!("writing {}", p.display()))?;
                 }
-                let v = app::verdict::of_loop(&o.events, &o.report, cfg.hil.max_stall_ms, true);
+                let v = app::verdict::of_run(&o, cfg.hil.max_stall_ms, true);
                 return Ok(verdict_end(&v));
             }
             let stop = Arc::new(AtomicBool::new(false));
@@ -523,6 +536,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 rate_hz: 1.0 / cfg.sim.dt_s,
                 lockstep,
                 record,
+                force,
                 stats_json,
                 duration_s,
                 exit_on_safe_stop_s,
@@ -540,7 +554,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             };
             let o = app::run::run(&cfg, &text, open, &opts)?;
             println!("{}", o.report.table());
-            let mut v = app::verdict::of_loop(&o.events, &o.report, cfg.hil.max_stall_ms, false);
+            let mut v = app::verdict::of_run(&o, cfg.hil.max_stall_ms, false);
             if let Some(r) = &o.scenario {
                 print!("{}", r.text());
                 v.merge(app::scenario::verdict_of(r));
@@ -598,6 +612,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             realtime,
             port,
             record,
+            force,
             json,
         } => {
             let stop = Arc::new(AtomicBool::new(false));
@@ -610,6 +625,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 realtime,
                 port,
                 record,
+                force,
                 stop,
             })?;
             print!("{}", o.report.text());
@@ -634,6 +650,15 @@ fn dispatch(cli: Cli) -> Result<Ended> {
         }
         Cmd::Replay { dir, out } => {
             let r = app::replay::replay(&dir, out.as_deref())?;
+            if let Some(t) = r.truncated_at {
+                println!(
+                    "the recording is truncated at tick {t} (it did not end normally{}): replaying its complete prefix",
+                    r.failure
+                        .as_deref()
+                        .map(|f| format!(": {f}"))
+                        .unwrap_or_default()
+                );
+            }
             if r.identical {
                 println!(
                     "replay of {} ticks: trace identical to the live run",
@@ -645,6 +670,18 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                     r.ticks,
                     r.first_difference.map_or("?".into(), |l| l.to_string())
                 );
+            }
+            match r.frame_difference {
+                None => println!(
+                    "{} logged plant frames identical to the replay's",
+                    r.frames_checked
+                ),
+                Some((tick, id)) => println!(
+                    "logged plant frame {id:03X} at tick {tick} differs from the replay's ({} compared)",
+                    r.frames_checked
+                ),
+            }
+            if !r.passed() {
                 return Ok(Ended::Failed);
             }
         }

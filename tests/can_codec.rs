@@ -109,21 +109,7 @@ fn strict_encoding_refuses_nan_and_out_of_range_and_saturating_counts() {
 }
 
 fn cantools(req: &serde_json::Value) -> Option<serde_json::Value> {
-    let py = ["/usr/bin/python3", "python3"].into_iter().find(|p| {
-        Command::new(p)
-            .args(["-c", "import cantools, can"])
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    });
-    let Some(py) = py else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have cantools and python-can (pip install cantools python-can)"
-        );
-        eprintln!("cantools/python-can not installed: golden-vector test skipped (pip install cantools python-can)");
-        return None;
-    };
+    let py = common::python_with(&["cantools", "can"])?;
     let mut child = Command::new(py)
         .arg(repo("tools/can_golden.py"))
         .arg(repo("can-dbc/hoist.dbc"))

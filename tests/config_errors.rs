@@ -70,9 +70,22 @@ fn bad_values_name_their_key() {
         ("diameter_m = 4.5", "diameter_m = inf", "drum.diameter_m"),
         (
             "max_speed_m_s = 9.31",
-            "max_speed_m_s = 40.0",
+            "max_speed_m_s = 26.0",
             "trip.target_depth1_m",
         ),
+        (
+            "max_speed_m_s = 9.31",
+            "max_speed_m_s = 1e-300",
+            "trip.max_speed_m_s",
+        ),
+        ("settle_s = 5.0", "settle_s = 1e9", "sim.settle_s"),
+        (
+            "start_delay_s = 0.0",
+            "start_delay_s = 1e308",
+            "trip.start_delay_s",
+        ),
+        ("dt_s = 0.001", "dt_s = 1e-300", "sim.dt_s"),
+        ("depth_m = 960.0", "depth_m = 1e308", "shaft.depth_m"),
         ("modes = 1", "modes = 11", "model.modes"),
         ("dt_s = 0.001", "dt_s = 0.0", "sim.dt_s"),
     ];
@@ -85,7 +98,7 @@ fn bad_values_name_their_key() {
     // the message reads well
     let msg = refused(&b.replace("empty_mass_kg = 39500.0", "empty_mass_kg = -1.0")).to_string();
     assert!(
-        msg.contains("cabins.empty_mass_kg") && msg.contains("-1") && msg.contains("> 0"),
+        msg.contains("cabins.empty_mass_kg") && msg.contains("-1") && msg.contains("(0, 1e6] kg"),
         "{msg}"
     );
 }

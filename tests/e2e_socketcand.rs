@@ -66,7 +66,7 @@ fn controller(config: &str, port: u16, extra: &[&str]) -> std::process::ExitStat
 }
 
 fn columns(dir: &Path, names: &[&str]) -> Vec<Vec<f64>> {
-    hoistsim::sim::trace::read_columns(&dir.join("trace.csv"), names).unwrap()
+    hoistsim::record::trace::read_columns(&dir.join("trace.csv"), names).unwrap()
 }
 
 #[test]

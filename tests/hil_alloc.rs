@@ -49,9 +49,17 @@ fn a_hil_tick_allocates_nothing_after_warm_up() {
     let (pipe, mut sink) = stats_channel();
     let counters = Arc::new(Counters::default());
     let dir = tempfile::tempdir().unwrap();
-    let (rec, rec_h) =
-        hoistsim::rt::record::start(dir.path(), &text, "hoist0", 0.0, 1 << 20, counters.clone())
-            .unwrap();
+    let spec = hoistsim::rt::record::RecordingSpec {
+        dir: dir.path(),
+        config_text: &text,
+        iface: "hoist0",
+        initial_mechanical_j: 0.0,
+        dt_s: cfg.sim.dt_s,
+        trace_every: cfg.sim.trace_every as u64,
+        capacity: 1 << 20,
+        force: false,
+    };
+    let (rec, rec_h) = hoistsim::rt::record::start(&spec, counters.clone()).unwrap();
     let settings = LoopSettings::from_config(&cfg, Transport::InProcess, false);
     let mut lp = HilLoop::new(
         &cfg,

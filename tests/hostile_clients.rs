@@ -12,7 +12,6 @@ use hoistsim::can::socketcand::{self, ServerConfig};
 use hoistsim::rt::clock::MonotonicClock;
 use hoistsim::rt::hooks::NoHooks;
 use hoistsim::rt::realtime::run_realtime;
-use hoistsim::rt::record;
 use hoistsim::rt::settings::{pacer_config, LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters};
 use hoistsim::rt::stop::StopWhen;
@@ -111,8 +110,8 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
         .initial_state()
         .initial_mechanical_j;
     let text = std::fs::read_to_string(repo("config/paper-case1.toml")).unwrap();
-    let (rec, rec_h) =
-        record::start(dir.path(), &text, "hoist0", e0, 1 << 16, counters.clone()).unwrap();
+    let _ = (text, e0);
+    let (rec, rec_h) = common::recorder(dir.path(), &cfg, &counters);
     let (pipe, _sink) = stats_channel();
     let mut lp = HilLoop::new(
         &cfg,
@@ -225,7 +224,7 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
         "the flood reached the plant and was rejected, not applied"
     );
     // the recording has every tick's status frame the plant sent
-    let log = std::fs::read_to_string(dir.path().join(record::FRAMES)).unwrap();
+    let log = std::fs::read_to_string(dir.path().join(hoistsim::record::FRAMES)).unwrap();
     let status_frames = log.lines().filter(|l| l.contains(" 130#")).count() as u64;
     assert_eq!(
         status_frames, final_tick,

@@ -148,6 +148,7 @@ fn a_squatter_can_neither_block_the_plant_quietly_nor_forge_an_ok() {
     );
     let mut squat = as_nobody(Command::new("python3").args(["-c", &py]))
         .stdout(Stdio::piped())
+        .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let mut up = String::new();

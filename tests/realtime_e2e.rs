@@ -73,8 +73,8 @@ fn final_depth_and_target(config: &Path, record: &Path) -> (f64, f64) {
     let cfg = hoistsim::config::Config::load(config).unwrap();
     let p = hoistsim::model::Params::from_config(&cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
-    let c =
-        hoistsim::sim::trace::read_columns(&record.join("trace.csv"), &["cabin1_depth_m"]).unwrap();
+    let c = hoistsim::record::trace::read_columns(&record.join("trace.csv"), &["cabin1_depth_m"])
+        .unwrap();
     (*c[0].last().unwrap(), target)
 }
 
@@ -137,7 +137,7 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
     assert!(ctrl.status.success(), "the controller's trip: {ctrl_err}");
     // On the long rope at 800 m the cabin still bounces after the stop: judge the wheel.
     let c =
-        hoistsim::sim::trace::read_columns(&rec.join("trace.csv"), &["drum_angle_rad"]).unwrap();
+        hoistsim::record::trace::read_columns(&rec.join("trace.csv"), &["drum_angle_rad"]).unwrap();
     let travel = c[0].last().unwrap() * 2.25;
     assert!(
         (travel - 130.0).abs() < 0.05,

@@ -11,7 +11,7 @@ use hoistsim::scenario::Scenario;
 
 fn run_file(name: &str) -> hoistsim::scenario::report::ScenarioReport {
     let (s, cfg, _) = load(&repo(&format!("config/scenarios/{name}")), None).expect("loads");
-    runner::run(&s, &cfg, None).expect("runs").0
+    runner::run(&s, &cfg, None, false).expect("runs").0
 }
 
 #[test]
@@ -104,7 +104,7 @@ fn brake_deceleration_too_high_trips_with_a_tight_limit() {
         within_s = 2.0
         "#,
     );
-    let (r, _) = runner::run(&s, &cfg, None).unwrap();
+    let (r, _) = runner::run(&s, &cfg, None, false).unwrap();
     assert!(r.passed, "{}", r.text());
     assert!(r.last_brake_stop_decel_m_s2 > 2.0);
 }
@@ -155,7 +155,7 @@ fn emergency_stop_at_full_speed_matches_the_hand_calculation() {
         below_m = 20.0
         "#,
     );
-    let (r, lp) = runner::run(&s, &cfg, None).unwrap();
+    let (r, lp) = runner::run(&s, &cfg, None, false).unwrap();
     let p = &lp.model().params;
     assert!(
         r.max_slip_m < 1e-3,
@@ -259,8 +259,8 @@ fn scenario_runs_are_deterministic_and_replay_bit_identically() {
     );
     let a = dir.path().join("a");
     let b = dir.path().join("b");
-    let (ra, _) = runner::run(&s, &cfg, Some(&a)).unwrap();
-    let (rb, _) = runner::run(&s, &cfg, Some(&b)).unwrap();
+    let (ra, _) = runner::run(&s, &cfg, Some(&a), false).unwrap();
+    let (rb, _) = runner::run(&s, &cfg, Some(&b), false).unwrap();
     let ta = std::fs::read(a.join("trace.csv")).unwrap();
     let tb = std::fs::read(b.join("trace.csv")).unwrap();
     assert!(ta.len() > 10_000);
@@ -349,7 +349,7 @@ fn a_payload_that_would_empty_a_cabin_is_refused_against_the_shaft() {
         at_s = 1.0
         "#,
     );
-    let Err(e) = runner::run(&s, &cfg, None) else {
+    let Err(e) = runner::run(&s, &cfg, None, false) else {
         panic!("a payload emptying cabin 2 was accepted")
     };
     let e = e.to_string();

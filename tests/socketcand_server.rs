@@ -193,18 +193,7 @@ fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server(
 
 #[test]
 fn stock_python_can_receives_decodes_and_commands() {
-    let py = ["/usr/bin/python3", "python3"].into_iter().find(|p| {
-        Command::new(p)
-            .args(["-c", "import can, cantools"])
-            .status()
-            .is_ok_and(|s| s.success())
-    });
-    let Some(py) = py else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have python-can and cantools"
-        );
-        eprintln!("python-can not installed: skipped");
+    let Some(py) = common::python_with(&["can", "cantools"]) else {
         return;
     };
     let rt = runtime();

@@ -5,7 +5,8 @@ mod common;
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
 use hoistsim::plant::Model;
-use hoistsim::sim::{run_trip, trace, Summary};
+use hoistsim::record::trace;
+use hoistsim::sim::{run_trip, Summary};
 
 fn trip(rope: RopeModelKind, res: usize, dt: f64, case: &str) -> Summary {
     let mut c = with_model(config(case), rope, res);

@@ -117,9 +117,11 @@ json.dump(out, sys.stdout)
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let depths: Vec<f64> = serde_json::from_slice(&o.stdout).unwrap();
-        let tr =
-            hoistsim::sim::trace::read_columns(&rec.join("trace.csv"), &["t_s", "cabin1_depth_m"])
-                .unwrap();
+        let tr = hoistsim::record::trace::read_columns(
+            &rec.join("trace.csv"),
+            &["t_s", "cabin1_depth_m"],
+        )
+        .unwrap();
         let ticks = tr[0].last().copied().unwrap() / 1e-3;
         assert_eq!(
             depths.len() as f64,

@@ -1,9 +1,9 @@
-//! Any text as a config: parse and validate must refuse or accept, never panic; an accepted
+//! Any text as a config: parse, validate key by key and check its physics must refuse or
+//! accept, never panic; an accepted
 //! config must build a plant and a hoist that step a few ticks without panicking (a plant
 //! fault is an answer, a panic is a bug).
 #![no_main]
 
-use hoistsim::config::Config;
 use hoistsim::plant::hoist::{self, Hoist, HoistState};
 use hoistsim::plant::{Input, Model};
 use libfuzzer_sys::fuzz_target;
@@ -12,7 +12,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    let Ok(cfg) = Config::from_toml_str(text) else {
+    let Ok(cfg) = hoistsim::model::parse_config(text) else {
         return;
     };
     // Keep a case cheap enough to fuzz: the model's own limits allow 2000 segments.

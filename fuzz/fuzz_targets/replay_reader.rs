@@ -11,13 +11,13 @@ fuzz_target!(|data: &[u8]| {
     };
     for prefix in [
         "tick,drive_torque_nm,brake_torque_nm\n",
-        hoistsim::plant::faults::CSV_HEADER,
+        hoistsim::record::faults::HEADER,
     ] {
         let doc = format!("{prefix}\n{text}");
         let _ = parse_inputs(&doc);
         if let Ok(v) = parse_faults(&doc) {
             for r in v {
-                if let hoistsim::app::replay::FaultRow::Fault(tick, on, f) = r {
+                if let hoistsim::record::faults::FaultRow::Fault(tick, on, f) = r {
                     let row = f.csv_row(tick, on);
                     let back = hoistsim::plant::faults::PlantFaultEvent::parse_csv_row(&row);
                     assert_eq!(back, Some((tick, on, f)), "{row}");

@@ -8,11 +8,11 @@ use super::child::ChildGuard;
 use super::run::{io_thread_options, open_bus, run, RunOptions};
 use super::verdict::{self, Verdict};
 use crate::can::any::BusSpec;
-use crate::config::Config;
+use crate::record::trace;
 use crate::rt::latch::Mode;
 use crate::rt::log::{LoopEvent, LoopEventKind};
 use crate::rt::sched::RtOptions;
-use crate::sim::{plot, trace};
+use crate::sim::plot;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -82,7 +82,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         source,
     };
     let text = super::read_config_text(&o.config).map_err(config_err)?;
-    let cfg = Config::from_toml_str(&text).map_err(config_err)?;
+    let cfg = crate::model::parse_config(&text).map_err(config_err)?;
     let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
     std::fs::create_dir_all(&o.out).map_err(Error::io(format!("creating {}", o.out.display())))?;
     let cfg_path = o.out.join("demo-config.toml");
@@ -106,6 +106,8 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         rate_hz: rate,
         lockstep: o.lockstep,
         record: Some(o.out.join("recording")),
+        // The demo's output directory is its own: each run replaces the last.
+        force: true,
         stats_json: Some(o.out.join("stats.json")),
         duration_s: None,
         exit_on_safe_stop_s: None,
@@ -156,7 +158,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         "scheduling: plant loop {}",
         describe(&outcome.report.rt_setup)
     );
-    let mut v = verdict::of_loop(&outcome.events, &outcome.report, cfg.hil.max_stall_ms, true);
+    let mut v = verdict::of_run(&outcome, cfg.hil.max_stall_ms, true);
     match status {
         Some(s) if s.success() => {}
         Some(s) => v.fail(format!("controller process failed: {s}")),
@@ -174,7 +176,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         v.merge(r.verdict());
     }
     let rec = o.out.join("recording");
-    let trace_p = rec.join(crate::rt::record::TRACE);
+    let trace_p = rec.join(crate::record::TRACE);
     let p = crate::model::Params::from_config(&cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let (summary, final_depth) = summarize(&trace_p, target, &outcome.report)?;

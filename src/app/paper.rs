@@ -46,7 +46,7 @@ fn run(cfg: &Config, rope: RopeModelKind, res: usize) -> RunResult {
 pub fn run_all(config_dir: &Path) -> Result<Vec<Row>, crate::config::ConfigError> {
     let mut rows = Vec::new();
     for &(case, file) in CASES {
-        let cfg = Config::load(&config_dir.join(file))?;
+        let cfg = crate::model::load_config(&config_dir.join(file))?;
         for &(rope, res) in MODELS {
             rows.push(Row {
                 case,

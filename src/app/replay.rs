@@ -1,19 +1,27 @@
 //! `hoistsim replay DIR`: re-run the plant offline with the inputs a live run applied, tick
 //! by tick, and compare the trace with the live one (bit-identical by construction: same
-//! config, same inputs, same code path).
+//! config, same inputs, same code path), and the plant frames of the candump log with the
+//! frames the replayed outputs encode to.
+//!
+//! A recording cut short (kill -9, a full disk: no final `meta.json`) is replayed up to its
+//! last complete trace row and reported as truncated there. The number of ticks replayed never
+//! exceeds what the trace shows, whatever `meta.json` says.
 
-use crate::config::Config;
-use crate::plant::faults::PlantFaultEvent;
+use crate::can::candump;
+use crate::can::dbc::PlantStatus;
 use crate::plant::hoist::{Hoist, HoistState};
 use crate::plant::{Drive, Input, Model};
-use crate::rt::record::{CONFIG, FAULTS, INPUTS, META, TRACE};
+use crate::record::faults::FaultRow;
+use crate::record::meta::Meta;
+use crate::record::{self, trace, CONFIG, FAULTS, FRAMES, INPUTS, TRACE};
+use crate::rt::frames::{plant_frames, StatusFlags, StatusView, PLANT_FRAMES};
+use crate::rt::latch::CommandLatch;
 use crate::rt::tick::{advance_plant, replay_fault};
-use crate::sim::trace;
 use std::io::Write;
 use std::path::Path;
 use thiserror::Error;
 
-/// Replay failure.
+/// Replay failure (the recording cannot be replayed at all).
 #[derive(Debug, Error)]
 pub enum ReplayError {
     /// Files.
@@ -34,10 +42,25 @@ pub enum ReplayError {
 pub struct ReplayOutcome {
     /// Ticks replayed.
     pub ticks: u64,
-    /// The replayed trace equals the recorded one byte for byte.
+    /// The replayed trace equals the recorded one byte for byte (up to the truncation).
     pub identical: bool,
-    /// First differing line (1-based), if any.
+    /// First differing trace line (1-based), if any.
     pub first_difference: Option<usize>,
+    /// The recording ended early at this tick (no final `meta.json`, or a cut-off file).
+    pub truncated_at: Option<u64>,
+    /// Why, when the recording says (e.g. the disk was full).
+    pub failure: Option<String>,
+    /// Plant frames of the candump log compared with the replay.
+    pub frames_checked: u64,
+    /// The first logged plant frame that differs: (tick, id).
+    pub frame_difference: Option<(u64, u32)>,
+}
+
+impl ReplayOutcome {
+    /// Trace and frames identical.
+    pub fn passed(&self) -> bool {
+        self.identical && self.frame_difference.is_none()
+    }
 }
 
 fn file_err(p: &Path, m: impl ToString) -> ReplayError {
@@ -47,123 +70,78 @@ fn file_err(p: &Path, m: impl ToString) -> ReplayError {
     }
 }
 
-/// Parse `inputs.csv`.
-pub fn read_inputs(path: &Path) -> Result<Vec<(u64, Input)>, ReplayError> {
-    let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
-    parse_inputs(&text).map_err(|m| file_err(path, m))
+/// Largest recording file read, bytes (a 1-hour soak's trace is ~40 MB).
+pub const MAX_FILE_BYTES: u64 = 8 << 30;
+
+fn read(p: &Path) -> Result<String, ReplayError> {
+    let m = std::fs::metadata(p).map_err(|e| file_err(p, e))?;
+    if !m.is_file() {
+        return Err(file_err(p, "not a regular file"));
+    }
+    if m.len() > MAX_FILE_BYTES {
+        return Err(file_err(p, format!("larger than {MAX_FILE_BYTES} bytes")));
+    }
+    std::fs::read_to_string(p).map_err(|e| file_err(p, e))
 }
 
-/// Parse the text of `inputs.csv` (header, then `tick,drive_torque_nm,brake_torque_nm` rows with
-/// strictly increasing ticks; NaN torque = prescribed). The error names the line.
+/// Parse `inputs.csv` text (see [`record::inputs`]).
 pub fn parse_inputs(text: &str) -> Result<Vec<(u64, Input)>, String> {
-    let mut v: Vec<(u64, Input)> = Vec::new();
-    let mut lines = text.lines();
-    match lines.next() {
-        Some("tick,drive_torque_nm,brake_torque_nm") => {}
-        _ => return Err("line 1: expected the header tick,drive_torque_nm,brake_torque_nm".into()),
-    }
-    for (n, line) in lines.enumerate() {
-        let bad = || {
-            format!(
-                "line {}: expected tick,drive_torque_nm,brake_torque_nm",
-                n + 2
-            )
-        };
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 3 {
-            return Err(bad());
-        }
-        let tick: u64 = f[0].parse().map_err(|_| bad())?;
-        let t: f64 = f[1].parse().map_err(|_| bad())?;
-        let b: f64 = f[2].parse().map_err(|_| bad())?;
-        if v.last().is_some_and(|(last, _)| *last >= tick) {
-            return Err(format!("line {}: tick {tick} does not increase", n + 2));
-        }
-        let drive = if t.is_nan() {
-            Drive::Prescribed
-        } else {
-            Drive::Torque { torque_nm: t }
-        };
-        v.push((
-            tick,
-            Input {
-                drive,
-                brake_torque_nm: b,
-            },
-        ));
-    }
-    Ok(v)
+    record::inputs::parse(text).map(|(v, _)| v)
 }
 
-/// One row of `faults.csv`: a plant fault starting or ending, or a supervision reset.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FaultRow {
-    /// A plant fault (start or end).
-    Fault(u64, bool, PlantFaultEvent),
-    /// The supervision latches were reset (recovery edge).
-    Reset(u64),
-}
-
-impl FaultRow {
-    /// Its tick.
-    pub fn tick(&self) -> u64 {
-        match self {
-            FaultRow::Fault(t, _, _) | FaultRow::Reset(t) => *t,
-        }
-    }
-}
-
-/// Parse `faults.csv` (absent in recordings made before fault injection existed: none).
-pub fn read_faults(path: &Path) -> Result<Vec<FaultRow>, ReplayError> {
-    if !path.exists() {
-        return Ok(Vec::new());
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
-    parse_faults(&text).map_err(|m| file_err(path, m))
-}
-
-/// Parse the text of `faults.csv`; ticks must not decrease. The error names the line.
+/// Parse `faults.csv` text (see [`record::faults`]).
 pub fn parse_faults(text: &str) -> Result<Vec<FaultRow>, String> {
-    let header = crate::plant::faults::CSV_HEADER;
-    let mut lines = text.lines();
-    if lines.next() != Some(header) {
-        return Err(format!("line 1: expected the header {header}"));
-    }
-    let reset = format!(",1,{},0.0,0.0,0.0", crate::plant::faults::RESET_KIND);
-    let mut v: Vec<FaultRow> = Vec::new();
-    for (n, line) in lines.enumerate() {
-        let bad = || format!("line {}: expected {header}", n + 2);
-        let row = match line.strip_suffix(reset.as_str()) {
-            Some(t) => FaultRow::Reset(t.parse().map_err(|_| bad())?),
-            None => {
-                let (t, on, f) = PlantFaultEvent::parse_csv_row(line).ok_or_else(bad)?;
-                FaultRow::Fault(t, on, f)
-            }
-        };
-        if v.last().is_some_and(|last| last.tick() > row.tick()) {
-            return Err(format!("line {}: tick {} goes back", n + 2, row.tick()));
-        }
-        v.push(row);
-    }
-    Ok(v)
+    record::faults::parse(text).map(|(v, _)| v)
+}
+
+/// The tick of a trace row (its first column is the plant time).
+fn row_tick(row: &str, dt_s: f64) -> Option<u64> {
+    let t: f64 = row.split(',').next()?.parse().ok()?;
+    (t.is_finite() && t >= 0.0).then(|| (t / dt_s).round() as u64)
 }
 
 /// Replay `dir`, writing `out` (default `DIR/replay-trace.csv`).
 pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayError> {
-    let cfg = Config::load(&dir.join(CONFIG))?;
-    let inputs = read_inputs(&dir.join(INPUTS))?;
-    let meta_p = dir.join(META);
-    let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&meta_p).map_err(|e| file_err(&meta_p, e))?)
-            .map_err(|e| file_err(&meta_p, e))?;
-    let ticks = meta["ticks"]
-        .as_u64()
-        .ok_or_else(|| file_err(&meta_p, "no ticks"))?;
+    let cfg = crate::model::load_config(&dir.join(CONFIG))?;
+    let meta_p = dir.join(record::META);
+    let meta = Meta::read(dir).map_err(|e| file_err(&meta_p, e))?;
+    if (meta.dt_s - cfg.sim.dt_s).abs() > 1e-15 {
+        return Err(file_err(&meta_p, "dt_s differs from the stored config"));
+    }
+    let inputs_p = dir.join(INPUTS);
+    let (inputs, inputs_cut) =
+        record::inputs::parse(&read(&inputs_p)?).map_err(|m| file_err(&inputs_p, m))?;
+    let faults_p = dir.join(FAULTS);
+    let (faults, faults_cut) = if faults_p.exists() {
+        record::faults::parse(&read(&faults_p)?).map_err(|m| file_err(&faults_p, m))?
+    } else {
+        (Vec::new(), false)
+    };
+    // The live trace: its complete rows say how far the recording got.
+    let live_p = dir.join(TRACE);
+    let live_text = read(&live_p)?;
+    let (live_body, trace_cut) = record::inputs::complete_lines(&live_text);
+    let last_tick = live_body
+        .lines()
+        .skip(1)
+        .last()
+        .and_then(|r| row_tick(r, cfg.sim.dt_s))
+        .ok_or_else(|| file_err(&live_p, "no complete trace row"))?;
+    let truncated = !meta.complete || trace_cut || inputs_cut || faults_cut;
+    let ticks = match (meta.complete, meta.ticks) {
+        (true, Some(t)) if t != last_tick && !truncated => {
+            return Err(file_err(
+                &meta_p,
+                format!("says {t} ticks, but the trace ends at tick {last_tick}: the recording is inconsistent"),
+            ))
+        }
+        _ => last_tick,
+    };
+
     let model = Model::new(&cfg);
     let mut state = model.initial_state();
     let hoist = Hoist::new(&cfg, &model);
     let mut hs = HoistState::new(&hoist, &model, &mut state);
-    let faults = read_faults(&dir.join(FAULTS))?;
     let mut kf = 0;
     let e0 = state.initial_mechanical_j;
     let every = cfg.sim.trace_every as u64;
@@ -175,6 +153,34 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     let io = |e: std::io::Error| file_err(&out_p, e);
     trace::write_header(&mut w).map_err(io)?;
     trace::write_row(&mut w, &state.out, e0).map_err(io)?;
+    // The logged plant frames (the status frame carries the loop's state, not the plant's:
+    // not compared), by tick.
+    let frames_p = dir.join(FRAMES);
+    let mut logged: std::collections::BTreeMap<u64, Vec<crate::can::Frame>> = Default::default();
+    if frames_p.exists() {
+        let text = read(&frames_p)?;
+        let (body, _) = record::inputs::complete_lines(&text);
+        let dt_us = cfg.sim.dt_s * 1e6;
+        for line in body.lines() {
+            if let Ok((_, f)) = candump::parse_line(line) {
+                let plant_id = crate::can::dbc::MESSAGES
+                    .iter()
+                    .any(|(_, id, ext)| *id == f.id && !ext)
+                    && f.id != crate::can::dbc::DriveCommand::ID
+                    && f.id != PlantStatus::ID;
+                if plant_id {
+                    let tick = (f.t_us as f64 / dt_us).round() as u64;
+                    if tick <= ticks {
+                        logged.entry(tick).or_default().push(f);
+                    }
+                }
+            }
+        }
+    }
+    let mut frames_checked = 0;
+    let mut frame_difference = None;
+    let mut encoded = [crate::can::Frame::default(); PLANT_FRAMES];
+    let latch = CommandLatch::default();
     let mut k = 0;
     let mut input = Input {
         drive: Drive::Torque { torque_nm: 0.0 },
@@ -196,24 +202,54 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         if tick % every == 0 || tick == ticks {
             trace::write_row(&mut w, &state.out, e0).map_err(io)?;
         }
+        if let Some(fs) = logged.get(&tick) {
+            plant_frames(
+                &mut encoded,
+                &state.out,
+                StatusView {
+                    latch: &latch,
+                    fault: state.fault,
+                    flags: StatusFlags::default(),
+                },
+                tick,
+                0,
+                &input,
+                &hs.sup,
+                false,
+                hs.live.radius_m,
+            );
+            for f in fs {
+                frames_checked += 1;
+                // A client may have sent a frame with a plant id at the same time (the plant
+                // rejected it): a match among the replay's frames is enough.
+                let same = encoded
+                    .iter()
+                    .any(|e| e.id == f.id && e.payload() == f.payload());
+                if !same && frame_difference.is_none() {
+                    frame_difference = Some((tick, f.id));
+                }
+            }
+        }
     }
     w.flush().map_err(io)?;
     drop(w);
-    let live_p = dir.join(TRACE);
-    let live = std::fs::read_to_string(&live_p).map_err(|e| file_err(&live_p, e))?;
-    let ours = std::fs::read_to_string(&out_p).map_err(|e| file_err(&out_p, e))?;
-    let first_difference = live
+    let ours = read(&out_p)?;
+    let first_difference = live_body
         .lines()
         .zip(ours.lines())
         .position(|(a, b)| a != b)
         .map(|i| i + 1)
         .or_else(|| {
-            let (a, b) = (live.lines().count(), ours.lines().count());
+            let (a, b) = (live_body.lines().count(), ours.lines().count());
             (a != b).then_some(a.min(b) + 1)
         });
     Ok(ReplayOutcome {
         ticks,
         identical: first_difference.is_none(),
         first_difference,
+        truncated_at: truncated.then_some(ticks),
+        failure: meta.failure,
+        frames_checked,
+        frame_difference,
     })
 }

@@ -38,6 +38,8 @@ pub struct RunOptions {
     pub lockstep: bool,
     /// Record into this directory.
     pub record: Option<PathBuf>,
+    /// Overwrite an existing recording there.
+    pub force: bool,
     /// Write the statistics report here.
     pub stats_json: Option<PathBuf>,
     /// Stop after this much simulated time, s.
@@ -123,6 +125,19 @@ pub struct RunOutcome {
     pub events: Vec<LoopEvent>,
     /// The scenario report, if a scenario ran.
     pub scenario: Option<crate::scenario::report::ScenarioReport>,
+    /// Why the recording stopped early (a write failed), if it did.
+    pub recording_error: Option<String>,
+}
+
+/// Wait for the recorder: its write error, if it stopped early.
+fn join_recorder(
+    h: Option<std::thread::JoinHandle<std::io::Result<u64>>>,
+) -> Result<Option<String>, RunError> {
+    match h.map(|h| h.join()) {
+        None | Some(Ok(Ok(_))) => Ok(None),
+        Some(Ok(Err(e))) => Ok(Some(e.to_string())),
+        Some(Err(_)) => Err(RunError::Thread("the recorder thread panicked".into())),
+    }
 }
 
 /// Make SIGINT/SIGTERM set `stop` (the run then ends cleanly: statistics and recording are
@@ -261,6 +276,43 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions, access: &Access) -> Result<Op
     }
 }
 
+/// Start a recording of `cfg` into `dir` (refusing an existing one unless `force`).
+pub fn start_recording(
+    dir: &std::path::Path,
+    cfg: &Config,
+    config_text: &str,
+    force: bool,
+    counters: &Arc<Counters>,
+) -> Result<
+    (
+        record::Recorder,
+        std::thread::JoinHandle<std::io::Result<u64>>,
+    ),
+    RunError,
+> {
+    let spec = record::RecordingSpec {
+        dir,
+        config_text,
+        iface: "hoist0",
+        initial_mechanical_j: crate::plant::Model::new(cfg)
+            .initial_state()
+            .initial_mechanical_j,
+        dt_s: cfg.sim.dt_s,
+        trace_every: cfg.sim.trace_every as u64,
+        capacity: 1 << 16,
+        force,
+    };
+    record::start(&spec, counters.clone()).map_err(|e| match e {
+        record::StartError::Exists(m) => RunError::NotPermitted(format!(
+            "{m} already holds a recording (pass --force to overwrite it)"
+        )),
+        record::StartError::Io(source) => RunError::Recording {
+            path: dir.display().to_string(),
+            source,
+        },
+    })
+}
+
 /// The scheduling of the socketcand I/O threads for a loop scheduled `rt`: the same, one
 /// FIFO priority below the loop, not pinned (they share the other CPU with the controller).
 pub fn io_thread_options(rt: &RtOptions) -> RtOptions {
@@ -299,17 +351,9 @@ pub fn run(
     };
     let counters = Arc::new(Counters::default());
     let (pipe, mut sink) = stats_channel();
-    let rec_err = |dir: &std::path::Path| {
-        let p = dir.display().to_string();
-        move |source| RunError::Recording { path: p, source }
-    };
     let (recorder, rec_thread) = match &o.record {
         Some(dir) => {
-            let e0 = crate::plant::Model::new(cfg)
-                .initial_state()
-                .initial_mechanical_j;
-            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
-                .map_err(rec_err(dir))?;
+            let (r, h) = start_recording(dir, cfg, config_text, o.force, &counters)?;
             // Lockstep has no deadline to protect: never lose a record there.
             (Some(if o.lockstep { r.lossless() } else { r }), Some(h))
         }
@@ -429,13 +473,7 @@ pub fn run(
     }
     sink.drain(&mut window);
     lp.close_recorder();
-    let mut rec_result = Ok(());
-    if let (Some(h), Some(dir)) = (rec_thread, o.record.as_ref()) {
-        rec_result = match h.join() {
-            Ok(r) => r.map(|_| ()).map_err(rec_err(dir)),
-            Err(_) => Err(RunError::Thread("the recorder thread panicked".into())),
-        };
-    }
+    let recording_error = join_recorder(rec_thread)?;
     let mut report = Report::new(mode, o.rate_hz, &sink.total, &counters, setup)
         .with_watchdog(if o.lockstep { 0.0 } else { wd_ms }, transport.name());
     if let AnyBus::Server(s) = lp.bus() {
@@ -458,7 +496,6 @@ pub fn run(
             source,
         })?;
     }
-    rec_result?;
     drop(runtime);
     Ok(RunOutcome {
         report,
@@ -467,6 +504,7 @@ pub fn run(
         watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario,
+        recording_error,
     })
 }
 
@@ -706,21 +744,14 @@ pub fn run_fast(
     cfg: &Config,
     config_text: &str,
     record_dir: Option<&std::path::Path>,
+    force: bool,
     after_done_ticks: u64,
 ) -> Result<RunOutcome, RunError> {
     let counters = Arc::new(Counters::default());
     let (pipe, mut sink) = stats_channel();
-    let rec_err = |dir: &std::path::Path| {
-        let p = dir.display().to_string();
-        move |source| RunError::Recording { path: p, source }
-    };
     let (recorder, rec_thread) = match record_dir {
         Some(dir) => {
-            let e0 = crate::plant::Model::new(cfg)
-                .initial_state()
-                .initial_mechanical_j;
-            let (r, h) = record::start(dir, config_text, "hoist0", e0, 1 << 16, counters.clone())
-                .map_err(rec_err(dir))?;
+            let (r, h) = start_recording(dir, cfg, config_text, force, &counters)?;
             (Some(r.lossless()), Some(h))
         }
         None => (None, None),
@@ -751,11 +782,7 @@ pub fn run_fast(
     let mut window = PhaseHists::new();
     sink.drain(&mut window);
     lp.close_recorder();
-    if let (Some(h), Some(dir)) = (rec_thread, record_dir) {
-        h.join()
-            .map_err(|_| RunError::Thread("the recorder thread panicked".into()))?
-            .map_err(rec_err(dir))?;
-    }
+    let recording_error = join_recorder(rec_thread)?;
     let report = Report::new(
         "fast",
         1.0 / cfg.sim.dt_s,
@@ -770,5 +797,6 @@ pub fn run_fast(
         watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario: None,
+        recording_error,
     })
 }

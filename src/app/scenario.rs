@@ -30,6 +30,8 @@ pub struct ScenarioOptions {
     pub port: u16,
     /// Record into this directory.
     pub record: Option<PathBuf>,
+    /// Overwrite an existing recording there.
+    pub force: bool,
     /// Set to stop (signals).
     pub stop: Arc<AtomicBool>,
 }
@@ -78,7 +80,7 @@ pub fn verdict_of(r: &ScenarioReport) -> Verdict {
 pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     if !o.realtime {
-        let (report, _) = runner::run(&s, &cfg, o.record.as_deref())?;
+        let (report, _) = runner::run(&s, &cfg, o.record.as_deref(), o.force)?;
         let verdict = verdict_of(&report);
         return Ok(ScenarioOutcome { report, verdict });
     }
@@ -105,6 +107,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
         rate_hz: 1.0 / cfg.sim.dt_s,
         lockstep: false,
         record: o.record.clone(),
+        force: o.force,
         stats_json: None,
         duration_s: Some(duration),
         exit_on_safe_stop_s: Some(5.0),

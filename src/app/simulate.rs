@@ -2,7 +2,8 @@
 
 use crate::config::Config;
 use crate::plant::Model;
-use crate::sim::{plot, run_trip, trace, RunResult};
+use crate::record::trace;
+use crate::sim::{plot, run_trip, RunResult};
 use std::io::Write;
 use std::path::Path;
 use thiserror::Error;
@@ -28,6 +29,30 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
         path: path.display().to_string(),
         source,
     }
+}
+
+/// Most trace rows `simulate` writes unless `--allow-large-output` (about 1.4 GB of CSV and as
+/// much memory while the run lasts).
+pub const MAX_TRACE_ROWS: u64 = 2_000_000;
+
+/// The trace rows a batch run of `cfg` writes (every `sim.trace_every` ticks, plus the ends).
+pub fn trace_rows(cfg: &Config) -> u64 {
+    let model = Model::new(cfg);
+    let ticks = ((model.motion.end_time_s() + cfg.sim.settle_s) / cfg.sim.dt_s).ceil();
+    (ticks / cfg.sim.trace_every as f64) as u64 + 2
+}
+
+/// Refuse a run whose trace would pass [`MAX_TRACE_ROWS`] unless `allow`.
+pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), crate::Error> {
+    let rows = trace_rows(cfg);
+    if rows > MAX_TRACE_ROWS && !allow {
+        return Err(crate::Error::Usage(format!(
+            "the trace would have {rows} rows (about {:.1} GB): more than {MAX_TRACE_ROWS}; raise sim.trace_every (now {}), lengthen sim.dt_s, or pass --allow-large-output",
+            rows as f64 * 700.0 / 1e9,
+            cfg.sim.trace_every
+        )));
+    }
+    Ok(())
 }
 
 /// Run the configured trip; `progress` sees (done, total) ticks.

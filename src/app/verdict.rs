@@ -50,6 +50,19 @@ impl Verdict {
     }
 }
 
+/// The verdict of a finished run: [`of_loop`] and the recording.
+pub fn of_run(
+    o: &super::run::RunOutcome,
+    max_stall_ms: f64,
+    commanded_estop_fails: bool,
+) -> Verdict {
+    let mut v = of_loop(&o.events, &o.report, max_stall_ms, commanded_estop_fails);
+    if let Some(e) = &o.recording_error {
+        v.fail(format!("recording failed and is truncated: {e}"));
+    }
+    v
+}
+
 /// What the loop's own record says about a run: safe states with their cause and time,
 /// plant faults, supervision trips, watchdog trips, stalls over the limit, lost records.
 /// `commanded_estop_fails`: a commanded emergency stop fails the run (the reference

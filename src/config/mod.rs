@@ -6,6 +6,7 @@
 //! so no length is typed twice. Validation lives in [`validate`].
 
 pub mod hoist;
+pub mod keys;
 pub mod validate;
 
 use serde::{Deserialize, Serialize};

@@ -32,6 +32,9 @@ pub enum ConfigError {
     },
 }
 
+/// Most ticks a batch run (`simulate`, `paper`, `run --fast`, a scenario) may take.
+pub const MAX_BATCH_TICKS: f64 = 1e8;
+
 fn bad(key: &'static str, value: f64, rule: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         key,
@@ -85,6 +88,13 @@ fn non_negative(key: &'static str, v: f64) -> Result<f64, ConfigError> {
 impl Config {
     /// Check every rule; the first broken one is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        // Every numeric key inside its declared range first (config::keys).
+        let table = toml::Table::try_from(self).map_err(|e| ConfigError::Invalid {
+            key: "(config)",
+            value: String::new(),
+            rule: format!("cannot be represented: {e}"),
+        })?;
+        super::keys::check(&table)?;
         positive("physics.gravity_m_s2", self.physics.gravity_m_s2)?;
 
         let d = &self.drum;
@@ -305,6 +315,20 @@ impl Config {
             return Err(bad("sim.dt_s", sim.dt_s, "must be <= 0.1 s"));
         }
         non_negative("sim.settle_s", sim.settle_s)?;
+        // A batch run stays below MAX_BATCH_TICKS (about ten minutes of computing at a few
+        // microseconds a tick): an upper bound of the trip's duration over the tick.
+        let trip_s = dist / v + 2.0 * v / a + t.jerk_m_s3.map_or(0.0, |j| a / j);
+        let ticks = (trip_s + t.start_delay_s + sim.settle_s) / sim.dt_s;
+        if ticks > MAX_BATCH_TICKS {
+            return Err(bad(
+                "sim.dt_s",
+                sim.dt_s,
+                format!(
+                    "the trip, its delay and the settle time ({:.0} s) are {ticks:.3e} ticks at this dt, more than {MAX_BATCH_TICKS:e}: lengthen sim.dt_s or shorten the run",
+                    trip_s + t.start_delay_s + sim.settle_s
+                ),
+            ));
+        }
         self.validate_hoist()?;
         if sim.trace_every == 0 {
             return Err(ConfigError::Invalid {

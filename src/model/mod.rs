@@ -3,7 +3,10 @@
 //! [`step`] takes `(&Model, &mut State, &Input)` and does no I/O, no clock reads, no heap
 //! allocation and no logging.
 
+pub mod check;
 pub mod params;
+
+pub use check::{load as load_config, parse as parse_config};
 
 pub use params::{Branch, Params, BRANCH_SIGN};
 

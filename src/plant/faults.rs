@@ -57,12 +57,6 @@ pub enum PlantFaultEvent {
     },
 }
 
-/// The `faults.csv` kind of a supervision reset (the loop's recovery edge), which `replay`
-/// must reproduce too.
-pub const RESET_KIND: &str = "supervision-reset";
-
-/// Header of the recording's `faults.csv`.
-pub const CSV_HEADER: &str = "tick,on,kind,a,b,c";
 
 impl PlantFaultEvent {
     /// One `faults.csv` row: tick, 1/0, kind, then up to three parameters.

@@ -1,16 +1,28 @@
 //! Recording, off the real-time thread: every frame in and out (candump log), the plant
-//! trace, and the plant inputs per tick (the replay file). The loop pushes `Copy` records into
-//! a bounded, preallocated queue; a full queue is counted, never waited on.
+//! trace, the inputs per tick, the plant faults and the loop's events (formats:
+//! [`crate::record`]). The loop pushes `Copy` records into a bounded, preallocated queue; in
+//! real time a full queue is counted, never waited on ([`Recorder::lossless`] waits instead,
+//! for runs without deadlines).
+//!
+//! Crash-safe: `meta.json` (with provenance) is written first and again at the end; every
+//! file is flushed at least once a second, so a killed run leaves a prefix `replay` can use.
+//! A write error (a full disk) stops the recording at once and loudly (one error line, the
+//! reason in `meta.json`) while the loop runs on; the run's statistics are still written and
+//! its verdict says the recording failed.
 
+use super::stats::{Counters, SharedCounters};
 use crate::can::candump;
 use crate::can::Frame;
 use crate::plant::faults::PlantFaultEvent;
-use crate::plant::{Drive, Input, Outputs};
-use crate::rt::stats::{Counters, SharedCounters};
-use crate::sim::trace;
+use crate::plant::{Input, Outputs};
+use crate::record::faults::FaultRow;
+use crate::record::meta::Meta;
+use crate::record::{events, faults, inputs, trace};
+use crate::record::{CONFIG, EVENTS, FAULTS, FILES, FRAMES, INPUTS, TRACE};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
+use std::time::{Duration, Instant};
 
 /// One record. Passed by value through a preallocated channel (boxing the large trace variant
 /// would allocate on the real-time thread).
@@ -39,7 +51,7 @@ pub enum Record {
         /// Start or end.
         on: bool,
     },
-    /// A loop event (mode change, stall, supervision trip).
+    /// A loop event (mode change, stall, command source, supervision trip).
     Event(super::log::LoopEvent),
     /// The supervision latches were reset (recovery edge) before tick `tick`.
     Reset {
@@ -53,9 +65,6 @@ pub enum Record {
     },
 }
 
-/// Header of `events.csv`.
-pub const EVENTS_HEADER: &str = "tick,t_s,kind,detail";
-
 /// The loop's end of the recorder.
 pub struct Recorder {
     tx: SyncSender<Record>,
@@ -65,6 +74,7 @@ pub struct Recorder {
 
 impl Recorder {
     /// Queue a record; a full queue is counted (real time), or waited for ([`Self::lossless`]).
+    /// After the writer stopped (a write error) every record is counted as dropped.
     #[inline]
     pub fn push(&mut self, r: Record) {
         let lost = if self.lossless {
@@ -85,38 +95,115 @@ impl Recorder {
     }
 }
 
-/// File names inside a recording directory.
-pub const FRAMES: &str = "frames.log";
-/// Trace file.
-pub const TRACE: &str = "trace.csv";
-/// Inputs file (replay).
-pub const INPUTS: &str = "inputs.csv";
-/// Plant faults file (replay).
-pub const FAULTS: &str = "faults.csv";
-/// Loop events (mode changes with causes, stalls, supervision trips).
-pub const EVENTS: &str = "events.csv";
-/// Config copy.
-pub const CONFIG: &str = "config.toml";
-/// Run metadata.
-pub const META: &str = "meta.json";
+/// What a recording needs to know at start.
+#[derive(Debug, Clone)]
+pub struct RecordingSpec<'a> {
+    /// Directory (created).
+    pub dir: &'a Path,
+    /// The config text stored for replay.
+    pub config_text: &'a str,
+    /// Interface name in the candump log.
+    pub iface: &'a str,
+    /// Mechanical energy at the start (the trace's energy residual reference), J.
+    pub initial_mechanical_j: f64,
+    /// Plant tick, s.
+    pub dt_s: f64,
+    /// Trace every this many ticks.
+    pub trace_every: u64,
+    /// Queue capacity, records.
+    pub capacity: usize,
+    /// Overwrite an existing recording in `dir`.
+    pub force: bool,
+}
 
-/// Start the writer thread for `dir` (created). `config_text` is stored for replay.
+/// A recording that could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// `dir` holds a recording and `force` was not given.
+    #[error("{0} already holds a recording (pass --force to overwrite it)")]
+    Exists(String),
+    /// Files.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+/// Start the writer thread. The thread's result is the tick count, or the write error that
+/// stopped it.
 pub fn start(
-    dir: &Path,
-    config_text: &str,
-    iface: &str,
-    initial_mechanical_j: f64,
-    capacity: usize,
+    spec: &RecordingSpec<'_>,
     counters: SharedCounters,
-) -> std::io::Result<(Recorder, std::thread::JoinHandle<std::io::Result<u64>>)> {
+) -> Result<(Recorder, std::thread::JoinHandle<std::io::Result<u64>>), StartError> {
+    let dir = spec.dir;
+    if dir.exists() {
+        let ours: Vec<PathBuf> = FILES
+            .iter()
+            .map(|f| dir.join(f))
+            .filter(|p| p.symlink_metadata().is_ok())
+            .collect();
+        if !ours.is_empty() {
+            if !spec.force {
+                return Err(StartError::Exists(dir.display().to_string()));
+            }
+            // Remove (never follow) what is there: a link is removed, not its target.
+            for p in ours {
+                std::fs::remove_file(&p)?;
+            }
+        }
+    }
     std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join(CONFIG), config_text)?;
-    let (tx, rx) = sync_channel(capacity);
+    let create = |name: &str| {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(dir.join(name))
+    };
+    {
+        let mut f = create(CONFIG)?;
+        f.write_all(spec.config_text.as_bytes())?;
+    }
+    let meta = Meta {
+        provenance: crate::provenance::Provenance::now(spec.config_text),
+        dt_s: spec.dt_s,
+        trace_every: spec.trace_every,
+        complete: false,
+        ticks: None,
+        ended_utc: None,
+        failure: None,
+    };
+    meta.write(dir)?;
+    let files = Files {
+        frames: BufWriter::new(create(FRAMES)?),
+        trace: BufWriter::new(create(TRACE)?),
+        inputs: BufWriter::new(create(INPUTS)?),
+        faults: BufWriter::new(create(FAULTS)?),
+        events: BufWriter::new(create(EVENTS)?),
+    };
+    let (tx, rx) = sync_channel(spec.capacity);
     let dir: PathBuf = dir.to_path_buf();
-    let iface = iface.to_string();
+    let iface = spec.iface.to_string();
+    let e0 = spec.initial_mechanical_j;
     let h = std::thread::Builder::new()
         .name("recorder".into())
-        .spawn(move || writer(&dir, &iface, initial_mechanical_j, rx))?;
+        .spawn(move || {
+            let mut meta = meta;
+            let r = writer(files, &iface, e0, rx);
+            match &r {
+                Ok(ticks) => {
+                    meta.complete = true;
+                    meta.ticks = Some(*ticks);
+                    meta.ended_utc = Some(crate::provenance::utc_now());
+                }
+                Err(e) => {
+                    tracing::error!(dir = %dir.display(), error = %e, "RECORDING STOPPED: a write failed (disk full?); the loop runs on, the recording is truncated");
+                    meta.failure = Some(e.to_string());
+                }
+            }
+            // Best effort on a full disk: the metadata is small and written atomically.
+            if let Err(e) = meta.write(&dir) {
+                tracing::error!(error = %e, "recording: cannot update meta.json");
+            }
+            r
+        })?;
     Ok((
         Recorder {
             tx,
@@ -127,64 +214,86 @@ pub fn start(
     ))
 }
 
-fn writer(dir: &Path, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<u64> {
-    let mut frames = BufWriter::new(std::fs::File::create(dir.join(FRAMES))?);
-    let mut tr = BufWriter::new(std::fs::File::create(dir.join(TRACE))?);
-    let mut inputs = BufWriter::new(std::fs::File::create(dir.join(INPUTS))?);
-    let mut faults = BufWriter::new(std::fs::File::create(dir.join(FAULTS))?);
-    let mut events = BufWriter::new(std::fs::File::create(dir.join(EVENTS))?);
-    writeln!(events, "{EVENTS_HEADER}")?;
-    writeln!(faults, "{}", crate::plant::faults::CSV_HEADER)?;
-    trace::write_header(&mut tr)?;
-    writeln!(inputs, "tick,drive_torque_nm,brake_torque_nm")?;
+struct Files {
+    frames: BufWriter<std::fs::File>,
+    trace: BufWriter<std::fs::File>,
+    inputs: BufWriter<std::fs::File>,
+    faults: BufWriter<std::fs::File>,
+    events: BufWriter<std::fs::File>,
+}
+
+impl Files {
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.frames.flush()?;
+        self.trace.flush()?;
+        self.inputs.flush()?;
+        self.faults.flush()?;
+        self.events.flush()
+    }
+}
+
+/// Files are flushed at least this often.
+pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<u64> {
+    faults::write_header(&mut f.faults)?;
+    trace::write_header(&mut f.trace)?;
+    inputs::write_header(&mut f.inputs)?;
+    events::write_header(&mut f.events)?;
+    f.flush()?;
     let mut line = String::with_capacity(64);
-    let mut ticks = 0;
-    for r in rx {
+    let mut last_flush = Instant::now();
+    let ticks = loop {
+        let r = match rx.recv_timeout(Duration::from_millis(250)) {
+            Ok(r) => r,
+            Err(RecvTimeoutError::Timeout) => {
+                f.flush()?;
+                last_flush = Instant::now();
+                continue;
+            }
+            // The loop went away without an end marker (it panicked): keep what there is.
+            Err(RecvTimeoutError::Disconnected) => {
+                f.flush()?;
+                return Err(std::io::Error::other(
+                    "the loop ended without an end marker",
+                ));
+            }
+        };
         match r {
-            Record::Rx(f) | Record::Tx(f) => {
-                candump::format_line(&mut line, iface, &f);
-                writeln!(frames, "{line}")?;
+            Record::Rx(fr) | Record::Tx(fr) => {
+                candump::format_line(&mut line, iface, &fr);
+                writeln!(f.frames, "{line}")?;
             }
-            Record::Trace(o) => trace::write_row(&mut tr, &o, e0)?,
-            Record::Input { tick, input } => {
-                let t = match input.drive {
-                    Drive::Torque { torque_nm } => torque_nm,
-                    Drive::Prescribed => f64::NAN,
-                };
-                writeln!(inputs, "{tick},{t},{}", input.brake_torque_nm)?;
-            }
+            Record::Trace(o) => trace::write_row(&mut f.trace, &o, e0)?,
+            Record::Input { tick, input } => inputs::write_row(&mut f.inputs, tick, &input)?,
             Record::Fault { tick, fault, on } => {
                 tracing::info!(tick, fault = fault.name(), on, "plant fault injected");
-                writeln!(faults, "{}", fault.csv_row(tick, on))?;
+                faults::write_row(&mut f.faults, &FaultRow::Fault(tick, on, fault))?;
             }
-            Record::Event(e) => {
-                writeln!(
-                    events,
-                    "{},{},{},{}",
-                    e.tick,
-                    e.t_s,
-                    e.kind.name(),
-                    e.kind.detail().replace(',', ";")
-                )?;
-            }
-            Record::Reset { tick } => {
-                writeln!(
-                    faults,
-                    "{tick},1,{},0.0,0.0,0.0",
-                    crate::plant::faults::RESET_KIND
-                )?;
-            }
-            Record::End { ticks: t } => {
-                ticks = t;
-                break;
-            }
+            Record::Reset { tick } => faults::write_row(&mut f.faults, &FaultRow::Reset(tick))?,
+            Record::Event(e) => events::write_row(
+                &mut f.events,
+                e.tick,
+                e.t_s,
+                e.kind.name(),
+                &e.kind.detail(),
+            )?,
+            Record::End { ticks } => break ticks,
         }
+        if last_flush.elapsed() >= FLUSH_EVERY {
+            f.flush()?;
+            last_flush = Instant::now();
+        }
+    };
+    f.flush()?;
+    for w in [
+        f.frames.get_ref(),
+        f.trace.get_ref(),
+        f.inputs.get_ref(),
+        f.faults.get_ref(),
+        f.events.get_ref(),
+    ] {
+        w.sync_data()?;
     }
-    frames.flush()?;
-    tr.flush()?;
-    inputs.flush()?;
-    faults.flush()?;
-    events.flush()?;
-    std::fs::write(dir.join(META), format!("{{\"ticks\": {ticks}}}\n"))?;
     Ok(ticks)
 }

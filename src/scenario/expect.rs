@@ -211,8 +211,15 @@ impl ExpectState {
         }
     }
 
-    /// Judge at the end: (pass, what was measured).
+    /// Judge at the end: (pass, what was measured). An expectation whose reference (an event,
+    /// a depth) never happened checked nothing: it fails, whatever its kind.
     pub fn judge(&self, x: &Expect) -> (bool, String) {
+        if self.t_ref_s.is_none() {
+            return (
+                false,
+                "the reference never happened: nothing was checked".into(),
+            );
+        }
         let rel = |t: f64| match self.t_ref_s {
             Some(r) => t - r,
             None => f64::NAN,

@@ -241,10 +241,7 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
             ));
         }
         if let Some(t) = r.at_s {
-            let t = finite(row, "at_s", t)?;
-            if t < 0.0 {
-                return Err(invalid(row.into(), format!("`at_s` = {t} must be >= 0")));
-            }
+            let t = bounded(row, "at_s", t, 0.0, MAX_TIME_S)?;
             Trigger::AtTime(t)
         } else if let Some(d) = r.at_depth_m {
             Trigger::AtDepth {
@@ -266,15 +263,19 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
             None => Err(invalid(row.into(), "needs `end` (\"wheel\" or \"cabin\")")),
         }
     };
+    fields_belong(r, row)?;
     let action = match r.kind.as_str() {
         "payload" => Action::Plant(PlantFaultEvent::Payload {
             cabin: index(row, "cabin", r.cabin)?,
-            delta_kg: need(row, "mass_kg", r.mass_kg)?,
+            delta_kg: bounded(row, "mass_kg", need(row, "mass_kg", r.mass_kg)?, -1e6, 1e6)?,
         }),
         "rope-stiffness" | "rope-damping" => {
             let f = need(row, "factor", r.factor)?;
-            if f <= 0.0 {
-                return Err(invalid(row.into(), format!("`factor` = {f} must be > 0")));
+            if !(f > 0.0 && f <= 1e12) {
+                return Err(invalid(
+                    row.into(),
+                    format!("`factor` = {f} must be in (0, 1e12]"),
+                ));
             }
             if r.kind == "rope-stiffness" {
                 Action::Plant(PlantFaultEvent::RopeStiffness { factor: f })
@@ -294,7 +295,13 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
         }
         "encoder-freeze" => Action::Plant(PlantFaultEvent::EncoderFreeze),
         "encoder-drift" => Action::Plant(PlantFaultEvent::EncoderDrift {
-            counts_per_s: need(row, "counts_per_s", r.counts_per_s)?,
+            counts_per_s: bounded(
+                row,
+                "counts_per_s",
+                need(row, "counts_per_s", r.counts_per_s)?,
+                -1e9,
+                1e9,
+            )?,
         }),
         "load-cell-stuck" => Action::Plant(PlantFaultEvent::LoadCellStuck {
             branch: index(row, "branch", r.branch)?,
@@ -303,7 +310,13 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
         "load-cell-offset" => Action::Plant(PlantFaultEvent::LoadCellOffset {
             branch: index(row, "branch", r.branch)?,
             end: end(r)?,
-            offset_n: need(row, "offset_n", r.offset_n)?,
+            offset_n: bounded(
+                row,
+                "offset_n",
+                need(row, "offset_n", r.offset_n)?,
+                -1e9,
+                1e9,
+            )?,
         }),
         "command-drop" => Action::CommandDrop {
             probability: probability(row, r.probability)?,
@@ -335,10 +348,10 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
     let duration_s = match r.duration_s {
         Some(d) => {
             let d = finite(row, "duration_s", d)?;
-            if d <= 0.0 {
+            if !(d > 0.0 && d <= MAX_TIME_S) {
                 return Err(invalid(
                     row.into(),
-                    format!("`duration_s` = {d} must be > 0"),
+                    format!("`duration_s` = {d} must be in (0, {MAX_TIME_S:e}] s"),
                 ));
             }
             if matches!(action, Action::EmergencyStop) {
@@ -357,6 +370,57 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
         trigger,
         duration_s,
     })
+}
+
+/// Longest time a scenario, an event or an expectation may name, s (about 11.6 days).
+pub const MAX_TIME_S: f64 = 1e6;
+
+fn bounded(row: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ScenarioError> {
+    let v = finite(row, key, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(invalid(
+            row.into(),
+            format!("`{key}` = {v} must be in [{lo}, {hi}]"),
+        ))
+    }
+}
+
+/// Refuse parameters that belong to another kind of event (they would be ignored silently).
+fn fields_belong(r: &RawEvent, row: &str) -> Result<(), ScenarioError> {
+    let own: &[&str] = match r.kind.as_str() {
+        "payload" => &["cabin", "mass_kg"],
+        "rope-stiffness" | "rope-damping" => &["factor"],
+        "brake-fade" => &["remaining"],
+        "encoder-drift" => &["counts_per_s"],
+        "load-cell-stuck" => &["branch", "end"],
+        "load-cell-offset" => &["branch", "end", "offset_n"],
+        "command-drop" | "plant-frame-drop" => &["probability"],
+        "command-delay" => &["delay_s"],
+        _ => &[],
+    };
+    let given = [
+        ("cabin", r.cabin.is_some() && r.at_depth_m.is_none()),
+        ("branch", r.branch.is_some()),
+        ("end", r.end.is_some()),
+        ("mass_kg", r.mass_kg.is_some()),
+        ("factor", r.factor.is_some()),
+        ("remaining", r.remaining.is_some()),
+        ("counts_per_s", r.counts_per_s.is_some()),
+        ("offset_n", r.offset_n.is_some()),
+        ("probability", r.probability.is_some()),
+        ("delay_s", r.delay_s.is_some()),
+    ];
+    for (name, present) in given {
+        if present && !own.contains(&name) {
+            return Err(invalid(
+                row.into(),
+                format!("`{name}` does not apply to kind {:?}", r.kind),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Parse one live-injection line (`hoistsim inject`): the keys of an event row without a
@@ -418,16 +482,7 @@ fn expect_from_raw(r: &RawExpect, row: &str, events: &[Event]) -> Result<Expect,
         })
     };
     let within = match r.within_s {
-        Some(w) => {
-            let w = finite(row, "within_s", w)?;
-            if w < 0.0 {
-                return Err(invalid(
-                    row.into(),
-                    format!("`within_s` = {w} must be >= 0"),
-                ));
-            }
-            Some(w)
-        }
+        Some(w) => Some(bounded(row, "within_s", w, 0.0, MAX_TIME_S)?),
         None => None,
     };
     let kind = match r.kind.as_str() {
@@ -474,9 +529,13 @@ fn expect_from_raw(r: &RawExpect, row: &str, events: &[Event]) -> Result<Expect,
                 .ok_or_else(|| invalid(row.into(), "needs `flag`"))?;
             ExpectKind::Flag {
                 flag: Flag::parse(n).ok_or_else(|| {
-                    invalid(row.into(), format!(
-                        "unknown flag {n:?}; known: watchdog, emergency-stop, safe-state, safety-circuit, numerical-fault, plant-fault, bad-input, drum-held"
-                    ))
+                    invalid(
+                        row.into(),
+                        format!(
+                            "unknown flag {n:?}; known: {}",
+                            crate::rt::flags::LOOP_FLAGS.map(|(_, n)| n).join(", ")
+                        ),
+                    )
                 })?,
                 within_s: within,
             }
@@ -531,14 +590,14 @@ impl Scenario {
             }
         }
         let c = &raw.controller;
-        for (k, v) in [
-            ("controller.acceleration_m_s2", c.acceleration_m_s2),
-            ("controller.max_speed_m_s", c.max_speed_m_s),
-            ("controller.settle_s", c.settle_s),
+        for (k, v, hi) in [
+            ("controller.acceleration_m_s2", c.acceleration_m_s2, 10.0),
+            ("controller.max_speed_m_s", c.max_speed_m_s, 30.0),
+            ("controller.settle_s", c.settle_s, 600.0),
         ] {
             if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(invalid(k.into(), format!("{v} must be > 0")));
+                if !(v.is_finite() && v > 0.0 && v <= hi) {
+                    return Err(invalid(k.into(), format!("{v} must be in (0, {hi}]")));
                 }
             }
         }
@@ -556,9 +615,12 @@ impl Scenario {
 
     /// Load a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        let text = crate::config::read_text(path).map_err(|e| ScenarioError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
+            message: match e {
+                crate::config::ConfigError::Io { message, .. } => message,
+                e => e.to_string(),
+            },
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         Self::from_toml_str(&text, dir)
@@ -584,7 +646,7 @@ impl Scenario {
         config_text: &str,
     ) -> Result<crate::config::Config, crate::config::ConfigError> {
         let Some(over) = &self.plant else {
-            return crate::config::Config::from_toml_str(config_text);
+            return crate::model::parse_config(config_text);
         };
         let mut base: toml::Table =
             toml::from_str(config_text).map_err(|e| crate::config::ConfigError::Parse {
@@ -594,15 +656,39 @@ impl Scenario {
         let text = toml::to_string(&base).map_err(|e| crate::config::ConfigError::Parse {
             message: e.to_string(),
         })?;
-        crate::config::Config::from_toml_str(&text)
+        crate::model::parse_config(&text)
     }
 }
 
 impl Scenario {
-    /// Checks that need the shaft: a payload event may not take a cabin's mass to zero or below.
+    /// Checks that need the shaft: a payload event may not take a cabin's mass to zero or
+    /// below; a depth trigger or reference must lie inside the shaft (one outside never fires,
+    /// and an expectation after it would check nothing).
     pub fn check_against(&self, cfg: &crate::config::Config) -> Result<(), ScenarioError> {
+        let depth = cfg.shaft.depth_m;
+        let inside = |row: &str, d: f64| {
+            if (0.0..=depth).contains(&d) {
+                Ok(())
+            } else {
+                Err(invalid(
+                    row.into(),
+                    format!(
+                        "depth {d} m lies outside the shaft [0, {depth}] m: it can never be passed"
+                    ),
+                ))
+            }
+        };
         for e in &self.events {
-            check_payload(&e.action, cfg, &format!("event {:?}", e.name))?;
+            let row = format!("event {:?}", e.name);
+            check_payload(&e.action, cfg, &row)?;
+            if let Trigger::AtDepth { depth_m, .. } = e.trigger {
+                inside(&row, depth_m)?;
+            }
+        }
+        for x in &self.expects {
+            if let Reference::Depth { depth_m, .. } = x.reference {
+                inside(&x.label, depth_m)?;
+            }
         }
         Ok(())
     }

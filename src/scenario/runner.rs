@@ -48,6 +48,7 @@ pub fn run(
     s: &Scenario,
     cfg: &Config,
     record: Option<&std::path::Path>,
+    force: bool,
 ) -> Result<(ScenarioReport, HilLoop<MemoryBus, EventEngine>), ScenarioError> {
     s.check_against(cfg)?;
     let ctrl_cfg = controller_config(cfg, &s.controller)?;
@@ -65,14 +66,24 @@ pub fn run(
     let recorder = match record {
         Some(dir) => {
             let text = toml::to_string(cfg).map_err(|e| ScenarioError::Parse(e.to_string()))?;
-            let m = crate::plant::Model::new(cfg);
-            let e0 = m.initial_state().initial_mechanical_j;
-            let (r, h) =
-                crate::rt::record::start(dir, &text, "vcan0", e0, 1 << 16, counters.clone())
-                    .map_err(|e| ScenarioError::Io {
-                        path: dir.display().to_string(),
-                        message: e.to_string(),
-                    })?;
+            let spec = crate::rt::record::RecordingSpec {
+                dir,
+                config_text: &text,
+                iface: "vcan0",
+                initial_mechanical_j: crate::plant::Model::new(cfg)
+                    .initial_state()
+                    .initial_mechanical_j,
+                dt_s: cfg.sim.dt_s,
+                trace_every: cfg.sim.trace_every as u64,
+                capacity: 1 << 16,
+                force,
+            };
+            let (r, h) = crate::rt::record::start(&spec, counters.clone()).map_err(|e| {
+                ScenarioError::Io {
+                    path: dir.display().to_string(),
+                    message: e.to_string(),
+                }
+            })?;
             rec_handle = Some(h);
             Some(r.lossless())
         }

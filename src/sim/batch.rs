@@ -31,7 +31,9 @@ pub fn run_trip(
         &state.out,
         state.initial_mechanical_j,
     );
-    let mut trace = Vec::with_capacity(total as usize / trace_every.max(1) + 2);
+    // Grown as it fills; reserving the whole estimate up front allocated gigabytes for a tiny
+    // sim.dt_s before the first tick.
+    let mut trace = Vec::with_capacity((total as usize / trace_every.max(1) + 2).min(1 << 16));
     trace.push(state.out);
     let input = Input::prescribed();
     let t0 = Instant::now();

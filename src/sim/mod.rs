@@ -4,7 +4,6 @@
 pub mod batch;
 pub mod plot;
 pub mod summary;
-pub mod trace;
 
 pub use batch::{run_trip, RunResult};
 pub use summary::Summary;

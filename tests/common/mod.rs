@@ -170,3 +170,26 @@ pub fn python_with(modules: &[&str]) -> Option<&'static str> {
     }
     found
 }
+
+/// A recording of `cfg` into `dir` (a fresh directory).
+pub fn recorder(
+    dir: &std::path::Path,
+    cfg: &Config,
+    counters: &std::sync::Arc<hoistsim::rt::stats::Counters>,
+) -> (
+    hoistsim::rt::record::Recorder,
+    std::thread::JoinHandle<std::io::Result<u64>>,
+) {
+    let text = toml::to_string(cfg).unwrap();
+    let spec = hoistsim::rt::record::RecordingSpec {
+        dir,
+        config_text: &text,
+        iface: "hoist0",
+        initial_mechanical_j: Model::new(cfg).initial_state().initial_mechanical_j,
+        dt_s: cfg.sim.dt_s,
+        trace_every: cfg.sim.trace_every as u64,
+        capacity: 1 << 20,
+        force: false,
+    };
+    hoistsim::rt::record::start(&spec, counters.clone()).unwrap()
+}

@@ -36,6 +36,15 @@ pub enum ProtoError {
     Garbage,
 }
 
+/// Hex digits only (`from_str_radix` also takes a leading `+`, which `send +200` exploited).
+fn hex<T: TryFrom<u64>>(s: &str, max_len: usize) -> Result<T, ProtoError> {
+    if s.is_empty() || s.len() > max_len || !s.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err(ProtoError::BadSend);
+    }
+    let v = u64::from_str_radix(s, 16).map_err(|_| ProtoError::BadSend)?;
+    T::try_from(v).map_err(|_| ProtoError::BadSend)
+}
+
 /// Parse the text between `<` and `>`.
 pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
     let mut it = msg.split_ascii_whitespace();
@@ -48,15 +57,11 @@ pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
         Some("echo") => Ok(Command::Echo),
         Some("send") => {
             let id_s = it.next().ok_or(ProtoError::BadSend)?;
-            if id_s.is_empty() || id_s.len() > 8 {
-                return Err(ProtoError::BadSend);
-            }
             // SavvyCAN sets bit 31 on extended ids: mask to 29 bits.
-            let raw = u32::from_str_radix(id_s, 16).map_err(|_| ProtoError::BadSend)?;
+            let raw: u32 = hex(id_s, 8)?;
             let id = raw & 0x1FFF_FFFF;
             let extended = id_s.len() > 3 || id > 0x7FF || raw & 0x8000_0000 != 0;
-            let len = usize::from_str_radix(it.next().ok_or(ProtoError::BadSend)?, 16)
-                .map_err(|_| ProtoError::BadSend)?;
+            let len: usize = hex(it.next().ok_or(ProtoError::BadSend)?, 2)?;
             // `send` carries a classic CAN frame: at most 8 data bytes (found by fuzzing: 64
             // was accepted, the frame buffer's size, and forwarded to the other clients).
             if len > CLASSIC_MAX_DATA {
@@ -69,11 +74,7 @@ pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
                 ..Default::default()
             };
             for i in 0..len {
-                let b = it.next().ok_or(ProtoError::BadSend)?;
-                if b.is_empty() || b.len() > 2 {
-                    return Err(ProtoError::BadSend);
-                }
-                f.data[i] = u8::from_str_radix(b, 16).map_err(|_| ProtoError::BadSend)?;
+                f.data[i] = hex(it.next().ok_or(ProtoError::BadSend)?, 2)?;
             }
             if it.next().is_some() {
                 return Err(ProtoError::BadSend);
@@ -183,6 +184,10 @@ mod tests {
             "send xyz 0",
             "send 200 41",
             "send 200 1 100",
+            "send +200 1 1",
+            "send 200 +1 1",
+            "send 200 1 +1",
+            "send -1 1 1",
             "bogus",
             "",
         ] {

@@ -1,0 +1,76 @@
+//! Physics checks of a config that need derived quantities: a config can be well-formed key by
+//! key and still describe a hoist that cannot work. Refused with the key to change and the
+//! numbers:
+//! * a safety brake (plus the bearings' dry friction) that cannot hold the static unbalance
+//!   somewhere in the shaft: the applied brake would let the cabin run away;
+//! * a rope whose breaking strength is below the largest static tension it carries;
+//! * end switches out of order (limit top < slow-down top < slow-down bottom < limit bottom,
+//!   for each cabin, as they take effect with the trip's stops).
+
+use super::params::Params;
+use crate::config::{Config, ConfigError};
+
+/// Check `cfg` (already validated key by key).
+pub fn check(cfg: &Config) -> Result<(), ConfigError> {
+    let p = Params::from_config(cfg);
+    let (lo, hi) = (p.min_branch_m, p.depth_m - p.min_branch_m);
+    let hold = p
+        .static_holding_torque_nm(lo)
+        .abs()
+        .max(p.static_holding_torque_nm(hi).abs());
+    let cap = cfg.hil.brake_torque_nm + cfg.drum.coulomb_friction_torque_nm;
+    if cap <= hold {
+        return Err(ConfigError::Invalid {
+            key: "hil.brake_torque_nm",
+            value: format!("{}", cfg.hil.brake_torque_nm),
+            rule: format!(
+                "the applied brake (plus {} N m dry friction) must hold the static unbalance, up to {hold:.0} N m at the ends of the shaft: the cabin would run away",
+                cfg.drum.coulomb_friction_torque_nm
+            ),
+        });
+    }
+    let tension = [0, 1]
+        .iter()
+        .flat_map(|&b| [lo, hi].map(|l| p.static_tension_drum_n(b, l)))
+        .fold(0.0f64, f64::max);
+    if cfg.hoist_rope.breaking_strength_n <= tension {
+        return Err(ConfigError::Invalid {
+            key: "hoist_rope.breaking_strength_n",
+            value: format!("{}", cfg.hoist_rope.breaking_strength_n),
+            rule: format!(
+                "must exceed the largest static rope tension, {tension:.0} N (cabin and tail rope at the end of the shaft): the rope would break at rest"
+            ),
+        });
+    }
+    let sens = crate::plant::sensors::SensorParams::from_config(
+        cfg,
+        crate::plant::hoist::stop_depths_m(cfg, &p),
+    );
+    for c in 0..2 {
+        let [st, sb] = sens.slowdown_m[c];
+        let [lt, lb] = sens.limit_m[c];
+        if !(lt < st && st < sb && sb < lb) {
+            return Err(ConfigError::Invalid {
+                key: "sensors",
+                value: format!(
+                    "cabin {}: limit top {lt:.3}, slow-down top {st:.3}, slow-down bottom {sb:.3}, limit bottom {lb:.3} m",
+                    c + 1
+                ),
+                rule: "the switches must lie in the order limit top < slow-down top < slow-down bottom < limit bottom (depths; check sensors.*_depth_m and the distances)".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Parse a config text, validate it key by key, then [`check`] its physics.
+pub fn parse(text: &str) -> Result<Config, ConfigError> {
+    let cfg = Config::from_toml_str(text)?;
+    check(&cfg)?;
+    Ok(cfg)
+}
+
+/// Read ([`crate::config::read_text`]) and [`parse`] a config file.
+pub fn load(path: &std::path::Path) -> Result<Config, ConfigError> {
+    parse(&crate::config::read_text(path)?)
+}

@@ -1,0 +1,70 @@
+//! `faults.csv`: the injected plant faults (start and end) and the supervision resets (the
+//! recovery edge), each with the tick it applies from: `tick,on,kind,a,b,c`. `replay`
+//! applies them at the same ticks.
+
+use crate::plant::faults::PlantFaultEvent;
+use std::io::{self, Write};
+
+/// The header row.
+pub const HEADER: &str = "tick,on,kind,a,b,c";
+/// The kind of a supervision reset row.
+pub const RESET_KIND: &str = "supervision-reset";
+
+/// One row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultRow {
+    /// A plant fault (start or end).
+    Fault(u64, bool, PlantFaultEvent),
+    /// The supervision latches were reset (recovery edge).
+    Reset(u64),
+}
+
+impl FaultRow {
+    /// Its tick.
+    pub fn tick(&self) -> u64 {
+        match self {
+            FaultRow::Fault(t, _, _) | FaultRow::Reset(t) => *t,
+        }
+    }
+}
+
+/// Write the header.
+pub fn write_header(w: &mut impl Write) -> io::Result<()> {
+    writeln!(w, "{HEADER}")
+}
+
+/// Write one row.
+pub fn write_row(w: &mut impl Write, row: &FaultRow) -> io::Result<()> {
+    match row {
+        FaultRow::Fault(tick, on, f) => writeln!(w, "{}", f.csv_row(*tick, *on)),
+        FaultRow::Reset(tick) => writeln!(w, "{tick},1,{RESET_KIND},0.0,0.0,0.0"),
+    }
+}
+
+/// Parse the text; ticks must not decrease; a cut-off last line is ignored (reported).
+pub fn parse(text: &str) -> Result<(Vec<FaultRow>, bool), String> {
+    let (body, truncated) = super::inputs::complete_lines(text);
+    let mut lines = body.lines();
+    match lines.next() {
+        Some(HEADER) => {}
+        None if truncated || body.is_empty() => return Ok((Vec::new(), true)),
+        _ => return Err(format!("line 1: expected the header {HEADER}")),
+    }
+    let reset = format!(",1,{RESET_KIND},0.0,0.0,0.0");
+    let mut v: Vec<FaultRow> = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let bad = || format!("line {}: expected {HEADER}", n + 2);
+        let row = match line.strip_suffix(reset.as_str()) {
+            Some(t) => FaultRow::Reset(t.parse().map_err(|_| bad())?),
+            None => {
+                let (t, on, f) = PlantFaultEvent::parse_csv_row(line).ok_or_else(bad)?;
+                FaultRow::Fault(t, on, f)
+            }
+        };
+        if v.last().is_some_and(|last| last.tick() > row.tick()) {
+            return Err(format!("line {}: tick {} goes back", n + 2, row.tick()));
+        }
+        v.push(row);
+    }
+    Ok((v, truncated))
+}

@@ -1,0 +1,52 @@
+//! `meta.json`: written when the recording starts (`complete: false`) and again when it ends
+//! (`complete: true`, the tick count), with the run's provenance. A recording without its
+//! final `meta.json` (a crash, kill -9) is truncated: `replay` uses its complete prefix.
+
+use crate::provenance::Provenance;
+use serde::{Deserialize, Serialize};
+
+/// The metadata.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Meta {
+    /// Where the run came from.
+    pub provenance: Provenance,
+    /// Plant tick, s.
+    pub dt_s: f64,
+    /// A trace row every this many ticks.
+    pub trace_every: u64,
+    /// The recording ended normally.
+    pub complete: bool,
+    /// Ticks run (when complete).
+    pub ticks: Option<u64>,
+    /// End, UTC (when complete).
+    pub ended_utc: Option<String>,
+    /// Why the recording stopped early, if it did (e.g. the disk was full).
+    pub failure: Option<String>,
+}
+
+/// Largest `meta.json` read, bytes.
+pub const MAX_BYTES: u64 = 64 * 1024;
+
+impl Meta {
+    /// Write atomically (a temporary file renamed over the old one).
+    pub fn write(&self, dir: &std::path::Path) -> std::io::Result<()> {
+        let tmp = dir.join(format!("{}.tmp", super::META));
+        std::fs::write(
+            &tmp,
+            serde_json::to_string_pretty(self).expect("meta serialises") + "\n",
+        )?;
+        std::fs::rename(&tmp, dir.join(super::META))
+    }
+
+    /// Read (bounded in size).
+    pub fn read(dir: &std::path::Path) -> Result<Self, String> {
+        use std::io::Read;
+        let p = dir.join(super::META);
+        let f = std::fs::File::open(&p).map_err(|e| e.to_string())?;
+        let mut s = String::new();
+        f.take(MAX_BYTES)
+            .read_to_string(&mut s)
+            .map_err(|e| e.to_string())?;
+        serde_json::from_str(&s).map_err(|e| e.to_string())
+    }
+}
