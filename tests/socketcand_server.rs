@@ -427,3 +427,22 @@ fn at_the_file_descriptor_limit_the_server_backs_off_logs_and_recovers() {
         "{errors} accept errors: it spun instead of backing off"
     );
 }
+
+#[test]
+fn unknown_and_malformed_commands_get_an_error_reply() {
+    let rt = runtime();
+    let bus = server(&rt);
+    let mut c = Client::handshake(&bus);
+    for (send, reply) in [
+        ("< bcmmode >", "< error unknown command >"),
+        ("< statistics 1000 >", "< error unknown command >"),
+        ("< send +200 1 1 >", "< error malformed send >"),
+        (
+            "< send 200 9 0 0 0 0 0 0 0 0 0 >",
+            "< error malformed send >",
+        ),
+    ] {
+        c.send(send);
+        assert_eq!(c.next(), reply, "{send}");
+    }
+}

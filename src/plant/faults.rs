@@ -57,7 +57,6 @@ pub enum PlantFaultEvent {
     },
 }
 
-
 impl PlantFaultEvent {
     /// One `faults.csv` row: tick, 1/0, kind, then up to three parameters.
     pub fn csv_row(&self, tick: u64, on: bool) -> String {

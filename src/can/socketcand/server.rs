@@ -36,6 +36,9 @@ use tokio::sync::broadcast;
 /// Most clients a server can ever hold (the slot table's size; one bit each in a mask).
 pub const MAX_CLIENTS: usize = 64;
 
+/// Error replies a client gets per second at most (the rest of its errors are only counted).
+pub const ERROR_REPLIES_PER_S: f64 = 10.0;
+
 /// A client whose socket accepts no data for this long is dropped (it stopped reading).
 pub const STALL_TIMEOUT: Duration = Duration::from_secs(2);
 
@@ -709,6 +712,7 @@ async fn client(
     let mut last_error_log: Option<Instant> = None;
     let mut ingress = Budget::new(cfg.ingress_bytes_per_s, cfg.ingress_burst_bytes);
     let mut forward = Budget::new(cfg.forward_fps, cfg.forward_burst);
+    let mut error_budget = Budget::new(ERROR_REPLIES_PER_S, ERROR_REPLIES_PER_S);
     let client_no = (slot + 1) as u16;
     loop {
         ingress.refill();
@@ -727,6 +731,13 @@ async fn client(
                 quick_ack(fd);
                 let mut replies: Vec<&'static [u8]> = Vec::new();
                 let mut errors = 0u64;
+                error_budget.refill();
+                let mut error_reply = |replies: &mut Vec<&'static [u8]>, r: &'static [u8]| {
+                    if error_budget.tokens >= 1.0 {
+                        error_budget.tokens -= 1.0;
+                        replies.push(r);
+                    }
+                };
                 let mut frames = Vec::new();
                 split.push(&buf[..n], |m| match m.and_then(parse_command) {
                     Ok(Command::Open(name)) if phase == Phase::Greeted => {
@@ -737,7 +748,13 @@ async fn client(
                     Ok(Command::Echo) => replies.push(b"< echo >"),
                     Ok(Command::Send(f)) if phase == Phase::Raw => frames.push(f),
                     Ok(_) => { errors += 1; replies.push(b"< error command not allowed now >"); }
-                    Err(ProtoError::Garbage) | Err(ProtoError::TooLong) | Err(ProtoError::Unknown) | Err(ProtoError::BadSend) => errors += 1,
+                    // As the socketcand daemon does: an error reply for what it cannot do
+                    // (bytes outside `< >` cannot be answered: there is no message).
+                    // At most ERROR_REPLIES_PER_S a second (a flood of junk gets no flood back).
+                    Err(ProtoError::Unknown) => { errors += 1; error_reply(&mut replies, b"< error unknown command >"); }
+                    Err(ProtoError::BadSend) => { errors += 1; error_reply(&mut replies, b"< error malformed send >"); }
+                    Err(ProtoError::TooLong) => { errors += 1; error_reply(&mut replies, b"< error message too long >"); }
+                    Err(ProtoError::Garbage) => errors += 1,
                 });
                 // Subscribe before the `< ok >` of rawmode goes out: a client may expect the
                 // very next plant frame.
@@ -745,7 +762,14 @@ async fn client(
                     sub = Some(bcast.subscribe());
                 }
                 for r in replies {
-                    if wr.write_all(r).await.is_err() { return "write failed"; }
+                    match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(r)).await {
+                        Ok(Ok(())) => {}
+                        Ok(Err(_)) => return "write failed",
+                        Err(_) => {
+                            st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
+                            return "stalled: dropped";
+                        }
+                    }
                 }
                 if errors > 0 {
                     st.protocol_errors.fetch_add(errors, Ordering::Relaxed);
