@@ -3,6 +3,7 @@
 #![no_main]
 
 use hoistsim::plant::Outputs;
+use hoistsim::rt::action::ActionQueue;
 use hoistsim::scenario::file::parse_live;
 use hoistsim::scenario::{EventEngine, Scenario};
 use libfuzzer_sys::fuzz_target;
@@ -15,10 +16,13 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(s) = Scenario::from_toml_str(text, std::path::Path::new(".")) {
         let mut e = EventEngine::from_scenario(&s);
         let mut out = Outputs::default();
+        let mut q = ActionQueue::new(64);
         for tick in 0..50u64 {
             out.t_s = tick as f64 * 0.1;
             out.cabin[0].depth_m = 500.0 - tick as f64;
-            let _ = e.poll(tick, out.t_s, &out, 0.1, 2.25).len();
+            q.clear();
+            e.poll(tick, out.t_s, &out, 0.1, 2.25, &mut q);
+            let _ = q.as_slice().len();
             e.observe(&out, 2.25, 0, 0);
         }
         for (x, st) in e.expects.iter().zip(&e.states) {
