@@ -229,7 +229,7 @@ fn main() {
             let unit = if s.unit().is_empty() {
                 String::new()
             } else {
-                format!(" [{}]", s.unit())
+                format!(" Unit: {}.", s.unit())
             };
             writeln!(
                 w,

@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hoistsim::config::{Config, RopeModelKind};
-use hoistsim::plant::{step, Input, Model, State};
+use hoistsim::plant::{rope, step, Data, Input, Model};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -17,11 +17,11 @@ fn config(rope: RopeModelKind, res: usize) -> Config {
     c
 }
 
-/// A state `seconds` into the prescribed trip.
-fn state_at(m: &Model, seconds: f64) -> State {
-    let mut st = m.initial_state();
+/// A rope-layer state `seconds` into the prescribed trip.
+fn state_at(m: &Model, seconds: f64) -> Data {
+    let mut st = Data::rope_at_rest(m);
     for _ in 0..(seconds / m.dt_s) as usize {
-        step(m, &mut st, &Input::prescribed()).expect("steps");
+        rope::step(m, &m.params, &mut st, &Input::prescribed()).expect("steps");
     }
     st
 }
@@ -40,7 +40,7 @@ const MODELS: &[(RopeModelKind, usize, &str)] = &[
 fn plant_tick(c: &mut Criterion) {
     let mut g = c.benchmark_group("plant_tick_1ms");
     for &(rope, res, name) in MODELS {
-        let m = Model::new(&config(rope, res));
+        let m = hoistsim::model::build(&config(rope, res));
         for (phase, t) in [("mid-trip", 55.0), ("short-branch", 108.0)] {
             let base = state_at(&m, t);
             g.bench_with_input(BenchmarkId::new(name, phase), &base, |b, base| {
@@ -48,7 +48,7 @@ fn plant_tick(c: &mut Criterion) {
                 let input = Input::torque(base.out.drive_torque_nm);
                 b.iter(|| {
                     // torque mode as in the HIL loop; restart if a run-away hits the limits
-                    if step(&m, &mut st, black_box(&input)).is_err() {
+                    if rope::step(&m, &m.params, &mut st, black_box(&input)).is_err() {
                         st = base.clone();
                     }
                 })
@@ -65,7 +65,7 @@ fn whole_trip(c: &mut Criterion) {
         (RopeModelKind::Galerkin, 3, "galerkin N=3"),
         (RopeModelKind::Lumped, 100, "lumped n=100"),
     ] {
-        let m = Model::new(&config(rope, res));
+        let m = hoistsim::model::build(&config(rope, res));
         g.bench_function(name, |b| {
             b.iter(|| hoistsim::sim::run_trip(&m, 0.0, 1000, |_, _| {}))
         });
@@ -76,29 +76,28 @@ fn whole_trip(c: &mut Criterion) {
 /// The whole hoist layer around the rope model (actuators, slip check, sensors with seeded
 /// noise, supervision) on the same mid-trip state: what a HIL tick costs beyond the rope.
 fn hoist_tick(c: &mut Criterion) {
-    use hoistsim::plant::hoist::{self, Hoist, HoistState};
     let mut g = c.benchmark_group("hoist_tick_1ms");
     for &(rope, res, name) in &[
         (RopeModelKind::Galerkin, 3, "galerkin N=3"),
         (RopeModelKind::Lumped, 100, "lumped n=100"),
     ] {
         let cfg = config(rope, res);
-        let m = Model::new(&cfg);
-        let h = Hoist::new(&cfg, &m);
+        let m = hoistsim::model::build(&cfg);
         let mut base = state_at(&m, 55.0);
-        let mut hs0 = HoistState::new(&h, &m, &mut base);
+        hoistsim::plant::hoist::start(&m, &mut base);
         // Running: brake released, the drive at the torque the trip needs here.
-        hs0.act.brake_apply = false;
-        hs0.act.brake_level = 0.0;
-        hs0.act.drive_nm = base.out.drive_torque_nm;
-        hs0.wheel.stuck = false;
-        let input = Input::torque(base.out.drive_torque_nm);
+        let drive_nm = base.out.drive_torque_nm;
+        let h = &mut base.hoist;
+        h.act.brake_apply = false;
+        h.act.brake_level = 0.0;
+        h.act.drive_nm = drive_nm;
+        h.wheel.body.stuck = false;
+        let input = Input::torque(drive_nm);
         g.bench_function(name, |b| {
-            let (mut st, mut hs) = (base.clone(), hs0.clone());
+            let mut st = base.clone();
             b.iter(|| {
-                if hoist::step(&h, &m, &mut st, &mut hs, black_box(&input)).is_err() {
+                if step(&m, &mut st, black_box(&input)).is_err() {
                     st = base.clone();
-                    hs = hs0.clone();
                 }
             })
         });

@@ -5,16 +5,16 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::{Drive, Input, Model};
+use hoistsim::plant::{Drive, Input};
 
 const MODELS: [(RopeModelKind, usize); 3] = [(Lumped, 100), (GalerkinSc, 3), (Massless, 0)];
 
 #[test]
 fn brake_holds_the_static_unbalance_and_slips_when_too_weak() {
     for (rope, res) in MODELS {
-        let m = Model::new(&case1(rope, res));
+        let m = hoistsim::model::build(&case1(rope, res));
         let unbalance = m.params.static_holding_torque_nm(930.0); // ~389 kN m
-        let mut st = m.initial_state();
+        let mut st = hoistsim::plant::Data::rope_at_rest(&m);
         let held = Input {
             brake_torque_nm: 2.0 * unbalance,
             ..Input::torque(0.0)
@@ -48,8 +48,8 @@ fn brake_stops_a_running_drum() {
     for (rope, res) in MODELS {
         let mut c = case1(rope, res);
         c.hoist_rope.damping_time_s = 0.002;
-        let m = Model::new(&c);
-        let mut st = m.initial_state();
+        let m = hoistsim::model::build(&c);
+        let mut st = hoistsim::plant::Data::rope_at_rest(&m);
         // 13.3 s of the prescribed start: full speed
         run(&m, &mut st, &Input::prescribed(), 13_300);
         let v0 = st.out.drum_speed_rad_s * m.params.radius_m;
@@ -96,16 +96,16 @@ fn brake_stops_a_running_drum() {
 
 #[test]
 fn a_negative_or_non_finite_brake_torque_is_a_fault_not_a_silent_zero() {
-    use hoistsim::plant::{step, PlantFault};
+    use hoistsim::plant::PlantFault;
     for bad in [-1.0, f64::NAN, f64::INFINITY] {
-        let m = Model::new(&case1(Lumped, 50));
-        let mut st = m.initial_state();
+        let m = hoistsim::model::build(&case1(Lumped, 50));
+        let mut st = hoistsim::plant::Data::rope_at_rest(&m);
         let input = Input {
             brake_torque_nm: bad,
             ..Input::torque(0.0)
         };
         assert_eq!(
-            step(&m, &mut st, &input),
+            hoistsim::plant::rope::step(&m, &m.params, &mut st, &input),
             Err(PlantFault::BadInput),
             "{bad}"
         );

@@ -84,7 +84,7 @@ fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_ident
     let c = columns(&rec, &["cabin1_depth_m", "drum_stuck", "slack_events"]);
     let n = c[0].len();
     let cfg = hoistsim::config::Config::load(&repo("config/paper-case2-damped.toml")).unwrap();
-    let p = hoistsim::model::Params::from_config(&cfg);
+    let p = hoistsim::model::params(&cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     assert!(
         (c[0][n - 1] - target).abs() < 0.05,
@@ -158,7 +158,7 @@ fn controller_silence_trips_the_watchdog_and_the_safety_brake_stops_the_cabin_wi
     // Stopping distance against a rigid-rope hand calculation: brake + static unbalance
     // decelerate all moving mass referred to the rope.
     let cfg = hoistsim::config::Config::load(&repo("config/paper-case2-damped.toml")).unwrap();
-    let p = hoistsim::model::Params::from_config(&cfg);
+    let p = hoistsim::model::params(&cfg);
     let m = p.wheel_and_rope_inertia_kg_m2() / p.radius_m.powi(2)
         + p.cabin_mass_kg[0]
         + p.cabin_mass_kg[1]

@@ -7,7 +7,7 @@ use hoistsim::can::command::Reject;
 use hoistsim::can::dbc::PlantStatus;
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::can::Bus;
-use hoistsim::plant::faults::PlantFaultEvent as P;
+use hoistsim::plant::hoist::faults::PlantFaultEvent as P;
 use hoistsim::rt::hooks::NoHooks;
 use hoistsim::rt::stats::Counters;
 use hoistsim::rt::HilLoop;
@@ -348,7 +348,7 @@ fn a_payload_beyond_the_overload_limit_trips_overload() {
         true,
     );
     settle(&mut lp, &mut ctrl, 3000, |_| 0.0);
-    let f = hoistsim::plant::supervision::Function::Overload;
+    let f = hoistsim::plant::hoist::supervision::Function::Overload;
     assert!(lp.hoist_state().sup.counts[f as usize] >= 1);
     let t = lp.hoist_state().sup.first[f as usize].unwrap();
     assert!(
@@ -361,7 +361,9 @@ fn a_payload_beyond_the_overload_limit_trips_overload() {
 
 #[test]
 fn switches_sit_at_their_configured_depths() {
-    use hoistsim::plant::sensors::{SW_C1_LIMIT_TOP, SW_C1_SLOWDOWN_BOTTOM, SW_C1_SLOWDOWN_TOP};
+    use hoistsim::plant::hoist::sensors::{
+        SW_C1_LIMIT_TOP, SW_C1_SLOWDOWN_BOTTOM, SW_C1_SLOWDOWN_TOP,
+    };
     // Cabin 1 rests at 933.80 m (bottom stop): the default bottom slow-down (10 m before) is on.
     let cfg = shaft();
     let (mut lp, mut ctrl, _) = memory_loop(&cfg);

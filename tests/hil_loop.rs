@@ -211,7 +211,7 @@ fn the_shuttling_reference_controller_drives_there_and_back() {
     cfg.validate().unwrap();
     let (mut lp, mut bus, _c) = memory_loop(&cfg);
     let mut ctrl = hoistsim::controller::RefController::new(&cfg);
-    let p = hoistsim::model::Params::from_config(&cfg);
+    let p = hoistsim::model::params(&cfg);
     let mut depth_after_first = None;
     for _ in 0..200_000 {
         while let Ok(Some(f)) = bus.recv() {

@@ -106,9 +106,7 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
     let cfg = config("paper-case1.toml");
     let counters = Arc::new(Counters::default());
     let dir = tempfile::tempdir().unwrap();
-    let e0 = hoistsim::plant::Model::new(&cfg)
-        .initial_state()
-        .initial_mechanical_j;
+    let e0 = hoistsim::plant::Data::new(&hoistsim::model::build(&cfg)).initial_mechanical_j;
     let text = std::fs::read_to_string(repo("config/paper-case1.toml")).unwrap();
     let _ = (text, e0);
     let (rec, rec_h) = common::recorder(dir.path(), &cfg, &counters);

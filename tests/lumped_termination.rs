@@ -6,7 +6,7 @@
 mod common;
 
 use hoistsim::config::{Config, RopeModelKind};
-use hoistsim::plant::{step, Input, Model, PlantFault};
+use hoistsim::plant::{Input, PlantFault};
 use proptest::prelude::*;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -25,10 +25,10 @@ fn terminates<F: FnOnce() -> R + Send + 'static, R: Send + 'static>(what: &str, 
 
 /// Step `ticks` ticks with `input`; every tick must return, and finite outputs when it is Ok.
 fn step_all(cfg: &Config, input: Input, ticks: usize) -> Result<usize, String> {
-    let model = Model::new(cfg);
-    let mut st = model.initial_state();
+    let model = hoistsim::model::build(cfg);
+    let mut st = hoistsim::plant::Data::rope_at_rest(&model);
     for k in 0..ticks {
-        match step(&model, &mut st, &input) {
+        match hoistsim::plant::rope::step(&model, &model.params, &mut st, &input) {
             Ok(()) => {
                 let o = &st.out;
                 let finite = o.drum_angle_rad.is_finite()

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::*;
-use hoistsim::plant::{step, Input, Model};
+use hoistsim::plant::Input;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -46,7 +46,7 @@ fn plant_steps_allocate_nothing() {
         let mut c = case1(rope, res);
         c.hoist_rope.damping_time_s = 0.002;
         c.drum.coulomb_friction_torque_nm = 1000.0;
-        let m = Model::new(&c);
+        let m = hoistsim::model::build(&c);
         for input in [
             Input::prescribed(),
             Input::torque(4.0e5),
@@ -55,22 +55,36 @@ fn plant_steps_allocate_nothing() {
                 ..Input::torque(0.0)
             },
         ] {
-            let mut st = m.initial_state();
-            step(&m, &mut st, &input).unwrap(); // warm-up
-            let before = ALLOCS.load(Ordering::SeqCst);
-            COUNTING.with(|c| c.set(true));
-            for _ in 0..3000 {
-                // 3 s: the lumped chain releases/absorbs nodes in prescribed mode
-                let _ = step(&m, &mut st, &input);
+            // The rope layer alone (batch) and the whole hoist (HIL).
+            for whole in [false, true] {
+                let tick = |st: &mut hoistsim::plant::Data| {
+                    if whole {
+                        hoistsim::plant::step(&m, st, &input)
+                    } else {
+                        hoistsim::plant::rope::step(&m, &m.params, st, &input)
+                    }
+                };
+                let mut st = if whole {
+                    hoistsim::plant::Data::new(&m)
+                } else {
+                    hoistsim::plant::Data::rope_at_rest(&m)
+                };
+                tick(&mut st).unwrap(); // warm-up
+                let before = ALLOCS.load(Ordering::SeqCst);
+                COUNTING.with(|c| c.set(true));
+                for _ in 0..3000 {
+                    // 3 s: the lumped chain releases/absorbs nodes in prescribed mode
+                    let _ = tick(&mut st);
+                }
+                COUNTING.with(|c| c.set(false));
+                let after = ALLOCS.load(Ordering::SeqCst);
+                assert_eq!(
+                    after - before,
+                    0,
+                    "{rope:?} {input:?} whole hoist {whole}: {} allocations in 3000 steps",
+                    after - before
+                );
             }
-            COUNTING.with(|c| c.set(false));
-            let after = ALLOCS.load(Ordering::SeqCst);
-            assert_eq!(
-                after - before,
-                0,
-                "{rope:?} {input:?}: {} allocations in 3000 steps",
-                after - before
-            );
         }
     }
 }

@@ -9,7 +9,7 @@ use common::{command_frame, config, with_model};
 use hoistsim::can::dbc::{Message, PlantStatus};
 use hoistsim::can::Bus;
 use hoistsim::config::RopeModelKind;
-use hoistsim::plant::faults::PlantFaultEvent;
+use hoistsim::plant::hoist::faults::PlantFaultEvent;
 use hoistsim::plant::PlantFault;
 use hoistsim::scenario::event::Action;
 

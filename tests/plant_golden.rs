@@ -33,7 +33,7 @@ fn configs() -> Vec<(String, Config)> {
 }
 
 fn batch_trace(cfg: &Config) -> String {
-    let model = hoistsim::plant::Model::new(cfg);
+    let model = hoistsim::model::build(cfg);
     let r = hoistsim::sim::run_trip(&model, cfg.sim.settle_s, cfg.sim.trace_every, |_, _| {});
     let mut w = Vec::new();
     trace::write_trace(&mut w, &r.trace, r.initial_mechanical_j).unwrap();
@@ -101,12 +101,12 @@ fn every_shipped_config_and_rehearsal_gives_the_golden_trace() {
     let want = std::fs::read_to_string(repo(GOLDEN)).expect("tests/golden/plant_traces.txt");
     let want: BTreeMap<String, String> = want
         .lines()
-        .filter_map(|l| l.split_once(' ').map(|(h, k)| (k.to_string(), h.to_string())))
+        .filter_map(|l| {
+            l.split_once(' ')
+                .map(|(h, k)| (k.to_string(), h.to_string()))
+        })
         .collect();
-    let differ: Vec<&String> = got
-        .keys()
-        .filter(|k| want.get(*k) != got.get(*k))
-        .collect();
+    let differ: Vec<&String> = got.keys().filter(|k| want.get(*k) != got.get(*k)).collect();
     assert!(
         differ.is_empty() && want.len() == got.len(),
         "traces differ from the golden fingerprints: {differ:?}"

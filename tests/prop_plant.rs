@@ -6,8 +6,7 @@
 mod common;
 
 use hoistsim::config::{Config, RopeModelKind};
-use hoistsim::plant::hoist::{self, Hoist, HoistState};
-use hoistsim::plant::{Input, Model, Outputs};
+use hoistsim::plant::{step, Data, Input, Outputs};
 use proptest::prelude::*;
 
 #[derive(Debug, Clone)]
@@ -82,15 +81,13 @@ fn config(s: &Shaft) -> Option<Config> {
 /// Run `torques` (N m, each held `hold` ticks) with the brake released; return every tick's
 /// outputs and whether a plant fault ended the run.
 fn run(cfg: &Config, torques: &[f64], hold: usize) -> (Vec<Outputs>, bool, f64) {
-    let model = Model::new(cfg);
-    let mut state = model.initial_state();
-    let h = Hoist::new(cfg, &model);
-    let mut hs = HoistState::new(&h, &model, &mut state);
+    let model = hoistsim::model::build(cfg);
+    let mut state = Data::new(&model);
     let e0 = state.initial_mechanical_j;
     let mut out = Vec::with_capacity(torques.len() * hold);
     for &t in torques {
         for _ in 0..hold {
-            if hoist::step(&h, &model, &mut state, &mut hs, &Input::torque(t)).is_err() {
+            if step(&model, &mut state, &Input::torque(t)).is_err() {
                 return (out, true, e0);
             }
             out.push(state.out);
@@ -108,7 +105,7 @@ proptest! {
         torques in prop::collection::vec(-1.0f64..1.0, 4..10),
     ) {
         let Some(cfg) = config(&s) else { return Ok(()) };
-        let p = hoistsim::model::Params::from_config(&cfg);
+        let p = hoistsim::model::params(&cfg);
         // Torques around the static holding torque, up to +-40 % of the drive limit.
         let hold_nm = p.static_holding_torque_nm(p.l0_m[0]);
         let seq: Vec<f64> = torques.iter().map(|x| hold_nm + x * 0.4 * cfg.hil.max_drive_torque_nm).collect();

@@ -71,7 +71,7 @@ fn plant_output(mut p: Child) -> (Option<i32>, String) {
 
 fn final_depth_and_target(config: &Path, record: &Path) -> (f64, f64) {
     let cfg = hoistsim::config::Config::load(config).unwrap();
-    let p = hoistsim::model::Params::from_config(&cfg);
+    let p = hoistsim::model::params(&cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let c = hoistsim::record::trace::read_columns(&record.join("trace.csv"), &["cabin1_depth_m"])
         .unwrap();

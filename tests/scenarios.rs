@@ -5,7 +5,7 @@ mod common;
 
 use common::repo;
 use hoistsim::app::scenario::load;
-use hoistsim::plant::supervision::Function;
+use hoistsim::plant::hoist::supervision::Function;
 use hoistsim::scenario::runner;
 use hoistsim::scenario::Scenario;
 

@@ -4,14 +4,13 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::Model;
 use hoistsim::record::trace;
 use hoistsim::sim::{run_trip, Summary};
 
 fn trip(rope: RopeModelKind, res: usize, dt: f64, case: &str) -> Summary {
     let mut c = with_model(config(case), rope, res);
     c.sim.dt_s = dt;
-    let r = run_trip(&Model::new(&c), 2.0, 1000, |_, _| {});
+    let r = run_trip(&hoistsim::model::build(&c), 2.0, 1000, |_, _| {});
     assert!(
         r.summary.fault.is_none(),
         "{rope:?} {res}: {:?}",
@@ -83,9 +82,9 @@ fn galerkin_approaches_lumped_as_modes_grow() {
 fn same_config_gives_a_bit_identical_trace() {
     for (rope, res) in [(Lumped, 50), (Galerkin, 3), (GalerkinSc, 2), (Massless, 0)] {
         let c = with_model(config("paper-case2-damped.toml"), rope, res);
-        let m = Model::new(&c);
+        let m = hoistsim::model::build(&c);
         let a = run_trip(&m, 1.0, 7, |_, _| {});
-        let b = run_trip(&Model::new(&c), 1.0, 7, |_, _| {});
+        let b = run_trip(&hoistsim::model::build(&c), 1.0, 7, |_, _| {});
         assert_eq!(a.trace.len(), b.trace.len());
         let (mut ta, mut tb) = (Vec::new(), Vec::new());
         trace::write_trace(&mut ta, &a.trace, a.initial_mechanical_j).unwrap();

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::{Input, Model};
+use hoistsim::plant::Input;
 
 /// Constant-length free vibration (drum held) from the equilibrium of a heavier payload.
 fn free_vibration(
@@ -19,8 +19,8 @@ fn free_vibration(
     heavy.cabins.payload1_kg += 5000.0;
     let mut light = heavy.clone();
     light.cabins.payload1_kg -= 5000.0;
-    let ml = Model::new(&light);
-    let mut st = Model::new(&heavy).initial_state();
+    let ml = hoistsim::model::build(&light);
+    let mut st = hoistsim::plant::Data::rope_at_rest(&hoistsim::model::build(&heavy));
     let out = run(
         &ml,
         &mut st,
@@ -97,7 +97,7 @@ fn whole_trip_energy_balance_closes() {
         c.hoist_rope.damping_time_s = 0.001;
         c.drum.viscous_friction_nm_per_rad_s = 2000.0;
         c.drum.coulomb_friction_torque_nm = 5000.0;
-        let m = Model::new(&c);
+        let m = hoistsim::model::build(&c);
         let r = hoistsim::sim::run_trip(&m, 2.0, 100, |_, _| {});
         assert!(r.summary.fault.is_none());
         assert!(
@@ -121,8 +121,8 @@ fn free_drum_released_from_rest_conserves_energy_while_the_lengths_change() {
     ] {
         let mut c = case1(rope, res);
         c.trip.start_depth1_m = 480.0; // mid-shaft: room to run away for 8 s
-        let m = Model::new(&c);
-        let mut st = m.initial_state();
+        let m = hoistsim::model::build(&c);
+        let mut st = hoistsim::plant::Data::rope_at_rest(&m);
         let e0 = st.initial_mechanical_j;
         let out = run(&m, &mut st, &Input::torque(0.0), 8000);
         let last = out.last().unwrap();

@@ -5,11 +5,11 @@ mod common;
 use common::*;
 use hoistsim::analysis::closed_form::tip_mass_frequency_rad_s;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::{Input, Model};
+use hoistsim::plant::Input;
 
 fn static_elongation(rope: RopeModelKind, res: usize) -> (f64, f64, f64) {
-    let m = Model::new(&case1(rope, res));
-    let s = m.initial_state();
+    let m = hoistsim::model::build(&case1(rope, res));
+    let s = hoistsim::plant::Data::rope_at_rest(&m);
     let p = &m.params;
     (
         s.out.branch[0].elongation_m,
@@ -55,7 +55,7 @@ fn galerkin_sine_basis_underestimates_static_elongation_and_converges_slowly() {
 #[test]
 fn massless_baseline_misses_the_rope_self_weight() {
     let (u, exact, _) = static_elongation(Massless, 0);
-    let m = Model::new(&case1(Massless, 0));
+    let m = hoistsim::model::build(&case1(Massless, 0));
     let p = &m.params;
     let tip_only = p.g_m_s2 * p.end_mass_kg(0, 930.0) * 930.0 / p.ea_n;
     assert!((u - tip_only).abs() < 1e-9);
@@ -73,9 +73,9 @@ fn measured_frequency(rope: RopeModelKind, res: usize, l1: f64) -> (f64, f64) {
     heavy.cabins.payload1_kg += 1000.0;
     let mut light = heavy.clone();
     light.cabins.payload1_kg -= 1000.0;
-    let mh = Model::new(&heavy);
-    let ml = Model::new(&light);
-    let mut st = mh.initial_state();
+    let mh = hoistsim::model::build(&heavy);
+    let ml = hoistsim::model::build(&light);
+    let mut st = hoistsim::plant::Data::rope_at_rest(&mh);
     let p = &ml.params;
     let me = p.end_mass_kg(0, l1);
     let w = tip_mass_frequency_rad_s(1, l1, p.rho_c_kg_m, p.ea_n, me);
@@ -113,8 +113,8 @@ fn a_start_up_wave_reaches_the_cabin_after_l_over_c() {
     let mut c = case1(Lumped, 400);
     c.trip.start_delay_s = 0.1;
     c.sim.dt_s = 2e-4;
-    let m = Model::new(&c);
-    let mut st = m.initial_state();
+    let m = hoistsim::model::build(&c);
+    let mut st = hoistsim::plant::Data::rope_at_rest(&m);
     let out = run(&m, &mut st, &Input::prescribed(), 2500);
     let arrival = out
         .iter()

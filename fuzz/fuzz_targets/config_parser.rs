@@ -4,8 +4,7 @@
 //! fault is an answer, a panic is a bug).
 #![no_main]
 
-use hoistsim::plant::hoist::{self, Hoist, HoistState};
-use hoistsim::plant::{Input, Model};
+use hoistsim::plant::{step, Data, Input};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -19,13 +18,11 @@ fuzz_target!(|data: &[u8]| {
     if cfg.model.segments > 200 || cfg.sim.dt_s < 1e-4 {
         return;
     }
-    let model = Model::new(&cfg);
-    let mut state = model.initial_state();
-    let h = Hoist::new(&cfg, &model);
-    let mut hs = HoistState::new(&h, &model, &mut state);
+    let model = hoistsim::model::build(&cfg);
+    let mut state = Data::new(&model);
     let input = Input::torque(cfg.hil.max_drive_torque_nm * 0.5);
     for _ in 0..5 {
-        if hoist::step(&h, &model, &mut state, &mut hs, &input).is_err() {
+        if step(&model, &mut state, &input).is_err() {
             break;
         }
     }

@@ -19,7 +19,7 @@ fuzz_target!(|data: &[u8]| {
             for r in v {
                 if let hoistsim::record::faults::FaultRow::Fault(tick, on, f) = r {
                     let row = f.csv_row(tick, on);
-                    let back = hoistsim::plant::faults::PlantFaultEvent::parse_csv_row(&row);
+                    let back = hoistsim::plant::hoist::faults::PlantFaultEvent::parse_csv_row(&row);
                     assert_eq!(back, Some((tick, on, f)), "{row}");
                 }
             }

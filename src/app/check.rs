@@ -2,14 +2,12 @@
 
 use crate::analysis::closed_form::{massless_frequency_rad_s, tip_mass_frequency_rad_s};
 use crate::config::Config;
-use crate::model::Params;
-use crate::plant::motion::MotionLaw;
 use std::fmt::Write;
 
 /// Render the report.
 pub fn report(cfg: &Config) -> String {
-    let p = Params::from_config(cfg);
-    let law = MotionLaw::from_trip(&cfg.trip);
+    let p = crate::model::params(cfg);
+    let law = crate::model::motion_law(&cfg.trip);
     let mut s = String::new();
     let w = &mut s;
     let _ = writeln!(

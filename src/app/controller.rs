@@ -162,7 +162,7 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
     }
     let mut bus = connect(&o.bus)?;
     let mut ctrl = RefController::new(cfg);
-    let p = crate::model::Params::from_config(cfg);
+    let p = crate::model::params(cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let mut sent = 0u64;
     let mut after_done = 0u64;

@@ -177,7 +177,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     }
     let rec = o.out.join("recording");
     let trace_p = rec.join(crate::record::TRACE);
-    let p = crate::model::Params::from_config(&cfg);
+    let p = crate::model::params(&cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let (summary, final_depth) = summarize(&trace_p, target, &outcome.report)?;
     let err = final_depth - target;

@@ -3,7 +3,7 @@
 
 use super::simulate::OutputError;
 use crate::config::{Config, RopeModelKind};
-use crate::plant::{Model, Outputs};
+use crate::plant::Outputs;
 use crate::sim::{plot, run_trip, RunResult};
 use std::fmt::Write;
 use std::path::Path;
@@ -39,7 +39,7 @@ fn run(cfg: &Config, rope: RopeModelKind, res: usize) -> RunResult {
     c.model.rope = rope;
     c.model.modes = res.max(1);
     c.model.segments = res.max(2);
-    run_trip(&Model::new(&c), c.sim.settle_s, 5, |_, _| {})
+    run_trip(&crate::model::build(&c), c.sim.settle_s, 5, |_, _| {})
 }
 
 /// Run every case with every model (configs are read from `config_dir`).

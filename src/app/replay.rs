@@ -9,14 +9,13 @@
 
 use crate::can::candump;
 use crate::can::dbc::PlantStatus;
-use crate::plant::hoist::{Hoist, HoistState};
-use crate::plant::{Drive, Input, Model};
+use crate::plant::{Drive, Input};
 use crate::record::faults::FaultRow;
 use crate::record::meta::Meta;
 use crate::record::{self, trace, CONFIG, FAULTS, FRAMES, INPUTS, TRACE};
 use crate::rt::frames::{plant_frames, StatusFlags, StatusView, PLANT_FRAMES};
 use crate::rt::latch::CommandLatch;
-use crate::rt::tick::{advance_plant, replay_fault};
+use crate::rt::tick::advance_plant;
 use std::io::Write;
 use std::path::Path;
 use thiserror::Error;
@@ -138,10 +137,8 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         _ => last_tick,
     };
 
-    let model = Model::new(&cfg);
-    let mut state = model.initial_state();
-    let hoist = Hoist::new(&cfg, &model);
-    let mut hs = HoistState::new(&hoist, &model, &mut state);
+    let model = crate::model::build(&cfg);
+    let mut state = crate::plant::Data::new(&model);
     let mut kf = 0;
     let e0 = state.initial_mechanical_j;
     let every = cfg.sim.trace_every as u64;
@@ -193,12 +190,12 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         }
         while kf < faults.len() && faults[kf].tick() <= tick {
             match faults[kf] {
-                FaultRow::Fault(_, on, f) => replay_fault(&hoist, &model, &mut hs, &f, on),
-                FaultRow::Reset(_) => hs.sup.reset(),
+                FaultRow::Fault(_, on, f) => f.apply(&model, &mut state.hoist, on),
+                FaultRow::Reset(_) => state.hoist.sup.reset(),
             }
             kf += 1;
         }
-        advance_plant(&hoist, &model, &mut state, &mut hs, &input);
+        advance_plant(&model, &mut state, &input);
         if tick % every == 0 || tick == ticks {
             trace::write_row(&mut w, &state.out, e0).map_err(io)?;
         }
@@ -214,9 +211,9 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
                 tick,
                 0,
                 &input,
-                &hs.sup,
+                &state.hoist.sup,
                 false,
-                hs.live.radius_m,
+                state.hoist.live.radius_m,
             );
             for f in fs {
                 frames_checked += 1;

@@ -294,8 +294,7 @@ pub fn start_recording(
         dir,
         config_text,
         iface: "hoist0",
-        initial_mechanical_j: crate::plant::Model::new(cfg)
-            .initial_state()
+        initial_mechanical_j: crate::plant::Data::new(&crate::model::build(cfg))
             .initial_mechanical_j,
         dt_s: cfg.sim.dt_s,
         trace_every: cfg.sim.trace_every as u64,
@@ -768,8 +767,7 @@ pub fn run_fast(
         recorder,
     );
     let mut ctrl = crate::controller::RefController::new(cfg);
-    let limit = ((crate::plant::motion::MotionLaw::from_trip(&cfg.trip).end_time_s() + 60.0)
-        / cfg.sim.dt_s) as u64;
+    let limit = ((crate::model::motion_law(&cfg.trip).end_time_s() + 60.0) / cfg.sim.dt_s) as u64;
     crate::rt::virtual_time::run_virtual(
         &mut lp,
         &mut ctrl_bus,

@@ -37,7 +37,7 @@ pub const MAX_TRACE_ROWS: u64 = 2_000_000;
 
 /// The trace rows a batch run of `cfg` writes (every `sim.trace_every` ticks, plus the ends).
 pub fn trace_rows(cfg: &Config) -> u64 {
-    let model = Model::new(cfg);
+    let model = crate::model::build(cfg);
     let ticks = ((model.motion.end_time_s() + cfg.sim.settle_s) / cfg.sim.dt_s).ceil();
     (ticks / cfg.sim.trace_every as f64) as u64 + 2
 }
@@ -57,7 +57,7 @@ pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), crate::Error> 
 
 /// Run the configured trip; `progress` sees (done, total) ticks.
 pub fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResult) {
-    let model = Model::new(cfg);
+    let model = crate::model::build(cfg);
     let res = run_trip(&model, cfg.sim.settle_s, cfg.sim.trace_every, progress);
     (model, res)
 }

@@ -2,7 +2,7 @@
 //! wheel), actuators (drive torque limit and lag, safety brake delay and rise), sensors
 //! (encoder, shaft position, load cells, switches) and the supervision functions with their
 //! per-site limits. Every section is optional; the defaults are documented per key and, where
-//! they depend on the shaft, derived from it (see [`crate::plant::hoist::Hoist::new`]).
+//! they depend on the shaft, derived from it (see [`crate::model::hoist::hoist_params`]).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,7 +1,7 @@
 //! Configuration: the TOML file a user writes, parsed with `serde` (unknown keys rejected).
 //!
 //! Every quantity carries its SI unit in its key name. The file describes the shaft, the
-//! ropes, the cabins, the trip and the numerical model; [`crate::model::Params`] derives
+//! ropes, the cabins, the trip and the numerical model; [`crate::plant::Params`] derives
 //! everything else (branch lengths of the Koepe geometry, inertia, static tensions) from it,
 //! so no length is typed twice. Validation lives in [`validate`].
 

@@ -26,8 +26,8 @@ use crate::can::command::seal_command;
 use crate::can::dbc::{DriveCommand, Message};
 use crate::can::Frame;
 use crate::config::Config;
-use crate::model::Params;
 use crate::plant::motion::MotionLaw;
+use crate::plant::Params;
 use std::f64::consts::TAU;
 
 /// Largest change of the commanded torque per second, N m/s: a drive's torque ramp (the full
@@ -126,10 +126,10 @@ impl RefController {
     /// Build from the same configuration the plant uses (a commissioned controller knows the
     /// shaft's nominal parameters).
     pub fn new(cfg: &Config) -> Self {
-        let p = Params::from_config(cfg);
+        let p = crate::model::params(cfg);
         let mut trip = cfg.trip.clone();
         trip.start_delay_s = 0.0;
-        let law = MotionLaw::from_trip(&trip);
+        let law = crate::model::motion_law(&trip);
         let r = p.radius_m;
         let m_rigid = p.wheel_and_rope_inertia_kg_m2() / (r * r)
             + p.cabin_mass_kg[0]
@@ -177,7 +177,7 @@ impl RefController {
             &mut self.trip.start_depth1_m,
             &mut self.trip.target_depth1_m,
         );
-        self.law = MotionLaw::from_trip(&self.trip);
+        self.law = crate::model::motion_law(&self.trip);
         self.phase = Phase::Enable;
         self.phase_start_s = None;
         self.integral_nm = 0.0;

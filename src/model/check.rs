@@ -7,12 +7,11 @@
 //! * end switches out of order (limit top < slow-down top < slow-down bottom < limit bottom,
 //!   for each cabin, as they take effect with the trip's stops).
 
-use super::params::Params;
 use crate::config::{Config, ConfigError};
 
 /// Check `cfg` (already validated key by key).
 pub fn check(cfg: &Config) -> Result<(), ConfigError> {
-    let p = Params::from_config(cfg);
+    let p = super::params(cfg);
     let (lo, hi) = (p.min_branch_m, p.depth_m - p.min_branch_m);
     let hold = p
         .static_holding_torque_nm(lo)
@@ -42,10 +41,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
             ),
         });
     }
-    let sens = crate::plant::sensors::SensorParams::from_config(
-        cfg,
-        crate::plant::hoist::stop_depths_m(cfg, &p),
-    );
+    let sens = super::hoist::sensors(cfg, super::hoist::stop_depths_m(cfg, &p));
     for c in 0..2 {
         let [st, sb] = sens.slowdown_m[c];
         let [lt, lb] = sens.limit_m[c];

@@ -4,8 +4,37 @@
 //! its acceleration phase, so all three cover the same acceleration-phase distance for the
 //! same `a0` and `v_max` as long as their acceleration phases have the same duration.
 
-use crate::config::{MotionLawKind, TripConfig};
 use std::f64::consts::PI;
+
+/// Which motion law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawKind {
+    /// Constant acceleration, cruise, constant deceleration.
+    Trapezoid,
+    /// The paper's law: acceleration a1 sin(pi t / t_acc), a1 = pi a0 / 2.
+    Sine,
+    /// Jerk-limited trapezoid.
+    SCurve,
+}
+
+/// A trip to resolve into a [`MotionLaw`] (the plant's own copy of the configured trip).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TripSpec {
+    /// Law.
+    pub law: LawKind,
+    /// Start depth of cabin 1 (nominal branch length), m.
+    pub start_depth1_m: f64,
+    /// Target depth of cabin 1, m.
+    pub target_depth1_m: f64,
+    /// Trapezoid a0; the sine law peaks at pi/2 times this; the S-curve's maximum, m/s^2.
+    pub acceleration_m_s2: f64,
+    /// Cruise speed, m/s.
+    pub max_speed_m_s: f64,
+    /// S-curve jerk limit, m/s^3 (`None` = unlimited).
+    pub jerk_m_s3: Option<f64>,
+    /// Rest before the start, s.
+    pub start_delay_s: f64,
+}
 
 /// Position, speed and acceleration of the drum surface at one instant (positive raises cabin 1).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -22,7 +51,7 @@ pub struct Kinematics {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MotionLaw {
     /// Law kind.
-    pub kind: MotionLawKind,
+    pub kind: LawKind,
     /// +1 raises cabin 1, -1 lowers it.
     pub direction: f64,
     /// Trip length (magnitude), m.
@@ -42,14 +71,14 @@ pub struct MotionLaw {
 }
 
 impl MotionLaw {
-    /// Resolve a validated trip configuration.
-    pub fn from_trip(t: &TripConfig) -> Self {
+    /// Resolve a validated trip.
+    pub fn new(t: &TripSpec) -> Self {
         let d = t.start_depth1_m - t.target_depth1_m;
         let (a0, v) = (t.acceleration_m_s2, t.max_speed_m_s);
         let (a_peak, jerk, t_acc) = match t.law {
-            MotionLawKind::Trapezoid => (a0, 0.0, v / a0),
-            MotionLawKind::Sine => (PI * a0 / 2.0, 0.0, v / a0),
-            MotionLawKind::SCurve => {
+            LawKind::Trapezoid => (a0, 0.0, v / a0),
+            LawKind::Sine => (PI * a0 / 2.0, 0.0, v / a0),
+            LawKind::SCurve => {
                 let j = t.jerk_m_s3.unwrap_or(f64::INFINITY);
                 (a0, j, v / a0 + a0 / j)
             }
@@ -78,7 +107,7 @@ impl MotionLaw {
     fn accel_phase(&self, tau: f64) -> Kinematics {
         let ta = self.t_acc_s;
         match self.kind {
-            MotionLawKind::Trapezoid => {
+            LawKind::Trapezoid => {
                 let a = self.a_peak_m_s2;
                 Kinematics {
                     s_m: 0.5 * a * tau * tau,
@@ -86,7 +115,7 @@ impl MotionLaw {
                     a_m_s2: a,
                 }
             }
-            MotionLawKind::Sine => {
+            LawKind::Sine => {
                 let a1 = self.a_peak_m_s2;
                 let w = PI / ta;
                 Kinematics {
@@ -95,7 +124,7 @@ impl MotionLaw {
                     a_m_s2: a1 * (w * tau).sin(),
                 }
             }
-            MotionLawKind::SCurve => {
+            LawKind::SCurve => {
                 let (a, j) = (self.a_peak_m_s2, self.jerk_m_s3);
                 let tj = a / j;
                 let tc = ta - 2.0 * tj; // constant-acceleration part
@@ -171,8 +200,8 @@ impl MotionLaw {
 mod tests {
     use super::*;
 
-    fn trip(law: MotionLawKind) -> TripConfig {
-        TripConfig {
+    fn trip(law: LawKind) -> TripSpec {
+        TripSpec {
             start_depth1_m: 930.0,
             target_depth1_m: 30.0,
             law,
@@ -185,12 +214,8 @@ mod tests {
 
     #[test]
     fn every_law_ends_at_the_target_at_rest_and_is_continuous() {
-        for law in [
-            MotionLawKind::Trapezoid,
-            MotionLawKind::Sine,
-            MotionLawKind::SCurve,
-        ] {
-            let m = MotionLaw::from_trip(&trip(law));
+        for law in [LawKind::Trapezoid, LawKind::Sine, LawKind::SCurve] {
+            let m = MotionLaw::new(&trip(law));
             let end = m.at(m.end_time_s() + 1.0);
             assert!((end.s_m - 900.0).abs() < 1e-9, "{law:?} {end:?}");
             let mut prev = m.at(0.0);
@@ -216,7 +241,7 @@ mod tests {
 
     #[test]
     fn sine_law_peak_is_pi_a0_over_2_and_phases_match_the_paper() {
-        let m = MotionLaw::from_trip(&trip(MotionLawKind::Sine));
+        let m = MotionLaw::new(&trip(LawKind::Sine));
         assert!((m.a_peak_m_s2 - 1.0995574287564276).abs() < 1e-12);
         assert!((m.t_acc_s - 13.3).abs() < 1e-12);
         let mid = m.at(1.0 + 13.3 / 2.0);
@@ -225,9 +250,9 @@ mod tests {
 
     #[test]
     fn lowering_trip_runs_backwards() {
-        let mut t = trip(MotionLawKind::Trapezoid);
+        let mut t = trip(LawKind::Trapezoid);
         std::mem::swap(&mut t.start_depth1_m, &mut t.target_depth1_m);
-        let m = MotionLaw::from_trip(&t);
+        let m = MotionLaw::new(&t);
         assert_eq!(m.direction, -1.0);
         assert!((m.at(1e6).s_m + 900.0).abs() < 1e-9);
     }

@@ -2,7 +2,7 @@
 //! recovery edge), each with the tick it applies from: `tick,on,kind,a,b,c`. `replay`
 //! applies them at the same ticks.
 
-use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::faults::PlantFaultEvent;
 use std::io::{self, Write};
 
 /// The header row.

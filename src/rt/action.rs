@@ -2,7 +2,7 @@
 //! faults, the shaft's e-stop), the live injections with their timed undo, and the bounded
 //! per-tick action queue. Scenario events and live injections both end up here.
 
-use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::faults::PlantFaultEvent;
 
 /// What an event or an injection does.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,7 +3,7 @@
 //! controller silence. Every frame a fault eats is counted; nothing vanishes silently.
 
 use crate::can::Frame;
-use crate::plant::sensors::SplitMix64;
+use crate::plant::hoist::sensors::SplitMix64;
 
 /// Capacity of the delay line, frames (a longer backlog is dropped and counted).
 pub const DELAY_SLOTS: usize = 256;

@@ -8,7 +8,7 @@ use crate::can::dbc::{
     PlantTensions,
 };
 use crate::can::Frame;
-use crate::plant::supervision::SupervisionState;
+use crate::plant::hoist::supervision::SupervisionState;
 use crate::plant::{Drive, Input, Outputs, PlantFault};
 
 /// Flags gathered between two status frames.
@@ -115,8 +115,8 @@ pub fn plant_frames(
     };
     let (sup, flags, fault) = (view.latch, view.flags, view.fault);
     let mode = sup.mode(fault.is_some());
-    let lb = |f: crate::plant::supervision::Function| hsup.latched & f.bit() != 0;
-    use crate::plant::supervision::Function as F;
+    let lb = |f: crate::plant::hoist::supervision::Function| hsup.latched & f.bit() != 0;
+    use crate::plant::hoist::supervision::Function as F;
     let fs = PlantStatus {
         plant_mode: mode as u8,
         drive_enabled: matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)

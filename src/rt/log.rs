@@ -3,7 +3,7 @@
 //! run, and the recorder writes every event to `events.csv`.
 
 use super::latch::{Mode, SafeCause};
-use crate::plant::supervision::Function;
+use crate::plant::hoist::supervision::Function;
 use crate::plant::PlantFault;
 
 /// What happened.

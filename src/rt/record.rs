@@ -13,7 +13,7 @@
 use super::stats::{Counters, SharedCounters};
 use crate::can::candump;
 use crate::can::Frame;
-use crate::plant::faults::PlantFaultEvent;
+use crate::plant::hoist::faults::PlantFaultEvent;
 use crate::plant::{Input, Outputs};
 use crate::record::faults::FaultRow;
 use crate::record::meta::Meta;

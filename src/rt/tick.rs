@@ -23,9 +23,8 @@ use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
 use crate::can::command::{CommandChecker, Reject, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
 use crate::config::Config;
-use crate::plant::faults::PlantFaultEvent;
-use crate::plant::hoist::{self, Hoist, HoistState};
-use crate::plant::{Input, Model, Outputs, PlantFault, State};
+use crate::plant::hoist::{HoistData, HoistParams};
+use crate::plant::{Data, Input, Model, Outputs, PlantFault};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -97,15 +96,13 @@ pub struct Snapshot {
     /// Watchdog tripped.
     pub watchdog: bool,
     /// Latest supervision trip.
-    pub last_trip: Option<crate::plant::supervision::Trip>,
+    pub last_trip: Option<crate::plant::hoist::supervision::Trip>,
 }
 
 /// Everything one tick touches (private: callers read accessors or reports).
 pub struct HilLoop<B: Bus, H: TickHooks> {
     model: Model,
-    state: State,
-    hoist: Hoist,
-    hs: HoistState,
+    data: Data,
     faults: BusFaults,
     hooks: H,
     live: LiveActions,
@@ -148,14 +145,10 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         pipe: StatsPipe,
         recorder: Option<Recorder>,
     ) -> Self {
-        let model = Model::new(cfg);
-        let mut state = model.initial_state();
-        let hoist = Hoist::new(cfg, &model);
-        let hs = HoistState::new(&hoist, &model, &mut state);
+        let model = crate::model::build(cfg);
+        let data = Data::new(&model);
         let actions = ActionQueue::new(hooks.max_actions_per_tick() + 2 * LIVE_SLOTS + 16);
         let mut s = Self {
-            hoist,
-            hs,
             faults: BusFaults::new(cfg.sensors.seed),
             hooks,
             live: LiveActions::default(),
@@ -167,7 +160,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             ),
             source: super::source::CommandArbiter::new(settings.fixed_source),
             model,
-            state,
+            data,
             bus,
             latch: CommandLatch::default(),
             settings,
@@ -187,7 +180,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             phase_t0: 0,
         };
         if let Some(r) = s.recorder.as_mut() {
-            r.push(Record::Trace(s.state.out));
+            r.push(Record::Trace(s.data.out));
         }
         s
     }
@@ -225,7 +218,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Live injections, hook actions due now, undos, and delayed frames now due. Returns
     /// true if a delayed valid command was released.
     fn actions(&mut self) -> bool {
-        let tick = self.state.tick;
+        let tick = self.data.tick;
         self.actions.clear();
         if let Some((rx, acks)) = self.inject_rx.as_ref() {
             while let Ok(inj) = rx.try_recv() {
@@ -240,10 +233,10 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         self.live.due(&mut self.actions, tick);
         let view = TickView {
             tick,
-            t_s: self.state.t_s,
+            t_s: self.data.t_s,
             dt_s: self.model.dt_s,
-            out: &self.state.out,
-            radius_m: self.hs.live.radius_m,
+            out: &self.data.out,
+            radius_m: self.data.hoist.live.radius_m,
         };
         self.hooks.due(&view, &mut self.actions);
         for i in 0..self.actions.as_slice().len() {
@@ -315,7 +308,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             Counters::add(&self.counters.stalls, 1);
             Counters::max(&self.counters.max_stall_ns, s.ns);
             Counters::add(&self.counters.paused_ns, s.paused_ns);
-            self.degraded_until = self.state.tick + 1 + self.settings.timing_hold_ticks;
+            self.degraded_until = self.data.tick + 1 + self.settings.timing_hold_ticks;
             self.event(LoopEventKind::Stall { ns: s.ns });
             if self.settings.stall_policy == StallPolicy::Trip && !self.latch.stall_trip {
                 self.latch.trip_stall();
@@ -326,52 +319,46 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
         if self.latch.recovered {
             self.latch.recovered = false;
-            self.hs.sup.reset();
+            self.data.hoist.sup.reset();
             if let Some(r) = self.recorder.as_mut() {
                 r.push(Record::Reset {
-                    tick: self.state.tick + 1,
+                    tick: self.data.tick + 1,
                 });
             }
         }
     }
 
-    /// `plant::hoist::step` with the latched input (recorded when it changes).
+    /// `plant::step` with the latched input (recorded when it changes).
     fn step(&mut self) {
         let input = self.input();
         if self.last_input != Some(input) {
             if let Some(r) = self.recorder.as_mut() {
                 r.push(Record::Input {
-                    tick: self.state.tick + 1,
+                    tick: self.data.tick + 1,
                     input,
                 });
             }
             self.last_input = Some(input);
         }
-        advance_plant(
-            &self.hoist,
-            &self.model,
-            &mut self.state,
-            &mut self.hs,
-            &input,
-        );
+        advance_plant(&self.model, &mut self.data, &input);
         Counters::add(&self.counters.ticks, 1);
     }
 
     /// Supervision trips routed to the safe state; mode changes logged; the hooks observe.
     fn supervise(&mut self) {
-        let new_trips = self.hs.sup.new_trips;
+        let new_trips = self.data.hoist.sup.new_trips;
         if new_trips != 0 {
             Counters::add(
                 &self.counters.supervision_trips,
                 new_trips.count_ones() as u64,
             );
-            if let Some(tr) = self.hs.sup.last {
+            if let Some(tr) = self.data.hoist.sup.last {
                 self.event(LoopEventKind::SupervisionTrip {
                     function: tr.function,
                     value: tr.value,
                 });
             }
-            if self.hs.sup.trip_request && !self.latch.supervision_trip {
+            if self.data.hoist.sup.trip_request && !self.latch.supervision_trip {
                 self.latch.trip_supervision();
                 Counters::add(&self.counters.safety_circuit_trips, 1);
             }
@@ -382,24 +369,24 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             self.event(LoopEventKind::Mode {
                 mode,
                 cause: self.latch.cause,
-                fault: self.state.fault,
+                fault: self.data.fault,
                 parked: !self.latch.enable && !self.latch.brake_release,
             });
         }
         let flags = self.flag_set();
         let view = TickView {
-            tick: self.state.tick,
-            t_s: self.state.t_s,
+            tick: self.data.tick,
+            t_s: self.data.t_s,
             dt_s: self.model.dt_s,
-            out: &self.state.out,
-            radius_m: self.hs.live.radius_m,
+            out: &self.data.out,
+            radius_m: self.data.hoist.live.radius_m,
         };
         self.hooks.observe(&view, new_trips, flags);
     }
 
     /// Encode the due plant frames and write them; the live snapshot.
     fn publish(&mut self, force: bool) {
-        let tick = self.state.tick;
+        let tick = self.data.tick;
         if !(force || tick % self.settings.publish_every == 0) {
             return;
         }
@@ -407,21 +394,21 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         let input = self.last_input.unwrap_or_else(|| self.input());
         let sat = plant_frames(
             &mut self.frames,
-            &self.state.out,
+            &self.data.out,
             StatusView {
                 latch: &self.latch,
-                fault: self.state.fault,
+                fault: self.data.fault,
                 flags: self.flags,
             },
             tick,
             self.checker.rejected.total(),
             &input,
-            &self.hs.sup,
-            self.hs.faults_active > 0
+            &self.data.hoist.sup,
+            self.data.hoist.faults_active > 0
                 || self.faults.any()
                 || self.live.any_active()
                 || self.hooks.any_active(),
-            self.hs.live.radius_m,
+            self.data.hoist.live.radius_m,
         );
         if sat > 0 {
             Counters::add(&self.counters.saturated_signals, sat as u64);
@@ -445,19 +432,19 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
         if let Ok(mut s) = self.snapshot.try_lock() {
             *s = Snapshot {
-                out: self.state.out,
+                out: self.data.out,
                 mode: self.mode() as u8,
                 watchdog: self.latch.watchdog_fault,
-                last_trip: self.hs.sup.last,
+                last_trip: self.data.hoist.sup.last,
             };
         }
     }
 
     /// The trace row of this tick, if traced.
     fn record(&mut self) {
-        if self.state.tick % self.settings.trace_every == 0 {
+        if self.data.tick % self.settings.trace_every == 0 {
             if let Some(r) = self.recorder.as_mut() {
-                r.push(Record::Trace(self.state.out));
+                r.push(Record::Trace(self.data.out));
             }
         }
     }
@@ -479,7 +466,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         if t.skipped > 0 {
             Counters::add(&self.counters.missed_cycles, t.skipped);
         }
-        if self.state.tick % self.settings.swap_every == 0 {
+        if self.data.tick % self.settings.swap_every == 0 {
             self.pipe.publish();
         }
     }
@@ -495,7 +482,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             r.push(Record::Rx(f));
         }
         let (d0, c0) = (self.faults.dropped_rx, self.faults.corrupted);
-        let seen = self.faults.on_rx(f, self.state.tick);
+        let seen = self.faults.on_rx(f, self.data.tick);
         Counters::add(
             &self.counters.injected_rx_dropped,
             self.faults.dropped_rx - d0,
@@ -581,8 +568,8 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 
     fn event(&mut self, kind: LoopEventKind) {
         let e = LoopEvent {
-            tick: self.state.tick,
-            t_s: self.state.t_s,
+            tick: self.data.tick,
+            t_s: self.data.t_s,
             kind,
         };
         self.log.push(e);
@@ -593,7 +580,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 
     fn input(&self) -> Input {
         self.latch
-            .input(self.state.fault.is_some(), self.settings.brake_torque_nm)
+            .input(self.data.fault.is_some(), self.settings.brake_torque_nm)
     }
 
     // ---- actions ----------------------------------------------------------------------
@@ -603,10 +590,10 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         Counters::add(&self.counters.events_applied, 1);
         match a {
             Action::Plant(p) => {
-                p.apply(&self.hoist, &self.model, &mut self.hs, on);
+                p.apply(&self.model, &mut self.data.hoist, on);
                 if let Some(r) = self.recorder.as_mut() {
                     r.push(Record::Fault {
-                        tick: self.state.tick + 1,
+                        tick: self.data.tick + 1,
                         fault: p,
                         on,
                     });
@@ -654,14 +641,14 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         set(LoopFlag::SafetyCircuit, l.supervision_trip || l.stall_trip);
         set(
             LoopFlag::NumericalFault,
-            self.state.fault == Some(PlantFault::Numerical),
+            self.data.fault == Some(PlantFault::Numerical),
         );
-        set(LoopFlag::PlantFault, self.state.fault.is_some());
+        set(LoopFlag::PlantFault, self.data.fault.is_some());
         set(LoopFlag::BadInput, self.flags.bad_input);
-        set(LoopFlag::DrumHeld, self.state.out.drum_stuck);
+        set(LoopFlag::DrumHeld, self.data.out.drum_stuck);
         set(
             LoopFlag::TimingDegraded,
-            self.state.tick < self.degraded_until,
+            self.data.tick < self.degraded_until,
         );
         f
     }
@@ -673,18 +660,18 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         let input = self.input();
         plant_frames(
             &mut self.frames,
-            &self.state.out,
+            &self.data.out,
             StatusView {
                 latch: &self.latch,
-                fault: self.state.fault,
+                fault: self.data.fault,
                 flags: self.flags,
             },
-            self.state.tick,
+            self.data.tick,
             self.checker.rejected.total(),
             &input,
-            &self.hs.sup,
+            &self.data.hoist.sup,
             false,
-            self.hs.live.radius_m,
+            self.data.hoist.live.radius_m,
         );
         let f = self.frames[PLANT_FRAMES - 1];
         match self.bus.send(&f) {
@@ -708,10 +695,10 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 
     /// Finish: the last trace row and the end marker.
     pub fn finish(&mut self) {
-        let tick = self.state.tick;
+        let tick = self.data.tick;
         if let Some(r) = self.recorder.as_mut() {
             if tick % self.settings.trace_every != 0 {
-                r.push(Record::Trace(self.state.out));
+                r.push(Record::Trace(self.data.out));
             }
             r.push(Record::End { ticks: tick });
         }
@@ -727,27 +714,27 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 
     /// Outputs after the last tick.
     pub fn outputs(&self) -> &Outputs {
-        &self.state.out
+        &self.data.out
     }
     /// Ticks done.
     pub fn ticks(&self) -> u64 {
-        self.state.tick
+        self.data.tick
     }
     /// Plant time, s.
     pub fn t_s(&self) -> f64 {
-        self.state.t_s
+        self.data.t_s
     }
     /// Plant mode now.
     pub fn mode(&self) -> Mode {
-        self.latch.mode(self.state.fault.is_some())
+        self.latch.mode(self.data.fault.is_some())
     }
     /// The plant's latched fault.
     pub fn fault(&self) -> Option<PlantFault> {
-        self.state.fault
+        self.data.fault
     }
     /// In the safe state or faulted.
     pub fn is_safe(&self) -> bool {
-        self.latch.safe || self.state.fault.is_some()
+        self.latch.safe || self.data.fault.is_some()
     }
     /// The latched command and safe-state causes.
     pub fn latch_state(&self) -> &CommandLatch {
@@ -761,13 +748,17 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     pub fn model(&self) -> &Model {
         &self.model
     }
-    /// The hoist parameters.
-    pub fn hoist(&self) -> &Hoist {
-        &self.hoist
+    /// The hoist-layer parameters.
+    pub fn hoist(&self) -> &HoistParams {
+        &self.model.hoist
     }
-    /// The hoist state (supervision, actuators, sensors, wheel).
-    pub fn hoist_state(&self) -> &HoistState {
-        &self.hs
+    /// The hoist-layer state (supervision, actuators, sensors, wheel, live parameters).
+    pub fn hoist_state(&self) -> &HoistData {
+        &self.data.hoist
+    }
+    /// The whole plant state.
+    pub fn plant(&self) -> &Data {
+        &self.data
     }
     /// The hooks (e.g. a scenario's event engine with its expectations).
     pub fn hooks(&self) -> &H {
@@ -824,29 +815,12 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 /// One plant tick as the loop does it (shared with `replay`, so both take the same path): a
 /// plant fault latches in the plant state and freezes it while the tick count goes on.
 #[inline]
-pub fn advance_plant(
-    hoist: &Hoist,
-    model: &Model,
-    state: &mut State,
-    hs: &mut HoistState,
-    input: &Input,
-) {
-    if state.fault.is_none() {
-        let _ = hoist::step(hoist, model, state, hs, input);
+pub fn advance_plant(model: &Model, data: &mut Data, input: &Input) {
+    if data.fault.is_none() {
+        let _ = crate::plant::step(model, data, input);
     } else {
-        state.tick += 1;
-        state.t_s = model.dt_s * state.tick as f64;
-        state.out.t_s = state.t_s;
+        data.tick += 1;
+        data.t_s = model.dt_s * data.tick as f64;
+        data.out.t_s = data.t_s;
     }
-}
-
-/// Apply a recorded plant fault (replay).
-pub fn replay_fault(
-    hoist: &Hoist,
-    model: &Model,
-    hs: &mut HoistState,
-    f: &PlantFaultEvent,
-    on: bool,
-) {
-    f.apply(hoist, model, hs, on);
 }

@@ -2,7 +2,7 @@
 //! judged at the end with the measured value beside the limit.
 
 use super::signal::Signal;
-use crate::plant::supervision::Function;
+use crate::plant::hoist::supervision::Function;
 use crate::plant::Outputs;
 
 /// Which supervision function(s).

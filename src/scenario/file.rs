@@ -5,8 +5,8 @@
 use super::event::{Action, Trigger, KINDS};
 use super::expect::{Expect, ExpectKind, Flag, FunctionSel, Reference};
 use super::signal::Signal;
-use crate::plant::faults::PlantFaultEvent;
-use crate::plant::supervision::Function;
+use crate::plant::hoist::faults::PlantFaultEvent;
+use crate::plant::hoist::supervision::Function;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;

@@ -1,6 +1,6 @@
 //! Commissioning rehearsals: scripted fault injection and automated expectations.
 //!
-//! A scenario file ([`file`]) names a shaft, how the reference controller drives, events that
+//! A scenario file ([`mod@file`]) names a shaft, how the reference controller drives, events that
 //! fire at a time, a depth or a condition ([`event`]), and expectations ([`expect`]). The
 //! [`engine`] runs inside the HIL loop's tick without allocating; the [`runner`] closes the
 //! loop with the reference controller in virtual time and writes the [`report`].

@@ -8,10 +8,9 @@ use super::report::{EventLine, ExpectLine, ScenarioReport, TripLine};
 use super::EventEngine;
 use crate::can::memory::MemoryBus;
 use crate::can::Bus;
-use crate::config::{Config, TripAction};
+use crate::config::Config;
 use crate::controller::RefController;
-use crate::plant::motion::MotionLaw;
-use crate::plant::supervision::FUNCTIONS;
+use crate::plant::hoist::supervision::FUNCTIONS;
 use crate::rt::hooks::TickHooks;
 use crate::rt::settings::{LoopSettings, Transport};
 use crate::rt::stats::{stats_channel, Counters, SharedCounters};
@@ -40,7 +39,7 @@ pub fn controller_config(cfg: &Config, o: &ControllerOverrides) -> Result<Config
 pub fn default_duration_s(ctrl_cfg: &Config, settle_s: f64) -> f64 {
     let mut trip = ctrl_cfg.trip.clone();
     trip.start_delay_s = 0.0;
-    MotionLaw::from_trip(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0
+    crate::model::motion_law(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0
 }
 
 /// Run `s` on the shaft `cfg`; `record` writes a recording (frames, trace, inputs, faults).
@@ -70,8 +69,7 @@ pub fn run(
                 dir,
                 config_text: &text,
                 iface: "vcan0",
-                initial_mechanical_j: crate::plant::Model::new(cfg)
-                    .initial_state()
+                initial_mechanical_j: crate::plant::Data::new(&crate::model::build(cfg))
                     .initial_mechanical_j,
                 dt_s: cfg.sim.dt_s,
                 trace_every: cfg.sim.trace_every as u64,
@@ -205,10 +203,7 @@ pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
                 value: t.value,
                 unit: f.unit().into(),
                 count: sup.counts[i],
-                action: match lp.hoist().supervision.actions[i] {
-                    TripAction::Trip => "trip".into(),
-                    TripAction::Report => "report".into(),
-                },
+                action: lp.hoist().supervision.actions[i].name().into(),
             })
         })
         .collect();
@@ -250,7 +245,7 @@ pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
         counters.insert(k.to_string(), v);
     }
     let mode = lp.mode().name();
-    let model = crate::plant::Model::new(cfg).label();
+    let model = crate::model::build(cfg).label();
     ScenarioReport {
         name: s.name.clone(),
         description: s.description.clone(),

@@ -1,7 +1,8 @@
-//! Run one prescribed trip of a [`Model`] to its end plus the settle time.
+//! Run one prescribed trip of a [`Model`] to its end plus the settle time: the rope layer
+//! alone ([`rope::step`]), the drum following the motion law.
 
 use super::summary::{Analyzer, Summary};
-use crate::plant::{step, Input, Model, Outputs};
+use crate::plant::{rope, Data, Input, Model, Outputs};
 use std::time::Instant;
 
 /// What a batch run produces.
@@ -23,7 +24,7 @@ pub fn run_trip(
     trace_every: usize,
     mut progress: impl FnMut(u64, u64),
 ) -> RunResult {
-    let mut state = model.initial_state();
+    let mut state = Data::rope_at_rest(model);
     let total = ((model.motion.end_time_s() + settle_s) / model.dt_s).ceil() as u64;
     let mut an = Analyzer::new(
         model.label(),
@@ -39,7 +40,7 @@ pub fn run_trip(
     let t0 = Instant::now();
     let mut fault = None;
     for k in 1..=total {
-        if let Err(f) = step(model, &mut state, &input) {
+        if let Err(f) = rope::step(model, &model.params, &mut state, &input) {
             fault = Some(f.to_string());
             break;
         }

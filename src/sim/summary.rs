@@ -1,8 +1,8 @@
 //! Streaming analysis of a run, fed every tick (not only the traced ones), so extrema and
 //! oscillation amplitudes are found at full time resolution.
 
-use crate::model::Params;
 use crate::plant::Outputs;
+use crate::plant::Params;
 use serde::Serialize;
 
 /// Hysteresis of the extremum detector, m: a peak counts once the signal has dropped this
@@ -167,7 +167,7 @@ impl Analyzer {
         let mut a = Analyzer {
             e0: initial_mechanical_j,
             breaking_n,
-            params: params.clone(),
+            params: *params,
             s: Summary::default(),
             ext: Default::default(),
             max_moved: 0.0,
@@ -197,7 +197,7 @@ impl Analyzer {
     fn quasi_static_m(&self, b: usize, o: &Outputs) -> f64 {
         let p = &self.params;
         let l = o.branch[b].length_m;
-        let a_branch = crate::model::BRANCH_SIGN[b] * p.radius_m * o.drum_accel_rad_s2;
+        let a_branch = crate::plant::BRANCH_SIGN[b] * p.radius_m * o.drum_accel_rad_s2;
         (p.g_m_s2 - a_branch) * (p.end_mass_kg(b, l) * l + 0.5 * p.rho_c_kg_m * l * l) / p.ea_n
     }
 

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use hoistsim::config::{Config, RopeModelKind};
-use hoistsim::plant::{step, Input, Model, Outputs, State};
+use hoistsim::plant::{rope, Data, Input, Model, Outputs};
 use std::path::PathBuf;
 
 /// Path of a file in the repository.
@@ -33,10 +33,10 @@ pub fn with_model(mut c: Config, rope: RopeModelKind, resolution: usize) -> Conf
 }
 
 /// Run `ticks` ticks with a fixed input, collecting every tick's outputs.
-pub fn run(model: &Model, state: &mut State, input: &Input, ticks: usize) -> Vec<Outputs> {
+pub fn run(model: &Model, state: &mut Data, input: &Input, ticks: usize) -> Vec<Outputs> {
     let mut v = Vec::with_capacity(ticks);
     for _ in 0..ticks {
-        step(model, state, input).expect("plant steps");
+        rope::step(model, &model.params, state, input).expect("plant steps");
         v.push(state.out);
     }
     v
@@ -185,7 +185,8 @@ pub fn recorder(
         dir,
         config_text: &text,
         iface: "hoist0",
-        initial_mechanical_j: Model::new(cfg).initial_state().initial_mechanical_j,
+        initial_mechanical_j: hoistsim::plant::Data::new(&hoistsim::model::build(cfg))
+            .initial_mechanical_j,
         dt_s: cfg.sim.dt_s,
         trace_every: cfg.sim.trace_every as u64,
         capacity: 1 << 20,

@@ -2,8 +2,6 @@
 //! response) and the safety brake (dead time, linear rise and fall, fade). Exact
 //! discretisations, no allocation.
 
-use crate::config::Config;
-
 /// Per-tick gain `1 - e^(-dt/tau)` of an exactly discretised first-order lag (1 for tau = 0).
 pub fn first_order_gain(dt_s: f64, tau_s: f64) -> f64 {
     if tau_s > 0.0 {
@@ -32,25 +30,6 @@ pub struct ActuatorParams {
     pub fall_s: f64,
     /// Per-tick gain of the drive's first-order response, 1 - e^(-dt/tau) (1 = instantaneous).
     pub drive_gain: f64,
-}
-
-impl ActuatorParams {
-    /// From a validated configuration.
-    pub fn from_config(cfg: &Config) -> Self {
-        let a = &cfg.actuators;
-        Self {
-            drive_limit_nm: a
-                .drive_torque_limit_nm
-                .unwrap_or(cfg.hil.max_drive_torque_nm),
-            drive_tau_s: a.drive_time_constant_s,
-            brake_full_nm: cfg.hil.brake_torque_nm,
-            apply_delay_s: a.brake_apply_delay_s,
-            rise_s: a.brake_rise_time_s,
-            release_delay_s: a.brake_release_delay_s,
-            fall_s: a.brake_release_time_s,
-            drive_gain: first_order_gain(cfg.sim.dt_s, a.drive_time_constant_s),
-        }
-    }
 }
 
 /// Actuator state.

@@ -19,9 +19,26 @@
 //! few hundred milliseconds when the drive torque drops, and slips under a hard brake, while
 //! the cabins carry the kinetic energy that matters.
 
-use super::Outputs;
-use crate::config::{Config, TripAction};
-use crate::model::params::Params;
+use crate::plant::output::Outputs;
+
+/// What a supervision function does when it trips.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    /// Open the safety circuit: drive off, safety brake on.
+    Trip,
+    /// Latch, count and report only.
+    Report,
+}
+
+impl Action {
+    /// Name as in the config and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::Trip => "trip",
+            Action::Report => "report",
+        }
+    }
+}
 
 /// A supervision function; its discriminant is its bit in `SupervisionBits`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,53 +136,10 @@ pub struct SupervisionParams {
     /// Brake stop measuring window, s.
     pub decel_window_s: f64,
     /// Action of each function, in bit order.
-    pub actions: [TripAction; 8],
+    pub actions: [Action; 8],
 }
 
 impl SupervisionParams {
-    /// Limits from a validated configuration; `stops_m` from the trip's end points.
-    pub fn from_config(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> Self {
-        let s = &cfg.supervision;
-        let mut overwind_m = [0.0; 2];
-        let mut underwind_m = [0.0; 2];
-        for c in 0..2 {
-            overwind_m[c] = s
-                .overwind_depth_m
-                .unwrap_or(stops_m[c][0] - s.overwind_margin_m);
-            underwind_m[c] = s
-                .underwind_depth_m
-                .unwrap_or(stops_m[c][1] + s.underwind_margin_m);
-        }
-        Self {
-            stops_m,
-            overwind_m,
-            underwind_m,
-            speed_mid_m_s: s.overspeed_factor * cfg.trip.max_speed_m_s,
-            speed_creep_m_s: s.overspeed_creep_m_s,
-            speed_decel_m_s2: s
-                .overspeed_decel_m_s2
-                .unwrap_or(1.5 * cfg.trip.acceleration_m_s2),
-            slack_n: s
-                .slack_tension_n
-                .unwrap_or(0.05 * cfg.cabins.empty_mass_kg * p.g_m_s2),
-            overload_n: s.overload_tension_n.unwrap_or(0.9 * p.breaking_strength_n),
-            min_static_sf: s.min_static_safety_factor,
-            breaking_n: p.breaking_strength_n,
-            decel_min_max_m_s2: (s.brake_decel_min_m_s2, s.brake_decel_max_m_s2),
-            decel_window_s: s.brake_decel_window_s,
-            actions: [
-                s.overwind_action,
-                s.underwind_action,
-                s.overspeed_action,
-                s.slack_action,
-                s.overload_action,
-                s.slip_action,
-                s.brake_decel_action,
-                s.brake_decel_action,
-            ],
-        }
-    }
-
     /// Speed limit of the envelope with cabin 1 at `depth1_m`, m/s.
     pub fn speed_limit_m_s(&self, depth1_m: f64) -> f64 {
         let [top, bottom] = self.stops_m[0];
@@ -245,7 +219,7 @@ impl SupervisionState {
             self.first[i] = Some(t);
         }
         self.last = Some(t);
-        if p.actions[i] == TripAction::Trip {
+        if p.actions[i] == Action::Trip {
             self.trip_request = true;
         }
     }
@@ -267,7 +241,6 @@ impl SupervisionState {
     pub fn evaluate(
         &mut self,
         p: &SupervisionParams,
-        radius_m: f64,
         out: &Outputs,
         brake_apply: bool,
         brake_full: bool,
@@ -290,7 +263,6 @@ impl SupervisionState {
         }
         self.edge(p, Function::Overwind, ow, t, owv);
         self.edge(p, Function::Underwind, uw, t, uwv);
-        let _ = radius_m;
         let v = out.cabin[0]
             .velocity_m_s
             .abs()

@@ -17,32 +17,20 @@
 //! the difference is booked as friction work, so the energy balance still closes.
 //! Prescribed-kinematics runs (batch) never slip: the wheel's motion is imposed on the rope.
 
-use super::drum;
-use super::{step_with, Drive, Input, PlantFault, State};
-use crate::config::Config;
-use crate::model::params::Params;
+use crate::plant::drum::DrumState;
+use crate::plant::output::Outputs;
+use crate::plant::params::Params;
+use crate::plant::{rope, Data, Drive, Input, Model, PlantFault};
 
 /// Immutable traction parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TractionParams {
     /// Slip modelled.
     pub enabled: bool,
-    /// e^(mu_s theta).
+    /// e^(mu_s theta), -.
     pub e_static: f64,
-    /// e^(mu_k theta).
+    /// e^(mu_k theta), -.
     pub e_kinetic: f64,
-}
-
-impl TractionParams {
-    /// From a validated configuration.
-    pub fn from_config(cfg: &Config) -> Self {
-        let th = cfg.drum.wrap_angle_rad;
-        Self {
-            enabled: cfg.traction.slip_model,
-            e_static: (cfg.traction.mu_static * th).exp(),
-            e_kinetic: (cfg.traction.mu_kinetic * th).exp(),
-        }
-    }
 }
 
 /// The wheel as its own body, and the slip bookkeeping.
@@ -50,16 +38,10 @@ impl TractionParams {
 pub struct WheelState {
     /// The rope slips (the bodies are apart).
     pub slipping: bool,
-    /// Wheel angle, rad.
-    pub angle_rad: f64,
-    /// Wheel speed, rad/s.
-    pub speed_rad_s: f64,
-    /// Wheel acceleration, rad/s^2.
-    pub accel_rad_s2: f64,
-    /// Wheel held by brake/friction while apart.
-    pub stuck: bool,
-    /// Dry friction + brake torque on the wheel while apart, N m.
-    pub dry_nm: f64,
+    /// The wheel as a body: while the rope grips it follows the rope model's drum
+    /// coordinate; while apart it is integrated here (`stuck`: held by brake and bearing
+    /// friction; `dry_nm`: their torque).
+    pub body: DrumState,
     /// Accumulated slip (wheel surface minus rope travel), m.
     pub slip_m: f64,
     /// Rope travel angle (the rope model's drum coordinate), rad.
@@ -110,23 +92,20 @@ pub fn tension_ratio(t1: f64, t2: f64) -> f64 {
     }
 }
 
-/// One tick of the rope model with the wheel coupled or apart. `live` are the parameters in
-/// force, `rope_side` the same with the wheel's inertia and friction removed.
-#[allow(clippy::too_many_arguments)]
+/// One tick of the rope model with the wheel coupled or apart, with the live parameters of
+/// `data.hoist` (the rope-side set derived from them while apart).
 pub fn step(
-    tp: &TractionParams,
-    model: &super::Model,
-    live: &Params,
-    rope_side: &Params,
-    state: &mut State,
-    w: &mut WheelState,
+    model: &Model,
+    data: &mut Data,
     motor_nm: f64,
     brake_nm: f64,
     prescribed: bool,
 ) -> Result<(), PlantFault> {
+    let tp = &model.hoist.traction;
     let dt = model.dt_s;
+    let live = data.hoist.live;
     let r = live.radius_m;
-    if prescribed || !w.slipping {
+    if prescribed || !data.hoist.wheel.slipping {
         let input = if prescribed {
             Input {
                 drive: Drive::Prescribed,
@@ -140,20 +119,26 @@ pub fn step(
                 brake_torque_nm: brake_nm,
             }
         };
-        if w.switched && !prescribed {
-            state.retarget_drum(live, motor_nm);
+        if data.hoist.wheel.switched && !prescribed {
+            model
+                .rope
+                .retarget(&live, &mut data.rope, &mut data.drum, motor_nm);
         }
-        w.switched = false;
-        w.stepped_apart = false;
-        let r0 = step_with(model, live, state, &input);
-        let o = &state.out;
+        data.hoist.wheel.switched = false;
+        data.hoist.wheel.stepped_apart = false;
+        let r0 = rope::step(model, &live, data, &input);
+        let o = &data.out;
+        let w = &mut data.hoist.wheel;
         w.rope_angle_rad = o.drum_angle_rad;
         w.rope_speed_rad_s = o.drum_speed_rad_s;
-        w.speed_rad_s = o.drum_speed_rad_s;
-        w.accel_rad_s2 = o.drum_accel_rad_s2;
-        w.angle_rad = o.drum_angle_rad + w.slip_m / r;
-        w.stuck = o.drum_stuck;
-        w.dry_nm = o.dry_friction_torque_nm;
+        w.body = DrumState {
+            angle_rad: o.drum_angle_rad + w.slip_m / r,
+            speed_rad_s: o.drum_speed_rad_s,
+            accel_rad_s2: o.drum_accel_rad_s2,
+            stuck: o.drum_stuck,
+            motor_nm,
+            dry_nm: o.dry_friction_torque_nm,
+        };
         w.ratio = tension_ratio(o.branch[0].tension_drum_n, o.branch[1].tension_drum_n);
         r0?;
         if tp.enabled && !prescribed && w.ratio > tp.e_static {
@@ -169,58 +154,58 @@ pub fn step(
         return Ok(());
     }
     // Apart: the lining's kinetic friction couples the two bodies.
+    let rope_side = live.rope_side();
+    let w = &mut data.hoist.wheel;
     let [c1, c2] = w.contact_tension_n;
     let fk = (tp.e_kinetic - 1.0) / (tp.e_kinetic + 1.0) * (c1 + c2);
     let rope_phi0 = w.rope_angle_rad;
-    let v_rel0 = w.speed_rad_s - w.contact_speed_rad_s;
+    let v_rel0 = w.body.speed_rad_s - w.contact_speed_rad_s;
     let dir = if v_rel0 != 0.0 {
         v_rel0.signum()
     } else {
         (c1 - c2).signum()
     };
     let on_rope_nm = r * fk * dir;
-    // What the rope model has booked as drive work so far (its outputs carry our extra terms
-    // on top: see `fill_outputs`).
     if w.switched {
-        state.retarget_drum(rope_side, on_rope_nm);
+        model
+            .rope
+            .retarget(&rope_side, &mut data.rope, &mut data.drum, on_rope_nm);
     }
+    let w = &mut data.hoist.wheel;
     w.switched = false;
     w.stepped_apart = true;
-    let booked0 = state.out.energy.drive_work_j - w.extra_drive_j;
-    let res = step_with(model, rope_side, state, &Input::torque(on_rope_nm));
-    let booked = state.out.energy.drive_work_j - booked0;
-    w.rope_angle_rad = state.out.drum_angle_rad;
-    w.rope_speed_rad_s = state.out.drum_speed_rad_s;
+    // What the rope model has booked as drive work so far (its outputs carry our extra terms
+    // on top: see `fill_outputs`).
+    let booked0 = data.out.energy.drive_work_j - w.extra_drive_j;
+    let res = rope::step(model, &rope_side, data, &Input::torque(on_rope_nm));
+    let booked = data.out.energy.drive_work_j - booked0;
+    let w = &mut data.hoist.wheel;
+    w.rope_angle_rad = data.out.drum_angle_rad;
+    w.rope_speed_rad_s = data.out.drum_speed_rad_s;
     let rope_dphi = w.rope_angle_rad - rope_phi0;
     let rope_w1 = w.rope_speed_rad_s;
     // The wheel: J w' = motor - R F_k dir - b w - dry.
     let j = live.wheel_inertia_kg_m2;
     let bv = live.viscous_friction_nm_per_rad_s;
     let cap = live.coulomb_friction_nm + brake_nm;
-    let w0 = w.speed_rad_s;
-    let net = motor_nm - on_rope_nm - bv * w0;
-    if (w.stuck || w0 == 0.0) && drum::holds(net, cap) {
-        w.stuck = true;
-        w.dry_nm = -net;
-        w.accel_rad_s2 = 0.0;
-        w.speed_rad_s = 0.0;
+    let b = &mut w.body;
+    let w0 = b.speed_rad_s;
+    b.motor_nm = motor_nm;
+    b.resolve(motor_nm - on_rope_nm - bv * w0, cap, j);
+    if b.stuck {
+        b.speed_rad_s = 0.0;
     } else {
-        w.dry_nm = drum::sliding_torque_nm(w0, net, cap);
-        w.accel_rad_s2 = (net + w.dry_nm) / j;
-        let (w1, stuck) = drum::clip_zero_crossing(w0, w0 + w.accel_rad_s2 * dt, cap);
-        w.speed_rad_s = w1;
-        w.stuck = stuck;
+        b.kick(dt, cap);
     }
-    let dphi = 0.5 * (w0 + w.speed_rad_s) * dt;
-    w.angle_rad += dphi;
+    let dphi = 0.5 * (w0 + b.speed_rad_s) * dt;
+    b.angle_rad += dphi;
     w.slip_m += r * (dphi - rope_dphi);
     // Energy: the rope model booked `booked` (= on_rope * rope_dphi up to its quadrature) as
     // drive work; the true drive work is motor * dphi; the lining dissipates what the wheel
     // gave it minus what the rope got; the wheel's own friction takes the rest.
-    let _ = rope_dphi;
     w.extra_drive_j += motor_nm * dphi - booked;
-    w.extra_friction_j += on_rope_nm * dphi - booked + (bv * w0 - w.dry_nm) * dphi;
-    let o = &state.out;
+    w.extra_friction_j += on_rope_nm * dphi - booked + (bv * w0 - w.body.dry_nm) * dphi;
+    let o = &data.out;
     w.ratio = tension_ratio(o.branch[0].tension_drum_n, o.branch[1].tension_drum_n);
     let k = 1.0 - (-dt / CONTACT_TAU_S).exp();
     w.contact_speed_rad_s += (rope_w1 - w.contact_speed_rad_s) * k;
@@ -228,7 +213,7 @@ pub fn step(
         *c += (o.branch[b].tension_drum_n.max(0.0) - *c) * k;
     }
     res?;
-    let v_rel1 = w.speed_rad_s - w.contact_speed_rad_s;
+    let v_rel1 = w.body.speed_rad_s - w.contact_speed_rad_s;
     let [c1, c2] = w.contact_tension_n;
     if (v_rel1 == 0.0 || v_rel1.signum() != dir) && tension_ratio(c1, c2) <= tp.e_static {
         // Grip again: a perfectly inelastic impact of the wheel and the rope side in the drum
@@ -236,16 +221,18 @@ pub fn step(
         // the drum speed (the rope arc for the lumped model, arc plus rigid rope motion for the
         // Galerkin and massless models); momentum is kept and the kinetic energy lost is booked
         // to the lining, exactly.
-        let k = |om: f64| model.rope_kinetic_at(rope_side, state, om);
+        let (rope_m, rope_d, drum) = (&model.rope, &data.rope, &data.drum);
+        let k = |om: f64| rope_m.kinetic_at(&rope_side, rope_d, drum, om);
         let m = (k(rope_w1 + 1.0) + k(rope_w1 - 1.0) - 2.0 * k(rope_w1)).max(0.0);
-        let wc = (j * w.speed_rad_s + m * rope_w1) / (j + m);
-        w.extra_friction_j +=
-            k(rope_w1) + 0.5 * j * w.speed_rad_s * w.speed_rad_s - k(wc) - 0.5 * j * wc * wc;
+        let ww = w.body.speed_rad_s;
+        let wc = (j * ww + m * rope_w1) / (j + m);
+        w.extra_friction_j += k(rope_w1) + 0.5 * j * ww * ww - k(wc) - 0.5 * j * wc * wc;
         // This tick's outputs were filled at the rope speed before the impact.
-        state.out.energy.kinetic_j += k(wc) - k(rope_w1);
-        w.speed_rad_s = wc;
+        data.out.energy.kinetic_j += k(wc) - k(rope_w1);
+        w.body.speed_rad_s = wc;
         w.rope_speed_rad_s = wc;
-        state.set_rope_speed_rad_s(wc);
+        data.drum.release_at(wc);
+        data.out.drum_speed_rad_s = wc;
         w.slipping = false;
         w.switched = true;
     }
@@ -254,8 +241,9 @@ pub fn step(
 
 /// Write the wheel's view into the outputs (drum = wheel; the rope travel goes to
 /// `hoist.rope_speed_m_s`; energy terms include the wheel while apart).
-pub fn fill_outputs(live: &Params, w: &WheelState, motor_nm: f64, out: &mut super::Outputs) {
+pub fn fill_outputs(live: &Params, w: &WheelState, out: &mut Outputs) {
     let r = live.radius_m;
+    let b = &w.body;
     out.hoist.rope_speed_m_s = w.rope_speed_rad_s * r;
     out.hoist.slip_m = w.slip_m;
     out.hoist.slipping = w.slipping;
@@ -263,28 +251,13 @@ pub fn fill_outputs(live: &Params, w: &WheelState, motor_nm: f64, out: &mut supe
     out.energy.drive_work_j += w.extra_drive_j;
     out.energy.friction_work_j += w.extra_friction_j;
     if w.stepped_apart {
-        out.energy.kinetic_j += 0.5 * live.wheel_inertia_kg_m2 * w.speed_rad_s * w.speed_rad_s;
+        out.energy.kinetic_j += 0.5 * live.wheel_inertia_kg_m2 * b.speed_rad_s * b.speed_rad_s;
     }
     if w.slipping {
-        out.drum_angle_rad = w.angle_rad;
-        out.drum_speed_rad_s = w.speed_rad_s;
-        out.drum_accel_rad_s2 = w.accel_rad_s2;
-        out.drum_stuck = w.stuck;
-        out.dry_friction_torque_nm = w.dry_nm;
-        out.drive_torque_nm = motor_nm;
+        b.write_outputs(out);
     } else {
-        out.drum_angle_rad = w.angle_rad;
+        out.drum_angle_rad = b.angle_rad;
     }
-}
-
-/// The rope-side parameters: the wheel's inertia, bearing friction and brake belong to the
-/// wheel while the rope slips.
-pub fn rope_side(live: &Params) -> Params {
-    let mut p = live.clone();
-    p.wheel_inertia_kg_m2 = 0.0;
-    p.coulomb_friction_nm = 0.0;
-    p.viscous_friction_nm_per_rad_s = 0.0;
-    p
 }
 
 #[cfg(test)]

@@ -5,11 +5,10 @@
 //! slow-down and limit switches at configured depths. Deterministic: the noise comes from a
 //! seeded generator stepped once per tick.
 
-use super::Outputs;
-use crate::config::Config;
+use crate::plant::output::Outputs;
 use std::f64::consts::TAU;
 
-/// Switch bits of [`super::Sensed::switches`]: cabin 1 slow-down at the top.
+/// Switch bits of [`crate::plant::Sensed::switches`]: cabin 1 slow-down at the top.
 pub const SW_C1_SLOWDOWN_TOP: u8 = 1 << 0;
 /// Cabin 1 limit switch at the top (beyond the stop).
 pub const SW_C1_LIMIT_TOP: u8 = 1 << 1;
@@ -67,39 +66,6 @@ pub struct SensorParams {
     pub slowdown_m: [[f64; 2]; 2],
     /// Per cabin: limit switch depths (top, bottom), m.
     pub limit_m: [[f64; 2]; 2],
-}
-
-impl SensorParams {
-    /// From a validated configuration and each cabin's normal stop depths `[top, bottom]`.
-    pub fn from_config(cfg: &Config, stops_m: [[f64; 2]; 2]) -> Self {
-        let s = &cfg.sensors;
-        let mut slowdown_m = [[0.0; 2]; 2];
-        let mut limit_m = [[0.0; 2]; 2];
-        for c in 0..2 {
-            slowdown_m[c] = [
-                s.slowdown_top_depth_m
-                    .unwrap_or(stops_m[c][0] + s.slowdown_distance_m),
-                s.slowdown_bottom_depth_m
-                    .unwrap_or(stops_m[c][1] - s.slowdown_distance_m),
-            ];
-            limit_m[c] = [
-                s.limit_top_depth_m
-                    .unwrap_or(stops_m[c][0] - s.limit_overtravel_m),
-                s.limit_bottom_depth_m
-                    .unwrap_or(stops_m[c][1] + s.limit_overtravel_m),
-            ];
-        }
-        Self {
-            counts_per_rev: cfg.hil.encoder_counts_per_rev as f64,
-            position_resolution_m: s.shaft_position_resolution_m,
-            load_noise_n: s.load_cell_noise_n,
-            load_tau_s: s.load_cell_filter_time_s,
-            load_gain: super::actuator::first_order_gain(cfg.sim.dt_s, s.load_cell_filter_time_s),
-            seed: s.seed,
-            slowdown_m,
-            limit_m,
-        }
-    }
 }
 
 /// Sensor state, including the injected sensor faults.

@@ -6,12 +6,13 @@
 //! the shorter branch.
 
 use super::basis::{BasisKind, Table, Tables, Vector, MAX_MODES};
-use super::drum;
 use super::linalg::{cholesky, cholesky_solve};
-use super::output::Outputs;
-use super::{Drive, Input, PlantFault, StepCtx};
-use crate::model::params::{Params, BRANCH_SIGN};
+use super::{RopeModel, StepCtx};
+use crate::plant::drum::{self, DrumState};
 use crate::plant::motion::MotionLaw;
+use crate::plant::output::Outputs;
+use crate::plant::params::{Params, BRANCH_SIGN};
+use crate::plant::{Drive, Input, PlantFault};
 
 /// Longest state vector: phi, omega, 2N p, 2N p', 3 work integrals.
 const DIM_MAX: usize = 2 + 4 * MAX_MODES + 3;
@@ -48,13 +49,14 @@ impl GalerkinModel {
     }
 }
 
-/// Mutable Galerkin state and RK4 buffers (fixed size: no heap use while stepping).
+/// Mutable Galerkin state and RK4 buffers (fixed size: no heap use while stepping). The
+/// drum coordinate is the shared [`DrumState`]; `y` holds a working copy of its angle and
+/// speed for the integrator, loaded at the start of each step and stored back at its end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GalerkinState {
     y: [f64; DIM_MAX],
     k: [[f64; DIM_MAX]; 4],
     tmp: [f64; DIM_MAX],
-    stuck: bool,
     /// Wheel-end and cabin-end tension were below zero at the last tick (per branch).
     compressed: [[bool; 2]; 2],
     /// Transitions into compression: the linear model cannot go slack, so a negative
@@ -445,7 +447,7 @@ impl GalerkinModel {
     }
 
     /// Static equilibrium at rest with drum angle 0 (solves K p = f per branch).
-    pub fn init_state(&self, prm: &Params) -> GalerkinState {
+    fn init_state(&self, prm: &Params) -> GalerkinState {
         let n = self.tables.n;
         let t = &self.tables;
         let mut y = [0.0; DIM_MAX];
@@ -471,23 +473,25 @@ impl GalerkinModel {
             y,
             k: [[0.0; DIM_MAX]; 4],
             tmp: [0.0; DIM_MAX],
-            stuck: true,
             compressed: [[false; 2]; 2],
             slack_events: 0,
         }
     }
 
-    /// Advance one tick of `dt_s`.
-    pub fn step(
+    /// Advance one tick of `dt_s` (classical RK4, sub-step from the shorter branch).
+    fn step_tick(
         &self,
         cx: &StepCtx<'_>,
         st: &mut GalerkinState,
+        drum: &mut DrumState,
         input: &Input,
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
         let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
+        st.y[I_PHI] = drum.angle_rad;
+        st.y[I_OMEGA] = drum.speed_rad_s;
         let nsub = (dt_s / self.max_substep_s(prm, &st.y)).ceil().max(1.0);
-        if nsub > 1e5 {
+        if nsub > super::MAX_SUBSTEPS as f64 {
             return Err(PlantFault::Numerical);
         }
         let nsub = nsub as u32;
@@ -500,23 +504,22 @@ impl GalerkinModel {
             let mode = match input.drive {
                 Drive::Prescribed => DrumMode::Law,
                 Drive::Torque { torque_nm } => {
-                    if st.stuck || st.y[I_OMEGA] == 0.0 {
-                        let held = self.eval(prm, law, &st.y, ts, DrumMode::Held);
-                        let push = torque_nm - held.q_needed;
-                        if drum::holds(push, cap) {
-                            st.stuck = true;
-                            DrumMode::Held
-                        } else {
-                            st.stuck = false;
-                            DrumMode::Torque {
-                                motor_nm: torque_nm,
-                                dry_nm: drum::sliding_torque_nm(0.0, push, cap),
-                            }
-                        }
+                    // The net torque on the drum (what holding it needs, opposed by the drive)
+                    // matters only at rest: a moving drum's friction opposes its motion.
+                    drum.speed_rad_s = st.y[I_OMEGA];
+                    let net = if drum.stuck || drum.speed_rad_s == 0.0 {
+                        torque_nm - self.eval(prm, law, &st.y, ts, DrumMode::Held).q_needed
+                    } else {
+                        0.0
+                    };
+                    // The inertia only sets the acceleration, which RK4 computes itself.
+                    drum.resolve(net, cap, 1.0);
+                    if drum.stuck {
+                        DrumMode::Held
                     } else {
                         DrumMode::Torque {
                             motor_nm: torque_nm,
-                            dry_nm: drum::sliding_torque_nm(st.y[I_OMEGA], 0.0, cap),
+                            dry_nm: drum.dry_nm,
                         }
                     }
                 }
@@ -528,7 +531,7 @@ impl GalerkinModel {
                     let k = law.at(ts + h);
                     st.y[I_PHI] = k.s_m / prm.radius_m;
                     st.y[I_OMEGA] = k.v_m_s / prm.radius_m;
-                    st.stuck = false;
+                    drum.stuck = false;
                 }
                 DrumMode::Held => st.y[I_OMEGA] = 0.0,
                 DrumMode::Torque { .. } => {
@@ -543,11 +546,13 @@ impl GalerkinModel {
                         st.y[iw + 2] += k0 - k1;
                     }
                     st.y[I_OMEGA] = w;
-                    st.stuck = stuck;
+                    drum.stuck = stuck;
                 }
             }
             last_mode = mode;
         }
+        drum.angle_rad = st.y[I_PHI];
+        drum.speed_rad_s = st.y[I_OMEGA];
         if !ok {
             return Err(PlantFault::Numerical);
         }
@@ -559,7 +564,10 @@ impl GalerkinModel {
             t_s: t_s + dt_s,
             ..*cx
         };
-        self.fill_outputs(&at, st, last_mode, motor_input, out);
+        self.fill_outputs(&at, st, drum.stuck, last_mode, motor_input, out);
+        drum.accel_rad_s2 = out.drum_accel_rad_s2;
+        drum.motor_nm = out.drive_torque_nm;
+        drum.dry_nm = out.dry_friction_torque_nm;
         out.substeps = nsub;
         let mut now = 0;
         for b in 0..2 {
@@ -576,11 +584,6 @@ impl GalerkinModel {
         out.slack_events = st.slack_events;
         out.slack_elements = now;
         Ok(())
-    }
-
-    /// Kinetic energy of state `st` if its drum coordinate moved at `omega`, J.
-    pub fn kinetic_at(&self, prm: &Params, st: &GalerkinState, omega: f64) -> f64 {
-        self.energy(prm, &st.y, omega).0
     }
 
     /// Energy terms of state `y` (kinetic, elastic, gravitational), J.
@@ -626,6 +629,7 @@ impl GalerkinModel {
         &self,
         at: &StepCtx<'_>,
         st: &GalerkinState,
+        stuck: bool,
         mode: DrumMode,
         motor_input: Option<f64>,
         out: &mut Outputs,
@@ -649,7 +653,7 @@ impl GalerkinModel {
                 out.dry_friction_torque_nm = e.dry_nm;
             }
         }
-        out.drum_stuck = st.stuck;
+        out.drum_stuck = stuck;
         for b in 0..2 {
             let (p, pd) = self.unpack(&st.y, b);
             let sig = BRANCH_SIGN[b];
@@ -681,37 +685,48 @@ impl GalerkinModel {
         out.energy.friction_work_j = st.y[iw + 2];
     }
 
-    /// Outputs of the initial state (before the first tick).
-    pub fn initial_outputs(
-        &self,
-        prm: &Params,
-        law: &MotionLaw,
-        st: &GalerkinState,
-        out: &mut Outputs,
-    ) {
-        let at = StepCtx {
-            params: prm,
-            law,
-            t_s: 0.0,
-            dt_s: 0.0,
-        };
-        self.fill_outputs(&at, st, DrumMode::Held, None, out);
-    }
-
     /// Shape coefficients of branch `b` (for reconstructing u(x) in tests and plots).
     pub fn coefficients(&self, st: &GalerkinState, b: usize) -> Vec<f64> {
         (0..self.tables.n).map(|k| st.y[self.ip(b, k)]).collect()
     }
 }
 
-impl GalerkinState {
-    /// Drum (rope travel) speed, rad/s.
-    pub fn drum_speed_rad_s(&self) -> f64 {
-        self.y[I_OMEGA]
+impl RopeModel for GalerkinModel {
+    type State = GalerkinState;
+
+    fn init(
+        &self,
+        prm: &Params,
+        law: &MotionLaw,
+        drum: &mut DrumState,
+        out: &mut Outputs,
+    ) -> GalerkinState {
+        let st = self.init_state(prm);
+        let at = StepCtx {
+            params: prm,
+            law,
+            t_s: 0.0,
+            dt_s: 0.0,
+        };
+        self.fill_outputs(&at, &st, drum.stuck, DrumMode::Held, None, out);
+        st
     }
-    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
-    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
-        self.y[I_OMEGA] = omega;
-        self.stuck = false;
+
+    fn step(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut GalerkinState,
+        drum: &mut DrumState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        self.step_tick(cx, st, drum, input, out)
+    }
+
+    /// The rigid motion of rope and cabins is part of the drum coordinate here.
+    fn kinetic_at(&self, prm: &Params, st: &GalerkinState, drum: &DrumState, omega: f64) -> f64 {
+        let mut y = st.y;
+        y[I_PHI] = drum.angle_rad;
+        self.energy(prm, &y, omega).0
     }
 }

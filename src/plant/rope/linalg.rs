@@ -50,7 +50,7 @@ pub fn cholesky_solve(l: &Table, n: usize, b: &mut Vector) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::basis::MAX_MODES;
+    use crate::plant::rope::basis::MAX_MODES;
 
     #[test]
     fn solves_a_small_spd_system_and_rejects_an_indefinite_one() {

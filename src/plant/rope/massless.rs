@@ -3,32 +3,26 @@
 //! rigidly with the wheel (it adds rho (l1 + l2 + wrap R) R^2 to the drum inertia) and its
 //! weight acts on the wheel, but it neither stretches the rope nor oscillates.
 
-use super::drum;
-use super::output::Outputs;
-use super::{Drive, Input, PlantFault, StepCtx};
-use crate::model::params::{Params, BRANCH_SIGN};
+use super::{RopeModel, StepCtx};
+use crate::plant::drum::DrumState;
+use crate::plant::motion::MotionLaw;
+use crate::plant::output::Outputs;
+use crate::plant::params::{Params, BRANCH_SIGN};
+use crate::plant::{Drive, Input, PlantFault};
 
-/// Immutable part of the massless model.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MasslessModel {
-    /// Sub-steps per tick.
-    pub substeps: u32,
-}
+/// Immutable part of the massless model: nothing beyond the parameters (its sub-step follows
+/// from the parameters in force, see [`MasslessModel::substeps_for`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MasslessModel;
 
-/// Mutable state: drum and the two cabins.
+/// Mutable state: the two cabins (the drum coordinate is the shared [`DrumState`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MasslessState {
-    phi: f64,
-    omega: f64,
-    alpha: f64,
     y: [f64; 2],
     v: [f64; 2],
     acc: [f64; 2],
     t_spring: [f64; 2],
     pull: [f64; 2],
-    stuck: bool,
-    motor_nm: f64,
-    dry_nm: f64,
     drive_work_j: f64,
     dissipated_j: f64,
     friction_work_j: f64,
@@ -37,14 +31,7 @@ pub struct MasslessState {
 }
 
 impl MasslessModel {
-    /// Build; the sub-step resolves the stiffest cabin mode at the shortest branch.
-    pub fn new(prm: &Params, dt_s: f64) -> Self {
-        Self {
-            substeps: Self::substeps_for(prm, dt_s),
-        }
-    }
-
-    /// Sub-steps per tick for the parameters in force (re-derived after an injected fault).
+    /// Sub-steps per tick (they resolve the stiffest cabin mode at the shortest branch) for the parameters in force (re-derived after an injected fault).
     pub fn substeps_for(prm: &Params, dt_s: f64) -> u32 {
         let m_min = prm.cabin_mass_kg[0].min(prm.cabin_mass_kg[1]);
         let w = (prm.ea_n / (prm.min_branch_m * 0.5 * m_min)).sqrt();
@@ -69,43 +56,37 @@ impl MasslessModel {
     }
 
     /// Static equilibrium at rest, drum angle 0.
-    pub fn init_state(&self, prm: &Params) -> MasslessState {
+    fn init_state(&self, prm: &Params, drum: &DrumState) -> MasslessState {
         let mut y = [0.0; 2];
         for (b, yb) in y.iter_mut().enumerate() {
             let l = prm.l0_m[b];
             *yb = l * (1.0 + prm.g_m_s2 * prm.end_mass_kg(b, l) / prm.ea_n);
         }
         let mut st = MasslessState {
-            phi: 0.0,
-            omega: 0.0,
-            alpha: 0.0,
             y,
             v: [0.0; 2],
             acc: [0.0; 2],
             t_spring: [0.0; 2],
             pull: [0.0; 2],
-            stuck: true,
-            motor_nm: 0.0,
-            dry_nm: 0.0,
             drive_work_j: 0.0,
             dissipated_j: 0.0,
             friction_work_j: 0.0,
             slack_events: 0,
             slack: [false; 2],
         };
-        self.forces(prm, &mut st);
+        self.forces(prm, &mut st, drum);
         st
     }
 
     /// Spring tensions, cabin accelerations, torque on the wheel; returns (torque, dissipation).
-    fn forces(&self, prm: &Params, st: &mut MasslessState) -> (f64, f64) {
+    fn forces(&self, prm: &Params, st: &mut MasslessState, drum: &DrumState) -> (f64, f64) {
         let r = prm.radius_m;
         let mut tau = 0.0;
         let mut diss = 0.0;
         for b in 0..2 {
             let sig = BRANCH_SIGN[b];
-            let l = prm.branch_length_m(b, st.phi);
-            let c = sig * r * st.omega;
+            let l = prm.branch_length_m(b, drum.angle_rad);
+            let c = sig * r * drum.speed_rad_s;
             let eps = st.y[b] / l - 1.0;
             let rate = (st.v[b] * l - st.y[b] * c) / (l * l);
             let te = prm.ea_n * (eps + prm.eta_s * rate);
@@ -136,17 +117,18 @@ impl MasslessModel {
         (tau, diss)
     }
 
-    /// Advance one tick.
-    pub fn step(
+    /// Advance one tick (symplectic Euler with a fixed sub-step).
+    fn step_tick(
         &self,
         cx: &StepCtx<'_>,
         st: &mut MasslessState,
+        drum: &mut DrumState,
         input: &Input,
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
         let (prm, law, t_s, dt_s) = (cx.params, cx.law, cx.t_s, cx.dt_s);
         let nsub = Self::substeps_for(prm, dt_s);
-        if nsub > super::lumped::MAX_SUBSTEPS {
+        if nsub > super::MAX_SUBSTEPS {
             return Err(PlantFault::Numerical);
         }
         let h = dt_s / nsub as f64;
@@ -156,82 +138,73 @@ impl MasslessModel {
         let bv = prm.viscous_friction_nm_per_rad_s;
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let (tau, diss) = self.forces(prm, st);
-            let omega0 = st.omega;
+            let (tau, diss) = self.forces(prm, st, drum);
+            let omega0 = drum.speed_rad_s;
             match input.drive {
                 Drive::Prescribed => {
                     let k0 = law.at(ts);
                     let k1 = law.at(ts + h);
-                    st.alpha = k0.a_m_s2 / r;
+                    drum.accel_rad_s2 = k0.a_m_s2 / r;
                     let dry = if omega0 != 0.0 {
                         -prm.coulomb_friction_nm * omega0.signum()
                     } else {
                         0.0
                     };
-                    st.motor_nm = j_eff * st.alpha - tau + bv * omega0 - dry;
-                    st.dry_nm = dry;
-                    st.omega = k1.v_m_s / r;
-                    st.phi = k1.s_m / r;
-                    st.stuck = false;
+                    drum.motor_nm = j_eff * drum.accel_rad_s2 - tau + bv * omega0 - dry;
+                    drum.dry_nm = dry;
+                    drum.speed_rad_s = k1.v_m_s / r;
+                    drum.angle_rad = k1.s_m / r;
+                    drum.stuck = false;
                 }
                 Drive::Torque { torque_nm } => {
-                    st.motor_nm = torque_nm;
-                    let net = torque_nm - bv * omega0 + tau;
-                    if (st.stuck || omega0 == 0.0) && drum::holds(net, cap) {
-                        st.stuck = true;
-                        st.dry_nm = -net;
-                        st.alpha = 0.0;
-                    } else {
-                        st.stuck = false;
-                        st.dry_nm = drum::sliding_torque_nm(omega0, net, cap);
-                        st.alpha = (net + st.dry_nm) / j_eff;
-                        let w_dyn = omega0 + st.alpha * h;
-                        let (w, stuck) = drum::clip_zero_crossing(omega0, w_dyn, cap);
-                        if stuck {
+                    drum.motor_nm = torque_nm;
+                    drum.resolve(torque_nm - bv * omega0 + tau, cap, j_eff);
+                    if !drum.stuck {
+                        if let Some(w_dyn) = drum.kick(h, cap) {
                             // The stop ends the sub-step at rest instead of at w_dyn: the work
                             // below (trapezoid over the clipped speed) misses -J w0 w_dyn / 2,
                             // which the brake took.
                             st.friction_work_j += -0.5 * j_eff * omega0 * w_dyn;
                         }
-                        st.omega = w;
-                        st.stuck = stuck;
                     }
-                    st.phi += st.omega * h;
+                    drum.angle_rad += drum.speed_rad_s * h;
                 }
             }
-            let w_avg = 0.5 * (omega0 + st.omega);
-            st.drive_work_j += st.motor_nm * w_avg * h;
-            st.friction_work_j += (bv * w_avg * w_avg - st.dry_nm * w_avg) * h;
+            let w_avg = 0.5 * (omega0 + drum.speed_rad_s);
+            st.drive_work_j += drum.motor_nm * w_avg * h;
+            st.friction_work_j += (bv * w_avg * w_avg - drum.dry_nm * w_avg) * h;
             st.dissipated_j += diss * h;
             for b in 0..2 {
                 st.v[b] += st.acc[b] * h;
                 st.y[b] += st.v[b] * h;
             }
         }
-        self.forces(prm, st);
-        self.fill_outputs(prm, st, t_s + dt_s, out);
+        self.forces(prm, st, drum);
+        self.fill_outputs(prm, st, drum, t_s + dt_s, out);
         out.substeps = nsub;
         Ok(())
     }
 
     /// Outputs of the current state.
-    pub fn fill_outputs(&self, prm: &Params, st: &MasslessState, t_s: f64, out: &mut Outputs) {
+    fn fill_outputs(
+        &self,
+        prm: &Params,
+        st: &MasslessState,
+        drum: &DrumState,
+        t_s: f64,
+        out: &mut Outputs,
+    ) {
         let r = prm.radius_m;
         let g = prm.g_m_s2;
         out.t_s = t_s;
-        out.drum_angle_rad = st.phi;
-        out.drum_speed_rad_s = st.omega;
-        out.drum_accel_rad_s2 = st.alpha;
-        out.drive_torque_nm = st.motor_nm;
-        out.dry_friction_torque_nm = st.dry_nm;
-        out.drum_stuck = st.stuck;
-        let mut kin = 0.5 * Self::j_eff(prm) * st.omega * st.omega;
+        drum.write_outputs(out);
+        let mut kin = 0.5 * Self::j_eff(prm) * drum.speed_rad_s * drum.speed_rad_s;
         let mut el = 0.0;
         let mut gr = 0.0;
         for b in 0..2 {
             let sig = BRANCH_SIGN[b];
-            let l = prm.branch_length_m(b, st.phi);
-            let c = sig * r * st.omega;
+            let l = prm.branch_length_m(b, drum.angle_rad);
+            let c = sig * r * drum.speed_rad_s;
             let me = prm.end_mass_kg(b, l);
             kin += 0.5 * me * st.v[b] * st.v[b];
             let eps = st.y[b] / l - 1.0;
@@ -247,7 +220,7 @@ impl MasslessModel {
             out.branch[b].elongation_rate_m_s = st.v[b] - c;
             // The rigid rope's weight and inertia load the wheel end.
             out.branch[b].tension_drum_n =
-                st.t_spring[b] + prm.rho_c_kg_m * l * (g - sig * r * st.alpha);
+                st.t_spring[b] + prm.rho_c_kg_m * l * (g - sig * r * drum.accel_rad_s2);
             out.branch[b].tension_cabin_n = st.t_spring[b];
             out.cabin[b].depth_m = st.y[b];
             out.cabin[b].velocity_m_s = st.v[b];
@@ -264,14 +237,33 @@ impl MasslessModel {
     }
 }
 
-impl MasslessState {
-    /// Drum (rope travel) speed, rad/s.
-    pub fn drum_speed_rad_s(&self) -> f64 {
-        self.omega
+impl RopeModel for MasslessModel {
+    type State = MasslessState;
+
+    fn init(
+        &self,
+        prm: &Params,
+        _law: &MotionLaw,
+        drum: &mut DrumState,
+        out: &mut Outputs,
+    ) -> MasslessState {
+        let st = self.init_state(prm, drum);
+        self.fill_outputs(prm, &st, drum, 0.0, out);
+        st
     }
-    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
-    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
-        self.omega = omega;
-        self.stuck = false;
+
+    fn step(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut MasslessState,
+        drum: &mut DrumState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        self.step_tick(cx, st, drum, input, out)
+    }
+
+    fn kinetic_at(&self, prm: &Params, _st: &MasslessState, _drum: &DrumState, omega: f64) -> f64 {
+        Self::drum_kinetic_at(prm, omega)
     }
 }

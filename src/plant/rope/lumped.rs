@@ -7,10 +7,12 @@
 //! and slack transitions are counted). Integration: symplectic Euler with a fixed sub-step
 //! from the shortest element's wave frequency and the damping.
 
-use super::drum;
-use super::output::Outputs;
-use super::{Drive, Input, PlantFault, StepCtx};
-use crate::model::params::{Params, BRANCH_SIGN};
+use super::{RopeModel, StepCtx, MAX_SUBSTEPS};
+use crate::plant::drum::DrumState;
+use crate::plant::motion::MotionLaw;
+use crate::plant::output::Outputs;
+use crate::plant::params::{Params, BRANCH_SIGN};
+use crate::plant::{Drive, Input, PlantFault};
 
 /// Immutable part of the lumped model.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,8 +21,6 @@ pub struct LumpedModel {
     pub ds_m: f64,
     /// Node capacity per branch.
     pub capacity: usize,
-    /// Sub-steps per tick.
-    pub substeps: u32,
 }
 
 /// One branch's chain (buffers sized at start-up; `n` of them in use).
@@ -37,16 +37,10 @@ pub struct Chain {
     pull: f64,
 }
 
-/// Mutable lumped state.
+/// Mutable lumped state (the drum coordinate is the shared [`DrumState`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LumpedState {
     chains: [Chain; 2],
-    phi: f64,
-    omega: f64,
-    alpha: f64,
-    stuck: bool,
-    motor_nm: f64,
-    dry_nm: f64,
     drive_work_j: f64,
     dissipated_j: f64,
     friction_work_j: f64,
@@ -58,17 +52,13 @@ pub struct LumpedState {
     diss_w: f64,
 }
 
-/// Most sub-steps a tick may take before the parameters count as a numerical fault.
-pub const MAX_SUBSTEPS: u32 = 100_000;
-
 impl LumpedModel {
-    /// Build for `segments` elements over the shaft depth, tick `dt_s`.
-    pub fn new(prm: &Params, segments: usize, dt_s: f64) -> Self {
-        let ds = prm.depth_m / segments as f64;
+    /// Build for `segments` elements over the shaft depth (the sub-step follows from the
+    /// parameters in force each tick, see [`LumpedModel::substeps_for`]).
+    pub fn new(prm: &Params, segments: usize) -> Self {
         Self {
-            ds_m: ds,
+            ds_m: prm.depth_m / segments as f64,
             capacity: segments + 3,
-            substeps: Self::substeps_for(ds, prm, dt_s),
         }
     }
 
@@ -103,7 +93,7 @@ impl LumpedModel {
     }
 
     /// Static equilibrium of the discrete chain at rest, drum angle 0.
-    pub fn init_state(&self, prm: &Params) -> LumpedState {
+    fn init_state(&self, prm: &Params) -> LumpedState {
         let mk = |b: usize| {
             let l = prm.l0_m[b];
             let full = self.top_index(l);
@@ -132,12 +122,6 @@ impl LumpedModel {
         };
         LumpedState {
             chains: [mk(0), mk(1)],
-            phi: 0.0,
-            omega: 0.0,
-            alpha: 0.0,
-            stuck: true,
-            motor_nm: 0.0,
-            dry_nm: 0.0,
             drive_work_j: 0.0,
             dissipated_j: 0.0,
             friction_work_j: 0.0,
@@ -271,11 +255,12 @@ impl LumpedModel {
         }
     }
 
-    /// Advance one tick.
-    pub fn step(
+    /// Advance one tick (velocity Verlet with a fixed sub-step).
+    fn step_tick(
         &self,
         cx: &StepCtx<'_>,
         st: &mut LumpedState,
+        drum: &mut DrumState,
         input: &Input,
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
@@ -298,67 +283,56 @@ impl LumpedModel {
         // between ticks without pumping energy; one force evaluation per sub-step.
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let (motor0, dry0, diss0) = (st.motor_nm, st.dry_nm, st.diss_w);
+            let (motor0, dry0, diss0) = (drum.motor_nm, drum.dry_nm, st.diss_w);
             for ch in st.chains.iter_mut() {
                 for j in 0..ch.n {
                     ch.v[j] += 0.5 * h * ch.acc[j];
                 }
             }
             match input.drive {
-                Drive::Prescribed => st.omega = law.at(ts + 0.5 * h).v_m_s / r,
+                Drive::Prescribed => drum.speed_rad_s = law.at(ts + 0.5 * h).v_m_s / r,
                 Drive::Torque { .. } => {
-                    if !st.stuck {
-                        let (w, stuck) =
-                            drum::clip_zero_crossing(st.omega, st.omega + 0.5 * h * st.alpha, cap);
-                        st.omega = w;
-                        st.stuck = stuck;
+                    if !drum.stuck {
+                        drum.kick(0.5 * h, cap);
                     }
                 }
             }
-            let w_half = st.omega;
+            let w_half = drum.speed_rad_s;
             match input.drive {
-                Drive::Prescribed => st.phi = law.at(ts + h).s_m / r,
-                Drive::Torque { .. } => st.phi += h * w_half,
+                Drive::Prescribed => drum.angle_rad = law.at(ts + h).s_m / r,
+                Drive::Torque { .. } => drum.angle_rad += h * w_half,
             }
             for b in 0..2 {
                 let ch = &mut st.chains[b];
                 for j in 0..ch.n {
                     ch.y[j] += h * ch.v[j];
                 }
-                let l = prm.branch_length_m(b, st.phi);
+                let l = prm.branch_length_m(b, drum.angle_rad);
                 self.remesh(ch, l, BRANCH_SIGN[b] * r * w_half, &mut st.overflow);
             }
-            self.refresh(prm, st);
+            self.refresh(prm, st, drum);
             // Drum acceleration in the new configuration.
             match input.drive {
                 Drive::Prescribed => {
                     let k = law.at(ts + h);
                     let w_end = k.v_m_s / r;
-                    st.alpha = k.a_m_s2 / r;
-                    st.dry_nm = if w_end != 0.0 {
+                    drum.accel_rad_s2 = k.a_m_s2 / r;
+                    drum.dry_nm = if w_end != 0.0 {
                         -prm.coulomb_friction_nm * w_end.signum()
                     } else {
                         0.0
                     };
-                    st.motor_nm = j_eff * st.alpha - st.tau_nm + bv * w_end - st.dry_nm;
-                    st.stuck = false;
+                    drum.motor_nm =
+                        j_eff * drum.accel_rad_s2 - st.tau_nm + bv * w_end - drum.dry_nm;
+                    drum.stuck = false;
                 }
                 Drive::Torque { torque_nm } => {
-                    st.motor_nm = torque_nm;
-                    let net = torque_nm - bv * w_half + st.tau_nm;
-                    if (st.stuck || w_half == 0.0) && drum::holds(net, cap) {
-                        st.stuck = true;
-                        st.dry_nm = -net;
-                        st.alpha = 0.0;
-                    } else {
-                        st.stuck = false;
-                        st.dry_nm = drum::sliding_torque_nm(w_half, net, cap);
-                        st.alpha = (net + st.dry_nm) / j_eff;
-                    }
+                    drum.motor_nm = torque_nm;
+                    drum.resolve(torque_nm - bv * w_half + st.tau_nm, cap, j_eff);
                 }
             }
-            st.drive_work_j += 0.5 * (motor0 + st.motor_nm) * w_half * h;
-            st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + st.dry_nm) * w_half) * h;
+            st.drive_work_j += 0.5 * (motor0 + drum.motor_nm) * w_half * h;
+            st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + drum.dry_nm) * w_half) * h;
             st.dissipated_j += 0.5 * (diss0 + st.diss_w) * h;
             for ch in st.chains.iter_mut() {
                 for j in 0..ch.n {
@@ -366,13 +340,10 @@ impl LumpedModel {
                 }
             }
             match input.drive {
-                Drive::Prescribed => st.omega = law.at(ts + h).v_m_s / r,
+                Drive::Prescribed => drum.speed_rad_s = law.at(ts + h).v_m_s / r,
                 Drive::Torque { .. } => {
-                    if !st.stuck {
-                        let (w, stuck) =
-                            drum::clip_zero_crossing(w_half, w_half + 0.5 * h * st.alpha, cap);
-                        st.omega = w;
-                        st.stuck = stuck;
+                    if !drum.stuck {
+                        drum.kick(0.5 * h, cap);
                     }
                 }
             }
@@ -380,30 +351,33 @@ impl LumpedModel {
         if st.overflow {
             return Err(PlantFault::Numerical);
         }
-        self.fill_outputs(prm, st, t_s + dt_s, out);
+        self.fill_outputs(prm, st, drum, t_s + dt_s, out);
         out.substeps = nsub;
         Ok(())
     }
 
     /// Outputs of the current state.
-    pub fn fill_outputs(&self, prm: &Params, st: &LumpedState, t_s: f64, out: &mut Outputs) {
+    fn fill_outputs(
+        &self,
+        prm: &Params,
+        st: &LumpedState,
+        drum: &DrumState,
+        t_s: f64,
+        out: &mut Outputs,
+    ) {
         let r = prm.radius_m;
         let g = prm.g_m_s2;
         out.t_s = t_s;
-        out.drum_angle_rad = st.phi;
-        out.drum_speed_rad_s = st.omega;
-        out.drum_accel_rad_s2 = st.alpha;
-        out.drive_torque_nm = st.motor_nm;
-        out.dry_friction_torque_nm = st.dry_nm;
-        out.drum_stuck = st.stuck;
-        let mut kin = 0.5 * prm.wheel_and_rope_inertia_kg_m2() * st.omega * st.omega;
+        drum.write_outputs(out);
+        let mut kin =
+            0.5 * prm.wheel_and_rope_inertia_kg_m2() * drum.speed_rad_s * drum.speed_rad_s;
         let mut el = 0.0;
         let mut gr = 0.0;
         let mut slack_now = 0;
         for b in 0..2 {
             let ch = &st.chains[b];
-            let l = prm.branch_length_m(b, st.phi);
-            let c = BRANCH_SIGN[b] * r * st.omega;
+            let l = prm.branch_length_m(b, drum.angle_rad);
+            let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             let top = ch.n - 1;
             let lam = l - top as f64 * self.ds_m;
             for j in 0..ch.n {
@@ -451,13 +425,13 @@ impl LumpedModel {
 
     /// Element tensions, node accelerations, wheel torque and dissipation of the current
     /// configuration (after every sub-step, so outputs and the next sub-step see fresh forces).
-    pub fn refresh(&self, prm: &Params, st: &mut LumpedState) {
+    fn refresh(&self, prm: &Params, st: &mut LumpedState, drum: &DrumState) {
         let r = prm.radius_m;
         let mut tau = 0.0;
         let mut diss = 0.0;
         for b in 0..2 {
-            let l = prm.branch_length_m(b, st.phi);
-            let c = BRANCH_SIGN[b] * r * st.omega;
+            let l = prm.branch_length_m(b, drum.angle_rad);
+            let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
             tau += self.wheel_torque(prm, b, &st.chains[b], l);
         }
@@ -466,26 +440,49 @@ impl LumpedModel {
     }
 }
 
-impl LumpedState {
-    /// Drum (rope travel) speed, rad/s.
-    pub fn drum_speed_rad_s(&self) -> f64 {
-        self.omega
+impl RopeModel for LumpedModel {
+    type State = LumpedState;
+
+    fn init(
+        &self,
+        prm: &Params,
+        _law: &MotionLaw,
+        drum: &mut DrumState,
+        out: &mut Outputs,
+    ) -> LumpedState {
+        let mut st = self.init_state(prm);
+        self.refresh(prm, &mut st, drum);
+        self.fill_outputs(prm, &st, drum, 0.0, out);
+        st
     }
-    /// Set the drum speed (the rope grips the wheel again after a slip), rad/s.
-    pub fn set_drum_speed_rad_s(&mut self, omega: f64) {
-        self.omega = omega;
-        self.stuck = false;
+
+    fn step(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut LumpedState,
+        drum: &mut DrumState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        self.step_tick(cx, st, drum, input, out)
     }
-    /// The drum's inertia or drive torque changes between ticks (the rope starts or stops
-    /// slipping): recompute the acceleration the next half-kick uses, so that it matches the
-    /// inertia and torque it will be integrated with (velocity Verlet carries it over).
-    pub fn retarget_drum(&mut self, prm: &Params, torque_nm: f64) {
-        if self.stuck {
+
+    /// The chain's nodes carry their own momentum: only the wheel and the rope arc on it move
+    /// with the drum coordinate.
+    fn kinetic_at(&self, prm: &Params, _st: &LumpedState, _drum: &DrumState, omega: f64) -> f64 {
+        0.5 * prm.wheel_and_rope_inertia_kg_m2() * omega * omega
+    }
+
+    /// Velocity Verlet carries the drum's acceleration over to the next half-kick: recompute
+    /// it for the inertia and torque it will be integrated with.
+    fn retarget(&self, prm: &Params, st: &mut LumpedState, drum: &mut DrumState, torque_nm: f64) {
+        if drum.stuck {
             return;
         }
         let j = prm.wheel_and_rope_inertia_kg_m2();
-        self.motor_nm = torque_nm;
-        self.dry_nm = 0.0;
-        self.alpha = (torque_nm - prm.viscous_friction_nm_per_rad_s * self.omega + self.tau_nm) / j;
+        drum.motor_nm = torque_nm;
+        drum.dry_nm = 0.0;
+        drum.accel_rad_s2 =
+            (torque_nm - prm.viscous_friction_nm_per_rad_s * drum.speed_rad_s + st.tau_nm) / j;
     }
 }

@@ -3,9 +3,8 @@
 //! frozen or drifting, load cell stuck or offset). Each starts at a tick and, if it has a
 //! duration, is undone at a later tick; both are recorded, so `replay` reproduces the run.
 
-use super::hoist::{Hoist, HoistState};
-use super::traction;
-use super::Model;
+use super::HoistData;
+use crate::plant::Model;
 
 /// One plant fault. `Copy`, no heap: it crosses the real-time boundary in a channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -137,7 +136,7 @@ impl PlantFaultEvent {
     }
 
     /// Start (`on`) or undo (`!on`) the fault.
-    pub fn apply(&self, hoist: &Hoist, model: &Model, hs: &mut HoistState, on: bool) {
+    pub fn apply(&self, model: &Model, hs: &mut HoistData, on: bool) {
         let base = &model.params;
         match *self {
             PlantFaultEvent::Payload { cabin, delta_kg } => {
@@ -155,7 +154,10 @@ impl PlantFaultEvent {
             }
             PlantFaultEvent::EncoderFreeze => {
                 hs.sens.encoder_frozen = if on {
-                    Some(hs.sens.encoder_raw(&hoist.sensors, hs.wheel.angle_rad))
+                    Some(
+                        hs.sens
+                            .encoder_raw(&model.hoist.sensors, hs.wheel.body.angle_rad),
+                    )
                 } else {
                     None
                 };
@@ -174,7 +176,6 @@ impl PlantFaultEvent {
                 hs.sens.load_offset_n[branch.min(1)][end.min(1)] = if on { offset_n } else { 0.0 };
             }
         }
-        hs.rope_side = traction::rope_side(&hs.live);
         hs.faults_active = if on {
             hs.faults_active.saturating_add(1)
         } else {

@@ -1,0 +1,151 @@
+//! The hoist layer's parameters from the configuration: actuators, traction, sensors and
+//! supervision limits, with the defaults that depend on the shaft derived here.
+
+use crate::config::{Config, TripAction};
+use crate::plant::hoist::actuator::{first_order_gain, ActuatorParams};
+use crate::plant::hoist::sensors::SensorParams;
+use crate::plant::hoist::supervision::{Action, SupervisionParams};
+use crate::plant::hoist::traction::TractionParams;
+use crate::plant::hoist::HoistParams;
+use crate::plant::Params;
+
+/// Every hoist-layer parameter of a validated configuration.
+pub fn hoist_params(cfg: &Config, p: &Params) -> HoistParams {
+    let stops = stop_depths_m(cfg, p);
+    HoistParams {
+        traction: traction(cfg),
+        actuators: actuators(cfg),
+        sensors: sensors(cfg, stops),
+        supervision: supervision(cfg, p, stops),
+    }
+}
+
+/// Normal stop depth of each cabin at the trip's two ends, `[top, bottom]`: the nominal branch
+/// length plus the static stretch there, m.
+pub fn stop_depths_m(cfg: &Config, p: &Params) -> [[f64; 2]; 2] {
+    let a = cfg.trip.start_depth1_m;
+    let b = cfg.trip.target_depth1_m;
+    let mut out = [[0.0; 2]; 2];
+    for (c, o) in out.iter_mut().enumerate() {
+        let ends = if c == 0 {
+            [a, b]
+        } else {
+            [p.depth_m - a, p.depth_m - b]
+        };
+        let (lo, hi) = (ends[0].min(ends[1]), ends[0].max(ends[1]));
+        *o = [
+            lo + p.static_elongation_m(c, lo),
+            hi + p.static_elongation_m(c, hi),
+        ];
+    }
+    out
+}
+
+/// Capstan limits of the friction wheel.
+pub fn traction(cfg: &Config) -> TractionParams {
+    let th = cfg.drum.wrap_angle_rad;
+    TractionParams {
+        enabled: cfg.traction.slip_model,
+        e_static: (cfg.traction.mu_static * th).exp(),
+        e_kinetic: (cfg.traction.mu_kinetic * th).exp(),
+    }
+}
+
+/// Drive and safety brake.
+pub fn actuators(cfg: &Config) -> ActuatorParams {
+    let a = &cfg.actuators;
+    ActuatorParams {
+        drive_limit_nm: a
+            .drive_torque_limit_nm
+            .unwrap_or(cfg.hil.max_drive_torque_nm),
+        drive_tau_s: a.drive_time_constant_s,
+        brake_full_nm: cfg.hil.brake_torque_nm,
+        apply_delay_s: a.brake_apply_delay_s,
+        rise_s: a.brake_rise_time_s,
+        release_delay_s: a.brake_release_delay_s,
+        fall_s: a.brake_release_time_s,
+        drive_gain: first_order_gain(cfg.sim.dt_s, a.drive_time_constant_s),
+    }
+}
+
+/// Sensors, with each cabin's normal stop depths `[top, bottom]` placing the switches.
+pub fn sensors(cfg: &Config, stops_m: [[f64; 2]; 2]) -> SensorParams {
+    let s = &cfg.sensors;
+    let mut slowdown_m = [[0.0; 2]; 2];
+    let mut limit_m = [[0.0; 2]; 2];
+    for c in 0..2 {
+        slowdown_m[c] = [
+            s.slowdown_top_depth_m
+                .unwrap_or(stops_m[c][0] + s.slowdown_distance_m),
+            s.slowdown_bottom_depth_m
+                .unwrap_or(stops_m[c][1] - s.slowdown_distance_m),
+        ];
+        limit_m[c] = [
+            s.limit_top_depth_m
+                .unwrap_or(stops_m[c][0] - s.limit_overtravel_m),
+            s.limit_bottom_depth_m
+                .unwrap_or(stops_m[c][1] + s.limit_overtravel_m),
+        ];
+    }
+    SensorParams {
+        counts_per_rev: cfg.hil.encoder_counts_per_rev as f64,
+        position_resolution_m: s.shaft_position_resolution_m,
+        load_noise_n: s.load_cell_noise_n,
+        load_tau_s: s.load_cell_filter_time_s,
+        load_gain: first_order_gain(cfg.sim.dt_s, s.load_cell_filter_time_s),
+        seed: s.seed,
+        slowdown_m,
+        limit_m,
+    }
+}
+
+/// The plant's action of a configured supervision action.
+pub fn action(a: TripAction) -> Action {
+    match a {
+        TripAction::Trip => Action::Trip,
+        TripAction::Report => Action::Report,
+    }
+}
+
+/// Supervision limits; `stops_m` from the trip's end points.
+pub fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> SupervisionParams {
+    let s = &cfg.supervision;
+    let mut overwind_m = [0.0; 2];
+    let mut underwind_m = [0.0; 2];
+    for c in 0..2 {
+        overwind_m[c] = s
+            .overwind_depth_m
+            .unwrap_or(stops_m[c][0] - s.overwind_margin_m);
+        underwind_m[c] = s
+            .underwind_depth_m
+            .unwrap_or(stops_m[c][1] + s.underwind_margin_m);
+    }
+    SupervisionParams {
+        stops_m,
+        overwind_m,
+        underwind_m,
+        speed_mid_m_s: s.overspeed_factor * cfg.trip.max_speed_m_s,
+        speed_creep_m_s: s.overspeed_creep_m_s,
+        speed_decel_m_s2: s
+            .overspeed_decel_m_s2
+            .unwrap_or(1.5 * cfg.trip.acceleration_m_s2),
+        slack_n: s
+            .slack_tension_n
+            .unwrap_or(0.05 * cfg.cabins.empty_mass_kg * p.g_m_s2),
+        overload_n: s.overload_tension_n.unwrap_or(0.9 * p.breaking_strength_n),
+        min_static_sf: s.min_static_safety_factor,
+        breaking_n: p.breaking_strength_n,
+        decel_min_max_m_s2: (s.brake_decel_min_m_s2, s.brake_decel_max_m_s2),
+        decel_window_s: s.brake_decel_window_s,
+        actions: [
+            action(s.overwind_action),
+            action(s.underwind_action),
+            action(s.overspeed_action),
+            action(s.slack_action),
+            action(s.overload_action),
+            action(s.slip_action),
+            action(s.brake_decel_action),
+            action(s.brake_decel_action),
+        ],
+    }
+}
