@@ -39,7 +39,10 @@ mod vcan {
             .replace("target_depth1_m = 30.0", "target_depth1_m = 880.0")
             .replace("max_speed_m_s = 9.31", "max_speed_m_s = 2.0")
             .replace("acceleration_m_s2 = 0.7", "acceleration_m_s2 = 0.5")
-            .replace("segments = 100", "segments = 50");
+            .replace("segments = 100", "segments = 50")
+            // A TCG guest stalls the loop for tens of ms now and then; these tests check
+            // counts and content, so a stall must not fail the run's verdict here.
+            + "\n[hil]\nmax_stall_ms = 10000.0\n";
         let p = dir.join("short.toml");
         std::fs::write(&p, text).unwrap();
         p
@@ -59,6 +62,16 @@ mod vcan {
             .stderr(Stdio::null())
             .spawn()
             .unwrap()
+    }
+    /// The plant exited 0; otherwise fail with what it printed (its verdict says why).
+    fn ended_well(p: Child) {
+        let out = p.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "plant exited {:?}:\n{}",
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout)
+        );
     }
     fn stats(path: &Path) -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -146,7 +159,7 @@ json.dump(out, sys.stdout)
         let dir = tempfile::tempdir().unwrap();
         let cfg = short_trip(dir.path());
         let st = dir.path().join("stats.json");
-        let mut p = plant(
+        let p = plant(
             &cfg,
             iface,
             &["--duration-s", "6", "--stats-json", st.to_str().unwrap()],
@@ -162,7 +175,7 @@ json.dump(out, sys.stdout)
         ] {
             sh(&format!("cansend {iface} {f}"));
         }
-        assert!(p.wait().unwrap().success());
+        ended_well(p);
         let s = stats(&st);
         let c = &s["counters"];
         for (k, n) in [
@@ -185,7 +198,7 @@ json.dump(out, sys.stdout)
         let dir = tempfile::tempdir().unwrap();
         let cfg = short_trip(dir.path());
         let st = dir.path().join("stats.json");
-        let mut p = plant(
+        let p = plant(
             &cfg,
             iface,
             &["--duration-s", "8", "--stats-json", st.to_str().unwrap()],
@@ -196,7 +209,7 @@ json.dump(out, sys.stdout)
         ));
         // it transmits again without a restart
         sh(&format!("candump -n 20 {iface} > /dev/null"));
-        assert!(p.wait().unwrap().success());
+        ended_well(p);
         let c = stats(&st)["counters"].clone();
         assert!(
             c["bus_errors"].as_u64().unwrap() > 0,
