@@ -93,6 +93,11 @@ fn provenance(dbc_text: &str) {
         None => "unknown".into(),
     };
     println!("cargo:rustc-env=HOISTSIM_GIT_COMMIT={commit}");
+    println!(
+        "cargo:rustc-env=HOISTSIM_VERSION_TEXT={} (commit {commit}, DBC fnv64 {:016x})",
+        std::env::var("CARGO_PKG_VERSION").unwrap_or_default(),
+        fnv64(dbc_text.as_bytes())
+    );
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
         println!("cargo:rerun-if-changed={dir}/HEAD");
         println!("cargo:rerun-if-changed={dir}/index");
@@ -102,7 +107,44 @@ fn provenance(dbc_text: &str) {
     }
 }
 
+/// The shipped configs and scenarios, embedded so `demo`, `paper` and `scenario` run from any
+/// directory (`config::read_text` falls back to them for a `config/...` path that does not
+/// exist).
+fn embed_configs() {
+    let root =
+        std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let mut files = Vec::new();
+    for dir in ["config", "config/scenarios"] {
+        println!("cargo:rerun-if-changed={dir}");
+        let mut v: Vec<_> = std::fs::read_dir(root.join(dir))
+            .map(|r| r.filter_map(|e| e.ok().map(|e| e.path())).collect())
+            .unwrap_or_default();
+        v.retain(|p: &std::path::PathBuf| p.extension().is_some_and(|x| x == "toml"));
+        v.sort();
+        for p in v {
+            let name = format!(
+                "{dir}/{}",
+                p.file_name().unwrap_or_default().to_string_lossy()
+            );
+            println!("cargo:rerun-if-changed={name}");
+            files.push((name, p));
+        }
+    }
+    let mut out = String::from("/// Shipped configs and scenarios by repository path.\npub const EMBEDDED: &[(&str, &str)] = &[\n");
+    for (name, p) in files {
+        out += &format!(
+            "    ({name:?}, include_str!({:?})),\n",
+            p.display().to_string()
+        );
+    }
+    out += "];\n";
+    let dest = std::path::PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets it"))
+        .join("embedded_configs.rs");
+    std::fs::write(dest, out).expect("write embedded_configs.rs");
+}
+
 fn main() {
+    embed_configs();
     let path = "can-dbc/hoist.dbc";
     println!("cargo:rerun-if-changed={path}");
     println!("cargo:rerun-if-changed=build.rs");

@@ -12,6 +12,7 @@ pub mod analysis;
 pub mod app;
 pub mod can;
 pub mod config;
+pub mod console;
 pub mod controller;
 pub mod error;
 pub mod model;

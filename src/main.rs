@@ -13,12 +13,39 @@ use std::sync::Arc;
 #[derive(Parser)]
 #[command(
     name = "hoistsim",
-    version,
+    version = hoistsim::provenance::VERSION_TEXT,
     about = "HIL plant simulator of a deep-mine friction (Koepe) hoist"
 )]
 struct Cli {
+    /// Log format on stderr: text (colour only on a terminal and without NO_COLOR) or json
+    /// (one object per line, for log collectors).
+    #[arg(long, global = true, value_enum, default_value = "text")]
+    log_format: LogFormat,
     #[command(subcommand)]
     cmd: Cmd,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LogFormat {
+    Text,
+    Json,
+}
+
+/// Logs to stderr: ANSI colour only when stderr is a terminal and `NO_COLOR` is unset
+/// (<https://no-color.org>); `json` for machines.
+fn init_logs(f: LogFormat) {
+    use std::io::IsTerminal;
+    let filter =
+        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    let b = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    match f {
+        LogFormat::Json => b.json().flatten_event(true).init(),
+        LogFormat::Text => b
+            .with_ansi(std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none())
+            .init(),
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -110,6 +137,14 @@ enum Cmd {
         /// Do not ask for real-time scheduling (SCHED_FIFO, mlockall, CPU pinning).
         #[arg(long)]
         no_rt: bool,
+        /// Serve the operator console here (e.g. 127.0.0.1:8080; port 0 picks one); the URL
+        /// with its control token is printed at start.
+        #[arg(long, value_name = "ADDR")]
+        console: Option<std::net::SocketAddr>,
+        /// Let the console listen on an address other than loopback (controls still need
+        /// the token).
+        #[arg(long)]
+        allow_remote: bool,
     },
     /// Run the plant on a bus: real time at --rate-hz, or lockstep (one tick per command).
     Run {
@@ -185,12 +220,22 @@ enum Cmd {
         /// rejected and counted.
         #[arg(long, value_name = "IP[:PORT]")]
         command_client: Option<PeerArg>,
+        /// Serve the operator console here (e.g. 127.0.0.1:8080; port 0 picks one); the URL
+        /// with its control token is printed at start. A non-loopback address needs
+        /// --allow-remote.
+        #[arg(long, value_name = "ADDR")]
+        console: Option<std::net::SocketAddr>,
     },
     /// Run a commissioning rehearsal (scenario file) against the reference controller and
     /// print its pass/fail report (exit code 1 on a failed expectation).
     Scenario {
-        /// Scenario file (TOML), e.g. config/scenarios/estop-full-speed-up.toml.
-        file: PathBuf,
+        /// Scenario file(s) (TOML), e.g. config/scenarios/estop-full-speed-up.toml, or
+        /// directories of them: several run as a campaign, in parallel on the cores.
+        #[arg(required = true, num_args = 1..)]
+        files: Vec<PathBuf>,
+        /// Write JUnit XML here (one test case per expectation, one per verdict).
+        #[arg(long)]
+        junit: Option<PathBuf>,
         /// Shaft config (default: the scenario's `config`).
         #[arg(long)]
         config: Option<PathBuf>,
@@ -210,6 +255,15 @@ enum Cmd {
         /// Also write the report as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Serve the operator console here (e.g. 127.0.0.1:8080; port 0 picks one). In
+        /// virtual time the run is then paced to the wall clock and the trip waits for the
+        /// console's Start button.
+        #[arg(long, value_name = "ADDR")]
+        console: Option<std::net::SocketAddr>,
+        /// Let the console listen on an address other than loopback (controls still need
+        /// the token).
+        #[arg(long)]
+        allow_remote: bool,
     },
     /// Inject a fault into a running plant: KIND then key=value pairs, e.g.
     /// `hoistsim inject encoder-freeze duration_s=2` or `hoistsim inject payload cabin=1 mass_kg=15000`.
@@ -253,6 +307,22 @@ enum Cmd {
         /// Pin the controller to this CPU.
         #[arg(long)]
         cpu: Option<usize>,
+    },
+    /// Write one self-contained HTML page of a recorded run (verdict, charts over the whole
+    /// run, trips, operator actions, loop statistics) for a commissioning record.
+    Report {
+        /// Recording directory (from `--record`, or a demo's out/demo/recording).
+        dir: PathBuf,
+        /// Output file (default DIR/report.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Write the configuration reference (docs/config.md) and its JSON Schema
+    /// (docs/config.schema.json) from the validator's key table.
+    ConfigReference {
+        /// Output directory.
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
     },
     /// Re-run a recording offline and compare its trace bit for bit.
     Replay {
@@ -308,12 +378,6 @@ enum Ended {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -322,6 +386,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    init_logs(cli.log_format);
     match dispatch(cli) {
         Ok(Ended::Pass) => ExitCode::SUCCESS,
         Ok(Ended::Failed) => ExitCode::from(1),
@@ -346,8 +411,11 @@ fn exit_code_of(e: &anyhow::Error) -> u8 {
         if let Some(s) = c.downcast_ref::<hoistsim::scenario::ScenarioError>() {
             return hoistsim::Error::Scenario(s.clone()).exit_code();
         }
-        if let Some(app::run::RunError::Scenario(_) | app::run::RunError::NotPermitted(_)) =
-            c.downcast_ref()
+        if let Some(
+            app::run::RunError::Scenario(_)
+            | app::run::RunError::NotPermitted(_)
+            | app::run::RunError::Console(hoistsim::console::ConsoleError::NotPermitted(_)),
+        ) = c.downcast_ref()
         {
             return 2;
         }
@@ -393,7 +461,8 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 bar.set_position(done);
             });
             bar.finish_and_clear();
-            app::simulate::write_results(&out, &res)?;
+            let cfg_text = toml::to_string(&cfg)?;
+            app::simulate::write_results(&out, &res, &cfg_text)?;
             if !no_plots {
                 app::simulate::write_plots(&out, &res)?;
             }
@@ -407,15 +476,16 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             );
             for (b, br) in s.branch.iter().enumerate() {
                 println!(
-                    "  branch {}: static {:.4} m (closed form {:.4} m), max {:.4} m at {:.3} s, max swing {:.4} m ({:.2}-{:.2} s), wheel tension {:.1}..{:.1} kN",
+                    "  branch {}: static {:.4} m (closed form {:.4} m), max {:.4} m at {:.3} s, dynamic swing {:.4} m ({:.2}-{:.2} s), raw swing {:.4} m, wheel tension {:.1}..{:.1} kN",
                     b + 1,
                     br.static_elongation_m,
                     br.static_elongation_closed_form_m,
                     br.max_elongation_m,
                     br.max_elongation_t_s,
-                    br.max_swing.amplitude_m,
-                    br.max_swing.from_s,
-                    br.max_swing.to_s,
+                    br.dynamic_swing.amplitude_m,
+                    br.dynamic_swing.from_s,
+                    br.dynamic_swing.to_s,
+                    br.raw_elongation_swing.amplitude_m,
                     br.min_tension_drum_n / 1e3,
                     br.peak_tension_drum_n / 1e3
                 );
@@ -438,6 +508,8 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             port,
             out,
             no_rt,
+            console,
+            allow_remote,
         } => {
             let stop = Arc::new(AtomicBool::new(false));
             app::run::stop_on_signals(&stop)?;
@@ -448,9 +520,16 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 out: out.clone(),
                 stop,
                 realtime_scheduling: !no_rt,
+                console: console
+                    .map(|addr| hoistsim::console::ConsoleOptions { addr, allow_remote }),
             })?;
             println!("{}", d.summary);
-            println!("wrote {} (recording/, stats.json, demo.png)", out.display());
+            let rec = out.join("recording");
+            if rec.join("meta.json").exists() {
+                app::report::save_verdict(&rec, &d.verdict)?;
+                let _ = std::fs::copy(out.join("stats.json"), rec.join(app::report::STATS_FILE));
+            }
+            println!("wrote {} (recording/, stats.json, demo.png; `hoistsim report {}` makes the run's HTML page)", out.display(), rec.display());
             return Ok(verdict_end(&d.verdict));
         }
         Cmd::Run {
@@ -477,6 +556,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             allow_remote,
             allow_client,
             command_client,
+            console,
         } => {
             let text = app::read_config_text(&config)
                 .with_context(|| format!("reading {}", config.display()))?;
@@ -517,6 +597,10 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                         .with_context(|| format!("writing {}", p.display()))?;
                 }
                 let v = app::verdict::of_run(&o, cfg.hil.max_stall_ms, true);
+                if let Some(dir) = &record {
+                    app::report::save_verdict(dir, &v)?;
+                    app::report::save_stats(dir, &o.report)?;
+                }
                 return Ok(verdict_end(&v));
             }
             let stop = Arc::new(AtomicBool::new(false));
@@ -551,6 +635,8 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 stats_log,
                 stats_every_s,
                 stop,
+                console: console
+                    .map(|addr| hoistsim::console::ConsoleOptions { addr, allow_remote }),
             };
             let o = app::run::run(&cfg, &text, open, &opts)?;
             println!("{}", o.report.table());
@@ -558,6 +644,10 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             if let Some(r) = &o.scenario {
                 print!("{}", r.text());
                 v.merge(app::scenario::verdict_of(r));
+            }
+            if let Some(dir) = &opts.record {
+                app::report::save_verdict(dir, &v)?;
+                app::report::save_stats(dir, &o.report)?;
             }
             return Ok(verdict_end(&v));
         }
@@ -607,18 +697,59 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             });
         }
         Cmd::Scenario {
-            file,
+            files,
+            junit,
             config,
             realtime,
             port,
             record,
             force,
             json,
+            console,
+            allow_remote,
         } => {
+            let files = app::scenario::expand(&files)?;
+            if files.len() > 1 {
+                if realtime || console.is_some() || record.is_some() || json.is_some() {
+                    return Err(hoistsim::Error::Usage(
+                        "--realtime, --console, --record and --json take one scenario; a campaign of several runs in virtual time (use --junit for its results)".into(),
+                    )
+                    .into());
+                }
+                let c = app::scenario::campaign(&files, config.as_deref());
+                for (f, r) in &c {
+                    match r {
+                        Ok(o) => print!("{}{}", o.report.text(), o.verdict.text()),
+                        Err(e) => println!("{}: error: {e:#}", f.display()),
+                    }
+                }
+                let (pass, fail, err) = app::scenario::tally(&c);
+                println!(
+                    "campaign: {} scenario(s): {pass} passed, {fail} failed, {err} could not run",
+                    c.len()
+                );
+                if let Some(p) = &junit {
+                    std::fs::write(p, app::scenario::junit(&c))
+                        .with_context(|| format!("writing {}", p.display()))?;
+                }
+                return Ok(match (fail, err) {
+                    (0, 0) => Ended::Pass,
+                    (_, 0) => Ended::Failed,
+                    // A scenario that could not run is a tool or input error, not a failed
+                    // expectation: report the first as the command's error (exit 2 or 3).
+                    _ => {
+                        let first = c.into_iter().find_map(|(_, r)| r.err());
+                        return Err(first.expect("an error was counted").into());
+                    }
+                });
+            }
+            let file = files.into_iter().next().expect("clap requires one");
             let stop = Arc::new(AtomicBool::new(false));
-            if realtime {
+            if realtime || console.is_some() {
                 app::run::stop_on_signals(&stop)?;
             }
+            let record_dir = record.clone();
+            let file_name = file.display().to_string();
             let o = app::scenario::scenario(&app::scenario::ScenarioOptions {
                 file,
                 config,
@@ -627,11 +758,24 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 record,
                 force,
                 stop,
+                console: console
+                    .map(|addr| hoistsim::console::ConsoleOptions { addr, allow_remote }),
             })?;
             print!("{}", o.report.text());
+            if let Some(dir) = &record_dir {
+                app::report::save_verdict(dir, &o.verdict)?;
+            }
             if let Some(p) = json {
                 std::fs::write(&p, serde_json::to_string_pretty(&o.report)? + "\n")
                     .with_context(|| format!("writing {}", p.display()))?;
+            }
+            if let Some(p) = &junit {
+                let x = hoistsim::scenario::junit::xml(&[hoistsim::scenario::junit::Case {
+                    file: &file_name,
+                    report: &o.report,
+                    reasons: &o.verdict.reasons,
+                }]);
+                std::fs::write(p, x).with_context(|| format!("writing {}", p.display()))?;
             }
             return Ok(verdict_end(&o.verdict));
         }
@@ -647,6 +791,23 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 eprintln!("the plant refused the injection");
                 return Ok(Ended::Failed);
             }
+        }
+        Cmd::ConfigReference { out } => {
+            let text = hoistsim::config::read_text(std::path::Path::new(
+                hoistsim::config::reference::REFERENCE_CONFIG,
+            ))?;
+            let (md, schema) = hoistsim::config::reference::generate(&text)?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            for (name, body) in [("config.md", md), ("config.schema.json", schema)] {
+                let p = out.join(name);
+                std::fs::write(&p, body).with_context(|| format!("writing {}", p.display()))?;
+                println!("wrote {}", p.display());
+            }
+        }
+        Cmd::Report { dir, out } => {
+            let p = app::report::write(&dir, out.as_deref())?;
+            println!("wrote {}", p.display());
+            return Ok(Ended::Pass);
         }
         Cmd::Replay { dir, out } => {
             let r = app::replay::replay(&dir, out.as_deref())?;
@@ -686,12 +847,20 @@ fn dispatch(cli: Cli) -> Result<Ended> {
             }
         }
         Cmd::Paper { config_dir, out } => {
-            let rows = app::paper::run_all(&config_dir).context("running the paper cases")?;
-            let table = app::paper::table(&rows);
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            std::fs::write(out.join("validation-table.md"), &table).context("writing the table")?;
-            app::paper::figures(&out, &rows)?;
-            print!("{table}");
+            let bar = indicatif::ProgressBar::new(app::paper::RUNS as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "paper [{bar:30}] {pos}/{len} runs ({elapsed}, ~{eta} left) {msg}",
+                )
+                .expect("static template")
+                .progress_chars("=> "),
+            );
+            let text = app::paper::write_all(&config_dir, &out, &mut |done| {
+                bar.inc(1);
+                bar.set_message(done.to_string());
+            })?;
+            bar.finish_and_clear();
+            print!("{text}");
             println!("wrote {}", out.display());
         }
     }

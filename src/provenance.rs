@@ -21,9 +21,13 @@ pub const COMMIT: &str = env!("HOISTSIM_GIT_COMMIT");
 /// FNV-1a 64 of the DBC the codec was generated from, hex.
 pub const DBC_FNV64: &str = env!("HOISTSIM_DBC_FNV64");
 
+/// The `--version` text: version, commit and DBC hash (composed at build time so clap can
+/// print it as a static string).
+pub const VERSION_TEXT: &str = env!("HOISTSIM_VERSION_TEXT");
+
 /// The `--version` text.
 pub fn version_text() -> String {
-    format!("{VERSION} (commit {COMMIT}, DBC fnv64 {DBC_FNV64})")
+    VERSION_TEXT.to_string()
 }
 
 /// Provenance of one run.

@@ -239,3 +239,51 @@ fn candump_log_opens_in_python_can_and_decodes_with_cantools() {
 fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
+
+/// The DBC keeps its promises: a value table for every one-bit signal, the Vector attributes
+/// tools expect (bus type, name, speed, ENUM send type, signal start values), a cycle time
+/// for every message.
+#[test]
+fn the_dbc_has_a_value_table_for_every_bit_and_the_attributes_tools_expect() {
+    let dbc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/can-dbc/hoist.dbc")).unwrap();
+    let mut msg = String::new();
+    let mut bits = Vec::new();
+    let mut messages = Vec::new();
+    for l in dbc.lines() {
+        if let Some(r) = l.strip_prefix("BO_ ") {
+            msg = r.split_whitespace().next().unwrap().to_string();
+            messages.push(msg.clone());
+        } else if let Some(r) = l.trim_start().strip_prefix("SG_ ") {
+            let name = r.split_whitespace().next().unwrap();
+            if r.contains("|1@") {
+                bits.push((msg.clone(), name.to_string()));
+            }
+        }
+    }
+    assert!(bits.len() >= 33, "{} one-bit signals", bits.len());
+    for (m, s) in &bits {
+        assert!(
+            dbc.contains(&format!("VAL_ {m} {s} 0 ")),
+            "no VAL_ table for {m} {s}"
+        );
+    }
+    for m in &messages {
+        assert!(
+            dbc.contains(&format!("BA_ \"GenMsgCycleTime\" BO_ {m} ")),
+            "no cycle time for {m}"
+        );
+    }
+    for a in [
+        "BA_DEF_  \"BusType\" STRING",
+        "BA_ \"BusType\" \"CAN\";",
+        "BA_ \"DBName\" \"hoist\";",
+        "BA_ \"Baudrate\" 500000;",
+        "BA_DEF_ BO_  \"GenMsgSendType\" ENUM",
+        "BA_DEF_ SG_  \"GenSigStartValue\"",
+    ] {
+        assert!(dbc.contains(a), "missing {a}");
+    }
+    // The comments say what the plant does: the watchdog does not set EmergencyStopActive.
+    assert!(!dbc.contains("EmergencyStop received or watchdog"));
+}

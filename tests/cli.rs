@@ -65,21 +65,22 @@ fn simulate_writes_trace_summary_and_plots() {
     let b1 = &summary["branch"][0];
     assert!((b1["static_elongation_m"].as_f64().unwrap() - 3.798).abs() < 1e-3);
     assert!(b1["max_elongation_m"].as_f64().unwrap() > 4.3);
-    assert!(b1["max_swing"]["amplitude_m"].as_f64().unwrap() > 1.0);
+    assert!(b1["dynamic_swing"]["amplitude_m"].as_f64().unwrap() > 1.0);
+    assert!(b1["raw_elongation_swing"]["amplitude_m"].as_f64().unwrap() > 1.0);
     assert!(summary["slack_events"].as_u64().is_some());
-    let fonts = std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists();
-    if fonts {
-        for f in [
-            "elongation1.png",
-            "elongation_rate1.png",
-            "elongation2.png",
-            "tension.png",
-        ] {
-            let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|_| panic!("{f} missing"));
-            assert!(m.len() > 10_000, "{f} is {} bytes", m.len());
-        }
-    } else {
-        eprintln!("no DejaVu font installed: PNG checks skipped (install fonts-dejavu-core)");
+    // The same provenance as a recording's meta.json.
+    let pv = &summary["provenance"];
+    assert_eq!(pv["tool_version"], env!("CARGO_PKG_VERSION"));
+    assert!(pv["commit"].is_string() && pv["dbc_fnv64"].as_str().map(str::len) == Some(16));
+    // The plot font is built in: the PNGs are written on any machine.
+    for f in [
+        "elongation1.png",
+        "elongation_rate1.png",
+        "elongation2.png",
+        "tension.png",
+    ] {
+        let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(m.len() > 10_000, "{f} is {} bytes", m.len());
     }
 }
 
@@ -250,4 +251,159 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
     std::fs::write(&inputs, lines.join("\n") + "\n").unwrap();
     let (c, _) = code(&["replay", rec.to_str().unwrap()]);
     assert_eq!(c, Some(1), "a replay that differs");
+}
+
+/// A campaign of rehearsals (a directory and a file) in one JUnit file that a JUnit parser
+/// reads: one case per expectation and one per verdict, the failing one with its measured
+/// value; exit 1 for a failed expectation, 2 for a scenario that does not parse.
+#[test]
+fn a_campaign_writes_junit_that_a_junit_parser_reads_and_exits_by_the_contract() {
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = dir.path().join("c");
+    std::fs::create_dir(&campaign).unwrap();
+    let fix = |name: &str| {
+        std::fs::read_to_string(repo(&format!("config/scenarios/{name}")))
+            .unwrap()
+            .replace(
+                "config = \"../",
+                &format!("config = \"{}/", repo("config").display()),
+            )
+    };
+    std::fs::write(
+        campaign.join("a-overwind.toml"),
+        fix("overwind-at-top.toml"),
+    )
+    .unwrap();
+    std::fs::write(
+        campaign.join("b-failing.toml"),
+        fix("overwind-at-top.toml") + "\n[[expect]]\nkind = \"no-trip\"\nfunction = \"overwind\"\n",
+    )
+    .unwrap();
+    let junit = dir.path().join("junit.xml");
+    let out = hoistsim()
+        .arg("scenario")
+        .arg(&campaign)
+        .arg(repo("config/scenarios/normal-trip.toml"))
+        .arg("--junit")
+        .arg(&junit)
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{s}");
+    assert!(
+        s.contains("campaign: 3 scenario(s): 2 passed, 1 failed, 0 could not run"),
+        "{s}"
+    );
+    // Logs into a pipe carry no colour codes.
+    assert!(!out.stderr.contains(&0x1b), "ANSI escape in piped logs");
+    let check = r#"
+import sys
+from junitparser import JUnitXml, Failure
+x = JUnitXml.fromfile(sys.argv[1])
+suites = list(x)
+assert len(suites) == 3, len(suites)
+failed = [(s.name, c.name, r.message) for s in suites for c in s for r in c.result if isinstance(r, Failure)]
+assert len(failed) == 2, failed
+assert any("no-trip" in c and "overwind" in (m or "") for _, c, m in failed), failed
+assert any(c == "verdict" for _, c, _ in failed), failed
+total = sum(s.tests for s in suites)
+assert total == sum(len(list(s)) for s in suites), total
+print("junit ok", total, "cases")
+"#;
+    let py = Command::new("python3")
+        .args(["-c", check])
+        .arg(&junit)
+        .output()
+        .expect("python3 (with junitparser: pip install junitparser) is needed for this test");
+    assert!(
+        py.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&py.stdout),
+        String::from_utf8_lossy(&py.stderr)
+    );
+    // A scenario that does not parse: a usage/config error (2), not a failed expectation.
+    std::fs::write(campaign.join("c-broken.toml"), "name = 3\n").unwrap();
+    let out = hoistsim().arg("scenario").arg(&campaign).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+}
+
+#[test]
+fn version_names_the_commit_and_the_dbc_and_logs_can_be_json() {
+    let out = hoistsim().arg("--version").output().unwrap();
+    let v = String::from_utf8_lossy(&out.stdout);
+    assert!(v.contains("(commit ") && v.contains("DBC fnv64 "), "{v}");
+    let out = hoistsim()
+        .args(["--log-format", "json", "check"])
+        .arg(repo("config/no-such.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = hoistsim()
+        .args(["--log-format", "json", "run"])
+        .arg(repo("config/paper-case2-damped.toml"))
+        .args([
+            "--bus",
+            "null",
+            "--duration-s",
+            "0.05",
+            "--no-inject",
+            "--status-every-s",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(!lines.is_empty(), "no log lines");
+    for l in lines {
+        let j: serde_json::Value =
+            serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}"));
+        assert!(j["level"].is_string() && j["message"].is_string(), "{l}");
+    }
+}
+
+/// The shipped configs and scenarios are built in: `check`, `scenario` and the demo's default
+/// config work from any directory; a path that is not a shipped one still fails.
+#[test]
+fn shipped_configs_and_scenarios_work_from_any_directory() {
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = hoistsim()
+        .current_dir(elsewhere.path())
+        .args(["check", "config/paper-case1.toml"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("static elongation 3.7980 m"));
+    let out = hoistsim()
+        .current_dir(elsewhere.path())
+        .args(["scenario", "config/scenarios/overwind-at-top.toml"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    for missing in [
+        "config/no-such.toml",
+        "other/paper-case1.toml",
+        "../config/paper-case1.toml",
+    ] {
+        let out = hoistsim()
+            .current_dir(elsewhere.path())
+            .args(["check", missing])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{missing}");
+    }
 }

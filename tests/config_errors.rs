@@ -115,3 +115,29 @@ fn unknown_keys_and_missing_sections_are_parse_errors() {
     let s_curve_without_jerk = b.replace("law = \"trapezoid\"", "law = \"s-curve\"");
     assert_eq!(invalid_key(&s_curve_without_jerk).0, "trip.jerk_m_s3");
 }
+
+/// docs/config.md and docs/config.schema.json are what the key table generates (run
+/// `hoistsim config-reference --out docs` after changing a key).
+#[test]
+fn the_config_reference_and_schema_in_docs_are_up_to_date() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text =
+        std::fs::read_to_string(root.join(hoistsim::config::reference::REFERENCE_CONFIG)).unwrap();
+    let (md, schema) = hoistsim::config::reference::generate(&text).unwrap();
+    let stale = "is out of date: run `cargo run --release -- config-reference --out docs`";
+    assert_eq!(
+        std::fs::read_to_string(root.join("docs/config.md")).unwrap_or_default(),
+        md,
+        "docs/config.md {stale}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(root.join("docs/config.schema.json")).unwrap_or_default(),
+        schema,
+        "docs/config.schema.json {stale}"
+    );
+    // The schema says what the validator says: a key's range in both.
+    let v: serde_json::Value = serde_json::from_str(&schema).unwrap();
+    let speed = &v["properties"]["trip"]["properties"]["max_speed_m_s"];
+    assert_eq!(speed["maximum"], 30.0);
+    assert!(speed["description"].as_str().unwrap().contains("m/s"));
+}

@@ -82,16 +82,16 @@ fn a_hil_tick_allocates_nothing_after_warm_up() {
         n += 1;
         // Alternate the drivers' tick kinds: virtual time, real time (with now and then a
         // stall and a catch-up tick, which log an event).
-        let t = if n % 2 == 0 {
+        let t = if n.is_multiple_of(2) {
             TickTime::virtual_time(1_000_000, false)
         } else {
             TickTime {
                 read: Read::UpTo(u64::MAX - 1),
                 listened_ns: 1_000_000,
                 late_ns: Some(5_000),
-                catch_up: n % 101 == 0,
+                catch_up: n.is_multiple_of(101),
                 skipped: 0,
-                stall: (n % 997 == 0).then_some(Stall {
+                stall: n.is_multiple_of(997).then_some(Stall {
                     ns: 60_000_000,
                     skipped: 0,
                     paused_ns: 0,

@@ -13,7 +13,8 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     let sock = dir.path().join("plant.sock");
     let cfg = config("rehearsal-shaft.toml");
     let (mut lp, _ctrl, _) = memory_loop(&cfg);
-    let live = inject::listen(&sock, &cfg).unwrap();
+    let (injector, live) = inject::channel(&cfg);
+    inject::listen(&sock, injector).unwrap();
     lp.set_injections(live.rx, live.acks);
     let line = hoistsim::app::inject_line(
         "encoder-drift",
@@ -57,5 +58,5 @@ fn an_injection_reaches_the_loop_at_its_next_tick_and_is_undone_after_its_durati
     common::vtick(&mut lp);
     assert_eq!(lp.hoist_state().faults_active, 0);
     // A second plant cannot take over a live socket.
-    assert!(inject::listen(&sock, &cfg).is_err());
+    assert!(inject::listen(&sock, inject::channel(&cfg).0).is_err());
 }

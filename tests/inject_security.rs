@@ -184,7 +184,8 @@ fn a_squatter_can_neither_block_the_plant_quietly_nor_forge_an_ok() {
 /// does.
 fn serving_loop(sock: &Path) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
     let cfg = config("rehearsal-shaft.toml");
-    let live = live::listen(sock, &cfg).unwrap();
+    let (injector, live) = live::channel(&cfg);
+    live::listen(sock, injector).unwrap();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let s = stop.clone();
     std::thread::spawn(move || {
@@ -231,7 +232,8 @@ fn ok_is_only_sent_once_the_loop_has_applied_it() {
     let sock = dir.path().join("i.sock");
     let cfg = config("rehearsal-shaft.toml");
     // Listening, but no loop takes anything.
-    let _live = live::listen(&sock, &cfg).unwrap();
+    let (injector, _live) = live::channel(&cfg);
+    live::listen(&sock, injector).unwrap();
     let a = live::send(&sock, "kind = \"emergency-stop\"").unwrap();
     assert!(a.starts_with("error the loop did not take it"), "{a}");
 }

@@ -434,8 +434,11 @@ fn unknown_and_malformed_commands_get_an_error_reply() {
     let bus = server(&rt);
     let mut c = Client::handshake(&bus);
     for (send, reply) in [
-        ("< bcmmode >", "< error unknown command >"),
-        ("< statistics 1000 >", "< error unknown command >"),
+        ("< frobnicate >", "< error unknown command >"),
+        (
+            "< statistics 1000 >",
+            "< error command not supported by this server (raw mode, echo, subscribe, unsubscribe and bcmmode are) >",
+        ),
         ("< send +200 1 1 >", "< error malformed send >"),
         (
             "< send 200 9 0 0 0 0 0 0 0 0 0 >",
@@ -445,4 +448,52 @@ fn unknown_and_malformed_commands_get_an_error_reply() {
         c.send(send);
         assert_eq!(c.next(), reply, "{send}");
     }
+}
+
+/// BCM mode as the daemon speaks it: after `open` a client gets only the ids it subscribed
+/// to; `rawmode` gives it everything, `bcmmode` takes it back; commands the daemon has and
+/// this server does not serve get an error that says so, and the connection stays usable.
+#[test]
+fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
+    let rt = runtime();
+    let mut bus = server(&rt);
+    let mut c = Client::connect(&bus);
+    assert_eq!(c.next(), "< hi >");
+    c.send("< open hoist0 >");
+    assert_eq!(c.next(), "< ok >");
+    c.send("< statistics 1000 >");
+    assert!(c.next().starts_with("< error command not supported"));
+    c.send("< bcmmode >");
+    assert_eq!(c.next(), "< error command not allowed now >");
+    c.send("< subscribe 0 0 130 >");
+    assert_eq!(c.next(), "< ok >");
+    c.send("< subscribe 0 100000 131 >");
+    assert_eq!(c.next(), "< ok >");
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 1,
+        "the client",
+    );
+    // Two ids subscribed; 0x100 is not.
+    for (id, t) in [(0x100, 1), (0x130, 2), (0x100, 3), (0x131, 4)] {
+        bus.send(&Frame::new(id, false, &[0; 8], t)).unwrap();
+    }
+    assert_eq!(c.next(), "< frame 130 0.000002 0000000000000000 >");
+    assert_eq!(c.next(), "< frame 131 0.000004 0000000000000000 >");
+    c.send("< unsubscribe 130 >");
+    assert_eq!(c.next(), "< ok >");
+    c.send("< unsubscribe 130 >");
+    assert_eq!(c.next(), "< error not subscribed >");
+    bus.send(&Frame::new(0x130, false, &[0; 8], 5)).unwrap();
+    bus.send(&Frame::new(0x131, false, &[0; 8], 6)).unwrap();
+    assert_eq!(c.next(), "< frame 131 0.000006 0000000000000000 >");
+    // Raw mode: every id; back to BCM: the subscriptions again.
+    c.send("< rawmode >");
+    assert_eq!(c.next(), "< ok >");
+    bus.send(&Frame::new(0x100, false, &[0; 8], 7)).unwrap();
+    assert_eq!(c.next(), "< frame 100 0.000007 0000000000000000 >");
+    c.send("< bcmmode >");
+    assert_eq!(c.next(), "< ok >");
+    bus.send(&Frame::new(0x100, false, &[0; 8], 8)).unwrap();
+    bus.send(&Frame::new(0x131, false, &[0; 8], 9)).unwrap();
+    assert_eq!(c.next(), "< frame 131 0.000009 0000000000000000 >");
 }

@@ -138,3 +138,59 @@ fn free_drum_released_from_rest_conserves_energy_while_the_lengths_change() {
         );
     }
 }
+
+/// The paper's eq. 7 read as a tail mass moving rigidly with its cabin (`tail_rope.formulation
+/// = "rigid"`): M dV/dt = F is not a Lagrangian system, the changing mass does work
+/// 1/2 dM/dt V^2, and with that work booked the balance closes as tightly as the default's.
+/// In the momentum-flux default the same term is exactly zero.
+#[test]
+fn both_tail_formulations_close_the_energy_balance() {
+    use hoistsim::config::TailFormulationKind::{MomentumFlux, Rigid};
+    for (rope, res, trip_tol, free_tol) in [
+        (Galerkin, 3, 1e-6, 1e-8),
+        (GalerkinSc, 3, 1e-6, 1e-8),
+        (Lumped, 100, 5e-5, 2e-4),
+        (Massless, 0, 5e-5, 2e-4),
+    ] {
+        let mut elongations = Vec::new();
+        for form in [MomentumFlux, Rigid] {
+            // A whole prescribed trip with damping and friction.
+            let mut c = case1(rope, res);
+            c.tail_rope.formulation = form;
+            c.hoist_rope.damping_time_s = 0.001;
+            c.drum.coulomb_friction_torque_nm = 5000.0;
+            let r = hoistsim::sim::run_trip(&hoistsim::model::build(&c), 2.0, 100, |_, _| {});
+            assert!(r.summary.fault.is_none());
+            assert!(
+                r.summary.max_energy_residual_rel < trip_tol,
+                "{rope:?} {form:?}: residual {} of the energy moved",
+                r.summary.max_energy_residual_rel
+            );
+            let mc = r.trace.last().unwrap().energy.mass_change_work_j;
+            match form {
+                MomentumFlux => assert_eq!(mc, 0.0, "{rope:?}: no mass-change work"),
+                Rigid => assert!(mc.abs() > 100.0, "{rope:?}: mass-change work {mc} J"),
+            }
+            elongations.push(r.summary.branch[0].dynamic_swing.amplitude_m);
+            // A free drum running away mid-shaft: T + U changes only by the mass-change work.
+            let mut c = case1(rope, res);
+            c.tail_rope.formulation = form;
+            c.trip.start_depth1_m = 480.0;
+            let m = hoistsim::model::build(&c);
+            let mut st = hoistsim::plant::Data::rope_at_rest(&m);
+            let e0 = st.initial_mechanical_j;
+            let out = run(&m, &mut st, &Input::torque(0.0), 8000);
+            let last = out.last().unwrap();
+            let drift = (last.energy.mechanical_j() - e0 - last.energy.mass_change_work_j).abs();
+            assert!(
+                drift < free_tol * last.energy.kinetic_j,
+                "{rope:?} {form:?}: drift {drift} J vs kinetic {} J",
+                last.energy.kinetic_j
+            );
+        }
+        assert_ne!(
+            elongations[0], elongations[1],
+            "{rope:?}: the two formulations must differ"
+        );
+    }
+}

@@ -48,6 +48,28 @@ pub fn report(cfg: &Config) -> String {
         "  tail rope length l3+l4 (+loop) {:>12.3} m (+ loop)",
         p.depth_m
     );
+    let _ = writeln!(
+        w,
+        "  tail-rope formulation          {:>12} (tail_rope.formulation)",
+        cfg.tail_rope.formulation.name()
+    );
+    let brake = crate::model::hoist::brake_mode(cfg, &p);
+    let _ = writeln!(
+        w,
+        "  safety brake                   {:>12} (actuators.brake_mode), {:.0} kN m full",
+        match brake {
+            crate::plant::hoist::actuator::BrakeMode::SingleStage => "single-stage".to_string(),
+            crate::plant::hoist::actuator::BrakeMode::TwoStage { stage1_level, .. } => format!(
+                "two-stage, stage 1 {:.0} kN m",
+                stage1_level * cfg.hil.brake_torque_nm / 1e3
+            ),
+            crate::plant::hoist::actuator::BrakeMode::ConstantDeceleration {
+                setpoint_m_s2,
+                ..
+            } => format!("constant deceleration {setpoint_m_s2} m/s^2"),
+        },
+        cfg.hil.brake_torque_nm / 1e3
+    );
     let _ = writeln!(w, "\nTrip ({:?})", cfg.trip.law);
     let _ = writeln!(
         w,

@@ -34,6 +34,8 @@ pub struct DemoOptions {
     pub stop: Arc<AtomicBool>,
     /// Ask for real-time scheduling (SCHED_FIFO, mlockall, one CPU each).
     pub realtime_scheduling: bool,
+    /// Serve the operator console.
+    pub console: Option<crate::console::ConsoleOptions>,
 }
 
 /// What the demo reports.
@@ -119,6 +121,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         stats_log: None,
         stats_every_s: 60.0,
         stop: Arc::new(AtomicBool::new(false)),
+        console: o.console.clone(),
     };
     let plant_stop = opts.stop.clone();
     let plant_cfg = cfg.clone();

@@ -6,6 +6,7 @@ pub mod controller;
 pub mod demo;
 pub mod paper;
 pub mod replay;
+pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod simulate;

@@ -16,6 +16,8 @@ pub struct Row {
     pub result: RunResult,
     /// Wheel radius, m (to plot drum-surface kinematics).
     pub radius_m: f64,
+    /// End of the trip (the drum at rest at the target), s.
+    pub trip_end_s: f64,
 }
 
 const CASES: &[(&str, &str)] = &[
@@ -27,7 +29,10 @@ const CASES: &[(&str, &str)] = &[
 
 const MODELS: &[(RopeModelKind, usize)] = &[
     (RopeModelKind::Lumped, 200),
+    (RopeModelKind::Lumped, 800),
+    (RopeModelKind::GalerkinSc, 1),
     (RopeModelKind::GalerkinSc, 3),
+    (RopeModelKind::GalerkinSc, 10),
     (RopeModelKind::Galerkin, 1),
     (RopeModelKind::Galerkin, 3),
     (RopeModelKind::Galerkin, 5),
@@ -42,16 +47,148 @@ fn run(cfg: &Config, rope: RopeModelKind, res: usize) -> RunResult {
     run_trip(&crate::model::build(&c), c.sim.settle_s, 5, |_, _| {})
 }
 
+/// One case under the other tail-rope formulation (`tail_rope.formulation = "rigid"`).
+pub struct TailRow {
+    /// Case label.
+    pub case: &'static str,
+    /// Model label.
+    pub model: String,
+    /// The momentum-flux run (the default).
+    pub flux: RunResult,
+    /// The rigid run.
+    pub rigid: RunResult,
+}
+
+/// Run every case with lumped n = 200 and galerkin-sc N = 3 in both tail formulations.
+pub fn run_tails(
+    config_dir: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<TailRow>, crate::config::ConfigError> {
+    use crate::config::TailFormulationKind;
+    let mut rows = Vec::new();
+    for &(case, file) in CASES {
+        let cfg = crate::model::load_config(&config_dir.join(file))?;
+        for (rope, res) in [(RopeModelKind::Lumped, 200), (RopeModelKind::GalerkinSc, 3)] {
+            let mut flux = cfg.clone();
+            flux.tail_rope.formulation = TailFormulationKind::MomentumFlux;
+            let mut rigid = cfg.clone();
+            rigid.tail_rope.formulation = TailFormulationKind::Rigid;
+            let flux = run(&flux, rope, res);
+            progress(&format!(
+                "case {case}, {}, momentum-flux tail",
+                flux.summary.model
+            ));
+            let rigid = run(&rigid, rope, res);
+            progress(&format!("case {case}, {}, rigid tail", rigid.summary.model));
+            rows.push(TailRow {
+                case,
+                model: flux.summary.model.clone(),
+                flux,
+                rigid,
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// The two tail formulations side by side.
+pub fn tail_table(rows: &[TailRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "| case | model | max u1 [m] flux / rigid | dynamic swing u1 [m] flux / rigid | largest difference of u1 [mm] | at t [s] | energy residual flux / rigid | mass-change work, rigid [kJ] |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for r in rows {
+        let (f, g) = (&r.flux.summary, &r.rigid.summary);
+        let (mut d, mut at) = (0.0f64, 0.0);
+        for (a, b) in r.flux.trace.iter().zip(&r.rigid.trace) {
+            let x = (a.branch[0].elongation_m - b.branch[0].elongation_m).abs();
+            if x > d {
+                d = x;
+                at = a.t_s;
+            }
+        }
+        let mc = r
+            .rigid
+            .trace
+            .last()
+            .map(|o| o.energy.mass_change_work_j)
+            .unwrap_or(0.0);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3} / {:.3} | {:.3} / {:.3} | {:.1} | {:.2} | {:.1e} / {:.1e} | {:.1} |",
+            r.case,
+            r.model,
+            f.branch[0].max_elongation_m,
+            g.branch[0].max_elongation_m,
+            f.branch[0].dynamic_swing.amplitude_m,
+            g.branch[0].dynamic_swing.amplitude_m,
+            1e3 * d,
+            at,
+            f.max_energy_residual_rel,
+            g.max_energy_residual_rel,
+            mc / 1e3
+        );
+    }
+    s
+}
+
+/// Runs [`write_all`] makes: every case with every model, and the tail comparison.
+pub const RUNS: usize = CASES.len() * MODELS.len() + CASES.len() * 4;
+
+/// Run everything and write `validation-table.md` (the three tables) and the figures into
+/// `out`; returns the tables' text. `progress` is told each finished run (of [`RUNS`]).
+pub fn write_all(
+    config_dir: &Path,
+    out: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<String, PaperError> {
+    let rows = run_all(config_dir, progress)?;
+    let tails = run_tails(config_dir, progress)?;
+    let text = format!(
+        "## Case studies\n\n{}\n## Tensions against lumped n = 200\n\n{}\n## Tail-rope formulations\n\n{}",
+        table(&rows),
+        tension_table(&rows),
+        tail_table(&tails)
+    );
+    std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
+        path: out.display().to_string(),
+        source,
+    })?;
+    let p = out.join("validation-table.md");
+    std::fs::write(&p, &text).map_err(|source| OutputError::Io {
+        path: p.display().to_string(),
+        source,
+    })?;
+    figures(out, &rows)?;
+    Ok(text)
+}
+
+/// What `hoistsim paper` can fail on.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    /// A case's config.
+    #[error("reading the paper cases: {0}")]
+    Config(#[from] crate::config::ConfigError),
+    /// Writing the table or figures.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
 /// Run every case with every model (configs are read from `config_dir`).
-pub fn run_all(config_dir: &Path) -> Result<Vec<Row>, crate::config::ConfigError> {
+pub fn run_all(
+    config_dir: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<Row>, crate::config::ConfigError> {
     let mut rows = Vec::new();
     for &(case, file) in CASES {
         let cfg = crate::model::load_config(&config_dir.join(file))?;
         for &(rope, res) in MODELS {
+            let result = run(&cfg, rope, res);
+            progress(&format!("case {case}, {}", result.summary.model));
             rows.push(Row {
                 case,
-                result: run(&cfg, rope, res),
+                result,
                 radius_m: 0.5 * cfg.drum.diameter_m,
+                trip_end_s: crate::model::motion_law(&cfg.trip).end_time_s(),
             });
         }
     }
@@ -61,8 +198,8 @@ pub fn run_all(config_dir: &Path) -> Result<Vec<Row>, crate::config::ConfigError
 /// The markdown table.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| case | model | static u1 [m] | max u1 [m] | at t [s] | max trough-to-peak [m] | window [s] | peak wheel tension [kN] | min wheel tension [kN] | slack events | energy residual |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| case | model | static u1 [m] | max u1 [m] | at t [s] | dynamic swing u1 [m] | window [s] | raw swing u1 [m] | wheel tension at t = 0 [kN] | peak wheel tension [kN] | min wheel tension [kN] | slack events | energy residual |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let m = &r.result.summary;
         let b = &m.branch[0];
@@ -74,19 +211,135 @@ pub fn table(rows: &[Row]) -> String {
             .min(m.branch[1].min_tension_drum_n);
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.2}-{:.2} | {:.0} | {:.0} | {} | {:.1e} |",
+            "| {} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.2}-{:.2} | {:.3} | {:.1} | {:.0} | {:.0} | {} | {:.1e} |",
             r.case,
             m.model,
             b.static_elongation_m,
             b.max_elongation_m,
             b.max_elongation_t_s,
-            b.max_swing.amplitude_m,
-            b.max_swing.from_s,
-            b.max_swing.to_s,
+            b.dynamic_swing.amplitude_m,
+            b.dynamic_swing.from_s,
+            b.dynamic_swing.to_s,
+            b.raw_elongation_swing.amplitude_m,
+            r.result.trace[0].branch[0].tension_drum_n / 1e3,
             tmax / 1e3,
             tmin / 1e3,
             m.slack_events,
             m.max_energy_residual_rel
+        );
+    }
+    s
+}
+
+/// Mean of `f` over the `n` trace rows ending at row `i`.
+fn mean_at(r: &RunResult, i: usize, n: usize, f: &impl Fn(&Outputs) -> f64) -> f64 {
+    let lo = (i + 1).saturating_sub(n);
+    r.trace[lo..=i].iter().map(f).sum::<f64>() / (i + 1 - lo) as f64
+}
+
+/// Largest deviation of a model's tension from a reference run's, as a fraction of the
+/// reference's tension at t = 0 (the static tension), on 20 ms means (the lumped model's top
+/// node rings at a few hundred hertz whenever a node leaves or joins the wheel; a mean over
+/// 20 ms removes that ring and nothing of the rope's own dynamics, whose fastest mode here is
+/// below 10 Hz). Counted up to `until_s`. Returns (deviation, time).
+pub fn tension_deviation(
+    r: &RunResult,
+    reference: &RunResult,
+    until_s: f64,
+    f: impl Fn(&Outputs) -> f64,
+) -> (f64, f64) {
+    let step_s = match r.trace.get(1) {
+        Some(o) => o.t_s - r.trace[0].t_s,
+        None => return (0.0, 0.0),
+    };
+    let n = ((0.02 / step_s).round() as usize).max(1);
+    let scale = f(&reference.trace[0]).abs();
+    let mut worst = (0.0, 0.0);
+    for i in 0..r.trace.len().min(reference.trace.len()) {
+        let t = r.trace[i].t_s;
+        if t > until_s {
+            break;
+        }
+        let d = (mean_at(r, i, n, &f) - mean_at(reference, i, n, &f)).abs() / scale;
+        if d > worst.0 {
+            worst = (d, t);
+        }
+    }
+    worst
+}
+
+/// Time up to which tensions are compared: the end of the trip, or the first slack element
+/// of the reference (after it, slack ropes and snap loads are compared in the main table).
+fn compare_until(reference: &Row) -> f64 {
+    reference
+        .result
+        .trace
+        .iter()
+        .find(|o| o.slack_events > 0)
+        .map(|o| o.t_s)
+        .unwrap_or(f64::INFINITY)
+        .min(reference.trip_end_s)
+}
+
+/// The tension of every model against lumped n = 200: at t = 0 and the largest deviation of
+/// 20 ms means over the trip (see [`tension_deviation`]), both branches, at the wheel and at
+/// the cabin; last, galerkin-sc N = 10 against lumped n = 800 (the two finest runs).
+pub fn tension_table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "| case | model | compared until [s] | wheel, t = 0 | wheel, worst over the trip | at t [s] | cabin, t = 0 | cabin, worst over the trip | at t [s] |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    // Every model against lumped n = 200, then the two finest runs against each other (how
+    // far the converged answer itself is known).
+    let pairs = rows.iter().filter_map(|r| {
+        let reference = rows
+            .iter()
+            .find(|x| x.case == r.case && x.result.summary.model == "lumped n=200")?;
+        (!std::ptr::eq(r, reference)).then_some((r, reference, String::new()))
+    });
+    let finest = rows.iter().filter_map(|r| {
+        (r.result.summary.model == "galerkin-sc N=10").then_some(())?;
+        let reference = rows
+            .iter()
+            .find(|x| x.case == r.case && x.result.summary.model == "lumped n=800")?;
+        Some((r, reference, " vs lumped n=800".to_string()))
+    });
+    let pairs: Vec<_> = pairs.chain(finest).collect();
+    for (r, reference, against) in pairs {
+        let until = compare_until(reference);
+        let (rr, rf) = (&r.result, &reference.result);
+        let mut cells = Vec::new();
+        for end in 0..2 {
+            let tension = move |o: &Outputs, b: usize| {
+                if end == 0 {
+                    o.branch[b].tension_drum_n
+                } else {
+                    o.branch[b].tension_cabin_n
+                }
+            };
+            let at0 = (0..2)
+                .map(|b| {
+                    let x = tension(&rf.trace[0], b);
+                    ((tension(&rr.trace[0], b) - x) / x).abs()
+                })
+                .fold(0.0, f64::max);
+            let mut worst = (0.0f64, 0.0);
+            for b in 0..2 {
+                let w = tension_deviation(rr, rf, until, |o| tension(o, b));
+                if w.0 > worst.0 {
+                    worst = w;
+                }
+            }
+            cells.push(format!(
+                "{:.2} % | {:.2} % | {:.1}",
+                100.0 * at0,
+                100.0 * worst.0,
+                worst.1
+            ));
+        }
+        let _ = writeln!(
+            s,
+            "| {} | {}{} | {:.1} | {} | {} |",
+            r.case, rr.summary.model, against, until, cells[0], cells[1]
         );
     }
     s

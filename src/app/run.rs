@@ -62,6 +62,8 @@ pub struct RunOptions {
     pub stats_every_s: f64,
     /// Set to stop the run (signals, an embedding caller).
     pub stop: Arc<AtomicBool>,
+    /// Serve the operator console (`--console ADDR`).
+    pub console: Option<crate::console::ConsoleOptions>,
 }
 
 /// A run that could not start or went wrong at run time.
@@ -78,6 +80,9 @@ pub enum RunError {
     /// The scenario does not fit the shaft.
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
+    /// The operator console could not start.
+    #[error(transparent)]
+    Console(#[from] crate::console::ConsoleError),
     /// The live-injection socket.
     #[error("inject socket {path}: {source}")]
     Inject {
@@ -368,15 +373,35 @@ pub fn run(
     let settings =
         LoopSettings::from_config(cfg, transport, o.lockstep).with_fixed_source(fixed_source);
     let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, recorder);
-    if let Some(p) = &o.inject_socket {
-        let live = crate::scenario::live::listen(p, cfg).map_err(|source| RunError::Inject {
+    // Operators inject through the unix socket and the console: one channel, one path.
+    let injector = if o.inject_socket.is_some() || o.console.is_some() {
+        let (injector, live) = crate::scenario::live::channel(cfg);
+        lp.set_injections(live.rx, live.acks);
+        Some(injector)
+    } else {
+        None
+    };
+    if let (Some(p), Some(inj)) = (&o.inject_socket, &injector) {
+        crate::scenario::live::listen(p, inj.clone()).map_err(|source| RunError::Inject {
             path: p.display().to_string(),
             source,
         })?;
-        lp.set_injections(live.rx, live.acks);
         tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
     }
     let snapshot = lp.snapshot();
+    let _console = match &o.console {
+        Some(co) => Some(start_console(
+            co,
+            crate::console::ConsoleSources {
+                cell: snapshot.clone(),
+                counters: counters.clone(),
+                info: crate::console::info::Info::new(cfg, o.scenario.as_ref()),
+                injector: injector.clone(),
+                trip: None,
+            },
+        )?),
+        None => None,
+    };
     let mode = if o.lockstep { "lockstep" } else { "realtime" };
     let wd_ms = watchdog_ms(cfg, transport);
     tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model().label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
@@ -434,13 +459,12 @@ pub fn run(
         let trips = Counters::get(&counters.supervision_trips);
         if trips > last_trips {
             last_trips = trips;
-            let s = snapshot.lock().map(|g| *g).unwrap_or_default();
-            if let Some(t) = s.last_trip {
+            if let Some((f, t_s, value)) = snapshot.read().and_then(|v| latest_trip(&v)) {
                 tracing::warn!(
-                    function = t.function.name(),
-                    t_s = t.t_s,
-                    value = t.value,
-                    unit = t.function.unit(),
+                    function = f.name(),
+                    t_s,
+                    value,
+                    unit = f.unit(),
                     total = trips,
                     "supervision trip"
                 );
@@ -524,7 +548,7 @@ impl StatusLine {
     }
     fn maybe_print(
         &mut self,
-        snapshot: &Arc<Mutex<crate::rt::tick::Snapshot>>,
+        snapshot: &crate::rt::snapshot::SnapshotCell,
         c: &Counters,
         server: Option<&crate::can::socketcand::ServerStats>,
         window: &mut PhaseHists,
@@ -533,7 +557,7 @@ impl StatusLine {
             return;
         }
         self.last = Instant::now();
-        let s = snapshot.lock().map(|g| *g).unwrap_or_default();
+        let s = snapshot.read().unwrap_or_default();
         let g = Counters::get;
         let now = [
             g(&c.overruns),
@@ -561,12 +585,12 @@ impl StatusLine {
             .unwrap_or_default();
         tracing::info!(
             "t={:7.2}s {:9} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | cmd gap max {:.1} ms | overruns {} catch-up {} stalls {} | rx {} rej {}{}",
-            s.out.t_s,
+            s.t_s,
             ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
-            s.out.cabin[0].depth_m,
-            -s.out.cabin[0].velocity_m_s,
-            s.out.branch[0].tension_drum_n / 1e3,
-            s.out.drive_torque_nm / 1e3,
+            s.cabin_depth_m[0],
+            -s.cabin_velocity_m_s[0],
+            s.tension_drum_n[0] / 1e3,
+            s.drive_torque_nm / 1e3,
             lat.p50_us,
             lat.p99_us,
             lat.max_us,
@@ -737,6 +761,22 @@ impl Warnings {
     }
 }
 
+/// Start the console and say where it is: the URL with the token on stdout (for the operator
+/// and for scripts), the view-only URL in the log.
+pub fn start_console(
+    o: &crate::console::ConsoleOptions,
+    src: crate::console::ConsoleSources,
+) -> Result<crate::console::Console, crate::console::ConsoleError> {
+    let c = crate::console::start(o, src)?;
+    println!("console: {}", c.url());
+    tracing::info!(
+        view_only = %c.view_url(),
+        remote = o.allow_remote,
+        "operator console serving (controls need the token in the URL above)"
+    );
+    Ok(c)
+}
+
 /// Scripted "as fast as possible" mode: the plant and the built-in reference controller in this
 /// process over an in-memory bus, in virtual time (batch tests, CI). Optionally recorded.
 pub fn run_fast(
@@ -797,4 +837,17 @@ pub fn run_fast(
         scenario: None,
         recording_error,
     })
+}
+
+/// The supervision function that tripped last in a live view: (function, time, value).
+pub fn latest_trip(
+    v: &crate::rt::snapshot::LiveView,
+) -> Option<(crate::plant::hoist::supervision::Function, f64, f64)> {
+    use crate::plant::hoist::supervision::FUNCTIONS;
+    FUNCTIONS
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| v.trip_t_s[*i].is_finite())
+        .max_by(|a, b| v.trip_t_s[a.0].total_cmp(&v.trip_t_s[b.0]))
+        .map(|(i, f)| (*f, v.trip_t_s[i], v.trip_value[i]))
 }

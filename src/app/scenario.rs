@@ -34,6 +34,8 @@ pub struct ScenarioOptions {
     pub force: bool,
     /// Set to stop (signals).
     pub stop: Arc<AtomicBool>,
+    /// Serve the operator console (virtual time is then paced to the wall clock).
+    pub console: Option<crate::console::ConsoleOptions>,
 }
 
 /// Load the scenario and the shaft config it names.
@@ -80,7 +82,10 @@ pub fn verdict_of(r: &ScenarioReport) -> Verdict {
 pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     if !o.realtime {
-        let (report, _) = runner::run(&s, &cfg, o.record.as_deref(), o.force)?;
+        let (report, _) = match &o.console {
+            None => runner::run(&s, &cfg, o.record.as_deref(), o.force)?,
+            Some(co) => watched(&s, &cfg, co, o)?,
+        };
         let verdict = verdict_of(&report);
         return Ok(ScenarioOutcome { report, verdict });
     }
@@ -119,6 +124,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
         stats_log: None,
         stats_every_s: 60.0,
         stop: o.stop.clone(),
+        console: o.console.clone(),
     };
     let plant_cfg = cfg.clone();
     let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
@@ -159,9 +165,184 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     Ok(ScenarioOutcome { report, verdict })
 }
 
+/// A virtual-time rehearsal paced to the wall clock with the console serving it; the trip
+/// waits for the console's Start.
+fn watched(
+    s: &Scenario,
+    cfg: &Config,
+    co: &crate::console::ConsoleOptions,
+    o: &ScenarioOptions,
+) -> Result<(
+    ScenarioReport,
+    crate::rt::HilLoop<crate::can::memory::MemoryBus, crate::scenario::EventEngine>,
+)> {
+    use crate::rt::hooks::{TripControl, TripRequest};
+    if !co.addr.ip().is_loopback() && !co.allow_remote {
+        return Err(Error::Usage(
+            crate::console::ConsoleError::NotPermitted(co.addr).to_string(),
+        ));
+    }
+    let (injector, injections) = crate::scenario::live::channel(cfg);
+    let trip = Arc::new(TripControl::new(TripRequest::Hold));
+    let mut console = None;
+    let info = crate::console::info::Info::new(cfg, Some(s));
+    let mut started = |cell, counters| {
+        let c = super::run::start_console(
+            co,
+            crate::console::ConsoleSources {
+                cell,
+                counters,
+                info: info.clone(),
+                injector: Some(injector.clone()),
+                trip: Some(trip.clone()),
+            },
+        )
+        .map_err(|e| crate::scenario::ScenarioError::Io {
+            path: co.addr.to_string(),
+            message: e.to_string(),
+        })?;
+        tracing::info!("the trip waits for Start on the console");
+        console = Some(c);
+        Ok(())
+    };
+    let r = runner::run_with(
+        s,
+        cfg,
+        o.record.as_deref(),
+        o.force,
+        Some(runner::Watched {
+            injections,
+            trip: trip.clone(),
+            stop: o.stop.clone(),
+            started: &mut started,
+        }),
+    )?;
+    drop(console);
+    Ok(r)
+}
+
 /// A private directory for the controller's config.
 fn tempdir_for_controller() -> Result<PathBuf> {
     let d = std::env::temp_dir().join(format!("hoistsim-scenario-{}", std::process::id()));
     std::fs::create_dir_all(&d).map_err(Error::io(format!("creating {}", d.display())))?;
     Ok(d)
+}
+
+/// Scenario files from the command line: files as given, directories as their `*.toml`
+/// files in name order.
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(Error::io(format!("reading {}", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            v.sort();
+            if v.is_empty() {
+                return Err(Error::Usage(format!(
+                    "{}: no *.toml scenarios",
+                    p.display()
+                )));
+            }
+            out.extend(v);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// One campaign entry: the file and how it ended.
+pub type CampaignResult = (PathBuf, Result<ScenarioOutcome>);
+
+/// Run every file in virtual time, as many at once as there are cores; results in the
+/// files' order.
+pub fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult> {
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(files.len())
+        .max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: std::sync::Mutex<Vec<Option<Result<ScenarioOutcome>>>> =
+        std::sync::Mutex::new((0..files.len()).map(|_| None).collect());
+    std::thread::scope(|sc| {
+        for _ in 0..workers {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(f) = files.get(i) else { break };
+                let r = scenario(&ScenarioOptions {
+                    file: f.clone(),
+                    config: config.map(Path::to_path_buf),
+                    realtime: false,
+                    port: 0,
+                    record: None,
+                    force: false,
+                    stop: Arc::new(AtomicBool::new(false)),
+                    console: None,
+                });
+                if let Ok(mut v) = results.lock() {
+                    v[i] = Some(r);
+                }
+            });
+        }
+    });
+    let results = results.into_inner().unwrap_or_default();
+    files
+        .iter()
+        .cloned()
+        .zip(results)
+        .map(|(f, r)| {
+            (
+                f,
+                r.unwrap_or_else(|| Err(Error::Thread("a campaign worker panicked".into()))),
+            )
+        })
+        .collect()
+}
+
+/// (passed, failed, could not run).
+pub fn tally(c: &[CampaignResult]) -> (usize, usize, usize) {
+    c.iter().fold((0, 0, 0), |(p, f, e), (_, r)| match r {
+        Ok(o) if o.verdict.passed() => (p + 1, f, e),
+        Ok(_) => (p, f + 1, e),
+        Err(_) => (p, f, e + 1),
+    })
+}
+
+/// The campaign as JUnit XML (scenarios that could not run are a failed `verdict` case).
+pub fn junit(c: &[CampaignResult]) -> String {
+    let names: Vec<String> = c.iter().map(|(f, _)| f.display().to_string()).collect();
+    let errors: Vec<(ScenarioReport, Vec<String>)> = c
+        .iter()
+        .filter_map(|(f, r)| {
+            r.as_ref().err().map(|e| {
+                let mut rep = ScenarioReport::empty(&f.display().to_string());
+                rep.passed = false;
+                (rep, vec![format!("could not run: {e}")])
+            })
+        })
+        .collect();
+    let mut errs = errors.iter();
+    let cases: Vec<crate::scenario::junit::Case<'_>> = c
+        .iter()
+        .zip(&names)
+        .map(|((_, r), name)| match r {
+            Ok(o) => crate::scenario::junit::Case {
+                file: name,
+                report: &o.report,
+                reasons: &o.verdict.reasons,
+            },
+            Err(_) => {
+                let (rep, reasons) = errs.next().expect("one per error");
+                crate::scenario::junit::Case {
+                    file: name,
+                    report: rep,
+                    reasons,
+                }
+            }
+        })
+        .collect();
+    crate::scenario::junit::xml(&cases)
 }

@@ -62,8 +62,10 @@ pub fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResu
     (model, res)
 }
 
-/// Write `trace.csv` and `summary.json` into `dir`.
-pub fn write_results(dir: &Path, res: &RunResult) -> Result<(), OutputError> {
+/// Write `trace.csv` and `summary.json` into `dir`; the summary carries the run's
+/// provenance (tool version, commit, DBC and config hashes, start time) like a recording's
+/// `meta.json`.
+pub fn write_results(dir: &Path, res: &RunResult, config_text: &str) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let p = dir.join("trace.csv");
     let f = std::fs::File::create(&p).map_err(io_err(&p))?;
@@ -71,7 +73,15 @@ pub fn write_results(dir: &Path, res: &RunResult) -> Result<(), OutputError> {
     trace::write_trace(&mut w, &res.trace, res.initial_mechanical_j).map_err(io_err(&p))?;
     w.flush().map_err(io_err(&p))?;
     let p = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&res.summary).expect("summary serialises");
+    let mut v = serde_json::to_value(&res.summary).expect("summary serialises");
+    if let Some(m) = v.as_object_mut() {
+        m.insert(
+            "provenance".into(),
+            serde_json::to_value(crate::provenance::Provenance::now(config_text))
+                .expect("provenance serialises"),
+        );
+    }
+    let text = serde_json::to_string_pretty(&v).expect("summary serialises");
     std::fs::write(&p, text + "\n").map_err(io_err(&p))?;
     Ok(())
 }

@@ -46,6 +46,45 @@ pub struct ActuatorsConfig {
     pub brake_release_delay_s: f64,
     /// Time for the brake torque to fall linearly from full to 0 on release, s.
     pub brake_release_time_s: f64,
+    /// How the safety brake applies (see `docs/supervision.md`, "Safety brake modes"):
+    /// `single-stage` (full torque after the dead time, the default), `two-stage` (a first
+    /// stage sized for `brake_target_decel_m_s2`, full torque after
+    /// `brake_stage2_delay_s`) or `constant-deceleration` (the brake torque follows a
+    /// deceleration set-point from the measured wheel speed; full torque at standstill).
+    pub brake_mode: BrakeModeKind,
+    /// Deceleration the two-stage brake's first stage is sized for and the
+    /// constant-deceleration brake's set-point, m/s^2.
+    pub brake_target_decel_m_s2: f64,
+    /// Two-stage: the first stage's torque, N m. Default: sized for
+    /// `brake_target_decel_m_s2` with the largest static unbalance of the shaft pulling
+    /// against it (the rigid hoist's inertia times the target plus that unbalance).
+    pub brake_stage1_torque_nm: Option<f64>,
+    /// Two-stage: time from the apply demand to the second stage starting to rise, s.
+    /// Default: the dead time plus the time the first stage needs to stop the hoist from
+    /// `trip.max_speed_m_s` at the target deceleration.
+    pub brake_stage2_delay_s: Option<f64>,
+    /// Constant deceleration: bandwidth of the speed-tracking controller, Hz (well below the
+    /// rope's axial modes at the bottom of the shaft).
+    pub brake_control_bandwidth_hz: f64,
+    /// Constant deceleration: first-order time constant of the brake pressure following the
+    /// controller's demand, s (the valve and the brake's own delay, on top of the dead time).
+    pub brake_pressure_time_constant_s: f64,
+    /// Constant deceleration: below this wheel speed the brake goes to full torque and holds,
+    /// m/s.
+    pub brake_hold_speed_m_s: f64,
+}
+
+/// Safety brake control mode (`actuators.brake_mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BrakeModeKind {
+    /// Full torque after the dead time and the rise.
+    #[default]
+    SingleStage,
+    /// A first stage sized for the target deceleration, the rest after a delay.
+    TwoStage,
+    /// Closed loop on the measured wheel speed, following a deceleration set-point.
+    ConstantDeceleration,
 }
 
 impl Default for ActuatorsConfig {
@@ -57,6 +96,13 @@ impl Default for ActuatorsConfig {
             brake_rise_time_s: 0.20,
             brake_release_delay_s: 0.10,
             brake_release_time_s: 0.20,
+            brake_mode: BrakeModeKind::SingleStage,
+            brake_target_decel_m_s2: 1.5,
+            brake_stage1_torque_nm: None,
+            brake_stage2_delay_s: None,
+            brake_control_bandwidth_hz: 0.3,
+            brake_pressure_time_constant_s: 0.05,
+            brake_hold_speed_m_s: 0.1,
         }
     }
 }

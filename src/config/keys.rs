@@ -355,6 +355,48 @@ pub const KEYS: &[Key] = &[
         10.0,
         "brake release ramp",
     ),
+    kx(
+        "actuators.brake_target_decel_m_s2",
+        "m/s^2",
+        0.0,
+        20.0,
+        "two-stage sizing / constant-deceleration set-point",
+    ),
+    kx(
+        "actuators.brake_stage1_torque_nm",
+        "N m",
+        0.0,
+        1e8,
+        "two-stage: first-stage torque (default: sized for the target)",
+    ),
+    k(
+        "actuators.brake_stage2_delay_s",
+        "s",
+        0.0,
+        60.0,
+        "two-stage: apply demand to second stage",
+    ),
+    kx(
+        "actuators.brake_control_bandwidth_hz",
+        "Hz",
+        0.0,
+        10.0,
+        "constant deceleration: speed-loop bandwidth",
+    ),
+    k(
+        "actuators.brake_pressure_time_constant_s",
+        "s",
+        0.0,
+        2.0,
+        "constant deceleration: brake pressure lag",
+    ),
+    k(
+        "actuators.brake_hold_speed_m_s",
+        "m/s",
+        0.0,
+        2.0,
+        "constant deceleration: full torque below this wheel speed",
+    ),
     k(
         "sensors.seed",
         "-",
@@ -616,6 +658,8 @@ mod tests {
         c.trip.jerk_m_s3 = Some(1.0);
         c.hil.watchdog_ms = Some(1.0);
         c.actuators.drive_torque_limit_nm = Some(1.0);
+        c.actuators.brake_stage1_torque_nm = Some(1.0);
+        c.actuators.brake_stage2_delay_s = Some(1.0);
         c.sensors.slowdown_top_depth_m = Some(1.0);
         c.sensors.slowdown_bottom_depth_m = Some(1.0);
         c.sensors.limit_top_depth_m = Some(1.0);

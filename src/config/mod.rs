@@ -7,12 +7,15 @@
 
 pub mod hoist;
 pub mod keys;
+pub mod reference;
 pub mod validate;
 
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub use hoist::{ActuatorsConfig, SensorsConfig, SupervisionConfig, TractionConfig, TripAction};
+pub use hoist::{
+    ActuatorsConfig, BrakeModeKind, SensorsConfig, SupervisionConfig, TractionConfig, TripAction,
+};
 pub use validate::ConfigError;
 
 /// The whole configuration file.
@@ -212,6 +215,35 @@ pub struct HoistRopeConfig {
 pub struct TailRopeConfig {
     /// Mass per unit length, kg/m (the paper's rho_b = r_b).
     pub mass_per_length_kg_m: f64,
+    /// How the changing tail-rope mass below each cabin enters its equation of motion (see
+    /// `docs/model.md`): `momentum-flux` (Lagrange's equations with the tail length a
+    /// function of the drum angle, d(MV)/dt = F; the default) or `rigid` (the paper's eq. 7
+    /// read as a mass moving rigidly with the cabin, M dV/dt = F).
+    #[serde(default)]
+    pub formulation: TailFormulationKind,
+}
+
+/// The tail-rope formulation (`tail_rope.formulation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TailFormulationKind {
+    /// d(M V)/dt = F: the mass joining or leaving a cabin's tail carries its momentum; the
+    /// energy balance closes with the drum, no source term.
+    #[default]
+    MomentumFlux,
+    /// M dV/dt = F: the paper's eq. 7 with the tail mass moving rigidly with its cabin; the
+    /// changing mass does work 1/2 dM/dt V^2, booked as `mass_change_work_j`.
+    Rigid,
+}
+
+impl TailFormulationKind {
+    /// Name as in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            TailFormulationKind::MomentumFlux => "momentum-flux",
+            TailFormulationKind::Rigid => "rigid",
+        }
+    }
 }
 
 /// The conveyances.
@@ -379,7 +411,19 @@ pub fn read_text(path: &Path) -> Result<String, ConfigError> {
         path: path.display().to_string(),
         message: m,
     };
-    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return match embedded(path) {
+                Some(text) => {
+                    tracing::info!(path = %path.display(), "no such file here: using the copy built into hoistsim");
+                    Ok(text.to_string())
+                }
+                None => Err(io(e.to_string())),
+            };
+        }
+        Err(e) => return Err(io(e.to_string())),
+    };
     if !meta.is_file() {
         return Err(io("not a regular file".into()));
     }
@@ -399,4 +443,33 @@ pub fn read_text(path: &Path) -> Result<String, ConfigError> {
         return Err(io(format!("larger than the {MAX_FILE_BYTES} byte limit")));
     }
     Ok(text)
+}
+
+mod embedded_files {
+    include!(concat!(env!("OUT_DIR"), "/embedded_configs.rs"));
+}
+
+/// The shipped copy of `path` if it names one relative to the repository
+/// (`config/paper-case1.toml`, `config/scenarios/../rehearsal-shaft.toml`): resolved lexically,
+/// so a missing file elsewhere is never replaced by a shipped one.
+pub fn embedded(path: &Path) -> Option<&'static str> {
+    if path.is_absolute() {
+        return None;
+    }
+    let mut parts: Vec<String> = Vec::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                parts.pop()?;
+            }
+            _ => return None,
+        }
+    }
+    let key = parts.join("/");
+    embedded_files::EMBEDDED
+        .iter()
+        .find(|(n, _)| *n == key)
+        .map(|(_, t)| *t)
 }

@@ -120,6 +120,11 @@ pub struct RefController {
     /// Trips completed.
     pub trips_done: u64,
     trip: crate::config::TripConfig,
+    /// An operator's start/stop (the console); `None`: the trip runs by itself.
+    control: Option<std::sync::Arc<crate::rt::hooks::TripControl>>,
+    /// A normal stop in progress: (controller time it began, travel then, speed then), with
+    /// the trip's acceleration as deceleration.
+    stopping: Option<(f64, f64, f64)>,
 }
 
 impl RefController {
@@ -165,6 +170,50 @@ impl RefController {
             origin_m: 0.0,
             trips_done: 0,
             trip,
+            control: None,
+            stopping: None,
+        }
+    }
+
+    /// Let an operator start and stop the trip ([`crate::rt::hooks::TripControl`]): the
+    /// controller waits at the start while it says `Hold`, and on `Stop` decelerates to a
+    /// standstill at the trip's acceleration, holds and ends the trip there.
+    pub fn with_control(mut self, c: std::sync::Arc<crate::rt::hooks::TripControl>) -> Self {
+        self.control = Some(c);
+        self
+    }
+
+    /// The reference (travel, speed, acceleration) at `elapsed` s into the trip, including a
+    /// normal stop if one was asked for.
+    fn reference(&mut self, elapsed: f64, t_s: f64) -> crate::plant::motion::Kinematics {
+        use crate::rt::hooks::TripRequest;
+        let law = self.law.at(elapsed.min(self.law.end_time_s() + 1.0));
+        if self.stopping.is_none()
+            && self.phase == Phase::Trip
+            && self
+                .control
+                .as_ref()
+                .is_some_and(|c| c.get() == TripRequest::Stop)
+        {
+            self.stopping = Some((t_s, law.s_m, law.v_m_s));
+            tracing::info!(
+                at_s = t_s,
+                "controller: operator stop: decelerating to a standstill"
+            );
+        }
+        match self.stopping {
+            None => law,
+            Some((t0, s0, v0)) => {
+                let a = self.trip.acceleration_m_s2.max(1e-6);
+                let t_stop = v0.abs() / a;
+                let t = (t_s - t0).min(t_stop);
+                let dir = v0.signum();
+                crate::plant::motion::Kinematics {
+                    s_m: s0 + v0 * t - 0.5 * dir * a * t * t,
+                    v_m_s: v0 - dir * a * t,
+                    a_m_s2: if t < t_stop { -dir * a } else { 0.0 },
+                }
+            }
         }
     }
 
@@ -255,7 +304,7 @@ impl RefController {
                 } else {
                     f64::INFINITY
                 };
-                let k = self.law.at(t.min(self.law.end_time_s() + 1.0));
+                let k = self.reference(t, t_s);
                 let s = self.origin_m + k.s_m;
                 let ff = self.holding_torque_nm(s) + self.m_rigid_kg * r * k.a_m_s2;
                 let fb = if age <= STALE_S {
@@ -283,9 +332,24 @@ impl RefController {
             }
             Phase::Done | Phase::Aborted => (0.0, false, false),
         };
+        let held = self
+            .control
+            .as_ref()
+            .is_some_and(|c| c.get() == crate::rt::hooks::TripRequest::Hold);
+        let stopped = self.stopping.is_some_and(|(t0, _, v0)| {
+            t_s - t0 >= v0.abs() / self.trip.acceleration_m_s2.max(1e-6)
+        });
         let next = match self.phase {
+            // Held by the operator: stay enabled with the brake applied, and start the 0.2 s
+            // enable time only when released.
+            Phase::Enable if held => {
+                self.phase_start_s = Some(t_s);
+                None
+            }
             Phase::Enable if elapsed + 1e-9 >= 0.2 => Some(Phase::Trip),
-            Phase::Trip if elapsed + 1e-9 >= self.law.end_time_s() => Some(Phase::Settle),
+            Phase::Trip if stopped || elapsed + 1e-9 >= self.law.end_time_s() => {
+                Some(Phase::Settle)
+            }
             Phase::Settle if elapsed + 1e-9 >= self.settle_s => Some(Phase::Brake),
             // Long enough for a safety brake to reach its full torque (dead time + rise
             // up to 1.4 s) before the drive lets go.

@@ -1,8 +1,8 @@
 //! The hoist layer's parameters from the configuration: actuators, traction, sensors and
 //! supervision limits, with the defaults that depend on the shaft derived here.
 
-use crate::config::{Config, TripAction};
-use crate::plant::hoist::actuator::{first_order_gain, ActuatorParams};
+use crate::config::{BrakeModeKind, Config, TripAction};
+use crate::plant::hoist::actuator::{first_order_gain, ActuatorParams, BrakeMode};
 use crate::plant::hoist::sensors::SensorParams;
 use crate::plant::hoist::supervision::{Action, SupervisionParams};
 use crate::plant::hoist::traction::TractionParams;
@@ -14,7 +14,7 @@ pub fn hoist_params(cfg: &Config, p: &Params) -> HoistParams {
     let stops = stop_depths_m(cfg, p);
     HoistParams {
         traction: traction(cfg),
-        actuators: actuators(cfg),
+        actuators: actuators(cfg, p),
         sensors: sensors(cfg, stops),
         supervision: supervision(cfg, p, stops),
     }
@@ -51,10 +51,69 @@ pub fn traction(cfg: &Config) -> TractionParams {
     }
 }
 
+/// Mass of the whole hoist moving rigidly, referred to the rope on the wheel: wheel inertia
+/// over R^2, the hoisting rope (both branches and the arc on the wheel), the tail rope, both
+/// cabins, kg.
+pub fn rigid_mass_kg(p: &Params) -> f64 {
+    p.wheel_inertia_kg_m2 / (p.radius_m * p.radius_m)
+        + p.rho_c_kg_m * (p.depth_m + p.rope_on_wheel_m)
+        + p.rho_b_kg_m * p.depth_m
+        + p.cabin_mass_kg[0]
+        + p.cabin_mass_kg[1]
+}
+
+/// Largest static unbalance torque anywhere in the shaft, N m.
+pub fn max_unbalance_nm(p: &Params) -> f64 {
+    let (lo, hi) = (p.min_branch_m, p.depth_m - p.min_branch_m);
+    let mid = 0.5 * p.depth_m;
+    [lo, mid, hi]
+        .iter()
+        .map(|&l| p.static_holding_torque_nm(l).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The safety brake's mode with its derived defaults (see `docs/supervision.md`).
+pub fn brake_mode(cfg: &Config, p: &Params) -> BrakeMode {
+    let a = &cfg.actuators;
+    let full = cfg.hil.brake_torque_nm;
+    let inertia_nm = rigid_mass_kg(p) * p.radius_m * a.brake_target_decel_m_s2;
+    match a.brake_mode {
+        BrakeModeKind::SingleStage => BrakeMode::SingleStage,
+        BrakeModeKind::TwoStage => {
+            let stage1 = a
+                .brake_stage1_torque_nm
+                .unwrap_or(inertia_nm + max_unbalance_nm(p))
+                .min(full);
+            BrakeMode::TwoStage {
+                stage1_level: if full > 0.0 { stage1 / full } else { 1.0 },
+                stage2_delay_s: a.brake_stage2_delay_s.unwrap_or(
+                    a.brake_apply_delay_s + cfg.trip.max_speed_m_s / a.brake_target_decel_m_s2,
+                ),
+            }
+        }
+        BrakeModeKind::ConstantDeceleration => {
+            let wc = std::f64::consts::TAU * a.brake_control_bandwidth_hz;
+            let kp = rigid_mass_kg(p) * p.radius_m * wc;
+            BrakeMode::ConstantDeceleration {
+                setpoint_m_s2: a.brake_target_decel_m_s2,
+                kp_nm_per_m_s: kp,
+                ki_nm_per_m: kp * wc / 4.0,
+                inertia_nm,
+                pressure_gain: first_order_gain(cfg.sim.dt_s, a.brake_pressure_time_constant_s),
+                // A quarter of the loop's period: passes the deceleration, rejects the wheel
+                // ringing against the ropes (several hertz).
+                speed_filter_gain: first_order_gain(cfg.sim.dt_s, 0.25 / (wc.max(1e-9))),
+                hold_speed_m_s: a.brake_hold_speed_m_s,
+            }
+        }
+    }
+}
+
 /// Drive and safety brake.
-pub fn actuators(cfg: &Config) -> ActuatorParams {
+pub fn actuators(cfg: &Config, p: &Params) -> ActuatorParams {
     let a = &cfg.actuators;
     ActuatorParams {
+        brake_mode: brake_mode(cfg, p),
         drive_limit_nm: a
             .drive_torque_limit_nm
             .unwrap_or(cfg.hil.max_drive_torque_nm),

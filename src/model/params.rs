@@ -1,7 +1,7 @@
 //! The plant's physical parameters from the configuration.
 
-use crate::config::{Config, DrumInertiaShape};
-use crate::plant::Params;
+use crate::config::{Config, DrumInertiaShape, TailFormulationKind};
+use crate::plant::{Params, TailFormulation};
 
 /// Derive the parameters (the config is assumed validated).
 pub fn params(cfg: &Config) -> Params {
@@ -33,5 +33,9 @@ pub fn params(cfg: &Config) -> Params {
         depth_m: cfg.shaft.depth_m,
         min_branch_m: cfg.shaft.min_branch_length_m,
         l0_m: [l1, cfg.shaft.depth_m - l1],
+        tail: match cfg.tail_rope.formulation {
+            TailFormulationKind::MomentumFlux => TailFormulation::MomentumFlux,
+            TailFormulationKind::Rigid => TailFormulation::Rigid,
+        },
     }
 }

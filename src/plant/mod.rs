@@ -24,7 +24,7 @@ use rope::{Rope, RopeData, RopeKind};
 use thiserror::Error;
 
 pub use output::{BranchOut, CabinOut, Energy, HoistOut, Outputs, Sensed};
-pub use params::{Branch, Params, BRANCH_SIGN};
+pub use params::{Branch, Params, TailFormulation, BRANCH_SIGN};
 
 /// How the drum is driven this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -28,8 +28,8 @@ pub struct BranchOut {
     pub tension_cabin_n: f64,
 }
 
-/// Energy terms, J. `kinetic + elastic + gravitational - drive_work + dissipated + friction_work`
-/// stays constant for an exact model ([`Energy::residual_j`]).
+/// Energy terms, J. `kinetic + elastic + gravitational - drive_work + dissipated + friction_work
+/// - mass_change_work` stays constant for an exact model ([`Energy::residual_j`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Energy {
     /// Kinetic energy of drum, ropes and cabins.
@@ -44,6 +44,9 @@ pub struct Energy {
     pub drive_work_j: f64,
     /// Energy taken by drum friction and brake since the start (cumulative).
     pub friction_work_j: f64,
+    /// Work done on the system by the changing tail-rope mass since the start, the integral
+    /// of 1/2 dM/dt V^2 over both cabins (cumulative; zero in the momentum-flux formulation).
+    pub mass_change_work_j: f64,
 }
 
 impl Energy {
@@ -56,6 +59,7 @@ impl Energy {
         self.mechanical_j() - initial_mechanical_j - self.drive_work_j
             + self.dissipated_j
             + self.friction_work_j
+            - self.mass_change_work_j
     }
 }
 

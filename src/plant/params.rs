@@ -9,6 +9,30 @@ pub type Branch = usize;
 /// positive drum angle raises cabin 1, so l1 = l1_0 - R phi and l2 = l2_0 + R phi.
 pub const BRANCH_SIGN: [f64; 2] = [-1.0, 1.0];
 
+/// How the changing tail-rope mass below a cabin enters the cabin's equation of motion (see
+/// `docs/model.md`, "The tail rope").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TailFormulation {
+    /// Lagrange's equations with the tail length a function of the drum angle: d(M V)/dt = F
+    /// on the cabin, and the tail's kinetic energy varies with the drum angle (a torque on the
+    /// wheel). The energy balance closes with no source term.
+    MomentumFlux,
+    /// The paper's eq. 7 read as a mass moving rigidly with its cabin: M dV/dt = F, no torque
+    /// from the tail's kinetic energy. The changing mass does work 1/2 dM/dt V^2 on the system,
+    /// booked as [`super::Energy::mass_change_work_j`].
+    Rigid,
+}
+
+impl TailFormulation {
+    /// Name as in the config (`tail_rope.formulation`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TailFormulation::MomentumFlux => "momentum-flux",
+            TailFormulation::Rigid => "rigid",
+        }
+    }
+}
+
 /// Everything physical the plant needs. `Copy` (plain numbers): the hoist layer keeps a live
 /// copy that injected faults change, and derives the rope-side set from it while the rope slips.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +67,8 @@ pub struct Params {
     pub min_branch_m: f64,
     /// Nominal branch lengths at the start, m.
     pub l0_m: [f64; 2],
+    /// Tail-rope formulation.
+    pub tail: TailFormulation,
 }
 
 impl Params {
@@ -79,6 +105,29 @@ impl Params {
         let p = self.g_m_s2 * self.end_mass_kg(b, l);
         let q = self.g_m_s2 * self.rho_c_kg_m;
         (p * l + 0.5 * q * l * l) / self.ea_n
+    }
+
+    /// Whether the changing tail mass carries its momentum (the momentum-flux formulation).
+    #[inline]
+    pub fn tail_flux(&self) -> bool {
+        self.tail == TailFormulation::MomentumFlux
+    }
+
+    /// Quasi-static elongation of branch `b`: the stretch it would have moving rigidly with
+    /// the wheel at nominal length `l`, branch acceleration `a_m_s2` and length rate `c_m_s`
+    /// (both positive as the cabin moves down), m. The cabin-end tension is
+    /// `M (g - a)` plus, in the momentum-flux formulation, the tail's momentum flux
+    /// `rho_b c^2`; the rope adds `rho_c (g - a)` per metre above it:
+    /// `(T_cabin l + rho_c (g - a) l^2 / 2) / EA`. At rest it is [`Self::static_elongation_m`].
+    pub fn quasi_static_elongation_m(&self, b: Branch, l: f64, a_m_s2: f64, c_m_s: f64) -> f64 {
+        let g_eff = self.g_m_s2 - a_m_s2;
+        let flux = if self.tail_flux() {
+            self.rho_b_kg_m * c_m_s * c_m_s
+        } else {
+            0.0
+        };
+        let t_cabin = self.end_mass_kg(b, l) * g_eff + flux;
+        (t_cabin * l + 0.5 * self.rho_c_kg_m * g_eff * l * l) / self.ea_n
     }
 
     /// Longitudinal wave speed sqrt(EA / rho), m/s.

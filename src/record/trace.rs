@@ -36,6 +36,7 @@ pub const COLUMNS: &[&str] = &[
     "dissipated_j",
     "drive_work_j",
     "friction_work_j",
+    "mass_change_work_j",
     "energy_residual_j",
     "slack_events",
     "slack_elements",
@@ -93,13 +94,14 @@ pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) ->
     }
     write!(
         w,
-        "{},{},{},{},{},{},{},{},{},{},",
+        "{},{},{},{},{},{},{},{},{},{},{},",
         e.kinetic_j,
         e.elastic_j,
         e.gravitational_j,
         e.dissipated_j,
         e.drive_work_j,
         e.friction_work_j,
+        e.mass_change_work_j,
         e.residual_j(initial_mechanical_j),
         o.slack_events,
         o.slack_elements,

@@ -50,6 +50,25 @@ impl Action {
     }
 }
 
+/// Where a live injection came from (logged with it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Origin {
+    /// `hoistsim inject` over the unix socket.
+    Socket,
+    /// The operator console.
+    Console,
+}
+
+impl Origin {
+    /// Name in the log.
+    pub fn name(self) -> &'static str {
+        match self {
+            Origin::Socket => "inject socket",
+            Origin::Console => "console",
+        }
+    }
+}
+
 /// One injection for the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Injection {
@@ -59,6 +78,10 @@ pub struct Injection {
     pub duration_s: Option<f64>,
     /// Its number, for the acknowledgement ([`InjectionAcks`]).
     pub seq: u64,
+    /// End an injection of this kind now (and forget its timed undo) instead of starting one.
+    pub undo: bool,
+    /// Who sent it.
+    pub origin: Origin,
 }
 
 impl Injection {
@@ -201,6 +224,16 @@ impl LiveActions {
         q.push(action, true);
         true
     }
+    /// End every injection of `action`'s kind now: forget its timed undo and queue the undo.
+    pub fn undo(&mut self, q: &mut ActionQueue, action: Action) {
+        for s in self.slots.iter_mut() {
+            if s.is_some_and(|l| l.action.name() == action.name()) {
+                *s = None;
+            }
+        }
+        q.push(action, false);
+    }
+
     /// Queue the undo of every timed injection due at `tick`.
     pub fn due(&mut self, q: &mut ActionQueue, tick: u64) {
         for s in self.slots.iter_mut() {

@@ -119,8 +119,7 @@ pub fn plant_frames(
     use crate::plant::hoist::supervision::Function as F;
     let fs = PlantStatus {
         plant_mode: mode as u8,
-        drive_enabled: matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)
-            || (sup.enable && mode == Mode::Running),
+        drive_enabled: drive_enabled(input, sup, mode),
         brake_released: o.hoist.brake_torque_nm == 0.0,
         drum_stuck: o.drum_stuck,
         slack_rope: o.slack_elements > 0,
@@ -158,4 +157,15 @@ pub fn plant_frames(
     st.signal_saturated |= sat > 0;
     out[6] = frame(PlantStatus::ID, st.encode_saturating(&mut status_sat));
     sat + status_sat
+}
+
+/// What `PlantStatus.DriveEnabled` (and the console) reports: the plant applies a drive
+/// torque, or the latched command enables the drive while the plant runs.
+pub fn drive_enabled(
+    input: &crate::plant::Input,
+    latch: &super::latch::CommandLatch,
+    mode: Mode,
+) -> bool {
+    matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)
+        || (latch.enable && mode == Mode::Running)
 }

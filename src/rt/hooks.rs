@@ -32,6 +32,9 @@ pub trait TickHooks: Send {
     fn observe(&mut self, at: &TickView<'_>, new_trips: u16, flags: u16);
     /// A hook action (a timed fault) is in force now (`PlantStatus.FaultInjected`).
     fn any_active(&self) -> bool;
+    /// Fill the hook's part of the live view (a scenario's events and expectations).
+    /// Called at the publish rate on the real-time thread: no allocation, no lock.
+    fn live(&self, _view: &mut super::snapshot::LiveView) {}
 }
 
 /// No hooks.
@@ -66,6 +69,11 @@ impl<H: TickHooks> TickHooks for Option<H> {
     fn any_active(&self) -> bool {
         self.as_ref().is_some_and(|h| h.any_active())
     }
+    fn live(&self, view: &mut super::snapshot::LiveView) {
+        if let Some(h) = self {
+            h.live(view)
+        }
+    }
 }
 
 /// A controller that runs in the loop's process on the virtual-time driver (the reference
@@ -77,4 +85,46 @@ pub trait InProcessController {
     fn command(&mut self, t_s: f64) -> Frame;
     /// Its trip is over.
     fn done(&self) -> bool;
+}
+
+/// An operator's start/stop of the in-process controller's trip (the console's buttons). A
+/// single atomic: the console writes, the controller reads each command (lock-free).
+#[derive(Debug, Default)]
+pub struct TripControl(std::sync::atomic::AtomicU8);
+
+/// What [`TripControl`] asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TripRequest {
+    /// Drive the trip (the default).
+    Run,
+    /// Wait at the start, brake applied, until told to run.
+    Hold,
+    /// Stop now at the trip's deceleration (a normal stop, not an e-stop) and end the trip.
+    Stop,
+}
+
+impl TripControl {
+    /// Starting in `r`.
+    pub fn new(r: TripRequest) -> Self {
+        let c = Self::default();
+        c.set(r);
+        c
+    }
+    /// Ask for `r`.
+    pub fn set(&self, r: TripRequest) {
+        let v = match r {
+            TripRequest::Run => 0,
+            TripRequest::Hold => 1,
+            TripRequest::Stop => 2,
+        };
+        self.0.store(v, std::sync::atomic::Ordering::Release);
+    }
+    /// What is asked now.
+    pub fn get(&self) -> TripRequest {
+        match self.0.load(std::sync::atomic::Ordering::Acquire) {
+            1 => TripRequest::Hold,
+            2 => TripRequest::Stop,
+            _ => TripRequest::Run,
+        }
+    }
 }

@@ -57,7 +57,7 @@ pub fn run_lockstep<B: Bus, H: TickHooks, C: Clock>(
             lp.publish_status_only(); // presence beacon while waiting for the first command
             continue;
         }
-        if lp.ticks() % 1000 == 0 {
+        if lp.ticks().is_multiple_of(1000) {
             lp.publish_stats();
         }
         if check.now(lp, stop) {

@@ -2,6 +2,7 @@
 //! fixed-size log the tick writes without allocating; reports and verdicts read it after the
 //! run, and the recorder writes every event to `events.csv`.
 
+use super::action::{Action, Origin};
 use super::latch::{Mode, SafeCause};
 use crate::plant::hoist::supervision::Function;
 use crate::plant::PlantFault;
@@ -40,6 +41,19 @@ pub enum LoopEventKind {
         /// The value that tripped it (in the function's unit).
         value: f64,
     },
+    /// An operator's live injection (the console or `hoistsim inject`) was taken.
+    Injection {
+        /// What.
+        action: Action,
+        /// It ended an injection of that kind instead of starting one.
+        undo: bool,
+        /// Applied (false: refused, every timed slot busy).
+        applied: bool,
+        /// Who sent it.
+        origin: Origin,
+        /// Its duration, s (None: until undone).
+        duration_s: Option<f64>,
+    },
 }
 
 impl LoopEventKind {
@@ -50,6 +64,7 @@ impl LoopEventKind {
             LoopEventKind::Stall { .. } => "stall",
             LoopEventKind::CommandSource { .. } => "command-source",
             LoopEventKind::SupervisionTrip { .. } => "supervision-trip",
+            LoopEventKind::Injection { .. } => "operator",
         }
     }
     /// The detail as text (off the real-time thread).
@@ -71,6 +86,22 @@ impl LoopEventKind {
             },
             LoopEventKind::SupervisionTrip { function, value } => {
                 format!("{} at {:.4} {}", function.name(), value, function.unit())
+            }
+            LoopEventKind::Injection {
+                action,
+                undo,
+                applied,
+                origin,
+                duration_s,
+            } => {
+                let what = if *undo { "undo" } else { "inject" };
+                let d = duration_s.map_or(String::new(), |d| format!(" for {d} s"));
+                let r = if *applied {
+                    ""
+                } else {
+                    " (refused: every timed slot busy)"
+                };
+                format!("{what} {}{d} from the {}{r}", action.name(), origin.name())
             }
         }
     }

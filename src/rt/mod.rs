@@ -2,7 +2,8 @@
 //! [`lockstep`], [`virtual_time`]) behind a [`clock::Clock`], the pacing and stall policy
 //! ([`pacer`]), the command latch and watchdog ([`latch`]), plant frame encoding
 //! ([`frames`]), actions and injections ([`action`]), the traits that scenarios and
-//! controllers implement ([`hooks`]), statistics, recording and thread set-up.
+//! controllers implement ([`hooks`]), the lock-free live view ([`snapshot`]), statistics,
+//! recording and thread set-up.
 
 pub mod action;
 pub mod busfault;
@@ -18,6 +19,7 @@ pub mod realtime;
 pub mod record;
 pub mod sched;
 pub mod settings;
+pub mod snapshot;
 pub mod source;
 pub mod stats;
 pub mod stop;

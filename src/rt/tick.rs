@@ -19,13 +19,14 @@ use super::log::{LoopEvent, LoopEventKind, LoopLog};
 use super::pacer::{Stall, StallPolicy};
 use super::record::{Record, Recorder};
 use super::settings::LoopSettings;
+use super::snapshot::{LiveView, SnapshotCell, SnapshotWriter};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
 use crate::can::command::{CommandChecker, Reject, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
 use crate::config::Config;
 use crate::plant::hoist::{HoistData, HoistParams};
 use crate::plant::{Data, Input, Model, Outputs, PlantFault};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// How a tick reads its frames.
@@ -86,19 +87,6 @@ pub enum TickOutcome {
 /// Most frames read in one tick (the rest wait for the next tick).
 pub const MAX_RX_PER_TICK: usize = 256;
 
-/// A snapshot for the live status line (updated with `try_lock`, never waited on).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Snapshot {
-    /// Latest outputs.
-    pub out: Outputs,
-    /// Plant mode code.
-    pub mode: u8,
-    /// Watchdog tripped.
-    pub watchdog: bool,
-    /// Latest supervision trip.
-    pub last_trip: Option<crate::plant::hoist::supervision::Trip>,
-}
-
 /// Everything one tick touches (private: callers read accessors or reports).
 pub struct HilLoop<B: Bus, H: TickHooks> {
     model: Model,
@@ -119,7 +107,9 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     counters: SharedCounters,
     pipe: StatsPipe,
     recorder: Option<Recorder>,
-    snapshot: Arc<Mutex<Snapshot>>,
+    snapshot: SnapshotWriter,
+    /// Lateness of the last tick, ns (for the live view).
+    last_late_ns: u64,
     log: LoopLog,
     flags: StatusFlags,
     frames: [Frame; PLANT_FRAMES],
@@ -167,7 +157,8 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             counters,
             pipe,
             recorder,
-            snapshot: Arc::new(Mutex::new(Snapshot::default())),
+            snapshot: SnapshotCell::new().0,
+            last_late_ns: 0,
             log: LoopLog::default(),
             flags: StatusFlags::default(),
             frames: [Frame::default(); PLANT_FRAMES],
@@ -222,12 +213,32 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         self.actions.clear();
         if let Some((rx, acks)) = self.inject_rx.as_ref() {
             while let Ok(inj) = rx.try_recv() {
-                let d = inj.duration_ticks(self.model.dt_s);
-                let applied = self.live.inject(&mut self.actions, inj.action, d, tick);
+                let applied = if inj.undo {
+                    self.live.undo(&mut self.actions, inj.action);
+                    true
+                } else {
+                    let d = inj.duration_ticks(self.model.dt_s);
+                    self.live.inject(&mut self.actions, inj.action, d, tick)
+                };
                 if !applied {
                     Counters::add(&self.counters.injections_refused, 1);
                 }
                 acks.record(inj.seq, applied);
+                let e = LoopEvent {
+                    tick,
+                    t_s: self.data.t_s,
+                    kind: LoopEventKind::Injection {
+                        action: inj.action,
+                        undo: inj.undo,
+                        applied,
+                        origin: inj.origin,
+                        duration_s: inj.duration_s,
+                    },
+                };
+                self.log.push(e);
+                if let Some(r) = self.recorder.as_mut() {
+                    r.push(Record::Event(e));
+                }
             }
         }
         self.live.due(&mut self.actions, tick);
@@ -387,7 +398,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Encode the due plant frames and write them; the live snapshot.
     fn publish(&mut self, force: bool) {
         let tick = self.data.tick;
-        if !(force || tick % self.settings.publish_every == 0) {
+        if !(force || tick.is_multiple_of(self.settings.publish_every)) {
             return;
         }
         self.flags.timing_degraded = tick < self.degraded_until;
@@ -430,19 +441,73 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 Err(e) => self.bus_error(e),
             }
         }
-        if let Ok(mut s) = self.snapshot.try_lock() {
-            *s = Snapshot {
-                out: self.data.out,
-                mode: self.mode() as u8,
-                watchdog: self.latch.watchdog_fault,
-                last_trip: self.data.hoist.sup.last,
-            };
+        self.publish_view();
+    }
+
+    /// The live view for readers off the thread (console, status line): lock-free, no
+    /// allocation ([`super::snapshot`]).
+    fn publish_view(&mut self) {
+        let o = &self.data.out;
+        let h = &self.data.hoist;
+        let mut v = LiveView {
+            tick: self.data.tick,
+            t_s: self.data.t_s,
+            cabin_depth_m: [o.cabin[0].depth_m, o.cabin[1].depth_m],
+            sensed_depth_m: o.hoist.sensed.cabin_depth_m,
+            cabin_velocity_m_s: [o.cabin[0].velocity_m_s, o.cabin[1].velocity_m_s],
+            tension_drum_n: [o.branch[0].tension_drum_n, o.branch[1].tension_drum_n],
+            tension_cabin_n: [o.branch[0].tension_cabin_n, o.branch[1].tension_cabin_n],
+            elongation_m: [o.branch[0].elongation_m, o.branch[1].elongation_m],
+            drum_speed_rad_s: o.drum_speed_rad_s,
+            drum_angle_rad: o.drum_angle_rad,
+            rope_speed_m_s: o.hoist.rope_speed_m_s,
+            slip_m: o.hoist.slip_m,
+            slipping: o.hoist.slipping as u64,
+            traction_ratio: o.hoist.traction_ratio,
+            drive_demand_nm: o.hoist.drive_demand_nm,
+            drive_torque_nm: o.drive_torque_nm,
+            brake_torque_nm: o.hoist.brake_torque_nm,
+            supervision_latched: h.sup.latched as u64,
+            supervision_active: h.sup.active as u64,
+            mode: self.mode() as u64,
+            flags: self.flag_set() as u64,
+            plant_fault: match self.data.fault {
+                None => 0,
+                Some(PlantFault::Numerical) => 1,
+                Some(PlantFault::GeometryLimit) => 2,
+                Some(PlantFault::BadInput) => 3,
+            },
+            drive_enable: super::frames::drive_enabled(
+                &self.last_input.unwrap_or_else(|| self.input()),
+                &self.latch,
+                self.mode(),
+            ) as u64,
+            command_source: self.source.source() as u64,
+            commands_applied: Counters::get(&self.counters.commands),
+            frames_rejected: self.checker.rejected.total(),
+            late_ns: self.last_late_ns,
+            stalls: Counters::get(&self.counters.stalls),
+            max_stall_ns: Counters::get(&self.counters.max_stall_ns),
+            catch_up_ticks: Counters::get(&self.counters.catch_up_ticks),
+            faults_active: (h.faults_active as u64)
+                + self.faults.any() as u64
+                + self.live.any_active() as u64,
+            ..LiveView::default()
+        };
+        for f in 0..crate::rt::snapshot::FUNCTIONS {
+            v.trip_count[f] = h.sup.counts[f];
+            let last = h.sup.last_of[f];
+            v.trip_t_s[f] = last.map_or(f64::NAN, |t| t.t_s);
+            v.trip_value[f] = last.map_or(f64::NAN, |t| t.value);
         }
+        v.event_t_s = [f64::NAN; crate::rt::snapshot::MAX_EVENTS];
+        self.hooks.live(&mut v);
+        self.snapshot.publish(&v);
     }
 
     /// The trace row of this tick, if traced.
     fn record(&mut self) {
-        if self.data.tick % self.settings.trace_every == 0 {
+        if self.data.tick.is_multiple_of(self.settings.trace_every) {
             if let Some(r) = self.recorder.as_mut() {
                 r.push(Record::Trace(self.data.out));
             }
@@ -456,6 +521,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         if let Some(l) = t.late_ns {
             PhaseHists::record(&mut h.lateness, l);
         }
+        self.last_late_ns = t.late_ns.unwrap_or(0);
         PhaseHists::record(&mut h.read, phases_ns[0]);
         PhaseHists::record(&mut h.step, phases_ns[1]);
         PhaseHists::record(&mut h.write, phases_ns[2]);
@@ -466,7 +532,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         if t.skipped > 0 {
             Counters::add(&self.counters.missed_cycles, t.skipped);
         }
-        if self.data.tick % self.settings.swap_every == 0 {
+        if self.data.tick.is_multiple_of(self.settings.swap_every) {
             self.pipe.publish();
         }
     }
@@ -697,7 +763,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     pub fn finish(&mut self) {
         let tick = self.data.tick;
         if let Some(r) = self.recorder.as_mut() {
-            if tick % self.settings.trace_every != 0 {
+            if !tick.is_multiple_of(self.settings.trace_every) {
                 r.push(Record::Trace(self.data.out));
             }
             r.push(Record::End { ticks: tick });
@@ -780,9 +846,9 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     pub fn counters(&self) -> &SharedCounters {
         &self.counters
     }
-    /// The live snapshot.
-    pub fn snapshot(&self) -> Arc<Mutex<Snapshot>> {
-        self.snapshot.clone()
+    /// The live view's cell (for readers off the real-time thread).
+    pub fn snapshot(&self) -> Arc<SnapshotCell> {
+        self.snapshot.cell()
     }
     /// Loop events so far (mode changes with their causes, stalls, supervision trips).
     pub fn log(&self) -> &LoopLog {

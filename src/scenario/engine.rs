@@ -177,4 +177,16 @@ impl TickHooks for EventEngine {
     fn any_active(&self) -> bool {
         EventEngine::any_active(self)
     }
+    fn live(&self, v: &mut crate::rt::snapshot::LiveView) {
+        for (slot, r) in v.event_t_s.iter_mut().zip(&self.runs) {
+            *slot = r.fired_s.unwrap_or(f64::NAN);
+        }
+        for (i, (x, st)) in self.expects.iter().zip(&self.states).enumerate() {
+            if i >= crate::rt::snapshot::MAX_EXPECTS {
+                break;
+            }
+            v.expect_value[i] = st.value;
+            v.expect_state[i] = st.live_state(x);
+        }
+    }
 }

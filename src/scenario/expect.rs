@@ -89,6 +89,8 @@ pub enum ExpectKind {
     StopDistance {
         /// Limit, m.
         below_m: f64,
+        /// Lower limit (a stop this short decelerated too hard), m.
+        above_m: Option<f64>,
     },
     /// The flag is set after the reference (within `within_s`), or at the end if no window.
     Flag {
@@ -211,91 +213,91 @@ impl ExpectState {
         }
     }
 
+    /// Does it pass with what was seen so far? (The verdict at the end; while running, the
+    /// console's live lamp.) No allocation: the real-time thread calls it for the live view.
+    pub fn passes(&self, x: &Expect) -> bool {
+        let Some(r) = self.t_ref_s else {
+            return false;
+        };
+        match x.kind {
+            ExpectKind::Trip { within_s, .. } => self
+                .t_hit_s
+                .is_some_and(|t| within_s.is_none_or(|w| t - r <= w + 1e-9)),
+            ExpectKind::NoTrip { .. } => self.t_hit_s.is_none(),
+            ExpectKind::Max { below, .. } => self.value < below,
+            ExpectKind::Min { above, .. } => self.value > above,
+            ExpectKind::Final { above, below, .. } => {
+                above.is_none_or(|a| self.value > a) && below.is_none_or(|b| self.value < b)
+            }
+            ExpectKind::StopDistance { below_m, above_m } => {
+                self.value < below_m && above_m.is_none_or(|a| self.value > a)
+            }
+            ExpectKind::Flag { within_s, .. } => match within_s {
+                Some(w) => self.t_hit_s.is_some_and(|t| t - r <= w + 1e-9),
+                None => self.value > 0.5,
+            },
+        }
+    }
+
+    /// The live state for the console: 0 its reference has not happened yet, 1 passing so
+    /// far, 2 failing now.
+    pub fn live_state(&self, x: &Expect) -> u64 {
+        match (self.t_ref_s, self.passes(x)) {
+            (None, _) => 0,
+            (Some(_), true) => 1,
+            (Some(_), false) => 2,
+        }
+    }
+
     /// Judge at the end: (pass, what was measured). An expectation whose reference (an event,
     /// a depth) never happened checked nothing: it fails, whatever its kind.
     pub fn judge(&self, x: &Expect) -> (bool, String) {
-        if self.t_ref_s.is_none() {
+        let Some(r) = self.t_ref_s else {
             return (
                 false,
                 "the reference never happened: nothing was checked".into(),
             );
-        }
-        let rel = |t: f64| match self.t_ref_s {
-            Some(r) => t - r,
-            None => f64::NAN,
         };
-        match x.kind {
-            ExpectKind::Trip { function, within_s } => match (self.t_ref_s, self.t_hit_s) {
-                (None, _) => (false, "the reference never happened".into()),
-                (Some(_), Some(t)) => {
-                    let d = rel(t);
-                    let ok = within_s.is_none_or(|w| d <= w + 1e-9);
-                    (
-                        ok,
-                        format!(
-                            "{} tripped {:.3} s after the reference (t = {t:.3} s)",
-                            function.name(),
-                            d
-                        ),
-                    )
-                }
-                (Some(_), None) => match self.early_hit_s {
-                    Some(t) => (
-                        false,
-                        format!(
-                            "{} tripped at t = {t:.3} s, before the reference, and not again",
-                            function.name()
-                        ),
+        let rel = |t: f64| t - r;
+        let text = match x.kind {
+            ExpectKind::Trip { function, .. } => match self.t_hit_s {
+                Some(t) => format!(
+                    "{} tripped {:.3} s after the reference (t = {t:.3} s)",
+                    function.name(),
+                    rel(t)
+                ),
+                None => match self.early_hit_s {
+                    Some(t) => format!(
+                        "{} tripped at t = {t:.3} s, before the reference, and not again",
+                        function.name()
                     ),
-                    None => (false, format!("{} never tripped", function.name())),
+                    None => format!("{} never tripped", function.name()),
                 },
             },
             ExpectKind::NoTrip { function } => match self.t_hit_s {
-                Some(t) => (
-                    false,
-                    format!("{} tripped at t = {t:.3} s", function.name()),
-                ),
-                None => (true, format!("{} did not trip", function.name())),
+                Some(t) => format!("{} tripped at t = {t:.3} s", function.name()),
+                None => format!("{} did not trip", function.name()),
             },
-            ExpectKind::Max { signal, below } => (
-                self.value < below,
-                format!("peak {} = {:.4}", signal.name(), self.value),
-            ),
-            ExpectKind::Min { signal, above } => (
-                self.value > above,
-                format!("lowest {} = {:.4}", signal.name(), self.value),
-            ),
-            ExpectKind::Final {
-                signal,
-                above,
-                below,
-            } => (
-                above.is_none_or(|a| self.value > a) && below.is_none_or(|b| self.value < b),
-                format!("final {} = {:.4}", signal.name(), self.value),
-            ),
-            ExpectKind::StopDistance { below_m } => match self.t_ref_s {
-                None => (false, "the reference never happened".into()),
-                Some(_) => (
-                    self.value < below_m,
-                    format!("cabin 1 travelled {:.3} m after the reference", self.value),
-                ),
+            ExpectKind::Max { signal, .. } => {
+                format!("peak {} = {:.4}", signal.name(), self.value)
+            }
+            ExpectKind::Min { signal, .. } => {
+                format!("lowest {} = {:.4}", signal.name(), self.value)
+            }
+            ExpectKind::Final { signal, .. } => {
+                format!("final {} = {:.4}", signal.name(), self.value)
+            }
+            ExpectKind::StopDistance { .. } => {
+                format!("cabin 1 travelled {:.3} m after the reference", self.value)
+            }
+            ExpectKind::Flag { flag, within_s } => match (within_s, self.t_hit_s) {
+                (Some(_), Some(t)) => {
+                    format!("{} set {:.3} s after the reference", flag.name(), rel(t))
+                }
+                (Some(_), None) => format!("{} never set after the reference", flag.name()),
+                (None, _) => format!("{} at the end: {}", flag.name(), self.value > 0.5),
             },
-            ExpectKind::Flag { flag, within_s } => match within_s {
-                Some(w) => match self.t_hit_s {
-                    Some(t) => (
-                        rel(t) <= w + 1e-9,
-                        format!("{} set {:.3} s after the reference", flag.name(), rel(t)),
-                    ),
-                    None => (
-                        false,
-                        format!("{} never set after the reference", flag.name()),
-                    ),
-                },
-                None => (
-                    self.value > 0.5,
-                    format!("{} at the end: {}", flag.name(), self.value > 0.5),
-                ),
-            },
-        }
+        };
+        (self.passes(x), text)
     }
 }

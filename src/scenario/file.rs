@@ -104,6 +104,7 @@ struct RawExpect {
     above: Option<f64>,
     flag: Option<String>,
     below_m: Option<f64>,
+    above_m: Option<f64>,
 }
 
 /// One validated event.
@@ -387,19 +388,27 @@ fn bounded(row: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, Scenar
     }
 }
 
+/// The parameters each event kind takes (kinds not listed take none beyond the common
+/// `duration_s`, `at_s`, triggers and name). The console's fault buttons show these fields.
+pub const KIND_PARAMS: &[(&str, &[&str])] = &[
+    ("payload", &["cabin", "mass_kg"]),
+    ("rope-stiffness", &["factor"]),
+    ("rope-damping", &["factor"]),
+    ("brake-fade", &["remaining"]),
+    ("encoder-drift", &["counts_per_s"]),
+    ("load-cell-stuck", &["branch", "end"]),
+    ("load-cell-offset", &["branch", "end", "offset_n"]),
+    ("command-drop", &["probability"]),
+    ("plant-frame-drop", &["probability"]),
+    ("command-delay", &["delay_s"]),
+];
+
 /// Refuse parameters that belong to another kind of event (they would be ignored silently).
 fn fields_belong(r: &RawEvent, row: &str) -> Result<(), ScenarioError> {
-    let own: &[&str] = match r.kind.as_str() {
-        "payload" => &["cabin", "mass_kg"],
-        "rope-stiffness" | "rope-damping" => &["factor"],
-        "brake-fade" => &["remaining"],
-        "encoder-drift" => &["counts_per_s"],
-        "load-cell-stuck" => &["branch", "end"],
-        "load-cell-offset" => &["branch", "end", "offset_n"],
-        "command-drop" | "plant-frame-drop" => &["probability"],
-        "command-delay" => &["delay_s"],
-        _ => &[],
-    };
+    let own: &[&str] = KIND_PARAMS
+        .iter()
+        .find(|(k, _)| *k == r.kind)
+        .map_or(&[], |(_, ps)| ps);
     let given = [
         ("cabin", r.cabin.is_some() && r.at_depth_m.is_none()),
         ("branch", r.branch.is_some()),
@@ -520,6 +529,7 @@ fn expect_from_raw(r: &RawExpect, row: &str, events: &[Event]) -> Result<Expect,
             }
             ExpectKind::StopDistance {
                 below_m: need(row, "below_m", r.below_m)?,
+                above_m: r.above_m.map(|x| finite(row, "above_m", x)).transpose()?,
             }
         }
         "flag" => {

@@ -12,7 +12,7 @@
 //! cannot forge an `ok`). Up to [`MAX_CONNECTIONS`] connections are served at once, each with
 //! an idle time-out, so a slow client cannot block an e-stop.
 
-use crate::rt::action::{Injection, InjectionAcks};
+use crate::rt::action::{Injection, InjectionAcks, Origin};
 use crate::scenario::file::{check_payload, parse_live};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::os::unix::fs::{DirBuilderExt, FileTypeExt, MetadataExt, PermissionsExt};
@@ -142,8 +142,94 @@ pub struct LiveInjections {
     pub acks: Arc<InjectionAcks>,
 }
 
-/// Bind `path` (0600; the default path's directory 0700) and serve it on a thread.
-pub fn listen(path: &Path, cfg: &crate::config::Config) -> std::io::Result<LiveInjections> {
+/// The sending side, shared by every way an operator injects (the unix socket, the
+/// console): it validates a request, numbers it, queues it for the loop and waits for the
+/// loop's acknowledgement. `Clone`: every clone feeds the same loop.
+#[derive(Clone)]
+pub struct Injector {
+    tx: SyncSender<Injection>,
+    acks: Arc<InjectionAcks>,
+    seq: Arc<AtomicU64>,
+    cfg: Arc<crate::config::Config>,
+}
+
+/// The channel between the operators and the loop for `cfg`'s shaft.
+pub fn channel(cfg: &crate::config::Config) -> (Injector, LiveInjections) {
+    let (tx, rx) = sync_channel(QUEUE);
+    let acks = Arc::new(InjectionAcks::default());
+    (
+        Injector {
+            tx,
+            acks: acks.clone(),
+            seq: Arc::new(AtomicU64::new(0)),
+            cfg: Arc::new(cfg.clone()),
+        },
+        LiveInjections { rx, acks },
+    )
+}
+
+impl Injector {
+    /// Validate one request line (the keys of a scenario event row without a trigger) and
+    /// queue it; returns its number. `undo`: end an injection of that kind now instead.
+    pub fn queue(
+        &self,
+        line: &str,
+        undo: bool,
+        origin: Origin,
+    ) -> Result<(u64, &'static str), String> {
+        let ev = parse_live(line)
+            .and_then(|ev| check_payload(&ev.action, &self.cfg, "injection").map(|_| ev))
+            .map_err(|e| e.to_string())?;
+        let seq = self.seq.fetch_add(1, Ordering::Relaxed);
+        let inj = Injection {
+            action: ev.action,
+            duration_s: if undo { None } else { ev.duration_s },
+            seq,
+            undo,
+            origin,
+        };
+        match self.tx.try_send(inj) {
+            Ok(()) => Ok((seq, ev.action.name())),
+            Err(TrySendError::Full(_)) => Err("the plant's injection queue is full; retry".into()),
+            Err(TrySendError::Disconnected(_)) => Err("the plant has stopped".into()),
+        }
+    }
+
+    /// What the loop did with injection `seq`: `Some(true)` applied, `Some(false)` refused
+    /// (every timed-injection slot busy), `None` not taken yet.
+    pub fn ack(&self, seq: u64) -> Option<bool> {
+        self.acks.get(seq)
+    }
+
+    /// [`Self::queue`] and wait (blocking, at most [`APPLY_TIMEOUT`]) for the loop: the answer
+    /// line the socket sends.
+    pub fn submit(&self, line: &str, undo: bool, origin: Origin) -> String {
+        let (seq, name) = match self.queue(line, undo, origin) {
+            Ok(x) => x,
+            Err(e) => return format!("error {e}"),
+        };
+        let t0 = Instant::now();
+        loop {
+            match self.ack(seq) {
+                Some(true) => return format!("ok {name}"),
+                Some(false) => {
+                    return "error refused: every timed-injection slot is busy".into();
+                }
+                None if t0.elapsed() > APPLY_TIMEOUT => {
+                    return format!(
+                        "error the loop did not take it within {} s (is it running?)",
+                        APPLY_TIMEOUT.as_secs()
+                    )
+                }
+                None => std::thread::sleep(Duration::from_millis(1)),
+            }
+        }
+    }
+}
+
+/// Bind `path` (0600; the default path's directory 0700) and serve it on a thread, feeding
+/// `injector`.
+pub fn listen(path: &Path, injector: Injector) -> std::io::Result<()> {
     if path == default_socket() {
         if let Some(d) = path.parent() {
             private_dir(d)?;
@@ -156,13 +242,8 @@ pub fn listen(path: &Path, cfg: &crate::config::Config) -> std::io::Result<LiveI
     unsafe { libc::umask(old) };
     let listener = bound?;
     std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))?;
-    let (tx, rx) = sync_channel(QUEUE);
-    let acks = Arc::new(InjectionAcks::default());
     let shared = Arc::new(Serve {
-        tx,
-        acks: acks.clone(),
-        cfg: cfg.clone(),
-        seq: AtomicU64::new(0),
+        injector,
         open: AtomicUsize::new(0),
     });
     std::thread::Builder::new()
@@ -178,14 +259,11 @@ pub fn listen(path: &Path, cfg: &crate::config::Config) -> std::io::Result<LiveI
                 }
             }
         })?;
-    Ok(LiveInjections { rx, acks })
+    Ok(())
 }
 
 struct Serve {
-    tx: SyncSender<Injection>,
-    acks: Arc<InjectionAcks>,
-    cfg: crate::config::Config,
-    seq: AtomicU64,
+    injector: Injector,
     open: AtomicUsize,
 }
 
@@ -248,51 +326,12 @@ fn serve(s: UnixStream, sh: &Serve, pid: i32) {
         if line.trim().is_empty() {
             continue;
         }
-        let answer = handle(line.trim_end(), sh, pid);
+        let answer = sh.injector.submit(line.trim_end(), false, Origin::Socket);
+        if answer.starts_with("ok") {
+            tracing::warn!(request = line.trim_end(), pid, "live fault injected");
+        }
         if writeln!(w, "{answer}").is_err() {
             return;
-        }
-    }
-}
-
-fn handle(line: &str, sh: &Serve, pid: i32) -> String {
-    let ev = match parse_live(line)
-        .and_then(|ev| check_payload(&ev.action, &sh.cfg, "injection").map(|_| ev))
-    {
-        Ok(ev) => ev,
-        Err(e) => return format!("error {e}"),
-    };
-    let seq = sh.seq.fetch_add(1, Ordering::Relaxed);
-    let inj = Injection {
-        action: ev.action,
-        duration_s: ev.duration_s,
-        seq,
-    };
-    match sh.tx.try_send(inj) {
-        Ok(()) => {}
-        Err(TrySendError::Full(_)) => {
-            return "error the plant's injection queue is full; retry".into()
-        }
-        Err(TrySendError::Disconnected(_)) => return "error the plant has stopped".into(),
-    }
-    // Answer only once the loop has taken it.
-    let t0 = Instant::now();
-    loop {
-        match sh.acks.get(seq) {
-            Some(true) => {
-                tracing::warn!(kind = ev.action.name(), duration_s = ?ev.duration_s, pid, "live fault injected");
-                return format!("ok {}", ev.action.name());
-            }
-            Some(false) => {
-                return "error refused: every timed-injection slot is busy".into();
-            }
-            None if t0.elapsed() > APPLY_TIMEOUT => {
-                return format!(
-                    "error the loop did not take it within {} s (is it running?)",
-                    APPLY_TIMEOUT.as_secs()
-                )
-            }
-            None => std::thread::sleep(Duration::from_millis(1)),
         }
     }
 }

@@ -9,6 +9,7 @@ pub mod engine;
 pub mod event;
 pub mod expect;
 pub mod file;
+pub mod junit;
 pub mod live;
 pub mod report;
 pub mod runner;

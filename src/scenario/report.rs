@@ -82,6 +82,28 @@ pub struct ScenarioReport {
 }
 
 impl ScenarioReport {
+    /// A report of a scenario that did not run (its name only; nothing passed).
+    pub fn empty(name: &str) -> Self {
+        Self {
+            name: name.into(),
+            description: String::new(),
+            model: String::new(),
+            run_s: 0.0,
+            passed: false,
+            events: Vec::new(),
+            trips: Vec::new(),
+            expects: Vec::new(),
+            peak_tension_n: 0.0,
+            min_tension_n: 0.0,
+            peak_speed_m_s: 0.0,
+            max_slip_m: 0.0,
+            final_depth1_m: 0.0,
+            final_mode: String::new(),
+            last_brake_stop_decel_m_s2: 0.0,
+            counters: Default::default(),
+        }
+    }
+
     /// Plain-text report.
     pub fn text(&self) -> String {
         let mut s = format!("scenario: {}  [{}]\n", self.name, self.model);

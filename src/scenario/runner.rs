@@ -49,9 +49,42 @@ pub fn run(
     record: Option<&std::path::Path>,
     force: bool,
 ) -> Result<(ScenarioReport, HilLoop<MemoryBus, EventEngine>), ScenarioError> {
+    run_with(s, cfg, record, force, None)
+}
+
+/// What a watched rehearsal adds to [`run`] (`hoistsim scenario --console`): the operators'
+/// injections, the trip's start/stop, and pacing to the wall clock so people can follow it.
+/// Virtual time stays virtual: the plant's time advances one tick per step and a late step
+/// is only late on the screen, never in the physics.
+pub struct Watched<'a> {
+    /// The operators' injections (the console and any other injector).
+    pub injections: crate::scenario::live::LiveInjections,
+    /// The trip's start/stop; the trip waits while it says `Hold` (ticks spent holding do
+    /// not count against the scenario's duration).
+    pub trip: std::sync::Arc<crate::rt::hooks::TripControl>,
+    /// Set to end the run early (signals).
+    pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// Called once the loop exists, with its live view and counters (starts the console).
+    pub started: &'a mut dyn FnMut(
+        std::sync::Arc<crate::rt::snapshot::SnapshotCell>,
+        SharedCounters,
+    ) -> Result<(), ScenarioError>,
+}
+
+/// [`run`], optionally [`Watched`].
+pub fn run_with(
+    s: &Scenario,
+    cfg: &Config,
+    record: Option<&std::path::Path>,
+    force: bool,
+    mut watched: Option<Watched<'_>>,
+) -> Result<(ScenarioReport, HilLoop<MemoryBus, EventEngine>), ScenarioError> {
     s.check_against(cfg)?;
     let ctrl_cfg = controller_config(cfg, &s.controller)?;
     let mut ctrl = RefController::new(&ctrl_cfg);
+    if let Some(w) = &watched {
+        ctrl = ctrl.with_control(w.trip.clone());
+    }
     if let Some(st) = s.controller.settle_s {
         ctrl.settle_s = st;
     }
@@ -97,12 +130,37 @@ pub fn run(
         pipe,
         recorder,
     );
-    let max_ticks = (duration / cfg.sim.dt_s).round() as u64;
+    let mut max_ticks = (duration / cfg.sim.dt_s).round() as u64;
     let mut done_at = None;
     let mut held_since: Option<f64> = None;
     let clock = crate::rt::clock::MonotonicClock;
+    let wall0 = std::time::Instant::now();
+    if let Some(w) = watched.as_mut() {
+        let inj = std::mem::replace(&mut w.injections, crate::scenario::live::channel(cfg).1);
+        lp.set_injections(inj.rx, inj.acks);
+        (w.started)(lp.snapshot(), counters.clone())?;
+    }
     while lp.ticks() < max_ticks {
         crate::rt::virtual_time::tick_virtual(&mut lp, &mut ctrl_bus, &mut ctrl, &clock, false);
+        if let Some(w) = &watched {
+            use std::sync::atomic::Ordering;
+            if w.stop.load(Ordering::Relaxed) {
+                tracing::warn!(
+                    t_s = lp.t_s(),
+                    "stopped by a signal: the report covers the run so far"
+                );
+                break;
+            }
+            if w.trip.get() == crate::rt::hooks::TripRequest::Hold {
+                max_ticks += 1;
+            }
+            // Pace to the wall clock (in 5 ms steps: a watcher sees 200 updates a second
+            // at most anyway).
+            let ahead = lp.ticks() as f64 * cfg.sim.dt_s - wall0.elapsed().as_secs_f64();
+            if ahead > 0.005 {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+            }
+        }
         let o = lp.outputs();
         let new = lp.hoist_state().sup.new_trips;
         if new != 0 {

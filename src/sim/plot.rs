@@ -1,5 +1,5 @@
-//! PNG line plots (plotters, bitmap backend). Text needs a TrueType font: the first of a
-//! few standard paths that exists is registered once (Debian: `fonts-dejavu-core`).
+//! PNG line plots (plotters, bitmap backend). Text uses the built-in DejaVu Sans, registered
+//! once: nothing depends on the fonts installed on the machine.
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -10,7 +10,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum PlotError {
     /// No usable font file was found.
-    #[error("no TrueType font found for plot text (tried {0}); install fonts-dejavu-core")]
+    #[error("the plot font could not be registered ({0})")]
     NoFont(String),
     /// The drawing backend failed.
     #[error("plot {path}: {message}")]
@@ -22,30 +22,18 @@ pub enum PlotError {
     },
 }
 
-const FONT_PATHS: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-];
+/// DejaVu Sans, built in (`assets/fonts/`, Bitstream Vera / DejaVu licence beside it), so
+/// plot text renders the same on every machine whatever fonts it has.
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 fn ensure_font() -> Result<(), PlotError> {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    let ok = *FONT.get_or_init(|| {
-        for p in FONT_PATHS {
-            if let Ok(bytes) = std::fs::read(p) {
-                let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    });
-    if ok {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    if *REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+    }) {
         Ok(())
     } else {
-        Err(PlotError::NoFont(FONT_PATHS.join(", ")))
+        Err(PlotError::NoFont("the built-in DejaVu Sans".into()))
     }
 }
 

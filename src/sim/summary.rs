@@ -9,7 +9,8 @@ use serde::Serialize;
 /// far below it (keeps high-mode ripple from splitting one swing into many).
 pub const EXTREMUM_HYSTERESIS_M: f64 = 1e-3;
 
-/// Largest trough-to-peak swing of a signal between consecutive extrema.
+/// Largest trough-to-peak swing of a signal between consecutive extrema (a trough and the
+/// next peak, or a peak and the next trough: half an oscillation period apart).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Swing {
     /// Peak minus trough, m.
@@ -31,8 +32,21 @@ pub struct BranchSummary {
     pub max_elongation_m: f64,
     /// When it occurred, s.
     pub max_elongation_t_s: f64,
-    /// Largest trough-to-peak oscillation of the elongation.
-    pub max_swing: Swing,
+    /// Largest trough-to-peak step of the raw elongation between consecutive extrema of its
+    /// dynamic part. On a branch whose length changes this includes the quasi-static growth
+    /// between the two extrema, so it is not the oscillation amplitude (earlier versions
+    /// reported it as `max_swing`).
+    pub raw_elongation_swing: Swing,
+    /// Largest dynamic elongation: the elongation minus the quasi-static elongation for the
+    /// current length, acceleration and speed ([`Params::quasi_static_elongation_m`]), m.
+    pub max_dynamic_elongation_m: f64,
+    /// When, s.
+    pub max_dynamic_elongation_t_s: f64,
+    /// Smallest (most negative) dynamic elongation, m.
+    pub min_dynamic_elongation_m: f64,
+    /// Largest trough-to-peak swing of the dynamic elongation between consecutive extrema:
+    /// the oscillation's peak-to-peak amplitude, with its window.
+    pub dynamic_swing: Swing,
     /// Highest rope tension at the wheel, N.
     pub peak_tension_drum_n: f64,
     /// When, s.
@@ -50,6 +64,8 @@ pub struct BranchSummary {
 pub struct Summary {
     /// Model label.
     pub model: String,
+    /// Tail-rope formulation (`tail_rope.formulation`).
+    pub tail_formulation: String,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Ticks run.
@@ -77,8 +93,8 @@ pub struct Summary {
 }
 
 /// Extremum detector: extrema are located on a detection signal (the elongation minus its
-/// quasi-static part, so a slow trend is not a swing) and measured on the reported signal
-/// (the total elongation, the paper's definition).
+/// quasi-static part, so a slow trend is not a swing) and measured on a reported signal (the
+/// dynamic elongation itself, or the raw elongation).
 #[derive(Debug, Clone, Copy, Default)]
 struct Extrema {
     looking_for_peak: bool,
@@ -143,7 +159,10 @@ impl Extrema {
 #[derive(Debug, Clone)]
 pub struct Analyzer {
     s: Summary,
-    ext: [Extrema; 2],
+    /// Raw-elongation swings (extrema of the dynamic part, measured on the raw elongation).
+    ext_raw: [Extrema; 2],
+    /// Dynamic-elongation swings.
+    ext_dyn: [Extrema; 2],
     e0: f64,
     max_moved: f64,
     max_resid: f64,
@@ -169,16 +188,20 @@ impl Analyzer {
             breaking_n,
             params: *params,
             s: Summary::default(),
-            ext: Default::default(),
+            ext_raw: Default::default(),
+            ext_dyn: Default::default(),
             max_moved: 0.0,
             max_resid: 0.0,
         };
         a.s.model = model;
+        a.s.tail_formulation = params.tail.name().to_string();
         for b in 0..2 {
             let br = &mut a.s.branch[b];
             br.static_elongation_m = initial.branch[b].elongation_m;
             br.static_elongation_closed_form_m = closed_form[b];
             br.max_elongation_m = f64::MIN;
+            br.max_dynamic_elongation_m = f64::MIN;
+            br.min_dynamic_elongation_m = f64::MAX;
             br.peak_tension_drum_n = f64::MIN;
             br.min_tension_drum_n = f64::MAX;
             br.peak_tension_cabin_n = f64::MIN;
@@ -192,18 +215,23 @@ impl Analyzer {
         a
     }
 
-    /// Elongation the branch would have moving rigidly with the wheel at its current length
-    /// and acceleration: g_eff (M l + rho l^2 / 2) / EA with g_eff = g - branch acceleration.
+    /// Elongation the branch would have moving rigidly with the wheel at its current length,
+    /// acceleration and speed (the drum's: the prescribed law in a batch run).
     fn quasi_static_m(&self, b: usize, o: &Outputs) -> f64 {
         let p = &self.params;
-        let l = o.branch[b].length_m;
-        let a_branch = crate::plant::BRANCH_SIGN[b] * p.radius_m * o.drum_accel_rad_s2;
-        (p.g_m_s2 - a_branch) * (p.end_mass_kg(b, l) * l + 0.5 * p.rho_c_kg_m * l * l) / p.ea_n
+        let sig = crate::plant::BRANCH_SIGN[b] * p.radius_m;
+        p.quasi_static_elongation_m(
+            b,
+            o.branch[b].length_m,
+            sig * o.drum_accel_rad_s2,
+            sig * o.drum_speed_rad_s,
+        )
     }
 
     /// Feed one tick's outputs.
     pub fn feed(&mut self, o: &Outputs) {
         for b in 0..2 {
+            let dynamic = o.branch[b].elongation_m - self.quasi_static_m(b, o);
             let br = &mut self.s.branch[b];
             let x = &o.branch[b];
             if x.elongation_m > br.max_elongation_m {
@@ -217,8 +245,13 @@ impl Analyzer {
             br.min_tension_drum_n = br.min_tension_drum_n.min(x.tension_drum_n);
             br.peak_tension_cabin_n = br.peak_tension_cabin_n.max(x.tension_cabin_n);
             br.min_tension_cabin_n = br.min_tension_cabin_n.min(x.tension_cabin_n);
-            let dynamic = x.elongation_m - self.quasi_static_m(b, o);
-            self.ext[b].feed(o.t_s, dynamic, x.elongation_m);
+            if dynamic > br.max_dynamic_elongation_m {
+                br.max_dynamic_elongation_m = dynamic;
+                br.max_dynamic_elongation_t_s = o.t_s;
+            }
+            br.min_dynamic_elongation_m = br.min_dynamic_elongation_m.min(dynamic);
+            self.ext_raw[b].feed(o.t_s, dynamic, x.elongation_m);
+            self.ext_dyn[b].feed(o.t_s, dynamic, dynamic);
         }
         self.s.peak_drive_torque_nm = self.s.peak_drive_torque_nm.max(o.drive_torque_nm.abs());
         self.s.final_depth1_m = o.cabin[0].depth_m;
@@ -236,7 +269,8 @@ impl Analyzer {
     /// Finish.
     pub fn finish(mut self, ticks: u64, wall_time_s: f64, fault: Option<String>) -> Summary {
         for b in 0..2 {
-            self.s.branch[b].max_swing = self.ext[b].best;
+            self.s.branch[b].raw_elongation_swing = self.ext_raw[b].best;
+            self.s.branch[b].dynamic_swing = self.ext_dyn[b].best;
         }
         self.s.ticks = ticks;
         self.s.max_energy_residual_rel = if self.max_moved > 0.0 {
@@ -275,5 +309,81 @@ mod tests {
         // largest swing: from a trough of the small wave to a peak of the big one, or big to big
         assert!((e.best.amplitude_m - 0.8).abs() < 1e-3, "{:?}", e.best);
         assert!(e.best.to_s > 5.0);
+    }
+
+    fn params() -> Params {
+        Params {
+            g_m_s2: 9.81,
+            radius_m: 2.25,
+            wheel_inertia_kg_m2: 2e4,
+            rope_on_wheel_m: 7.0,
+            coulomb_friction_nm: 0.0,
+            viscous_friction_nm_per_rad_s: 0.0,
+            rho_c_kg_m: 7.86,
+            ea_n: 1.5246e8,
+            eta_s: 0.0,
+            breaking_strength_n: 9e5,
+            rho_b_kg_m: 10.48,
+            cabin_mass_kg: [59_500.0, 40_000.0],
+            depth_m: 960.0,
+            min_branch_m: 10.0,
+            l0_m: [930.0, 30.0],
+            tail: crate::plant::TailFormulation::MomentumFlux,
+        }
+    }
+
+    /// A branch shortening at constant speed (its quasi-static elongation falls by metres)
+    /// with a small oscillation on top: the dynamic swing is the oscillation's peak to peak,
+    /// the raw swing is not.
+    #[test]
+    fn dynamic_swing_is_the_oscillation_not_the_quasi_static_trend() {
+        let p = params();
+        // At rest the quasi-static elongation is the closed-form static one; an upward
+        // acceleration of g/10 stretches the branch by a tenth more (no flux at rest).
+        let st = p.static_elongation_m(0, 930.0);
+        assert!((p.quasi_static_elongation_m(0, 930.0, 0.0, 0.0) - st).abs() < 1e-12 * st);
+        let up = p.quasi_static_elongation_m(0, 930.0, -0.981, 0.0);
+        assert!((up / st - 1.1).abs() < 1e-12);
+        let (amp, v, w) = (0.03, 9.0, 2.0 * std::f64::consts::PI / 3.9);
+        let out = |t: f64| {
+            let mut o = Outputs {
+                t_s: t,
+                drum_speed_rad_s: v / p.radius_m,
+                ..Outputs::default()
+            };
+            for b in 0..2 {
+                let l = p.l0_m[b] + crate::plant::BRANCH_SIGN[b] * v * t;
+                let c = crate::plant::BRANCH_SIGN[b] * v;
+                o.branch[b].length_m = l;
+                o.branch[b].elongation_m =
+                    p.quasi_static_elongation_m(b, l, 0.0, c) + amp * (w * t).sin();
+                o.branch[b].tension_drum_n = 1.0;
+                o.branch[b].tension_cabin_n = 1.0;
+            }
+            o
+        };
+        let mut a = Analyzer::new("synthetic".into(), &p, &out(0.0), 0.0);
+        for i in 1..60_000 {
+            a.feed(&out(i as f64 * 1e-3));
+        }
+        let s = a.finish(60_000, 1.0, None);
+        let b = &s.branch[0];
+        assert!(
+            (b.dynamic_swing.amplitude_m - 2.0 * amp).abs() < 1e-4,
+            "{:?}",
+            b.dynamic_swing
+        );
+        // One half period between the two extrema.
+        let half = b.dynamic_swing.to_s - b.dynamic_swing.from_s;
+        assert!((half - 1.95).abs() < 0.01, "window {half} s");
+        assert!((b.max_dynamic_elongation_m - amp).abs() < 1e-6);
+        assert!((b.min_dynamic_elongation_m + amp).abs() < 1e-6);
+        // The quasi-static part falls by about 6 mm per half period on the shortening branch:
+        // the raw swing between the same extrema is larger than the oscillation.
+        assert!(
+            b.raw_elongation_swing.amplitude_m > 2.0 * amp + 1e-3,
+            "{:?}",
+            b.raw_elongation_swing
+        );
     }
 }

@@ -129,7 +129,7 @@ pub fn parse_frame(msg: &str) -> Option<Frame> {
         .checked_mul(1_000_000)?
         .checked_add(us.parse::<u64>().ok()?)?;
     let hex = it.next().unwrap_or("");
-    if hex.len() % 2 != 0 || hex.len() > 128 {
+    if !hex.len().is_multiple_of(2) || hex.len() > 128 {
         return None;
     }
     let mut f = Frame {

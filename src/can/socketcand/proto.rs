@@ -21,7 +21,32 @@ pub enum Command {
     Send(Frame),
     /// `< echo >`.
     Echo,
+    /// `< subscribe SECS USECS ID >` (BCM mode): deliver frames with this id. The interval
+    /// (the daemon's throttle) is accepted and not applied: every frame is delivered.
+    Subscribe(u32),
+    /// `< unsubscribe ID >`.
+    Unsubscribe(u32),
+    /// `< bcmmode >`: back from raw mode to BCM mode (only subscribed ids).
+    Bcmmode,
+    /// A command of the daemon's protocol this server does not serve (`add`, `update`,
+    /// `delete`, `filter`, `controlmode`, `statistics`, `isotpmode`, ...): answered with an
+    /// error that names it.
+    Unsupported(&'static str),
 }
+
+/// The daemon's commands this server knows of and does not serve.
+pub const UNSUPPORTED: &[&str] = &[
+    "add",
+    "update",
+    "delete",
+    "filter",
+    "muxfilter",
+    "controlmode",
+    "statistics",
+    "isotpmode",
+    "isotpconf",
+    "sendpdu",
+];
 
 /// Why a message was not understood.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +70,15 @@ fn hex<T: TryFrom<u64>>(s: &str, max_len: usize) -> Result<T, ProtoError> {
     T::try_from(v).map_err(|_| ProtoError::BadSend)
 }
 
+/// A decimal field (at most 10 digits).
+fn dec(s: Option<&str>) -> Result<u64, ProtoError> {
+    let s = s.ok_or(ProtoError::BadSend)?;
+    if s.is_empty() || s.len() > 10 || !s.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(ProtoError::BadSend);
+    }
+    s.parse().map_err(|_| ProtoError::BadSend)
+}
+
 /// Parse the text between `<` and `>`.
 pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
     let mut it = msg.split_ascii_whitespace();
@@ -55,6 +89,31 @@ pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
             .ok_or(ProtoError::Unknown),
         Some("rawmode") => Ok(Command::Rawmode),
         Some("echo") => Ok(Command::Echo),
+        Some("bcmmode") => Ok(Command::Bcmmode),
+        Some("subscribe") => {
+            // SECS USECS ID (the daemon's order); the id is hex like `send`'s.
+            let _secs: u64 = dec(it.next())?;
+            let _usecs: u64 = dec(it.next())?;
+            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSend)?, 8)?;
+            if it.next().is_some() {
+                return Err(ProtoError::BadSend);
+            }
+            Ok(Command::Subscribe(raw & 0x1FFF_FFFF))
+        }
+        Some("unsubscribe") => {
+            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSend)?, 8)?;
+            if it.next().is_some() {
+                return Err(ProtoError::BadSend);
+            }
+            Ok(Command::Unsubscribe(raw & 0x1FFF_FFFF))
+        }
+        Some(c) if UNSUPPORTED.contains(&c) => Ok(Command::Unsupported(
+            UNSUPPORTED
+                .iter()
+                .find(|u| **u == c)
+                .copied()
+                .unwrap_or("?"),
+        )),
         Some("send") => {
             let id_s = it.next().ok_or(ProtoError::BadSend)?;
             // SavvyCAN sets bit 31 on extended ids: mask to 29 bits.
@@ -178,6 +237,27 @@ mod tests {
             Ok(Command::Open("hoist0".into()))
         );
         assert_eq!(parse_command("rawmode"), Ok(Command::Rawmode));
+        assert_eq!(
+            parse_command("subscribe 0 0 130"),
+            Ok(Command::Subscribe(0x130))
+        );
+        assert_eq!(
+            parse_command("unsubscribe 130"),
+            Ok(Command::Unsubscribe(0x130))
+        );
+        assert_eq!(parse_command("bcmmode"), Ok(Command::Bcmmode));
+        assert_eq!(
+            parse_command("statistics 1000"),
+            Ok(Command::Unsupported("statistics"))
+        );
+        for bad in [
+            "subscribe 0 0",
+            "subscribe x 0 130",
+            "subscribe 0 0 130 9",
+            "unsubscribe",
+        ] {
+            assert_eq!(parse_command(bad), Err(ProtoError::BadSend), "{bad}");
+        }
         for bad in [
             "send 200 8 0 1",
             "send 200 2 0 1 2",

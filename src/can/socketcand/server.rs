@@ -648,7 +648,10 @@ fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
     }
 }
 
-#[derive(PartialEq)]
+/// BCM subscriptions one client may hold.
+pub const MAX_SUBSCRIPTIONS: usize = 64;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {
     Greeted,
     Open,
@@ -705,6 +708,7 @@ async fn client(
     let handshake_end = tokio::time::Instant::now() + cfg.handshake_timeout;
     // Subscribed to the plant's frames only once in raw mode.
     let mut sub: Option<broadcast::Receiver<(usize, Frame)>> = None;
+    let mut subs: Vec<u32> = Vec::new();
     let mut phase = Phase::Greeted;
     let mut split = Splitter::default();
     let mut buf = [0u8; 4096];
@@ -718,7 +722,7 @@ async fn client(
         ingress.refill();
         let can_read = ingress.tokens >= 1.0;
         tokio::select! {
-            _ = tokio::time::sleep_until(handshake_end), if phase != Phase::Raw => {
+            _ = tokio::time::sleep_until(handshake_end), if phase != Phase::Raw && subs.is_empty() => {
                 st.handshake_timeouts.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(client = slot + 1, timeout_s = cfg.handshake_timeout.as_secs_f64(), "socketcand client did not finish the handshake in time: closing it");
                 return "handshake timeout";
@@ -745,6 +749,23 @@ async fn client(
                         else { replies.push(b"< error could not open bus >"); }
                     }
                     Ok(Command::Rawmode) if phase == Phase::Open => { phase = Phase::Raw; replies.push(b"< ok >"); }
+                    Ok(Command::Bcmmode) if phase == Phase::Raw => { phase = Phase::Open; replies.push(b"< ok >"); }
+                    // BCM mode: frames of the subscribed ids only (the daemon's interval is
+                    // not applied: every frame of the id is delivered).
+                    Ok(Command::Subscribe(id)) if phase == Phase::Open => {
+                        if subs.contains(&id) || subs.len() < MAX_SUBSCRIPTIONS {
+                            if !subs.contains(&id) { subs.push(id); }
+                            replies.push(b"< ok >");
+                        } else {
+                            errors += 1;
+                            replies.push(b"< error too many subscriptions >");
+                        }
+                    }
+                    Ok(Command::Unsubscribe(id)) if phase == Phase::Open => {
+                        if let Some(i) = subs.iter().position(|s| *s == id) { subs.swap_remove(i); replies.push(b"< ok >"); }
+                        else { replies.push(b"< error not subscribed >"); }
+                    }
+                    Ok(Command::Unsupported(_)) => { errors += 1; error_reply(&mut replies, b"< error command not supported by this server (raw mode, echo, subscribe, unsubscribe and bcmmode are) >"); }
                     Ok(Command::Echo) => replies.push(b"< echo >"),
                     Ok(Command::Send(f)) if phase == Phase::Raw => frames.push(f),
                     Ok(_) => { errors += 1; replies.push(b"< error command not allowed now >"); }
@@ -758,7 +779,7 @@ async fn client(
                 });
                 // Subscribe before the `< ok >` of rawmode goes out: a client may expect the
                 // very next plant frame.
-                if phase == Phase::Raw && sub.is_none() {
+                if (phase == Phase::Raw || !subs.is_empty()) && sub.is_none() {
                     sub = Some(bcast.subscribe());
                 }
                 for r in replies {
@@ -818,6 +839,9 @@ async fn client(
             m = async { match sub.as_mut() { Some(s) => s.recv().await, None => std::future::pending().await } } => match m {
                 Ok((origin, f)) => {
                     if origin == slot { continue; }
+                    // BCM mode: subscribed standard ids only.
+                    let subscribed = !f.extended && subs.contains(&f.id);
+                    if phase != Phase::Raw && !subscribed { continue; }
                     format_frame(&mut line, &f);
                     // A client that stops reading blocks this write once the socket buffers
                     // are full; it would then never see its own lag. Bound the write instead.

@@ -98,10 +98,12 @@ pub fn step(model: &Model, data: &mut Data, demand: &Input) -> Result<(), PlantF
     let hp = &model.hoist;
     let brake_apply = demand.brake_torque_nm > 0.0;
     let dt = model.dt_s;
+    // The brake's speed feedback: the wheel's surface speed at the end of the last tick.
+    let wheel_m_s = data.hoist.wheel.body.speed_rad_s * data.hoist.live.radius_m;
     let limited = data
         .hoist
         .act
-        .step(&hp.actuators, demand_nm, brake_apply, dt);
+        .step(&hp.actuators, demand_nm, brake_apply, wheel_m_s, dt);
     let motor = data.hoist.act.drive_nm;
     let brake = data.hoist.act.brake_nm(&hp.actuators);
     let r = traction::step(model, data, motor, brake, prescribed);
@@ -112,8 +114,8 @@ pub fn step(model: &Model, data: &mut Data, demand: &Input) -> Result<(), PlantF
     out.hoist.brake_torque_nm = brake;
     h.sens.read(&hp.sensors, dt, out);
     if r.is_ok() {
-        h.sup
-            .evaluate(&hp.supervision, out, brake_apply, h.act.brake_full());
+        let developed = h.act.brake_developed(&hp.actuators);
+        h.sup.evaluate(&hp.supervision, out, brake_apply, developed);
     }
     out.hoist.supervision_bits = h.sup.latched;
     if let Err(f) = r {

@@ -182,6 +182,8 @@ pub struct SupervisionState {
     pub first: [Option<Trip>; 8],
     /// The latest trip.
     pub last: Option<Trip>,
+    /// The latest trip of each function.
+    pub last_of: [Option<Trip>; 8],
     /// Functions that tripped in the last evaluation.
     pub new_trips: u16,
     /// A function whose action is `trip` tripped in the last evaluation.
@@ -219,6 +221,7 @@ impl SupervisionState {
             self.first[i] = Some(t);
         }
         self.last = Some(t);
+        self.last_of[i] = Some(t);
         if p.actions[i] == Action::Trip {
             self.trip_request = true;
         }
@@ -237,7 +240,8 @@ impl SupervisionState {
     }
 
     /// Evaluate every function on the outputs of the tick just done. `brake_apply` is the
-    /// brake demand, `brake_full` whether the brake has reached its full torque.
+    /// brake demand, `brake_full` whether the brake has developed its decelerating torque
+    /// ([`super::actuator::ActuatorState::brake_developed`]).
     pub fn evaluate(
         &mut self,
         p: &SupervisionParams,

@@ -14,8 +14,9 @@ use crate::plant::output::Outputs;
 use crate::plant::params::{Params, BRANCH_SIGN};
 use crate::plant::{Drive, Input, PlantFault};
 
-/// Longest state vector: phi, omega, 2N p, 2N p', 3 work integrals.
-const DIM_MAX: usize = 2 + 4 * MAX_MODES + 3;
+/// Longest state vector: phi, omega, 2N p, 2N p', 4 work integrals (drive, dissipation,
+/// friction, changing tail mass).
+const DIM_MAX: usize = 2 + 4 * MAX_MODES + 4;
 const I_PHI: usize = 0;
 const I_OMEGA: usize = 1;
 const I_P: usize = 2;
@@ -36,7 +37,7 @@ impl GalerkinModel {
     }
 
     fn dim(&self) -> usize {
-        2 + 4 * self.tables.n + 3
+        2 + 4 * self.tables.n + 4
     }
     fn ip(&self, b: usize, k: usize) -> usize {
         I_P + b * self.tables.n + k
@@ -87,6 +88,8 @@ struct Eval {
     motor_nm: f64,
     dry_nm: f64,
     diss_w: f64,
+    /// Power of the changing tail masses (rigid formulation), W.
+    mass_change_w: f64,
     ok: bool,
 }
 
@@ -141,6 +144,7 @@ struct BranchTerms {
     dphi_domega: f64,
     dphi_dpd: Vector,
     diss_w: f64,
+    mass_change_w: f64,
 }
 
 impl GalerkinModel {
@@ -175,7 +179,10 @@ impl GalerkinModel {
         let l = prm.branch_length_m(b, phi);
         let c = sig * r * omega; // dl/dt
         let me = prm.end_mass_kg(b, l);
-        let medot = -rhob * c;
+        // The rigid tail formulation takes the end mass as moving with the cabin without
+        // carrying momentum in or out: no dM/dt in the momentum, no dT/dphi from it.
+        let flux = prm.tail_flux();
+        let medot = if flux { -rhob * c } else { 0.0 };
 
         let ap = dot(&t.a, p, n);
         let apd = dot(&t.a, pd, n);
@@ -219,7 +226,16 @@ impl GalerkinModel {
         // Partial derivatives of the kinetic energy at fixed velocities.
         let v_cab = c + epd;
         let dt_dl = 0.5 * rho * (c * c * (1.0 - pbp / (l * l)) + 2.0 * c * cpd + pdnpd);
-        let dt_dphi = sig * r * dt_dl - 0.5 * rhob * sig * r * v_cab * v_cab;
+        let dt_dphi = if flux {
+            sig * r * dt_dl - 0.5 * rhob * sig * r * v_cab * v_cab
+        } else {
+            sig * r * dt_dl
+        };
+        let mass_change_w = if flux {
+            0.0
+        } else {
+            -0.5 * rhob * c * v_cab * v_cab
+        };
         let mut dt_dp = [0.0; MAX_MODES];
         for i in 0..n {
             dt_dp[i] = rho * (c * c * (t.a[i] + bp[i] / l) + c * dpd[i]);
@@ -262,6 +278,7 @@ impl GalerkinModel {
             dphi_domega,
             dphi_dpd,
             diss_w,
+            mass_change_w,
         }
     }
 
@@ -294,9 +311,11 @@ impl GalerkinModel {
         let mut m_pp = [[[0.0; MAX_MODES]; MAX_MODES]; 2];
         let mut bvec = [[0.0; MAX_MODES]; 2];
         let mut diss_w = 0.0;
+        let mut mass_change_w = 0.0;
         for b in 0..2 {
             let (p, pd) = self.unpack(y, b);
             let bt = self.branch_terms(prm, b, phi, omega, &p, &pd);
+            mass_change_w += bt.mass_change_w;
             m_phiphi += bt.m_phiphi;
             r_phi += -bt.mdot_s_phi + bt.dt_dphi - bt.du_dphi - bt.dphi_domega;
             for i in 0..n {
@@ -367,6 +386,7 @@ impl GalerkinModel {
             motor_nm,
             dry_nm,
             diss_w,
+            mass_change_w,
             ok: ok && alpha.is_finite(),
         }
     }
@@ -395,6 +415,7 @@ impl GalerkinModel {
         dy[iw] = e.motor_nm * e.omega; // drive work
         dy[iw + 1] = e.diss_w; // dissipated
         dy[iw + 2] = visc * e.omega * e.omega - e.dry_nm * e.omega; // friction work
+        dy[iw + 3] = e.mass_change_w; // changing tail mass
         e.ok
     }
 
@@ -663,14 +684,30 @@ impl GalerkinModel {
             let ud = dot(&t.e, &pd, n);
             let acc = sig * r * e.alpha + dot(&t.e, &e.pdd[b], n);
             let me = prm.end_mass_kg(b, l);
-            let strain0 = dot(&t.d0, &p, n) / l;
-            let rate0 = (dot(&t.d0, &pd, n) + c / l * dot(&t.y0, &p, n)) / l;
+            // Load cell between rope and (cabin + tail): Newton on the end mass (plus, in the
+            // momentum-flux formulation, the momentum the changing tail mass carries).
+            let t_cabin = if prm.tail_flux() {
+                me * (prm.g_m_s2 - acc) + prm.rho_b_kg_m * c * (c + ud)
+            } else {
+                me * (prm.g_m_s2 - acc)
+            };
+            // At the wheel: Newton on the whole branch, T(0) = T(l) + int_0^l rho (g - a) dx
+            // with a the material acceleration. With U = int_0^l u dx = l sum C_k p_k and the
+            // wheel-end strain eps0, int_0^l a dx = c' l + U'' - c^2 eps0 (docs/model.md).
+            // The modal strain at x = 0 converges slowly in N (the mean tension at N = 1);
+            // this integral converges with the accelerations.
+            let cdot = sig * r * e.alpha;
+            let eps0 = dot(&t.d0, &p, n) / l;
+            let cp = dot(&t.c, &p, n);
+            let cpd = dot(&t.c, &pd, n);
+            let cpdd = dot(&t.c, &e.pdd[b], n);
+            let u_int_dd = cdot * cp + 2.0 * c * cpd + l * cpdd;
+            let accel_int = cdot * l + u_int_dd - c * c * eps0;
             out.branch[b].length_m = l;
             out.branch[b].elongation_m = u;
             out.branch[b].elongation_rate_m_s = ud;
-            out.branch[b].tension_drum_n = prm.ea_n * (strain0 + prm.eta_s * rate0);
-            // Load cell between rope and (cabin + tail): Newton on the end mass.
-            out.branch[b].tension_cabin_n = me * (prm.g_m_s2 - acc) + prm.rho_b_kg_m * c * (c + ud);
+            out.branch[b].tension_drum_n = t_cabin + prm.rho_c_kg_m * (prm.g_m_s2 * l - accel_int);
+            out.branch[b].tension_cabin_n = t_cabin;
             out.cabin[b].depth_m = l + u;
             out.cabin[b].velocity_m_s = c + ud;
             out.cabin[b].acceleration_m_s2 = acc;
@@ -683,6 +720,7 @@ impl GalerkinModel {
         out.energy.drive_work_j = st.y[iw];
         out.energy.dissipated_j = st.y[iw + 1];
         out.energy.friction_work_j = st.y[iw + 2];
+        out.energy.mass_change_work_j = st.y[iw + 3];
     }
 
     /// Shape coefficients of branch `b` (for reconstructing u(x) in tests and plots).

@@ -44,12 +44,15 @@ pub struct LumpedState {
     drive_work_j: f64,
     dissipated_j: f64,
     friction_work_j: f64,
+    mass_change_j: f64,
     slack_events: u64,
     overflow: bool,
     /// Torque of both branches on the wheel for the current configuration, N m.
     tau_nm: f64,
     /// Dissipated power for the current configuration, W.
     diss_w: f64,
+    /// Power of the changing tail mass for the current configuration (rigid formulation), W.
+    mass_change_w: f64,
 }
 
 impl LumpedModel {
@@ -124,11 +127,13 @@ impl LumpedModel {
             chains: [mk(0), mk(1)],
             drive_work_j: 0.0,
             dissipated_j: 0.0,
+            mass_change_j: 0.0,
             friction_work_j: 0.0,
             slack_events: 0,
             overflow: false,
             tau_nm: 0.0,
             diss_w: 0.0,
+            mass_change_w: 0.0,
         }
     }
 
@@ -188,7 +193,7 @@ impl LumpedModel {
             // Variable masses (d(m v)/dt = F): tail rope joins/leaves the cabin side, and the
             // top node's half of the top element grows/shrinks with lambda.
             let mut mdot = 0.0;
-            if j == 0 {
+            if j == 0 && prm.tail_flux() {
                 mdot -= prm.rho_b_kg_m * c;
             }
             if j == top {
@@ -207,8 +212,14 @@ impl LumpedModel {
         let top = ch.n - 1;
         let v0 = ch.v[0];
         let vt = ch.v[top];
-        // -dU/dphi and dT/dphi of the phi-dependent masses, see docs/model.md.
-        sig * r * ch.pull - 0.5 * prm.rho_b_kg_m * sig * r * v0 * v0
+        // -dU/dphi and dT/dphi of the phi-dependent masses, see docs/model.md (the rigid tail
+        // formulation takes the tail's kinetic energy as independent of phi).
+        let tail_kinetic = if prm.tail_flux() {
+            0.5 * prm.rho_b_kg_m * sig * r * v0 * v0
+        } else {
+            0.0
+        };
+        sig * r * ch.pull - tail_kinetic
             + 0.25 * prm.rho_c_kg_m * sig * r * vt * vt
             + 0.5 * prm.rho_c_kg_m * sig * r * prm.g_m_s2 * ch.y[top]
             - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (ch.y[0] + prm.tail_length_m(l))
@@ -283,7 +294,8 @@ impl LumpedModel {
         // between ticks without pumping energy; one force evaluation per sub-step.
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let (motor0, dry0, diss0) = (drum.motor_nm, drum.dry_nm, st.diss_w);
+            let (motor0, dry0, diss0, mc0) =
+                (drum.motor_nm, drum.dry_nm, st.diss_w, st.mass_change_w);
             for ch in st.chains.iter_mut() {
                 for j in 0..ch.n {
                     ch.v[j] += 0.5 * h * ch.acc[j];
@@ -334,6 +346,7 @@ impl LumpedModel {
             st.drive_work_j += 0.5 * (motor0 + drum.motor_nm) * w_half * h;
             st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + drum.dry_nm) * w_half) * h;
             st.dissipated_j += 0.5 * (diss0 + st.diss_w) * h;
+            st.mass_change_j += 0.5 * (mc0 + st.mass_change_w) * h;
             for ch in st.chains.iter_mut() {
                 for j in 0..ch.n {
                     ch.v[j] += 0.5 * h * ch.acc[j];
@@ -412,6 +425,7 @@ impl LumpedModel {
         out.energy.gravitational_j = gr;
         out.energy.drive_work_j = st.drive_work_j;
         out.energy.dissipated_j = st.dissipated_j;
+        out.energy.mass_change_work_j = st.mass_change_j;
         out.energy.friction_work_j = st.friction_work_j;
         out.slack_events = st.slack_events;
         out.slack_elements = slack_now;
@@ -429,14 +443,21 @@ impl LumpedModel {
         let r = prm.radius_m;
         let mut tau = 0.0;
         let mut diss = 0.0;
+        let mut mass_change = 0.0;
         for b in 0..2 {
             let l = prm.branch_length_m(b, drum.angle_rad);
             let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
             tau += self.wheel_torque(prm, b, &st.chains[b], l);
+            if !prm.tail_flux() {
+                // 1/2 dM/dt V^2 with dM/dt = -rho_b c (the tail shortens as the branch grows).
+                let v0 = st.chains[b].v[0];
+                mass_change -= 0.5 * prm.rho_b_kg_m * c * v0 * v0;
+            }
         }
         st.tau_nm = tau;
         st.diss_w = diss;
+        st.mass_change_w = mass_change;
     }
 }
 

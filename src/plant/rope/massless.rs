@@ -25,6 +25,7 @@ pub struct MasslessState {
     pull: [f64; 2],
     drive_work_j: f64,
     dissipated_j: f64,
+    mass_change_j: f64,
     friction_work_j: f64,
     slack_events: u64,
     slack: [bool; 2],
@@ -70,6 +71,7 @@ impl MasslessModel {
             pull: [0.0; 2],
             drive_work_j: 0.0,
             dissipated_j: 0.0,
+            mass_change_j: 0.0,
             friction_work_j: 0.0,
             slack_events: 0,
             slack: [false; 2],
@@ -78,11 +80,13 @@ impl MasslessModel {
         st
     }
 
-    /// Spring tensions, cabin accelerations, torque on the wheel; returns (torque, dissipation).
-    fn forces(&self, prm: &Params, st: &mut MasslessState, drum: &DrumState) -> (f64, f64) {
+    /// Spring tensions, cabin accelerations, torque on the wheel; returns (torque,
+    /// dissipated power, power of the changing tail mass).
+    fn forces(&self, prm: &Params, st: &mut MasslessState, drum: &DrumState) -> (f64, f64, f64) {
         let r = prm.radius_m;
         let mut tau = 0.0;
         let mut diss = 0.0;
+        let mut mass_change = 0.0;
         for b in 0..2 {
             let sig = BRANCH_SIGN[b];
             let l = prm.branch_length_m(b, drum.angle_rad);
@@ -107,14 +111,21 @@ impl MasslessModel {
             st.t_spring[b] = t;
             st.pull[b] = pull;
             let me = prm.end_mass_kg(b, l);
-            let mdot = -prm.rho_b_kg_m * c;
-            st.acc[b] = (me * prm.g_m_s2 - t - mdot * st.v[b]) / me;
             // spring pull + rigid rope weight + variable tail mass (see docs/model.md)
+            let tail_kinetic = if prm.tail_flux() {
+                let mdot = -prm.rho_b_kg_m * c;
+                st.acc[b] = (me * prm.g_m_s2 - t - mdot * st.v[b]) / me;
+                0.5 * prm.rho_b_kg_m * sig * r * st.v[b] * st.v[b]
+            } else {
+                st.acc[b] = (me * prm.g_m_s2 - t) / me;
+                mass_change -= 0.5 * prm.rho_b_kg_m * c * st.v[b] * st.v[b];
+                0.0
+            };
             tau += sig * r * (pull + prm.rho_c_kg_m * prm.g_m_s2 * l)
-                - 0.5 * prm.rho_b_kg_m * sig * r * st.v[b] * st.v[b]
+                - tail_kinetic
                 - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (st.y[b] + prm.tail_length_m(l));
         }
-        (tau, diss)
+        (tau, diss, mass_change)
     }
 
     /// Advance one tick (symplectic Euler with a fixed sub-step).
@@ -138,7 +149,7 @@ impl MasslessModel {
         let bv = prm.viscous_friction_nm_per_rad_s;
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let (tau, diss) = self.forces(prm, st, drum);
+            let (tau, diss, mass_change) = self.forces(prm, st, drum);
             let omega0 = drum.speed_rad_s;
             match input.drive {
                 Drive::Prescribed => {
@@ -174,6 +185,7 @@ impl MasslessModel {
             st.drive_work_j += drum.motor_nm * w_avg * h;
             st.friction_work_j += (bv * w_avg * w_avg - drum.dry_nm * w_avg) * h;
             st.dissipated_j += diss * h;
+            st.mass_change_j += mass_change * h;
             for b in 0..2 {
                 st.v[b] += st.acc[b] * h;
                 st.y[b] += st.v[b] * h;
@@ -231,6 +243,7 @@ impl MasslessModel {
         out.energy.gravitational_j = gr;
         out.energy.drive_work_j = st.drive_work_j;
         out.energy.dissipated_j = st.dissipated_j;
+        out.energy.mass_change_work_j = st.mass_change_j;
         out.energy.friction_work_j = st.friction_work_j;
         out.slack_events = st.slack_events;
         out.slack_elements = st.slack.iter().filter(|s| **s).count() as u32;

@@ -1,0 +1,388 @@
+// hoistsim operator console: live view and controls. Plain JavaScript and canvas; the page
+// talks only to the plant that served it.
+"use strict";
+
+const token = new URLSearchParams(location.search).get("token") || "";
+const $ = (id) => document.getElementById(id);
+let info = null;
+let last = null;
+const WINDOW_S = 60;
+// Live samples of the last 60 s (25 Hz) and the whole run (5 Hz).
+const live = [];
+const whole = [];
+let span = "60";
+let drawPending = false;
+let rate = { t: 0, n: 0, perS: 0 };
+
+function fmt(x, d = 1) {
+  return x === null || x === undefined || Number.isNaN(x) ? "-" : Number(x).toFixed(d);
+}
+
+function message(text, bad) {
+  const m = $("message");
+  m.textContent = text;
+  m.className = "message" + (bad ? " bad" : "");
+}
+
+function oplog(text) {
+  const li = document.createElement("li");
+  li.textContent = (last ? "t = " + fmt(last.t, 2) + " s: " : "") + text;
+  $("oplog").prepend(li);
+}
+
+async function post(op, line) {
+  if (!token) {
+    message("view only: open the URL with the token printed at start", true);
+    return;
+  }
+  try {
+    const r = await fetch("/api/action", {
+      method: "POST",
+      headers: { "content-type": "application/json", "x-hoistsim-token": token },
+      body: JSON.stringify(line === undefined ? { op } : { op, line }),
+    });
+    const a = await r.json();
+    message(a.message, !a.ok);
+    oplog(op + (line ? " " + line : "") + ": " + a.message);
+  } catch (e) {
+    message("the plant did not answer: " + e, true);
+  }
+}
+
+function sample(s) {
+  return {
+    t: s.t, d1: s.d[0], d2: s.d[1], v1: -s.v[0], v2: -s.v[1],
+    td1: s.td[0], td2: s.td[1], tc1: s.tc[0], tc2: s.tc[1],
+    dd: s.dd, dt: s.dt, bt: s.bt, e1: s.e[0], e2: s.e[1],
+  };
+}
+
+function envelope(d1) {
+  if (!info) return null;
+  const [top, bottom] = info.stops_m[0];
+  const dist = Math.max(0, Math.min(d1 - top, bottom - d1));
+  const near = Math.sqrt(info.speed_creep_m_s ** 2 + 2 * info.speed_decel_m_s2 * dist);
+  return Math.min(near, info.speed_mid_m_s);
+}
+
+function buildPanels() {
+  $("title").textContent = info.title + " [" + info.model + "]";
+  const lamps = $("lamps");
+  info.functions.forEach((f, i) => {
+    const d = document.createElement("div");
+    d.className = "lamp";
+    d.id = "lamp-" + f.name;
+    d.innerHTML = "<i></i><div>" + f.name + " <small id='lamp-" + f.name + "-detail'>" +
+      f.action + "</small></div>";
+    lamps.appendChild(d);
+  });
+  const flags = $("flags");
+  info.flags.forEach((f) => {
+    const s = document.createElement("span");
+    s.id = "flag-" + f.name;
+    s.textContent = f.name;
+    flags.appendChild(s);
+  });
+  const kind = $("fault-kind");
+  info.faults.forEach((f) => {
+    const o = document.createElement("option");
+    o.value = f.kind;
+    o.textContent = f.kind;
+    kind.appendChild(o);
+  });
+  kind.onchange = faultParams;
+  faultParams();
+  if (info.scenario) {
+    $("scenario").classList.remove("hidden");
+    $("scenario-name").textContent = info.scenario.name;
+    const ev = $("events");
+    info.scenario.events.forEach(([name, k], i) => {
+      const tr = ev.insertRow();
+      tr.innerHTML = "<td>" + name + " <small>" + k + "</small></td><td id='event-" + i + "'>pending</td>";
+    });
+    const ex = $("expects");
+    info.scenario.expects.forEach((label, i) => {
+      const tr = ex.insertRow();
+      tr.innerHTML = "<td>" + label + "</td><td id='expect-" + i + "'>-</td>";
+    });
+  }
+  if (info.trip_control) $("trip-controls").classList.remove("hidden");
+  const controls = token && info.controls;
+  $("access").textContent = controls ? "controls enabled" : (info.controls ? "view only (no token)" : "view only");
+  $("access").className = "access" + (controls ? " control" : "");
+  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop"]) {
+    $(id).disabled = !controls;
+  }
+}
+
+function faultParams() {
+  const k = $("fault-kind").value;
+  const f = info.faults.find((x) => x.kind === k);
+  const box = $("fault-params");
+  box.innerHTML = "";
+  (f ? f.params : []).forEach((p) => {
+    const l = document.createElement("label");
+    let input;
+    if (p === "cabin" || p === "branch") {
+      input = "<select id='p-" + p + "'><option>1</option><option>2</option></select>";
+    } else if (p === "end") {
+      input = "<select id='p-end'><option>wheel</option><option>cabin</option></select>";
+    } else {
+      input = "<input id='p-" + p + "' type='number' step='any' value='" +
+        ({ factor: 0.5, remaining: 0.5, probability: 1, delay_s: 0.05, mass_kg: 5000, counts_per_s: 500, offset_n: 50000 }[p] ?? 0) + "'>";
+    }
+    l.innerHTML = p + " " + input;
+    box.appendChild(l);
+  });
+}
+
+function faultLine(withDuration) {
+  const k = $("fault-kind").value;
+  const f = info.faults.find((x) => x.kind === k);
+  const lines = ['kind = "' + k + '"'];
+  (f ? f.params : []).forEach((p) => {
+    const v = $("p-" + p).value;
+    lines.push(p + " = " + (p === "end" ? '"' + v + '"' : v));
+  });
+  const d = $("fault-duration").value;
+  if (withDuration && d !== "") lines.push("duration_s = " + d);
+  return lines.join(", "); // one inline table, as `hoistsim inject` sends it
+}
+
+function update(s) {
+  last = s;
+  $("time").textContent = fmt(s.t, 2);
+  const mode = info ? info.modes[s.mode] || "?" : s.mode;
+  $("mode").textContent = mode;
+  $("mode").className = "mode " + mode;
+  $("cabin1-depth").textContent = fmt(s.d[0], 3);
+  $("cabin1-depth").dataset.tick = s.tick; // the plant tick it shows (tests compare with CAN)
+  $("cabin2-depth").textContent = fmt(s.d[1], 3);
+  $("cabin1-speed").textContent = fmt(-s.v[0], 2);
+  $("cabin2-speed").textContent = fmt(-s.v[1], 2);
+  const r = info ? info.radius_m : 1;
+  $("wheel-speed").textContent = fmt(s.ws * r, 2);
+  $("rope-speed").textContent = fmt(s.rs, 2);
+  $("slip").textContent = fmt(s.slip, 3);
+  $("slipping").textContent = s.slipping ? "SLIPPING" : "";
+  $("enable").textContent = s.enable ? "enabled" : "disabled";
+  $("brake").textContent = fmt(s.bt / 1e3, 0) + " kN m";
+  $("fault").textContent = ["none", "numerical", "geometry", "bad input"][s.fault] || s.fault;
+  $("source").textContent = s.source ? "client " + s.source : "none yet";
+  $("rejected").textContent = s.rejected;
+  $("late").textContent = fmt(s.late_us, 0) + " us";
+  $("overruns").textContent = s.overruns + " / " + s.stalls + " (max " + fmt(s.max_stall_ms, 1) + " ms)";
+  $("faults-active").textContent = s.faults_active;
+  $("fault-lamp").className = "lamp" + (s.faults_active > 0 ? " active" : "");
+  $("fault-lamp-detail").textContent = s.faults_active > 0 ? s.faults_active + " active" : "none";
+  if (s.t - rate.t >= 1 || s.t < rate.t) {
+    rate.perS = s.t > rate.t ? (s.commands - rate.n) / (s.t - rate.t) : 0;
+    rate = { t: s.t, n: s.commands, perS: rate.perS };
+  }
+  $("cmd-rate").textContent = fmt(rate.perS, 0);
+  if (info) {
+    info.functions.forEach((f, i) => {
+      const el = $("lamp-" + f.name);
+      const bit = 1 << i;
+      el.className = "lamp" + (s.sa & bit ? " active" : s.sl & bit ? " latched" : "");
+      const det = $("lamp-" + f.name + "-detail");
+      det.textContent = s.trip_count[i] > 0
+        ? s.trip_count[i] + "x, " + fmt(s.trip_v[i], 3) + " " + f.unit + " at " + fmt(s.trip_t[i], 2) + " s"
+        : f.action;
+    });
+    info.flags.forEach((f) => {
+      $("flag-" + f.name).className = s.flags & f.bit ? "on" : "";
+    });
+    if (info.scenario) {
+      info.scenario.events.forEach((_, i) => {
+        const t = s.events[i];
+        $("event-" + i).textContent = t === null ? "pending" : "fired at " + fmt(t, 2) + " s";
+      });
+      info.scenario.expects.forEach((_, i) => {
+        const st = s.xs[i];
+        const el = $("expect-" + i);
+        el.textContent = (st === 1 ? "PASS so far" : st === 2 ? "FAIL" : "pending") + " (" + fmt(s.xv[i], 3) + ")";
+        el.className = st === 1 ? "pass" : st === 2 ? "fail" : "pending";
+      });
+    }
+  }
+  const x = sample(s);
+  if (!live.length || x.t > live[live.length - 1].t) {
+    live.push(x);
+    while (live.length && live[0].t < x.t - WINDOW_S) live.shift();
+    if (!whole.length || x.t - whole[whole.length - 1].t >= 0.2) whole.push(x);
+  } else if (x.t < live[live.length - 1].t) {
+    live.length = 0; // a new run
+  }
+  if (!drawPending) {
+    drawPending = true;
+    requestAnimationFrame(() => { drawPending = false; draw(); });
+  }
+}
+
+function drawShaft() {
+  const c = $("shaft");
+  const g = c.getContext("2d");
+  const W = c.width, H = c.height;
+  g.clearRect(0, 0, W, H);
+  if (!info || !last) return;
+  const top = 70, bottom = H - 30;
+  const y = (d) => top + (d / info.depth_m) * (bottom - top);
+  const xs = [W / 2 - 45, W / 2 + 45];
+  // zones: slow-down (amber), limits (red), overwind/underwind (dashed)
+  for (let cab = 0; cab < 2; cab++) {
+    const x = xs[cab];
+    g.fillStyle = "rgba(242,163,58,0.15)";
+    const [st, sb] = info.slowdown_m[cab], [s0, s1] = info.stops_m[cab];
+    g.fillRect(x - 22, y(Math.min(st, s0)), 44, Math.abs(y(st) - y(s0)));
+    g.fillRect(x - 22, y(Math.min(sb, s1)), 44, Math.abs(y(s1) - y(sb)));
+    g.strokeStyle = "#e5484d";
+    for (const d of info.limit_m[cab]) { g.beginPath(); g.moveTo(x - 24, y(d)); g.lineTo(x + 24, y(d)); g.stroke(); }
+    g.setLineDash([4, 3]);
+    for (const d of [info.overwind_m[cab], info.underwind_m[cab]]) { g.beginPath(); g.moveTo(x - 26, y(d)); g.lineTo(x + 26, y(d)); g.stroke(); }
+    g.setLineDash([]);
+  }
+  // wheel, rotating with its angle; a rope mark travels with the rope (slip shows as drift)
+  const wx = W / 2, wy = 38, wr = 45;
+  g.strokeStyle = last.slipping ? "#e5484d" : "#7d8a98";
+  g.lineWidth = 3;
+  g.beginPath(); g.arc(wx, wy, wr, 0, 2 * Math.PI); g.stroke();
+  g.lineWidth = 1;
+  for (let k = 0; k < 4; k++) {
+    const a = -last.wa + (k * Math.PI) / 2;
+    g.beginPath(); g.moveTo(wx, wy); g.lineTo(wx + wr * Math.cos(a), wy + wr * Math.sin(a)); g.stroke();
+  }
+  const ra = -(last.wa - last.slip / info.radius_m);
+  g.fillStyle = "#4aa3ff";
+  g.beginPath(); g.arc(wx + (wr + 4) * Math.cos(ra), wy + (wr + 4) * Math.sin(ra), 4, 0, 2 * Math.PI); g.fill();
+  // ropes, cabins, tail loop
+  const depths = last.d;
+  g.strokeStyle = "#b0bac5";
+  for (let cab = 0; cab < 2; cab++) {
+    g.beginPath(); g.moveTo(xs[cab], wy); g.lineTo(xs[cab], y(depths[cab]) - 14); g.stroke();
+  }
+  g.strokeStyle = "#6b7785";
+  g.beginPath(); g.moveTo(xs[0], y(depths[0]) + 14); g.lineTo(xs[0], bottom - 10);
+  g.arc(wx, bottom - 10, (xs[1] - xs[0]) / 2, Math.PI, 0, true);
+  g.lineTo(xs[1], y(depths[1]) + 14); g.stroke();
+  const tr = info.static_tension_n;
+  for (let cab = 0; cab < 2; cab++) {
+    const load = last.td[cab] / (info.breaking_n || 1);
+    g.fillStyle = load > 0.9 ? "#e5484d" : load > 0.7 ? "#f2a33a" : "#4aa3ff";
+    g.fillRect(xs[cab] - 16, y(depths[cab]) - 14, 32, 28);
+    g.fillStyle = "#000";
+    g.font = "11px sans-serif";
+    g.fillText(String(cab + 1), xs[cab] - 3, y(depths[cab]) + 4);
+  }
+  g.fillStyle = "#7d8a98";
+  g.font = "10px sans-serif";
+  for (let d = 0; d <= info.depth_m; d += 100) g.fillText(d + " m", 4, y(d) + 3);
+  void tr;
+}
+
+function drawChart(id, title, series, guides, unit) {
+  const c = $(id);
+  const g = c.getContext("2d");
+  const W = c.width, H = c.height, L = 56, R = 8, T = 16, B = 18;
+  g.clearRect(0, 0, W, H);
+  const data = span === "60" ? live : whole;
+  if (!data.length) return;
+  const t1 = data[data.length - 1].t;
+  const t0 = span === "60" ? t1 - WINDOW_S : data[0].t;
+  let lo = Infinity, hi = -Infinity;
+  for (const s of series) for (const p of data) { const v = s.f(p); if (v !== null && isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
+  for (const gd of guides) { lo = Math.min(lo, gd.v); hi = Math.max(hi, gd.v); }
+  if (!isFinite(lo)) return;
+  if (hi - lo < 1e-9) { hi += 1; lo -= 1; }
+  const pad = 0.05 * (hi - lo); lo -= pad; hi += pad;
+  const X = (t) => L + ((t - t0) / Math.max(t1 - t0, 1e-9)) * (W - L - R);
+  const Y = (v) => T + (1 - (v - lo) / (hi - lo)) * (H - T - B);
+  g.strokeStyle = "#26313d"; g.fillStyle = "#7d8a98"; g.font = "10px sans-serif";
+  for (let k = 0; k <= 4; k++) {
+    const v = lo + (k / 4) * (hi - lo);
+    g.beginPath(); g.moveTo(L, Y(v)); g.lineTo(W - R, Y(v)); g.stroke();
+    g.fillText(v.toPrecision(4), 2, Y(v) + 3);
+  }
+  g.fillText(fmt(t0, 0) + " s", L, H - 4);
+  g.fillText(fmt(t1, 1) + " s", W - R - 40, H - 4);
+  g.fillStyle = "#d8dee6";
+  g.fillText(title + (unit ? " [" + unit + "]" : ""), L, 11);
+  for (const gd of guides) {
+    g.strokeStyle = gd.color; g.setLineDash([5, 4]);
+    g.beginPath(); g.moveTo(L, Y(gd.v)); g.lineTo(W - R, Y(gd.v)); g.stroke();
+    g.setLineDash([]); g.fillStyle = gd.color; g.fillText(gd.label, W - R - 90, Y(gd.v) - 2);
+  }
+  let lx = L + 200;
+  for (const s of series) {
+    g.strokeStyle = s.color; g.beginPath();
+    let first = true;
+    for (const p of data) {
+      if (p.t < t0) continue;
+      const v = s.f(p);
+      if (v === null || !isFinite(v)) { first = true; continue; }
+      if (first) { g.moveTo(X(p.t), Y(v)); first = false; } else g.lineTo(X(p.t), Y(v));
+    }
+    g.stroke();
+    g.fillStyle = s.color; g.fillText(s.label, lx, 11); lx += 8 + 6 * s.label.length;
+  }
+}
+
+function draw() {
+  drawShaft();
+  if (!info) return;
+  const kN = 1e3;
+  drawChart("chart-depth", "cabin depths", [
+    { label: "cabin 1", color: "#4aa3ff", f: (p) => p.d1 },
+    { label: "cabin 2", color: "#f2a33a", f: (p) => p.d2 },
+  ], [], "m");
+  drawChart("chart-speed", "cabin speeds (up +) against the envelope", [
+    { label: "cabin 1", color: "#4aa3ff", f: (p) => p.v1 },
+    { label: "cabin 2", color: "#f2a33a", f: (p) => p.v2 },
+    { label: "envelope", color: "#e5484d", f: (p) => envelope(p.d1) },
+    { label: "", color: "#e5484d", f: (p) => -envelope(p.d1) },
+  ], [], "m/s");
+  drawChart("chart-tension", "tensions", [
+    { label: "T1 wheel", color: "#4aa3ff", f: (p) => p.td1 / kN },
+    { label: "T2 wheel", color: "#f2a33a", f: (p) => p.td2 / kN },
+    { label: "T1 cabin", color: "#8ecbff", f: (p) => p.tc1 / kN },
+    { label: "T2 cabin", color: "#ffd08a", f: (p) => p.tc2 / kN },
+  ], [
+    { v: info.static_tension_n[0] / kN, label: "static 1", color: "#4aa3ff" },
+    { v: info.static_tension_n[1] / kN, label: "static 2", color: "#f2a33a" },
+    { v: info.breaking_n / kN, label: "breaking", color: "#e5484d" },
+  ], "kN");
+  drawChart("chart-torque", "drive demanded / applied, brake", [
+    { label: "demand", color: "#8ecbff", f: (p) => p.dd / kN },
+    { label: "drive", color: "#4aa3ff", f: (p) => p.dt / kN },
+    { label: "brake", color: "#e5484d", f: (p) => p.bt / kN },
+  ], [], "kN m");
+  drawChart("chart-elong", "elongations", [
+    { label: "branch 1", color: "#4aa3ff", f: (p) => p.e1 },
+    { label: "branch 2", color: "#f2a33a", f: (p) => p.e2 },
+  ], [], "m");
+}
+
+async function start() {
+  info = await (await fetch("/api/info")).json();
+  buildPanels();
+  try {
+    const h = await (await fetch("/api/history")).json();
+    for (const r of h.rows) {
+      whole.push({ t: r[0], d1: r[1], d2: r[2], v1: r[3], v2: r[4], td1: r[5], td2: r[6],
+        tc1: r[7], tc2: r[8], dd: r[9], dt: r[10], bt: r[11], e1: r[12], e2: r[13] });
+    }
+  } catch (e) { /* a fresh run has none */ }
+  document.querySelectorAll("input[name=span]").forEach((r) => {
+    r.onchange = () => { span = r.value; draw(); };
+  });
+  $("estop").onclick = () => post("estop");
+  $("fault-inject").onclick = () => post("inject", faultLine(true));
+  $("fault-undo").onclick = () => post("undo", faultLine(false));
+  $("trip-start").onclick = () => post("trip-start");
+  $("trip-stop").onclick = () => post("trip-stop");
+  const es = new EventSource("/api/stream");
+  es.onmessage = (m) => update(JSON.parse(m.data));
+  es.onerror = () => message("live stream interrupted; reconnecting", true);
+}
+
+start();

@@ -1,0 +1,471 @@
+//! The console's HTTP side: the sampler that turns the loop's live view into JSON at 25 Hz
+//! and keeps the whole-run history, and the routes (see the module above).
+
+use super::{assets, info::Info, ConsoleSources, HISTORY_HZ, HISTORY_S, MAX_BODY_BYTES};
+use super::{MAX_STREAMS, SAMPLE_HZ};
+use crate::rt::action::Origin;
+use crate::rt::hooks::{TripControl, TripRequest};
+use crate::rt::snapshot::{LiveView, SnapshotCell};
+use crate::rt::stats::{Counters, SharedCounters};
+use crate::scenario::live::Injector;
+use axum::extract::{DefaultBodyLimit, State as AxState};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// The history's columns (one row per sample, 5 Hz).
+pub const HISTORY_COLUMNS: &[&str] = &[
+    "t_s",
+    "cabin1_depth_m",
+    "cabin2_depth_m",
+    "cabin1_speed_m_s",
+    "cabin2_speed_m_s",
+    "tension1_drum_n",
+    "tension2_drum_n",
+    "tension1_cabin_n",
+    "tension2_cabin_n",
+    "drive_demand_nm",
+    "drive_torque_nm",
+    "brake_torque_nm",
+    "elongation1_m",
+    "elongation2_m",
+];
+
+/// The console's shared state.
+pub struct State {
+    cell: Arc<SnapshotCell>,
+    counters: SharedCounters,
+    info: String,
+    injector: Option<Injector>,
+    trip: Option<Arc<TripControl>>,
+    token: String,
+    latest: tokio::sync::watch::Sender<Arc<str>>,
+    history: Mutex<History>,
+    streams: AtomicUsize,
+}
+
+#[derive(Default)]
+struct History {
+    rows: VecDeque<[f64; 14]>,
+    dropped: u64,
+}
+
+impl State {
+    /// From the sources and the token.
+    pub fn new(src: ConsoleSources, token: String) -> Arc<Self> {
+        let mut info: Info = src.info;
+        info.controls = src.injector.is_some();
+        info.trip_control = src.trip.is_some();
+        let info = serde_json::to_string(&info).unwrap_or_else(|_| "{}".into());
+        let (latest, _) = tokio::sync::watch::channel(Arc::<str>::from("{}"));
+        Arc::new(Self {
+            cell: src.cell,
+            counters: src.counters,
+            info,
+            injector: src.injector,
+            trip: src.trip,
+            token,
+            latest,
+            history: Mutex::new(History::default()),
+            streams: AtomicUsize::new(0),
+        })
+    }
+
+    fn authorised(&self, h: &HeaderMap) -> bool {
+        let given = h
+            .get("x-hoistsim-token")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("");
+        // Constant time in the token's length.
+        let (a, b) = (given.as_bytes(), self.token.as_bytes());
+        a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+    }
+}
+
+/// The live view as the page reads it (short keys; NaN becomes null).
+#[derive(Serialize)]
+struct LiveJson<'a> {
+    tick: u64,
+    t: f64,
+    d: [f64; 2],
+    sd: [f64; 2],
+    v: [f64; 2],
+    td: [f64; 2],
+    tc: [f64; 2],
+    e: [f64; 2],
+    ws: f64,
+    wa: f64,
+    rs: f64,
+    slip: f64,
+    slipping: u64,
+    ratio: f64,
+    dd: f64,
+    dt: f64,
+    bt: f64,
+    sl: u64,
+    sa: u64,
+    trip_count: &'a [u64],
+    trip_t: &'a [f64],
+    trip_v: &'a [f64],
+    mode: u64,
+    flags: u64,
+    fault: u64,
+    enable: u64,
+    source: u64,
+    commands: u64,
+    rejected: u64,
+    late_us: f64,
+    stalls: u64,
+    max_stall_ms: f64,
+    catch_up: u64,
+    overruns: u64,
+    faults_active: u64,
+    events: &'a [f64],
+    xv: &'a [f64],
+    xs: &'a [u64],
+}
+
+fn live_json(v: &LiveView, c: &Counters) -> String {
+    let j = LiveJson {
+        tick: v.tick,
+        t: v.t_s,
+        d: v.cabin_depth_m,
+        sd: v.sensed_depth_m,
+        v: v.cabin_velocity_m_s,
+        td: v.tension_drum_n,
+        tc: v.tension_cabin_n,
+        e: v.elongation_m,
+        ws: v.drum_speed_rad_s,
+        wa: v.drum_angle_rad,
+        rs: v.rope_speed_m_s,
+        slip: v.slip_m,
+        slipping: v.slipping,
+        ratio: v.traction_ratio,
+        dd: v.drive_demand_nm,
+        dt: v.drive_torque_nm,
+        bt: v.brake_torque_nm,
+        sl: v.supervision_latched,
+        sa: v.supervision_active,
+        trip_count: &v.trip_count,
+        trip_t: &v.trip_t_s,
+        trip_v: &v.trip_value,
+        mode: v.mode,
+        flags: v.flags,
+        fault: v.plant_fault,
+        enable: v.drive_enable,
+        source: v.command_source,
+        commands: v.commands_applied,
+        rejected: v.frames_rejected,
+        late_us: v.late_ns as f64 / 1e3,
+        stalls: v.stalls,
+        max_stall_ms: v.max_stall_ns as f64 / 1e6,
+        catch_up: v.catch_up_ticks,
+        overruns: Counters::get(&c.overruns),
+        faults_active: v.faults_active,
+        events: &v.event_t_s,
+        xv: &v.expect_value,
+        xs: &v.expect_state,
+    };
+    serde_json::to_string(&j).unwrap_or_else(|_| "{}".into())
+}
+
+/// Sample the live view at [`SAMPLE_HZ`]: the latest JSON for the streams, and a history
+/// row at [`HISTORY_HZ`].
+async fn sample(st: Arc<State>) {
+    let mut every = tokio::time::interval(Duration::from_millis(1000 / SAMPLE_HZ));
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut n = 0u64;
+    let mut last_tick = u64::MAX;
+    loop {
+        every.tick().await;
+        let Some(v) = st.cell.read() else { continue };
+        if st.cell.published() == 0 {
+            continue;
+        }
+        st.latest
+            .send_replace(Arc::from(live_json(&v, &st.counters)));
+        n += 1;
+        if n.is_multiple_of(SAMPLE_HZ / HISTORY_HZ) && v.tick != last_tick {
+            last_tick = v.tick;
+            let row = [
+                v.t_s,
+                v.cabin_depth_m[0],
+                v.cabin_depth_m[1],
+                -v.cabin_velocity_m_s[0],
+                -v.cabin_velocity_m_s[1],
+                v.tension_drum_n[0],
+                v.tension_drum_n[1],
+                v.tension_cabin_n[0],
+                v.tension_cabin_n[1],
+                v.drive_demand_nm,
+                v.drive_torque_nm,
+                v.brake_torque_nm,
+                v.elongation_m[0],
+                v.elongation_m[1],
+            ];
+            if let Ok(mut h) = st.history.lock() {
+                if h.rows.len() as u64 >= HISTORY_S * HISTORY_HZ {
+                    h.rows.pop_front();
+                    h.dropped += 1;
+                }
+                h.rows.push_back(row);
+            }
+        }
+    }
+}
+
+/// Serve until `shutdown` fires.
+pub async fn serve(
+    listener: std::net::TcpListener,
+    st: Arc<State>,
+    shutdown: tokio::sync::oneshot::Receiver<()>,
+) {
+    let listener = match tokio::net::TcpListener::from_std(listener) {
+        Ok(l) => l,
+        Err(e) => {
+            tracing::error!(error = %e, "console: cannot serve");
+            return;
+        }
+    };
+    let sampler = tokio::spawn(sample(st.clone()));
+    let app = Router::new()
+        .route("/", get(page))
+        .route(
+            "/app.js",
+            get(|| async { asset(assets::APP_JS, "text/javascript") }),
+        )
+        .route(
+            "/app.css",
+            get(|| async { asset(assets::APP_CSS, "text/css") }),
+        )
+        .route("/api/info", get(info))
+        .route("/api/live", get(live))
+        .route("/api/stream", get(stream))
+        .route("/api/history", get(history))
+        .route("/api/action", post(action))
+        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .with_state(st);
+    // Not a graceful shutdown: open live streams never end by themselves, and the run must
+    // not wait for a browser tab. Leaving here drops the runtime and every connection.
+    tokio::select! {
+        r = axum::serve(listener, app) => {
+            if let Err(e) = r {
+                tracing::warn!(error = %e, "console: server ended");
+            }
+        }
+        _ = shutdown => {}
+    }
+    sampler.abort();
+}
+
+fn asset(body: &'static str, ty: &'static str) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, ty),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+async fn page() -> Response {
+    asset(assets::INDEX_HTML, "text/html; charset=utf-8")
+}
+
+fn json_text(s: String) -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], s).into_response()
+}
+
+async fn info(AxState(st): AxState<Arc<State>>) -> Response {
+    json_text(st.info.clone())
+}
+
+async fn live(AxState(st): AxState<Arc<State>>) -> Response {
+    json_text(st.latest.borrow().to_string())
+}
+
+async fn history(AxState(st): AxState<Arc<State>>) -> Response {
+    #[derive(Serialize)]
+    struct H<'a> {
+        columns: &'a [&'a str],
+        rows: Vec<[f64; 14]>,
+        dropped: u64,
+    }
+    let (rows, dropped) = match st.history.lock() {
+        Ok(h) => (h.rows.iter().copied().collect(), h.dropped),
+        Err(_) => (Vec::new(), 0),
+    };
+    json_text(
+        serde_json::to_string(&H {
+            columns: HISTORY_COLUMNS,
+            rows,
+            dropped,
+        })
+        .unwrap_or_else(|_| "{}".into()),
+    )
+}
+
+/// Counts an open stream; frees its slot when dropped.
+struct StreamSlot(Arc<State>);
+
+impl Drop for StreamSlot {
+    fn drop(&mut self) {
+        self.0.streams.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+async fn stream(AxState(st): AxState<Arc<State>>) -> Response {
+    if st.streams.fetch_add(1, Ordering::AcqRel) >= MAX_STREAMS {
+        st.streams.fetch_sub(1, Ordering::AcqRel);
+        return (
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("{MAX_STREAMS} live streams are open; close one or use /api/live"),
+        )
+            .into_response();
+    }
+    let slot = StreamSlot(st.clone());
+    let rx = st.latest.subscribe();
+    let s = futures_util::stream::unfold((rx, slot), |(mut rx, slot)| async move {
+        rx.changed().await.ok()?;
+        let data = rx.borrow_and_update().to_string();
+        Some((
+            Ok::<_, std::convert::Infallible>(Event::default().data(data)),
+            (rx, slot),
+        ))
+    });
+    Sse::new(s)
+        .keep_alive(KeepAlive::new().interval(Duration::from_secs(5)))
+        .into_response()
+}
+
+/// An operator action.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionRequest {
+    /// `estop`, `inject`, `undo`, `trip-start` or `trip-stop`.
+    pub op: String,
+    /// For `inject` and `undo`: the keys of a scenario event row without a trigger, as
+    /// `hoistsim inject` takes them (`kind = "encoder-drift", counts_per_s = 500,
+    /// duration_s = 2`).
+    #[serde(default)]
+    pub line: Option<String>,
+}
+
+#[derive(Serialize)]
+struct ActionAnswer {
+    ok: bool,
+    message: String,
+}
+
+fn answer(code: StatusCode, ok: bool, message: impl Into<String>) -> Response {
+    (
+        code,
+        Json(ActionAnswer {
+            ok,
+            message: message.into(),
+        }),
+    )
+        .into_response()
+}
+
+async fn action(
+    AxState(st): AxState<Arc<State>>,
+    headers: HeaderMap,
+    body: Result<Json<ActionRequest>, axum::extract::rejection::JsonRejection>,
+) -> Response {
+    if !st.authorised(&headers) {
+        return answer(
+            StatusCode::FORBIDDEN,
+            false,
+            "view only: controls need the token printed when the console started (open the URL with ?token=...)",
+        );
+    }
+    let Json(req) = match body {
+        Ok(b) => b,
+        // 413 for a body over the limit, 400/415/422 for the rest, as axum classifies them.
+        Err(e) => return answer(e.status(), false, e.body_text()),
+    };
+    match req.op.as_str() {
+        "trip-start" | "trip-stop" => {
+            let Some(t) = &st.trip else {
+                return answer(
+                    StatusCode::CONFLICT,
+                    false,
+                    "no trip to start or stop here: the console controls the reference controller's trip in `scenario` only",
+                );
+            };
+            let start = req.op == "trip-start";
+            t.set(if start {
+                TripRequest::Run
+            } else {
+                TripRequest::Stop
+            });
+            tracing::warn!(op = %req.op, "console: operator");
+            answer(
+                StatusCode::OK,
+                true,
+                if start { "trip started" } else { "stopping" },
+            )
+        }
+        "estop" | "inject" | "undo" => {
+            let Some(inj) = st.injector.clone() else {
+                return answer(
+                    StatusCode::CONFLICT,
+                    false,
+                    "this run takes no operator actions",
+                );
+            };
+            let line = match req.op.as_str() {
+                "estop" => "kind = \"emergency-stop\"".to_string(),
+                _ => match req.line {
+                    Some(l) if l.len() <= 1024 => l,
+                    Some(_) => return answer(StatusCode::BAD_REQUEST, false, "`line` longer than 1024 bytes"),
+                    None => return answer(StatusCode::BAD_REQUEST, false, "`line` is missing: the fault's keys, e.g. kind = \"encoder-freeze\", duration_s = 2"),
+                },
+            };
+            let undo = req.op == "undo";
+            let (seq, name) = match inj.queue(&line, undo, Origin::Console) {
+                Ok(x) => x,
+                Err(e) => return answer(StatusCode::BAD_REQUEST, false, e),
+            };
+            let t0 = tokio::time::Instant::now();
+            loop {
+                match inj.ack(seq) {
+                    Some(true) => {
+                        tracing::warn!(op = %req.op, kind = name, "console: operator action applied");
+                        let what = if undo { "undone" } else { "applied" };
+                        return answer(StatusCode::OK, true, format!("{name} {what}"));
+                    }
+                    Some(false) => {
+                        return answer(
+                            StatusCode::CONFLICT,
+                            false,
+                            "refused: every timed-injection slot is busy",
+                        )
+                    }
+                    None if t0.elapsed() > crate::scenario::live::APPLY_TIMEOUT => {
+                        return answer(
+                            StatusCode::GATEWAY_TIMEOUT,
+                            false,
+                            "the loop did not take it (is the plant running?)",
+                        )
+                    }
+                    None => tokio::time::sleep(Duration::from_millis(2)).await,
+                }
+            }
+        }
+        other => answer(
+            StatusCode::BAD_REQUEST,
+            false,
+            format!("unknown op {other:?}: estop, inject, undo, trip-start, trip-stop"),
+        ),
+    }
+}

@@ -1,0 +1,264 @@
+//! The operator console over HTTP, against a real `hoistsim scenario --console` process:
+//! what it serves, that controls need the token, that its actions reach the loop (start, a
+//! fault, the e-stop), are bounded, end in the report and are reproduced by `replay`.
+//! Conditions are polled with a bound, never waited for by a fixed sleep.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn repo(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// One HTTP/1.1 request (Connection: close); (status, body).
+fn http(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    token: Option<&str>,
+    body: &str,
+) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let tok = token
+        .map(|t| format!("x-hoistsim-token: {t}\r\n"))
+        .unwrap_or_default();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n{tok}Content-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).unwrap();
+    let text = String::from_utf8_lossy(&raw).to_string();
+    let status: u16 = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = text
+        .split_once("\r\n\r\n")
+        .map(|(_, b)| b.to_string())
+        .unwrap_or_default();
+    (status, body)
+}
+
+fn json(body: &str) -> serde_json::Value {
+    serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+}
+
+struct Plant {
+    child: Child,
+    out: BufReader<std::process::ChildStdout>,
+    addr: SocketAddr,
+    token: String,
+}
+
+/// A test that fails part-way must not leave its plant running.
+impl Drop for Plant {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Start a watched rehearsal and read the console's URL from its stdout.
+// The child is waited for by `Plant`'s drop once returned, and killed here before a panic.
+#[allow(clippy::zombie_processes)]
+fn start(scenario: &str, extra: &[&str]) -> Plant {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("scenario")
+        .arg(repo(scenario))
+        .args(["--console", "127.0.0.1:0"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        if out.read_line(&mut line).unwrap_or(0) == 0 {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the plant ended without printing its console line");
+        }
+        if let Some(url) = line.trim().strip_prefix("console: ") {
+            let rest = url.strip_prefix("http://").unwrap();
+            let (hostport, q) = rest.split_once("/?token=").unwrap();
+            return Plant {
+                child,
+                out,
+                addr: hostport.parse().unwrap(),
+                token: q.to_string(),
+            };
+        }
+    }
+}
+
+/// Poll `/api/live` until `ok` holds (at most 60 s of wall time).
+fn until(p: &Plant, what: &str, ok: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+    let t0 = Instant::now();
+    loop {
+        let (st, b) = http(p.addr, "GET", "/api/live", None, "");
+        assert_eq!(st, 200);
+        let v = json(&b);
+        if ok(&v) {
+            return v;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "never: {what}; last {v}"
+        );
+        std::thread::sleep(Duration::from_millis(40)); // one console sample
+    }
+}
+
+fn stop(mut p: Plant) -> (Option<i32>, String) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(p.child.id() as i32, libc::SIGINT) };
+    let mut rest = String::new();
+    p.out.read_to_string(&mut rest).unwrap();
+    (p.child.wait().unwrap().code(), rest)
+}
+
+#[test]
+fn the_page_and_its_data_come_from_the_binary_and_the_controls_need_the_token() {
+    let p = start("config/scenarios/normal-trip.toml", &[]);
+    let (st, page) = http(p.addr, "GET", "/", None, "");
+    assert_eq!(st, 200);
+    assert!(page.contains("<html"), "{page}");
+    for asset in ["/app.js", "/app.css"] {
+        let (st, body) = http(p.addr, "GET", asset, None, "");
+        assert_eq!(st, 200, "{asset}");
+        // nothing is fetched from anywhere else at run time
+        assert!(
+            !body.contains("https://") && !body.contains("http://"),
+            "{asset}"
+        );
+    }
+    assert!(!page.contains("https://") && !page.contains("http://"));
+    let (st, info) = http(p.addr, "GET", "/api/info", None, "");
+    assert_eq!(st, 200);
+    let info = json(&info);
+    assert_eq!(info["controls"], true);
+    assert_eq!(info["trip_control"], true);
+    let kinds: Vec<&str> = info["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["kind"].as_str().unwrap())
+        .collect();
+    assert!(
+        kinds.contains(&"encoder-freeze") && kinds.contains(&"payload"),
+        "{kinds:?}"
+    );
+    // Without the token, or with a wrong one: view only.
+    for tok in [None, Some("0123"), Some(&p.token[..p.token.len() - 1])] {
+        let (st, b) = http(p.addr, "POST", "/api/action", tok, r#"{"op":"estop"}"#);
+        assert_eq!(st, 403, "{b}");
+    }
+    // Bounded and validated.
+    let big = format!(r#"{{"op":"inject","line":"{}"}}"#, "x".repeat(5000));
+    assert_eq!(
+        http(p.addr, "POST", "/api/action", Some(&p.token), &big).0,
+        413
+    );
+    for (bad, code) in [
+        (r#"{"op":"reboot"}"#, 400),
+        (r#"{"op":"inject"}"#, 400),
+        (r#"{"op":"inject","line":"kind = \"no-such-fault\""}"#, 400),
+        (
+            r#"{"op":"inject","line":"kind = \"payload\", cabin = 9, mass_kg = 1"}"#,
+            400,
+        ),
+        (r#"{"op":"estop","extra":1}"#, 422),
+        ("not json", 400),
+    ] {
+        let (st, b) = http(p.addr, "POST", "/api/action", Some(&p.token), bad);
+        assert_eq!(st, code, "{bad}: {b}");
+    }
+    // Nothing above reached the plant: the trip still waits at the start.
+    let v = until(&p, "a published view", |v| v["tick"].as_u64() > Some(0));
+    assert_eq!(v["faults_active"], 0);
+    // A page's live stream stays open: the run must still end on the signal (it once waited
+    // for every browser tab to close).
+    let mut tab = TcpStream::connect(p.addr).unwrap();
+    write!(tab, "GET /api/stream HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let mut first = [0u8; 64];
+    let n = tab.read(&mut first).unwrap();
+    assert!(String::from_utf8_lossy(&first[..n]).starts_with("HTTP/1.1 200"));
+    let (code, _) = stop(p);
+    assert!(code.is_some(), "ended by the signal, not killed");
+    drop(tab);
+}
+
+#[test]
+fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let p = start(
+        "config/scenarios/normal-trip.toml",
+        &["--record", rec.to_str().unwrap()],
+    );
+    let (_, info) = http(p.addr, "GET", "/api/info", None, "");
+    let info = json(&info);
+    let safe = info["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|m| m == "SafeState")
+        .unwrap() as u64;
+    // Holding at the start: time runs, the cabin does not move.
+    let v0 = until(&p, "ticks", |v| v["tick"].as_u64() > Some(100));
+    let d0 = v0["d"][0].as_f64().unwrap();
+    let (st, b) = http(
+        p.addr,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"trip-start"}"#,
+    );
+    assert_eq!(st, 200, "{b}");
+    until(&p, "the cabin moves", |v| {
+        (v["d"][0].as_f64().unwrap() - d0).abs() > 0.5
+    });
+    let (st, b) = http(
+        p.addr,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"inject","line":"kind = \"encoder-freeze\", duration_s = 30"}"#,
+    );
+    assert_eq!(st, 200, "{b}");
+    assert!(json(&b)["ok"] == true, "{b}");
+    until(&p, "the fault is active", |v| {
+        v["faults_active"].as_u64() >= Some(1)
+    });
+    let (st, b) = http(
+        p.addr,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"estop"}"#,
+    );
+    assert_eq!(st, 200, "{b}");
+    let v = until(&p, "SafeState", |v| v["mode"].as_u64() == Some(safe));
+    assert!(v["enable"] == 0, "{v}");
+    let (code, report) = stop(p);
+    // The operator stopped the trip short of its target: the rehearsal fails, and says so.
+    assert_eq!(code, Some(1), "{report}");
+    assert!(report.contains("verdict: FAILED"), "{report}");
+    let r = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("replay")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "replay: {out}");
+}

@@ -1,0 +1,285 @@
+#!/usr/bin/env python3
+"""Browser test of the operator console (run by .ci/run; needs chromium, chromium-driver,
+selenium, python-can, cantools).
+
+A plant (`hoistsim run --console`) and the reference controller (its own process) run a
+real-time trip over socketcand; python-can listens on the same bus as a third client. Headless
+Chromium opens the console with the token and:
+
+1. sees the cabin depth change, and for several updates checks that the depth shown is the
+   depth the plant sent in its PlantCabin1 frame of the same tick (TickCounter of the
+   PlantStatus frame that follows it), to the signal's resolution;
+2. injects a fault from the panel (brake-fade to 80 %, 30 s) and sees its lamp light, and the
+   FaultInjected bit over the bus;
+3. clicks E-STOP and sees PlantStatus report EmergencyStopActive over the bus;
+4. saves a screenshot; stops the plant, writes the run's report page (`hoistsim report`),
+   checks it lists the operator's actions and saves a screenshot of it.
+
+Every wait is a bounded poll of a condition; nothing is timed. Exit 0 only if every check
+passed. `--measure N`: instead, run N s with 0 and then with 5 open consoles and print the
+loop's tick p99 for each (a measurement, for the README; not a check).
+"""
+import argparse
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import can
+import cantools
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def fail(msg):
+    print(f"console-browser: FAILED: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def hoistsim_bin():
+    return subprocess.run(
+        [os.path.join(ROOT, "tools", "hoistsim-bin")], check=True, capture_output=True, text=True
+    ).stdout.strip()
+
+
+def poll(what, cond, timeout_s=60.0, every_s=0.05):
+    t0 = time.monotonic()
+    while True:
+        v = cond()
+        if v:
+            return v
+        if time.monotonic() - t0 > timeout_s:
+            fail(f"never: {what}")
+        time.sleep(every_s)
+
+
+class Plant:
+    """`hoistsim run --console` on socketcand, and the reference controller."""
+
+    def __init__(self, exe, cfg, extra=()):
+        self.p = subprocess.Popen(
+            [exe, "run", cfg, "--bus", "socketcand:127.0.0.1:0", "--console", "127.0.0.1:0",
+             "--no-inject", "--status-every-s", "0", *extra],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        )
+        self.addr = self.url = None
+        for line in self.p.stdout:
+            m = re.match(r"socketcand listening on (\S+):(\d+)", line)
+            if m:
+                self.addr = (m.group(1), int(m.group(2)))
+            if line.startswith("console: "):
+                self.url = line.split(" ", 1)[1].strip()
+            if self.addr and self.url:
+                break
+        if not (self.addr and self.url):
+            fail("the plant did not print its socketcand address and console URL")
+        self.rest = []
+        threading.Thread(target=lambda: self.rest.extend(self.p.stdout), daemon=True).start()
+        self.ctrl = subprocess.Popen(
+            [exe, "controller", cfg, "--bus", f"socketcand:{self.addr[0]}:{self.addr[1]}"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+
+    def stop(self):
+        self.ctrl.terminate()
+        self.ctrl.wait()
+        self.p.send_signal(signal.SIGINT)
+        code = self.p.wait()
+        return code, "".join(self.rest)
+
+
+class Listener:
+    """python-can on the plant's socketcand: every PlantCabin1 depth by tick, PlantStatus bits."""
+
+    def __init__(self, addr):
+        self.db = cantools.database.load_file(os.path.join(ROOT, "can-dbc", "hoist.dbc"))
+        self.bus = can.Bus(interface="socketcand", host=addr[0], port=addr[1], channel="hoist0")
+        self.cab = self.db.get_message_by_name("PlantCabin1")
+        self.st = self.db.get_message_by_name("PlantStatus")
+        self.depth_by_tick = {}
+        self.newest_tick = None
+        self.estop = False
+        self.fault_injected = False
+        self.lock = threading.Lock()
+        self.run = True
+        threading.Thread(target=self.loop, daemon=True).start()
+
+    def loop(self):
+        pending = None
+        while self.run:
+            m = self.bus.recv(0.5)
+            if m is None:
+                continue
+            if m.arbitration_id == self.cab.frame_id:
+                pending = self.cab.decode(m.data)["Cabin1Depth"]
+            elif m.arbitration_id == self.st.frame_id:
+                s = self.st.decode(m.data, decode_choices=False)
+                with self.lock:
+                    self.newest_tick = s["TickCounter"]
+                    if pending is not None:
+                        self.depth_by_tick[s["TickCounter"]] = pending
+                    self.estop |= s["EmergencyStopActive"] == 1
+                    self.fault_injected |= s["FaultInjected"] == 1
+                pending = None
+
+    def close(self):
+        self.run = False
+        time.sleep(0.6)  # let recv() return before the socket closes (not a synchronisation)
+        self.bus.shutdown()
+
+
+def browser():
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    o = webdriver.ChromeOptions()
+    o.binary_location = "/usr/bin/chromium"
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1500,1000",
+              "--disable-dev-shm-usage"):
+        o.add_argument(a)
+    return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=o)
+
+
+def check(exe, out_dir):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    os.makedirs(out_dir, exist_ok=True)
+    rec = tempfile.mkdtemp(prefix="hoistsim-console-rec-")
+    cfg = os.path.join(ROOT, "config", "rehearsal-shaft.toml")
+    plant = Plant(exe, cfg, ["--record", os.path.join(rec, "r"), "--force"])
+    bus = Listener(plant.addr)
+    b = browser()
+    try:
+        check_with(exe, out_dir, rec, plant, bus, b)
+    finally:
+        b.quit()
+        if plant.p.poll() is None:
+            plant.p.kill()
+        if plant.ctrl.poll() is None:
+            plant.ctrl.kill()
+
+
+def check_with(exe, out_dir, rec, plant, bus, b):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    try:
+        b.get(plant.url)
+        poll("controls enabled", lambda: b.find_element(By.ID, "access").text == "controls enabled")
+        read = lambda: b.execute_script(
+            "const e = document.getElementById('cabin1-depth');"
+            "return [e.textContent, e.dataset.tick === undefined ? null : Number(e.dataset.tick)];")
+
+        def number():
+            t, k = read()
+            try:
+                return (float(t), k) if k is not None else None
+            except ValueError:
+                return None
+
+        d0 = poll("a depth on the page", number)[0]
+        poll("the depth shown changes", lambda: (n := number()) and abs(n[0] - d0) > 0.5, 120)
+        lags, matched = [], 0
+        for _ in range(8):
+            d, k = number()
+            with bus.lock:
+                newest = bus.newest_tick
+            can_d = poll(f"the CAN frame of tick {k}",
+                         lambda: bus.depth_by_tick.get(k % 65536), 10)
+            if abs(d - can_d) > 0.0011:
+                fail(f"tick {k}: page shows {d} m, PlantCabin1 says {can_d} m")
+            matched += 1
+            if newest is not None:
+                lags.append((newest - k) % 65536)
+            time.sleep(0.3)  # spread the samples over the trip (not a synchronisation)
+        print(f"console-browser: {matched} updates matched PlantCabin1 of the same tick; "
+              f"page behind the bus by {min(lags)}-{max(lags)} ticks when read")
+        # A fault from the panel, and its lamp.
+        # (A frozen encoder mid-trip would make the controller ramp its torque until the rope
+        # slips: a fine rehearsal, but the e-stop is the point here.)
+        Select(b.find_element(By.ID, "fault-kind")).select_by_value("brake-fade")
+        rem = b.find_element(By.ID, "p-remaining")
+        rem.clear()
+        rem.send_keys("0.8")
+        dur = b.find_element(By.ID, "fault-duration")
+        dur.clear()
+        dur.send_keys("30")
+        b.find_element(By.ID, "fault-inject").click()
+        try:
+            poll("the fault lamp lights",
+                 lambda: "active" in b.find_element(By.ID, "fault-lamp").get_attribute("class"), 20)
+        except SystemExit:
+            print("console message:", b.find_element(By.ID, "message").text, file=sys.stderr)
+            raise
+        poll("FaultInjected over the bus", lambda: bus.fault_injected, 10)
+        print("console-browser: brake-fade injected from the panel: lamp lit, FaultInjected on the bus")
+        # E-STOP.
+        b.find_element(By.ID, "estop").click()
+        poll("EmergencyStopActive over the bus", lambda: bus.estop, 10)
+        poll("the page shows SafeState", lambda: b.find_element(By.ID, "mode").text == "SafeState")
+        print("console-browser: E-STOP clicked: PlantStatus reports EmergencyStopActive, page shows SafeState")
+        time.sleep(1.0)  # let the charts show the stop in the screenshot (not a synchronisation)
+        b.save_screenshot(os.path.join(out_dir, "console.png"))
+    finally:
+        bus.close()
+        code, text = plant.stop()
+    if "verdict: FAILED" not in text or "emergency" not in text:
+        fail(f"the run's verdict does not say the operator stopped it (exit {code}):\n{text}")
+    if code != 1:
+        fail(f"the run ended {code}, not 1 (a failed verdict)")
+    r = subprocess.run([exe, "report", os.path.join(rec, "r")], capture_output=True, text=True)
+    if r.returncode != 0:
+        fail(f"hoistsim report: {r.stderr}")
+    page = os.path.join(rec, "r", "report.html")
+    b.get("file://" + page)
+    body = b.find_element(By.TAG_NAME, "body").text
+    for want in ("FAILED", "Operator actions", "emergency-stop", "brake-fade", "Loop statistics"):
+        if want not in body:
+            fail(f"the report page does not show {want!r}")
+    b.save_screenshot(os.path.join(out_dir, "report.png"))
+    print(f"console-browser: PASS (screenshots in {out_dir})")
+
+
+def measure(exe, seconds):
+    cfg = os.path.join(ROOT, "config", "paper-case2-damped.toml")
+    for n in (0, 5):
+        st = tempfile.mktemp(suffix=".json")
+        plant = Plant(exe, cfg, ["--stats-json", st, "--duration-s", str(seconds)])
+        bs = []
+        for _ in range(n):
+            b = browser()
+            b.get(plant.url)
+            bs.append(b)
+        plant.p.wait()
+        for b in bs:
+            b.quit()
+        plant.ctrl.terminate()
+        import json
+
+        s = json.load(open(st))
+        t, l = s["tick"], s["lateness"]
+        print(f"{n} browser(s), {seconds:.0f} s at {s['rate_hz']:.0f} Hz: tick p50/p99/p99.9/max "
+              f"{t['p50_us']}/{t['p99_us']}/{t['p999_us']}/{t['max_us']} us; lateness p99 "
+              f"{l['p99_us']} us, max {l['max_us']} us; overruns {s['counters'].get('overruns')}, "
+              f"stalls {s['counters'].get('stalls')}")
+
+
+def main():
+    a = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    a.add_argument("--out", default=os.path.join(ROOT, "out", "console-browser"))
+    a.add_argument("--measure", type=float, default=None)
+    o = a.parse_args()
+    exe = hoistsim_bin()
+    if o.measure:
+        measure(exe, o.measure)
+    else:
+        check(exe, o.out)
+
+
+if __name__ == "__main__":
+    main()
