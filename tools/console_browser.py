@@ -245,11 +245,11 @@ def check_with(exe, out_dir, rec, plant, bus, b):
     print(f"console-browser: PASS (screenshots in {out_dir})")
 
 
-def measure(exe, seconds):
+def measure(exe, seconds, rt_flags):
     cfg = os.path.join(ROOT, "config", "paper-case2-damped.toml")
     for n in (0, 5):
         st = tempfile.mktemp(suffix=".json")
-        plant = Plant(exe, cfg, ["--stats-json", st, "--duration-s", str(seconds)])
+        plant = Plant(exe, cfg, ["--stats-json", st, "--duration-s", str(seconds), *rt_flags])
         bs = []
         for _ in range(n):
             b = browser()
@@ -273,10 +273,11 @@ def main():
     a = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     a.add_argument("--out", default=os.path.join(ROOT, "out", "console-browser"))
     a.add_argument("--measure", type=float, default=None)
+    a.add_argument("--fifo", type=int, default=None, help="with --measure: the plant's SCHED_FIFO priority (and mlockall)")
     o = a.parse_args()
     exe = hoistsim_bin()
     if o.measure:
-        measure(exe, o.measure)
+        measure(exe, o.measure, ["--fifo", str(o.fifo), "--mlockall"] if o.fifo else [])
     else:
         check(exe, o.out)
 
