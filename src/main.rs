@@ -109,9 +109,9 @@ enum Cmd {
         config: PathBuf,
         #[command(flatten)]
         flags: ModelFlags,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default: a run folder of its own, out/simulate/CONFIG-MODEL).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Skip the PNG plots.
         #[arg(long)]
         no_plots: bool,
@@ -317,6 +317,15 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Export a recording's trace (or a trace.csv) as ASAM MDF 4 (.mf4) with units, for
+    /// asammdf, CANape and other measurement tools.
+    Export {
+        /// Recording directory or trace.csv.
+        input: PathBuf,
+        /// Output file (default DIR/trace.mf4 or TRACE.mf4).
+        #[arg(long)]
+        mf4: Option<PathBuf>,
+    },
     /// Write the configuration reference (docs/config.md) and its JSON Schema
     /// (docs/config.schema.json) from the validator's key table.
     ConfigReference {
@@ -447,6 +456,7 @@ fn dispatch(cli: Cli) -> Result<Ended> {
         } => {
             let cfg = load(&config, Some(&flags))?;
             app::simulate::check_output_size(&cfg, allow_large_output)?;
+            let out = out.unwrap_or_else(|| app::simulate::default_run_dir(&config, &cfg));
             let bar = indicatif::ProgressBar::new(0);
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
@@ -791,6 +801,14 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 eprintln!("the plant refused the injection");
                 return Ok(Ended::Failed);
             }
+        }
+        Cmd::Export { input, mf4 } => {
+            let out = mf4.unwrap_or_else(|| app::export::default_out(&input));
+            let (rows, channels) = app::export::mf4(&input, &out)?;
+            println!(
+                "wrote {} ({rows} records, {channels} channels, MDF 4.10)",
+                out.display()
+            );
         }
         Cmd::ConfigReference { out } => {
             let text = hoistsim::config::read_text(std::path::Path::new(

@@ -394,6 +394,35 @@ fn shipped_configs_and_scenarios_work_from_any_directory() {
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
+    // simulate without --out writes a run folder of its own.
+    let out = hoistsim()
+        .current_dir(elsewhere.path())
+        .args([
+            "simulate",
+            "config/paper-case1.toml",
+            "--no-plots",
+            "--model",
+            "massless",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let runs: Vec<_> = std::fs::read_dir(elsewhere.path().join("out/simulate"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    assert!(runs[0].starts_with("paper-case1-massless"), "{runs:?}");
+    assert!(elsewhere
+        .path()
+        .join("out/simulate")
+        .join(&runs[0])
+        .join("summary.json")
+        .exists());
     for missing in [
         "config/no-such.toml",
         "other/paper-case1.toml",

@@ -172,40 +172,59 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
     );
 }
 
+/// A real-time trip is a test of the controller only if the plant kept time: a host stall
+/// over `hil.max_stall_ms` (45-180 ms stalls happen on this VM even when idle) makes the plant
+/// declare the run's timing invalid, and what the controller did after it (a 1 kHz PI
+/// controller meeting 100 ms of plant motion at once) says nothing about the plant. Such an
+/// attempt is run again, at most three in all; every attempt with valid timing must pass in
+/// full, and three invalid ones fail the test.
 #[test]
 fn the_python_controller_completes_the_case2_trip_in_real_time_with_the_shipped_defaults() {
     let Some(py) = common::python_with(&["can", "cantools"]) else {
         return;
     };
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = repo("config/paper-case2-damped.toml");
-    let rec = dir.path().join("rec");
-    let (p, port) = plant(&cfg, &rec);
-    let ctrl = Command::new(py)
-        .arg(repo("tools/py_controller.py"))
-        .args(["--port", &port.to_string(), "--config"])
-        .arg(&cfg)
-        .arg("--dbc")
-        .arg(repo("can-dbc/hoist.dbc"))
-        .output()
-        .unwrap();
-    let (_code, out) = plant_output(p);
-    let report = String::from_utf8_lossy(&ctrl.stdout);
-    eprintln!("{out}\npython controller: {report}");
-    assert!(
-        ctrl.status.success(),
-        "{report}{}",
-        String::from_utf8_lossy(&ctrl.stderr)
-    );
-    let (depth, target) = final_depth_and_target(&cfg, &rec);
-    assert!(
-        (depth - target).abs() < 0.05,
-        "stopped at {depth} m, target {target} m"
-    );
-    assert!(
-        non_timing_reasons(&out).is_empty(),
-        "the plant's verdict: {out}"
+    let mut invalid = Vec::new();
+    for attempt in 1..=3 {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = repo("config/paper-case2-damped.toml");
+        let rec = dir.path().join("rec");
+        let (p, port) = plant(&cfg, &rec);
+        let ctrl = Command::new(py)
+            .arg(repo("tools/py_controller.py"))
+            .args(["--port", &port.to_string(), "--config"])
+            .arg(&cfg)
+            .arg("--dbc")
+            .arg(repo("can-dbc/hoist.dbc"))
+            .output()
+            .unwrap();
+        let (_code, out) = plant_output(p);
+        let report = String::from_utf8_lossy(&ctrl.stdout);
+        eprintln!("attempt {attempt}:\n{out}\npython controller: {report}");
+        if out.contains("timing invalid") {
+            eprintln!("attempt {attempt}: the plant declared its timing invalid (a host stall): not a test of the controller; running it again");
+            invalid.push(out);
+            continue;
+        }
+        assert!(
+            ctrl.status.success(),
+            "{report}{}",
+            String::from_utf8_lossy(&ctrl.stderr)
+        );
+        let (depth, target) = final_depth_and_target(&cfg, &rec);
+        assert!(
+            (depth - target).abs() < 0.05,
+            "stopped at {depth} m, target {target} m"
+        );
+        assert!(
+            non_timing_reasons(&out).is_empty(),
+            "the plant's verdict: {out}"
+        );
+        return;
+    }
+    panic!(
+        "the host stalled the plant in all three attempts; no valid run:\n{}",
+        invalid.join("\n---\n")
     );
 }
 

@@ -4,6 +4,7 @@ pub mod check;
 pub mod child;
 pub mod controller;
 pub mod demo;
+pub mod export;
 pub mod paper;
 pub mod replay;
 pub mod report;

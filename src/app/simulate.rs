@@ -62,6 +62,28 @@ pub fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResu
     (model, res)
 }
 
+/// Where `simulate` writes without `--out`: a folder of this run's own,
+/// `out/simulate/<config file stem>-<model>` (e.g. `out/simulate/paper-case1-lumped-n100`), so
+/// two runs never mix their files.
+pub fn default_run_dir(config: &Path, cfg: &Config) -> std::path::PathBuf {
+    let stem = config
+        .file_stem()
+        .map_or_else(|| "config".into(), |s| s.to_string_lossy().into_owned());
+    let model: String = crate::model::build(cfg)
+        .label()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    let model = model
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-");
+    std::path::Path::new("out")
+        .join("simulate")
+        .join(format!("{stem}-{model}"))
+}
+
 /// Write `trace.csv` and `summary.json` into `dir`; the summary carries the run's
 /// provenance (tool version, commit, DBC and config hashes, start time) like a recording's
 /// `meta.json`.

@@ -8,6 +8,7 @@ pub mod events;
 pub mod faults;
 pub mod inputs;
 pub mod meta;
+pub mod mf4;
 pub mod trace;
 
 /// File names inside a recording directory.
