@@ -222,6 +222,10 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
     );
     // 3: runtime and I/O errors (a missing recording, an unreachable plant).
     assert_eq!(code(&["replay", "/nonexistent-recording"]).0, Some(3));
+    assert_eq!(code(&["export", "/nonexistent-trace.csv"]).0, Some(3));
+    // report and export: a directory that is not a recording, a file that is not a trace.
+    assert_eq!(code(&["report", dir.path().to_str().unwrap()]).0, Some(2));
+    assert_eq!(code(&["export", &bad]).0, Some(2));
     let (c, e) = code(&[
         "controller",
         &p("config/paper-case1.toml"),
