@@ -78,7 +78,8 @@ class Plant:
         if not (self.addr and self.url):
             fail("the plant did not print its socketcand address and console URL")
         self.rest = []
-        threading.Thread(target=lambda: self.rest.extend(self.p.stdout), daemon=True).start()
+        self.reader = threading.Thread(target=lambda: self.rest.extend(self.p.stdout), daemon=True)
+        self.reader.start()
         self.ctrl = subprocess.Popen(
             [exe, "controller", cfg, "--bus", f"socketcand:{self.addr[0]}:{self.addr[1]}"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -89,6 +90,11 @@ class Plant:
         self.ctrl.wait()
         self.p.send_signal(signal.SIGINT)
         code = self.p.wait()
+        # The reader ends at the pipe's end-of-file; join it, or the last lines (the verdict)
+        # may not have been read yet.
+        self.reader.join(timeout=30)
+        if self.reader.is_alive():
+            fail("the plant's output did not end after it exited")
         return code, "".join(self.rest)
 
 
