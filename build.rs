@@ -446,9 +446,18 @@ fn main() {
     }
     writeln!(
         w,
-        "            _ => Err(DecodeError::UnknownId {{ id, extended }}),\n        }}\n    }}\n}}"
+        "            _ => Err(DecodeError::UnknownId {{ id, extended }}),\n        }}\n    }}"
     )
     .unwrap();
+    writeln!(w, "\n    /// The message's DBC name.\n    pub fn name(&self) -> &'static str {{\n        match self {{").unwrap();
+    for (n, _, _) in &variants {
+        writeln!(w, "            Message::{n}(_) => {n}::NAME,").unwrap();
+    }
+    writeln!(w, "        }}\n    }}\n\n    /// A signal's physical value by its DBC name (None: not a signal of this message).\n    pub fn get(&self, signal: &str) -> Option<f64> {{\n        match self {{").unwrap();
+    for (n, _, _) in &variants {
+        writeln!(w, "            Message::{n}(m) => m.get(signal),").unwrap();
+    }
+    writeln!(w, "        }}\n    }}\n}}").unwrap();
     writeln!(w, "\n/// Every signal of the DBC (for tools and tests).\npub const SIGNALS: &[SignalInfo] = &[").unwrap();
     for s in &sig_table {
         writeln!(w, "{s}").unwrap();

@@ -804,11 +804,21 @@ fn dispatch(cli: Cli) -> Result<Ended> {
         }
         Cmd::Export { input, mf4 } => {
             let out = mf4.unwrap_or_else(|| app::export::default_out(&input));
-            let (rows, channels) = app::export::mf4(&input, &out)?;
+            let e = app::export::mf4(&input, &out)?;
             println!(
-                "wrote {} ({rows} records, {channels} channels, MDF 4.10)",
-                out.display()
+                "wrote {} (MDF 4.10): trace {} records x {} channels; CAN {} messages, {} frames decoded with the DBC",
+                out.display(),
+                e.rows,
+                e.channels,
+                e.can_messages,
+                e.can_frames
             );
+            if e.frames_not_in_dbc + e.lines_unparsed > 0 {
+                println!(
+                    "left out: {} frames the DBC does not define (id or length), {} lines that are not candump records",
+                    e.frames_not_in_dbc, e.lines_unparsed
+                );
+            }
         }
         Cmd::ConfigReference { out } => {
             let text = hoistsim::config::read_text(std::path::Path::new(
@@ -873,9 +883,18 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 .expect("static template")
                 .progress_chars("=> "),
             );
+            // A bar on a terminal; elsewhere (CI logs, pipes) one plain line per run, since
+            // indicatif draws nothing when stderr is not a terminal.
+            let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let mut n = 0usize;
             let text = app::paper::write_all(&config_dir, &out, &mut |done| {
-                bar.inc(1);
-                bar.set_message(done.to_string());
+                n += 1;
+                if tty {
+                    bar.inc(1);
+                    bar.set_message(done.to_string());
+                } else {
+                    eprintln!("paper: run {n}/{}: {done}", app::paper::RUNS);
+                }
             })?;
             bar.finish_and_clear();
             print!("{text}");

@@ -440,3 +440,54 @@ fn shipped_configs_and_scenarios_work_from_any_directory() {
         assert_eq!(out.status.code(), Some(2), "{missing}");
     }
 }
+
+#[test]
+fn paper_reports_its_progress_run_by_run_when_stderr_is_not_a_terminal() {
+    // The paper's cases with a short, brisk trip (30 m at 2 m/s^2 to 4 m/s): every run of the
+    // real command in about a quarter of the time.
+    let cfg_dir = tempfile::tempdir().unwrap();
+    for f in [
+        "paper-case1.toml",
+        "paper-case2-damped.toml",
+        "paper-case2-damped-5ms.toml",
+        "paper-case3-sine.toml",
+    ] {
+        let mut text = std::fs::read_to_string(repo(&format!("config/{f}"))).unwrap();
+        for (from, to) in [
+            ("target_depth1_m = 30.0", "target_depth1_m = 900.0"),
+            ("settle_s = 5.0", "settle_s = 0.5"),
+            ("acceleration_m_s2 = 0.7", "acceleration_m_s2 = 2.0"),
+            ("max_speed_m_s = 9.31", "max_speed_m_s = 4.0"),
+        ] {
+            assert!(text.contains(from), "{f} no longer has {from:?}");
+            text = text.replace(from, to);
+        }
+        std::fs::write(cfg_dir.path().join(f), text).unwrap();
+    }
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = hoistsim()
+        .args(["paper", "--config-dir"])
+        .arg(cfg_dir.path())
+        .arg("--out")
+        .arg(out_dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    // One line per run, numbered 1..=N of the same N, each naming its case and model.
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("paper: run "))
+        .collect();
+    assert!(!lines.is_empty(), "no progress lines in\n{err}");
+    let total = lines.len();
+    for (i, l) in lines.iter().enumerate() {
+        let want = format!("paper: run {}/{total}: case ", i + 1);
+        assert!(l.starts_with(&want), "line {i}: {l:?}, expected {want:?}");
+    }
+    assert!(
+        !err.contains('\r') && !err.contains('\u{1b}'),
+        "a bar drawn into a pipe"
+    );
+    assert!(out_dir.path().join("validation-table.md").exists());
+}

@@ -1,5 +1,7 @@
 //! `hoistsim export --mf4`: the file a measurement tool opens. asammdf (the reference MDF
-//! reader in Python) reads it back: every channel, its unit, and the values of the trace.
+//! reader in Python) reads it back: every channel, its unit, and the values of the trace; and
+//! every CAN message of the recording, which cantools decodes from the frames and the DBC on
+//! its own, frame by frame.
 
 use std::process::Command;
 
@@ -50,13 +52,46 @@ for i in (0, len(body) // 2, len(body) - 1):
     assert d.samples[i] == float(body[i][k]), (i, d.samples[i], body[i][k])
     assert d.timestamps[i] == float(body[i][0])
 print("asammdf ok", len(names), "channels", len(body), "records")
+
+# The CAN messages, decoded by an independent decoder (cantools, from the DBC file) from the
+# recording's frames.log, must equal the MF4's CAN groups: every frame, every signal, the units.
+import cantools, can
+db = cantools.database.load_file(sys.argv[3])
+frames = {}
+for msg in can.LogReader(sys.argv[4]):
+    frames.setdefault(msg.arbitration_id, []).append(msg)
+groups = {g.channel_group.acq_name: g for g in m.groups[1:]}
+assert len(groups) == len(db.messages), sorted(groups)
+for message in db.messages:
+    name = "%s (CAN 0x%03X)" % (message.name, message.frame_id)
+    g = groups[name]
+    i = m.groups.index(g)
+    got = [c.name for c in g.channels]
+    assert got == ["t_s"] + [s.name for s in message.signals], (name, got)
+    seen = frames[message.frame_id]
+    assert g.channel_group.cycles_nr == len(seen), (name, g.channel_group.cycles_nr, len(seen))
+    chans = []
+    for sig in message.signals:
+        ch = m.get(sig.name, group=i)
+        assert (ch.unit or "") == (sig.unit or ""), (sig.name, ch.unit, sig.unit)
+        chans.append((sig.name, ch.samples.tolist()))
+    times = m.get(message.signals[0].name, group=i).timestamps.tolist()
+    for k, f in enumerate(seen):
+        want = message.decode(f.data, decode_choices=False, scaling=True)
+        assert abs(times[k] - f.timestamp) < 1e-6, (name, k)
+        for sname, samples in chans:
+            w = want[sname]
+            assert abs(samples[k] - w) <= 1e-9 * max(1.0, abs(w)), (sname, k, samples[k], w)
+print("cantools ok", len(db.messages), "messages", sum(len(v) for v in frames.values()), "frames")
 "#;
     let py = Command::new("python3")
         .args(["-c", check])
         .arg(&mf4)
         .arg(rec.join("trace.csv"))
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/can-dbc/hoist.dbc"))
+        .arg(rec.join("frames.log"))
         .output()
-        .expect("python3 with asammdf (pip install asammdf) is needed for this test");
+        .expect("python3 with asammdf, cantools and python-can (pip install asammdf cantools python-can) is needed for this test");
     assert!(
         py.status.success(),
         "{}{}",

@@ -1,6 +1,8 @@
-//! `hoistsim export RECORDING_OR_TRACE --mf4 FILE`: a trace as ASAM MDF 4
-//! ([`crate::record::mf4`]) for the measurement tools a drive team already has.
+//! `hoistsim export RECORDING_OR_TRACE --mf4 FILE`: a recording as ASAM MDF 4
+//! ([`crate::record::mf4`]) for the measurement tools a drive team already has: the trace,
+//! and every CAN message of the recording decoded with the DBC into channels of its own.
 
+use crate::record::mf4::{unit_of, Channel, Group};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -30,8 +32,111 @@ pub fn parse_utc(s: &str) -> Option<u64> {
     u64::try_from(days * 86_400 + h * 3600 + mi * 60 + se).ok()
 }
 
-/// Export `input` (a recording directory or a `trace.csv`) to `out`; returns (rows, channels).
-pub fn mf4(input: &Path, out: &Path) -> Result<(usize, usize)> {
+/// What an export wrote.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Exported {
+    /// Trace records.
+    pub rows: usize,
+    /// Trace channels (the time included).
+    pub channels: usize,
+    /// CAN messages with at least one frame in the recording: one data group each.
+    pub can_messages: usize,
+    /// CAN frames decoded into those groups.
+    pub can_frames: u64,
+    /// Frames of `frames.log` left out: an id the DBC does not define or a payload length
+    /// it does not allow (a hostile or corrupted command, say), or a remote or error frame.
+    pub frames_not_in_dbc: u64,
+    /// Lines of `frames.log` that are not candump records (left out).
+    pub lines_unparsed: u64,
+}
+
+/// One data group per DBC message seen in `frames.log`: the frame time (s, the recording's
+/// clock) as master, then every signal of the message in DBC order, physical values with the
+/// DBC's units, decoded by the generated codec.
+struct CanGroups {
+    /// (message, its signals) in DBC order.
+    messages: Vec<(&'static str, Vec<&'static crate::can::dbc::SignalInfo>)>,
+    rows: Vec<Vec<Vec<f64>>>,
+    frames: u64,
+    not_in_dbc: u64,
+    unparsed: u64,
+}
+
+fn can_groups(text: &str) -> CanGroups {
+    use crate::can::dbc::{Message, MESSAGES, SIGNALS};
+    let messages: Vec<_> = MESSAGES
+        .iter()
+        .map(|(name, _, _)| {
+            let sigs: Vec<_> = SIGNALS.iter().filter(|s| s.message == *name).collect();
+            (*name, sigs)
+        })
+        .collect();
+    let mut g = CanGroups {
+        rows: vec![Vec::new(); messages.len()],
+        messages,
+        frames: 0,
+        not_in_dbc: 0,
+        unparsed: 0,
+    };
+    let (body, _) = crate::record::inputs::complete_lines(text);
+    for (n, line) in body.lines().enumerate() {
+        let f = match crate::can::candump::parse_line(line) {
+            Ok((_, f)) => f,
+            Err(e) => {
+                if g.unparsed == 0 {
+                    tracing::warn!(
+                        line = n + 1,
+                        "frames.log: {e}; such lines are left out and counted"
+                    );
+                }
+                g.unparsed += 1;
+                continue;
+            }
+        };
+        let m = if f.rtr || f.error {
+            None
+        } else {
+            Message::decode(f.id, f.extended, f.payload()).ok()
+        };
+        let Some(m) = m else {
+            g.not_in_dbc += 1;
+            continue;
+        };
+        let Some(k) = g.messages.iter().position(|(name, _)| *name == m.name()) else {
+            g.not_in_dbc += 1;
+            continue;
+        };
+        let mut row = Vec::with_capacity(1 + g.messages[k].1.len());
+        row.push(f.t_us as f64 * 1e-6);
+        row.extend(
+            g.messages[k]
+                .1
+                .iter()
+                .map(|s| m.get(s.signal).unwrap_or(f64::NAN)),
+        );
+        g.rows[k].push(row);
+        g.frames += 1;
+    }
+    g
+}
+
+fn read_bounded(path: &Path) -> Result<String> {
+    let size = std::fs::metadata(path)
+        .map_err(Error::io(format!("reading {}", path.display())))?
+        .len();
+    if size > MAX_TRACE_BYTES {
+        return Err(Error::Usage(format!(
+            "{}: {size} bytes is more than export reads ({MAX_TRACE_BYTES})",
+            path.display()
+        )));
+    }
+    std::fs::read_to_string(path).map_err(Error::io(format!("reading {}", path.display())))
+}
+
+/// Export `input` (a recording directory or a `trace.csv`) to `out`: the trace as one data
+/// group with units from its column names and, for a recording, every CAN message of its
+/// `frames.log` as a data group of its own with the DBC's signal names and units.
+pub fn mf4(input: &Path, out: &Path) -> Result<Exported> {
     let (trace, meta) = if input.is_dir() {
         (
             input.join("trace.csv"),
@@ -40,17 +145,7 @@ pub fn mf4(input: &Path, out: &Path) -> Result<(usize, usize)> {
     } else {
         (input.to_path_buf(), None)
     };
-    let size = std::fs::metadata(&trace)
-        .map_err(Error::io(format!("reading {}", trace.display())))?
-        .len();
-    if size > MAX_TRACE_BYTES {
-        return Err(Error::Usage(format!(
-            "{}: {size} bytes is more than export reads ({MAX_TRACE_BYTES})",
-            trace.display()
-        )));
-    }
-    let text = std::fs::read_to_string(&trace)
-        .map_err(Error::io(format!("reading {}", trace.display())))?;
+    let text = read_bounded(&trace)?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     if header.first() != Some(&"t_s") {
@@ -75,17 +170,81 @@ pub fn mf4(input: &Path, out: &Path) -> Result<(usize, usize)> {
         }
         rows.push(r);
     }
+    let frames_log = input.join(crate::record::FRAMES);
+    let can = if input.is_dir() && frames_log.is_file() {
+        if let Some(m) = meta.as_ref() {
+            if m.provenance.dbc_fnv64 != crate::provenance::DBC_FNV64 {
+                tracing::warn!(
+                    recorded = %m.provenance.dbc_fnv64,
+                    built_in = crate::provenance::DBC_FNV64,
+                    "the recording was made with another DBC; its frames are decoded with this build's"
+                );
+            }
+        }
+        Some(can_groups(&read_bounded(&frames_log)?))
+    } else {
+        None
+    };
     let start_ns = meta
         .as_ref()
         .and_then(|m| parse_utc(&m.provenance.started_utc))
         .map_or(0, |s| s * 1_000_000_000);
+    let trace_channels: Vec<Channel> = header
+        .iter()
+        .map(|c| Channel {
+            name: c,
+            unit: unit_of(c),
+            comment: "",
+        })
+        .collect();
+    let mut groups = vec![Group {
+        name: "hoistsim trace",
+        channels: &trace_channels,
+        rows: &rows,
+    }];
+    let mut names = Vec::new();
+    let mut can_channels = Vec::new();
+    if let Some(c) = can.as_ref() {
+        for (k, (msg, sigs)) in c.messages.iter().enumerate() {
+            if c.rows[k].is_empty() {
+                continue;
+            }
+            let id = sigs.first().map_or(0, |s| s.id);
+            names.push(format!("{msg} (CAN 0x{id:03X})"));
+            let mut chans = vec![Channel {
+                name: "t_s",
+                unit: "s",
+                comment: "frame time in the recording",
+            }];
+            chans.extend(sigs.iter().map(|s| Channel {
+                name: s.signal,
+                unit: s.unit,
+                comment: msg,
+            }));
+            can_channels.push((k, chans));
+        }
+        for (i, (k, chans)) in can_channels.iter().enumerate() {
+            groups.push(Group {
+                name: &names[i],
+                channels: chans,
+                rows: &c.rows[*k],
+            });
+        }
+    }
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(out).map_err(Error::io(format!("creating {}", out.display())))?,
     );
-    crate::record::mf4::write(&mut f, &header, &rows, start_ns, crate::provenance::VERSION)
+    crate::record::mf4::write_groups(&mut f, &groups, start_ns, crate::provenance::VERSION)
         .and_then(|_| std::io::Write::flush(&mut f))
         .map_err(Error::io(format!("writing {}", out.display())))?;
-    Ok((rows.len(), header.len()))
+    Ok(Exported {
+        rows: rows.len(),
+        channels: header.len(),
+        can_messages: can_channels.len(),
+        can_frames: can.as_ref().map_or(0, |c| c.frames),
+        frames_not_in_dbc: can.as_ref().map_or(0, |c| c.not_in_dbc),
+        lines_unparsed: can.as_ref().map_or(0, |c| c.unparsed),
+    })
 }
 
 /// The default output name: `DIR/trace.mf4` or `TRACE.mf4`.
@@ -99,6 +258,28 @@ pub fn default_out(input: &Path) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn can_groups_decode_dbc_frames_and_count_the_rest() {
+        let log = "(0.001000) hoist0 100#A63F0E0000000000\n\
+                   (0.001000) hoist0 7FF#00\n\
+                   (0.002000) hoist0 100#A63F\n\
+                   not a frame\n\
+                   (0.002000) hoist0 100#A73F0E0000000000\n\
+                   (0.003000) hoist0 100#A8";
+        let g = super::can_groups(log);
+        // Unknown id and a short PlantCabin1 are not in the DBC; the cut last line is ignored.
+        assert_eq!((g.frames, g.not_in_dbc, g.unparsed), (2, 2, 1));
+        let k = g
+            .messages
+            .iter()
+            .position(|(m, _)| *m == "PlantCabin1")
+            .unwrap();
+        assert_eq!(g.rows[k].len(), 2);
+        assert_eq!(g.rows[k][1][0], 0.002);
+        assert_eq!(g.rows[k][0][1], 933.798); // Cabin1Depth, m
+        assert_eq!(g.rows[k][1][1], 933.799);
+    }
+
     #[test]
     fn utc_timestamps_parse_to_unix_seconds() {
         assert_eq!(super::parse_utc("1970-01-01T00:00:00Z"), Some(0));

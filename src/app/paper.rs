@@ -166,7 +166,7 @@ pub fn write_all(
 #[derive(Debug, thiserror::Error)]
 pub enum PaperError {
     /// A case's config.
-    #[error("reading the paper cases: {0}")]
+    #[error("reading the paper cases")]
     Config(#[from] crate::config::ConfigError),
     /// Writing the table or figures.
     #[error(transparent)]

@@ -1,11 +1,13 @@
-//! ASAM MDF 4.1 export of a trace (`hoistsim export RECORDING_OR_TRACE --mf4 FILE`): one data
-//! group, one channel group, the time `t_s` as master channel and every other column as an
-//! IEEE 754 double with its unit taken from the column name's suffix (`_m` m, `_n` N,
-//! `_m_s2` m/s^2, ...). Unsorted blocks, little-endian, written in one pass; what asammdf,
-//! CANape and other MDF readers open.
+//! ASAM MDF 4.1 writer for `hoistsim export RECORDING_OR_TRACE --mf4 FILE`: data groups of
+//! one channel group each (sorted), a time master channel first and every other channel an
+//! IEEE 754 double with its unit. The trace's units come from its column names' suffixes
+//! (`_m` m, `_n` N, `_m_s2` m/s^2, ...) by [`unit_of`]; the CAN groups' from the DBC (see
+//! `app::export`). Little-endian, written in one pass; what asammdf, CANape and other MDF
+//! readers open.
 //!
 //! Block layout (MDF 4.1): the 64-byte identification block, then HD, FH with its MD comment,
-//! DG, CG, one CN per column with its TX name and TX unit, and the DT block with the records.
+//! and per group DG, CG, one CN per channel with its TX name, unit and comment, and the DT
+//! block with the records.
 
 use std::io::{self, Write};
 
@@ -77,8 +79,32 @@ impl Blocks {
     }
 }
 
+/// One channel of a [`Group`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Channel<'a> {
+    /// Name.
+    pub name: &'a str,
+    /// Unit ("" for none).
+    pub unit: &'a str,
+    /// Comment ("" for none).
+    pub comment: &'a str,
+}
+
+/// One data group with one channel group: channel 0 is the master (time, s); every row holds
+/// one f64 per channel (a missing value is written as NaN).
+#[derive(Debug, Clone, Copy)]
+pub struct Group<'a> {
+    /// The channel group's acquisition name.
+    pub name: &'a str,
+    /// Channels, the master first.
+    pub channels: &'a [Channel<'a>],
+    /// Records.
+    pub rows: &'a [Vec<f64>],
+}
+
 /// Write `columns` (names) with `rows` (one f64 per column each; column 0 is the time in s)
-/// as MDF 4.1 to `w`. `start_ns`: the measurement's start, ns since 1970 (UTC).
+/// as MDF 4.1 to `w`, units from the names. `start_ns`: the measurement's start, ns since
+/// 1970 (UTC).
 pub fn write(
     w: &mut impl Write,
     columns: &[&str],
@@ -89,8 +115,38 @@ pub fn write(
     if columns.is_empty() || columns[0] != "t_s" {
         return Err(io::Error::other("the first column must be the time t_s"));
     }
+    let channels: Vec<Channel> = columns
+        .iter()
+        .map(|c| Channel {
+            name: c,
+            unit: unit_of(c),
+            comment: "",
+        })
+        .collect();
+    let g = Group {
+        name: "hoistsim trace",
+        channels: &channels,
+        rows,
+    };
+    write_groups(w, &[g], start_ns, tool_version)
+}
+
+/// Write `groups` as MDF 4.1 to `w`, one data group each, in order. `start_ns`: the
+/// measurement's start, ns since 1970 (UTC).
+pub fn write_groups(
+    w: &mut impl Write,
+    groups: &[Group],
+    start_ns: u64,
+    tool_version: &str,
+) -> io::Result<()> {
+    if groups.is_empty() || groups.iter().any(|g| g.channels.is_empty()) {
+        return Err(io::Error::other(
+            "an MDF file needs a group, and every group its master channel",
+        ));
+    }
+    let cells: usize = groups.iter().map(|g| g.rows.len() * g.channels.len()).sum();
     let mut b = Blocks {
-        buf: Vec::with_capacity(1024 + rows.len() * columns.len() * 8),
+        buf: Vec::with_capacity(4096 + cells * 8),
     };
     // Identification block (64 bytes, no block header).
     b.buf.extend_from_slice(b"MDF     ");
@@ -117,7 +173,7 @@ pub fn write(
     let fh_md = b.text(
         b"##MD",
         &format!(
-            "<FHcomment xmlns=\"http://www.asam.net/mdf/v4\"><TX>exported from a hoistsim trace</TX><tool_id>hoistsim</tool_id><tool_vendor>hoistsim</tool_vendor><tool_version>{tool_version}</tool_version></FHcomment>"
+            "<FHcomment xmlns=\"http://www.asam.net/mdf/v4\"><TX>exported from a hoistsim recording</TX><tool_id>hoistsim</tool_id><tool_vendor>hoistsim</tool_vendor><tool_version>{tool_version}</tool_version></FHcomment>"
         ),
     );
     let mut fh_data = Vec::new();
@@ -125,65 +181,76 @@ pub fn write(
     fh_data.extend_from_slice(&[0; 8]);
     let fh = b.block(b"##FH", &[0, fh_md], &fh_data);
     b.patch(hd, 1, fh);
-    // DG: links dg_next, cg_first, data, md_comment; rec id size 0.
-    let dg = b.block(b"##DG", &[0; 4], &[0; 8]);
-    b.patch(hd, 0, dg);
-    // CG: links cg_next, cn_first, tx_acq_name, si_acq_source, sr_first, md_comment.
-    let rec_bytes = 8 * columns.len();
-    let mut cg_data = Vec::new();
-    cg_data.extend_from_slice(&0u64.to_le_bytes()); // record id
-    cg_data.extend_from_slice(&(rows.len() as u64).to_le_bytes()); // cycle count
-    cg_data.extend_from_slice(&0u16.to_le_bytes()); // flags
-    cg_data.extend_from_slice(&0u16.to_le_bytes()); // path separator
-    cg_data.extend_from_slice(&[0; 4]);
-    cg_data.extend_from_slice(&(rec_bytes as u32).to_le_bytes()); // data bytes
-    cg_data.extend_from_slice(&0u32.to_le_bytes()); // invalidation bytes
-    let cg_name = b.text(b"##TX", "hoistsim trace");
-    let cg = b.block(b"##CG", &[0, 0, cg_name, 0, 0, 0], &cg_data);
-    b.patch(dg, 1, cg);
-    // CN: links cn_next, composition, tx_name, si_source, cc_conversion, data, md_unit,
-    // md_comment.
-    let mut prev: Option<u64> = None;
-    for (i, name) in columns.iter().enumerate() {
-        let tx = b.text(b"##TX", name);
-        let unit = unit_of(name);
-        let tx_unit = if unit.is_empty() {
-            0
-        } else {
-            b.text(b"##TX", unit)
-        };
-        let mut d = Vec::new();
-        let master = i == 0;
-        d.push(if master { 2 } else { 0 }); // type: master / fixed-length value
-        d.push(if master { 1 } else { 0 }); // sync: time
-        d.push(4); // IEEE 754 little endian
-        d.push(0); // bit offset
-        d.extend_from_slice(&((8 * i) as u32).to_le_bytes()); // byte offset
-        d.extend_from_slice(&64u32.to_le_bytes()); // bit count
-        d.extend_from_slice(&0u32.to_le_bytes()); // flags
-        d.extend_from_slice(&0u32.to_le_bytes()); // invalidation bit
-        d.push(0); // precision
-        d.push(0);
-        d.extend_from_slice(&0u16.to_le_bytes()); // attachments
-        for _ in 0..6 {
-            d.extend_from_slice(&0f64.to_le_bytes()); // ranges and limits (flags say unused)
+    let mut prev_dg: Option<u64> = None;
+    for g in groups {
+        // DG: links dg_next, cg_first, data, md_comment; rec id size 0.
+        let dg = b.block(b"##DG", &[0; 4], &[0; 8]);
+        match prev_dg {
+            None => b.patch(hd, 0, dg),
+            Some(p) => b.patch(p, 0, dg),
         }
-        let cn = b.block(b"##CN", &[0, 0, tx, 0, 0, 0, tx_unit, 0], &d);
-        match prev {
-            None => b.patch(cg, 1, cn),
-            Some(p) => b.patch(p, 0, cn),
+        prev_dg = Some(dg);
+        // CG: links cg_next, cn_first, tx_acq_name, si_acq_source, sr_first, md_comment.
+        let rec_bytes = 8 * g.channels.len();
+        let mut cg_data = Vec::new();
+        cg_data.extend_from_slice(&0u64.to_le_bytes()); // record id
+        cg_data.extend_from_slice(&(g.rows.len() as u64).to_le_bytes()); // cycle count
+        cg_data.extend_from_slice(&0u16.to_le_bytes()); // flags
+        cg_data.extend_from_slice(&0u16.to_le_bytes()); // path separator
+        cg_data.extend_from_slice(&[0; 4]);
+        cg_data.extend_from_slice(&(rec_bytes as u32).to_le_bytes()); // data bytes
+        cg_data.extend_from_slice(&0u32.to_le_bytes()); // invalidation bytes
+        let cg_name = b.text(b"##TX", g.name);
+        let cg = b.block(b"##CG", &[0, 0, cg_name, 0, 0, 0], &cg_data);
+        b.patch(dg, 1, cg);
+        // CN: links cn_next, composition, tx_name, si_source, cc_conversion, data, md_unit,
+        // md_comment.
+        let mut prev: Option<u64> = None;
+        for (i, ch) in g.channels.iter().enumerate() {
+            let tx = b.text(b"##TX", ch.name);
+            let tx_unit = if ch.unit.is_empty() {
+                0
+            } else {
+                b.text(b"##TX", ch.unit)
+            };
+            let tx_comment = if ch.comment.is_empty() {
+                0
+            } else {
+                b.text(b"##TX", ch.comment)
+            };
+            let mut d = Vec::new();
+            let master = i == 0;
+            d.push(if master { 2 } else { 0 }); // type: master / fixed-length value
+            d.push(if master { 1 } else { 0 }); // sync: time
+            d.push(4); // IEEE 754 little endian
+            d.push(0); // bit offset
+            d.extend_from_slice(&((8 * i) as u32).to_le_bytes()); // byte offset
+            d.extend_from_slice(&64u32.to_le_bytes()); // bit count
+            d.extend_from_slice(&0u32.to_le_bytes()); // flags
+            d.extend_from_slice(&0u32.to_le_bytes()); // invalidation bit
+            d.push(0); // precision
+            d.push(0);
+            d.extend_from_slice(&0u16.to_le_bytes()); // attachments
+            for _ in 0..6 {
+                d.extend_from_slice(&0f64.to_le_bytes()); // ranges and limits (flags say unused)
+            }
+            let cn = b.block(b"##CN", &[0, 0, tx, 0, 0, 0, tx_unit, tx_comment], &d);
+            match prev {
+                None => b.patch(cg, 1, cn),
+                Some(p) => b.patch(p, 0, cn),
+            }
+            prev = Some(cn);
         }
-        prev = Some(cn);
+        // DT: the records.
+        let mut data = Vec::with_capacity(g.rows.len() * rec_bytes);
+        for r in g.rows {
+            for c in 0..g.channels.len() {
+                data.extend_from_slice(&r.get(c).copied().unwrap_or(f64::NAN).to_le_bytes());
+            }
+        }
+        let dt = b.block(b"##DT", &[], &data);
+        b.patch(dg, 2, dt);
     }
-    // DT: the records.
-    let mut data = Vec::with_capacity(rows.len() * rec_bytes);
-    for r in rows {
-        for c in 0..columns.len() {
-            data.extend_from_slice(&r.get(c).copied().unwrap_or(f64::NAN).to_le_bytes());
-        }
-    }
-    let dt = b.block(b"##DT", &[], &data);
-    b.patch(dg, 2, dt);
     w.write_all(&b.buf)
 }
 
