@@ -64,37 +64,41 @@ pub fn write_header<W: Write>(w: &mut W) -> io::Result<()> {
     writeln!(w, "{}", COLUMNS.join(","))
 }
 
-/// Write one row.
-pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) -> io::Result<()> {
+/// Number of columns.
+pub const WIDTH: usize = COLUMNS.len();
+
+/// One row's values, in [`COLUMNS`] order (flags as 0/1, counts as whole numbers): what
+/// [`write_row`] writes and what the FMU's outputs read.
+pub fn values(o: &Outputs, initial_mechanical_j: f64) -> [f64; WIDTH] {
     let e = &o.energy;
-    write!(
-        w,
-        "{},{},{},{},{},{},{},",
+    let h = &o.hoist;
+    let s = &h.sensed;
+    let [c1, c2] = &o.cabin;
+    let [b1, b2] = &o.branch;
+    [
         o.t_s,
         o.drum_angle_rad,
         o.drum_speed_rad_s,
         o.drum_accel_rad_s2,
         o.drive_torque_nm,
         o.dry_friction_torque_nm,
-        o.drum_stuck as u8
-    )?;
-    for c in &o.cabin {
-        write!(
-            w,
-            "{},{},{},",
-            c.depth_m, c.velocity_m_s, c.acceleration_m_s2
-        )?;
-    }
-    for b in &o.branch {
-        write!(
-            w,
-            "{},{},{},{},{},",
-            b.length_m, b.elongation_m, b.elongation_rate_m_s, b.tension_drum_n, b.tension_cabin_n
-        )?;
-    }
-    write!(
-        w,
-        "{},{},{},{},{},{},{},{},{},{},{},",
+        o.drum_stuck as u8 as f64,
+        c1.depth_m,
+        c1.velocity_m_s,
+        c1.acceleration_m_s2,
+        c2.depth_m,
+        c2.velocity_m_s,
+        c2.acceleration_m_s2,
+        b1.length_m,
+        b1.elongation_m,
+        b1.elongation_rate_m_s,
+        b1.tension_drum_n,
+        b1.tension_cabin_n,
+        b2.length_m,
+        b2.elongation_m,
+        b2.elongation_rate_m_s,
+        b2.tension_drum_n,
+        b2.tension_cabin_n,
         e.kinetic_j,
         e.elastic_j,
         e.gravitational_j,
@@ -103,32 +107,36 @@ pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) ->
         e.friction_work_j,
         e.mass_change_work_j,
         e.residual_j(initial_mechanical_j),
-        o.slack_events,
-        o.slack_elements,
-        o.substeps
-    )?;
-    let h = &o.hoist;
-    let s = &h.sensed;
-    writeln!(
-        w,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        o.slack_events as f64,
+        o.slack_elements as f64,
+        o.substeps as f64,
         h.drive_demand_nm,
-        h.drive_limited as u8,
+        h.drive_limited as u8 as f64,
         h.brake_torque_nm,
         h.rope_speed_m_s,
         h.slip_m,
-        h.slipping as u8,
+        h.slipping as u8 as f64,
         h.traction_ratio,
-        s.encoder_count,
+        s.encoder_count as f64,
         s.cabin_depth_m[0],
         s.cabin_depth_m[1],
         s.tension_n[0][0],
         s.tension_n[0][1],
         s.tension_n[1][0],
         s.tension_n[1][1],
-        s.switches,
-        h.supervision_bits
-    )
+        s.switches as f64,
+        h.supervision_bits as f64,
+    ]
+}
+
+/// Write one row ([`values`] in Rust's shortest round-trip form).
+pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) -> io::Result<()> {
+    let v = values(o, initial_mechanical_j);
+    write!(w, "{}", v[0])?;
+    for x in &v[1..] {
+        write!(w, ",{x}")?;
+    }
+    writeln!(w)
 }
 
 /// Write a whole trace.

@@ -133,16 +133,34 @@ impl CommandLatch {
 
     /// Apply one valid command (already checked).
     pub fn command(&mut self, c: &DriveCommand) {
+        self.apply(
+            c.torque_command as f64,
+            c.drive_enable,
+            c.brake_release,
+            c.emergency_stop,
+        );
+    }
+
+    /// Apply one command's fields: the DriveCommand rule for any source (the bus through
+    /// [`Self::command`], the FMU's inputs each tick). An emergency stop enters the safe state;
+    /// leaving it takes the drive disabled and then enabled again, without the stop.
+    pub fn apply(
+        &mut self,
+        torque_nm: f64,
+        enable: bool,
+        brake_release: bool,
+        emergency_stop: bool,
+    ) {
         self.armed = true;
         self.silent_ns = 0;
-        self.torque_nm = c.torque_command as f64;
-        self.enable = c.drive_enable;
-        self.brake_release = c.brake_release;
-        if c.emergency_stop {
+        self.torque_nm = torque_nm;
+        self.enable = enable;
+        self.brake_release = brake_release;
+        if emergency_stop {
             self.enter_safe(SafeCause::CommandedEmergencyStop);
             self.estop = true;
         } else if self.safe {
-            if !c.drive_enable {
+            if !enable {
                 self.saw_disable = true;
             } else if self.saw_disable {
                 *self = Self {
