@@ -15,6 +15,7 @@ pub mod config;
 pub mod console;
 pub mod controller;
 pub mod error;
+pub mod fmu;
 pub mod model;
 pub mod plant;
 pub mod provenance;

@@ -317,8 +317,21 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Export a recording's trace (or a trace.csv) as ASAM MDF 4 (.mf4) with units, for
-    /// asammdf, CANape and other measurement tools.
+    /// Build an FMI 2.0 co-simulation FMU (x86_64 Linux) of the shaft in CONFIG, for
+    /// Simulink, dSPACE, OpenModelica, FMPy and other FMI importers.
+    Fmu {
+        /// Config file (packed into the FMU as resources/shaft.toml).
+        config: PathBuf,
+        /// Output file.
+        #[arg(long, default_value = "hoist.fmu")]
+        out: PathBuf,
+        /// The hoistsim-fmu shared library (default: $HOISTSIM_FMU_LIBRARY, else
+        /// libhoistsim_fmu.so beside this binary).
+        #[arg(long)]
+        library: Option<PathBuf>,
+    },
+    /// Export a recording (or a trace.csv) as ASAM MDF 4 (.mf4): the trace with units and
+    /// every CAN message decoded with the DBC, for asammdf, CANape and other measurement tools.
     Export {
         /// Recording directory or trace.csv.
         input: PathBuf,
@@ -801,6 +814,21 @@ fn dispatch(cli: Cli) -> Result<Ended> {
                 eprintln!("the plant refused the injection");
                 return Ok(Ended::Failed);
             }
+        }
+        Cmd::Fmu {
+            config,
+            out,
+            library,
+        } => {
+            let lib = app::fmu::find_library(library.as_deref())?;
+            let b = app::fmu::build(&config, &lib, &out)?;
+            println!(
+                "wrote {} (FMI 2.0 co-simulation, x86_64 Linux, {} bytes, GUID {}, {} variables)",
+                out.display(),
+                b.bytes,
+                b.guid,
+                hoistsim::fmu::VARIABLES.len()
+            );
         }
         Cmd::Export { input, mf4 } => {
             let out = mf4.unwrap_or_else(|| app::export::default_out(&input));

@@ -5,6 +5,7 @@ pub mod child;
 pub mod controller;
 pub mod demo;
 pub mod export;
+pub mod fmu;
 pub mod paper;
 pub mod replay;
 pub mod report;

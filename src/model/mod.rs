@@ -7,7 +7,7 @@ pub mod check;
 pub mod hoist;
 pub mod params;
 
-pub use check::{load as load_config, parse as parse_config};
+pub use check::{check as check_config, load as load_config, parse as parse_config};
 pub use params::params;
 
 use crate::config::{Config, MotionLawKind, RopeModelKind, TripConfig};

@@ -1,0 +1,123 @@
+//! The C boundary called as an importer calls it: instantiation checks the GUID against the
+//! resources, null arrays and bad values are errors (never a crash), states round-trip, and a
+//! refused call leaves the instance usable.
+
+use hoistsim_fmu::*;
+use std::ffi::{c_void, CString};
+use std::ptr::{null, null_mut};
+
+fn resources(cfg: &str) -> (tempfile::TempDir, CString) {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/",
+        "paper-case2-damped.toml"
+    ))
+    .unwrap();
+    let text = if cfg.is_empty() {
+        text
+    } else {
+        cfg.to_string()
+    };
+    std::fs::write(dir.path().join("shaft.toml"), text).unwrap();
+    let uri = CString::new(format!("file://{}", dir.path().display())).unwrap();
+    (dir, uri)
+}
+
+unsafe fn instantiate(uri: &CString, guid: &str) -> *mut c_void {
+    let guid = CString::new(guid).unwrap();
+    unsafe {
+        fmi2Instantiate(
+            c"t".as_ptr(),
+            FMI2_COSIMULATION,
+            guid.as_ptr(),
+            uri.as_ptr(),
+            null(),
+            0,
+            0,
+        )
+    }
+}
+
+#[test]
+fn the_c_boundary_refuses_bad_calls_and_keeps_working() {
+    let (dir, uri) = resources("");
+    let text = std::fs::read_to_string(dir.path().join("shaft.toml")).unwrap();
+    let guid = hoistsim::fmu::guid(&text);
+    unsafe {
+        assert!(instantiate(&uri, "{not-the-guid}").is_null());
+        let wrong_type = fmi2Instantiate(
+            c"t".as_ptr(),
+            0,
+            CString::new(guid.clone()).unwrap().as_ptr(),
+            uri.as_ptr(),
+            null(),
+            0,
+            0,
+        );
+        assert!(wrong_type.is_null());
+        let c = instantiate(&uri, &guid);
+        assert!(!c.is_null());
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 5.0, 0, 0.0), FMI2_ERROR);
+        assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi2ExitInitializationMode(c), FMI2_OK);
+        // Null arrays with a count, NaN, an unknown reference.
+        assert_eq!(fmi2GetReal(c, null(), 3, null_mut()), FMI2_ERROR);
+        let vr = [1u32];
+        assert_eq!(
+            fmi2SetReal(c, vr.as_ptr(), 1, [f64::NAN].as_ptr()),
+            FMI2_ERROR
+        );
+        let mut x = [0.0f64; 1];
+        assert_eq!(
+            fmi2GetReal(c, [7777u32].as_ptr(), 1, x.as_mut_ptr()),
+            FMI2_ERROR
+        );
+        // Release the brake with the static holding torque and a little more; step; save.
+        // drive_enable (2) and brake_release (3).
+        assert_eq!(
+            fmi2SetBoolean(c, [2u32, 3].as_ptr(), 2, [1, 1].as_ptr()),
+            FMI2_OK
+        );
+        assert_eq!(fmi2SetReal(c, vr.as_ptr(), 1, [420e3].as_ptr()), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.0005, 1), FMI2_ERROR);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.5, 1), FMI2_OK);
+        let mut state: *mut c_void = null_mut();
+        assert_eq!(fmi2GetFMUstate(c, &mut state), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.5, 0.5, 1), FMI2_OK);
+        let depth = [107u32]; // cabin1_depth_m
+        let mut a = [0.0f64];
+        assert_eq!(fmi2GetReal(c, depth.as_ptr(), 1, a.as_mut_ptr()), FMI2_OK);
+        assert_eq!(fmi2SetFMUstate(c, state), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.5, 0.5, 1), FMI2_OK);
+        let mut b = [0.0f64];
+        assert_eq!(fmi2GetReal(c, depth.as_ptr(), 1, b.as_mut_ptr()), FMI2_OK);
+        assert_eq!(a[0].to_bits(), b[0].to_bits());
+        assert!(a[0] < 933.795, "cabin 1 did not rise: {}", a[0]);
+        let mut t = 0.0;
+        assert_eq!(fmi2GetRealStatus(c, 2, &mut t), FMI2_OK);
+        assert_eq!(t, 1.0);
+        assert_eq!(fmi2FreeFMUstate(c, &mut state), FMI2_OK);
+        assert!(state.is_null());
+        assert_eq!(
+            fmi2SerializedFMUstateSize(c, null_mut(), null_mut()),
+            FMI2_ERROR
+        );
+        assert_eq!(fmi2Terminate(c), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 1.0, 0.001, 1), FMI2_ERROR);
+        assert_eq!(fmi2Reset(c), FMI2_OK);
+        fmi2FreeInstance(c);
+        assert_eq!(fmi2DoStep(null_mut(), 0.0, 0.001, 1), FMI2_ERROR);
+    }
+}
+
+#[test]
+fn a_config_that_does_not_validate_gives_no_instance() {
+    let bad = "[drum]\ndiameter_m = -1\n";
+    let (_dir, uri) = resources(bad);
+    let guid = hoistsim::fmu::guid(bad);
+    assert!(unsafe { instantiate(&uri, &guid) }.is_null());
+    let missing = CString::new("file:///nonexistent/resources").unwrap();
+    assert!(unsafe { instantiate(&missing, &guid) }.is_null());
+}

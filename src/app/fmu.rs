@@ -1,0 +1,95 @@
+//! `hoistsim fmu CONFIG --out FILE.fmu`: the FMU archive. `modelDescription.xml` from the
+//! variable table, `binaries/linux64/hoistsim.so` (the `hoistsim-fmu` library, built beside
+//! the `hoistsim` binary), `resources/shaft.toml` (the config text, byte for byte) and a
+//! short `documentation/index.html`. Equal inputs give an equal file.
+
+use crate::fmu::{description, MODEL_IDENTIFIER, SHAFT_RESOURCE};
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// The library's file name as cargo builds it.
+pub const LIBRARY_FILE: &str = "libhoistsim_fmu.so";
+
+/// Environment variable naming the library when it is not beside the binary.
+pub const LIBRARY_ENV: &str = "HOISTSIM_FMU_LIBRARY";
+
+/// Where the FMU's library is: `explicit`, else `$HOISTSIM_FMU_LIBRARY`, else beside the
+/// running binary (where `cargo build` puts both) or in its `deps/` (after `cargo test`).
+pub fn find_library(explicit: Option<&Path>) -> Result<PathBuf> {
+    if let Some(p) = explicit {
+        return Ok(p.to_path_buf());
+    }
+    if let Some(p) = std::env::var_os(LIBRARY_ENV) {
+        return Ok(PathBuf::from(p));
+    }
+    let exe = std::env::current_exe().map_err(Error::io("locating the hoistsim binary"))?;
+    // `cargo build` puts the library beside the binary; `cargo test` leaves it in `deps/`
+    // only (it does not copy cdylibs up). The newer one is this build's.
+    let candidates = [
+        exe.with_file_name(LIBRARY_FILE),
+        exe.with_file_name("deps").join(LIBRARY_FILE),
+    ];
+    let newest = candidates
+        .iter()
+        .filter_map(|p| Some((std::fs::metadata(p).ok()?.modified().ok()?, p)))
+        .max_by_key(|(t, _)| *t);
+    if let Some((_, p)) = newest {
+        return Ok(p.clone());
+    }
+    Err(Error::Usage(format!(
+        "the FMU's library {LIBRARY_FILE} is not beside {} (build it with `cargo build --release`, which builds the hoistsim-fmu workspace member too), and neither --library nor {LIBRARY_ENV} names one",
+        exe.display()
+    )))
+}
+
+/// What `build` wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Built {
+    /// The FMU's GUID.
+    pub guid: String,
+    /// Bytes written.
+    pub bytes: usize,
+}
+
+/// Build the FMU of the config at `config` into `out` with the library at `library`.
+pub fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> {
+    let text = crate::config::read_text(config).map_err(|source| Error::Config {
+        path: config.display().to_string(),
+        source,
+    })?;
+    let cfg = crate::model::parse_config(&text).map_err(|source| Error::Config {
+        path: config.display().to_string(),
+        source,
+    })?;
+    let lib =
+        std::fs::read(library).map_err(Error::io(format!("reading {}", library.display())))?;
+    let exports = |sym: &[u8]| lib.windows(sym.len()).any(|w| w == sym);
+    if !lib.starts_with(b"\x7fELF") || !exports(b"fmi2DoStep") || !exports(b"fmi2Instantiate") {
+        return Err(Error::Usage(format!(
+            "{} is not the FMU's shared library (no ELF header or no fmi2 functions)",
+            library.display()
+        )));
+    }
+    let guid = crate::fmu::guid(&text);
+    let xml = description::model_description(&cfg, &guid);
+    let doc = format!(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hoistsim FMU</title></head><body><h1>hoistsim: {}</h1><p>FMI 2.0 co-simulation FMU of a Koepe hoist, built by hoistsim {} from <code>resources/{SHAFT_RESOURCE}</code>. The communication step must be a whole multiple of the plant tick, {} s. See the hoistsim README for the variables.</p></body></html>\n",
+        description::escape(&cfg.description),
+        crate::provenance::VERSION,
+        cfg.sim.dt_s
+    );
+    let so = format!("binaries/linux64/{MODEL_IDENTIFIER}.so");
+    let res = format!("resources/{SHAFT_RESOURCE}");
+    let zip = crate::fmu::zip::archive(&[
+        ("modelDescription.xml", xml.as_bytes()),
+        (&so, &lib),
+        (&res, text.as_bytes()),
+        ("documentation/index.html", doc.as_bytes()),
+    ])
+    .map_err(Error::Usage)?;
+    std::fs::write(out, &zip).map_err(Error::io(format!("writing {}", out.display())))?;
+    Ok(Built {
+        guid,
+        bytes: zip.len(),
+    })
+}

@@ -1,0 +1,147 @@
+//! `modelDescription.xml` (FMI 2.0, co-simulation) generated from the variable table and the
+//! shaft's config: the parameters' start values are the config's, the default experiment's
+//! step is the plant's tick.
+
+use super::variables::{Causality, Kind, UNITS, VARIABLES};
+use crate::config::Config;
+use std::fmt::Write as _;
+
+/// XML-escape a text for an attribute value.
+pub fn escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\t' => o.push(' '),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// A double in a form XML readers parse back exactly (Rust's shortest round trip).
+fn real(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The model description of an FMU for `cfg`, whose config text gave `guid`.
+pub fn model_description(cfg: &Config, guid: &str) -> String {
+    let mut x = String::new();
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="hoistsim" guid="{guid}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
+        escape(&format!(
+            "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
+            cfg.description,
+            cfg.model.rope.name()
+        )),
+        crate::provenance::VERSION,
+        escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
+    );
+    let _ = writeln!(
+        x,
+        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#,
+        super::MODEL_IDENTIFIER
+    );
+    let _ = writeln!(x, "  <UnitDefinitions>");
+    for (u, [kg, m, s, rad]) in UNITS {
+        let mut b = String::new();
+        for (name, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
+            if *e != 0 {
+                let _ = write!(b, r#" {name}="{e}""#);
+            }
+        }
+        let _ = writeln!(x, r#"    <Unit name="{}"><BaseUnit{b}/></Unit>"#, escape(u));
+    }
+    let _ = writeln!(x, "  </UnitDefinitions>");
+    let _ = writeln!(
+        x,
+        r#"  <LogCategories>
+    <Category name="logError" description="Refused calls, bad values, plant faults"/>
+    <Category name="logInfo" description="Instantiation, initialisation, parameter changes"/>
+  </LogCategories>"#
+    );
+    let _ = writeln!(
+        x,
+        r#"  <DefaultExperiment startTime="0.0" stepSize="{}"/>"#,
+        real(cfg.sim.dt_s)
+    );
+    let _ = writeln!(x, "  <ModelVariables>");
+    let defaults = [
+        ("torque_command_nm", 0.0),
+        ("payload1_kg", cfg.cabins.payload1_kg),
+        ("payload2_kg", cfg.cabins.payload2_kg),
+        ("rope_axial_stiffness_n", cfg.hoist_rope.axial_stiffness_n),
+        ("rope_damping_time_s", cfg.hoist_rope.damping_time_s),
+        ("brake_full_torque_nm", cfg.hil.brake_torque_nm),
+    ];
+    let bool_defaults = [
+        ("drive_enable", false),
+        ("brake_release", false),
+        ("emergency_stop", false),
+    ];
+    let mut outputs = Vec::new();
+    for (i, v) in VARIABLES.iter().enumerate() {
+        let (causality, variability) = match (v.causality, v.kind) {
+            (Causality::Input, Kind::Real) => ("input", "continuous"),
+            (Causality::Input, _) => ("input", "discrete"),
+            (Causality::Parameter, _) => ("parameter", "fixed"),
+            (Causality::Output, Kind::Real) => ("output", "continuous"),
+            (Causality::Output, _) | (Causality::DiscreteOutput, _) => ("output", "discrete"),
+        };
+        if causality == "output" {
+            outputs.push(i + 1);
+        }
+        let _ = write!(
+            x,
+            r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="{causality}" variability="{variability}""#,
+            escape(v.name),
+            v.vr,
+            escape(v.description)
+        );
+        if causality == "parameter" {
+            x.push_str(r#" initial="exact""#);
+        }
+        x.push('>');
+        let start = match v.kind {
+            Kind::Real => defaults
+                .iter()
+                .find(|(n, _)| *n == v.name)
+                .map(|(_, s)| format!(r#" start="{}""#, real(*s))),
+            Kind::Boolean => bool_defaults
+                .iter()
+                .find(|(n, _)| *n == v.name)
+                .map(|(_, s)| format!(r#" start="{s}""#)),
+            Kind::Integer => None,
+        }
+        .unwrap_or_default();
+        let unit = if v.unit.is_empty() {
+            String::new()
+        } else {
+            format!(r#" unit="{}""#, escape(v.unit))
+        };
+        let tag = match v.kind {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+        };
+        let _ = writeln!(x, "<{tag}{unit}{start}/></ScalarVariable>");
+    }
+    let _ = writeln!(x, "  </ModelVariables>");
+    let _ = writeln!(x, "  <ModelStructure>\n    <Outputs>");
+    for i in &outputs {
+        let _ = writeln!(x, r#"      <Unknown index="{i}"/>"#);
+    }
+    let _ = writeln!(x, "    </Outputs>\n    <InitialUnknowns>");
+    for i in &outputs {
+        let _ = writeln!(x, r#"      <Unknown index="{i}"/>"#);
+    }
+    let _ = writeln!(x, "    </InitialUnknowns>\n  </ModelStructure>");
+    let _ = writeln!(x, "</fmiModelDescription>");
+    x
+}

@@ -1,0 +1,651 @@
+//! One FMU instance: the FMI 2.0 state machine over a plant model/data pair. No unsafe code
+//! and no C types: the C layer converts, this decides. Every refusal is an [`FmuError`] whose
+//! text names the variable, the value and the rule.
+
+use super::variables::{self, Binding, Causality, Kind, Var};
+use crate::config::{Config, ConfigError};
+use crate::plant::{Data, Model, PlantFault};
+use crate::rt::latch::CommandLatch;
+use thiserror::Error;
+
+/// Most plant ticks one `doStep` may take (10^7: 2.8 h of a 1 ms tick); a longer step is
+/// refused rather than left to run for hours.
+pub const MAX_TICKS_PER_STEP: u64 = 10_000_000;
+
+/// The FMI 2.0 co-simulation states this instance can be in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// After instantiation or reset: parameters and inputs may be set.
+    Instantiated,
+    /// Initialization mode: parameters and inputs may be set, outputs read.
+    Initialization,
+    /// Step mode: inputs set, `doStep`, outputs read.
+    Step,
+    /// After terminate: outputs read.
+    Terminated,
+    /// After an error: outputs read, then reset or free.
+    Error,
+}
+
+/// Why a call was refused.
+#[derive(Debug, Error)]
+pub enum FmuError {
+    /// No variable of this type has this value reference.
+    #[error("no {kind:?} variable has value reference {vr}")]
+    UnknownVariable {
+        /// Value reference.
+        vr: u32,
+        /// Type asked for.
+        kind: Kind,
+    },
+    /// The variable cannot be set now (an output, or a fixed parameter after initialisation).
+    #[error("{name} cannot be set {when}")]
+    NotSettable {
+        /// Variable.
+        name: &'static str,
+        /// Why.
+        when: &'static str,
+    },
+    /// A value outside the variable's range.
+    #[error("{name} = {value} is refused: {rule}")]
+    BadValue {
+        /// Variable.
+        name: &'static str,
+        /// Value.
+        value: f64,
+        /// Rule.
+        rule: String,
+    },
+    /// A parameter makes the shaft's config invalid.
+    #[error("the parameters make the shaft invalid")]
+    Config(#[source] ConfigError),
+    /// A call made in the wrong state.
+    #[error("{call} is not allowed in {mode:?} mode")]
+    WrongMode {
+        /// The FMI function.
+        call: &'static str,
+        /// The state.
+        mode: Mode,
+    },
+    /// A communication step that is not a whole number of plant ticks, or out of range.
+    #[error("communication step {h_s} s refused: {rule}")]
+    BadStep {
+        /// Step size, s.
+        h_s: f64,
+        /// Rule.
+        rule: String,
+    },
+    /// `doStep` from a time the instance is not at.
+    #[error("doStep from t = {t_s} s, but the plant is at t = {at_s} s")]
+    TimeMismatch {
+        /// Communication point asked for, s.
+        t_s: f64,
+        /// The plant's time, s.
+        at_s: f64,
+    },
+    /// The plant latched a fault during the step; its outputs hold the state it stopped in.
+    #[error("the plant stopped at t = {t_s} s: {fault}")]
+    Plant {
+        /// Time, s.
+        t_s: f64,
+        /// Fault.
+        fault: PlantFault,
+    },
+}
+
+/// The values an importer sets: the fields of a DriveCommand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Inputs {
+    torque_nm: f64,
+    drive_enable: bool,
+    brake_release: bool,
+    emergency_stop: bool,
+}
+
+impl Inputs {
+    /// The start values: no torque, drive disabled, brake applied, no stop.
+    const START: Self = Self {
+        torque_nm: 0.0,
+        drive_enable: false,
+        brake_release: false,
+        emergency_stop: false,
+    };
+}
+
+/// The fixed parameters (defaults from the config).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Parameters {
+    payload1_kg: f64,
+    payload2_kg: f64,
+    axial_stiffness_n: f64,
+    damping_time_s: f64,
+    brake_torque_nm: f64,
+}
+
+impl Parameters {
+    fn of(cfg: &Config) -> Self {
+        Self {
+            payload1_kg: cfg.cabins.payload1_kg,
+            payload2_kg: cfg.cabins.payload2_kg,
+            axial_stiffness_n: cfg.hoist_rope.axial_stiffness_n,
+            damping_time_s: cfg.hoist_rope.damping_time_s,
+            brake_torque_nm: cfg.hil.brake_torque_nm,
+        }
+    }
+    fn apply(&self, cfg: &mut Config) {
+        cfg.cabins.payload1_kg = self.payload1_kg;
+        cfg.cabins.payload2_kg = self.payload2_kg;
+        cfg.hoist_rope.axial_stiffness_n = self.axial_stiffness_n;
+        cfg.hoist_rope.damping_time_s = self.damping_time_s;
+        cfg.hil.brake_torque_nm = self.brake_torque_nm;
+    }
+}
+
+/// The running plant: what `get`/`set FMUstate` save and restore.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sim {
+    model: Model,
+    data: Data,
+    brake_torque_nm: f64,
+    latch: CommandLatch,
+    inputs: Inputs,
+}
+
+impl Sim {
+    fn build(cfg: &Config, inputs: Inputs) -> Self {
+        let model = crate::model::build(cfg);
+        let data = Data::new(&model);
+        Self {
+            model,
+            data,
+            brake_torque_nm: cfg.hil.brake_torque_nm,
+            latch: CommandLatch::default(),
+            inputs,
+        }
+    }
+
+    /// One plant tick in the loop's stage order: the inputs latched as a DriveCommand
+    /// (`rt::latch`, the one owner of the safe-state rule), a recovery resetting the
+    /// supervision latches, `advance_plant`, a supervision trip opening the safety circuit.
+    fn tick(&mut self) {
+        let i = self.inputs;
+        self.latch.apply(
+            i.torque_nm,
+            i.drive_enable,
+            i.brake_release,
+            i.emergency_stop,
+        );
+        if self.latch.recovered {
+            self.latch.recovered = false;
+            self.data.hoist.sup.reset();
+        }
+        let input = self
+            .latch
+            .input(self.data.fault.is_some(), self.brake_torque_nm);
+        crate::rt::tick::advance_plant(&self.model, &mut self.data, &input);
+        if self.data.hoist.sup.new_trips != 0
+            && self.data.hoist.sup.trip_request
+            && !self.latch.supervision_trip
+        {
+            self.latch.trip_supervision();
+        }
+    }
+}
+
+/// One FMU instance.
+#[derive(Debug)]
+pub struct Instance {
+    base: Config,
+    params: Parameters,
+    inputs: Inputs,
+    sim: Option<Sim>,
+    mode: Mode,
+}
+
+impl Instance {
+    /// An instance of the shaft in `config_text` (validated as `hoistsim check` does).
+    pub fn new(config_text: &str) -> Result<Self, ConfigError> {
+        let base = crate::model::parse_config(config_text)?;
+        Ok(Self {
+            params: Parameters::of(&base),
+            inputs: Inputs::START,
+            base,
+            sim: None,
+            mode: Mode::Instantiated,
+        })
+    }
+
+    /// The state.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The plant tick, s.
+    pub fn dt_s(&self) -> f64 {
+        self.base.sim.dt_s
+    }
+
+    /// The plant's time, s (0 before initialisation).
+    pub fn time_s(&self) -> f64 {
+        self.sim.as_ref().map_or(0.0, |s| s.data.t_s)
+    }
+
+    /// Note an error: the instance stays readable until reset.
+    pub fn fail(&mut self) {
+        self.mode = Mode::Error;
+    }
+
+    /// `fmi2Reset`: back to the instantiated state with the config's parameters.
+    pub fn reset(&mut self) {
+        let fresh = Self {
+            params: Parameters::of(&self.base),
+            inputs: Inputs::START,
+            base: self.base.clone(),
+            sim: None,
+            mode: Mode::Instantiated,
+        };
+        *self = fresh;
+    }
+
+    fn expect(&self, call: &'static str, ok: &[Mode]) -> Result<(), FmuError> {
+        if ok.contains(&self.mode) {
+            Ok(())
+        } else {
+            Err(FmuError::WrongMode {
+                call,
+                mode: self.mode,
+            })
+        }
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization(&mut self) -> Result<(), FmuError> {
+        self.expect("fmi2EnterInitializationMode", &[Mode::Instantiated])?;
+        self.mode = Mode::Initialization;
+        Ok(())
+    }
+
+    /// `fmi2ExitInitializationMode`: the plant is built (at rest, brake applied) from the
+    /// config and the parameters.
+    pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        self.expect("fmi2ExitInitializationMode", &[Mode::Initialization])?;
+        self.sim()?;
+        self.mode = Mode::Step;
+        Ok(())
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) -> Result<(), FmuError> {
+        self.expect("fmi2Terminate", &[Mode::Step, Mode::Error])?;
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+
+    /// The plant, built on first use after a parameter change (validated as a config).
+    fn sim(&mut self) -> Result<&mut Sim, FmuError> {
+        if self.sim.is_none() {
+            let mut cfg = self.base.clone();
+            self.params.apply(&mut cfg);
+            cfg.validate().map_err(FmuError::Config)?;
+            crate::model::check_config(&cfg).map_err(FmuError::Config)?;
+            self.sim = Some(Sim::build(&cfg, self.inputs));
+        }
+        Ok(self.sim.as_mut().expect("built above"))
+    }
+
+    fn var(vr: u32, kind: Kind) -> Result<&'static Var, FmuError> {
+        variables::find(vr, kind).ok_or(FmuError::UnknownVariable { vr, kind })
+    }
+
+    fn readable(&self, call: &'static str) -> Result<(), FmuError> {
+        self.expect(
+            call,
+            &[
+                Mode::Initialization,
+                Mode::Step,
+                Mode::Terminated,
+                Mode::Error,
+            ],
+        )
+    }
+
+    /// `fmi2GetReal` of one variable.
+    pub fn get_real(&mut self, vr: u32) -> Result<f64, FmuError> {
+        self.readable("fmi2GetReal")?;
+        let v = Self::var(vr, Kind::Real)?;
+        let p = self.params;
+        Ok(match v.binding {
+            Binding::DriveTorque => self.inputs.torque_nm,
+            Binding::Payload1 => p.payload1_kg,
+            Binding::Payload2 => p.payload2_kg,
+            Binding::AxialStiffness => p.axial_stiffness_n,
+            Binding::DampingTime => p.damping_time_s,
+            Binding::BrakeTorque => p.brake_torque_nm,
+            Binding::Trace(i) => {
+                let s = self.sim()?;
+                crate::record::trace::values(&s.data.out, s.data.initial_mechanical_j)[i]
+            }
+            _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
+        })
+    }
+
+    /// Every Real trace output at once, in trace-column order (the C layer's fast path).
+    pub fn trace_row(&mut self) -> Result<[f64; crate::record::trace::WIDTH], FmuError> {
+        self.readable("fmi2GetReal")?;
+        let s = self.sim()?;
+        Ok(crate::record::trace::values(
+            &s.data.out,
+            s.data.initial_mechanical_j,
+        ))
+    }
+
+    /// `fmi2GetInteger` of one variable.
+    pub fn get_integer(&mut self, vr: u32) -> Result<i32, FmuError> {
+        self.readable("fmi2GetInteger")?;
+        let v = Self::var(vr, Kind::Integer)?;
+        let s = self.sim()?;
+        Ok(match v.binding {
+            Binding::EncoderCount => s.data.out.hoist.sensed.encoder_count,
+            Binding::SupervisionBits => s.data.hoist.sup.latched as i32,
+            Binding::PlantFault => match s.data.fault {
+                None => 0,
+                Some(PlantFault::Numerical) => 1,
+                Some(PlantFault::GeometryLimit) => 2,
+                Some(PlantFault::BadInput) => 3,
+            },
+            Binding::PlantMode => s.latch.mode(s.data.fault.is_some()) as i32,
+            _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
+        })
+    }
+
+    /// `fmi2GetBoolean` of one variable.
+    pub fn get_boolean(&mut self, vr: u32) -> Result<bool, FmuError> {
+        self.readable("fmi2GetBoolean")?;
+        let v = Self::var(vr, Kind::Boolean)?;
+        let i = self.inputs;
+        Ok(match v.binding {
+            Binding::DriveEnable => i.drive_enable,
+            Binding::BrakeRelease => i.brake_release,
+            Binding::EmergencyStop => i.emergency_stop,
+            Binding::Slipping => self.sim()?.data.out.hoist.slipping,
+            Binding::SafeState => self.sim()?.latch.safe,
+            Binding::DrumStuck => self.sim()?.data.out.drum_stuck,
+            _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
+        })
+    }
+
+    fn settable(&self, v: &Var) -> Result<(), FmuError> {
+        let ok = match v.causality {
+            Causality::Input => matches!(
+                self.mode,
+                Mode::Instantiated | Mode::Initialization | Mode::Step
+            ),
+            Causality::Parameter => matches!(self.mode, Mode::Instantiated | Mode::Initialization),
+            Causality::Output | Causality::DiscreteOutput => {
+                return Err(FmuError::NotSettable {
+                    name: v.name,
+                    when: "(it is an output)",
+                })
+            }
+        };
+        if ok {
+            Ok(())
+        } else if v.causality == Causality::Parameter {
+            Err(FmuError::NotSettable {
+                name: v.name,
+                when: "after initialisation (a fixed parameter: it shapes the static equilibrium the plant starts from; reset the FMU to change it)",
+            })
+        } else {
+            Err(FmuError::NotSettable {
+                name: v.name,
+                when: "in this mode",
+            })
+        }
+    }
+
+    /// `fmi2SetReal` of one variable.
+    pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), FmuError> {
+        let v = Self::var(vr, Kind::Real)?;
+        self.settable(v)?;
+        let bad = |rule: String| FmuError::BadValue {
+            name: v.name,
+            value,
+            rule,
+        };
+        if !value.is_finite() {
+            return Err(bad("not a finite number".into()));
+        }
+        if v.binding == Binding::DriveTorque {
+            let max = self.base.hil.max_drive_torque_nm;
+            if value.abs() > max {
+                return Err(bad(format!(
+                    "outside +-{max} N m (hil.max_drive_torque_nm), the range a drive command on the bus may have"
+                )));
+            }
+            self.inputs.torque_nm = value;
+            if let Some(s) = self.sim.as_mut() {
+                s.inputs = self.inputs;
+            }
+            return Ok(());
+        }
+        let mut p = self.params;
+        match v.binding {
+            Binding::Payload1 => p.payload1_kg = value,
+            Binding::Payload2 => p.payload2_kg = value,
+            Binding::AxialStiffness => p.axial_stiffness_n = value,
+            Binding::DampingTime => p.damping_time_s = value,
+            Binding::BrakeTorque => p.brake_torque_nm = value,
+            _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
+        }
+        // Validated now, as the config key it stands for, so the error names this call.
+        let mut cfg = self.base.clone();
+        p.apply(&mut cfg);
+        cfg.validate()
+            .and_then(|_| crate::model::check_config(&cfg))
+            .map_err(|e| bad(e.to_string()))?;
+        if p != self.params {
+            self.params = p;
+            self.sim = None;
+        }
+        Ok(())
+    }
+
+    /// `fmi2SetInteger`: this FMU has no Integer inputs or parameters.
+    pub fn set_integer(&mut self, vr: u32, _value: i32) -> Result<(), FmuError> {
+        let v = Self::var(vr, Kind::Integer)?;
+        self.settable(v)
+    }
+
+    /// `fmi2SetBoolean` of one variable.
+    pub fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), FmuError> {
+        let v = Self::var(vr, Kind::Boolean)?;
+        self.settable(v)?;
+        match v.binding {
+            Binding::DriveEnable => self.inputs.drive_enable = value,
+            Binding::BrakeRelease => self.inputs.brake_release = value,
+            Binding::EmergencyStop => self.inputs.emergency_stop = value,
+            _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
+        }
+        if let Some(s) = self.sim.as_mut() {
+            s.inputs = self.inputs;
+        }
+        Ok(())
+    }
+
+    /// `fmi2DoStep`: advance from `t_s` by `h_s`, a whole number of plant ticks.
+    pub fn do_step(&mut self, t_s: f64, h_s: f64) -> Result<(), FmuError> {
+        self.expect("fmi2DoStep", &[Mode::Step])?;
+        let dt = self.dt_s();
+        let bad = |rule: String| FmuError::BadStep { h_s, rule };
+        if !(h_s.is_finite() && h_s > 0.0) {
+            return Err(bad("must be a positive finite number".into()));
+        }
+        let n = (h_s / dt).round();
+        if n < 1.0 || (n * dt - h_s).abs() > 1e-9 * h_s.max(dt) {
+            return Err(bad(format!(
+                "must be a whole multiple of the plant's tick dt = {dt} s (sim.dt_s)"
+            )));
+        }
+        if n > MAX_TICKS_PER_STEP as f64 {
+            return Err(bad(format!(
+                "more than {MAX_TICKS_PER_STEP} plant ticks in one step"
+            )));
+        }
+        let s = self.sim()?;
+        let at = s.data.t_s;
+        if !t_s.is_finite() || (t_s - at).abs() > 1e-3 * dt {
+            return Err(FmuError::TimeMismatch { t_s, at_s: at });
+        }
+        let had_fault = s.data.fault.is_some();
+        for _ in 0..n as u64 {
+            s.tick();
+        }
+        match s.data.fault {
+            Some(fault) if !had_fault => Err(FmuError::Plant {
+                t_s: s.data.t_s,
+                fault,
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// The state to save (`fmi2GetFMUstate`): the whole plant, inputs and safe latch (the
+    /// plant is built first if it is not yet).
+    pub fn save(&mut self) -> Result<Box<Sim>, FmuError> {
+        self.readable("fmi2GetFMUstate")?;
+        Ok(Box::new(self.sim()?.clone()))
+    }
+
+    /// Restore a saved state (`fmi2SetFMUstate`).
+    pub fn restore(&mut self, s: &Sim) -> Result<(), FmuError> {
+        self.expect(
+            "fmi2SetFMUstate",
+            &[
+                Mode::Initialization,
+                Mode::Step,
+                Mode::Terminated,
+                Mode::Error,
+            ],
+        )?;
+        self.inputs = s.inputs;
+        self.sim = Some(s.clone());
+        if self.mode == Mode::Error || self.mode == Mode::Terminated {
+            self.mode = Mode::Step;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn instance() -> Instance {
+        let text = crate::config::read_text(std::path::Path::new("config/paper-case2-damped.toml"))
+            .unwrap();
+        Instance::new(&text).unwrap()
+    }
+
+    fn vr(name: &str) -> u32 {
+        variables::VARIABLES
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap()
+            .vr
+    }
+
+    #[test]
+    fn the_state_machine_refuses_calls_out_of_order() {
+        let mut i = instance();
+        assert!(matches!(
+            i.do_step(0.0, 0.001),
+            Err(FmuError::WrongMode { .. })
+        ));
+        assert!(i.get_real(vr("cabin1_depth_m")).is_err());
+        i.enter_initialization().unwrap();
+        i.set_real(vr("payload1_kg"), 12_000.0).unwrap();
+        i.exit_initialization().unwrap();
+        let e = i.set_real(vr("payload1_kg"), 1.0).unwrap_err();
+        assert!(e.to_string().contains("after initialisation"), "{e}");
+        assert!(i.set_real(vr("cabin1_depth_m"), 1.0).is_err());
+        assert!(i.set_real(9999, 1.0).is_err());
+    }
+
+    #[test]
+    fn steps_must_be_whole_ticks_from_the_plants_time() {
+        let mut i = instance();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        let e = i.do_step(0.0, 0.0015).unwrap_err();
+        assert!(e.to_string().contains("whole multiple"), "{e}");
+        assert!(i.do_step(0.0, f64::NAN).is_err());
+        assert!(i.do_step(0.0, 1e9).is_err());
+        i.do_step(0.0, 0.003).unwrap();
+        assert!(matches!(
+            i.do_step(0.002, 0.001),
+            Err(FmuError::TimeMismatch { .. })
+        ));
+        i.do_step(0.003, 0.001).unwrap();
+        assert_eq!(i.get_real(vr("t_s")).unwrap(), 0.004);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_the_rule() {
+        let mut i = instance();
+        let e = i
+            .set_real(vr("torque_command_nm"), f64::INFINITY)
+            .unwrap_err();
+        assert!(e.to_string().contains("finite"), "{e}");
+        let e = i.set_real(vr("torque_command_nm"), 1e12).unwrap_err();
+        assert!(e.to_string().contains("max_drive_torque_nm"), "{e}");
+        let e = i.set_real(vr("payload1_kg"), -5.0).unwrap_err();
+        assert!(e.to_string().contains("cabins.payload1_kg"), "{e}");
+        let e = i.set_real(vr("brake_full_torque_nm"), 1.0).unwrap_err();
+        assert!(e.to_string().contains("run away"), "{e}");
+    }
+
+    #[test]
+    fn an_emergency_stop_latches_until_the_drive_is_disabled_and_enabled_again() {
+        let mut i = instance();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        let safe = vr("safe_state");
+        let mode = vr("plant_mode");
+        assert_eq!(i.get_integer(mode).unwrap(), 1, "ready before any tick");
+        i.set_boolean(vr("drive_enable"), true).unwrap();
+        i.set_boolean(vr("brake_release"), true).unwrap();
+        i.do_step(0.0, 0.01).unwrap();
+        assert_eq!(i.get_integer(mode).unwrap(), 2);
+        i.set_boolean(vr("emergency_stop"), true).unwrap();
+        i.do_step(0.01, 0.01).unwrap();
+        assert!(i.get_boolean(safe).unwrap());
+        assert_eq!(i.get_integer(mode).unwrap(), 3);
+        i.set_boolean(vr("emergency_stop"), false).unwrap();
+        i.do_step(0.02, 0.01).unwrap();
+        assert!(i.get_boolean(safe).unwrap(), "latched");
+        i.set_boolean(vr("drive_enable"), false).unwrap();
+        i.do_step(0.03, 0.01).unwrap();
+        assert!(i.get_boolean(safe).unwrap(), "disabled, not yet enabled");
+        i.set_boolean(vr("drive_enable"), true).unwrap();
+        i.do_step(0.04, 0.01).unwrap();
+        assert!(!i.get_boolean(safe).unwrap());
+    }
+
+    #[test]
+    fn a_saved_state_restores_bit_for_bit() {
+        let mut i = instance();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        i.set_boolean(vr("drive_enable"), true).unwrap();
+        i.set_boolean(vr("brake_release"), true).unwrap();
+        i.set_real(vr("torque_command_nm"), 450_000.0).unwrap();
+        i.do_step(0.0, 0.5).unwrap();
+        let s = i.save().unwrap();
+        i.do_step(0.5, 0.5).unwrap();
+        let a = i.trace_row().unwrap();
+        i.restore(&s).unwrap();
+        i.do_step(0.5, 0.5).unwrap();
+        let b = i.trace_row().unwrap();
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+    }
+}

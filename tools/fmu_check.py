@@ -1,0 +1,267 @@
+#!/usr/bin/env python3
+"""Check a hoistsim FMU with FMPy (an importer independent of hoistsim).
+
+  fmu_check.py validate FMU
+      FMPy's model-description validation; fails on any finding.
+  fmu_check.py static FMU CHECK_OUTPUT TENSION_TOL_N [SECONDS]
+      Constant torque command, drive enabled, brake applied (not released), FMPy's simulate_fmu: every output stays at the
+      static equilibrium `hoistsim check` printed (CHECK_OUTPUT: its text) and does not move.
+  fmu_check.py replay FMU RECORDING
+      Step the FMU tick by tick with the recording's inputs.csv; every traced tick of the
+      FMU's outputs must equal trace.csv bit for bit (every column).
+  fmu_check.py refusals FMU
+      A step that is not a whole number of ticks, a bad parameter, a torque out of range and a
+      late parameter change are refused with fmi2Error and a logged message naming the rule;
+      the instance stays usable after a refused call.
+Exit 0 on success; a failed check raises (exit 1) with what differed.
+"""
+import csv
+import math
+import re
+import struct
+import sys
+
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+)
+from fmpy import calloc, free
+
+LOG = []
+
+
+def _logger(env, name, status, category, message):
+    LOG.append((status, category.decode(), message.decode()))
+
+
+CALLBACKS = fmi2CallbackFunctions()
+CALLBACKS.logger = fmi2CallbackLoggerTYPE(_logger)
+CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+
+def bits(x):
+    return struct.pack("<d", x)
+
+
+def open_slave(fmu):
+    md = read_model_description(fmu)
+    unzipdir = extract(fmu)
+    s = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipdir,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="hoist",
+    )
+    try:
+        s.instantiate(callbacks=CALLBACKS, loggingOn=False)
+    except Exception:
+        sys.exit("instantiation failed; the FMU logged: %r" % LOG)
+    s.setupExperiment(startTime=0.0)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    return md, s, vr
+
+
+def validate(fmu):
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(fmu)
+    assert not problems, problems
+    md = read_model_description(fmu)
+    assert md.fmiVersion == "2.0" and md.coSimulation is not None
+    units = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        assert v.unit is None or v.unit in units, (v.name, v.unit)
+    print("validate ok:", len(md.modelVariables), "variables,", len(units), "units")
+
+
+def check_values(text):
+    """The trip-start block of `hoistsim check`: per branch (tension N, elongation m)."""
+    start = text.index("At the trip start")
+    block = text[start : text.index("At the trip end")]
+    got = re.findall(
+        r"branch (\d): end mass [\d.]+ kg, static tension at wheel ([\d.]+) kN, static elongation ([\d.]+) m",
+        block,
+    )
+    assert len(got) == 2, block
+    return {int(b): (float(t) * 1e3, float(e)) for b, t, e in got}
+
+
+def static(fmu, check_output, tension_tol_n, seconds=10.0):
+    want = check_values(open(check_output).read())
+    md = read_model_description(fmu)
+    names = [
+        "t_s",
+        "tension1_drum_n",
+        "tension2_drum_n",
+        "elongation1_m",
+        "elongation2_m",
+        "cabin1_depth_m",
+        "cabin2_depth_m",
+        "drum_speed_rad_s",
+        "encoder_count",
+        "safe_state",
+        "drum_held",
+    ]
+    import numpy as np
+
+    # Drive enabled with a constant torque, brake not released.
+    inputs = np.array(
+        [(0.0, 150e3, True, False), (seconds, 150e3, True, False)],
+        dtype=[
+            ("time", np.float64),
+            ("torque_command_nm", np.float64),
+            ("drive_enable", np.bool_),
+            ("brake_release", np.bool_),
+        ],
+    )
+    r = simulate_fmu(
+        fmu,
+        stop_time=seconds,
+        step_size=float(md.defaultExperiment.stepSize) * 10,
+        output_interval=0.1,
+        input=inputs,
+        output=names,
+        fmi_call_logger=None,
+    )
+    assert abs(r["t_s"][-1] - seconds) < 1e-9, r["t_s"][-1]
+    for b in (1, 2):
+        t_want, e_want = want[b]
+        t = r["tension%d_drum_n" % b]
+        e = r["elongation%d_m" % b]
+        # check prints tensions to 0.1 kN and elongations to 0.1 mm.
+        assert abs(t[0] - t_want) <= tension_tol_n + 50.0, (b, t[0], t_want)
+        assert abs(e[0] - e_want) <= 5e-5, (b, e[0], e_want)
+        for name in ("tension%d_drum_n" % b, "elongation%d_m" % b, "cabin%d_depth_m" % b):
+            x = r[name]
+            spread = float(x.max() - x.min())
+            assert spread <= 1e-9 * max(1.0, abs(float(x[0]))), (name, spread)
+    assert (r["drum_speed_rad_s"] == 0).all()
+    assert (r["encoder_count"] == r["encoder_count"][0]).all()
+    assert r["drum_held"].all() and not r["safe_state"].any()
+    print(
+        "static ok: %d samples over %.1f s; tension1 %.1f N (check %.0f N), elongation1 %.6f m (check %.4f m)"
+        % (len(r), seconds, r["tension1_drum_n"][0], want[1][0], r["elongation1_m"][0], want[1][1])
+    )
+
+
+def read_trace(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], {round(float(r[0]) * 1e6): r for r in rows[1:]}
+
+
+def read_inputs(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["tick", "drive_torque_nm", "brake_torque_nm"], rows[0]
+    return [(int(t), float(d), float(b)) for t, d, b in rows[1:]]
+
+
+def replay(fmu, recording):
+    md, s, vr = open_slave(fmu)
+    dt = float(md.defaultExperiment.stepSize)
+    header, trace = read_trace(recording + "/trace.csv")
+    inputs = read_inputs(recording + "/inputs.csv")
+    assert not any(math.isnan(d) for _, d, _ in inputs), "prescribed kinematics in inputs.csv"
+    out_vrs = [vr[c] for c in header]
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    # inputs.csv holds the latched plant input (torque already 0 while disabled): the drive
+    # stays enabled, the brake is released whenever the recorded brake torque is 0.
+    s.setBoolean([vr["drive_enable"]], [True])
+    last_tick = max(round(float(k) / 1e6 / dt) for k in trace)
+    compared = 0
+    i = 0
+    t = 0.0
+
+    def compare(tick):
+        nonlocal compared
+        key = round(tick * dt * 1e6)
+        row = trace.get(key)
+        if row is None:
+            return
+        got = s.getReal(out_vrs)
+        for c, g, w in zip(header, got, row):
+            w = float(w)
+            same = bits(g) == bits(w) or (math.isnan(g) and math.isnan(w))
+            assert same, "tick %d, %s: FMU %r, trace %r" % (tick, c, g, w)
+        compared += 1
+
+    compare(0)
+    for tick in range(1, last_tick + 1):
+        while i < len(inputs) and inputs[i][0] <= tick:
+            _, torque, brake = inputs[i]
+            s.setReal([vr["torque_command_nm"]], [torque])
+            s.setBoolean([vr["brake_release"]], [brake == 0.0])
+            i += 1
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+        t = tick * dt
+        compare(tick)
+    s.terminate()
+    s.freeInstance()
+    assert compared == len(trace), (compared, len(trace))
+    print(
+        "replay ok: %d ticks, %d traced rows x %d columns equal bit for bit, %d input changes"
+        % (last_tick, compared, len(header), len(inputs))
+    )
+
+
+def refused(call, needle):
+    LOG.clear()
+    try:
+        call()
+    except Exception as e:  # FMPy raises FMICallException on fmi2Error
+        status = getattr(e, "status", None)
+        assert status == 3, (needle, status, e)
+        assert any(needle in m for _, _, m in LOG), (needle, LOG)
+        return LOG[-1][2]
+    raise AssertionError("not refused: " + needle)
+
+
+def refusals(fmu):
+    md, s, vr = open_slave(fmu)
+    dt = float(md.defaultExperiment.stepSize)
+    m1 = refused(lambda: s.setReal([vr["payload1_kg"]], [-5.0]), "cabins.payload1_kg")
+    m2 = refused(lambda: s.setReal([vr["torque_command_nm"]], [1e12]), "max_drive_torque_nm")
+    m3 = refused(lambda: s.setReal([vr["torque_command_nm"]], [float("nan")]), "finite")
+    s.setReal([vr["payload1_kg"]], [12000.0])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    m4 = refused(lambda: s.setReal([vr["payload1_kg"]], [11000.0]), "after initialisation")
+    m5 = refused(
+        lambda: s.doStep(currentCommunicationPoint=0.0, communicationStepSize=1.5 * dt),
+        "whole multiple",
+    )
+    m6 = refused(
+        lambda: s.doStep(currentCommunicationPoint=1.0, communicationStepSize=dt),
+        "the plant is at t = 0",
+    )
+    m7 = refused(lambda: s.getReal([99999]), "value reference 99999")
+    # Still usable: a good step after the refusals.
+    s.doStep(currentCommunicationPoint=0.0, communicationStepSize=10 * dt)
+    t, p = s.getReal([vr["t_s"], vr["payload1_kg"]])
+    assert abs(t - 10 * dt) < 1e-12 and p == 12000.0, (t, p)
+    s.terminate()
+    s.freeInstance()
+    for m in (m1, m2, m3, m4, m5, m6, m7):
+        print("refused:", m)
+    print("refusals ok")
+
+
+if __name__ == "__main__":
+    cmd, args = sys.argv[1], sys.argv[2:]
+    if cmd == "validate":
+        validate(*args)
+    elif cmd == "static":
+        static(args[0], args[1], float(args[2]), *(float(a) for a in args[3:]))
+    elif cmd == "replay":
+        replay(*args)
+    elif cmd == "refusals":
+        refusals(*args)
+    else:
+        sys.exit("unknown command " + cmd)
