@@ -23,5 +23,6 @@ pub mod record;
 pub mod rt;
 pub mod scenario;
 pub mod sim;
+pub mod xml;
 
 pub use error::{Error, Result};

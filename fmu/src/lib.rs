@@ -444,6 +444,55 @@ pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> fmi2Status {
 
 // ---- get and set ---------------------------------------------------------------------------
 
+/// Read `n` values into `value` with `get`, stopping at the first refusal.
+unsafe fn get_each<T>(
+    c: *mut c_void,
+    call: &'static str,
+    vr: *const c_uint,
+    n: usize,
+    value: *mut T,
+    get: impl Fn(&mut Instance, u32) -> Result<T, FmuError>,
+) -> fmi2Status {
+    unsafe {
+        with(c, |c| {
+            let (Some(vr), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
+                return null_arrays(c, call);
+            };
+            for (r, o) in vr.iter().zip(out.iter_mut()) {
+                match get(&mut c.inst, *r) {
+                    Ok(x) => *o = x,
+                    Err(e) => return c.error(&e),
+                }
+            }
+            FMI2_OK
+        })
+    }
+}
+
+/// Set `n` values from `value` with `set`, stopping at the first refusal.
+unsafe fn set_each<T: Copy>(
+    c: *mut c_void,
+    call: &'static str,
+    vr: *const c_uint,
+    n: usize,
+    value: *const T,
+    set: impl Fn(&mut Instance, u32, T) -> Result<(), FmuError>,
+) -> fmi2Status {
+    unsafe {
+        with(c, |c| {
+            let (Some(vr), Some(v)) = (slice(vr, n), slice(value, n)) else {
+                return null_arrays(c, call);
+            };
+            for (r, x) in vr.iter().zip(v) {
+                if let Err(e) = set(&mut c.inst, *r, *x) {
+                    return c.error(&e);
+                }
+            }
+            FMI2_OK
+        })
+    }
+}
+
 /// fmi2GetReal.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(
@@ -452,34 +501,7 @@ pub unsafe extern "C" fn fmi2GetReal(
     n: usize,
     value: *mut f64,
 ) -> fmi2Status {
-    unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
-                return null_arrays(c, "fmi2GetReal");
-            };
-            // The trace row once for the whole call, not once per variable.
-            let mut row = None;
-            for (r, o) in vr.iter().zip(out.iter_mut()) {
-                let k = r.wrapping_sub(hoistsim::fmu::variables::TRACE_VR0) as usize;
-                let got = if k < hoistsim::record::trace::WIDTH {
-                    if row.is_none() {
-                        match c.inst.trace_row() {
-                            Ok(x) => row = Some(x),
-                            Err(e) => return c.error(&e),
-                        }
-                    }
-                    Ok(row.expect("filled above")[k])
-                } else {
-                    c.inst.get_real(*r)
-                };
-                match got {
-                    Ok(x) => *o = x,
-                    Err(e) => return c.error(&e),
-                }
-            }
-            FMI2_OK
-        })
-    }
+    unsafe { get_each(c, "fmi2GetReal", vr, n, value, Instance::get_real) }
 }
 
 /// fmi2GetInteger.
@@ -490,20 +512,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
     n: usize,
     value: *mut c_int,
 ) -> fmi2Status {
-    unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
-                return null_arrays(c, "fmi2GetInteger");
-            };
-            for (r, o) in vr.iter().zip(out.iter_mut()) {
-                match c.inst.get_integer(*r) {
-                    Ok(x) => *o = x,
-                    Err(e) => return c.error(&e),
-                }
-            }
-            FMI2_OK
-        })
-    }
+    unsafe { get_each(c, "fmi2GetInteger", vr, n, value, Instance::get_integer) }
 }
 
 /// fmi2GetBoolean.
@@ -515,17 +524,8 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     value: *mut c_int,
 ) -> fmi2Status {
     unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
-                return null_arrays(c, "fmi2GetBoolean");
-            };
-            for (r, o) in vr.iter().zip(out.iter_mut()) {
-                match c.inst.get_boolean(*r) {
-                    Ok(x) => *o = x as c_int,
-                    Err(e) => return c.error(&e),
-                }
-            }
-            FMI2_OK
+        get_each(c, "fmi2GetBoolean", vr, n, value, |i, r| {
+            i.get_boolean(r).map(c_int::from)
         })
     }
 }
@@ -561,20 +561,7 @@ pub unsafe extern "C" fn fmi2SetReal(
     n: usize,
     value: *const f64,
 ) -> fmi2Status {
-    unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(v)) = (slice(vr, n), slice(value, n)) else {
-                return null_arrays(c, "fmi2SetReal");
-            };
-            for (r, x) in vr.iter().zip(v) {
-                let res = c.inst.set_real(*r, *x);
-                if let Err(e) = res {
-                    return c.error(&e);
-                }
-            }
-            FMI2_OK
-        })
-    }
+    unsafe { set_each(c, "fmi2SetReal", vr, n, value, Instance::set_real) }
 }
 
 /// fmi2SetInteger.
@@ -585,23 +572,10 @@ pub unsafe extern "C" fn fmi2SetInteger(
     n: usize,
     value: *const c_int,
 ) -> fmi2Status {
-    unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(v)) = (slice(vr, n), slice(value, n)) else {
-                return null_arrays(c, "fmi2SetInteger");
-            };
-            for (r, x) in vr.iter().zip(v) {
-                let res = c.inst.set_integer(*r, *x);
-                if let Err(e) = res {
-                    return c.error(&e);
-                }
-            }
-            FMI2_OK
-        })
-    }
+    unsafe { set_each(c, "fmi2SetInteger", vr, n, value, Instance::set_integer) }
 }
 
-/// fmi2SetBoolean.
+/// fmi2SetBoolean (any non-zero value is true).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(
     c: *mut c_void,
@@ -610,17 +584,8 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     value: *const c_int,
 ) -> fmi2Status {
     unsafe {
-        with(c, |c| {
-            let (Some(vr), Some(v)) = (slice(vr, n), slice(value, n)) else {
-                return null_arrays(c, "fmi2SetBoolean");
-            };
-            for (r, x) in vr.iter().zip(v) {
-                let res = c.inst.set_boolean(*r, *x != 0);
-                if let Err(e) = res {
-                    return c.error(&e);
-                }
-            }
-            FMI2_OK
+        set_each(c, "fmi2SetBoolean", vr, n, value, |i, r, x| {
+            i.set_boolean(r, x != 0)
         })
     }
 }

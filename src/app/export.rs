@@ -2,7 +2,7 @@
 //! ([`crate::record::mf4`]) for the measurement tools a drive team already has: the trace,
 //! and every CAN message of the recording decoded with the DBC into channels of its own.
 
-use crate::record::mf4::{unit_of, Channel, Group};
+use crate::record::mf4::{Channel, Group};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -189,14 +189,7 @@ pub fn mf4(input: &Path, out: &Path) -> Result<Exported> {
         .as_ref()
         .and_then(|m| parse_utc(&m.provenance.started_utc))
         .map_or(0, |s| s * 1_000_000_000);
-    let trace_channels: Vec<Channel> = header
-        .iter()
-        .map(|c| Channel {
-            name: c,
-            unit: unit_of(c),
-            comment: "",
-        })
-        .collect();
+    let trace_channels = crate::record::mf4::trace_channels(&header);
     let mut groups = vec![Group {
         name: "hoistsim trace",
         channels: &trace_channels,

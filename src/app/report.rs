@@ -96,12 +96,7 @@ const CHARTS: &[Chart] = &[
 
 const COLOURS: &[&str] = &["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::xml::escape as esc;
 
 /// Keep at most [`MAX_POINTS`] points: the min and the max of each bucket, in time order.
 fn decimate(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {

@@ -6,22 +6,7 @@ use super::variables::{Causality, Kind, UNITS, VARIABLES};
 use crate::config::Config;
 use std::fmt::Write as _;
 
-/// XML-escape a text for an attribute value.
-pub fn escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            c if (c as u32) < 0x20 && c != '\t' => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
-}
+pub use crate::xml::escape;
 
 /// A double in a form XML readers parse back exactly (Rust's shortest round trip).
 fn real(x: f64) -> String {
@@ -49,7 +34,10 @@ pub fn model_description(cfg: &Config, guid: &str) -> String {
         super::MODEL_IDENTIFIER
     );
     let _ = writeln!(x, "  <UnitDefinitions>");
-    for (u, [kg, m, s, rad]) in UNITS {
+    for (u, [kg, m, s, rad]) in UNITS
+        .iter()
+        .filter(|(u, _)| VARIABLES.iter().any(|v| v.unit == *u))
+    {
         let mut b = String::new();
         for (name, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
             if *e != 0 {

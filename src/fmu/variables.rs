@@ -158,25 +158,9 @@ const DISCRETE_COLUMNS: &[&str] = &[
     "supervision_bits",
 ];
 
-/// The FMI unit of a trace column, from its name's suffix (longest first).
+/// The FMI unit of a trace column ([`crate::record::trace::unit_of`]); "" for a count or flag.
 pub fn fmi_unit(column: &str) -> &'static str {
-    const SUFFIXES: &[(&str, &str)] = &[
-        ("_rad_s2", "rad/s2"),
-        ("_rad_s", "rad/s"),
-        ("_m_s2", "m/s2"),
-        ("_m_s", "m/s"),
-        ("_nm", "N.m"),
-        ("_rad", "rad"),
-        ("_kg", "kg"),
-        ("_j", "J"),
-        ("_n", "N"),
-        ("_m", "m"),
-        ("_s", "s"),
-    ];
-    SUFFIXES
-        .iter()
-        .find(|(s, _)| column.ends_with(s))
-        .map_or("", |(_, u)| u)
+    crate::record::trace::unit_of(column).map_or("", |(_, fmi)| fmi)
 }
 
 /// Every unit used, with its SI base-unit exponents (kg, m, s, rad) for the model description.
@@ -191,6 +175,7 @@ pub const UNITS: &[(&str, [i8; 4])] = &[
     ("N.m", [1, 2, -2, 0]),
     ("J", [1, 2, -2, 0]),
     ("kg", [1, 0, 0, 0]),
+    ("kg.m2", [1, 2, 0, 0]),
     ("s", [0, 0, 1, 0]),
 ];
 

@@ -11,26 +11,22 @@
 
 use std::io::{self, Write};
 
-/// The unit of a trace column, from its name's suffix (longest match first).
+/// The unit of a trace column, from its name's suffix ([`super::trace::unit_of`]); "" for a
+/// count or a flag.
 pub fn unit_of(column: &str) -> &'static str {
-    const SUFFIXES: &[(&str, &str)] = &[
-        ("_rad_s2", "rad/s^2"),
-        ("_rad_s", "rad/s"),
-        ("_m_s2", "m/s^2"),
-        ("_m_s", "m/s"),
-        ("_kg_m2", "kg m^2"),
-        ("_nm", "N m"),
-        ("_rad", "rad"),
-        ("_kg", "kg"),
-        ("_j", "J"),
-        ("_n", "N"),
-        ("_m", "m"),
-        ("_s", "s"),
-    ];
-    SUFFIXES
+    super::trace::unit_of(column).map_or("", |(text, _)| text)
+}
+
+/// The channels of a trace's columns (the first, `t_s`, is the master), units from the names.
+pub fn trace_channels<'a>(columns: &[&'a str]) -> Vec<Channel<'a>> {
+    columns
         .iter()
-        .find(|(s, _)| column.ends_with(s))
-        .map_or("", |(_, u)| u)
+        .map(|c| Channel {
+            name: c,
+            unit: unit_of(c),
+            comment: "",
+        })
+        .collect()
 }
 
 /// Blocks are laid out in a buffer; links are absolute file offsets.
@@ -115,14 +111,7 @@ pub fn write(
     if columns.is_empty() || columns[0] != "t_s" {
         return Err(io::Error::other("the first column must be the time t_s"));
     }
-    let channels: Vec<Channel> = columns
-        .iter()
-        .map(|c| Channel {
-            name: c,
-            unit: unit_of(c),
-            comment: "",
-        })
-        .collect();
+    let channels = trace_channels(columns);
     let g = Group {
         name: "hoistsim trace",
         channels: &channels,

@@ -59,6 +59,32 @@ pub const COLUMNS: &[&str] = &[
     "supervision_bits",
 ];
 
+/// The units trace column names end in, longest suffix first: (suffix, unit as a measurement
+/// file writes it, unit as FMI/Modelica names it). The one list the MF4 export and the FMU's
+/// model description read.
+pub const UNIT_SUFFIXES: &[(&str, &str, &str)] = &[
+    ("_rad_s2", "rad/s^2", "rad/s2"),
+    ("_rad_s", "rad/s", "rad/s"),
+    ("_m_s2", "m/s^2", "m/s2"),
+    ("_m_s", "m/s", "m/s"),
+    ("_kg_m2", "kg m^2", "kg.m2"),
+    ("_nm", "N m", "N.m"),
+    ("_rad", "rad", "rad"),
+    ("_kg", "kg", "kg"),
+    ("_j", "J", "J"),
+    ("_n", "N", "N"),
+    ("_m", "m", "m"),
+    ("_s", "s", "s"),
+];
+
+/// The unit of a column from its name's suffix: (text, FMI name); None for a count or flag.
+pub fn unit_of(column: &str) -> Option<(&'static str, &'static str)> {
+    UNIT_SUFFIXES
+        .iter()
+        .find(|(s, _, _)| column.ends_with(s))
+        .map(|(_, text, fmi)| (*text, *fmi))
+}
+
 /// Write the header row.
 pub fn write_header<W: Write>(w: &mut W) -> io::Result<()> {
     writeln!(w, "{}", COLUMNS.join(","))

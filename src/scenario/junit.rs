@@ -6,22 +6,7 @@
 use super::report::ScenarioReport;
 use std::fmt::Write as _;
 
-fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            // XML 1.0 forbids most control characters, even escaped.
-            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
-}
+use crate::xml::escape as esc;
 
 /// One scenario's result: its report and the reasons its verdict failed (empty: passed).
 pub struct Case<'a> {
