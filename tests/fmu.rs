@@ -175,3 +175,125 @@ fn the_fmu_is_reproducible_and_bad_inputs_to_the_command_are_refused() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("nowhere.so"));
     assert!(!dir.path().join("x.fmu").exists());
 }
+
+mod any_call_sequence {
+    //! Whatever an importer calls, in whatever order, with whatever values: no panic, a
+    //! refused set leaves the value as it was, the plant's time stays on its tick grid.
+    use hoistsim::fmu::{Instance, Kind, VARIABLES};
+    use proptest::prelude::*;
+
+    #[derive(Debug, Clone)]
+    enum Call {
+        SetReal(u32, f64),
+        SetBoolean(u32, bool),
+        Enter,
+        Exit,
+        Step(f64, f64),
+        Terminate,
+        Reset,
+        SaveRestore,
+        GetAll,
+    }
+
+    fn vr() -> impl Strategy<Value = u32> {
+        prop_oneof![
+            (0..VARIABLES.len()).prop_map(|i| VARIABLES[i].vr),
+            any::<u32>(),
+        ]
+    }
+
+    fn real() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -5e6..5e6f64,
+            0.0..1e5f64,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(-1.0),
+            Just(0.0),
+            any::<f64>(),
+        ]
+    }
+
+    fn call() -> impl Strategy<Value = Call> {
+        prop_oneof![
+            (vr(), real()).prop_map(|(v, x)| Call::SetReal(v, x)),
+            (vr(), any::<bool>()).prop_map(|(v, b)| Call::SetBoolean(v, b)),
+            Just(Call::Enter),
+            Just(Call::Exit),
+            (
+                prop_oneof![Just(0.0), -1.0..1.0f64, Just(f64::NAN)],
+                prop_oneof![
+                    (1u32..50).prop_map(|n| n as f64 * 1e-3),
+                    -1.0..1.0f64,
+                    Just(1e12),
+                    Just(f64::NAN)
+                ]
+            )
+                .prop_map(|(dt, h)| Call::Step(dt, h)),
+            Just(Call::Terminate),
+            Just(Call::Reset),
+            Just(Call::SaveRestore),
+            Just(Call::GetAll),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+        #[test]
+        fn no_call_sequence_panics_or_corrupts(calls in proptest::collection::vec(call(), 1..40)) {
+            let text = std::fs::read_to_string(super::repo("config/paper-case2-damped.toml")).unwrap();
+            let mut i = Instance::new(&text).unwrap();
+            let dt = i.dt_s();
+            for c in calls {
+                match c {
+                    Call::SetReal(v, x) => {
+                        let before = i.get_real(v).ok();
+                        if i.set_real(v, x).is_err() {
+                            let after = i.get_real(v).ok();
+                            prop_assert_eq!(
+                                before.map(f64::to_bits),
+                                after.map(f64::to_bits),
+                                "a refused set of {} changed it", v
+                            );
+                        }
+                    }
+                    Call::SetBoolean(v, b) => {
+                        let _ = i.set_boolean(v, b);
+                    }
+                    Call::Enter => {
+                        let _ = i.enter_initialization();
+                    }
+                    Call::Exit => {
+                        let _ = i.exit_initialization();
+                    }
+                    Call::Step(offset, h) => {
+                        let t = i.time_s() + offset;
+                        let _ = i.do_step(t, h);
+                    }
+                    Call::Terminate => {
+                        let _ = i.terminate();
+                    }
+                    Call::Reset => i.reset(),
+                    Call::SaveRestore => {
+                        if let Ok(s) = i.save() {
+                            let _ = i.restore(&s);
+                        }
+                    }
+                    Call::GetAll => {
+                        for v in VARIABLES.iter() {
+                            let _ = match v.kind {
+                                Kind::Real => i.get_real(v.vr).map(|_| ()),
+                                Kind::Integer => i.get_integer(v.vr).map(|_| ()),
+                                Kind::Boolean => i.get_boolean(v.vr).map(|_| ()),
+                            };
+                        }
+                    }
+                }
+                let t = i.time_s();
+                prop_assert!(t.is_finite() && t >= 0.0);
+                let ticks = t / dt;
+                prop_assert!((ticks - ticks.round()).abs() < 1e-6, "t = {} off the tick grid", t);
+            }
+        }
+    }
+}
