@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::repo;
+use common::{repo, succeeds};
 use std::process::Command;
 
 fn hoistsim() -> Command {
@@ -223,6 +223,11 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
     // 3: runtime and I/O errors (a missing recording, an unreachable plant).
     assert_eq!(code(&["replay", "/nonexistent-recording"]).0, Some(3));
     assert_eq!(code(&["export", "/nonexistent-trace.csv"]).0, Some(3));
+    assert_eq!(
+        code(&["paper", "--config-dir", "/nonexistent-dir"]).0,
+        Some(2)
+    );
+    assert_eq!(code(&["fmu", "/nonexistent.toml"]).0, Some(2));
     // report and export: a directory that is not a recording, a file that is not a trace.
     assert_eq!(code(&["report", dir.path().to_str().unwrap()]).0, Some(2));
     assert_eq!(code(&["export", &bad]).0, Some(2));
@@ -315,16 +320,9 @@ total = sum(s.tests for s in suites)
 assert total == sum(len(list(s)) for s in suites), total
 print("junit ok", total, "cases")
 "#;
-    let py = Command::new("python3")
-        .args(["-c", check])
-        .arg(&junit)
-        .output()
-        .expect("python3 (with junitparser: pip install junitparser) is needed for this test");
-    assert!(
-        py.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&py.stdout),
-        String::from_utf8_lossy(&py.stderr)
+    succeeds(
+        Command::new("python3").args(["-c", check]).arg(&junit),
+        "the junitparser check (pip install junitparser)",
     );
     // A scenario that does not parse: a usage/config error (2), not a failed expectation.
     std::fs::write(campaign.join("c-broken.toml"), "name = 3\n").unwrap();
@@ -377,26 +375,18 @@ fn version_names_the_commit_and_the_dbc_and_logs_can_be_json() {
 #[test]
 fn shipped_configs_and_scenarios_work_from_any_directory() {
     let elsewhere = tempfile::tempdir().unwrap();
-    let out = hoistsim()
-        .current_dir(elsewhere.path())
-        .args(["check", "config/paper-case1.toml"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeeds(
+        hoistsim()
+            .current_dir(elsewhere.path())
+            .args(["check", "config/paper-case1.toml"]),
+        "check from elsewhere",
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("static elongation 3.7980 m"));
-    let out = hoistsim()
-        .current_dir(elsewhere.path())
-        .args(["scenario", "config/scenarios/overwind-at-top.toml"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
+    assert!(out.contains("static elongation 3.7980 m"));
+    succeeds(
+        hoistsim()
+            .current_dir(elsewhere.path())
+            .args(["scenario", "config/scenarios/overwind-at-top.toml"]),
+        "scenario from elsewhere",
     );
     // simulate without --out writes a run folder of its own.
     let out = hoistsim()

@@ -3,6 +3,9 @@
 //! every CAN message of the recording, which cantools decodes from the frames and the DBC on
 //! its own, frame by frame.
 
+mod common;
+
+use common::succeeds;
 use std::process::Command;
 
 #[test]
@@ -11,28 +14,24 @@ fn an_mf4_export_reads_back_in_asammdf_with_units_and_the_traces_values() {
     let rec = dir.path().join("rec");
     let exe = env!("CARGO_BIN_EXE_hoistsim");
     let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/config/rehearsal-shaft.toml");
-    let st = Command::new(exe)
-        .args(["run", cfg, "--fast", "--record"])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stdout)
+    succeeds(
+        Command::new(exe)
+            .args(["run", cfg, "--fast", "--record"])
+            .arg(&rec),
+        "run --fast --record",
     );
     let mf4 = dir.path().join("trip.mf4");
-    let out = Command::new(exe)
-        .arg("export")
-        .arg(&rec)
-        .arg("--mf4")
-        .arg(&mf4)
-        .output()
-        .unwrap();
+    let out = succeeds(
+        Command::new(exe)
+            .arg("export")
+            .arg(&rec)
+            .arg("--mf4")
+            .arg(&mf4),
+        "export --mf4",
+    );
     assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        out.contains("CAN 8 messages") && !out.contains("left out"),
+        "{out}"
     );
     let check = r#"
 import sys, csv
@@ -84,18 +83,13 @@ for message in db.messages:
             assert abs(samples[k] - w) <= 1e-9 * max(1.0, abs(w)), (sname, k, samples[k], w)
 print("cantools ok", len(db.messages), "messages", sum(len(v) for v in frames.values()), "frames")
 "#;
-    let py = Command::new("python3")
-        .args(["-c", check])
-        .arg(&mf4)
-        .arg(rec.join("trace.csv"))
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/can-dbc/hoist.dbc"))
-        .arg(rec.join("frames.log"))
-        .output()
-        .expect("python3 with asammdf, cantools and python-can (pip install asammdf cantools python-can) is needed for this test");
-    assert!(
-        py.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&py.stdout),
-        String::from_utf8_lossy(&py.stderr)
+    succeeds(
+        Command::new("python3")
+            .args(["-c", check])
+            .arg(&mf4)
+            .arg(rec.join("trace.csv"))
+            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/can-dbc/hoist.dbc"))
+            .arg(rec.join("frames.log")),
+        "the asammdf and cantools check (pip install asammdf cantools python-can)",
     );
 }

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{python_with, repo};
+use common::{python_with, repo, succeeds};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -15,25 +15,9 @@ fn hoistsim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hoistsim"))
 }
 
-fn ok(out: std::process::Output, what: &str) -> String {
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "{what} failed:\n{text}");
-    text
-}
-
 fn build_fmu(config: &Path, out: &Path) -> String {
-    ok(
-        hoistsim()
-            .arg("fmu")
-            .arg(config)
-            .arg("--out")
-            .arg(out)
-            .output()
-            .unwrap(),
+    succeeds(
+        hoistsim().arg("fmu").arg(config).arg("--out").arg(out),
         "hoistsim fmu",
     )
 }
@@ -44,7 +28,7 @@ fn script(py: &str, tool: &str, args: &[&dyn AsRef<std::ffi::OsStr>]) -> String 
     for a in args {
         c.arg(a);
     }
-    ok(c.output().unwrap(), tool)
+    succeeds(&mut c, tool)
 }
 
 #[test]
@@ -55,10 +39,7 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     let dir = tempfile::tempdir().unwrap();
     let cfg_path = repo("config/paper-case2-damped.toml");
     let check = dir.path().join("check.txt");
-    let printed = ok(
-        hoistsim().arg("check").arg(&cfg_path).output().unwrap(),
-        "check",
-    );
+    let printed = succeeds(hoistsim().arg("check").arg(&cfg_path), "check");
     std::fs::write(&check, printed).unwrap();
     let cfg = hoistsim::model::load_config(&cfg_path).unwrap();
     // The lumped chain's top spring carries the rope below it, not the half segment at the
@@ -110,13 +91,11 @@ fn two_importers_replay_a_lockstep_demo_to_its_trace_bit_for_bit() {
         .unwrap()
         .port();
     let demo = dir.path().join("demo");
-    ok(
+    succeeds(
         hoistsim()
             .args(["demo", "--lockstep", "--port", &port.to_string(), "--out"])
             .arg(&demo)
-            .stdin(Stdio::null())
-            .output()
-            .unwrap(),
+            .stdin(Stdio::null()),
         "demo --lockstep",
     );
     let rec = demo.join("recording");

@@ -149,19 +149,29 @@ pub struct Sim {
     brake_torque_nm: f64,
     latch: CommandLatch,
     inputs: Inputs,
+    /// The trace row of the current state: computed once per `doStep` (and at build), read by
+    /// every `fmi2GetReal` of an output.
+    row: [f64; crate::record::trace::WIDTH],
 }
 
 impl Sim {
     fn build(cfg: &Config, inputs: Inputs) -> Self {
         let model = crate::model::build(cfg);
         let data = Data::new(&model);
-        Self {
+        let mut s = Self {
             model,
             data,
             brake_torque_nm: cfg.hil.brake_torque_nm,
             latch: CommandLatch::default(),
             inputs,
-        }
+            row: [0.0; crate::record::trace::WIDTH],
+        };
+        s.refresh();
+        s
+    }
+
+    fn refresh(&mut self) {
+        self.row = crate::record::trace::values(&self.data.out, self.data.initial_mechanical_j);
     }
 
     /// One plant tick in the loop's stage order: the inputs latched as a DriveCommand
@@ -321,22 +331,15 @@ impl Instance {
             Binding::AxialStiffness => p.axial_stiffness_n,
             Binding::DampingTime => p.damping_time_s,
             Binding::BrakeTorque => p.brake_torque_nm,
-            Binding::Trace(i) => {
-                let s = self.sim()?;
-                crate::record::trace::values(&s.data.out, s.data.initial_mechanical_j)[i]
-            }
+            Binding::Trace(i) => self.sim()?.row[i],
             _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
         })
     }
 
-    /// Every Real trace output at once, in trace-column order (the C layer's fast path).
+    /// Every Real trace output at once, in trace-column order.
     pub fn trace_row(&mut self) -> Result<[f64; crate::record::trace::WIDTH], FmuError> {
         self.readable("fmi2GetReal")?;
-        let s = self.sim()?;
-        Ok(crate::record::trace::values(
-            &s.data.out,
-            s.data.initial_mechanical_j,
-        ))
+        Ok(self.sim()?.row)
     }
 
     /// `fmi2GetInteger` of one variable.
@@ -500,6 +503,7 @@ impl Instance {
         for _ in 0..n as u64 {
             s.tick();
         }
+        s.refresh();
         match s.data.fault {
             Some(fault) if !had_fault => Err(FmuError::Plant {
                 t_s: s.data.t_s,

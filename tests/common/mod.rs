@@ -194,3 +194,23 @@ pub fn recorder(
     };
     hoistsim::rt::record::start(&spec, counters.clone()).unwrap()
 }
+
+/// Run `cmd` and require success; returns stdout and stderr together. The failure message
+/// names `what` and carries both streams (a verdict or a Python traceback).
+#[allow(dead_code)]
+pub fn succeeds(cmd: &mut std::process::Command, what: &str) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{text}",
+        out.status
+    );
+    text
+}
