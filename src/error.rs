@@ -35,6 +35,9 @@ pub enum Error {
     /// A plot.
     #[error(transparent)]
     Plot(#[from] crate::sim::plot::PlotError),
+    /// The paper's case studies.
+    #[error(transparent)]
+    Paper(#[from] crate::app::paper::PaperError),
     /// The command line asks for something impossible.
     #[error("{0}")]
     Usage(String),
@@ -64,10 +67,18 @@ impl Error {
         use crate::scenario::ScenarioError as S;
         match self {
             Error::Config { .. } | Error::Usage(_) => 2,
+            Error::Paper(crate::app::paper::PaperError::Config(_)) => 2,
+            // The recording given is missing, not a recording, or inconsistent.
+            Error::Replay(crate::app::replay::ReplayError::File { .. })
+            | Error::Replay(crate::app::replay::ReplayError::Config(_)) => 2,
             Error::Scenario(S::Io { .. }) => 3,
             Error::Scenario(_) => 2,
             Error::Run(crate::app::run::RunError::Scenario(_))
-            | Error::Run(crate::app::run::RunError::NotPermitted(_)) => 2,
+            | Error::Run(crate::app::run::RunError::NotPermitted(_))
+            | Error::Run(crate::app::run::RunError::BadBus(_))
+            | Error::Run(crate::app::run::RunError::Console(
+                crate::console::ConsoleError::NotPermitted(_),
+            )) => 2,
             _ => 3,
         }
     }

@@ -215,11 +215,168 @@ fn the_source_changes_only_after_its_silence_tripped_the_watchdog() {
         .log()
         .iter()
         .filter_map(|e| match e.kind {
-            LoopEventKind::CommandSource { client, previous } => Some((client, previous)),
+            LoopEventKind::CommandSource {
+                client, previous, ..
+            } => Some((client.number, previous.map(|p| p.number))),
             _ => None,
         })
         .collect();
-    assert_eq!(changes, vec![(1, 0), (2, 1)], "both changes are in the log");
+    assert_eq!(
+        changes,
+        vec![(1, None), (2, Some(1))],
+        "both changes are in the log"
+    );
+}
+
+/// The loop's audit of command authority: (event name, detail).
+fn audit(lp: &HilLoop<SocketcandBus, NoHooks>) -> Vec<(String, String)> {
+    lp.log()
+        .iter()
+        .filter(|e| {
+            matches!(
+                e.kind,
+                LoopEventKind::CommandSource { .. } | LoopEventKind::CommanderLost { .. }
+            )
+        })
+        .map(|e| (e.kind.name().to_string(), e.kind.detail()))
+        .collect()
+}
+
+#[test]
+fn a_new_connection_in_the_commanders_slot_is_a_new_client_and_must_claim() {
+    use hoistsim::rt::latch::Mode;
+    let rt = runtime();
+    let bus = server(&rt, |_| {});
+    let addr = bus.local_addr();
+    let mut a = handshake(TcpStream::connect(addr).unwrap()).unwrap();
+    let mut lp = a_loop(bus, None);
+    for k in 0..3u8 {
+        send_command(&mut a, 400_000, k);
+        wait_rx(lp.bus(), 0, k as u64 + 1);
+        common::vtick(&mut lp);
+    }
+    assert_eq!(lp.mode(), Mode::Running);
+    let first = lp.bus().clients()[0].conn;
+    // The commander's connection goes away: the watchdog takes over at once, as for silence.
+    drop(a);
+    common::wait_for(
+        "the disconnect at the server",
+        Duration::from_secs(10),
+        || lp.bus().stats.clients_now.load(Ordering::Relaxed) == 0,
+    );
+    common::vtick(&mut lp);
+    assert_eq!(lp.mode(), Mode::SafeState);
+    assert!(lp.latch_state().watchdog_fault);
+    // A new connection gets slot 1 again ("client 1"), but it is another client: its
+    // commands are not obeyed at once; it takes authority in the safe state and must make
+    // the enable edge like anyone.
+    let mut b = handshake(TcpStream::connect(addr).unwrap()).unwrap();
+    common::wait_for("client 1 again", Duration::from_secs(10), || {
+        lp.bus()
+            .clients()
+            .iter()
+            .any(|c| c.connected && c.slot == 0)
+    });
+    let second = lp
+        .bus()
+        .clients()
+        .iter()
+        .find(|c| c.connected)
+        .unwrap()
+        .conn;
+    assert_ne!(first, second, "a connection serial is never reused");
+    send_command(&mut b, -900_000, 0);
+    wait_rx(lp.bus(), 0, 4);
+    common::vtick(&mut lp);
+    assert_eq!(lp.mode(), Mode::SafeState, "not obeyed at once");
+    assert_eq!(
+        lp.plant().out.hoist.drive_demand_nm,
+        0.0,
+        "no torque from the newcomer while safe"
+    );
+    let log = audit(&lp);
+    assert_eq!(log.len(), 3, "{log:?}");
+    assert_eq!(
+        log[0].1,
+        format!("client 1 (connection #{first}) commands: first valid command")
+    );
+    assert_eq!(
+        log[1].1,
+        format!("client 1 (connection #{first}) no longer commands: its connection closed")
+    );
+    assert!(
+        log[2].1.starts_with(&format!(
+            "client 1 (connection #{second}) commands: first valid command after"
+        )) && log[2]
+            .1
+            .ends_with(&format!("before: client 1 (connection #{first})")),
+        "{log:?}"
+    );
+}
+
+#[test]
+fn idle_connections_cannot_lock_the_controller_out_nor_push_the_commander_off() {
+    use hoistsim::rt::latch::Mode;
+    let rt = runtime();
+    let bus = server(&rt, |_| {});
+    let addr = bus.local_addr();
+    // Every slot taken by a connection that completes the handshake and then does nothing.
+    let mut idle: Vec<TcpStream> = (0..socketcand::server::MAX_CLIENTS)
+        .map(|_| handshake(TcpStream::connect(addr).unwrap()).unwrap())
+        .collect();
+    let mut lp = a_loop(bus, None);
+    // The controller arrives: the connection idle longest makes room for it (after
+    // `EVICT_IDLE`; until then it is told to retry, as a controller does).
+    let t0 = std::time::Instant::now();
+    let mut ctrl = loop {
+        if let Ok(s) = handshake(TcpStream::connect(addr).unwrap()) {
+            break s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "never let in");
+    };
+    assert!(lp.bus().stats.evicted.load(Ordering::Relaxed) >= 1);
+    let slot = lp
+        .bus()
+        .clients()
+        .iter()
+        .filter(|c| c.connected)
+        .max_by_key(|c| c.conn)
+        .unwrap()
+        .slot;
+    let mut k = 0u8;
+    let command = |lp: &mut HilLoop<SocketcandBus, NoHooks>, ctrl: &mut TcpStream, k: &mut u8| {
+        let before = lp.bus().stats.clients[slot].rx.load(Ordering::Relaxed);
+        send_command(ctrl, 400_000, *k);
+        wait_rx(lp.bus(), slot, before + 1);
+        common::vtick(lp);
+        *k = k.wrapping_add(1);
+    };
+    command(&mut lp, &mut ctrl, &mut k);
+    assert_eq!(lp.mode(), Mode::Running);
+    // Another wave of idle connections: they evict each other, never the commander.
+    let evicted_before = lp.bus().stats.evicted.load(Ordering::Relaxed);
+    for _ in 0..8 {
+        command(&mut lp, &mut ctrl, &mut k);
+        if let Ok(s) = handshake(TcpStream::connect(addr).unwrap()) {
+            idle.push(s);
+        }
+    }
+    common::wait_for("idle connections evicted", Duration::from_secs(30), || {
+        command(&mut lp, &mut ctrl, &mut k);
+        if let Ok(s) = handshake(TcpStream::connect(addr).unwrap()) {
+            idle.push(s);
+        }
+        lp.bus().stats.evicted.load(Ordering::Relaxed) > evicted_before + 2
+    });
+    command(&mut lp, &mut ctrl, &mut k);
+    assert_eq!(lp.mode(), Mode::Running, "the commander kept control");
+    assert!(!lp.latch_state().watchdog_fault);
+    assert_eq!(
+        audit(&lp).len(),
+        1,
+        "one commander all along: {:?}",
+        audit(&lp)
+    );
 }
 
 #[test]

@@ -90,7 +90,7 @@ fn start(scenario: &str, extra: &[&str]) -> Plant {
         }
         if let Some(url) = line.trim().strip_prefix("console: ") {
             let rest = url.strip_prefix("http://").unwrap();
-            let (hostport, q) = rest.split_once("/?token=").unwrap();
+            let (hostport, q) = rest.split_once("/#token=").unwrap();
             return Plant {
                 child,
                 out,
@@ -189,7 +189,7 @@ fn the_page_and_its_data_come_from_the_binary_and_the_controls_need_the_token() 
     // A page's live stream stays open: the run must still end on the signal (it once waited
     // for every browser tab to close).
     let mut tab = TcpStream::connect(p.addr).unwrap();
-    write!(tab, "GET /api/stream HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    write!(tab, "GET /api/stream HTTP/1.1\r\nHost: {}\r\n\r\n", p.addr).unwrap();
     let mut first = [0u8; 64];
     let n = tab.read(&mut first).unwrap();
     assert!(String::from_utf8_lossy(&first[..n]).starts_with("HTTP/1.1 200"));
@@ -251,9 +251,10 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
     let v = until(&p, "SafeState", |v| v["mode"].as_u64() == Some(safe));
     assert!(v["enable"] == 0, "{v}");
     let (code, report) = stop(p);
-    // The operator stopped the trip short of its target: the rehearsal fails, and says so.
-    assert_eq!(code, Some(1), "{report}");
-    assert!(report.contains("verdict: FAILED"), "{report}");
+    // Ctrl-C ended the rehearsal before it ended by itself: INTERRUPTED, never a pass.
+    assert_eq!(code, Some(130), "{report}");
+    assert!(report.contains("verdict: INTERRUPTED"), "{report}");
+    assert!(report.contains("interrupted by SIGINT at t = "), "{report}");
     let r = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
         .arg("replay")
         .arg(&rec)
@@ -261,4 +262,177 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         .unwrap();
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success(), "replay: {out}");
+}
+
+/// One request with the given headers (no Host unless given); (status, headers, body).
+fn raw(addr: SocketAddr, request: &str) -> (u16, String, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    s.write_all(request.as_bytes()).unwrap();
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let text = String::from_utf8_lossy(&raw).to_string();
+    let status = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    (status, head.to_ascii_lowercase(), body.to_string())
+}
+
+#[test]
+fn only_requests_for_this_console_are_answered_with_security_headers_and_no_foreign_origin() {
+    let p = start("config/scenarios/normal-trip.toml", &[]);
+    let a = p.addr;
+    // DNS rebinding: a page of another name that resolves here gets nothing, not even data.
+    for host in ["evil.example:80", &format!("evil.example:{}", a.port()), ""] {
+        let h = if host.is_empty() {
+            String::new()
+        } else {
+            format!("Host: {host}\r\n")
+        };
+        let (st, _, _) = raw(
+            a,
+            &format!("GET /api/live HTTP/1.1\r\n{h}Connection: close\r\n\r\n"),
+        );
+        assert_eq!(st, 403, "Host {host:?}");
+    }
+    for host in [a.to_string(), format!("localhost:{}", a.port())] {
+        let (st, head, _) = raw(
+            a,
+            &format!("GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+        );
+        assert_eq!(st, 200, "{host}");
+        for h in [
+            "content-security-policy: default-src 'none'; script-src 'self'",
+            "x-frame-options: deny",
+            "x-content-type-options: nosniff",
+            "referrer-policy: no-referrer",
+        ] {
+            assert!(head.contains(h), "{h} missing: {head}");
+        }
+    }
+    // A state-changing request from another site is refused even with the token.
+    let body = r#"{"op":"estop"}"#;
+    for origin in ["http://evil.example", "null"] {
+        let (st, _, b) = raw(
+            a,
+            &format!(
+                "POST /api/action HTTP/1.1\r\nHost: {a}\r\nOrigin: {origin}\r\nx-hoistsim-token: {}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                p.token,
+                body.len()
+            ),
+        );
+        assert_eq!(st, 403, "{origin}: {b}");
+    }
+    let v = until(&p, "a view", |v| v["tick"].as_u64() > Some(0));
+    assert_ne!(v["mode"], 3, "no e-stop reached the plant: {v}");
+    // The page never builds markup from data.
+    let (_, js) = http(a, "GET", "/app.js", None, "");
+    assert!(!js.contains("innerHTML") && !js.contains("eval("), "app.js");
+    let (_, page) = http(a, "GET", "/", None, "");
+    assert!(
+        !page.contains(" on") || !page.contains("=\"return"),
+        "no inline handlers"
+    );
+    stop(p);
+}
+
+/// Raise this process's open-file limit to its hard limit (the flood below needs >1024).
+fn more_files() -> u64 {
+    let mut r = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit/setrlimit on this process with a valid struct.
+    unsafe {
+        libc::getrlimit(libc::RLIMIT_NOFILE, &mut r);
+        r.rlim_cur = r.rlim_max;
+        libc::setrlimit(libc::RLIMIT_NOFILE, &r);
+    }
+    r.rlim_cur
+}
+
+#[test]
+fn a_flood_of_idle_connections_and_streams_that_never_read_cannot_take_the_estop_or_the_view() {
+    assert!(
+        more_files() > 2400,
+        "the flood needs more than 2400 open files"
+    );
+    let p = start(
+        "config/scenarios/normal-trip.toml",
+        &[
+            "--record",
+            tempfile::tempdir()
+                .unwrap()
+                .path()
+                .join("r")
+                .to_str()
+                .unwrap(),
+        ],
+    );
+    let a = p.addr;
+    // 32 live streams that never read a byte (view only: they may take all but one slot).
+    let mut streams: Vec<TcpStream> = (0..32)
+        .map(|_| {
+            let mut s = TcpStream::connect(a).unwrap();
+            write!(s, "GET /api/stream HTTP/1.1\r\nHost: {a}\r\n\r\n").unwrap();
+            s
+        })
+        .collect();
+    // The operator's own view still gets its stream: the last slot is kept for the token.
+    let mut mine = TcpStream::connect(a).unwrap();
+    mine.set_read_timeout(Some(Duration::from_secs(20)))
+        .unwrap();
+    write!(
+        mine,
+        "GET /api/stream HTTP/1.1\r\nHost: {a}\r\nx-hoistsim-token: {}\r\n\r\n",
+        p.token
+    )
+    .unwrap();
+    let mut first = [0u8; 32];
+    let n = mine.read(&mut first).unwrap();
+    assert!(
+        String::from_utf8_lossy(&first[..n]).starts_with("HTTP/1.1 200"),
+        "{:?}",
+        String::from_utf8_lossy(&first[..n])
+    );
+    // 1100 idle connections that never send a request (more than a 1024-file limit).
+    let idle: Vec<TcpStream> = (0..1100)
+        .filter_map(|_| TcpStream::connect(a).ok())
+        .collect();
+    // The E-STOP gets through.
+    let (st, b) = http(
+        a,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"estop"}"#,
+    );
+    assert_eq!(st, 200, "{b}");
+    let v = until(&p, "SafeState", |v| v["mode"] == 3);
+    assert_eq!(v["mode"], 3);
+    // Streams that do not read are dropped (their writes cannot proceed): a view-only page
+    // gets a stream again.
+    let t0 = Instant::now();
+    loop {
+        let mut s = TcpStream::connect(a).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        write!(s, "GET /api/stream HTTP/1.1\r\nHost: {a}\r\n\r\n").unwrap();
+        let mut b = [0u8; 32];
+        let n = s.read(&mut b).unwrap_or(0);
+        if String::from_utf8_lossy(&b[..n]).starts_with("HTTP/1.1 200") {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(90),
+            "non-reading streams were never dropped"
+        );
+        std::thread::sleep(Duration::from_millis(200)); // poll a condition, bounded above
+    }
+    drop(idle);
+    streams.clear();
+    let (code, report) = stop(p);
+    assert_eq!(code, Some(130), "{report}");
 }

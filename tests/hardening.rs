@@ -171,3 +171,86 @@ fn configs_that_would_panic_abort_or_run_for_days_are_refused() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--allow-large-output"), "{err}");
 }
+
+#[test]
+fn names_that_would_drive_a_terminal_are_refused_markup_is_kept_as_text() {
+    for (field, value) in [
+        ("name", "\u{1b}[2J\u{1b}[31mPASS"),
+        ("description", "line\u{7}bell"),
+        ("name", "abc\u{202E}gnp.exe"),
+        ("name", "\u{9b}31m"),
+    ] {
+        let quoted = toml::Value::String(value.to_string()).to_string();
+        let text = format!("{field} = {quoted}\nconfig = \"../rehearsal-shaft.toml\"\n");
+        let e = scenario(&text).expect_err(value).to_string();
+        assert!(e.contains("control character"), "{e}");
+    }
+    let ev = format!("{HEAD}[[event]]\nname = \"x\\u001b[0m\"\nkind = \"bus-off\"\nat_s = 1.0\n");
+    assert!(scenario(&ev)
+        .unwrap_err()
+        .to_string()
+        .contains("control character"));
+    let ok = "name = \"<img src=x onerror=alert(1)> & 'quotes'\"\nconfig = \"../rehearsal-shaft.toml\"\n";
+    assert_eq!(
+        scenario(ok).unwrap().name,
+        "<img src=x onerror=alert(1)> & 'quotes'"
+    );
+    let cfg = std::fs::read_to_string(repo("config/rehearsal-shaft.toml")).unwrap();
+    let bad = cfg.replacen(
+        "description = \"",
+        "description = \"\\u001b]0;pwned\\u0007",
+        1,
+    );
+    assert!(bad != cfg, "the shaft has a description");
+    let e = hoistsim::model::parse_config(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("`description`") && e.contains("control character"),
+        "{e}"
+    );
+}
+
+/// `scenario --realtime` writes nothing under the temp directory on any exit path: the
+/// controller's config goes through its stdin, so no predictable path exists to pre-create
+/// as a link, and a kill -9 leaves nothing behind.
+#[test]
+fn a_realtime_rehearsal_writes_nothing_under_the_temp_directory_even_when_killed() {
+    use std::io::BufRead;
+    let tmp = tempfile::tempdir().unwrap();
+    let mut p = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("scenario")
+        .arg(repo("config/scenarios/normal-trip.toml"))
+        .args(["--realtime", "--port", "0"])
+        .env("TMPDIR", tmp.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the controller is driving the trip (the plant's log says the commander
+    // took authority), then kill -9.
+    let err = std::io::BufReader::new(p.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    for line in err.lines() {
+        let line = line.unwrap();
+        let commanding = line.contains("now holds command authority");
+        seen.push(line);
+        if commanding {
+            break;
+        }
+    }
+    assert!(
+        seen.iter()
+            .any(|l| l.contains("now holds command authority")),
+        "{seen:?}"
+    );
+    let listing = |d: &std::path::Path| -> Vec<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    };
+    assert!(listing(tmp.path()).is_empty(), "{:?}", listing(tmp.path()));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(p.id() as i32, libc::SIGKILL) };
+    let _ = p.wait();
+    assert!(listing(tmp.path()).is_empty(), "{:?}", listing(tmp.path()));
+}

@@ -7,6 +7,7 @@ mod common;
 
 use common::{config, repo};
 use hoistsim::scenario::live;
+use hoistsim::scenario::socket;
 use std::os::unix::fs::PermissionsExt;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -100,8 +101,8 @@ fn a_regular_file_at_the_socket_path_is_refused_and_left_alone() {
 fn the_default_socket_is_private_and_other_users_cannot_inject() {
     let rt = tempfile::tempdir().unwrap();
     std::fs::set_permissions(rt.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
-    let _p = plant(Some(rt.path()), None);
-    let sock = rt.path().join("hoistsim/inject.sock");
+    let p = plant(Some(rt.path()), None);
+    let sock = rt.path().join(format!("hoistsim/inject-{}.sock", p.0.id()));
     common::wait_for("the injection socket", Duration::from_secs(20), || {
         sock.exists()
     });
@@ -113,9 +114,11 @@ fn the_default_socket_is_private_and_other_users_cannot_inject() {
         .env("XDG_RUNTIME_DIR", rt.path())
         .output()
         .unwrap();
-    assert_eq!(
-        String::from_utf8_lossy(&ok.stdout).trim(),
-        "ok emergency-stop"
+    let said = String::from_utf8_lossy(&ok.stdout);
+    assert!(
+        said.starts_with("ok: emergency-stop applied (pid ")
+            && said.contains(&p.0.id().to_string()),
+        "{said}"
     );
     if !as_root() {
         return;
@@ -182,10 +185,15 @@ fn a_squatter_can_neither_block_the_plant_quietly_nor_forge_an_ok() {
 
 /// A loop that takes injections on its own thread (virtual time), as the real-time thread
 /// does.
-fn serving_loop(sock: &Path) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+fn serving_loop(
+    sock: &Path,
+) -> (
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    socket::Served,
+) {
     let cfg = config("rehearsal-shaft.toml");
     let (injector, live) = live::channel(&cfg);
-    live::listen(sock, injector).unwrap();
+    let served = socket::listen(sock, injector, socket::PlantId::this("t")).unwrap();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let s = stop.clone();
     std::thread::spawn(move || {
@@ -196,33 +204,66 @@ fn serving_loop(sock: &Path) -> std::sync::Arc<std::sync::atomic::AtomicBool> {
             std::thread::sleep(Duration::from_micros(200)); // pace the virtual loop
         }
     });
-    stop
+    (stop, served)
 }
 
 #[test]
-fn a_slow_client_does_not_block_an_emergency_stop_and_the_connections_are_bounded() {
+fn trickling_clients_cannot_block_an_emergency_stop() {
     use std::io::{Read, Write};
     use std::os::unix::net::UnixStream;
     let dir = tempfile::tempdir().unwrap();
     let sock = dir.path().join("i.sock");
-    let stop = serving_loop(&sock);
-    // A client that keeps its connection busy with half a request.
-    let mut slow = UnixStream::connect(&sock).unwrap();
-    slow.write_all(b"kind = \"bus").unwrap();
-    assert_eq!(
-        live::send(&sock, "kind = \"emergency-stop\"").unwrap(),
-        "ok emergency-stop"
-    );
-    // Up to 8 at once: the 9th is told so.
-    let held: Vec<UnixStream> = (0..7)
-        .map(|_| UnixStream::connect(&sock).unwrap())
+    let (stop, _served) = serving_loop(&sock);
+    // Every connection slot held by a client that sent half a request.
+    let mut slow: Vec<UnixStream> = (0..socket::MAX_CONNECTIONS)
+        .map(|_| {
+            let mut s = UnixStream::connect(&sock).unwrap();
+            s.write_all(b"kind = \"bus").unwrap();
+            s
+        })
         .collect();
-    let mut ninth = UnixStream::connect(&sock).unwrap();
-    let mut a = String::new();
-    ninth.read_to_string(&mut a).unwrap();
-    assert!(a.starts_with("error busy"), "{a}");
-    drop(held);
-    drop(slow);
+    // The e-stop gets through: the oldest idle connection makes room.
+    let r = socket::send(&sock, "kind = \"emergency-stop\"").unwrap();
+    assert!(r.ok, "{r:?}");
+    // ... and that connection was closed (it reads the end of the stream).
+    let mut buf = Vec::new();
+    slow[0]
+        .set_read_timeout(Some(Duration::from_secs(20)))
+        .unwrap();
+    assert_eq!(slow[0].read_to_end(&mut buf).unwrap(), 0);
+    slow.clear();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+#[test]
+fn a_connection_ends_at_its_total_deadline_however_it_trickles() {
+    use std::io::{Read, Write};
+    use std::os::unix::net::UnixStream;
+    let dir = tempfile::tempdir().unwrap();
+    let sock = dir.path().join("i.sock");
+    let (stop, _served) = serving_loop(&sock);
+    let mut s = UnixStream::connect(&sock).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(900)))
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    // One byte a little more often than any per-read time-out would allow, for longer than
+    // the deadline: the plant closes the connection (read gives the end of the stream).
+    let closed = loop {
+        let _ = s.write_all(b" ");
+        let mut b = [0u8; 1];
+        match s.read(&mut b) {
+            Ok(0) => break true,
+            Ok(_) => {}
+            Err(e)
+                if e.kind() == std::io::ErrorKind::WouldBlock
+                    || e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(_) => break true,
+        }
+        if t0.elapsed() > socket::CONNECTION_DEADLINE * 3 {
+            break false;
+        }
+    };
+    assert!(closed, "still open after three deadlines");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
@@ -233,7 +274,66 @@ fn ok_is_only_sent_once_the_loop_has_applied_it() {
     let cfg = config("rehearsal-shaft.toml");
     // Listening, but no loop takes anything.
     let (injector, _live) = live::channel(&cfg);
-    live::listen(&sock, injector).unwrap();
-    let a = live::send(&sock, "kind = \"emergency-stop\"").unwrap();
-    assert!(a.starts_with("error the loop did not take it"), "{a}");
+    let _served = socket::listen(&sock, injector, socket::PlantId::this("t")).unwrap();
+    let a = socket::send(&sock, "kind = \"emergency-stop\"").unwrap();
+    assert!(
+        !a.ok && a.message.starts_with("the loop did not take it"),
+        "{a:?}"
+    );
+}
+
+#[test]
+fn each_plant_has_its_own_socket_and_inject_asks_which_when_several_run() {
+    let rt = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(rt.path(), std::fs::Permissions::from_mode(0o700)).unwrap();
+    let a = plant(Some(rt.path()), None);
+    let b = plant(Some(rt.path()), None);
+    for p in [&a, &b] {
+        let sock = rt.path().join(format!("hoistsim/inject-{}.sock", p.0.id()));
+        common::wait_for("the plant's own socket", Duration::from_secs(20), || {
+            sock.exists()
+        });
+    }
+    let inject = |args: &[&str]| {
+        Command::new(exe())
+            .arg("inject")
+            .args(args)
+            .env("XDG_RUNTIME_DIR", rt.path())
+            .output()
+            .unwrap()
+    };
+    // Two plants: `inject` does not guess, it names both and asks.
+    let o = inject(&["emergency-stop"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("2 plants are running")
+            && err.contains(&format!("pid {}", a.0.id()))
+            && err.contains(&format!("pid {}", b.0.id())),
+        "{err}"
+    );
+    let list = String::from_utf8_lossy(&inject(&["list"]).stdout).to_string();
+    assert_eq!(list.lines().count(), 2, "{list}");
+    // --pid picks one, and the answer names the plant that gave it.
+    let o = inject(&["emergency-stop", "--pid", &b.0.id().to_string()]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{said}");
+    assert!(
+        said.contains(&format!("pid {} running", b.0.id())),
+        "{said}"
+    );
+    let o = inject(&["encoder-freeze", "--pid", &a.0.id().to_string(), "--json"]);
+    let r: socket::Reply = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(r.ok && r.plant.pid == a.0.id(), "{r:?}");
+    // A plant that ends removes its socket: one plant left, `inject` finds it alone.
+    drop(b);
+    common::wait_for("one live plant", Duration::from_secs(20), || {
+        socket::live_sockets_in(&rt.path().join("hoistsim")).len() == 1
+    });
+    let o = inject(&["undo", "encoder-freeze"]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && said.contains(&format!("pid {}", a.0.id())),
+        "{said}"
+    );
 }

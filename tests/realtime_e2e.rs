@@ -147,7 +147,7 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
         non_timing_reasons(&out).is_empty(),
         "the plant's verdict: {out}"
     );
-    assert!(code == Some(0) || code == Some(1), "{code:?}");
+    assert!(matches!(code, Some(0) | Some(1) | Some(4)), "{code:?}");
     // The flood reached the plant, was rejected and counted against its client, not the
     // controller's.
     let stats: serde_json::Value = {
@@ -296,8 +296,13 @@ fn demo_says_failed_and_exits_1_when_the_controller_stops_past_the_watchdog() {
         .read_to_string(&mut out)
         .unwrap();
     let st = demo.wait().unwrap();
-    assert_eq!(st.code(), Some(1), "{out}");
-    assert!(out.contains("verdict: FAILED"), "{out}");
+    // FAILED, or INCONCLUSIVE when the host also made the plant's timing invalid: never a
+    // pass, and the watchdog's safe state is named either way.
+    assert!(matches!(st.code(), Some(1) | Some(4)), "{out}");
+    assert!(
+        out.contains("verdict: FAILED") || out.contains("verdict: INCONCLUSIVE"),
+        "{out}"
+    );
     assert!(
         out.lines()
             .any(|l| l.starts_with("  - SafeState at t = ") && l.ends_with("watchdog")),

@@ -63,6 +63,9 @@ pub struct Component {
     logger: fmi2CallbackLogger,
     env: *mut c_void,
     logging_on: bool,
+    /// The FMU states this instance made and has not freed: a pointer not in here (another
+    /// instance's, another model's, garbage) is refused before it is read.
+    states: std::collections::HashSet<usize>,
 }
 
 impl Component {
@@ -348,6 +351,7 @@ unsafe fn instantiate(
         logger,
         env,
         logging_on: logging_on != 0,
+        states: std::collections::HashSet::new(),
     });
     c.log(
         FMI2_OK,
@@ -369,8 +373,9 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
 
 // ---- initialisation, termination, reset ----------------------------------------------------
 
-/// fmi2SetupExperiment: the start time must be 0 (the plant starts at rest at t = 0); a
-/// tolerance is not used (fixed step); a stop time is accepted.
+/// fmi2SetupExperiment: only before initialisation (after it, an error); the start time must
+/// be 0 (the plant starts at rest at t = 0); a tolerance is not used (fixed step); a stop
+/// time is accepted.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: *mut c_void,
@@ -382,15 +387,8 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 ) -> fmi2Status {
     unsafe {
         with(c, |c| {
-            if start_time != 0.0 {
-                c.log(
-                    FMI2_ERROR,
-                    c"logError",
-                    &format!("startTime {start_time} s refused: the plant starts at rest at t = 0"),
-                );
-                return FMI2_ERROR;
-            }
-            FMI2_OK
+            let r = c.inst.setup_experiment(start_time);
+            result(c, r)
         })
     }
 }
@@ -611,14 +609,20 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void
             if state.is_null() {
                 return null_arrays(c, "fmi2GetFMUstate");
             }
+            let old = *state;
+            if !old.is_null() && !c.states.contains(&(old as usize)) {
+                return not_ours(c, "fmi2GetFMUstate");
+            }
             match c.inst.save() {
                 Ok(s) => {
-                    let old = *state;
                     if !old.is_null() {
-                        // SAFETY: a state this library made (fmi2GetFMUstate), not freed.
+                        c.states.remove(&(old as usize));
+                        // SAFETY: a state this instance made (in `states`), not freed.
                         drop(Box::from_raw(old as *mut hoistsim::fmu::instance::Sim));
                     }
-                    *state = Box::into_raw(s) as *mut c_void;
+                    let p = Box::into_raw(s) as *mut c_void;
+                    c.states.insert(p as usize);
+                    *state = p;
                     FMI2_OK
                 }
                 Err(e) => c.error(&e),
@@ -635,7 +639,10 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> 
             if state.is_null() {
                 return null_arrays(c, "fmi2SetFMUstate");
             }
-            // SAFETY: a state this library made and has not freed.
+            if !c.states.contains(&(state as usize)) {
+                return not_ours(c, "fmi2SetFMUstate");
+            }
+            // SAFETY: a state this instance made (in `states`) and has not freed.
             let s = &*(state as *const hoistsim::fmu::instance::Sim);
             let r = c.inst.restore(s);
             result(c, r)
@@ -647,15 +654,27 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> fmi2Status {
     unsafe {
-        with(c, |_| {
+        with(c, |c| {
             if !state.is_null() && !(*state).is_null() {
-                // SAFETY: a state this library made, freed once.
+                if !c.states.remove(&(*state as usize)) {
+                    return not_ours(c, "fmi2FreeFMUstate");
+                }
+                // SAFETY: a state this instance made (it was in `states`), freed once.
                 drop(Box::from_raw(*state as *mut hoistsim::fmu::instance::Sim));
                 *state = std::ptr::null_mut();
             }
             FMI2_OK
         })
     }
+}
+
+fn not_ours(c: &mut Component, call: &str) -> fmi2Status {
+    c.log(
+        FMI2_ERROR,
+        c"logError",
+        &format!("{call}: that FMU state was not made by this instance (or was freed): refused, nothing changed"),
+    );
+    FMI2_ERROR
 }
 
 fn unsupported(c: &mut Component, call: &str, why: &str) -> fmi2Status {
@@ -800,7 +819,8 @@ pub unsafe extern "C" fn fmi2DoStep(
     }
 }
 
-/// fmi2CancelStep: steps are synchronous; nothing to cancel.
+/// fmi2CancelStep: steps are synchronous and bounded (at most `MAX_TICKS_PER_STEP` plant
+/// ticks each); nothing is pending to cancel, so this is an error.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> fmi2Status {
     unsafe {

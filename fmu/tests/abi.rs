@@ -61,7 +61,13 @@ fn the_c_boundary_refuses_bad_calls_and_keeps_working() {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 5.0, 0, 0.0), FMI2_ERROR);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+        assert_eq!(
+            fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+            FMI2_ERROR,
+            "not after initialisation has begun"
+        );
         assert_eq!(fmi2ExitInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_ERROR);
         // Null arrays with a count, NaN, an unknown reference.
         assert_eq!(fmi2GetReal(c, null(), 3, null_mut()), FMI2_ERROR);
         let vr = [1u32];
@@ -109,6 +115,60 @@ fn the_c_boundary_refuses_bad_calls_and_keeps_working() {
         assert_eq!(fmi2Reset(c), FMI2_OK);
         fmi2FreeInstance(c);
         assert_eq!(fmi2DoStep(null_mut(), 0.0, 0.001, 1), FMI2_ERROR);
+    }
+}
+
+#[test]
+fn a_state_of_another_instance_or_model_is_refused_and_changes_nothing() {
+    let (dir, uri) = resources("");
+    let text = std::fs::read_to_string(dir.path().join("shaft.toml")).unwrap();
+    let guid = hoistsim::fmu::guid(&text);
+    // Another shaft: the lumped rope of the same case.
+    let other_text = text.replace("rope = \"lumped\"", "rope = \"galerkin-sc\"");
+    let (other_dir, other_uri) = resources(&other_text);
+    let other_guid = hoistsim::fmu::guid(&other_text);
+    let _keep = (dir, other_dir);
+    unsafe {
+        let a = instantiate(&uri, &guid);
+        let b = instantiate(&other_uri, &other_guid);
+        assert!(!a.is_null() && !b.is_null());
+        for c in [a, b] {
+            assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
+            assert_eq!(fmi2ExitInitializationMode(c), FMI2_OK);
+        }
+        let mut sb: *mut c_void = null_mut();
+        assert_eq!(fmi2GetFMUstate(b, &mut sb), FMI2_OK);
+        let depth = [107u32];
+        let mut before = [0.0f64];
+        assert_eq!(fmi2DoStep(a, 0.0, 0.01, 1), FMI2_OK);
+        assert_eq!(
+            fmi2GetReal(a, depth.as_ptr(), 1, before.as_mut_ptr()),
+            FMI2_OK
+        );
+        assert_eq!(fmi2SetFMUstate(a, sb), FMI2_ERROR, "b's state into a");
+        // A pointer that is no state at all, and freeing b's state through a.
+        let mut junk = [0u64; 4];
+        assert_eq!(
+            fmi2SetFMUstate(a, junk.as_mut_ptr() as *mut c_void),
+            FMI2_ERROR
+        );
+        let mut sb_copy = sb;
+        assert_eq!(fmi2FreeFMUstate(a, &mut sb_copy), FMI2_ERROR);
+        assert!(!sb_copy.is_null());
+        // a is unchanged and keeps working.
+        let mut t = 0.0;
+        assert_eq!(fmi2GetRealStatus(a, 2, &mut t), FMI2_OK);
+        assert_eq!(t, 0.01);
+        let mut after = [0.0f64];
+        assert_eq!(
+            fmi2GetReal(a, depth.as_ptr(), 1, after.as_mut_ptr()),
+            FMI2_OK
+        );
+        assert_eq!(before[0].to_bits(), after[0].to_bits());
+        assert_eq!(fmi2DoStep(a, 0.01, 0.01, 1), FMI2_OK);
+        assert_eq!(fmi2FreeFMUstate(b, &mut sb), FMI2_OK);
+        fmi2FreeInstance(a);
+        fmi2FreeInstance(b);
     }
 }
 

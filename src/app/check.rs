@@ -4,6 +4,20 @@ use crate::analysis::closed_form::{massless_frequency_rad_s, tip_mass_frequency_
 use crate::config::Config;
 use std::fmt::Write;
 
+/// `hoistsim check CONFIG`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file (TOML).
+    pub config: std::path::PathBuf,
+}
+
+/// Validate a config and print its derived quantities.
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let cfg = super::load(&a.config, None)?;
+    print!("{}", report(&cfg));
+    Ok(super::Ended::Pass)
+}
+
 /// Render the report.
 pub fn report(cfg: &Config) -> String {
     let p = crate::model::params(cfg);
@@ -129,6 +143,27 @@ pub fn report(cfg: &Config) -> String {
     if sf < 4.0 {
         let _ = writeln!(w, "\nNOTE: static safety factor {sf:.2} is below the ~4-7 that mine-hoist codes require of winding ropes; \
              the breaking strength may be per rope of a multi-rope hoist.");
+    }
+    let c = crate::model::cost::estimate(cfg);
+    let _ = writeln!(w, "\nCost");
+    let _ = writeln!(
+        w,
+        "  rope sub-steps per tick        {:>12} (from stiffness, damping and resolution: {})",
+        c.substeps_per_tick,
+        crate::model::cost::Cost::keys(cfg)
+    );
+    let _ = writeln!(
+        w,
+        "  plant step (estimate)          {:>12.1} us of a {:.0} us tick; batch trip about {:.1} s",
+        c.step_us,
+        cfg.sim.dt_s * 1e6,
+        c.batch_s()
+    );
+    if let Err(e) = crate::model::cost::check_realtime(cfg) {
+        let _ = writeln!(w, "\nNOTE: real time refuses this shaft: {e}");
+    }
+    if let Some(warn) = crate::model::cost::batch_warning(cfg) {
+        let _ = writeln!(w, "NOTE: {warn}");
     }
     s
 }

@@ -15,6 +15,15 @@ pub struct ChildGuard {
 impl ChildGuard {
     /// Spawn `cmd` (its stdout, if piped, is collected on a thread).
     pub fn spawn(cmd: &mut Command) -> std::io::Result<Self> {
+        Self::start(cmd, None)
+    }
+
+    /// Spawn `cmd` with `input` on its stdin (written on a thread, then closed).
+    pub fn spawn_with_stdin(cmd: &mut Command, input: Vec<u8>) -> std::io::Result<Self> {
+        Self::start(cmd, Some(input))
+    }
+
+    fn start(cmd: &mut Command, input: Option<Vec<u8>>) -> std::io::Result<Self> {
         use std::os::unix::process::CommandExt;
         // SAFETY: prctl is async-signal-safe; no allocation or locking between fork and exec.
         unsafe {
@@ -36,7 +45,19 @@ impl ChildGuard {
                 Ok(())
             });
         }
-        let mut child = cmd.stdin(Stdio::null()).spawn()?;
+        let mut child = cmd
+            .stdin(if input.is_some() {
+                Stdio::piped()
+            } else {
+                Stdio::null()
+            })
+            .spawn()?;
+        if let (Some(bytes), Some(mut stdin)) = (input, child.stdin.take()) {
+            std::thread::spawn(move || {
+                use std::io::Write;
+                let _ = stdin.write_all(&bytes);
+            });
+        }
         let stdout = child.stdout.take().map(|mut out| {
             std::thread::spawn(move || {
                 let mut s = String::new();

@@ -22,12 +22,82 @@ pub enum ControllerError {
     /// Could not reach the bus.
     #[error("controller bus: {0}")]
     Bus(String),
-    /// The plant stopped answering in lockstep.
-    #[error("plant silent for {0:?} waiting for tick {1}")]
-    PlantSilent(Duration, u64),
+    /// The plant stopped answering in lockstep (seconds waited, the tick awaited).
+    #[error("the plant was silent for {0:.1} s while the controller waited for tick {1}")]
+    PlantSilent(f64, u64),
     /// `--die-after-commands`: it stopped sending on purpose (fault injection for tests).
     #[error("stopped on purpose after {0} commands (--die-after-commands)")]
     DiedOnPurpose(u64),
+}
+
+/// `hoistsim controller CONFIG`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file (the same shaft and trip the plant uses; `-` reads it from stdin).
+    pub config: std::path::PathBuf,
+    /// socketcand:HOST:PORT (connect), socketcand-fd:N (an inherited connection) or
+    /// socketcan:IFACE.
+    #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
+    pub bus: BusSpec,
+    /// Lockstep: send one command, wait for the plant's status frame of that tick.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Command rate in real-time mode, Hz (default: from the config).
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// Keep commanding (brake applied, drive disabled) this many ticks after the trip.
+    #[arg(long, default_value_t = 200)]
+    pub linger_ticks: u64,
+    /// Fault injection: stop dead after this many commands (exit code 3).
+    #[arg(long)]
+    pub die_after_commands: Option<u64>,
+    /// Shuttle: after each trip (and --linger-ticks) drive back, forever (soak runs).
+    #[arg(long)]
+    pub shuttle: bool,
+    /// SCHED_FIFO priority for the controller (with mlockall; warns and continues if
+    /// refused).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Pin the controller to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+}
+
+/// Run the reference controller over a bus; its verdict on stderr, its report as the last
+/// stdout line (JSON, for `demo`).
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let cfg = super::load(&a.config, None)?;
+    let rate = a.rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
+    if !(rate.is_finite() && (1.0..=100_000.0).contains(&rate)) {
+        return Err(crate::Error::Usage(format!(
+            "--rate-hz {rate:e}: must be in [1, 100000] Hz"
+        )));
+    }
+    let r = run(
+        &cfg,
+        &ControllerOptions {
+            bus: a.bus,
+            lockstep: a.lockstep,
+            rate_hz: rate,
+            linger_ticks: a.linger_ticks,
+            die_after: a.die_after_commands,
+            shuttle: a.shuttle,
+            rt: RtOptions {
+                fifo_priority: a.fifo,
+                mlockall: a.fifo.is_some(),
+                cpu: a.cpu,
+            },
+        },
+    )?;
+    let v = r.verdict();
+    eprint!("{}", v.text());
+    // The last stdout line is the machine-readable report (the demo reads it).
+    println!("{}", serde_json::to_string(&r).unwrap_or_default());
+    Ok(if v.passed() {
+        super::Ended::Pass
+    } else {
+        super::Ended::Failed
+    })
 }
 
 /// Options.
@@ -93,8 +163,8 @@ impl ControllerReport {
         let err = self.cabin1_depth_m - self.target_depth1_m;
         if self.done && err.abs() > TARGET_TOLERANCE_M {
             v.fail(format!(
-                "target missed by {:+.1} mm (tolerance {:.0} mm)",
-                err * 1e3,
+                "target missed by {} (tolerance {:.0} mm)",
+                super::verdict::distance(err),
                 TARGET_TOLERANCE_M * 1e3
             ));
         }
@@ -147,10 +217,47 @@ fn connect(spec: &BusSpec) -> Result<AnyBus, ControllerError> {
             .map_err(|e| ControllerError::Bus(e.to_string())),
         #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
         BusSpec::SocketCan(_) => Err(ControllerError::Bus("SocketCAN not compiled in".into())),
+        BusSpec::SocketcandFd(fd) => {
+            let sock = inherited_stream(*fd).map_err(ControllerError::Bus)?;
+            crate::can::socketcand::client::SocketcandClient::over(
+                sock,
+                &format!("socketcand-fd:{fd}"),
+                "hoist0",
+            )
+            .map(AnyBus::Client)
+            .map_err(|e| ControllerError::Bus(e.to_string()))
+        }
         BusSpec::Null => Err(ControllerError::Bus(
             "the controller needs a real bus".into(),
         )),
     }
+}
+
+/// The connected TCP stream this process inherited as `fd` (checked to be an open stream
+/// socket before it is taken over).
+fn inherited_stream(fd: i32) -> Result<std::net::TcpStream, String> {
+    use std::os::fd::FromRawFd;
+    let mut ty: libc::c_int = 0;
+    let mut len = std::mem::size_of::<libc::c_int>() as libc::socklen_t;
+    // SAFETY: getsockopt on an arbitrary descriptor only reads it; a descriptor that is not
+    // an open socket fails with EBADF or ENOTSOCK and is left alone.
+    let r = unsafe {
+        libc::getsockopt(
+            fd,
+            libc::SOL_SOCKET,
+            libc::SO_TYPE,
+            &mut ty as *mut libc::c_int as *mut libc::c_void,
+            &mut len,
+        )
+    };
+    if r != 0 || ty != libc::SOCK_STREAM {
+        return Err(format!(
+            "socketcand-fd:{fd}: not an open stream socket ({})",
+            std::io::Error::last_os_error()
+        ));
+    }
+    // SAFETY: fd is an open stream socket handed to this process, which owns it from now on.
+    Ok(unsafe { std::net::TcpStream::from_raw_fd(fd) })
 }
 
 /// Run the controller until its trip is done (plus `linger_ticks`), or until it is told to
@@ -194,7 +301,7 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
             match bus.recv_timeout(Duration::from_millis(200)) {
                 Ok(Some(fr)) if fr.id == PlantStatus::ID => break,
                 Ok(_) if t0.elapsed() < Duration::from_secs(30) => {}
-                Ok(_) => return Err(ControllerError::PlantSilent(t0.elapsed(), 0)),
+                Ok(_) => return Err(ControllerError::PlantSilent(t0.elapsed().as_secs_f64(), 0)),
                 Err(e) => return Err(ControllerError::Bus(e.to_string())),
             }
         }
@@ -239,7 +346,9 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
                             break;
                         }
                     }
-                    Ok(None) => return Err(ControllerError::PlantSilent(silence, sent)),
+                    Ok(None) => {
+                        return Err(ControllerError::PlantSilent(silence.as_secs_f64(), sent))
+                    }
                     Err(e) => return Err(ControllerError::Bus(e.to_string())),
                 }
             }

@@ -4,8 +4,9 @@
 //! verdict, a summary table and a PNG plot end it. No CAN hardware, no vcan, no root needed
 //! (as root it takes SCHED_FIFO, mlockall and a CPU each for plant and controller).
 
+use super::bus::{io_thread_options, open_bus, pass_stream, Access, CommanderSocket};
 use super::child::ChildGuard;
-use super::run::{io_thread_options, open_bus, run, RunOptions};
+use super::run::{run, RunOptions};
 use super::verdict::{self, Verdict};
 use crate::can::any::BusSpec;
 use crate::record::trace;
@@ -19,6 +20,62 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+/// `hoistsim demo [CONFIG]`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file.
+    #[arg(default_value = "config/paper-case2-damped.toml")]
+    pub config: PathBuf,
+    /// Lockstep (as fast as the processes exchange frames) instead of real time.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// socketcand TCP port on 127.0.0.1.
+    #[arg(long, default_value_t = 29536)]
+    pub port: u16,
+    /// Output directory.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Do not ask for real-time scheduling (SCHED_FIFO, mlockall, CPU pinning).
+    #[arg(long)]
+    pub no_rt: bool,
+    /// The operator console.
+    #[command(flatten)]
+    pub console: super::ConsoleFlags,
+    /// Let the console listen on an address other than loopback (controls still need
+    /// the token).
+    #[arg(long)]
+    pub allow_remote: bool,
+}
+
+/// The main job: plant on socketcand + the reference controller as a second process, a
+/// full trip closed over CAN, live status, summary table, plot and verdict.
+pub fn exec(a: Args) -> Result<super::Ended> {
+    let console = a.console.options(a.allow_remote)?;
+    let signals =
+        super::run::Signals::install().map_err(Error::io("installing the signal handlers"))?;
+    let d = demo(&DemoOptions {
+        config: a.config,
+        lockstep: a.lockstep,
+        port: a.port,
+        out: a.out.clone(),
+        signals,
+        realtime_scheduling: !a.no_rt,
+        console,
+    })?;
+    println!("{}", d.summary);
+    let rec = a.out.join("recording");
+    let mut v = d.verdict;
+    if rec.join(crate::record::META).exists() {
+        super::report::keep_verdict(&rec, &mut v);
+        let _ = std::fs::copy(
+            a.out.join("stats.json"),
+            rec.join(super::report::STATS_FILE),
+        );
+    }
+    println!("wrote {} (recording/, stats.json, demo.png; `hoistsim report {}` makes the run's HTML page)", a.out.display(), rec.display());
+    Ok(v.print())
+}
+
 /// Demo options.
 #[derive(Debug, Clone)]
 pub struct DemoOptions {
@@ -30,8 +87,8 @@ pub struct DemoOptions {
     pub port: u16,
     /// Output directory (recording, statistics, plot).
     pub out: PathBuf,
-    /// Set to stop (signals).
-    pub stop: Arc<AtomicBool>,
+    /// Signals (they stop the demo: INTERRUPTED).
+    pub signals: super::run::Signals,
     /// Ask for real-time scheduling (SCHED_FIFO, mlockall, one CPU each).
     pub realtime_scheduling: bool,
     /// Serve the operator console.
@@ -96,13 +153,26 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     } else {
         (RtOptions::default(), Vec::new())
     };
-    // Bind first: a taken port fails here, before a controller could reach someone else's
-    // plant.
+    // The controller's connection is bound first and pinned as the plant's only commander:
+    // no other local process can take the hoist (its commands are rejected and counted).
+    let commander =
+        CommanderSocket::bind().map_err(Error::io("binding the controller's socket"))?;
+    if !o.lockstep {
+        crate::model::cost::check_realtime(&cfg).map_err(Error::Usage)?;
+    }
+    // Bind the plant's port: a taken port fails here, before a controller could reach
+    // someone else's plant.
     let open = open_bus(
         &BusSpec::Socketcand(addr.clone()),
         &io_thread_options(&plant_rt),
-        &super::run::Access::default(),
+        &Access {
+            commander: Some(commander.local()),
+            ..Access::default()
+        },
     )?;
+    let plant_addr = open
+        .socketcand_addr()
+        .ok_or_else(|| Error::Thread("the plant serves no socketcand address".into()))?;
     let rate = 1.0 / cfg.sim.dt_s;
     let opts = RunOptions {
         rate_hz: rate,
@@ -117,20 +187,24 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         spin_us: 100,
         status_every_s: 1.0,
         scenario: None,
-        inject_socket: None,
+        inject_socket: Some(crate::scenario::socket::default_socket()),
         stats_log: None,
         stats_every_s: 60.0,
-        stop: Arc::new(AtomicBool::new(false)),
+        signals: o.signals.with_stop(Arc::new(AtomicBool::new(false))),
         console: o.console.clone(),
     };
-    let plant_stop = opts.stop.clone();
+    let plant_stop = opts.signals.stop.clone();
     let plant_cfg = cfg.clone();
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
+    let stream = commander.connect(plant_addr).map_err(Error::io(format!(
+        "connecting the controller's socket to {plant_addr}"
+    )))?;
     let exe = std::env::current_exe().map_err(Error::io("finding this executable"))?;
     let mut cmd = std::process::Command::new(exe);
+    let fd = pass_stream(&mut cmd, &stream);
     cmd.arg("controller")
         .arg(&cfg_path)
-        .args(["--bus", &format!("socketcand:{addr}")])
+        .args(["--bus", &format!("socketcand-fd:{fd}")])
         .args(&ctrl_rt)
         .stdout(std::process::Stdio::piped());
     if o.lockstep {
@@ -138,6 +212,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     }
     let mut child =
         ChildGuard::spawn(&mut cmd).map_err(Error::io("starting the controller process"))?;
+    drop(stream);
     // Wait for the controller; stop it if the plant ends first or we are told to stop.
     let status = loop {
         if let Some(s) = child
@@ -146,7 +221,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         {
             break Some(s);
         }
-        if plant.is_finished() || o.stop.load(Ordering::Relaxed) {
+        if plant.is_finished() || o.signals.stop.load(Ordering::Relaxed) {
             child.kill();
             break None;
         }
@@ -161,13 +236,19 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         "scheduling: plant loop {}",
         describe(&outcome.report.rt_setup)
     );
-    let mut v = verdict::of_run(&outcome, cfg.hil.max_stall_ms, true);
+    let mut v = verdict::of_run(&outcome, &verdict::Limits::of(&cfg), false);
+    let interrupted = o.signals.received().is_some();
+    if interrupted && v.interrupted.is_none() {
+        v.interrupt(format!(
+            "interrupted by {} before the trip ended",
+            super::run::signal_name(o.signals.received().unwrap_or(0))
+        ));
+    }
     match status {
         Some(s) if s.success() => {}
+        // A signal to the terminal's process group reaches the controller too.
+        _ if interrupted => {}
         Some(s) => v.fail(format!("controller process failed: {s}")),
-        None if o.stop.load(Ordering::Relaxed) => {
-            v.fail("stopped by a signal before the trip ended")
-        }
         None => v.fail("the plant ended before the controller finished its trip"),
     }
     let ctrl_report: Option<super::controller::ControllerReport> = ctrl_out
@@ -176,7 +257,9 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         .find_map(|l| serde_json::from_str(l).ok());
     if let Some(r) = &ctrl_report {
         println!("scheduling: controller {}", describe(&r.rt_setup));
-        v.merge(r.verdict());
+        if !interrupted {
+            v.merge(r.verdict());
+        }
     }
     let rec = o.out.join("recording");
     let trace_p = rec.join(crate::record::TRACE);
@@ -184,12 +267,13 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let (summary, final_depth) = summarize(&trace_p, target, &outcome.report)?;
     let err = final_depth - target;
-    if err.abs() > super::controller::TARGET_TOLERANCE_M
-        && !v.reasons.iter().any(|r| r.starts_with("target missed"))
-    {
+    if err.abs() > super::controller::TARGET_TOLERANCE_M && !interrupted {
+        // One figure for the stop error: the plant's own final depth (the controller's
+        // verdict saw the same, or it would name a different depth).
+        v.reasons.retain(|r| !r.starts_with("target missed"));
         v.fail(format!(
-            "target missed by {:+.1} mm (cabin 1 at {final_depth:.3} m, target {target:.3} m)",
-            err * 1e3
+            "target missed by {} (cabin 1 at {final_depth:.3} m, target {target:.3} m)",
+            verdict::distance(err)
         ));
     }
     plot_trip(&trace_p, &o.out.join("demo.png"), target, &outcome.events)?;

@@ -6,6 +6,37 @@ use crate::record::mf4::{Channel, Group};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+/// `hoistsim export DIR|trace.csv`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Recording directory or trace.csv.
+    pub input: PathBuf,
+    /// Output file (default DIR/trace.mf4 or TRACE.mf4).
+    #[arg(long)]
+    pub mf4: Option<PathBuf>,
+}
+
+/// Export a recording (or a trace.csv) as ASAM MDF 4.
+pub fn exec(a: Args) -> Result<super::Ended> {
+    let out = a.mf4.unwrap_or_else(|| default_out(&a.input));
+    let e = mf4(&a.input, &out)?;
+    println!(
+        "wrote {} (MDF 4.10): trace {} records x {} channels; CAN {} messages, {} frames decoded with the DBC",
+        out.display(),
+        e.rows,
+        e.channels,
+        e.can_messages,
+        e.can_frames
+    );
+    if e.frames_not_in_dbc + e.lines_unparsed > 0 {
+        println!(
+            "left out: {} frames the DBC does not define (id or length), {} lines that are not candump records",
+            e.frames_not_in_dbc, e.lines_unparsed
+        );
+    }
+    Ok(super::Ended::Pass)
+}
+
 /// Largest trace exported, bytes (the whole trace is held in memory once).
 pub const MAX_TRACE_BYTES: u64 = 2 << 30;
 

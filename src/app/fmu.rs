@@ -7,6 +7,34 @@ use crate::fmu::{description, MODEL_IDENTIFIER, SHAFT_RESOURCE};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
+/// `hoistsim fmu CONFIG`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file (packed into the FMU as resources/shaft.toml).
+    pub config: PathBuf,
+    /// Output file.
+    #[arg(long, default_value = "hoist.fmu")]
+    pub out: PathBuf,
+    /// The hoistsim-fmu shared library (default: $HOISTSIM_FMU_LIBRARY, else
+    /// libhoistsim_fmu.so beside this binary).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+}
+
+/// Build an FMI 2.0 co-simulation FMU of the shaft in CONFIG.
+pub fn exec(a: Args) -> Result<super::Ended> {
+    let lib = find_library(a.library.as_deref())?;
+    let b = build(&a.config, &lib, &a.out)?;
+    println!(
+        "wrote {} (FMI 2.0 co-simulation, x86_64 Linux, {} bytes, GUID {}, {} variables)",
+        a.out.display(),
+        b.bytes,
+        b.guid,
+        crate::fmu::VARIABLES.len()
+    );
+    Ok(super::Ended::Pass)
+}
+
 /// The library's file name as cargo builds it.
 pub const LIBRARY_FILE: &str = "libhoistsim_fmu.so";
 

@@ -1,11 +1,18 @@
-//! Command implementations behind the thin binary (one file per command).
+//! The commands behind the thin binary: one file per command, each with its own
+//! `#[derive(clap::Args)] Args`, an `exec(Args) -> Result<Ended>` and its own printing;
+//! `main.rs` is only the table of them. Shared here: how a command ended (the exit code),
+//! the model flags, the console flags and config loading.
 
+pub mod bus;
 pub mod check;
 pub mod child;
+pub mod config_reference;
 pub mod controller;
 pub mod demo;
 pub mod export;
 pub mod fmu;
+pub mod inject;
+pub mod monitor;
 pub mod paper;
 pub mod replay;
 pub mod report;
@@ -15,6 +22,174 @@ pub mod simulate;
 pub mod verdict;
 
 use crate::config::{Config, RopeModelKind};
+use std::path::{Path, PathBuf};
+
+/// How a command ended; each outcome has one exit code (README "Verdicts and exit codes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// PASS (or a command that did its job): 0.
+    Pass,
+    /// FAILED verdict, failed expectation, differing replay, refused request: 1.
+    Failed,
+    /// INCONCLUSIVE: the plant declared the run's timing invalid (a host stall), so it says
+    /// nothing about the controller; run it again: 4.
+    Inconclusive,
+    /// INTERRUPTED by SIGINT or SIGTERM before the run ended: 130.
+    Interrupted,
+}
+
+impl Ended {
+    /// The process exit code.
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Ended::Pass => 0,
+            Ended::Failed => 1,
+            Ended::Inconclusive => 4,
+            Ended::Interrupted => 130,
+        }
+    }
+}
+
+/// The chain of an error's causes as one line, each cause once (a message that already
+/// quotes its cause is not followed by it again).
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut parts: Vec<String> = vec![e.to_string()];
+    let mut src = e.source();
+    while let Some(s) = src {
+        let t = s.to_string();
+        if !parts.iter().any(|p| p.contains(&t)) {
+            parts.push(t);
+        }
+        src = s.source();
+    }
+    parts.join(": ")
+}
+
+/// The rope model as the command line names it.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ModelArg {
+    /// The paper's Lagrange-Galerkin sine modes.
+    Galerkin,
+    /// Galerkin with the static-correction function.
+    GalerkinSc,
+    /// The lumped n-mass chain.
+    Lumped,
+    /// Weightless springs.
+    Massless,
+}
+
+impl From<ModelArg> for RopeModelKind {
+    fn from(m: ModelArg) -> Self {
+        match m {
+            ModelArg::Galerkin => RopeModelKind::Galerkin,
+            ModelArg::GalerkinSc => RopeModelKind::GalerkinSc,
+            ModelArg::Lumped => RopeModelKind::Lumped,
+            ModelArg::Massless => RopeModelKind::Massless,
+        }
+    }
+}
+
+/// Flags that override the config's `[model]` and `sim.dt_s`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelFlags {
+    /// Rope model (overrides model.rope).
+    #[arg(long, value_enum)]
+    pub model: Option<ModelArg>,
+    /// Galerkin modes per branch (overrides model.modes).
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// Lumped segments over the shaft depth (overrides model.segments).
+    #[arg(long)]
+    pub segments: Option<usize>,
+    /// Plant tick in seconds (overrides sim.dt_s).
+    #[arg(long)]
+    pub dt_s: Option<f64>,
+}
+
+impl ModelFlags {
+    /// As an override.
+    pub fn to_override(&self) -> ModelOverride {
+        ModelOverride {
+            rope: self.model.map(Into::into),
+            modes: self.modes,
+            segments: self.segments,
+            dt_s: self.dt_s,
+        }
+    }
+}
+
+/// `--console ADDR` and the names it answers under.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConsoleFlags {
+    /// Serve the operator console here (e.g. 127.0.0.1:8080; port 0 picks one); the URL
+    /// with its control token is printed at start. A non-loopback address needs
+    /// --allow-remote.
+    #[arg(long, value_name = "ADDR")]
+    pub console: Option<std::net::SocketAddr>,
+    /// A host name the console also answers under (repeatable; its bound address and, on
+    /// loopback, `localhost` always): requests naming any other host are refused (DNS
+    /// rebinding).
+    #[arg(long, value_name = "NAME")]
+    pub console_host: Vec<String>,
+}
+
+impl ConsoleFlags {
+    /// The console's options, checked now (a non-loopback address without `allow_remote`
+    /// is a usage error before anything starts).
+    pub fn options(
+        &self,
+        allow_remote: bool,
+    ) -> crate::Result<Option<crate::console::ConsoleOptions>> {
+        let Some(addr) = self.console else {
+            return Ok(None);
+        };
+        let o = crate::console::ConsoleOptions {
+            addr,
+            allow_remote,
+            hosts: self.console_host.clone(),
+        };
+        o.check().map_err(|e| crate::Error::Usage(e.to_string()))?;
+        Ok(Some(o))
+    }
+}
+
+/// Load a config file (validated), with the model flags applied.
+pub fn load(path: &Path, flags: Option<&ModelFlags>) -> crate::Result<Config> {
+    let config_err = |source| crate::Error::Config {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut cfg = crate::model::load_config(path).map_err(config_err)?;
+    if let Some(f) = flags {
+        f.to_override()
+            .apply(&mut cfg)
+            .map_err(|source| crate::Error::Config {
+                path: format!("{} with the command-line overrides", path.display()),
+                source,
+            })?;
+    }
+    Ok(cfg)
+}
+
+/// The text of a config file, for a recording.
+pub fn load_text(path: &Path) -> crate::Result<String> {
+    read_config_text(path).map_err(|source| crate::Error::Config {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Write `text` to `path` (a command's output file); the error names the file.
+pub fn write_file(path: &Path, text: &str) -> crate::Result<()> {
+    std::fs::write(path, text).map_err(crate::Error::io(format!("writing {}", path.display())))
+}
+
+/// A directory given on the command line, created if missing.
+pub fn out_dir(dir: &Path) -> crate::Result<PathBuf> {
+    std::fs::create_dir_all(dir)
+        .map_err(crate::Error::io(format!("creating {}", dir.display())))?;
+    Ok(dir.to_path_buf())
+}
 
 /// Read a config or scenario file: a regular file of at most [`crate::config::MAX_FILE_BYTES`]
 /// (a device, a FIFO or a huge file is refused, never read until memory runs out).

@@ -6,7 +6,47 @@ use crate::config::{Config, RopeModelKind};
 use crate::plant::Outputs;
 use crate::sim::{plot, run_trip, RunResult};
 use std::fmt::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// `hoistsim paper`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Directory holding the paper-case*.toml configs.
+    #[arg(long, default_value = "config")]
+    pub config_dir: PathBuf,
+    /// Output directory for validation-table.md and the figures.
+    #[arg(long, default_value = "out/paper")]
+    pub out: PathBuf,
+}
+
+/// Run the paper's case studies 1-3 with every model: validation table and figures. A bar
+/// on a terminal; elsewhere (CI logs, pipes) one plain line per run, since indicatif draws
+/// nothing when stderr is not a terminal.
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let bar = indicatif::ProgressBar::new(RUNS as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "paper [{bar:30}] {pos}/{len} runs ({elapsed}, ~{eta} left) {msg}",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut n = 0usize;
+    let text = write_all(&a.config_dir, &a.out, &mut |done| {
+        n += 1;
+        if tty {
+            bar.inc(1);
+            bar.set_message(done.to_string());
+        } else {
+            eprintln!("paper: run {n}/{RUNS}: {done}");
+        }
+    })?;
+    bar.finish_and_clear();
+    print!("{text}");
+    println!("wrote {}", a.out.display());
+    Ok(super::Ended::Pass)
+}
 
 /// One run of the table.
 pub struct Row {

@@ -20,12 +20,71 @@ use std::io::Write;
 use std::path::Path;
 use thiserror::Error;
 
+/// `hoistsim replay DIR`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Recording directory (from `run --record`).
+    pub dir: std::path::PathBuf,
+    /// Output trace (default DIR/replay-trace.csv).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
+/// Re-run a recording offline; exit 1 unless its trace and frames are reproduced bit for bit.
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let r = replay(&a.dir, a.out.as_deref())?;
+    if let Some(t) = r.truncated_at {
+        println!(
+            "the recording is truncated at tick {t} (it did not end normally{}): replaying its complete prefix",
+            r.failure
+                .as_deref()
+                .map(|f| format!(": {f}"))
+                .unwrap_or_default()
+        );
+    }
+    if r.identical {
+        println!(
+            "replay of {} ticks: trace identical to the live run",
+            r.ticks
+        );
+    } else {
+        println!(
+            "replay of {} ticks differs from the live trace at line {}",
+            r.ticks,
+            r.first_difference.map_or("?".into(), |l| l.to_string())
+        );
+    }
+    match r.frame_difference {
+        None => println!(
+            "{} logged plant frames identical to the replay's",
+            r.frames_checked
+        ),
+        Some((tick, id)) => println!(
+            "logged plant frame {id:03X} at tick {tick} differs from the replay's ({} compared)",
+            r.frames_checked
+        ),
+    }
+    Ok(if r.passed() {
+        super::Ended::Pass
+    } else {
+        super::Ended::Failed
+    })
+}
+
 /// Replay failure (the recording cannot be replayed at all).
 #[derive(Debug, Error)]
 pub enum ReplayError {
-    /// Files.
+    /// A file of the recording is missing, unreadable or inconsistent (the input is wrong).
     #[error("{path}: {message}")]
     File {
+        /// File.
+        path: String,
+        /// Problem.
+        message: String,
+    },
+    /// Writing the replayed trace failed.
+    #[error("writing {path}: {message}")]
+    Output {
         /// File.
         path: String,
         /// Problem.
@@ -145,15 +204,37 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     let out_p = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| dir.join("replay-trace.csv"));
-    let mut w =
-        std::io::BufWriter::new(std::fs::File::create(&out_p).map_err(|e| file_err(&out_p, e))?);
-    let io = |e: std::io::Error| file_err(&out_p, e);
+    let out_err = |e: std::io::Error| ReplayError::Output {
+        path: out_p.display().to_string(),
+        message: e.to_string(),
+    };
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&out_p).map_err(out_err)?);
+    let io = out_err;
     trace::write_header(&mut w).map_err(io)?;
     trace::write_row(&mut w, &state.out, e0).map_err(io)?;
     // The logged plant frames (the status frame carries the loop's state, not the plant's:
     // not compared), by tick.
     let frames_p = dir.join(FRAMES);
     let mut logged: std::collections::BTreeMap<u64, Vec<crate::can::Frame>> = Default::default();
+    // A complete recording knows how many frames it logged: a frame log that is missing,
+    // empty or shorter is refused (its plant frames could not be checked).
+    if let (true, Some(n)) = (meta.complete, meta.frames_logged) {
+        let lines = if frames_p.exists() {
+            let text = read(&frames_p)?;
+            let (body, _) = record::inputs::complete_lines(&text);
+            body.lines().count() as u64
+        } else {
+            0
+        };
+        if lines != n {
+            return Err(file_err(
+                &frames_p,
+                format!(
+                    "holds {lines} complete frame lines, but the recording logged {n}: the frame log is missing, cut or replaced, so the plant frames cannot be checked"
+                ),
+            ));
+        }
+    }
     if frames_p.exists() {
         let text = read(&frames_p)?;
         let (body, _) = record::inputs::complete_lines(&text);

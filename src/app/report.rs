@@ -21,18 +21,60 @@ pub const MAX_POINTS: usize = 2000;
 /// the report refuses rather than exhaust memory).
 pub const MAX_TRACE_BYTES: u64 = 2 << 30;
 
-/// Save the verdict into a recording (called by the command that made it).
-pub fn save_verdict(dir: &Path, v: &super::verdict::Verdict) -> Result<()> {
-    let p = dir.join(VERDICT_FILE);
-    let text = serde_json::to_string_pretty(v).map_err(|e| Error::Thread(e.to_string()))?;
-    std::fs::write(&p, text + "\n").map_err(Error::io(format!("writing {}", p.display())))
+/// `hoistsim report DIR`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Recording directory (from `--record`, or a demo's out/demo/recording).
+    pub dir: PathBuf,
+    /// Output file (default DIR/report.html).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
-/// Save the loop statistics into a recording.
-pub fn save_stats(dir: &Path, r: &crate::rt::stats::Report) -> Result<()> {
-    let p = dir.join(STATS_FILE);
-    let text = serde_json::to_string_pretty(r).map_err(|e| Error::Thread(e.to_string()))?;
-    std::fs::write(&p, text + "\n").map_err(Error::io(format!("writing {}", p.display())))
+/// Write one self-contained HTML page of a recorded run.
+pub fn exec(a: Args) -> Result<super::Ended> {
+    let p = write(&a.dir, a.out.as_deref())?;
+    println!("wrote {}", p.display());
+    Ok(super::Ended::Pass)
+}
+
+/// Save the verdict into a recording (the command that made it, before printing it). A
+/// failed write (a full disk) does not hide the verdict: it becomes one of its reasons (the
+/// recording is incomplete), and the command still prints it and exits with its code.
+pub fn keep_verdict(dir: &Path, v: &mut super::verdict::Verdict) {
+    v.verdict = v.outcome();
+    let p = dir.join(VERDICT_FILE);
+    let text = serde_json::to_string_pretty(&*v).unwrap_or_default() + "\n";
+    if let Err(e) = crate::record::write_atomic(&p, text.as_bytes()) {
+        tracing::error!(file = %p.display(), error = %e, "recording: the verdict could not be saved");
+        v.fail(format!(
+            "recording incomplete: {} could not be written ({e})",
+            p.display()
+        ));
+    }
+}
+
+/// Save the loop statistics into a recording; a failed write is a reason of `v` (as
+/// [`keep_verdict`]).
+pub fn keep_stats(dir: &Path, r: &crate::rt::stats::Report, v: &mut super::verdict::Verdict) {
+    keep_json(&dir.join(STATS_FILE), r, "the statistics", v)
+}
+
+/// Write `value` as JSON to `path` (e.g. `--stats-json`); a failed write is a reason of `v`.
+pub fn keep_json<T: serde::Serialize>(
+    path: &Path,
+    value: &T,
+    what: &str,
+    v: &mut super::verdict::Verdict,
+) {
+    let text = serde_json::to_string_pretty(value).unwrap_or_default() + "\n";
+    if let Err(e) = crate::record::write_atomic(path, text.as_bytes()) {
+        tracing::error!(file = %path.display(), error = %e, "{what} could not be saved");
+        v.fail(format!(
+            "{what} could not be written to {} ({e})",
+            path.display()
+        ));
+    }
 }
 
 /// One chart: a title, a unit, and named series over the trace's time.
@@ -301,12 +343,8 @@ pub fn write(dir: &Path, out: Option<&Path>) -> Result<PathBuf> {
         .find_map(|l| l.strip_prefix("description = "))
         .map(|d| d.trim_matches('"').to_string())
         .unwrap_or_else(|| dir.display().to_string());
-    let verdict: Option<super::verdict::Verdict> = read(dir, VERDICT_FILE)
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .map(|v| super::verdict::Verdict {
-            reasons: strings(&v["reasons"]),
-            notes: strings(&v["notes"]),
-        });
+    let verdict: Option<super::verdict::Verdict> =
+        read(dir, VERDICT_FILE).and_then(|t| serde_json::from_str(&t).ok());
     let stats: Option<serde_json::Value> =
         read(dir, STATS_FILE).and_then(|t| serde_json::from_str(&t).ok());
     let events: Vec<EventRow> = read(dir, "events.csv")
@@ -366,10 +404,10 @@ table{{border-collapse:collapse;font-size:13px}} td,th{{border:1px solid #ccc;pa
                 h,
                 "<p><span class=\"{}\">{}</span></p><ul>",
                 if v.passed() { "pass" } else { "fail" },
-                if v.passed() { "PASS" } else { "FAILED" }
+                v.outcome().name()
             );
-            for r in &v.reasons {
-                let _ = write!(h, "<li>{}</li>", esc(r));
+            for r in v.against() {
+                let _ = write!(h, "<li>{}</li>", esc(&r));
             }
             for n in &v.notes {
                 let _ = write!(h, "<li>(note) {}</li>", esc(n));
@@ -457,16 +495,6 @@ table{{border-collapse:collapse;font-size:13px}} td,th{{border:1px solid #ccc;pa
         .unwrap_or_else(|| dir.join("report.html"));
     std::fs::write(&out, h).map_err(Error::io(format!("writing {}", out.display())))?;
     Ok(out)
-}
-
-fn strings(v: &serde_json::Value) -> Vec<String> {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|x| x.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default()
 }
 
 #[cfg(test)]

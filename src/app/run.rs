@@ -5,11 +5,12 @@
 //! a tokio runtime serves socketcand clients (with the same real-time scheduling as the loop,
 //! one priority below, when `--fifo` is given); the recorder writes files.
 //!
-//! The bus is opened (a socketcand port bound) by [`open_bus`] before anything else starts, so
-//! a taken port fails at once.
+//! The bus is opened (a socketcand port bound) by [`super::bus::open_bus`] before anything
+//! else starts, so a taken port fails at once.
 
+use super::bus::{Access, OpenBus, PeerArg};
+use super::monitor::{latest_trip, StatsLog, StatusLine, Warnings};
 use crate::can::any::{AnyBus, BusSpec};
-use crate::can::command::Reject;
 use crate::can::Bus;
 use crate::config::Config;
 use crate::rt::clock::MonotonicClock;
@@ -19,15 +20,224 @@ use crate::rt::realtime::run_realtime;
 use crate::rt::record;
 use crate::rt::sched::{setup_current_thread, RtOptions, RtSetup};
 use crate::rt::settings::{pacer_config, watchdog_ms, LoopSettings, Transport};
-use crate::rt::stats::{stats_channel, Counters, Percentiles, PhaseHists, Report};
+use crate::rt::stats::{stats_channel, Counters, PhaseHists, Report};
 use crate::rt::stop::StopWhen;
 use crate::rt::HilLoop;
 use crate::scenario::EventEngine;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
 use thiserror::Error;
+
+/// `hoistsim run CONFIG`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file.
+    pub config: PathBuf,
+    /// socketcand:HOST:PORT (serve), socketcan:IFACE, or null.
+    #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
+    pub bus: BusSpec,
+    /// Tick rate; sets sim.dt_s = 1/rate (default: from the config).
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// Lockstep (virtual time): one tick per valid command frame.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// As fast as possible with the built-in reference controller in this process (no bus).
+    #[arg(long, conflicts_with = "lockstep")]
+    pub fast: bool,
+    /// Record frames, trace and inputs into this directory (replayable).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Overwrite an existing recording in --record DIR.
+    #[arg(long)]
+    pub force: bool,
+    /// Write loop statistics (JSON) here at exit.
+    #[arg(long)]
+    pub stats_json: Option<PathBuf>,
+    /// Stop after this much simulated time, s.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Exit once in the safe state with the drum held this long (simulated s).
+    #[arg(long)]
+    pub exit_on_safe_stop_s: Option<f64>,
+    /// SCHED_FIFO priority for the loop thread (warns and continues if refused).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// mlockall (warns and continues if refused).
+    #[arg(long)]
+    pub mlockall: bool,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Spin this long before each deadline, us.
+    #[arg(long, default_value_t = 100)]
+    pub spin_us: u64,
+    /// Live status line period, s (0 = off).
+    #[arg(long, default_value_t = 1.0)]
+    pub status_every_s: f64,
+    /// Run this scenario's events and expectations inside the loop (against whatever
+    /// controller is on the bus); the report is printed at the end.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Serve `hoistsim inject` on this unix socket (default: inject-PID.sock in the user's
+    /// private runtime directory).
+    #[arg(long)]
+    pub inject_socket: Option<PathBuf>,
+    /// Do not serve live injections.
+    #[arg(long, conflicts_with = "inject_socket")]
+    pub no_inject: bool,
+    /// Append a JSON line of interval statistics (lateness percentiles, overruns, frames,
+    /// RSS) to this file every --stats-every-s (soak runs).
+    #[arg(long)]
+    pub stats_log: Option<PathBuf>,
+    /// Interval of --stats-log, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub stats_every_s: f64,
+    /// Let socketcand (and the console) listen on an address other than loopback (other
+    /// hosts can then reach the plant: see README "Security").
+    #[arg(long)]
+    pub allow_remote: bool,
+    /// Only this peer address may connect to socketcand (repeatable).
+    #[arg(long, value_name = "IP")]
+    pub allow_client: Vec<std::net::IpAddr>,
+    /// Only this peer may ever command (IP, or IP:PORT): it alone gets client number 1,
+    /// kept free for it; every other client's commands are rejected and counted.
+    #[arg(long, value_name = "IP[:PORT]", alias = "command-client")]
+    pub commander: Option<PeerArg>,
+    /// The operator console.
+    #[command(flatten)]
+    pub console: super::ConsoleFlags,
+}
+
+/// Check a flag's value against its range.
+fn flag_in(name: &str, v: f64, lo: f64, hi: f64, unit: &str) -> crate::Result<()> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(crate::Error::Usage(format!(
+            "{name} {v:e}: must be in [{lo}, {hi}] {unit}"
+        )))
+    }
+}
+
+/// An output file's directory must exist now: a bad path fails before the run, not after it.
+pub fn check_output_path(flag: &str, p: &std::path::Path) -> crate::Result<()> {
+    let dir = match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(crate::Error::Usage(format!(
+            "{flag} {}: the directory {} does not exist",
+            p.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Run the plant on a bus (or `--fast` with the reference controller in process); print the
+/// statistics table, a scenario's report and the verdict.
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let mut text = super::load_text(&a.config)?;
+    let mut cfg = super::load(&a.config, None)?;
+    if let Some(r) = a.rate_hz {
+        flag_in("--rate-hz", r, 10.0, 100_000.0, "Hz")?;
+        cfg.sim.dt_s = 1.0 / r;
+        cfg.validate().map_err(|source| crate::Error::Config {
+            path: format!("{} with --rate-hz {r}", a.config.display()),
+            source,
+        })?;
+        text = toml::to_string(&cfg).map_err(|e| crate::Error::Usage(e.to_string()))?;
+    }
+    if let Some(d) = a.duration_s {
+        flag_in("--duration-s", d, 1e-6, 1.0e6, "s")?;
+    }
+    if let Some(p) = &a.stats_json {
+        check_output_path("--stats-json", p)?;
+    }
+    if let Some(p) = &a.stats_log {
+        check_output_path("--stats-log", p)?;
+    }
+    let console = a.console.options(a.allow_remote)?;
+    if a.fast {
+        let o = run_fast(&cfg, &text, a.record.as_deref(), a.force, 1000)?;
+        let c = &o.final_out.cabin[0];
+        println!(
+            "fast run: {} ticks, cabin 1 at {:.3} m, {:+.3} m/s, drum held: {}",
+            o.report.counters["ticks"], c.depth_m, c.velocity_m_s, o.final_out.drum_stuck
+        );
+        println!("{}", o.report.table());
+        let mut v = super::verdict::of_run(&o, &super::verdict::Limits::of(&cfg), false);
+        if let Some(p) = &a.stats_json {
+            super::report::keep_json(p, &o.report, "the statistics", &mut v);
+        }
+        if let Some(dir) = &a.record {
+            super::report::keep_stats(dir, &o.report, &mut v);
+            super::report::keep_verdict(dir, &mut v);
+        }
+        return Ok(v.print());
+    }
+    let signals = Signals::install().map_err(crate::Error::io("installing the signal handlers"))?;
+    if !a.lockstep {
+        crate::model::cost::check_realtime(&cfg).map_err(crate::Error::Usage)?;
+    }
+    let rt = RtOptions {
+        fifo_priority: a.fifo,
+        mlockall: a.mlockall,
+        cpu: a.cpu,
+    };
+    let access = Access {
+        allow_remote: a.allow_remote,
+        allow: (!a.allow_client.is_empty()).then_some(a.allow_client.clone()),
+        commander: a.commander.map(|c| c.0),
+    };
+    let open = super::bus::open_bus(&a.bus, &super::bus::io_thread_options(&rt), &access)?;
+    let scenario = a
+        .scenario
+        .as_deref()
+        .map(crate::scenario::Scenario::load)
+        .transpose()?;
+    let opts = RunOptions {
+        rate_hz: 1.0 / cfg.sim.dt_s,
+        lockstep: a.lockstep,
+        record: a.record.clone(),
+        force: a.force,
+        stats_json: None,
+        duration_s: a.duration_s,
+        exit_on_safe_stop_s: a.exit_on_safe_stop_s,
+        rt,
+        spin_us: a.spin_us,
+        status_every_s: a.status_every_s,
+        scenario,
+        inject_socket: (!a.no_inject).then(|| {
+            a.inject_socket
+                .clone()
+                .unwrap_or_else(crate::scenario::socket::default_socket)
+        }),
+        stats_log: a.stats_log.clone(),
+        stats_every_s: a.stats_every_s,
+        signals,
+        console,
+    };
+    let o = run(&cfg, &text, open, &opts)?;
+    println!("{}", o.report.table());
+    let mut v = super::verdict::of_run(&o, &super::verdict::Limits::of(&cfg), o.scenario.is_some());
+    if let Some(r) = &o.scenario {
+        print!("{}", r.text());
+        v.merge(super::scenario::verdict_of(r));
+    }
+    if let Some(p) = &a.stats_json {
+        super::report::keep_json(p, &o.report, "the statistics", &mut v);
+    }
+    if let Some(dir) = &opts.record {
+        super::report::keep_stats(dir, &o.report, &mut v);
+        super::report::keep_verdict(dir, &mut v);
+    }
+    Ok(v.print())
+}
 
 /// Options of a run.
 #[derive(Debug, Clone)]
@@ -60,8 +270,8 @@ pub struct RunOptions {
     pub stats_log: Option<PathBuf>,
     /// Interval of `stats_log`, s (wall clock).
     pub stats_every_s: f64,
-    /// Set to stop the run (signals, an embedding caller).
-    pub stop: Arc<AtomicBool>,
+    /// Stops the run (signals, an embedding caller) and records the signal.
+    pub signals: Signals,
     /// Serve the operator console (`--console ADDR`).
     pub console: Option<crate::console::ConsoleOptions>,
 }
@@ -114,6 +324,9 @@ pub enum RunError {
     /// `--allow-remote`).
     #[error("{0}")]
     NotPermitted(String),
+    /// A `--bus` that cannot be used here (a usage error).
+    #[error("{0}")]
+    BadBus(String),
 }
 
 /// What a finished run reports.
@@ -132,6 +345,8 @@ pub struct RunOutcome {
     pub scenario: Option<crate::scenario::report::ScenarioReport>,
     /// Why the recording stopped early (a write failed), if it did.
     pub recording_error: Option<String>,
+    /// A signal ended the run.
+    pub interrupted: Option<Interruption>,
 }
 
 /// Wait for the recorder: its write error, if it stopped early.
@@ -145,139 +360,92 @@ fn join_recorder(
     }
 }
 
-/// Make SIGINT/SIGTERM set `stop` (the run then ends cleanly: statistics and recording are
-/// written).
-pub fn stop_on_signals(stop: &Arc<AtomicBool>) -> std::io::Result<()> {
-    signal_hook::flag::register(libc::SIGINT, stop.clone())?;
-    signal_hook::flag::register(libc::SIGTERM, stop.clone())?;
-    Ok(())
-}
-
-/// Who may reach the bus (socketcand; README "Security").
+/// SIGINT and SIGTERM for a run: they set `stop` (the run then ends cleanly: statistics and
+/// recording are written) and `signal` says which arrived (the verdict is INTERRUPTED).
 #[derive(Debug, Clone, Default)]
-pub struct Access {
-    /// Listening on an address other than loopback is allowed (`--allow-remote`).
-    pub allow_remote: bool,
-    /// Only these peers may connect (`--allow-client`).
-    pub allow: Option<Vec<std::net::IpAddr>>,
-    /// The one client allowed to command (`--command-client`).
-    pub commander: Option<std::net::SocketAddr>,
+pub struct Signals {
+    /// Set to stop the run (by a signal, or by the command itself).
+    pub stop: Arc<AtomicBool>,
+    /// The signal that arrived (0: none).
+    pub signal: Arc<AtomicUsize>,
 }
 
-/// An opened bus and the runtime that serves it.
-pub struct OpenBus {
-    bus: AnyBus,
-    runtime: Option<tokio::runtime::Runtime>,
-    transport: Transport,
-    io_warnings: Arc<Mutex<Vec<String>>>,
-    fixed_source: Option<u16>,
-}
-
-impl OpenBus {
-    /// The socketcand address, when serving one.
-    pub fn socketcand_addr(&self) -> Option<std::net::SocketAddr> {
-        match &self.bus {
-            AnyBus::Server(s) => Some(s.local_addr()),
-            _ => None,
+impl Signals {
+    /// Catch SIGINT and SIGTERM from now on.
+    pub fn install() -> std::io::Result<Self> {
+        let s = Self::default();
+        for sig in [libc::SIGINT, libc::SIGTERM] {
+            signal_hook::flag::register_usize(sig, s.signal.clone(), sig as usize)?;
+            signal_hook::flag::register(sig, s.stop.clone())?;
+        }
+        Ok(s)
+    }
+    /// The same signal record with another stop flag (a command that stops its plant itself).
+    pub fn with_stop(&self, stop: Arc<AtomicBool>) -> Self {
+        Self {
+            stop,
+            signal: self.signal.clone(),
         }
     }
-    /// The transport.
-    pub fn transport(&self) -> Transport {
-        self.transport
+    /// The signal that arrived, if one did.
+    pub fn received(&self) -> Option<i32> {
+        match self.signal.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
     }
 }
 
-/// Open the bus now: bind a socketcand port (a taken one fails here), open a SocketCAN
-/// interface. `io_rt`: scheduling for the socketcand I/O threads.
-pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions, access: &Access) -> Result<OpenBus, RunError> {
-    let err = |m: String| RunError::Bus {
-        spec: format!("{spec:?}"),
-        message: m,
-    };
-    let io_warnings: Arc<Mutex<Vec<String>>> = Arc::default();
-    match spec {
-        BusSpec::Socketcand(addr) => {
-            let bind: std::net::SocketAddr = addr.parse().map_err(|e| {
-                err(format!(
-                    "{addr}: {e} (give an IP address, e.g. 127.0.0.1:29536)"
-                ))
-            })?;
-            if !bind.ip().is_loopback() {
-                if !access.allow_remote {
-                    return Err(RunError::NotPermitted(format!(
-                        "listening on {bind} would let other hosts drive the hoist; pass --allow-remote to mean it (README \"Security\")"
-                    )));
-                }
-                tracing::warn!(
-                    %bind,
-                    allow = ?access.allow,
-                    commander = ?access.commander,
-                    "SOCKETCAND IS LISTENING BEYOND THIS HOST (--allow-remote): anyone who reaches {bind} can connect; only an authenticated tunnel makes that safe, and nothing here replaces a hard-wired safety circuit"
-                );
-            }
-            let reserved_ids = crate::can::dbc::MESSAGES
-                .iter()
-                .filter(|(_, id, ext)| !ext && *id != crate::can::dbc::DriveCommand::ID)
-                .map(|(_, id, _)| *id)
-                .collect();
-            // The I/O threads get the loop's real-time treatment (one priority below).
-            let io = io_rt.clone();
-            let w = io_warnings.clone();
-            let setup: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
-                let s = setup_current_thread(&io);
-                if let Ok(mut g) = w.lock() {
-                    g.extend(s.warnings);
-                }
-            });
-            let cfg = crate::can::socketcand::ServerConfig {
-                bind,
-                thread_setup: Some(crate::can::socketcand::server::ThreadSetup(setup.clone())),
-                allow: access.allow.clone(),
-                commander: access.commander,
-                reserved_ids,
-                ..Default::default()
-            };
-            let bound = crate::can::socketcand::server::bind(cfg)
-                .map_err(|e| err(format!("cannot listen on {addr}: {e}")))?;
-            let runtime = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(1)
-                .thread_name("hoistsim-io")
-                .on_thread_start(move || setup())
-                .enable_all()
-                .build()
-                .map_err(|e| err(format!("starting the I/O runtime: {e}")))?;
-            let bus = crate::can::socketcand::server::serve(runtime.handle(), bound)
-                .map_err(|e| err(format!("serving {addr}: {e}")))?;
-            Ok(OpenBus {
-                bus: AnyBus::Server(bus),
-                runtime: Some(runtime),
-                transport: Transport::Socketcand,
-                io_warnings,
-                fixed_source: access.commander.map(|_| 1),
-            })
+/// `SIGINT`, `SIGTERM` or `signal N`.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        s => format!("signal {s}"),
+    }
+}
+
+/// Where a signal caught the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interruption {
+    /// The signal.
+    pub signal: i32,
+    /// Ticks done.
+    pub tick: u64,
+    /// Plant time, s.
+    pub t_s: f64,
+    /// Cabin 1's depth, m.
+    pub depth_m: f64,
+    /// Cabin 1's speed, m/s (up positive).
+    pub speed_m_s: f64,
+    /// The plant's mode.
+    pub mode: crate::rt::latch::Mode,
+}
+
+impl Interruption {
+    /// Of a loop stopped now by `signal`.
+    pub fn of<B: Bus, H: crate::rt::hooks::TickHooks>(signal: i32, lp: &HilLoop<B, H>) -> Self {
+        let c = &lp.outputs().cabin[0];
+        Self {
+            signal,
+            tick: lp.ticks(),
+            t_s: lp.t_s(),
+            depth_m: c.depth_m,
+            speed_m_s: -c.velocity_m_s,
+            mode: lp.mode(),
         }
-        #[cfg(all(target_os = "linux", feature = "socketcan"))]
-        BusSpec::SocketCan(iface) => Ok(OpenBus {
-            bus: crate::can::socketcan_bus::open(iface)
-                .map(AnyBus::SocketCan)
-                .map_err(|e| err(e.to_string()))?,
-            runtime: None,
-            transport: Transport::SocketCan,
-            io_warnings,
-            fixed_source: None,
-        }),
-        #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
-        BusSpec::SocketCan(iface) => Err(err(crate::can::socketcan_bus::open(iface)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default())),
-        BusSpec::Null => Ok(OpenBus {
-            bus: AnyBus::Null,
-            runtime: None,
-            transport: Transport::Null,
-            io_warnings,
-            fixed_source: None,
-        }),
+    }
+    /// The verdict's line.
+    pub fn text(&self) -> String {
+        format!(
+            "interrupted by {} at t = {:.3} s (tick {}): cabin 1 at {:.3} m moving {:+.2} m/s (up +), mode {}; the run did not end by itself",
+            signal_name(self.signal),
+            self.t_s,
+            self.tick,
+            self.depth_m,
+            self.speed_m_s,
+            self.mode.name()
+        )
     }
 }
 
@@ -315,16 +483,6 @@ pub fn start_recording(
             source,
         },
     })
-}
-
-/// The scheduling of the socketcand I/O threads for a loop scheduled `rt`: the same, one
-/// FIFO priority below the loop, not pinned (they share the other CPU with the controller).
-pub fn io_thread_options(rt: &RtOptions) -> RtOptions {
-    RtOptions {
-        fifo_priority: rt.fifo_priority.map(|p| (p - 1).max(1)),
-        mlockall: false,
-        cpu: None,
-    }
 }
 
 /// Run the plant on an opened bus. `config_text` is stored with a recording for replay.
@@ -381,13 +539,22 @@ pub fn run(
     } else {
         None
     };
-    if let (Some(p), Some(inj)) = (&o.inject_socket, &injector) {
-        crate::scenario::live::listen(p, inj.clone()).map_err(|source| RunError::Inject {
-            path: p.display().to_string(),
-            source,
-        })?;
-        tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject --socket {} KIND [key=value ...]", p.display());
-    }
+    let _served = match (&o.inject_socket, &injector) {
+        (Some(p), Some(inj)) => {
+            let served = crate::scenario::socket::listen(
+                p,
+                inj.clone(),
+                crate::scenario::socket::PlantId::this(cfg.description.clone()),
+            )
+            .map_err(|source| RunError::Inject {
+                path: p.display().to_string(),
+                source,
+            })?;
+            tracing::info!(socket = %p.display(), "live fault injection: hoistsim inject KIND [key=value ...] (this plant: --pid {})", std::process::id());
+            Some(served)
+        }
+        _ => None,
+    };
     let snapshot = lp.snapshot();
     let _console = match &o.console {
         Some(co) => Some(start_console(
@@ -426,20 +593,34 @@ pub fn run(
         max_ticks: o.duration_s.map(|d| (d * o.rate_hz).round() as u64),
         safe_and_held_s: o.exit_on_safe_stop_s,
     };
-    let stop = o.stop.clone();
+    let signals = o.signals.clone();
     let handle = std::thread::Builder::new()
         .name("hoistsim-rt".into())
-        .spawn(move || -> (HilLoop<AnyBus, Option<EventEngine>>, RtSetup) {
+        .spawn(move || -> (HilLoop<AnyBus, Option<EventEngine>>, RtSetup, Option<Interruption>) {
             let setup = setup_current_thread(&rt_opts);
             let clock = MonotonicClock;
-            if !lock || run_lockstep(&mut lp, &clock, silence, &stop, when) == LockstepEnd::Silence
-            {
-                // Real time, or the lockstep controller went silent: the watchdog tripped;
-                // keep the plant alive in real time.
-                run_realtime(&mut lp, &clock, pacing, spin, &stop, when);
+            let stop = &signals.stop;
+            if !lock {
+                run_realtime(&mut lp, &clock, pacing, spin, stop, when);
+            } else if run_lockstep(&mut lp, &clock, silence, stop, when) == LockstepEnd::Silence {
+                // The lockstep controller left (silence): the watchdog tripped. The plant
+                // runs on in real time only until the hoist rests on its brake (at most a
+                // minute), then the run ends by itself with its verdict.
+                let rest = StopWhen {
+                    max_ticks: Some(
+                        (lp.ticks() + (60.0 / lp.model().dt_s) as u64)
+                            .min(when.max_ticks.unwrap_or(u64::MAX)),
+                    ),
+                    safe_and_held_s: when.safe_and_held_s.or(Some(1.0)),
+                };
+                run_realtime(&mut lp, &clock, pacing, spin, stop, rest);
             }
+            let interrupted = signals.received().map(|sig| {
+                lp.interrupted(sig);
+                Interruption::of(sig, &lp)
+            });
             lp.finish();
-            (lp, setup)
+            (lp, setup, interrupted)
         })
         .map_err(|e| RunError::Thread(format!("starting the real-time thread: {e}")))?;
 
@@ -472,16 +653,30 @@ pub fn run(
         }
         warn.maybe_log(&counters);
         let changes = Counters::get(&counters.command_source_changes);
-        if changes > last_source_changes {
-            last_source_changes = changes;
-            tracing::warn!(
-                client = Counters::get(&counters.command_source),
-                changes,
-                "audit: command source is now this client (its connection is logged above); commands from any other client are rejected"
-            );
+        // Logged once the live view shows the change (it is published a few ticks later).
+        let view = snapshot
+            .read()
+            .filter(|v| changes > last_source_changes && v.commander_changes >= changes);
+        if let Some(v) = view {
+            last_source_changes = v.commander_changes;
+            if v.command_source != 0 {
+                tracing::warn!(
+                    client = v.command_source,
+                    connection = v.command_conn,
+                    changes,
+                    "audit: client {} (connection #{}, its peer is in the connection log above) now holds command authority; commands from any other client are rejected",
+                    v.command_source,
+                    v.command_conn
+                );
+            } else {
+                tracing::warn!(
+                    changes,
+                    "audit: nobody holds command authority now (the commander's session ended); the next commander must claim it while the plant is safe"
+                );
+            }
         }
     }
-    let (mut lp, setup) = handle
+    let (mut lp, setup, interrupted) = handle
         .join()
         .map_err(|_| RunError::Thread("the real-time thread panicked".into()))?;
     for w in &setup.warnings {
@@ -506,9 +701,6 @@ pub fn run(
         .scenario
         .as_ref()
         .map(|s| crate::scenario::runner::report_of(s, cfg, &lp));
-    if let Some(p) = &o.inject_socket {
-        let _ = std::fs::remove_file(p);
-    }
     if let Some(p) = &o.stats_json {
         std::fs::write(
             p,
@@ -528,237 +720,8 @@ pub fn run(
         events: lp.log().iter().copied().collect(),
         scenario,
         recording_error,
+        interrupted,
     })
-}
-
-/// The live status line: the last window's lateness percentiles, stalls and overruns.
-struct StatusLine {
-    every: Duration,
-    last: Instant,
-    prev: [u64; 5],
-}
-
-impl StatusLine {
-    fn new(every_s: f64) -> Self {
-        Self {
-            every: Duration::from_secs_f64(every_s.max(0.0)),
-            last: Instant::now(),
-            prev: [0; 5],
-        }
-    }
-    fn maybe_print(
-        &mut self,
-        snapshot: &crate::rt::snapshot::SnapshotCell,
-        c: &Counters,
-        server: Option<&crate::can::socketcand::ServerStats>,
-        window: &mut PhaseHists,
-    ) {
-        if self.every.is_zero() || self.last.elapsed() < self.every {
-            return;
-        }
-        self.last = Instant::now();
-        let s = snapshot.read().unwrap_or_default();
-        let g = Counters::get;
-        let now = [
-            g(&c.overruns),
-            g(&c.catch_up_ticks),
-            g(&c.stalls),
-            g(&c.frames_rx),
-            g(&c.rejected),
-        ];
-        let d: Vec<u64> = now.iter().zip(&self.prev).map(|(a, b)| a - b).collect();
-        self.prev = now;
-        let lat = Percentiles::of(&window.lateness);
-        let gap = Percentiles::of(&window.command_gap);
-        window.reset();
-        let srv = server
-            .map(|st| {
-                let g =
-                    |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
-                format!(
-                    " | clients {} refused {} dropped {}",
-                    g(&st.clients_now),
-                    g(&st.refused),
-                    g(&st.to_plant_dropped) + g(&st.slow_clients_dropped)
-                )
-            })
-            .unwrap_or_default();
-        tracing::info!(
-            "t={:7.2}s {:9} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | cmd gap max {:.1} ms | overruns {} catch-up {} stalls {} | rx {} rej {}{}",
-            s.t_s,
-            ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
-            s.cabin_depth_m[0],
-            -s.cabin_velocity_m_s[0],
-            s.tension_drum_n[0] / 1e3,
-            s.drive_torque_nm / 1e3,
-            lat.p50_us,
-            lat.p99_us,
-            lat.max_us,
-            gap.max_us / 1e3,
-            d[0],
-            d[1],
-            d[2],
-            d[3],
-            d[4],
-            srv,
-        );
-    }
-}
-
-/// `--stats-log`: one JSON line of interval statistics per interval.
-struct StatsLog {
-    w: std::io::BufWriter<std::fs::File>,
-    path: String,
-    every_s: f64,
-    last: Instant,
-    started: Instant,
-    prev: [u64; 8],
-}
-
-impl StatsLog {
-    fn open(o: &RunOptions) -> Result<Option<Self>, RunError> {
-        let Some(p) = &o.stats_log else {
-            return Ok(None);
-        };
-        let path = p.display().to_string();
-        let err = |source| RunError::Stats {
-            path: path.clone(),
-            source,
-        };
-        let f = std::fs::File::create(p).map_err(err)?;
-        let mut l = Self {
-            w: std::io::BufWriter::new(f),
-            path: path.clone(),
-            every_s: o.stats_every_s,
-            last: Instant::now(),
-            started: Instant::now(),
-            prev: [0; 8],
-        };
-        l.line(
-            serde_json::json!({"t_s": 0.0, "rss_kb": crate::rt::stats::rss_kb(), "start": true}),
-        )?;
-        Ok(Some(l))
-    }
-    fn line(&mut self, v: serde_json::Value) -> Result<(), RunError> {
-        use std::io::Write;
-        let r = writeln!(self.w, "{v}").and_then(|_| self.w.flush());
-        r.map_err(|source| RunError::Stats {
-            path: self.path.clone(),
-            source,
-        })
-    }
-    fn maybe_write(
-        &mut self,
-        sink: &mut crate::rt::stats::StatsSink,
-        c: &Counters,
-    ) -> Result<(), RunError> {
-        if self.last.elapsed().as_secs_f64() < self.every_s {
-            return Ok(());
-        }
-        self.last = Instant::now();
-        let (lat, step) = sink.take_interval();
-        let g = Counters::get;
-        let now = [
-            g(&c.ticks),
-            g(&c.overruns),
-            g(&c.frames_rx),
-            g(&c.frames_tx),
-            g(&c.tx_dropped),
-            g(&c.record_dropped),
-            g(&c.catch_up_ticks),
-            g(&c.stalls),
-        ];
-        let d: Vec<u64> = now.iter().zip(&self.prev).map(|(a, b)| a - b).collect();
-        self.prev = now;
-        self.line(serde_json::json!({
-            "t_s": self.started.elapsed().as_secs_f64(),
-            "ticks": d[0], "overruns": d[1], "frames_rx": d[2], "frames_tx": d[3],
-            "tx_dropped": d[4], "record_dropped": d[5], "catch_up_ticks": d[6], "stalls": d[7],
-            "missed_cycles_total": g(&c.missed_cycles),
-            "catch_up_ticks_total": g(&c.catch_up_ticks),
-            "stalls_total": g(&c.stalls),
-            "max_stall_ms": g(&c.max_stall_ns) as f64 / 1e6,
-            "watchdog_trips_total": g(&c.watchdog_trips),
-            "supervision_trips_total": g(&c.supervision_trips),
-            "lateness_us": {"p50": lat.p50_us, "p99": lat.p99_us, "p999": lat.p999_us, "max": lat.max_us},
-            "step_us": {"p50": step.p50_us, "p99": step.p99_us, "max": step.max_us},
-            "rss_kb": crate::rt::stats::rss_kb(),
-        }))
-    }
-}
-
-/// Rate-limited warnings: at most one line per counter per second, summing what happened
-/// between.
-#[derive(Default)]
-struct Warnings {
-    last: Option<Instant>,
-    prev: [u64; 8],
-    prev_rej: [u64; Reject::ALL.len()],
-}
-
-impl Warnings {
-    fn maybe_log(&mut self, c: &Counters) {
-        if self
-            .last
-            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
-        {
-            return;
-        }
-        self.last = Some(Instant::now());
-        let g = Counters::get;
-        let now = [
-            g(&c.overruns),
-            g(&c.stalls),
-            g(&c.tx_dropped),
-            g(&c.bus_errors),
-            g(&c.watchdog_trips),
-            g(&c.record_dropped),
-            g(&c.saturated_signals),
-            g(&c.injections_refused),
-        ];
-        let names = [
-            "overruns",
-            "stalls",
-            "tx_dropped",
-            "bus_errors",
-            "watchdog_trips",
-            "record_dropped",
-            "saturated_signals",
-            "injections_refused",
-        ];
-        for i in 0..now.len() {
-            if now[i] > self.prev[i] {
-                if names[i] == "stalls" {
-                    tracing::warn!(
-                        new = now[i] - self.prev[i],
-                        total = now[i],
-                        max_stall_ms = g(&c.max_stall_ns) as f64 / 1e6,
-                        "the loop stalled (host stall, SIGSTOP or debugger): timing invalid"
-                    );
-                } else {
-                    tracing::warn!(
-                        counter = names[i],
-                        new = now[i] - self.prev[i],
-                        total = now[i],
-                        "loop counter increased"
-                    );
-                }
-            }
-        }
-        self.prev = now;
-        for (i, r) in Reject::ALL.iter().enumerate() {
-            let v = g(&c.rejected_by_kind[i]);
-            if v > self.prev_rej[i] {
-                tracing::warn!(
-                    kind = r.name(),
-                    new = v - self.prev_rej[i],
-                    total = v,
-                    "command frames rejected (not applied)"
-                );
-                self.prev_rej[i] = v;
-            }
-        }
-    }
 }
 
 /// Start the console and say where it is: the URL with the token on stdout (for the operator
@@ -836,18 +799,6 @@ pub fn run_fast(
         events: lp.log().iter().copied().collect(),
         scenario: None,
         recording_error,
+        interrupted: None,
     })
-}
-
-/// The supervision function that tripped last in a live view: (function, time, value).
-pub fn latest_trip(
-    v: &crate::rt::snapshot::LiveView,
-) -> Option<(crate::plant::hoist::supervision::Function, f64, f64)> {
-    use crate::plant::hoist::supervision::FUNCTIONS;
-    FUNCTIONS
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| v.trip_t_s[*i].is_finite())
-        .max_by(|a, b| v.trip_t_s[a.0].total_cmp(&v.trip_t_s[b.0]))
-        .map(|(i, f)| (*f, v.trip_t_s[i], v.trip_value[i]))
 }

@@ -3,8 +3,9 @@
 //! machine goes); `--realtime` runs the plant's real-time loop on socketcand with the
 //! reference controller as a second process, as a controller under test would be connected.
 
+use super::bus::{open_bus, pass_stream, Access, CommanderSocket};
 use super::child::ChildGuard;
-use super::run::{open_bus, run, RunOptions};
+use super::run::{run, RunOptions};
 use super::verdict::Verdict;
 use crate::can::any::BusSpec;
 use crate::config::Config;
@@ -14,8 +15,123 @@ use crate::scenario::runner;
 use crate::scenario::Scenario;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+
+/// `hoistsim scenario FILE... | DIR`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario file(s) (TOML), e.g. config/scenarios/estop-full-speed-up.toml, or
+    /// directories of them: several run as a campaign, in parallel on the cores.
+    #[arg(required = true, num_args = 1..)]
+    pub files: Vec<PathBuf>,
+    /// Write JUnit XML here (one test case per expectation, one per verdict).
+    #[arg(long)]
+    pub junit: Option<PathBuf>,
+    /// Shaft config (default: the scenario's `config`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Real time over socketcand with the controller as a second process (default:
+    /// virtual time, deterministic).
+    #[arg(long)]
+    pub realtime: bool,
+    /// socketcand port for --realtime.
+    #[arg(long, default_value_t = 29537)]
+    pub port: u16,
+    /// Record frames, trace, inputs and faults (replayable).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Overwrite an existing recording in --record DIR.
+    #[arg(long)]
+    pub force: bool,
+    /// Also write the report as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// The operator console (in virtual time the run is then paced to the wall clock and
+    /// the trip waits for the console's Start button).
+    #[command(flatten)]
+    pub console: super::ConsoleFlags,
+    /// Let the console listen on an address other than loopback (controls still need
+    /// the token).
+    #[arg(long)]
+    pub allow_remote: bool,
+}
+
+/// Run one rehearsal, or a campaign of several in parallel; print each report, the verdict
+/// and (with `--junit`) write JUnit XML.
+pub fn exec(a: Args) -> Result<super::Ended> {
+    let console = a.console.options(a.allow_remote)?;
+    for p in [&a.junit, &a.json].into_iter().flatten() {
+        super::run::check_output_path("the output file", p)?;
+    }
+    let files = expand(&a.files)?;
+    if files.len() > 1 {
+        if a.realtime || console.is_some() || a.record.is_some() || a.json.is_some() {
+            return Err(Error::Usage(
+                "--realtime, --console, --record and --json take one scenario; a campaign of several runs in virtual time (use --junit for its results)".into(),
+            ));
+        }
+        let c = campaign(&files, a.config.as_deref());
+        for (f, r) in &c {
+            match r {
+                Ok(o) => print!("{}{}", o.report.text(), o.verdict.text()),
+                Err(e) => println!("{}: error: {}", f.display(), super::error_chain(e)),
+            }
+        }
+        let (pass, fail, err) = tally(&c);
+        println!(
+            "campaign: {} scenario(s): {pass} passed, {fail} failed, {err} could not run",
+            c.len()
+        );
+        if let Some(p) = &a.junit {
+            super::write_file(p, &junit(&c))?;
+        }
+        return Ok(match (fail, err) {
+            (0, 0) => super::Ended::Pass,
+            (_, 0) => super::Ended::Failed,
+            // A scenario that could not run is a tool or input error, not a failed
+            // expectation: report the first as the command's error (exit 2 or 3).
+            _ => {
+                let first = c.into_iter().find_map(|(_, r)| r.err());
+                return Err(first.expect("an error was counted"));
+            }
+        });
+    }
+    let file = files.into_iter().next().expect("clap requires one");
+    let signals = if a.realtime || console.is_some() {
+        super::run::Signals::install().map_err(Error::io("installing the signal handlers"))?
+    } else {
+        super::run::Signals::default()
+    };
+    let file_name = file.display().to_string();
+    let o = scenario(&ScenarioOptions {
+        file,
+        config: a.config,
+        realtime: a.realtime,
+        port: a.port,
+        record: a.record.clone(),
+        force: a.force,
+        signals,
+        console,
+    })?;
+    print!("{}", o.report.text());
+    let mut v = o.verdict;
+    if let Some(p) = &a.json {
+        super::report::keep_json(p, &o.report, "the scenario report", &mut v);
+    }
+    if let Some(dir) = &a.record {
+        super::report::keep_stats(dir, &o.stats, &mut v);
+        super::report::keep_verdict(dir, &mut v);
+    }
+    if let Some(p) = &a.junit {
+        let x = crate::scenario::junit::xml(&[crate::scenario::junit::Case {
+            file: &file_name,
+            report: &o.report,
+            reasons: &v.reasons,
+        }]);
+        super::write_file(p, &x)?;
+    }
+    Ok(v.print())
+}
 
 /// Options.
 #[derive(Debug, Clone)]
@@ -32,8 +148,8 @@ pub struct ScenarioOptions {
     pub record: Option<PathBuf>,
     /// Overwrite an existing recording there.
     pub force: bool,
-    /// Set to stop (signals).
-    pub stop: Arc<AtomicBool>,
+    /// Signals (they stop the rehearsal: INTERRUPTED).
+    pub signals: super::run::Signals,
     /// Serve the operator console (virtual time is then paced to the wall clock).
     pub console: Option<crate::console::ConsoleOptions>,
 }
@@ -60,13 +176,15 @@ pub fn load(file: &Path, config: Option<&Path>) -> Result<(Scenario, Config, Str
     Ok((s, cfg, text))
 }
 
-/// A scenario's outcome: its report and the verdict (expectations, and in real time the
-/// loop's timing).
+/// A scenario's outcome: its report, the verdict (the loop's own record and the
+/// expectations, one rule with `run` and `demo`) and the loop's statistics.
 pub struct ScenarioOutcome {
     /// The report.
     pub report: ScenarioReport,
     /// The verdict.
     pub verdict: Verdict,
+    /// The loop's statistics.
+    pub stats: crate::rt::stats::Report,
 }
 
 /// The verdict of a report: every failed expectation is a reason.
@@ -81,29 +199,55 @@ pub fn verdict_of(r: &ScenarioReport) -> Verdict {
 /// Run one scenario.
 pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
+    let limits = super::verdict::Limits::of(&cfg);
     if !o.realtime {
-        let (report, _) = match &o.console {
+        let (report, lp) = match &o.console {
             None => runner::run(&s, &cfg, o.record.as_deref(), o.force)?,
             Some(co) => watched(&s, &cfg, co, o)?,
         };
-        let verdict = verdict_of(&report);
-        return Ok(ScenarioOutcome { report, verdict });
+        let stats = crate::rt::stats::Report::new(
+            if o.console.is_some() {
+                "virtual-paced"
+            } else {
+                "virtual"
+            },
+            1.0 / cfg.sim.dt_s,
+            &crate::rt::stats::PhaseHists::new(),
+            lp.counters(),
+            crate::rt::sched::RtSetup::default(),
+        );
+        let events: Vec<_> = lp.log().iter().copied().collect();
+        let mut verdict = super::verdict::of_loop(&events, &stats, &limits, true);
+        verdict.merge(verdict_of(&report));
+        if let Some(sig) = o.signals.received() {
+            verdict.interrupt(super::run::Interruption::of(sig, &lp).text());
+        }
+        return Ok(ScenarioOutcome {
+            report,
+            verdict,
+            stats,
+        });
     }
     let ctrl_cfg = runner::controller_config(&cfg, &s.controller)?;
-    // Bind first: a taken port fails here, before the controller starts.
+    // The controller's connection is bound first and pinned as the only commander; then the
+    // plant's port is bound: a taken port fails here, before the controller starts.
+    let commander =
+        CommanderSocket::bind().map_err(Error::io("binding the controller's socket"))?;
     let addr = format!("127.0.0.1:{}", o.port);
     let open = open_bus(
         &BusSpec::Socketcand(addr.clone()),
         &RtOptions::default(),
-        &super::run::Access::default(),
+        &Access {
+            commander: Some(commander.local()),
+            ..Access::default()
+        },
     )?;
-    let tmp = tempdir_for_controller()?;
-    let ctrl_path = tmp.join("controller-config.toml");
-    std::fs::write(
-        &ctrl_path,
-        toml::to_string(&ctrl_cfg).expect("a validated config serialises"),
-    )
-    .map_err(Error::io(format!("writing {}", ctrl_path.display())))?;
+    let plant_addr = open
+        .socketcand_addr()
+        .ok_or_else(|| Error::Thread("the plant serves no socketcand address".into()))?;
+    // The controller's config goes through its stdin: no file anyone could pre-create,
+    // link or find left behind.
+    let ctrl_text = toml::to_string(&ctrl_cfg).expect("a validated config serialises");
     let settle = s.controller.settle_s.unwrap_or(3.0);
     let duration = s
         .duration_s
@@ -123,46 +267,40 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
         inject_socket: None,
         stats_log: None,
         stats_every_s: 60.0,
-        stop: o.stop.clone(),
+        signals: o.signals.clone(),
         console: o.console.clone(),
     };
     let plant_cfg = cfg.clone();
     let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
     let plant = std::thread::spawn(move || run(&plant_cfg, &cfg_text, open, &opts));
+    let stream = commander.connect(plant_addr).map_err(Error::io(format!(
+        "connecting the controller's socket to {plant_addr}"
+    )))?;
     let exe = std::env::current_exe().map_err(Error::io("finding this executable"))?;
-    let mut child = ChildGuard::spawn(
-        std::process::Command::new(exe)
-            .arg("controller")
-            .arg(&ctrl_path)
-            .args(["--bus", &format!("socketcand:{addr}")])
-            .stdout(std::process::Stdio::null()),
-    )
-    .map_err(Error::io("starting the controller process"))?;
+    let mut cmd = std::process::Command::new(exe);
+    let fd = pass_stream(&mut cmd, &stream);
+    cmd.arg("controller")
+        .arg("-")
+        .args(["--bus", &format!("socketcand-fd:{fd}")])
+        .stdout(std::process::Stdio::null());
+    let mut child = ChildGuard::spawn_with_stdin(&mut cmd, ctrl_text.into_bytes())
+        .map_err(Error::io("starting the controller process"))?;
+    drop(stream);
     let outcome = plant
         .join()
         .map_err(|_| Error::Thread("the plant thread panicked".into()))?;
     child.kill();
-    let _ = std::fs::remove_dir_all(&tmp);
     let outcome = outcome?;
+    let mut verdict = super::verdict::of_run(&outcome, &limits, true);
     let report = outcome
         .scenario
         .ok_or_else(|| Error::Thread("the run did not return a scenario report".into()))?;
-    let mut verdict = verdict_of(&report);
-    // Real time: the loop's timing decides whether the result counts.
-    let lv = super::verdict::of_loop(
-        &outcome.events,
-        &outcome.report,
-        cfg.hil.max_stall_ms,
-        false,
-    );
-    for r in lv
-        .reasons
-        .into_iter()
-        .filter(|r| r.starts_with("timing invalid") || r.starts_with("recording"))
-    {
-        verdict.fail(r);
-    }
-    Ok(ScenarioOutcome { report, verdict })
+    verdict.merge(verdict_of(&report));
+    Ok(ScenarioOutcome {
+        report,
+        verdict,
+        stats: outcome.report,
+    })
 }
 
 /// A virtual-time rehearsal paced to the wall clock with the console serving it; the trip
@@ -213,19 +351,12 @@ fn watched(
         Some(runner::Watched {
             injections,
             trip: trip.clone(),
-            stop: o.stop.clone(),
+            stop: o.signals.stop.clone(),
             started: &mut started,
         }),
     )?;
     drop(console);
     Ok(r)
-}
-
-/// A private directory for the controller's config.
-fn tempdir_for_controller() -> Result<PathBuf> {
-    let d = std::env::temp_dir().join(format!("hoistsim-scenario-{}", std::process::id()));
-    std::fs::create_dir_all(&d).map_err(Error::io(format!("creating {}", d.display())))?;
-    Ok(d)
 }
 
 /// Scenario files from the command line: files as given, directories as their `*.toml`
@@ -279,7 +410,7 @@ pub fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult>
                     port: 0,
                     record: None,
                     force: false,
-                    stop: Arc::new(AtomicBool::new(false)),
+                    signals: super::run::Signals::default(),
                     console: None,
                 });
                 if let Ok(mut v) = results.lock() {

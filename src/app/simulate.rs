@@ -31,6 +31,99 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     }
 }
 
+/// `hoistsim simulate CONFIG`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Config file (TOML).
+    pub config: std::path::PathBuf,
+    /// Model overrides.
+    #[command(flatten)]
+    pub flags: super::ModelFlags,
+    /// Output directory (default: a run folder of its own, out/simulate/CONFIG-MODEL).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Write a trace of more than 2 000 000 rows (see README "Reliability").
+    #[arg(long)]
+    pub allow_large_output: bool,
+}
+
+/// Run a whole prescribed trip faster than real time; write trace.csv, summary.json, PNGs;
+/// print the summary and a verdict.
+pub fn exec(a: Args) -> crate::Result<super::Ended> {
+    let cfg = super::load(&a.config, Some(&a.flags))?;
+    check_output_size(&cfg, a.allow_large_output)?;
+    if let Some(w) = crate::model::cost::batch_warning(&cfg) {
+        tracing::warn!("{w}");
+    }
+    let out = a.out.unwrap_or_else(|| default_run_dir(&a.config, &cfg));
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {percent}% ({elapsed} elapsed, ~{eta} left)",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar.set_message("simulating");
+    let (model, res) = simulate(&cfg, |done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+    });
+    bar.finish_and_clear();
+    let cfg_text = toml::to_string(&cfg).map_err(|e| crate::Error::Usage(e.to_string()))?;
+    write_results(&out, &res, &cfg_text)?;
+    if !a.no_plots {
+        write_plots(&out, &res)?;
+    }
+    print!("{}", summary_text(&model.label(), &res));
+    println!("  wrote {}", out.display());
+    let mut v = super::verdict::Verdict::default();
+    if let Some(f) = &res.summary.fault {
+        v.fail(format!("the run ended early: {f}"));
+    }
+    Ok(v.print())
+}
+
+/// The lines `simulate` prints about a run.
+pub fn summary_text(label: &str, res: &RunResult) -> String {
+    use std::fmt::Write as _;
+    let s = &res.summary;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{label}: {:.1} s simulated in {:.2} s (real-time factor {:.0})",
+        s.duration_s, s.wall_time_s, s.real_time_factor
+    );
+    for (b, br) in s.branch.iter().enumerate() {
+        let _ = writeln!(
+            t,
+            "  branch {}: static {:.4} m (closed form {:.4} m), max {:.4} m at {:.3} s, dynamic swing {:.4} m ({:.2}-{:.2} s), raw swing {:.4} m, wheel tension {:.1}..{:.1} kN",
+            b + 1,
+            br.static_elongation_m,
+            br.static_elongation_closed_form_m,
+            br.max_elongation_m,
+            br.max_elongation_t_s,
+            br.dynamic_swing.amplitude_m,
+            br.dynamic_swing.from_s,
+            br.dynamic_swing.to_s,
+            br.raw_elongation_swing.amplitude_m,
+            br.min_tension_drum_n / 1e3,
+            br.peak_tension_drum_n / 1e3
+        );
+    }
+    let _ = writeln!(
+        t,
+        "  peak drive torque {:.1} kN m, slack events {}, energy residual {:.2e}",
+        s.peak_drive_torque_nm / 1e3,
+        s.slack_events,
+        s.max_energy_residual_rel
+    );
+    t
+}
+
 /// Most trace rows `simulate` writes unless `--allow-large-output` (about 1.4 GB of CSV and as
 /// much memory while the run lasts).
 pub const MAX_TRACE_ROWS: u64 = 2_000_000;

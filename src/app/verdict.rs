@@ -1,46 +1,144 @@
-//! Verdicts: every command that runs a trip ends with PASS or FAILED and every reason, and
-//! an exit code that matches (README "Exit codes": 0 pass; 1 failed verdict, failed
-//! expectation or differing replay; 2 usage or config error; 3 runtime or I/O error).
+//! Verdicts, decided here for every command that runs a trip: one rule, four outcomes, one
+//! exit code each (README "Verdicts and exit codes"):
+//!
+//! * **INTERRUPTED** (130): SIGINT or SIGTERM ended the run before it ended by itself; the
+//!   verdict says when and in what state. It says nothing about the controller.
+//! * **INCONCLUSIVE** (4): the plant declared the run's timing invalid (stalls over
+//!   `hil.max_stall_ms`, skipped deadlines, overruns beyond `hil.max_overrun_percent`): the
+//!   host, not the controller, decided it; run it again.
+//! * **FAILED** (1): a reason against it (a plant fault, an unexpected safe state, a
+//!   supervision trip outside a rehearsal, a missed target, a failed expectation, a lost
+//!   record, a controller process that failed).
+//! * **PASS** (0): none of the above. Notes (overruns caught up, rejected frames, a parked
+//!   hoist's session ended by the watchdog) never fail a run.
+//!
+//! The same rule for `run`, `run --scenario`, `scenario` and `demo`: in a rehearsal the
+//! scenario's expectations judge the plant's safe states and trips (an expected e-stop is
+//! not a failure), outside one an unplanned safe state is.
 
+use super::Ended;
 use crate::rt::latch::{Mode, SafeCause};
 use crate::rt::log::{LoopEvent, LoopEventKind};
 use crate::rt::stats::Report;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-/// A verdict: PASS when there is no reason against it; notes do not fail it.
-#[derive(Debug, Clone, Default, Serialize)]
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "UPPERCASE")]
+pub enum Outcome {
+    /// No reason against it.
+    #[default]
+    Pass,
+    /// A reason against it.
+    Failed,
+    /// The plant declared its timing invalid.
+    Inconclusive,
+    /// A signal ended it.
+    Interrupted,
+}
+
+impl Outcome {
+    /// `PASS`, `FAILED`, `INCONCLUSIVE`, `INTERRUPTED`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Pass => "PASS",
+            Outcome::Failed => "FAILED",
+            Outcome::Inconclusive => "INCONCLUSIVE",
+            Outcome::Interrupted => "INTERRUPTED",
+        }
+    }
+    /// How the command ends.
+    pub fn ended(self) -> Ended {
+        match self {
+            Outcome::Pass => Ended::Pass,
+            Outcome::Failed => Ended::Failed,
+            Outcome::Inconclusive => Ended::Inconclusive,
+            Outcome::Interrupted => Ended::Interrupted,
+        }
+    }
+}
+
+/// A verdict: its outcome follows from what it holds.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Verdict {
-    /// Why it failed (empty: PASS).
+    /// The outcome (written for readers of `verdict.json`; recomputed from the rest).
+    #[serde(default = "pass")]
+    pub verdict: Outcome,
+    /// Why it failed.
+    #[serde(default)]
     pub reasons: Vec<String>,
+    /// Why its timing is invalid (INCONCLUSIVE).
+    #[serde(default)]
+    pub timing: Vec<String>,
+    /// The signal that ended it, with the time and state (INTERRUPTED).
+    #[serde(default)]
+    pub interrupted: Option<String>,
     /// What is worth knowing but does not fail the run.
+    #[serde(default)]
     pub notes: Vec<String>,
 }
 
+fn pass() -> Outcome {
+    Outcome::Pass
+}
+
 impl Verdict {
-    /// No reason against it.
+    /// The outcome: interrupted, else inconclusive, else failed, else pass.
+    pub fn outcome(&self) -> Outcome {
+        if self.interrupted.is_some() {
+            Outcome::Interrupted
+        } else if !self.timing.is_empty() {
+            Outcome::Inconclusive
+        } else if !self.reasons.is_empty() {
+            Outcome::Failed
+        } else {
+            Outcome::Pass
+        }
+    }
+    /// PASS.
     pub fn passed(&self) -> bool {
-        self.reasons.is_empty()
+        self.outcome() == Outcome::Pass
     }
     /// Add a reason against it.
     pub fn fail(&mut self, r: impl Into<String>) {
         self.reasons.push(r.into());
+        self.verdict = self.outcome();
+    }
+    /// The run's timing is invalid for this reason.
+    pub fn timing_invalid(&mut self, r: impl Into<String>) {
+        self.timing.push(r.into());
+        self.verdict = self.outcome();
+    }
+    /// A signal ended the run.
+    pub fn interrupt(&mut self, what: impl Into<String>) {
+        self.interrupted = Some(what.into());
+        self.verdict = self.outcome();
     }
     /// Add a note.
     pub fn note(&mut self, n: impl Into<String>) {
         self.notes.push(n.into());
     }
-    /// Merge another verdict's reasons and notes.
+    /// Merge another verdict.
     pub fn merge(&mut self, o: Verdict) {
         self.reasons.extend(o.reasons);
+        self.timing.extend(o.timing);
+        if self.interrupted.is_none() {
+            self.interrupted = o.interrupted;
+        }
         self.notes.extend(o.notes);
+        self.verdict = self.outcome();
     }
-    /// `verdict: PASS` / `verdict: FAILED`, then one line per reason and note.
+    /// Every line that says why it is not a pass (interruption, timing, reasons).
+    pub fn against(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.interrupted.iter().cloned().collect();
+        v.extend(self.timing.iter().cloned());
+        v.extend(self.reasons.iter().cloned());
+        v
+    }
+    /// `verdict: OUTCOME`, then one line per interruption, timing reason, reason and note.
     pub fn text(&self) -> String {
-        let mut s = format!(
-            "verdict: {}\n",
-            if self.passed() { "PASS" } else { "FAILED" }
-        );
-        for r in &self.reasons {
+        let mut s = format!("verdict: {}\n", self.outcome().name());
+        for r in self.against() {
             s += &format!("  - {r}\n");
         }
         for n in &self.notes {
@@ -48,31 +146,60 @@ impl Verdict {
         }
         s
     }
+    /// Print [`Self::text`] on stdout; how the command ended.
+    pub fn print(&self) -> Ended {
+        print!("{}", self.text());
+        self.outcome().ended()
+    }
+}
+
+/// A signed distance as a person reads it: millimetres below a metre, metres above.
+pub fn distance(m: f64) -> String {
+    if m.abs() < 1.0 {
+        format!("{:+.1} mm", m * 1e3)
+    } else {
+        format!("{m:+.3} m")
+    }
 }
 
 /// The verdict of a finished run: [`of_loop`] and the recording.
-pub fn of_run(
-    o: &super::run::RunOutcome,
-    max_stall_ms: f64,
-    commanded_estop_fails: bool,
-) -> Verdict {
-    let mut v = of_loop(&o.events, &o.report, max_stall_ms, commanded_estop_fails);
+pub fn of_run(o: &super::run::RunOutcome, limits: &Limits, in_scenario: bool) -> Verdict {
+    let mut v = of_loop(&o.events, &o.report, limits, in_scenario);
     if let Some(e) = &o.recording_error {
         v.fail(format!("recording failed and is truncated: {e}"));
+    }
+    if let Some(i) = &o.interrupted {
+        v.interrupt(i.text());
     }
     v
 }
 
+/// The timing limits a run is judged by (from `[hil]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// `hil.max_stall_ms`.
+    pub max_stall_ms: f64,
+    /// `hil.max_overrun_percent`.
+    pub max_overrun_percent: f64,
+}
+
+impl Limits {
+    /// From a config.
+    pub fn of(cfg: &crate::config::Config) -> Self {
+        Self {
+            max_stall_ms: cfg.hil.max_stall_ms,
+            max_overrun_percent: cfg.hil.max_overrun_percent,
+        }
+    }
+}
+
 /// What the loop's own record says about a run: safe states with their cause and time,
-/// plant faults, supervision trips, watchdog trips, stalls over the limit, lost records.
-/// `commanded_estop_fails`: a commanded emergency stop fails the run (the reference
-/// controller never sends one) or is only noted (a controller under test may test it).
-pub fn of_loop(
-    events: &[LoopEvent],
-    report: &Report,
-    max_stall_ms: f64,
-    commanded_estop_fails: bool,
-) -> Verdict {
+/// plant faults, supervision trips, stalls and overruns over the limits, lost records.
+/// `in_scenario`: a rehearsal's expectations judge its safe states and trips (they are
+/// notes here); outside one an unplanned safe state fails the run. Everywhere an emergency
+/// stop the controller commanded is its own decision (a note) and a watchdog trip after the
+/// controller parked the hoist only ends its session (a note).
+pub fn of_loop(events: &[LoopEvent], report: &Report, lim: &Limits, in_scenario: bool) -> Verdict {
     let mut v = Verdict::default();
     let c = |k: &str| report.counters.get(k).copied().unwrap_or(0);
     for e in events {
@@ -91,14 +218,15 @@ pub fn of_loop(
                     "the controller stopped sending at t = {:.3} s after parking the hoist (drive disabled, brake applied): the watchdog ended the session",
                     e.t_s
                 )),
-                (Mode::SafeState, _, Some(SafeCause::CommandedEmergencyStop))
-                    if !commanded_estop_fails =>
-                {
-                    v.note(format!(
-                        "SafeState at t = {:.3} s: emergency stop commanded by the controller",
-                        e.t_s
-                    ))
-                }
+                (Mode::SafeState, _, Some(SafeCause::CommandedEmergencyStop)) => v.note(format!(
+                    "SafeState at t = {:.3} s: emergency stop commanded by the controller",
+                    e.t_s
+                )),
+                (Mode::SafeState, _, Some(cause)) if in_scenario => v.note(format!(
+                    "SafeState at t = {:.3} s: {} (the scenario's expectations judge it)",
+                    e.t_s,
+                    cause.name()
+                )),
                 (Mode::SafeState, _, Some(cause)) => {
                     v.fail(format!("SafeState at t = {:.3} s: {}", e.t_s, cause.name()))
                 }
@@ -106,31 +234,41 @@ pub fn of_loop(
             }
         }
     }
-    let trips: Vec<&LoopEvent> = events
+    let first_trip = events
         .iter()
-        .filter(|e| matches!(e.kind, LoopEventKind::SupervisionTrip { .. }))
-        .collect();
+        .find(|e| matches!(e.kind, LoopEventKind::SupervisionTrip { .. }))
+        .map(|e| format!(", first {} at t = {:.3} s", e.kind.detail(), e.t_s))
+        .unwrap_or_default();
     if c("supervision_trips") > 0 {
-        let first = trips
-            .first()
-            .map(|e| format!(", first {} at t = {:.3} s", e.kind.detail(), e.t_s))
-            .unwrap_or_default();
-        v.fail(format!(
-            "{} supervision trip(s){first}",
-            c("supervision_trips")
-        ));
+        let t = format!("{} supervision trip(s){first_trip}", c("supervision_trips"));
+        if in_scenario {
+            v.note(format!("{t} (the scenario's expectations judge them)"));
+        } else {
+            v.fail(t);
+        }
     }
     let stalls = c("stalls");
     if stalls > 0 {
-        v.fail(format!(
-            "timing invalid: {stalls} stall(s) over hil.max_stall_ms = {max_stall_ms} ms (longest {:.1} ms)",
+        v.timing_invalid(format!(
+            "timing invalid: {stalls} stall(s) over hil.max_stall_ms = {} ms (longest {:.1} ms)",
+            lim.max_stall_ms,
             c("max_stall_us") as f64 / 1e3
         ));
     }
     if c("missed_cycles") > 0 {
-        v.fail(format!(
+        v.timing_invalid(format!(
             "timing invalid: {} deadline(s) skipped beyond the catch-up limit",
             c("missed_cycles")
+        ));
+    }
+    let ticks = c("ticks").max(1);
+    let overrun_pct = 100.0 * c("overruns") as f64 / ticks as f64;
+    if report.mode == "realtime" && overrun_pct > lim.max_overrun_percent {
+        v.timing_invalid(format!(
+            "timing invalid: {:.1} % of ticks overran their period ({} of {ticks}), more than hil.max_overrun_percent = {} %",
+            overrun_pct,
+            c("overruns"),
+            lim.max_overrun_percent
         ));
     }
     if c("record_dropped") > 0 {
@@ -153,4 +291,29 @@ pub fn of_loop(
         ));
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interrupted_beats_inconclusive_beats_failed_beats_pass() {
+        let mut v = Verdict::default();
+        assert_eq!(v.outcome(), Outcome::Pass);
+        v.note("n");
+        assert!(v.passed());
+        v.fail("a");
+        assert_eq!(v.outcome(), Outcome::Failed);
+        v.timing_invalid("t");
+        assert_eq!(v.outcome(), Outcome::Inconclusive);
+        v.interrupt("SIGINT");
+        assert_eq!(v.outcome(), Outcome::Interrupted);
+        assert_eq!(v.print(), Ended::Interrupted);
+        let back: Verdict = serde_json::from_str(&serde_json::to_string(&v).unwrap()).unwrap();
+        assert_eq!(back.outcome(), Outcome::Interrupted);
+        assert!(serde_json::to_string(&v)
+            .unwrap()
+            .contains("\"verdict\":\"INTERRUPTED\""));
+    }
 }

@@ -15,14 +15,29 @@ pub enum BusSpec {
     Socketcand(String),
     /// `socketcan:IFACE`.
     SocketCan(String),
+    /// `socketcand-fd:N` (controller only): a TCP stream to a socketcand server, already
+    /// connected and inherited as file descriptor N (`demo` and `scenario --realtime` hand
+    /// their controller the connection the plant pinned as its only commander).
+    SocketcandFd(i32),
     /// `null`: sends vanish, nothing arrives (loop timing benchmarks).
     Null,
 }
 
 /// A `--bus` value that does not parse.
 #[derive(Debug, Error)]
-#[error("bad --bus {0:?}: expected socketcand:HOST:PORT, socketcan:IFACE or null")]
+#[error("bad --bus {0:?}: expected socketcand:HOST:PORT (e.g. socketcand:127.0.0.1:29536), socketcan:IFACE or null")]
 pub struct BusSpecError(pub String);
+
+impl std::fmt::Display for BusSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BusSpec::Socketcand(a) => write!(f, "socketcand:{a}"),
+            BusSpec::SocketCan(i) => write!(f, "socketcan:{i}"),
+            BusSpec::SocketcandFd(n) => write!(f, "socketcand-fd:{n}"),
+            BusSpec::Null => f.write_str("null"),
+        }
+    }
+}
 
 impl std::str::FromStr for BusSpec {
     type Err = BusSpecError;
@@ -38,6 +53,9 @@ impl std::str::FromStr for BusSpec {
                 Ok(BusSpec::Socketcand(a.to_string()))
             }
             Some(("socketcan", i)) if !i.is_empty() => Ok(BusSpec::SocketCan(i.to_string())),
+            Some(("socketcand-fd", n)) if n.parse::<i32>().is_ok_and(|n| n > 2) => {
+                Ok(BusSpec::SocketcandFd(n.parse().unwrap_or(-1)))
+            }
             _ => Err(BusSpecError(s.to_string())),
         }
     }
@@ -94,6 +112,17 @@ impl Bus for AnyBus {
     fn begin_read(&mut self) {
         if let AnyBus::Server(b) = self {
             b.begin_read()
+        }
+    }
+    fn peer_connected(&self, client: u16, conn: u32) -> bool {
+        match self {
+            AnyBus::Server(b) => b.peer_connected(client, conn),
+            _ => true,
+        }
+    }
+    fn set_commander(&mut self, who: Option<(u16, u32)>) {
+        if let AnyBus::Server(b) = self {
+            b.set_commander(who)
         }
     }
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {

@@ -44,6 +44,19 @@ pub trait Bus: Send {
     /// them here.
     fn begin_read(&mut self) {}
 
+    /// Whether connection `conn` of client `client` is still connected (a bus without
+    /// clients: always). Called each tick for the commander: no allocation, no lock.
+    fn peer_connected(&self, client: u16, conn: u32) -> bool {
+        let _ = (client, conn);
+        true
+    }
+
+    /// The loop's commander now (client number, connection serial), so a multi-client
+    /// transport never evicts it to make room for another connection.
+    fn set_commander(&mut self, who: Option<(u16, u32)>) {
+        let _ = who;
+    }
+
     /// Wait up to `timeout` for a frame (not for the real-time path: lockstep and
     /// controllers). The default polls every 50 us.
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {

@@ -31,6 +31,9 @@ pub struct Frame {
     /// Which client of a multi-client transport sent it (socketcand: slot + 1); 0 = not known
     /// or a single-peer bus.
     pub client: u16,
+    /// The serial of the connection that sent it (never reused by a transport, unlike the
+    /// client number); 0 = not known or a single-peer bus.
+    pub conn: u32,
 }
 
 impl PartialEq for Frame {
@@ -58,6 +61,7 @@ impl Default for Frame {
             t_us: 0,
             rx_ns: 0,
             client: 0,
+            conn: 0,
         }
     }
 }

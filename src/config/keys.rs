@@ -56,17 +56,17 @@ const fn kx(key: &'static str, unit: &'static str, lo: f64, hi: f64, what: &'sta
 
 /// The table.
 pub const KEYS: &[Key] = &[
-    kx(
+    k(
         "physics.gravity_m_s2",
         "m/s^2",
-        0.0,
+        1.0,
         30.0,
         "gravitational acceleration",
     ),
-    kx(
+    k(
         "drum.diameter_m",
         "m",
-        0.0,
+        0.5,
         20.0,
         "rope-centre diameter of the friction wheel",
     ),
@@ -98,12 +98,12 @@ pub const KEYS: &[Key] = &[
         1e8,
         "viscous friction",
     ),
-    kx(
+    k(
         "drum.wrap_angle_rad",
         "rad",
-        0.0,
+        std::f64::consts::FRAC_PI_2,
         std::f64::consts::TAU,
-        "rope wrap on the wheel (at most one turn)",
+        "rope wrap on the wheel (a quarter to one turn; Koepe wheels wrap about half a turn)",
     ),
     kx(
         "hoist_rope.mass_per_length_kg_m",
@@ -140,10 +140,10 @@ pub const KEYS: &[Key] = &[
         200.0,
         "tail (balance) rope mass per length",
     ),
-    kx(
+    k(
         "cabins.empty_mass_kg",
         "kg",
-        0.0,
+        100.0,
         1e6,
         "mass of each empty conveyance",
     ),
@@ -270,6 +270,13 @@ pub const KEYS: &[Key] = &[
         0.1,
         60_000.0,
         "a longer gap between tick starts is a stall (timing invalid)",
+    ),
+    k(
+        "hil.max_overrun_percent",
+        "%",
+        0.0,
+        100.0,
+        "more ticks than this overrunning their period make a real-time run timing-invalid",
     ),
     k(
         "hil.max_catch_up_ticks",
@@ -495,12 +502,12 @@ pub const KEYS: &[Key] = &[
         5000.0,
         "underwind depth (overrides the margin)",
     ),
-    kx(
+    k(
         "supervision.overspeed_factor",
         "-",
-        0.0,
-        10.0,
-        "overspeed above this times the envelope",
+        1.0,
+        2.0,
+        "overspeed above this times the envelope (below 1 the normal trip would trip)",
     ),
     k(
         "supervision.overspeed_creep_m_s",
@@ -523,12 +530,12 @@ pub const KEYS: &[Key] = &[
         1e8,
         "slack rope below this tension",
     ),
-    kx(
+    k(
         "supervision.overload_tension_n",
         "N",
-        0.0,
+        1e3,
         1e9,
-        "overload above this tension",
+        "overload above this tension (must exceed the largest static tension)",
     ),
     k(
         "supervision.min_static_safety_factor",
@@ -683,7 +690,10 @@ mod tests {
         let k = find("trip.max_speed_m_s").unwrap();
         assert!(k.accepts(0.01) && k.accepts(30.0) && !k.accepts(30.01) && !k.accepts(f64::NAN));
         let g = find("physics.gravity_m_s2").unwrap();
-        assert!(!g.accepts(0.0) && g.accepts(1e-9));
-        assert_eq!(g.range_text(), "(0, 30] m/s^2");
+        assert!(!g.accepts(1e-300) && g.accepts(1.0));
+        assert_eq!(g.range_text(), "[1, 30] m/s^2");
+        let e = find("hoist_rope.axial_stiffness_n").unwrap();
+        assert!(!e.accepts(0.0) && e.accepts(1e-9));
+        assert_eq!(e.range_text(), "(0, 1e11] N");
     }
 }

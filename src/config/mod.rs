@@ -91,6 +91,9 @@ pub struct HilConfig {
     pub max_stall_ms: f64,
     /// What a stall does: `catch-up`, `pause` or `trip` (README "Timing").
     pub stall_policy: StallPolicy,
+    /// A real-time run in which more than this share of ticks overran their period is
+    /// timing-invalid (INCONCLUSIVE), %: the plant did not keep its rate.
+    pub max_overrun_percent: f64,
     /// Most missed deadlines run back to back after a stall; the rest are skipped (counted).
     pub max_catch_up_ticks: u32,
     /// Largest alive-counter step a command may take (1 = every frame; more lets a protocol
@@ -114,6 +117,7 @@ impl Default for HilConfig {
             lockstep_silence_s: 0.5,
             max_stall_ms: 50.0,
             stall_policy: StallPolicy::CatchUp,
+            max_overrun_percent: 5.0,
             max_catch_up_ticks: 500,
             max_alive_delta: 1,
             publish_every_ticks: 10,
@@ -411,6 +415,18 @@ pub fn read_text(path: &Path) -> Result<String, ConfigError> {
         path: path.display().to_string(),
         message: m,
     };
+    if path.as_os_str() == "-" {
+        // Standard input (how `scenario --realtime` hands its controller a config: no file).
+        let mut text = String::new();
+        std::io::stdin()
+            .take(MAX_FILE_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(|e| io(e.to_string()))?;
+        if text.len() as u64 > MAX_FILE_BYTES {
+            return Err(io(format!("larger than the {MAX_FILE_BYTES} byte limit")));
+        }
+        return Ok(text);
+    }
     let meta = match std::fs::metadata(path) {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {

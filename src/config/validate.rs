@@ -32,6 +32,28 @@ pub enum ConfigError {
     },
 }
 
+/// Longest free text (a description, a scenario's or event's name), characters.
+pub const MAX_TEXT_CHARS: usize = 500;
+
+/// A free-text field a person reads on a terminal, a page or a report: at most
+/// [`MAX_TEXT_CHARS`] characters and no control characters (C0, DEL, C1: they would move
+/// the cursor, recolour or clear a terminal) nor bidirectional overrides (they would make
+/// the text read otherwise than it is). Markup characters are fine: every output escapes.
+pub fn check_text(s: &str) -> Result<(), String> {
+    if s.chars().count() > MAX_TEXT_CHARS {
+        return Err(format!("longer than {MAX_TEXT_CHARS} characters"));
+    }
+    if let Some(c) = s.chars().find(|c| {
+        c.is_control() || matches!(*c as u32, 0x202A..=0x202E | 0x2066..=0x2069 | 0x200E | 0x200F)
+    }) {
+        return Err(format!(
+            "holds the control character U+{:04X}: free text may not move a terminal's cursor, recolour it or reorder what it shows",
+            c as u32
+        ));
+    }
+    Ok(())
+}
+
 /// Most ticks a batch run (`simulate`, `paper`, `run --fast`, a scenario) may take.
 pub const MAX_BATCH_TICKS: f64 = 1e8;
 
@@ -95,6 +117,14 @@ impl Config {
             rule: format!("cannot be represented: {e}"),
         })?;
         super::keys::check(&table)?;
+        check_text(&self.description).map_err(|rule| ConfigError::Invalid {
+            key: "description",
+            value: format!(
+                "{:?}",
+                self.description.chars().take(60).collect::<String>()
+            ),
+            rule,
+        })?;
         positive("physics.gravity_m_s2", self.physics.gravity_m_s2)?;
 
         let d = &self.drum;

@@ -16,10 +16,17 @@
 //!   logged with the tick, recorded, reproduced by `replay`).
 //!
 //! Security: the console binds loopback unless `--allow-remote`; controls always need the
-//! token printed at start (header `x-hoistsim-token`, constant-time compare); without it the
-//! page is view-only. Requests are bounded (4 KiB bodies, [`MAX_STREAMS`] live streams).
+//! token printed at start (header `x-hoistsim-token`, constant-time compare; in the URL it is
+//! the fragment `#token=...`, which a browser never sends to a server, and the page moves it
+//! out of the address bar into the tab's session storage); without it the page is
+//! view-only. The page sets every piece of data as text, never as markup, under a strict
+//! Content-Security-Policy; `Host` and `Origin` are checked ([`guard`]); connections, header
+//! and idle times and stream writes are bounded ([`conn`]); bodies are at most 4 KiB;
+//! [`MAX_STREAMS`] live streams, the last kept for a page with the token.
 
 pub mod assets;
+pub(crate) mod conn;
+pub mod guard;
 pub mod info;
 pub mod server;
 
@@ -49,6 +56,28 @@ pub struct ConsoleOptions {
     pub addr: SocketAddr,
     /// A non-loopback address is allowed.
     pub allow_remote: bool,
+    /// Host names the console also answers under (`--console-host`; its bound address and,
+    /// on loopback, `localhost` always).
+    pub hosts: Vec<String>,
+}
+
+impl ConsoleOptions {
+    /// Options for `addr` (no extra host names).
+    pub fn new(addr: SocketAddr, allow_remote: bool) -> Self {
+        Self {
+            addr,
+            allow_remote,
+            hosts: Vec::new(),
+        }
+    }
+
+    /// Refuse a non-loopback address without `--allow-remote` (before anything starts).
+    pub fn check(&self) -> Result<(), ConsoleError> {
+        if !self.addr.ip().is_loopback() && !self.allow_remote {
+            return Err(ConsoleError::NotPermitted(self.addr));
+        }
+        Ok(())
+    }
 }
 
 /// What the console reads and where its controls go.
@@ -95,9 +124,9 @@ pub struct Console {
 }
 
 impl Console {
-    /// The URL to open, with the token (controls enabled).
+    /// The URL to open, with the token as its fragment (controls enabled).
     pub fn url(&self) -> String {
-        format!("http://{}/?token={}", self.addr, self.token)
+        format!("http://{}/#token={}", self.addr, self.token)
     }
     /// The URL without the token (view only).
     pub fn view_url(&self) -> String {
@@ -132,9 +161,7 @@ pub fn new_token() -> Result<String, ConsoleError> {
 
 /// Bind (now, so a taken port fails before anything runs) and serve on a thread of its own.
 pub fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, ConsoleError> {
-    if !o.addr.ip().is_loopback() && !o.allow_remote {
-        return Err(ConsoleError::NotPermitted(o.addr));
-    }
+    o.check()?;
     let listener = std::net::TcpListener::bind(o.addr).map_err(|source| ConsoleError::Bind {
         addr: o.addr,
         source,
@@ -148,7 +175,7 @@ pub fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, Console
         .map_err(|e| ConsoleError::Start(e.to_string()))?;
     let token = new_token()?;
     let (tx, rx) = tokio::sync::oneshot::channel();
-    let state = server::State::new(src, token.clone());
+    let state = server::State::new(src, token.clone(), guard::Allowed::new(addr, &o.hosts));
     let thread = std::thread::Builder::new()
         .name("console".into())
         .spawn(move || {

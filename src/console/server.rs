@@ -1,6 +1,7 @@
 //! The console's HTTP side: the sampler that turns the loop's live view into JSON at 25 Hz
 //! and keeps the whole-run history, and the routes (see the module above).
 
+use super::guard::{self, Allowed};
 use super::{assets, info::Info, ConsoleSources, HISTORY_HZ, HISTORY_S, MAX_BODY_BYTES};
 use super::{MAX_STREAMS, SAMPLE_HZ};
 use crate::rt::action::Origin;
@@ -8,8 +9,9 @@ use crate::rt::hooks::{TripControl, TripRequest};
 use crate::rt::snapshot::{LiveView, SnapshotCell};
 use crate::rt::stats::{Counters, SharedCounters};
 use crate::scenario::live::Injector;
-use axum::extract::{DefaultBodyLimit, State as AxState};
+use axum::extract::{DefaultBodyLimit, Request, State as AxState};
 use axum::http::{header, HeaderMap, StatusCode};
+use axum::middleware::Next;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -49,6 +51,7 @@ pub struct State {
     latest: tokio::sync::watch::Sender<Arc<str>>,
     history: Mutex<History>,
     streams: AtomicUsize,
+    allowed: Allowed,
 }
 
 #[derive(Default)]
@@ -58,8 +61,8 @@ struct History {
 }
 
 impl State {
-    /// From the sources and the token.
-    pub fn new(src: ConsoleSources, token: String) -> Arc<Self> {
+    /// From the sources, the token and the names the console answers under.
+    pub fn new(src: ConsoleSources, token: String, allowed: Allowed) -> Arc<Self> {
         let mut info: Info = src.info;
         info.controls = src.injector.is_some();
         info.trip_control = src.trip.is_some();
@@ -75,6 +78,7 @@ impl State {
             latest,
             history: Mutex::new(History::default()),
             streams: AtomicUsize::new(0),
+            allowed,
         })
     }
 
@@ -119,6 +123,8 @@ struct LiveJson<'a> {
     fault: u64,
     enable: u64,
     source: u64,
+    conn: u64,
+    commander_changes: u64,
     commands: u64,
     rejected: u64,
     late_us: f64,
@@ -161,6 +167,8 @@ fn live_json(v: &LiveView, c: &Counters) -> String {
         fault: v.plant_fault,
         enable: v.drive_enable,
         source: v.command_source,
+        conn: v.command_conn,
+        commander_changes: v.commander_changes,
         commands: v.commands_applied,
         rejected: v.frames_rejected,
         late_us: v.late_ns as f64 / 1e3,
@@ -221,21 +229,10 @@ async fn sample(st: Arc<State>) {
     }
 }
 
-/// Serve until `shutdown` fires.
-pub async fn serve(
-    listener: std::net::TcpListener,
-    st: Arc<State>,
-    shutdown: tokio::sync::oneshot::Receiver<()>,
-) {
-    let listener = match tokio::net::TcpListener::from_std(listener) {
-        Ok(l) => l,
-        Err(e) => {
-            tracing::error!(error = %e, "console: cannot serve");
-            return;
-        }
-    };
-    let sampler = tokio::spawn(sample(st.clone()));
-    let app = Router::new()
+/// The routes, behind the request guard ([`guard`]): what [`serve`] answers (and what the
+/// HTTP fuzz target drives).
+pub fn router(st: Arc<State>) -> Router {
+    Router::new()
         .route("/", get(page))
         .route(
             "/app.js",
@@ -251,17 +248,45 @@ pub async fn serve(
         .route("/api/history", get(history))
         .route("/api/action", post(action))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
-        .with_state(st);
+        .layer(axum::middleware::from_fn_with_state(st.clone(), screen))
+        .with_state(st)
+}
+
+/// Every request: Host and Origin checked first ([`guard`]); every response: the security
+/// headers.
+async fn screen(AxState(st): AxState<Arc<State>>, req: Request, next: Next) -> Response {
+    let mut r = match st.allowed.screen(req.method(), req.headers()) {
+        Ok(()) => next.run(req).await,
+        Err(refusal) => {
+            tracing::warn!(refusal = refusal.message(), "console: request refused");
+            (StatusCode::FORBIDDEN, refusal.message()).into_response()
+        }
+    };
+    guard::secure(r.headers_mut());
+    r
+}
+
+/// Serve until `shutdown` fires (connections bounded as [`super::conn`] says).
+pub async fn serve(
+    listener: std::net::TcpListener,
+    st: Arc<State>,
+    shutdown: tokio::sync::oneshot::Receiver<()>,
+) {
+    let listener = match tokio::net::TcpListener::from_std(listener) {
+        Ok(l) => l,
+        Err(e) => {
+            tracing::error!(error = %e, "console: cannot serve");
+            return;
+        }
+    };
+    let sampler = tokio::spawn(sample(st.clone()));
+    let table = super::conn::Table::new(super::conn::MAX_CONNECTIONS, super::conn::IDLE_TIMEOUT);
     // Not a graceful shutdown: open live streams never end by themselves, and the run must
     // not wait for a browser tab. Leaving here drops the runtime and every connection.
-    tokio::select! {
-        r = axum::serve(listener, app) => {
-            if let Err(e) = r {
-                tracing::warn!(error = %e, "console: server ended");
-            }
-        }
-        _ = shutdown => {}
-    }
+    super::conn::accept_loop(listener, router(st), table, async {
+        let _ = shutdown.await;
+    })
+    .await;
     sampler.abort();
 }
 
@@ -322,8 +347,15 @@ impl Drop for StreamSlot {
     }
 }
 
-async fn stream(AxState(st): AxState<Arc<State>>) -> Response {
-    if st.streams.fetch_add(1, Ordering::AcqRel) >= MAX_STREAMS {
+async fn stream(AxState(st): AxState<Arc<State>>, headers: HeaderMap) -> Response {
+    // The last slot is kept for a page with the token: streams of view-only pages (or of
+    // anyone on the host) cannot take the operator's view away.
+    let limit = if st.authorised(&headers) {
+        MAX_STREAMS
+    } else {
+        MAX_STREAMS - 1
+    };
+    if st.streams.fetch_add(1, Ordering::AcqRel) >= limit {
         st.streams.fetch_sub(1, Ordering::AcqRel);
         return (
             StatusCode::SERVICE_UNAVAILABLE,
@@ -350,13 +382,18 @@ async fn stream(AxState(st): AxState<Arc<State>>) -> Response {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionRequest {
-    /// `estop`, `inject`, `undo`, `trip-start` or `trip-stop`.
+    /// `estop`, `inject`, `undo`, `claim`, `trip-start` or `trip-stop`.
     pub op: String,
-    /// For `inject` and `undo`: the keys of a scenario event row without a trigger, as
-    /// `hoistsim inject` takes them (`kind = "encoder-drift", counts_per_s = 500,
-    /// duration_s = 2`).
+    /// For `inject`: the keys of a scenario event row without a trigger, as `hoistsim
+    /// inject` takes them (`kind = "encoder-drift", counts_per_s = 500, duration_s = 2`).
     #[serde(default)]
     pub line: Option<String>,
+    /// For `undo`: the fault kind to end (its parameters are the loop's own).
+    #[serde(default)]
+    pub kind: Option<String>,
+    /// For `claim`: the client number to hand command authority to.
+    #[serde(default)]
+    pub client: Option<u16>,
 }
 
 #[derive(Serialize)]
@@ -376,8 +413,44 @@ fn answer(code: StatusCode, ok: bool, message: impl Into<String>) -> Response {
         .into_response()
 }
 
+/// The request for the loop that an action stands for (validated as the inject socket
+/// validates its lines).
+fn loop_request(
+    req: &ActionRequest,
+    cfg: &crate::config::Config,
+) -> Result<crate::rt::action::Request, String> {
+    use crate::scenario::live::{parse_request, Parsed};
+    let line = match req.op.as_str() {
+        "estop" => "kind = \"emergency-stop\"".to_string(),
+        "inject" => match &req.line {
+            Some(l) if l.len() <= 1024 => l.clone(),
+            Some(_) => return Err("`line` longer than 1024 bytes".into()),
+            None => return Err("`line` is missing: the fault's keys, e.g. kind = \"encoder-freeze\", duration_s = 2".into()),
+        },
+        "undo" => match &req.kind {
+            Some(k) if k.len() <= 64 => format!("undo = {}", toml::Value::String(k.clone())),
+            _ => return Err("`kind` is missing: the fault kind to undo, e.g. brake-fade".into()),
+        },
+        "claim" => match req.client {
+            Some(c) => format!("claim = {c}"),
+            None => return Err("`client` is missing: the client number to hand command authority to".into()),
+        },
+        other => {
+            return Err(format!(
+                "unknown op {:?}: estop, inject, undo, claim, trip-start, trip-stop",
+                other.chars().take(40).collect::<String>()
+            ))
+        }
+    };
+    match parse_request(&line, cfg)? {
+        Parsed::Loop(r) => Ok(r),
+        Parsed::Info => Err("`info` is not an action".into()),
+    }
+}
+
 async fn action(
     AxState(st): AxState<Arc<State>>,
+    peer: Option<axum::Extension<super::conn::Peer>>,
     headers: HeaderMap,
     body: Result<Json<ActionRequest>, axum::extract::rejection::JsonRejection>,
 ) -> Response {
@@ -385,7 +458,7 @@ async fn action(
         return answer(
             StatusCode::FORBIDDEN,
             false,
-            "view only: controls need the token printed when the console started (open the URL with ?token=...)",
+            "view only: controls need the token printed when the console started (open the URL it printed)",
         );
     }
     let Json(req) = match body {
@@ -393,79 +466,64 @@ async fn action(
         // 413 for a body over the limit, 400/415/422 for the rest, as axum classifies them.
         Err(e) => return answer(e.status(), false, e.body_text()),
     };
-    match req.op.as_str() {
-        "trip-start" | "trip-stop" => {
-            let Some(t) = &st.trip else {
-                return answer(
-                    StatusCode::CONFLICT,
-                    false,
-                    "no trip to start or stop here: the console controls the reference controller's trip in `scenario` only",
-                );
-            };
-            let start = req.op == "trip-start";
-            t.set(if start {
-                TripRequest::Run
-            } else {
-                TripRequest::Stop
-            });
-            tracing::warn!(op = %req.op, "console: operator");
-            answer(
-                StatusCode::OK,
-                true,
-                if start { "trip started" } else { "stopping" },
-            )
-        }
-        "estop" | "inject" | "undo" => {
-            let Some(inj) = st.injector.clone() else {
-                return answer(
-                    StatusCode::CONFLICT,
-                    false,
-                    "this run takes no operator actions",
-                );
-            };
-            let line = match req.op.as_str() {
-                "estop" => "kind = \"emergency-stop\"".to_string(),
-                _ => match req.line {
-                    Some(l) if l.len() <= 1024 => l,
-                    Some(_) => return answer(StatusCode::BAD_REQUEST, false, "`line` longer than 1024 bytes"),
-                    None => return answer(StatusCode::BAD_REQUEST, false, "`line` is missing: the fault's keys, e.g. kind = \"encoder-freeze\", duration_s = 2"),
-                },
-            };
-            let undo = req.op == "undo";
-            let (seq, name) = match inj.queue(&line, undo, Origin::Console) {
-                Ok(x) => x,
-                Err(e) => return answer(StatusCode::BAD_REQUEST, false, e),
-            };
-            let t0 = tokio::time::Instant::now();
-            loop {
-                match inj.ack(seq) {
-                    Some(true) => {
-                        tracing::warn!(op = %req.op, kind = name, "console: operator action applied");
-                        let what = if undo { "undone" } else { "applied" };
-                        return answer(StatusCode::OK, true, format!("{name} {what}"));
-                    }
-                    Some(false) => {
-                        return answer(
-                            StatusCode::CONFLICT,
-                            false,
-                            "refused: every timed-injection slot is busy",
-                        )
-                    }
-                    None if t0.elapsed() > crate::scenario::live::APPLY_TIMEOUT => {
-                        return answer(
-                            StatusCode::GATEWAY_TIMEOUT,
-                            false,
-                            "the loop did not take it (is the plant running?)",
-                        )
-                    }
-                    None => tokio::time::sleep(Duration::from_millis(2)).await,
-                }
-            }
-        }
-        other => answer(
-            StatusCode::BAD_REQUEST,
+    if req.op == "trip-start" || req.op == "trip-stop" {
+        let Some(t) = &st.trip else {
+            return answer(
+                StatusCode::CONFLICT,
+                false,
+                "no trip to start or stop here: the console controls the reference controller's trip in `scenario` only",
+            );
+        };
+        let start = req.op == "trip-start";
+        t.set(if start {
+            TripRequest::Run
+        } else {
+            TripRequest::Stop
+        });
+        tracing::warn!(op = %req.op, "console: operator");
+        return answer(
+            StatusCode::OK,
+            true,
+            if start { "trip started" } else { "stopping" },
+        );
+    }
+    let Some(inj) = st.injector.clone() else {
+        return answer(
+            StatusCode::CONFLICT,
             false,
-            format!("unknown op {other:?}: estop, inject, undo, trip-start, trip-stop"),
-        ),
+            "this run takes no operator actions",
+        );
+    };
+    let request = match loop_request(&req, inj.config()) {
+        Ok(r) => r,
+        Err(e) => return answer(StatusCode::BAD_REQUEST, false, e),
+    };
+    let seq = match inj.queue(request, Origin::Console) {
+        Ok(s) => s,
+        Err(e) => return answer(StatusCode::SERVICE_UNAVAILABLE, false, e),
+    };
+    let t0 = tokio::time::Instant::now();
+    loop {
+        if let Some(o) = inj.ack(seq) {
+            let a = crate::scenario::live::answer_of(request, o);
+            if a.ok {
+                let from = peer.map(|p| p.0 .0.to_string()).unwrap_or_default();
+                tracing::warn!(op = %req.op, request = request.name(), %from, "console: operator action applied");
+            }
+            let code = if a.ok {
+                StatusCode::OK
+            } else {
+                StatusCode::CONFLICT
+            };
+            return answer(code, a.ok, a.message);
+        }
+        if t0.elapsed() > crate::scenario::live::APPLY_TIMEOUT {
+            return answer(
+                StatusCode::GATEWAY_TIMEOUT,
+                false,
+                crate::scenario::live::timeout_message(),
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(2)).await;
     }
 }

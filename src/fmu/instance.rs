@@ -59,6 +59,14 @@ pub enum FmuError {
     /// A parameter makes the shaft's config invalid.
     #[error("the parameters make the shaft invalid")]
     Config(#[source] ConfigError),
+    /// A call refused by its own rule.
+    #[error("{call}: {rule}")]
+    Refused {
+        /// The FMI function.
+        call: &'static str,
+        /// Why.
+        rule: String,
+    },
     /// A call made in the wrong state.
     #[error("{call} is not allowed in {mode:?} mode")]
     WrongMode {
@@ -266,6 +274,21 @@ impl Instance {
                 mode: self.mode,
             })
         }
+    }
+
+    /// `fmi2SetupExperiment`: only before initialisation, and the start time must be 0 (the
+    /// plant starts at rest at t = 0); a tolerance is not used (fixed step).
+    pub fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), FmuError> {
+        self.expect("fmi2SetupExperiment", &[Mode::Instantiated])?;
+        if start_time_s != 0.0 {
+            return Err(FmuError::Refused {
+                call: "fmi2SetupExperiment",
+                rule: format!(
+                    "startTime {start_time_s:e} s refused: the plant starts at rest at t = 0"
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// `fmi2EnterInitializationMode`.

@@ -5,7 +5,10 @@
 //!   somewhere in the shaft: the applied brake would let the cabin run away;
 //! * a rope whose breaking strength is below the largest static tension it carries;
 //! * end switches out of order (limit top < slow-down top < slow-down bottom < limit bottom,
-//!   for each cabin, as they take effect with the trip's stops).
+//!   for each cabin, as they take effect with the trip's stops);
+//! * supervision limits that trip a healthy hoist at rest or can never trip: overwind not
+//!   above the top stop or underwind not below the bottom stop, an overload threshold at or
+//!   below the largest static tension, a slack threshold at or above the smallest.
 
 use crate::config::{Config, ConfigError};
 
@@ -41,7 +44,44 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
             ),
         });
     }
-    let sens = super::hoist::sensors(cfg, super::hoist::stop_depths_m(cfg, &p));
+    let stops = super::hoist::stop_depths_m(cfg, &p);
+    let sup = super::hoist::supervision(cfg, &p, stops);
+    for c in 0..2 {
+        let ([top, bottom], ow, uw) = (stops[c], sup.overwind_m[c], sup.underwind_m[c]);
+        if !(ow <= top && uw >= bottom && ow < uw) {
+            return Err(ConfigError::Invalid {
+                key: "supervision",
+                value: format!(
+                    "cabin {}: overwind at {ow:.3} m, stops at {top:.3} and {bottom:.3} m, underwind at {uw:.3} m",
+                    c + 1
+                ),
+                rule: "overwind must be at or above the top stop and underwind at or below the bottom stop (depths: overwind <= top stop < bottom stop <= underwind; check supervision.overwind_depth_m, underwind_depth_m and the margins)".into(),
+            });
+        }
+    }
+    if sup.overload_n <= tension {
+        return Err(ConfigError::Invalid {
+            key: "supervision.overload_tension_n",
+            value: format!("{}", sup.overload_n),
+            rule: format!(
+                "must exceed the largest static rope tension, {tension:.0} N: the overload function would trip a healthy hoist at rest"
+            ),
+        });
+    }
+    let least = [0, 1]
+        .iter()
+        .flat_map(|&b| [lo, hi].map(|l| p.static_tension_drum_n(b, l)))
+        .fold(f64::INFINITY, f64::min);
+    if sup.slack_n >= least {
+        return Err(ConfigError::Invalid {
+            key: "supervision.slack_tension_n",
+            value: format!("{}", sup.slack_n),
+            rule: format!(
+                "must be below the smallest static rope tension, {least:.0} N: the slack-rope function would trip a healthy hoist at rest"
+            ),
+        });
+    }
+    let sens = super::hoist::sensors(cfg, stops);
     for c in 0..2 {
         let [st, sb] = sens.slowdown_m[c];
         let [lt, lb] = sens.limit_m[c];

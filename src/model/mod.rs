@@ -4,6 +4,7 @@
 //! are well-formed key by key but describe a hoist that cannot work.
 
 pub mod check;
+pub mod cost;
 pub mod hoist;
 pub mod params;
 

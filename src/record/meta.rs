@@ -18,6 +18,10 @@ pub struct Meta {
     pub complete: bool,
     /// Ticks run (when complete).
     pub ticks: Option<u64>,
+    /// Lines written to `frames.log` (when complete): `replay` refuses a complete recording
+    /// whose frame log is missing, empty or shorter.
+    #[serde(default)]
+    pub frames_logged: Option<u64>,
     /// End, UTC (when complete).
     pub ended_utc: Option<String>,
     /// Why the recording stopped early, if it did (e.g. the disk was full).
@@ -28,14 +32,10 @@ pub struct Meta {
 pub const MAX_BYTES: u64 = 64 * 1024;
 
 impl Meta {
-    /// Write atomically (a temporary file renamed over the old one).
+    /// Write atomically ([`super::write_atomic`]).
     pub fn write(&self, dir: &std::path::Path) -> std::io::Result<()> {
-        let tmp = dir.join(format!("{}.tmp", super::META));
-        std::fs::write(
-            &tmp,
-            serde_json::to_string_pretty(self).expect("meta serialises") + "\n",
-        )?;
-        std::fs::rename(&tmp, dir.join(super::META))
+        let text = serde_json::to_string_pretty(self).expect("meta serialises") + "\n";
+        super::write_atomic(&dir.join(super::META), text.as_bytes())
     }
 
     /// Read (bounded in size).

@@ -27,3 +27,30 @@ pub const CONFIG: &str = "config.toml";
 pub const META: &str = "meta.json";
 /// Every file of a recording.
 pub const FILES: [&str; 7] = [FRAMES, TRACE, INPUTS, FAULTS, EVENTS, CONFIG, META];
+
+/// Write `bytes` to `path` atomically: into a fresh temporary file beside it (created
+/// exclusively, so never through a link someone left there), synced, then renamed over
+/// `path`. On any failure (a full disk) the temporary file is removed and `path` keeps what it
+/// held before: never a half-written or empty file.
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let _ = std::fs::remove_file(&tmp);
+    let r = (|| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_data()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}

@@ -69,17 +69,48 @@ impl Origin {
     }
 }
 
-/// One injection for the loop.
+/// What an operator asks of the loop (the inject socket, the console).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Request {
+    /// Start `action`, undone after `duration_s` (None: until undone).
+    Start {
+        /// What.
+        action: Action,
+        /// How long, s.
+        duration_s: Option<f64>,
+    },
+    /// End the operator's injections of this kind now; each is undone with its own
+    /// parameters (a payload removes the mass it added), so an undo needs none.
+    Undo {
+        /// The kind (`brake-fade`, `payload`, ...).
+        kind: &'static str,
+    },
+    /// Command authority for this client: the commander's session ends (the plant goes to
+    /// its safe state if it was running) and only this client may take authority next.
+    Claim {
+        /// Client number.
+        client: u16,
+    },
+}
+
+impl Request {
+    /// The kind's name, or `claim`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Request::Start { action, .. } => action.name(),
+            Request::Undo { kind } => kind,
+            Request::Claim { .. } => "claim",
+        }
+    }
+}
+
+/// One request for the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Injection {
     /// What.
-    pub action: Action,
-    /// Undone after this long, s (None = stays).
-    pub duration_s: Option<f64>,
+    pub request: Request,
     /// Its number, for the acknowledgement ([`InjectionAcks`]).
     pub seq: u64,
-    /// End an injection of this kind now (and forget its timed undo) instead of starting one.
-    pub undo: bool,
     /// Who sent it.
     pub origin: Origin,
 }
@@ -87,20 +118,61 @@ pub struct Injection {
 impl Injection {
     /// The duration in whole ticks of `dt_s` (at least one; saturating, never wrapping).
     pub fn duration_ticks(&self, dt_s: f64) -> Option<u64> {
-        self.duration_s
-            .map(|d| ((d / dt_s).round().clamp(1.0, u64::MAX as f64 / 2.0)) as u64)
+        match self.request {
+            Request::Start { duration_s, .. } => {
+                duration_s.map(|d| ((d / dt_s).round().clamp(1.0, u64::MAX as f64 / 2.0)) as u64)
+            }
+            _ => None,
+        }
     }
 }
 
-/// Acknowledgements the loop writes for the injections it took (applied or refused), so the
-/// sender can answer `ok` only for what really happened. Fixed size, atomics only: the loop
-/// writes without allocating; the sender polls for its number.
+/// What the loop did with a request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Done.
+    Applied,
+    /// Refused: every injection slot holds a fault.
+    SlotsBusy,
+    /// Refused: no operator injection of that kind is in force.
+    NothingToUndo,
+    /// Refused: `--commander` pins another client, or there is no such client.
+    ClaimRefused,
+}
+
+impl Outcome {
+    const ALL: [Outcome; 4] = [
+        Outcome::Applied,
+        Outcome::SlotsBusy,
+        Outcome::NothingToUndo,
+        Outcome::ClaimRefused,
+    ];
+    /// Applied.
+    pub fn applied(self) -> bool {
+        self == Outcome::Applied
+    }
+    /// Words for the answer and the log.
+    pub fn message(self) -> &'static str {
+        match self {
+            Outcome::Applied => "applied",
+            Outcome::SlotsBusy => "refused: every injection slot holds a fault (undo one first)",
+            Outcome::NothingToUndo => "refused: no operator injection of that kind is in force",
+            Outcome::ClaimRefused => {
+                "refused: --commander pins another client, or the client number is 0"
+            }
+        }
+    }
+}
+
+/// Acknowledgements the loop writes for the requests it took, so the sender answers only
+/// with what really happened. Fixed size, atomics only: the loop writes without allocating;
+/// the sender polls for its number.
 #[derive(Debug)]
 pub struct InjectionAcks {
     slots: [std::sync::atomic::AtomicU64; ACK_SLOTS],
 }
 
-/// Acknowledgement slots (more injections in flight than this overwrite the oldest).
+/// Acknowledgement slots (more requests in flight than this overwrite the oldest).
 pub const ACK_SLOTS: usize = 64;
 
 impl Default for InjectionAcks {
@@ -112,22 +184,22 @@ impl Default for InjectionAcks {
 }
 
 impl InjectionAcks {
-    /// The loop took injection `seq`: applied or refused.
-    pub fn record(&self, seq: u64, applied: bool) {
+    /// The loop took request `seq` with this outcome.
+    pub fn record(&self, seq: u64, o: Outcome) {
+        let code = Outcome::ALL.iter().position(|x| *x == o).unwrap_or(0) as u64;
         self.slots[(seq as usize) % ACK_SLOTS].store(
-            seq << 1 | applied as u64,
+            (seq & (u64::MAX >> 8)) << 8 | code,
             std::sync::atomic::Ordering::Release,
         );
     }
     /// What the loop did with `seq`, if it has taken it.
-    pub fn get(&self, seq: u64) -> Option<bool> {
+    pub fn get(&self, seq: u64) -> Option<Outcome> {
         let v = self.slots[(seq as usize) % ACK_SLOTS].load(std::sync::atomic::Ordering::Acquire);
-        (v != u64::MAX && v >> 1 == seq).then_some(v & 1 == 1)
+        (v != u64::MAX && v >> 8 == seq & (u64::MAX >> 8))
+            .then(|| Outcome::ALL.get((v & 0xff) as usize).copied())
+            .flatten()
     }
 }
-
-/// Live injections that can be timed (undone later) at once.
-pub const LIVE_SLOTS: usize = 16;
 
 /// The actions of one tick, `(action, start)`; `start = false` undoes. Sized at start-up for
 /// the most a tick can produce, so nothing is ever dropped; a push beyond that (a hook that
@@ -184,54 +256,68 @@ impl ActionQueue {
     }
 }
 
+/// Operator injections in force at once (each undoable by its kind).
+pub const LIVE_SLOTS: usize = 16;
+
+/// One operator injection in force.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Live {
-    action: Action,
-    end_tick: u64,
+pub struct Live {
+    /// What.
+    pub action: Action,
+    /// Undone at this tick (`u64::MAX`: until the operator undoes it).
+    pub end_tick: u64,
 }
 
-/// Live injections (`hoistsim inject`, the console) waiting to be undone.
+/// Operator injections (`hoistsim inject`, the console) in force: kept so that an undo of a
+/// kind ends each with its own parameters, and so that the console can name each with its
+/// remaining time. The shaft's e-stop needs no slot (it is latched, and left by the enable
+/// edge, not undone).
 #[derive(Debug, Clone, Default)]
 pub struct LiveActions {
     slots: [Option<Live>; LIVE_SLOTS],
-    /// Timed injections refused because every slot was busy, count.
+    /// Injections refused because every slot was busy, count.
     pub refused: u64,
     /// Injections applied, count.
     pub applied: u64,
 }
 
 impl LiveActions {
-    /// Take an injection at tick `tick`: queue it now and, if timed, its undo after
-    /// `duration_ticks`; false (refused, counted) if it is timed and every slot is busy.
+    /// Take an injection at tick `tick`: queue it now and keep it for its undo (after
+    /// `duration_ticks`, or when the operator says); refused (counted) if every slot is busy.
     pub fn inject(
         &mut self,
         q: &mut ActionQueue,
         action: Action,
         duration_ticks: Option<u64>,
         tick: u64,
-    ) -> bool {
-        if let Some(d) = duration_ticks {
+    ) -> Outcome {
+        if action != Action::EmergencyStop {
             let Some(i) = self.slots.iter().position(|s| s.is_none()) else {
                 self.refused += 1;
-                return false;
+                return Outcome::SlotsBusy;
             };
             self.slots[i] = Some(Live {
                 action,
-                end_tick: tick.saturating_add(d.max(1)),
+                end_tick: duration_ticks.map_or(u64::MAX, |d| tick.saturating_add(d.max(1))),
             });
         }
         self.applied += 1;
         q.push(action, true);
-        true
+        Outcome::Applied
     }
-    /// End every injection of `action`'s kind now: forget its timed undo and queue the undo.
-    pub fn undo(&mut self, q: &mut ActionQueue, action: Action) {
+    /// End every injection of `kind` now, each with its own parameters; how many.
+    pub fn undo(&mut self, q: &mut ActionQueue, kind: &str) -> usize {
+        let mut n = 0;
         for s in self.slots.iter_mut() {
-            if s.is_some_and(|l| l.action.name() == action.name()) {
-                *s = None;
+            if let Some(l) = *s {
+                if l.action.name() == kind {
+                    *s = None;
+                    q.push(l.action, false);
+                    n += 1;
+                }
             }
         }
-        q.push(action, false);
+        n
     }
 
     /// Queue the undo of every timed injection due at `tick`.
@@ -245,9 +331,13 @@ impl LiveActions {
             }
         }
     }
-    /// A timed injection is in force.
+    /// An operator injection is in force.
     pub fn any_active(&self) -> bool {
         self.slots.iter().any(|s| s.is_some())
+    }
+    /// The injections in force, in slot order.
+    pub fn active(&self) -> impl Iterator<Item = &Live> {
+        self.slots.iter().flatten()
     }
 }
 
@@ -256,20 +346,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn timed_injections_beyond_the_slots_are_refused_permanent_ones_never() {
+    fn injections_beyond_the_slots_are_refused_the_estop_never() {
         let mut q = ActionQueue::new(LIVE_SLOTS * 2 + 1);
         let mut l = LiveActions::default();
         for _ in 0..LIVE_SLOTS {
-            assert!(l.inject(&mut q, Action::BusOff, Some(100), 0));
+            assert!(l.inject(&mut q, Action::BusOff, Some(100), 0).applied());
         }
-        assert!(
-            !l.inject(&mut q, Action::BusOff, Some(100), 0),
+        assert_eq!(
+            l.inject(&mut q, Action::BusOff, None, 0),
+            Outcome::SlotsBusy,
             "every slot busy"
         );
         assert_eq!(l.refused, 1);
         assert!(
-            l.inject(&mut q, Action::EmergencyStop, None, 0),
-            "a permanent one needs no slot"
+            l.inject(&mut q, Action::EmergencyStop, None, 0).applied(),
+            "the e-stop needs no slot"
         );
         assert_eq!(q.as_slice().len(), LIVE_SLOTS + 1);
         q.clear();
@@ -282,6 +373,40 @@ mod tests {
             "the timed ones are undone on time"
         );
         assert!(!l.any_active());
+    }
+
+    #[test]
+    fn an_undo_by_kind_ends_each_injection_with_its_own_parameters() {
+        use crate::plant::hoist::faults::PlantFaultEvent;
+        let mut q = ActionQueue::new(8);
+        let mut l = LiveActions::default();
+        let a = Action::Plant(PlantFaultEvent::Payload {
+            cabin: 0,
+            delta_kg: 5000.0,
+        });
+        let b = Action::Plant(PlantFaultEvent::Payload {
+            cabin: 1,
+            delta_kg: 700.0,
+        });
+        l.inject(&mut q, a, None, 0);
+        l.inject(&mut q, b, Some(10), 0);
+        l.inject(&mut q, Action::BusOff, None, 0);
+        q.clear();
+        assert_eq!(l.undo(&mut q, "payload"), 2);
+        assert_eq!(q.as_slice(), &[(a, false), (b, false)]);
+        assert_eq!(l.undo(&mut q, "payload"), 0, "nothing left of that kind");
+        assert_eq!(l.active().count(), 1);
+    }
+
+    #[test]
+    fn acks_carry_the_outcome_of_their_own_request() {
+        let acks = InjectionAcks::default();
+        assert_eq!(acks.get(5), None);
+        acks.record(5, Outcome::NothingToUndo);
+        assert_eq!(acks.get(5), Some(Outcome::NothingToUndo));
+        acks.record(5 + ACK_SLOTS as u64, Outcome::Applied);
+        assert_eq!(acks.get(5), None, "overwritten by a newer request");
+        assert_eq!(acks.get(5 + ACK_SLOTS as u64), Some(Outcome::Applied));
     }
 
     #[test]

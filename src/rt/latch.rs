@@ -55,6 +55,8 @@ pub enum SafeCause {
     Supervision,
     /// A loop stall under `hil.stall_policy = "trip"`.
     Stall,
+    /// The operator claimed command authority for another client while the hoist ran.
+    Handover,
 }
 
 impl SafeCause {
@@ -66,6 +68,7 @@ impl SafeCause {
             SafeCause::ShaftEmergencyStop => "shaft emergency stop",
             SafeCause::Supervision => "supervision trip",
             SafeCause::Stall => "loop stall",
+            SafeCause::Handover => "command authority handed over by the operator",
         }
     }
 }
@@ -207,6 +210,12 @@ impl CommandLatch {
     pub fn trip_stall(&mut self) {
         self.enter_safe(SafeCause::Stall);
         self.stall_trip = true;
+    }
+
+    /// The operator handed command authority to another client: the safe state, left by
+    /// the new commander's enable edge.
+    pub fn handover(&mut self) {
+        self.enter_safe(SafeCause::Handover);
     }
 
     /// The shaft's own emergency-stop button (an injected event): as `EmergencyStop = 1`.

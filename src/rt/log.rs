@@ -2,8 +2,9 @@
 //! fixed-size log the tick writes without allocating; reports and verdicts read it after the
 //! run, and the recorder writes every event to `events.csv`.
 
-use super::action::{Action, Origin};
+use super::action::{Origin, Outcome, Request};
 use super::latch::{Mode, SafeCause};
+use super::source::{Client, Handover, SessionEnd};
 use crate::plant::hoist::supervision::Function;
 use crate::plant::PlantFault;
 
@@ -27,12 +28,21 @@ pub enum LoopEventKind {
         /// Gap beyond one period, ns.
         ns: u64,
     },
-    /// A client became the command source.
+    /// A client took command authority.
     CommandSource {
-        /// The new source (client number).
-        client: u16,
-        /// The one before (0 = none).
-        previous: u16,
+        /// The new commander.
+        client: Client,
+        /// The one before (None: none this run).
+        previous: Option<Client>,
+        /// How it took authority.
+        how: Handover,
+    },
+    /// The commander's session ended.
+    CommanderLost {
+        /// The commander it was.
+        client: Client,
+        /// Why.
+        why: SessionEnd,
     },
     /// A supervision function tripped.
     SupervisionTrip {
@@ -41,18 +51,21 @@ pub enum LoopEventKind {
         /// The value that tripped it (in the function's unit).
         value: f64,
     },
-    /// An operator's live injection (the console or `hoistsim inject`) was taken.
-    Injection {
+    /// A signal ended the run (SIGINT, SIGTERM).
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+    },
+    /// An operator's request (the console or `hoistsim inject`) was taken.
+    Operator {
         /// What.
-        action: Action,
-        /// It ended an injection of that kind instead of starting one.
-        undo: bool,
-        /// Applied (false: refused, every timed slot busy).
-        applied: bool,
+        request: Request,
+        /// What the loop did.
+        outcome: Outcome,
         /// Who sent it.
         origin: Origin,
-        /// Its duration, s (None: until undone).
-        duration_s: Option<f64>,
+        /// Injections an undo ended.
+        undone: u16,
     },
 }
 
@@ -63,8 +76,10 @@ impl LoopEventKind {
             LoopEventKind::Mode { .. } => "mode",
             LoopEventKind::Stall { .. } => "stall",
             LoopEventKind::CommandSource { .. } => "command-source",
+            LoopEventKind::CommanderLost { .. } => "commander-lost",
             LoopEventKind::SupervisionTrip { .. } => "supervision-trip",
-            LoopEventKind::Injection { .. } => "operator",
+            LoopEventKind::Operator { .. } => "operator",
+            LoopEventKind::Interrupted { .. } => "interrupted",
         }
     }
     /// The detail as text (off the real-time thread).
@@ -80,28 +95,61 @@ impl LoopEventKind {
                 _ => mode.name().to_string(),
             },
             LoopEventKind::Stall { ns } => format!("{:.1} ms", *ns as f64 / 1e6),
-            LoopEventKind::CommandSource { client, previous } => match previous {
-                0 => format!("client {client} commands"),
-                p => format!("client {client} commands (after client {p} went silent)"),
-            },
+            LoopEventKind::CommandSource {
+                client,
+                previous,
+                how,
+            } => {
+                let before = previous.map_or(String::new(), |p| {
+                    format!("; before: client {} (connection #{})", p.number, p.conn)
+                });
+                format!(
+                    "client {} (connection #{}) commands: {}{before}",
+                    client.number,
+                    client.conn,
+                    how.name()
+                )
+            }
+            LoopEventKind::CommanderLost { client, why } => format!(
+                "client {} (connection #{}) no longer commands: {}",
+                client.number,
+                client.conn,
+                why.name()
+            ),
             LoopEventKind::SupervisionTrip { function, value } => {
                 format!("{} at {:.4} {}", function.name(), value, function.unit())
             }
-            LoopEventKind::Injection {
-                action,
-                undo,
-                applied,
+            LoopEventKind::Interrupted { signal } => format!(
+                "{}: the run was interrupted before it ended by itself",
+                match *signal {
+                    2 => "SIGINT".to_string(),
+                    15 => "SIGTERM".to_string(),
+                    s => format!("signal {s}"),
+                }
+            ),
+            LoopEventKind::Operator {
+                request,
+                outcome,
                 origin,
-                duration_s,
+                undone,
             } => {
-                let what = if *undo { "undo" } else { "inject" };
-                let d = duration_s.map_or(String::new(), |d| format!(" for {d} s"));
-                let r = if *applied {
-                    ""
-                } else {
-                    " (refused: every timed slot busy)"
+                let what = match request {
+                    Request::Start { action, duration_s } => format!(
+                        "inject {}{}",
+                        action.name(),
+                        duration_s.map_or(String::new(), |d| format!(" for {d} s"))
+                    ),
+                    Request::Undo { kind } => format!("undo {kind} ({undone} ended)"),
+                    Request::Claim { client } => {
+                        format!("claim command authority for client {client}")
+                    }
                 };
-                format!("{what} {}{d} from the {}{r}", action.name(), origin.name())
+                let r = if outcome.applied() {
+                    String::new()
+                } else {
+                    format!(" ({})", outcome.message())
+                };
+                format!("{what} from the {}{r}", origin.name())
             }
         }
     }

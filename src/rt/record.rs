@@ -4,8 +4,12 @@
 //! real time a full queue is counted, never waited on ([`Recorder::lossless`] waits instead,
 //! for runs without deadlines).
 //!
-//! Crash-safe: `meta.json` (with provenance) is written first and again at the end; every
-//! file is flushed at least once a second, so a killed run leaves a prefix `replay` can use.
+//! Crash-safe: `meta.json` (with provenance) is written first and again at the end. The
+//! trace is the recording's commit log: its rows are held back and written only after
+//! everything recorded before them (frames, inputs, faults, events) has been written and
+//! synced to disk, at least once a second. So every complete row of `trace.csv` on disk, after
+//! a kill -9 or a power loss, has its inputs and frames on disk too, and `replay` reproduces
+//! the prefix bit for bit.
 //! A write error (a full disk) stops the recording at once and loudly (one error line, the
 //! reason in `meta.json`) while the loop runs on; the run's statistics are still written and
 //! its verdict says the recording failed.
@@ -167,13 +171,15 @@ pub fn start(
         trace_every: spec.trace_every,
         complete: false,
         ticks: None,
+        frames_logged: None,
         ended_utc: None,
         failure: None,
     };
     meta.write(dir)?;
     let files = Files {
         frames: BufWriter::new(create(FRAMES)?),
-        trace: BufWriter::new(create(TRACE)?),
+        trace: create(TRACE)?,
+        held: Vec::with_capacity(TRACE_HOLD_BYTES),
         inputs: BufWriter::new(create(INPUTS)?),
         faults: BufWriter::new(create(FAULTS)?),
         events: BufWriter::new(create(EVENTS)?),
@@ -188,9 +194,10 @@ pub fn start(
             let mut meta = meta;
             let r = writer(files, &iface, e0, rx);
             match &r {
-                Ok(ticks) => {
+                Ok((ticks, frames)) => {
                     meta.complete = true;
                     meta.ticks = Some(*ticks);
+                    meta.frames_logged = Some(*frames);
                     meta.ended_utc = Some(crate::provenance::utc_now());
                 }
                 Err(e) => {
@@ -202,7 +209,7 @@ pub fn start(
             if let Err(e) = meta.write(&dir) {
                 tracing::error!(error = %e, "recording: cannot update meta.json");
             }
-            r
+            r.map(|(ticks, _)| ticks)
         })?;
     Ok((
         Recorder {
@@ -216,44 +223,63 @@ pub fn start(
 
 struct Files {
     frames: BufWriter<std::fs::File>,
-    trace: BufWriter<std::fs::File>,
+    /// The trace file, written only by [`Files::commit`].
+    trace: std::fs::File,
+    /// Trace rows not yet committed.
+    held: Vec<u8>,
     inputs: BufWriter<std::fs::File>,
     faults: BufWriter<std::fs::File>,
     events: BufWriter<std::fs::File>,
 }
 
+/// Trace bytes held back at most before a commit (besides the commit once a second).
+pub const TRACE_HOLD_BYTES: usize = 64 << 10;
+
 impl Files {
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.frames.flush()?;
-        self.trace.flush()?;
-        self.inputs.flush()?;
-        self.faults.flush()?;
-        self.events.flush()
+    /// Write and sync everything recorded so far, then the held trace rows: a trace row
+    /// never reaches the disk before the records that precede it.
+    fn commit(&mut self) -> std::io::Result<()> {
+        for w in [
+            &mut self.frames,
+            &mut self.inputs,
+            &mut self.faults,
+            &mut self.events,
+        ] {
+            w.flush()?;
+            w.get_ref().sync_data()?;
+        }
+        if !self.held.is_empty() {
+            self.trace.write_all(&self.held)?;
+            self.held.clear();
+        }
+        Ok(())
     }
 }
 
-/// Files are flushed at least this often.
+/// Everything is committed ([`Files::commit`]) at least this often.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
-fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<u64> {
+/// Write every record until the end marker: (ticks, frame lines written).
+fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<(u64, u64)> {
+    let mut frames = 0u64;
     faults::write_header(&mut f.faults)?;
-    trace::write_header(&mut f.trace)?;
+    trace::write_header(&mut f.held)?;
     inputs::write_header(&mut f.inputs)?;
     events::write_header(&mut f.events)?;
-    f.flush()?;
+    f.commit()?;
     let mut line = String::with_capacity(64);
     let mut last_flush = Instant::now();
     let ticks = loop {
         let r = match rx.recv_timeout(Duration::from_millis(250)) {
             Ok(r) => r,
             Err(RecvTimeoutError::Timeout) => {
-                f.flush()?;
+                f.commit()?;
                 last_flush = Instant::now();
                 continue;
             }
             // The loop went away without an end marker (it panicked): keep what there is.
             Err(RecvTimeoutError::Disconnected) => {
-                f.flush()?;
+                f.commit()?;
                 return Err(std::io::Error::other(
                     "the loop ended without an end marker",
                 ));
@@ -263,8 +289,15 @@ fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::
             Record::Rx(fr) | Record::Tx(fr) => {
                 candump::format_line(&mut line, iface, &fr);
                 writeln!(f.frames, "{line}")?;
+                frames += 1;
             }
-            Record::Trace(o) => trace::write_row(&mut f.trace, &o, e0)?,
+            Record::Trace(o) => {
+                trace::write_row(&mut f.held, &o, e0)?;
+                if f.held.len() >= TRACE_HOLD_BYTES {
+                    f.commit()?;
+                    last_flush = Instant::now();
+                }
+            }
             Record::Input { tick, input } => inputs::write_row(&mut f.inputs, tick, &input)?,
             Record::Fault { tick, fault, on } => {
                 tracing::info!(tick, fault = fault.name(), on, "plant fault injected");
@@ -281,19 +314,11 @@ fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::
             Record::End { ticks } => break ticks,
         }
         if last_flush.elapsed() >= FLUSH_EVERY {
-            f.flush()?;
+            f.commit()?;
             last_flush = Instant::now();
         }
     };
-    f.flush()?;
-    for w in [
-        f.frames.get_ref(),
-        f.trace.get_ref(),
-        f.inputs.get_ref(),
-        f.faults.get_ref(),
-        f.events.get_ref(),
-    ] {
-        w.sync_data()?;
-    }
-    Ok(ticks)
+    f.commit()?;
+    f.trace.sync_data()?;
+    Ok((ticks, frames))
 }

@@ -132,8 +132,12 @@ live_view! {
     plant_fault: u64,
     /// Latched drive enable (0/1).
     drive_enable: u64,
-    /// The commanding client (0: none yet).
+    /// The commanding client's number (0: none now).
     command_source: u64,
+    /// The commanding client's connection serial (0: none now).
+    command_conn: u64,
+    /// Changes of command authority since the start (sessions begun and ended), count.
+    commander_changes: u64,
     /// Valid commands applied since the start, count.
     commands_applied: u64,
     /// Command frames rejected since the start, count.

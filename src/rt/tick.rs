@@ -7,8 +7,8 @@
 //! [`TickTime`]. After warm-up a tick allocates nothing, formats nothing and never blocks
 //! (`tests/hil_alloc.rs`).
 
-use super::action::Injection;
 use super::action::{Action, ActionQueue, LiveActions, LIVE_SLOTS};
+use super::action::{Injection, Outcome, Request};
 use super::busfault::BusFaults;
 use super::clock::Clock;
 use super::flags::LoopFlag;
@@ -20,6 +20,7 @@ use super::pacer::{Stall, StallPolicy};
 use super::record::{Record, Recorder};
 use super::settings::LoopSettings;
 use super::snapshot::{LiveView, SnapshotCell, SnapshotWriter};
+use super::source::{Admit, Client, SessionEnd};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
 use crate::can::command::{CommandChecker, Reject, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
@@ -211,35 +212,21 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     fn actions(&mut self) -> bool {
         let tick = self.data.tick;
         self.actions.clear();
-        if let Some((rx, acks)) = self.inject_rx.as_ref() {
+        if let Some((rx, acks)) = self.inject_rx.take() {
             while let Ok(inj) = rx.try_recv() {
-                let applied = if inj.undo {
-                    self.live.undo(&mut self.actions, inj.action);
-                    true
-                } else {
-                    let d = inj.duration_ticks(self.model.dt_s);
-                    self.live.inject(&mut self.actions, inj.action, d, tick)
-                };
-                if !applied {
+                let (outcome, undone) = self.operator(&inj, tick);
+                if !outcome.applied() {
                     Counters::add(&self.counters.injections_refused, 1);
                 }
-                acks.record(inj.seq, applied);
-                let e = LoopEvent {
-                    tick,
-                    t_s: self.data.t_s,
-                    kind: LoopEventKind::Injection {
-                        action: inj.action,
-                        undo: inj.undo,
-                        applied,
-                        origin: inj.origin,
-                        duration_s: inj.duration_s,
-                    },
-                };
-                self.log.push(e);
-                if let Some(r) = self.recorder.as_mut() {
-                    r.push(Record::Event(e));
-                }
+                acks.record(inj.seq, outcome);
+                self.event(LoopEventKind::Operator {
+                    request: inj.request,
+                    outcome,
+                    origin: inj.origin,
+                    undone,
+                });
             }
+            self.inject_rx = Some((rx, acks));
         }
         self.live.due(&mut self.actions, tick);
         let view = TickView {
@@ -259,6 +246,43 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             got |= self.accept(f);
         }
         got
+    }
+
+    /// One operator request: queued for this tick's actions, or (a claim) applied to the
+    /// arbiter now. Returns what was done and, for an undo, how many injections it ended.
+    fn operator(&mut self, inj: &Injection, tick: u64) -> (Outcome, u16) {
+        match inj.request {
+            Request::Start { action, .. } => {
+                let d = inj.duration_ticks(self.model.dt_s);
+                (self.live.inject(&mut self.actions, action, d, tick), 0)
+            }
+            Request::Undo { kind } => match self.live.undo(&mut self.actions, kind) {
+                0 => (Outcome::NothingToUndo, 0),
+                n => (Outcome::Applied, n.min(u16::MAX as usize) as u16),
+            },
+            Request::Claim { client } => match self.source.claim(client) {
+                Err(_) => (Outcome::ClaimRefused, 0),
+                Ok(ended) => {
+                    if let Some(c) = ended {
+                        self.session_ended(c, SessionEnd::Claimed);
+                        if !self.is_safe() && self.latch.armed {
+                            self.latch.handover();
+                        }
+                    }
+                    (Outcome::Applied, 0)
+                }
+            },
+        }
+    }
+
+    /// The commander's session ended: audited, and the transport told.
+    fn session_ended(&mut self, c: Client, why: SessionEnd) {
+        Counters::add(&self.counters.command_source_changes, 1);
+        self.counters
+            .command_source
+            .store(0, std::sync::atomic::Ordering::Relaxed);
+        self.bus.set_commander(None);
+        self.event(LoopEventKind::CommanderLost { client: c, why });
     }
 
     /// Frames in, through the injected bus faults, checked and counted. False only for a
@@ -325,8 +349,23 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 self.latch.trip_stall();
             }
         }
+        if let Some(c) = self.source.current() {
+            if !self.bus.peer_connected(c.number, c.conn) {
+                // The commander's connection is gone: the watchdog takes over at once, as
+                // for silence; a new commander must claim authority.
+                self.source.end_session();
+                self.session_ended(c, SessionEnd::Disconnected);
+                if !self.latch.watchdog_fault && self.latch.armed {
+                    self.latch.trip_watchdog();
+                    Counters::add(&self.counters.watchdog_trips, 1);
+                }
+            }
+        }
         if !self.got_command && self.latch.listen(t.listened_ns, self.settings.watchdog_ns) {
             Counters::add(&self.counters.watchdog_trips, 1);
+            if let Some(c) = self.source.end_session() {
+                self.session_ended(c, SessionEnd::Silent);
+            }
         }
         if self.latch.recovered {
             self.latch.recovered = false;
@@ -374,6 +413,20 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 Counters::add(&self.counters.safety_circuit_trips, 1);
             }
         }
+        self.mode_event();
+        let flags = self.flag_set();
+        let view = TickView {
+            tick: self.data.tick,
+            t_s: self.data.t_s,
+            dt_s: self.model.dt_s,
+            out: &self.data.out,
+            radius_m: self.data.hoist.live.radius_m,
+        };
+        self.hooks.observe(&view, new_trips, flags);
+    }
+
+    /// A change of the plant mode, logged with its cause.
+    fn mode_event(&mut self) {
         let mode = self.mode();
         if mode != self.last_mode {
             self.last_mode = mode;
@@ -384,15 +437,6 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 parked: !self.latch.enable && !self.latch.brake_release,
             });
         }
-        let flags = self.flag_set();
-        let view = TickView {
-            tick: self.data.tick,
-            t_s: self.data.t_s,
-            dt_s: self.model.dt_s,
-            out: &self.data.out,
-            radius_m: self.data.hoist.live.radius_m,
-        };
-        self.hooks.observe(&view, new_trips, flags);
     }
 
     /// Encode the due plant frames and write them; the live snapshot.
@@ -482,7 +526,9 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 &self.latch,
                 self.mode(),
             ) as u64,
-            command_source: self.source.source() as u64,
+            command_source: self.source.current().map_or(0, |c| c.number as u64),
+            command_conn: self.source.current().map_or(0, |c| c.conn as u64),
+            commander_changes: Counters::get(&self.counters.command_source_changes),
             commands_applied: Counters::get(&self.counters.commands),
             frames_rejected: self.checker.rejected.total(),
             late_ns: self.last_late_ns,
@@ -581,20 +627,26 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Check and apply a frame that got past the bus faults: the frame's own checks, then
     /// whether its client is the command source, then the sequence (alive counter, range).
     fn accept(&mut self, f: Frame) -> bool {
-        use super::source::Admit;
         let client = (f.client as usize).min(Counters::CLIENT_SLOTS - 1);
+        let who = Client {
+            number: f.client,
+            conn: f.conn,
+        };
+        let plant_safe = self.mode() != Mode::Running;
         let checked = self.checker.check_frame(&f).and_then(|c| {
-            match self.source.admit(client as u16, self.latch.watchdog_fault) {
+            match self.source.admit(who, plant_safe) {
                 Admit::Source => {}
-                Admit::NewSource { previous } => {
+                Admit::NewSource { previous, how } => {
                     self.checker.resync();
                     Counters::add(&self.counters.command_source_changes, 1);
                     self.counters
                         .command_source
                         .store(client as u64, std::sync::atomic::Ordering::Relaxed);
+                    self.bus.set_commander(Some((who.number, who.conn)));
                     self.event(LoopEventKind::CommandSource {
-                        client: client as u16,
+                        client: who,
                         previous,
+                        how,
                     });
                 }
                 Admit::Reject => return Err(self.checker.reject_source()),
@@ -746,17 +798,32 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
     }
 
-    /// Trip the watchdog from the driver (lockstep wall-clock silence).
+    /// Trip the watchdog from the driver (lockstep wall-clock silence): the commander's
+    /// session ends and the mode change is logged now.
     pub fn trip_watchdog(&mut self) {
         if !self.latch.watchdog_fault {
             self.latch.trip_watchdog();
             Counters::add(&self.counters.watchdog_trips, 1);
         }
+        if let Some(c) = self.source.end_session() {
+            let why = if self.bus.peer_connected(c.number, c.conn) {
+                SessionEnd::Silent
+            } else {
+                SessionEnd::Disconnected
+            };
+            self.session_ended(c, why);
+        }
+        self.mode_event();
     }
 
     /// Hand the histograms gathered so far to the statistics side.
     pub fn publish_stats(&mut self) {
         self.pipe.publish();
+    }
+
+    /// A signal stopped the run: logged and recorded (`events.csv`) before [`Self::finish`].
+    pub fn interrupted(&mut self, signal: i32) {
+        self.event(LoopEventKind::Interrupted { signal });
     }
 
     /// Finish: the last trace row and the end marker.

@@ -591,8 +591,16 @@ impl Scenario {
             let row = format!("expect {} ({})", i + 1, x.kind);
             expects.push(expect_from_raw(x, &row, &events)?);
         }
+        let text = |row: &str, s: &str| {
+            crate::config::validate::check_text(s).map_err(|rule| invalid(row.into(), rule))
+        };
+        text("name", raw.name.as_deref().unwrap_or(""))?;
+        text("description", &raw.description)?;
+        for e in &events {
+            text(&format!("event {:?}", e.name), &e.name)?;
+        }
         if let Some(d) = raw.duration_s {
-            if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
+            if !(d.is_finite() && d > 0.0 && d <= MAX_SCENARIO_S) {
                 return Err(invalid(
                     "duration_s".into(),
                     format!("{d} must be in (0, 3600] s"),
@@ -700,9 +708,30 @@ impl Scenario {
                 inside(&x.label, depth_m)?;
             }
         }
+        if self.duration_s.is_none() {
+            // The default length follows from the controller's trip: it obeys the same cap
+            // as an explicit `duration_s`.
+            let ctrl = crate::scenario::runner::controller_config(cfg, &self.controller)?;
+            let d = crate::scenario::runner::default_duration_s(
+                &ctrl,
+                self.controller.settle_s.unwrap_or(3.0),
+            );
+            if d > MAX_SCENARIO_S {
+                return Err(invalid(
+                    "[controller]".into(),
+                    format!(
+                        "the trip (trip.max_speed_m_s = {}, acceleration_m_s2 = {}) would make the rehearsal {d:.0} s long, more than the {MAX_SCENARIO_S} s a scenario may run: give a faster trip or a `duration_s`",
+                        ctrl.trip.max_speed_m_s, ctrl.trip.acceleration_m_s2
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 }
+
+/// Longest a scenario may run, s (its `duration_s`, or the length its trip gives).
+pub const MAX_SCENARIO_S: f64 = 3600.0;
 
 /// Refuse a payload change that would leave cabin `cabin` with no mass.
 pub fn check_payload(

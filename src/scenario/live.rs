@@ -1,150 +1,146 @@
-//! Live fault injection: `hoistsim inject EVENT` talks to a running plant over a unix socket
-//! (local to the host, never on the network); the loop takes [`Injection`]s. One line per
-//! request, the keys of a scenario event row without a trigger (`kind = "encoder-freeze",
-//! duration_s = 2`); the answer is one line, `ok <kind>` once the loop has applied it, or
-//! `error <why>`.
+//! The operators' requests to a running plant, whichever way they come (`hoistsim inject`
+//! over the plant's unix socket, [`super::socket`], or the console): parsed and validated
+//! here, numbered, queued for the loop and answered only with what the loop did.
 //!
-//! Who may inject: only the plant's own user (or root). The default socket lives in a
-//! private directory (0700, owned by the user): `$XDG_RUNTIME_DIR/hoistsim/inject.sock`, else
-//! `/tmp/hoistsim-UID/inject.sock`; the socket itself is 0600. Each connection's peer is
-//! checked (`SO_PEERCRED`); a path that exists and is not a socket, or belongs to another user,
-//! is refused, never removed; the client refuses a socket served by another user (a squatter
-//! cannot forge an `ok`). Up to [`MAX_CONNECTIONS`] connections are served at once, each with
-//! an idle time-out, so a slow client cannot block an e-stop.
+//! A request is one line, an inline TOML table body:
+//! * the keys of a scenario event row without a trigger, to start a fault:
+//!   `kind = "encoder-freeze", duration_s = 2`;
+//! * `undo = "KIND"`: end the operator's injections of that kind now, each with its own
+//!   parameters (no parameters needed);
+//! * `claim = N`: command authority for client N (the commander's session ends; the plant
+//!   goes to its safe state if it was running; client N's next valid command takes
+//!   authority);
+//! * `info = true`: which plant this is (answered without the loop).
 
-use crate::rt::action::{Injection, InjectionAcks, Origin};
+use crate::rt::action::{Injection, InjectionAcks, Origin, Outcome, Request};
 use crate::scenario::file::{check_payload, parse_live};
-use std::io::{BufRead, BufReader, Read, Write};
-use std::os::unix::fs::{DirBuilderExt, FileTypeExt, MetadataExt, PermissionsExt};
-use std::os::unix::net::{UnixListener, UnixStream};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use serde::Serialize;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Queue depth between the listener and the loop.
+/// Queue depth between the operators and the loop.
 pub const QUEUE: usize = 16;
-/// Connections served at once (one more is told so and closed).
-pub const MAX_CONNECTIONS: usize = 8;
-/// A connection idle this long is closed.
-pub const IDLE_TIMEOUT: Duration = Duration::from_secs(5);
-/// How long the listener waits for the loop to take an injection before it says so.
+/// How long a sender waits for the loop to take a request before it says so.
 pub const APPLY_TIMEOUT: Duration = Duration::from_secs(5);
+/// Longest request line, bytes.
+pub const MAX_LINE: usize = 4096;
 
-fn euid() -> u32 {
-    // SAFETY: geteuid has no preconditions.
-    unsafe { libc::geteuid() }
-}
-
-/// The default socket path (see the module documentation).
-pub fn default_socket() -> PathBuf {
-    let dir = match std::env::var_os("XDG_RUNTIME_DIR") {
-        Some(d) if !d.is_empty() => Path::new(&d).join("hoistsim"),
-        _ => PathBuf::from(format!("/tmp/hoistsim-{}", euid())),
-    };
-    dir.join("inject.sock")
-}
-
-fn refuse(path: &Path, why: impl std::fmt::Display) -> std::io::Error {
-    std::io::Error::new(
-        std::io::ErrorKind::PermissionDenied,
-        format!("{}: {why}", path.display()),
-    )
-}
-
-/// Make sure `dir` is a directory of ours that nobody else can enter: create it 0700, or
-/// accept an existing one only if it is ours (its mode is then set to 0700).
-fn private_dir(dir: &Path) -> std::io::Result<()> {
-    match std::fs::symlink_metadata(dir) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::DirBuilder::new().mode(0o700).create(dir)
-        }
-        Err(e) => Err(e),
-        Ok(m) => {
-            if !m.is_dir() {
-                return Err(refuse(dir, "exists and is not a directory"));
-            }
-            if m.uid() != euid() {
-                return Err(refuse(
-                    dir,
-                    format!("owned by uid {}, not by this user ({})", m.uid(), euid()),
-                ));
-            }
-            if m.mode() & 0o077 != 0 {
-                std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))?;
-            }
-            Ok(())
-        }
-    }
-}
-
-/// Check the socket path: absent, or a stale socket of ours (removed). Anything else (a file,
-/// another user's socket, a live plant's socket) is refused and left alone.
-fn free_socket_path(path: &Path) -> std::io::Result<()> {
-    match std::fs::symlink_metadata(path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(e),
-        Ok(m) => {
-            if !m.file_type().is_socket() {
-                return Err(refuse(
-                    path,
-                    "exists and is not a socket: refusing to replace it (give another --inject-socket)",
-                ));
-            }
-            if m.uid() != euid() {
-                return Err(refuse(
-                    path,
-                    format!("a socket of uid {}, not of this user ({})", m.uid(), euid()),
-                ));
-            }
-            if UnixStream::connect(path).is_ok() {
-                return Err(std::io::Error::new(
-                    std::io::ErrorKind::AddrInUse,
-                    format!("{} is served by a running plant", path.display()),
-                ));
-            }
-            std::fs::remove_file(path)
-        }
-    }
-}
-
-/// The peer's (pid, uid) of a unix stream.
-fn peer(s: &UnixStream) -> std::io::Result<(i32, u32)> {
-    use std::os::fd::AsRawFd;
-    let mut c = libc::ucred {
-        pid: 0,
-        uid: 0,
-        gid: 0,
-    };
-    let mut len = std::mem::size_of::<libc::ucred>() as libc::socklen_t;
-    // SAFETY: getsockopt(SO_PEERCRED) into a correctly sized ucred on a valid socket.
-    let r = unsafe {
-        libc::getsockopt(
-            s.as_raw_fd(),
-            libc::SOL_SOCKET,
-            libc::SO_PEERCRED,
-            &mut c as *mut libc::ucred as *mut libc::c_void,
-            &mut len,
-        )
-    };
-    if r != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok((c.pid, c.uid))
-}
-
-/// What the loop needs: the injections and where to acknowledge them.
+/// What the loop needs: the requests and where to acknowledge them.
 pub struct LiveInjections {
-    /// Injections, in order.
+    /// Requests, in order.
     pub rx: Receiver<Injection>,
     /// Where the loop acknowledges them.
     pub acks: Arc<InjectionAcks>,
 }
 
-/// The sending side, shared by every way an operator injects (the unix socket, the
-/// console): it validates a request, numbers it, queues it for the loop and waits for the
-/// loop's acknowledgement. `Clone`: every clone feeds the same loop.
+/// One parsed request line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Parsed {
+    /// For the loop.
+    Loop(Request),
+    /// Which plant this is.
+    Info,
+}
+
+/// Parse and validate one request line against the shaft in `cfg` (never panics, whatever
+/// the line says).
+pub fn parse_request(line: &str, cfg: &crate::config::Config) -> Result<Parsed, String> {
+    let t = line.trim();
+    if t.len() > MAX_LINE {
+        return Err(format!("request longer than {MAX_LINE} bytes"));
+    }
+    let doc = if t.starts_with('{') {
+        format!("e = {t}")
+    } else {
+        format!("e = {{ {t} }}")
+    };
+    let table: toml::Table = toml::from_str(&doc)
+        .map_err(|e| format!("the request does not parse: {}", one_line(e.message())))?;
+    let Some(toml::Value::Table(e)) = table.get("e") else {
+        return Err("expected the keys of one request".into());
+    };
+    let only = |key: &str| -> Result<&toml::Value, String> {
+        if e.len() != 1 {
+            return Err(format!("`{key}` takes no other keys"));
+        }
+        Ok(&e[key])
+    };
+    if e.contains_key("info") {
+        return match only("info")? {
+            toml::Value::Boolean(true) => Ok(Parsed::Info),
+            _ => Err("`info` must be true".into()),
+        };
+    }
+    if e.contains_key("undo") {
+        let toml::Value::String(k) = only("undo")? else {
+            return Err("`undo` names a fault kind, e.g. undo = \"brake-fade\"".into());
+        };
+        let kind = crate::scenario::event::KINDS
+            .iter()
+            .find(|x| **x == k.as_str())
+            .ok_or_else(|| {
+                format!(
+                    "unknown kind {k:?}; known: {}",
+                    crate::scenario::event::KINDS.join(", ")
+                )
+            })?;
+        if *kind == "emergency-stop" {
+            return Err(
+                "an emergency stop is not undone: it is latched, and the commander leaves the safe state by disabling and enabling the drive".into(),
+            );
+        }
+        return Ok(Parsed::Loop(Request::Undo { kind }));
+    }
+    if e.contains_key("claim") {
+        let toml::Value::Integer(n) = only("claim")? else {
+            return Err("`claim` takes a client number, e.g. claim = 2".into());
+        };
+        let max = crate::can::socketcand::server::MAX_CLIENTS as i64;
+        if !(1..=max).contains(n) {
+            return Err(format!("`claim` = {n}: a client number is 1..={max}"));
+        }
+        return Ok(Parsed::Loop(Request::Claim { client: *n as u16 }));
+    }
+    let ev = parse_live(t)
+        .and_then(|ev| check_payload(&ev.action, cfg, "injection").map(|_| ev))
+        .map_err(|e| one_line(&e.to_string()))?;
+    Ok(Parsed::Loop(Request::Start {
+        action: ev.action,
+        duration_s: ev.duration_s,
+    }))
+}
+
+/// An error message as one line (TOML's messages span several).
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The answer to one request.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Answer {
+    /// Done.
+    pub ok: bool,
+    /// What was asked (`emergency-stop`, `undo`, `claim`, `info`; empty if unreadable).
+    pub request: String,
+    /// What happened, in words.
+    pub message: String,
+}
+
+impl Answer {
+    /// A refusal.
+    pub fn error(request: &str, message: impl Into<String>) -> Self {
+        Self {
+            ok: false,
+            request: request.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The sending side, shared by every way an operator reaches the loop. `Clone`: every clone
+/// feeds the same loop.
 #[derive(Clone)]
 pub struct Injector {
     tx: SyncSender<Injection>,
@@ -169,192 +165,125 @@ pub fn channel(cfg: &crate::config::Config) -> (Injector, LiveInjections) {
 }
 
 impl Injector {
-    /// Validate one request line (the keys of a scenario event row without a trigger) and
-    /// queue it; returns its number. `undo`: end an injection of that kind now instead.
-    pub fn queue(
-        &self,
-        line: &str,
-        undo: bool,
-        origin: Origin,
-    ) -> Result<(u64, &'static str), String> {
-        let ev = parse_live(line)
-            .and_then(|ev| check_payload(&ev.action, &self.cfg, "injection").map(|_| ev))
-            .map_err(|e| e.to_string())?;
+    /// The shaft the requests are validated against.
+    pub fn config(&self) -> &crate::config::Config {
+        &self.cfg
+    }
+
+    /// Queue a request for the loop; returns its number.
+    pub fn queue(&self, request: Request, origin: Origin) -> Result<u64, String> {
         let seq = self.seq.fetch_add(1, Ordering::Relaxed);
-        let inj = Injection {
-            action: ev.action,
-            duration_s: if undo { None } else { ev.duration_s },
+        match self.tx.try_send(Injection {
+            request,
             seq,
-            undo,
             origin,
-        };
-        match self.tx.try_send(inj) {
-            Ok(()) => Ok((seq, ev.action.name())),
-            Err(TrySendError::Full(_)) => Err("the plant's injection queue is full; retry".into()),
+        }) {
+            Ok(()) => Ok(seq),
+            Err(TrySendError::Full(_)) => Err("the plant's request queue is full; retry".into()),
             Err(TrySendError::Disconnected(_)) => Err("the plant has stopped".into()),
         }
     }
 
-    /// What the loop did with injection `seq`: `Some(true)` applied, `Some(false)` refused
-    /// (every timed-injection slot busy), `None` not taken yet.
-    pub fn ack(&self, seq: u64) -> Option<bool> {
+    /// What the loop did with request `seq`, if it has taken it.
+    pub fn ack(&self, seq: u64) -> Option<Outcome> {
         self.acks.get(seq)
     }
 
-    /// [`Self::queue`] and wait (blocking, at most [`APPLY_TIMEOUT`]) for the loop: the answer
-    /// line the socket sends.
-    pub fn submit(&self, line: &str, undo: bool, origin: Origin) -> String {
-        let (seq, name) = match self.queue(line, undo, origin) {
-            Ok(x) => x,
-            Err(e) => return format!("error {e}"),
+    /// The answer to `request` once the loop took it (or [`APPLY_TIMEOUT`] passed).
+    /// Polls the acknowledgement from a blocking thread.
+    pub fn submit(&self, request: Request, origin: Origin) -> Answer {
+        let name = request.name();
+        let seq = match self.queue(request, origin) {
+            Ok(s) => s,
+            Err(e) => return Answer::error(name, e),
         };
         let t0 = Instant::now();
         loop {
-            match self.ack(seq) {
-                Some(true) => return format!("ok {name}"),
-                Some(false) => {
-                    return "error refused: every timed-injection slot is busy".into();
-                }
-                None if t0.elapsed() > APPLY_TIMEOUT => {
-                    return format!(
-                        "error the loop did not take it within {} s (is it running?)",
-                        APPLY_TIMEOUT.as_secs()
-                    )
-                }
-                None => std::thread::sleep(Duration::from_millis(1)),
+            if let Some(o) = self.ack(seq) {
+                return answer_of(request, o);
             }
+            if t0.elapsed() > APPLY_TIMEOUT {
+                return Answer::error(name, timeout_message());
+            }
+            std::thread::sleep(Duration::from_millis(1));
         }
     }
 }
 
-/// Bind `path` (0600; the default path's directory 0700) and serve it on a thread, feeding
-/// `injector`.
-pub fn listen(path: &Path, injector: Injector) -> std::io::Result<()> {
-    if path == default_socket() {
-        if let Some(d) = path.parent() {
-            private_dir(d)?;
-        }
-    }
-    free_socket_path(path)?;
-    // SAFETY: umask has no preconditions; restored right after the bind.
-    let old = unsafe { libc::umask(0o177) };
-    let bound = UnixListener::bind(path);
-    unsafe { libc::umask(old) };
-    let listener = bound?;
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))?;
-    let shared = Arc::new(Serve {
-        injector,
-        open: AtomicUsize::new(0),
-    });
-    std::thread::Builder::new()
-        .name("inject".into())
-        .spawn(move || {
-            for conn in listener.incoming() {
-                match conn {
-                    Ok(s) => accept(s, &shared),
-                    Err(e) => {
-                        tracing::warn!(error = %e, "inject socket: accept failed");
-                        std::thread::sleep(Duration::from_millis(100));
-                    }
-                }
-            }
-        })?;
-    Ok(())
-}
-
-struct Serve {
-    injector: Injector,
-    open: AtomicUsize,
-}
-
-fn accept(mut s: UnixStream, sh: &Arc<Serve>) {
-    let (pid, uid) = match peer(&s) {
-        Ok(p) => p,
-        Err(e) => {
-            tracing::warn!(error = %e, "inject socket: cannot identify the peer; closing");
-            return;
-        }
+/// The answer for a request the loop took with outcome `o`.
+pub fn answer_of(request: Request, o: Outcome) -> Answer {
+    let name = request.name();
+    let message = match (request, o) {
+        (Request::Undo { kind }, Outcome::Applied) => format!("{kind} undone"),
+        (Request::Claim { client }, Outcome::Applied) => format!(
+            "command authority for client {client}: its next valid command takes it (the plant is in its safe state if it was running)"
+        ),
+        (_, Outcome::Applied) => format!("{name} applied"),
+        (_, o) => o.message().to_string(),
     };
-    if uid != euid() && uid != 0 {
-        tracing::warn!(
-            pid,
-            uid,
-            "inject socket: refused a connection from another user"
-        );
-        let _ = writeln!(
-            s,
-            "error permission denied: uid {uid} is not the plant's user"
-        );
-        return;
-    }
-    if sh.open.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
-        sh.open.fetch_sub(1, Ordering::AcqRel);
-        let _ = writeln!(
-            s,
-            "error busy: {MAX_CONNECTIONS} injection connections are open"
-        );
-        return;
-    }
-    let sh = sh.clone();
-    let spawned = std::thread::Builder::new()
-        .name("inject-conn".into())
-        .spawn(move || {
-            serve(s, &sh, pid);
-            sh.open.fetch_sub(1, Ordering::AcqRel);
-        });
-    if let Err(e) = spawned {
-        tracing::warn!(error = %e, "inject socket: cannot serve a connection");
+    Answer {
+        ok: o.applied(),
+        request: match request {
+            Request::Undo { .. } => "undo".into(),
+            _ => name.into(),
+        },
+        message,
     }
 }
 
-fn serve(s: UnixStream, sh: &Serve, pid: i32) {
-    let _ = s.set_read_timeout(Some(IDLE_TIMEOUT));
-    let _ = s.set_write_timeout(Some(IDLE_TIMEOUT));
-    let Ok(mut w) = s.try_clone() else { return };
-    let mut r = BufReader::new(s).take(64 * 4096);
-    let mut line = String::new();
-    loop {
-        line.clear();
-        match r.read_line(&mut line) {
-            Ok(0) | Err(_) => return,
-            Ok(_) => {}
-        }
-        if line.len() > 4096 {
-            let _ = writeln!(w, "error request longer than 4096 bytes");
-            return;
-        }
-        if line.trim().is_empty() {
-            continue;
-        }
-        let answer = sh.injector.submit(line.trim_end(), false, Origin::Socket);
-        if answer.starts_with("ok") {
-            tracing::warn!(request = line.trim_end(), pid, "live fault injected");
-        }
-        if writeln!(w, "{answer}").is_err() {
-            return;
-        }
-    }
+/// The words when the loop did not take a request in time.
+pub fn timeout_message() -> String {
+    format!(
+        "the loop did not take it within {} s (is the plant running?)",
+        APPLY_TIMEOUT.as_secs()
+    )
 }
 
-/// Client side: send one request line to the plant at `path`; returns its answer. Refuses a
-/// socket that another user serves (it could answer anything).
-pub fn send(path: &Path, line: &str) -> std::io::Result<String> {
-    let mut s = UnixStream::connect(path).map_err(|e| {
-        std::io::Error::new(
-            e.kind(),
-            format!("cannot reach a running plant at {}: {e} (is `hoistsim run` running with this --inject-socket?)", path.display()),
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rt::action::Action;
+
+    fn cfg() -> crate::config::Config {
+        crate::model::parse_config(
+            &crate::config::read_text(std::path::Path::new("config/rehearsal-shaft.toml")).unwrap(),
         )
-    })?;
-    let (pid, uid) = peer(&s)?;
-    if uid != euid() && uid != 0 {
-        return Err(refuse(
-            path,
-            format!("served by uid {uid} (pid {pid}), not by this user: not sending to it"),
-        ));
+        .unwrap()
     }
-    s.set_read_timeout(Some(APPLY_TIMEOUT + Duration::from_secs(2)))?;
-    writeln!(s, "{}", line.replace('\n', " "))?;
-    let mut answer = String::new();
-    BufReader::new(s).read_line(&mut answer)?;
-    Ok(answer.trim_end().to_string())
+
+    #[test]
+    fn requests_parse_into_one_request_or_a_one_line_error() {
+        let c = cfg();
+        assert_eq!(
+            parse_request("kind = \"emergency-stop\"", &c),
+            Ok(Parsed::Loop(Request::Start {
+                action: Action::EmergencyStop,
+                duration_s: None
+            }))
+        );
+        assert_eq!(
+            parse_request("undo = \"brake-fade\"", &c),
+            Ok(Parsed::Loop(Request::Undo { kind: "brake-fade" }))
+        );
+        assert_eq!(
+            parse_request("claim = 3", &c),
+            Ok(Parsed::Loop(Request::Claim { client: 3 }))
+        );
+        assert_eq!(parse_request("info = true", &c), Ok(Parsed::Info));
+        for bad in [
+            "undo = \"emergency-stop\"",
+            "undo = \"nope\"",
+            "undo = 3",
+            "claim = 0",
+            "claim = 65",
+            "claim = 2, kind = \"bus-off\"",
+            "info = false",
+            "kind = \"payload\"",
+            "= = =",
+            "kind = \"",
+        ] {
+            let e = parse_request(bad, &c).expect_err(bad);
+            assert!(!e.contains('\n'), "{bad}: {e:?}");
+        }
+    }
 }

@@ -14,6 +14,7 @@ pub mod live;
 pub mod report;
 pub mod runner;
 pub mod signal;
+pub mod socket;
 
 pub use engine::EventEngine;
 pub use file::{Scenario, ScenarioError};

@@ -77,6 +77,10 @@ pub fn command_frame(
     hoistsim::can::Frame::new(DriveCommand::ID, false, &b, 0)
 }
 
+/// The loop [`memory_loop`] builds.
+pub type MemoryLoop =
+    hoistsim::rt::HilLoop<hoistsim::can::memory::MemoryBus, hoistsim::rt::hooks::NoHooks>;
+
 /// A HIL loop on an in-memory bus (publishing every tick, no recorder, no hooks) and the
 /// controller's end.
 pub fn memory_loop(

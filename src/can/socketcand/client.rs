@@ -63,11 +63,21 @@ fn read_reply(s: &mut TcpStream, addr: &str, expected: &'static str) -> Result<(
 impl SocketcandClient {
     /// Connect to `addr` (`host:port`) and open `channel` in raw mode.
     pub fn connect(addr: &str, channel: &str) -> Result<Self, ConnectError> {
+        let sock = TcpStream::connect(addr).map_err(|source| ConnectError::Io {
+            addr: addr.into(),
+            source,
+        })?;
+        Self::over(sock, addr, channel)
+    }
+
+    /// Open `channel` in raw mode over a stream already connected to a socketcand server
+    /// (e.g. one a launcher connected and handed to this process, `socketcand-fd:N`);
+    /// `addr` names it in messages.
+    pub fn over(mut sock: TcpStream, addr: &str, channel: &str) -> Result<Self, ConnectError> {
         let io = |source| ConnectError::Io {
             addr: addr.into(),
             source,
         };
-        let mut sock = TcpStream::connect(addr).map_err(io)?;
         sock.set_nodelay(true).map_err(io)?;
         sock.set_read_timeout(Some(Duration::from_secs(10)))
             .map_err(io)?;

@@ -15,10 +15,16 @@
 //!   parsing a flood (counted: `throttled`);
 //! * a client's frames reach the other clients at most at [`ServerConfig::forward_fps`], about
 //!   the spare capacity of a 500 kbit/s bus (counted: `forward_dropped`);
-//! * at most [`ServerConfig::max_clients`] connections; one more is told so and closed; a
-//!   connection that has not finished the handshake in [`ServerConfig::handshake_timeout`] is
-//!   closed; plant frames go only to clients in raw mode; at the file-descriptor limit the
-//!   accept loop backs off (100 ms) and logs, instead of spinning;
+//! * at most [`ServerConfig::max_clients`] connections; one more evicts the connection that
+//!   has sent nothing longest (at least [`EVICT_IDLE`]), never the plant's commander nor the
+//!   slot kept for a pinned commander, so idle connections cannot lock a controller out;
+//!   with every connection busy it is told so and closed; a connection that has not finished
+//!   the handshake in [`ServerConfig::handshake_timeout`] is closed; plant frames go only to
+//!   clients in raw mode; at the file-descriptor limit the accept loop backs off (100 ms) and
+//!   logs, instead of spinning;
+//! * every connection gets a serial that is never given again: frames carry it, so the plant
+//!   knows a new connection in a freed slot for what it is, a new client
+//!   ([`crate::rt::source`]);
 //! * a client that stops reading is dropped (counted), never waited for.
 
 use super::proto::{format_frame, parse_command, Command, ProtoError, Splitter};
@@ -26,7 +32,7 @@ use crate::can::bus::{queue_send, Bus, BusError};
 use crate::can::frame::{monotonic_ns, Frame};
 use serde::Serialize;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -41,6 +47,9 @@ pub const ERROR_REPLIES_PER_S: f64 = 10.0;
 
 /// A client whose socket accepts no data for this long is dropped (it stopped reading).
 pub const STALL_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// A connection is evicted for a newcomer only if it has sent nothing for this long.
+pub const EVICT_IDLE: Duration = Duration::from_secs(1);
 
 /// Per-client counters (one per slot; they accumulate over the connections a slot serves).
 #[derive(Debug, Default)]
@@ -66,8 +75,10 @@ pub struct ServerStats {
     pub clients_now: AtomicU64,
     /// Clients accepted since start.
     pub clients_total: AtomicU64,
-    /// Connections refused at the client limit.
+    /// Connections refused at the client limit (every connection busy).
     pub refused: AtomicU64,
+    /// Idle connections closed to make room for a new one at the client limit.
+    pub evicted: AtomicU64,
     /// Connections refused by the allow-list.
     pub not_allowed: AtomicU64,
     /// Client frames with the plant's own ids (never forwarded).
@@ -99,6 +110,7 @@ impl Default for ServerStats {
             clients_now: z(),
             clients_total: z(),
             refused: z(),
+            evicted: z(),
             not_allowed: z(),
             reserved_id_frames: z(),
             handshake_timeouts: z(),
@@ -122,6 +134,7 @@ impl ServerStats {
             ("server_clients_now", g(&self.clients_now)),
             ("server_clients_total", g(&self.clients_total)),
             ("server_refused", g(&self.refused)),
+            ("server_evicted", g(&self.evicted)),
             ("server_not_allowed", g(&self.not_allowed)),
             (
                 "server_plant_id_frames_from_clients",
@@ -144,6 +157,8 @@ impl ServerStats {
 pub struct ClientSummary {
     /// Slot (frames from it carry `client = slot + 1`).
     pub slot: usize,
+    /// The connection's serial (frames from it carry it as `conn`).
+    pub conn: u32,
     /// Peer address.
     pub peer: String,
     /// Still connected at the time of the report.
@@ -254,9 +269,32 @@ struct Shared {
     peers: Mutex<Vec<String>>,
     /// Simulation time of the last plant frame, us (timestamps of client frames).
     sim_time_us: AtomicU64,
+    /// Per slot: the serial of the connection holding it (0: free).
+    conn_of: [AtomicU32; MAX_CLIENTS],
+    /// The last serial given.
+    next_conn: AtomicU32,
+    /// The plant's commander: (slot + 1) << 32 | serial (0: none).
+    commander: AtomicU64,
+    /// Per slot: when its connection last sent a frame (or connected), ms since `epoch`.
+    last_rx_ms: [AtomicU64; MAX_CLIENTS],
+    /// Per slot: told to end (evicted for a newer connection).
+    evict: [tokio::sync::Notify; MAX_CLIENTS],
+    /// When a refusal was last logged, ms since `epoch` (at most one line a second).
+    last_refusal_log_ms: AtomicU64,
+    epoch: Instant,
 }
 
 impl Shared {
+    fn now_ms(&self) -> u64 {
+        self.epoch.elapsed().as_millis() as u64
+    }
+    /// The slot of the plant's commander, if any.
+    fn commander_slot(&self) -> Option<usize> {
+        match self.commander.load(Ordering::Acquire) {
+            0 => None,
+            v => Some(((v >> 32) as usize).saturating_sub(1)),
+        }
+    }
     fn wake_plant(&self) {
         if self.waiting.load(Ordering::Acquire) {
             if let Ok(g) = self.waiter.lock() {
@@ -356,6 +394,14 @@ impl Bus for SocketcandBus {
     fn describe(&self) -> String {
         format!("socketcand:{}", self.addr)
     }
+    fn peer_connected(&self, client: u16, conn: u32) -> bool {
+        let slot = (client as usize).wrapping_sub(1);
+        slot < MAX_CLIENTS && conn != 0 && self.shared.conn_of[slot].load(Ordering::Acquire) == conn
+    }
+    fn set_commander(&mut self, who: Option<(u16, u32)>) {
+        let v = who.map_or(0, |(c, conn)| (c as u64) << 32 | conn as u64);
+        self.shared.commander.store(v, Ordering::Release);
+    }
 }
 
 impl SocketcandBus {
@@ -385,6 +431,7 @@ impl SocketcandBus {
                 let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
                 v.push(ClientSummary {
                     slot,
+                    conn: self.shared.conn_of[slot].load(Ordering::Acquire),
                     peer: peers.get(slot).cloned().unwrap_or_default(),
                     connected: true,
                     ended: String::new(),
@@ -455,6 +502,13 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
         history: Mutex::new(Vec::new()),
         peers: Mutex::new(vec![String::new(); MAX_CLIENTS]),
         sim_time_us: AtomicU64::new(0),
+        conn_of: std::array::from_fn(|_| AtomicU32::new(0)),
+        next_conn: AtomicU32::new(0),
+        commander: AtomicU64::new(0),
+        last_rx_ms: std::array::from_fn(|_| AtomicU64::new(0)),
+        evict: std::array::from_fn(|_| tokio::sync::Notify::new()),
+        last_refusal_log_ms: AtomicU64::new(0),
+        epoch: Instant::now(),
     });
 
     // Plant -> broadcast. Ends when the plant drops its bus.
@@ -477,8 +531,6 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
     let quota = cfg.read_quota;
     let cfg = Arc::new(cfg);
     rt.spawn(async move {
-        let mut last_refusal_log: Option<Instant> = None;
-        let mut refused_since_log = 0u64;
         let mut last_accept_log: Option<Instant> = None;
         loop {
             let (sock, peer) = match listener.accept().await {
@@ -506,59 +558,22 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
             let is_commander = cfg.commander.is_some_and(|c| {
                 c.ip() == peer.ip() && (c.port() == 0 || c.port() == peer.port())
             });
-            let Some((slot, producer)) = take_slot(&sh, cfg.max_clients, is_commander, cfg.commander.is_some()) else {
-                sh.stats.refused.fetch_add(1, Ordering::Relaxed);
-                refused_since_log += 1;
-                if last_refusal_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-                    tracing::warn!(%peer, refused = refused_since_log, limit = cfg.max_clients, "socketcand: client limit reached, connection refused");
-                    last_refusal_log = Some(Instant::now());
-                    refused_since_log = 0;
-                }
-                tokio::spawn(async move {
+            let (sh2, b2, cfg2) = (sh.clone(), bcast.clone(), cfg.clone());
+            tokio::spawn(async move {
+                let Some((slot, producer)) = admit(&sh2, &cfg2, is_commander).await else {
+                    let refused = sh2.stats.refused.fetch_add(1, Ordering::Relaxed) + 1;
+                    let now = sh2.now_ms();
+                    let last = sh2.last_refusal_log_ms.load(Ordering::Relaxed);
+                    if last == 0 || now.saturating_sub(last) >= 1000 {
+                        sh2.last_refusal_log_ms.store(now.max(1), Ordering::Relaxed);
+                        tracing::warn!(%peer, refused_total = refused, limit = cfg2.max_clients, "socketcand: client limit reached and no connection idle: connection refused");
+                    }
                     let mut sock = sock;
                     let msg = b"< error too many clients >";
                     let _ = tokio::time::timeout(Duration::from_secs(1), sock.write_all(msg)).await;
-                });
-                continue;
-            };
-            let _ = sock.set_nodelay(true);
-            limit_send_buffer(&sock, cfg.send_buffer_bytes);
-            sh.stats.clients_total.fetch_add(1, Ordering::Relaxed);
-            sh.stats.clients_now.fetch_add(1, Ordering::Relaxed);
-            let base = snapshot_counters(&sh.stats.clients[slot]);
-            if let Ok(mut p) = sh.peers.lock() {
-                p[slot] = peer.to_string();
-            }
-            sh.live.fetch_or(1u64 << slot, Ordering::AcqRel);
-            tracing::info!(%peer, client = slot + 1, "socketcand client connected");
-            let (sh2, b2, cfg2) = (sh.clone(), bcast.clone(), cfg.clone());
-            tokio::spawn(async move {
-                let mut producer = producer;
-                let reason = client(sock, slot, &cfg2, &b2, &mut producer, &sh2).await;
-                sh2.live.fetch_and(!(1u64 << slot), Ordering::AcqRel);
-                sh2.stats.clients_now.fetch_sub(1, Ordering::Relaxed);
-                let now = snapshot_counters(&sh2.stats.clients[slot]);
-                if let Ok(mut h) = sh2.history.lock() {
-                    h.push(ClientSummary {
-                        slot,
-                        peer: peer.to_string(),
-                        connected: false,
-                        ended: reason.into(),
-                        rx: now[0] - base[0],
-                        tx: now[1] - base[1],
-                        over_quota: now[2] - base[2],
-                        throttled: now[3] - base[3],
-                        forward_dropped: now[4] - base[4],
-                    });
-                    // Bounded: the oldest go first past 1024 connections.
-                    if h.len() > 1024 {
-                        h.remove(0);
-                    }
-                }
-                if let Ok(mut f) = sh2.free.lock() {
-                    f[slot] = Some(producer);
-                }
-                tracing::info!(%peer, client = slot + 1, reason, "socketcand client disconnected");
+                    return;
+                };
+                session(sock, peer, slot, producer, &cfg2, &b2, &sh2).await;
             });
         }
     });
@@ -575,6 +590,106 @@ pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<Socketcan
         stats,
         tx_dropped: 0,
     })
+}
+
+/// A slot for a new connection: a free one, or one freed by evicting the connection that has
+/// sent nothing longest (never the commander, nor the slot kept for a pinned commander).
+async fn admit(
+    sh: &Arc<Shared>,
+    cfg: &ServerConfig,
+    is_commander: bool,
+) -> Option<(usize, rtrb::Producer<Frame>)> {
+    let reserve_first = cfg.commander.is_some();
+    if let Some(s) = take_slot(sh, cfg.max_clients, is_commander, reserve_first) {
+        return Some(s);
+    }
+    let now = sh.now_ms();
+    let commander = sh.commander_slot();
+    let victim = (0..cfg.max_clients)
+        .filter(|i| sh.conn_of[*i].load(Ordering::Acquire) != 0)
+        .filter(|i| Some(*i) != commander && !(reserve_first && *i == 0))
+        .map(|i| {
+            (
+                i,
+                now.saturating_sub(sh.last_rx_ms[i].load(Ordering::Relaxed)),
+            )
+        })
+        .filter(|(_, idle)| *idle >= EVICT_IDLE.as_millis() as u64)
+        .max_by_key(|(_, idle)| *idle)?;
+    sh.stats.evicted.fetch_add(1, Ordering::Relaxed);
+    tracing::warn!(
+        client = victim.0 + 1,
+        idle_ms = victim.1,
+        "socketcand: client limit reached: evicting the connection idle longest for a new one"
+    );
+    sh.evict[victim.0].notify_one();
+    // Its slot frees once its task has ended and the plant has drained its ring.
+    for _ in 0..200 {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        if let Some(s) = take_slot(sh, cfg.max_clients, is_commander, reserve_first) {
+            return Some(s);
+        }
+    }
+    None
+}
+
+/// One connection from handshake to close, in `slot`.
+async fn session(
+    sock: tokio::net::TcpStream,
+    peer: SocketAddr,
+    slot: usize,
+    mut producer: rtrb::Producer<Frame>,
+    cfg: &ServerConfig,
+    bcast: &broadcast::Sender<(usize, Frame)>,
+    sh: &Arc<Shared>,
+) {
+    let _ = sock.set_nodelay(true);
+    limit_send_buffer(&sock, cfg.send_buffer_bytes);
+    let conn = sh
+        .next_conn
+        .fetch_add(1, Ordering::AcqRel)
+        .wrapping_add(1)
+        .max(1);
+    sh.stats.clients_total.fetch_add(1, Ordering::Relaxed);
+    sh.stats.clients_now.fetch_add(1, Ordering::Relaxed);
+    let base = snapshot_counters(&sh.stats.clients[slot]);
+    if let Ok(mut p) = sh.peers.lock() {
+        p[slot] = peer.to_string();
+    }
+    sh.last_rx_ms[slot].store(sh.now_ms(), Ordering::Relaxed);
+    sh.conn_of[slot].store(conn, Ordering::Release);
+    sh.live.fetch_or(1u64 << slot, Ordering::AcqRel);
+    tracing::info!(%peer, client = slot + 1, connection = conn, "socketcand client connected");
+    let reason = tokio::select! {
+        r = client(sock, slot, conn, cfg, bcast, &mut producer, sh) => r,
+        _ = sh.evict[slot].notified() => "evicted: idle while the client limit was reached",
+    };
+    sh.conn_of[slot].store(0, Ordering::Release);
+    sh.live.fetch_and(!(1u64 << slot), Ordering::AcqRel);
+    sh.stats.clients_now.fetch_sub(1, Ordering::Relaxed);
+    let now = snapshot_counters(&sh.stats.clients[slot]);
+    if let Ok(mut h) = sh.history.lock() {
+        h.push(ClientSummary {
+            slot,
+            conn,
+            peer: peer.to_string(),
+            connected: false,
+            ended: reason.into(),
+            rx: now[0] - base[0],
+            tx: now[1] - base[1],
+            over_quota: now[2] - base[2],
+            throttled: now[3] - base[3],
+            forward_dropped: now[4] - base[4],
+        });
+        // Bounded: the oldest go first past 1024 connections.
+        if h.len() > 1024 {
+            h.remove(0);
+        }
+    }
+    if let Ok(mut f) = sh.free.lock() {
+        f[slot] = Some(producer);
+    }
+    tracing::info!(%peer, client = slot + 1, connection = conn, reason, "socketcand client disconnected");
 }
 
 fn snapshot_counters(c: &ClientCounters) -> [u64; 5] {
@@ -690,6 +805,7 @@ impl Budget {
 async fn client(
     sock: tokio::net::TcpStream,
     slot: usize,
+    conn: u32,
     cfg: &ServerConfig,
     bcast: &broadcast::Sender<(usize, Frame)>,
     to_plant: &mut rtrb::Producer<Frame>,
@@ -808,6 +924,7 @@ async fn client(
                     f.t_us = t_us;
                     f.rx_ns = monotonic_ns();
                     f.client = client_no;
+                    f.conn = conn;
                     st.frames_from_clients.fetch_add(1, Ordering::Relaxed);
                     me.rx.fetch_add(1, Ordering::Relaxed);
                     if to_plant.push(f).is_err() {
@@ -833,6 +950,7 @@ async fn client(
                     let _ = bcast.send((slot, f));
                 }
                 if pushed {
+                    sh.last_rx_ms[slot].store(sh.now_ms(), Ordering::Relaxed);
                     sh.wake_plant();
                 }
             }

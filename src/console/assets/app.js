@@ -2,7 +2,17 @@
 // talks only to the plant that served it.
 "use strict";
 
-const token = new URLSearchParams(location.search).get("token") || "";
+// The token comes in the URL's fragment (#token=...), which the browser never sends to a
+// server; it is moved into this tab's session storage and out of the address bar at once.
+const token = (() => {
+  const frag = new URLSearchParams(location.hash.slice(1)).get("token");
+  if (frag) {
+    try { sessionStorage.setItem("hoistsim-token", frag); } catch (e) { /* storage off */ }
+    history.replaceState(null, "", location.pathname + location.search);
+    return frag;
+  }
+  try { return sessionStorage.getItem("hoistsim-token") || ""; } catch (e) { return ""; }
+})();
 const $ = (id) => document.getElementById(id);
 let info = null;
 let last = null;
@@ -13,6 +23,7 @@ const whole = [];
 let span = "60";
 let drawPending = false;
 let rate = { t: 0, n: 0, perS: 0 };
+let commanderChanges = null;
 
 function fmt(x, d = 1) {
   return x === null || x === undefined || Number.isNaN(x) ? "-" : Number(x).toFixed(d);
@@ -24,13 +35,23 @@ function message(text, bad) {
   m.className = "message" + (bad ? " bad" : "");
 }
 
+// Every piece of data is set as text or an attribute value, never parsed as markup.
+function el(tag, attrs, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (k === "class") e.className = v; else e.setAttribute(k, String(v));
+  }
+  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  return e;
+}
+
 function oplog(text) {
   const li = document.createElement("li");
   li.textContent = (last ? "t = " + fmt(last.t, 2) + " s: " : "") + text;
   $("oplog").prepend(li);
 }
 
-async function post(op, line) {
+async function post(body) {
   if (!token) {
     message("view only: open the URL with the token printed at start", true);
     return;
@@ -39,11 +60,12 @@ async function post(op, line) {
     const r = await fetch("/api/action", {
       method: "POST",
       headers: { "content-type": "application/json", "x-hoistsim-token": token },
-      body: JSON.stringify(line === undefined ? { op } : { op, line }),
+      body: JSON.stringify(body),
     });
     const a = await r.json();
     message(a.message, !a.ok);
-    oplog(op + (line ? " " + line : "") + ": " + a.message);
+    const what = body.line || body.kind || (body.client !== undefined ? "client " + body.client : "");
+    oplog(body.op + (what ? " " + what : "") + ": " + a.message);
   } catch (e) {
     message("the plant did not answer: " + e, true);
   }
@@ -69,19 +91,13 @@ function buildPanels() {
   $("title").textContent = info.title + " [" + info.model + "]";
   const lamps = $("lamps");
   info.functions.forEach((f, i) => {
-    const d = document.createElement("div");
-    d.className = "lamp";
-    d.id = "lamp-" + f.name;
-    d.innerHTML = "<i></i><div>" + f.name + " <small id='lamp-" + f.name + "-detail'>" +
-      f.action + "</small></div>";
+    const d = el("div", { class: "lamp", id: "lamp-" + i },
+      el("i"), el("div", {}, f.name + " ", el("small", { id: "lamp-" + i + "-detail" }, f.action)));
     lamps.appendChild(d);
   });
   const flags = $("flags");
-  info.flags.forEach((f) => {
-    const s = document.createElement("span");
-    s.id = "flag-" + f.name;
-    s.textContent = f.name;
-    flags.appendChild(s);
+  info.flags.forEach((f, i) => {
+    flags.appendChild(el("span", { id: "flag-" + i }, f.name));
   });
   const kind = $("fault-kind");
   info.faults.forEach((f) => {
@@ -97,20 +113,19 @@ function buildPanels() {
     $("scenario-name").textContent = info.scenario.name;
     const ev = $("events");
     info.scenario.events.forEach(([name, k], i) => {
-      const tr = ev.insertRow();
-      tr.innerHTML = "<td>" + name + " <small>" + k + "</small></td><td id='event-" + i + "'>pending</td>";
+      ev.appendChild(el("tr", {}, el("td", {}, name + " ", el("small", {}, k)),
+        el("td", { id: "event-" + i }, "pending")));
     });
     const ex = $("expects");
     info.scenario.expects.forEach((label, i) => {
-      const tr = ex.insertRow();
-      tr.innerHTML = "<td>" + label + "</td><td id='expect-" + i + "'>-</td>";
+      ex.appendChild(el("tr", {}, el("td", {}, label), el("td", { id: "expect-" + i }, "-")));
     });
   }
   if (info.trip_control) $("trip-controls").classList.remove("hidden");
   const controls = token && info.controls;
   $("access").textContent = controls ? "controls enabled" : (info.controls ? "view only (no token)" : "view only");
   $("access").className = "access" + (controls ? " control" : "");
-  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop"]) {
+  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop", "claim"]) {
     $(id).disabled = !controls;
   }
 }
@@ -119,20 +134,18 @@ function faultParams() {
   const k = $("fault-kind").value;
   const f = info.faults.find((x) => x.kind === k);
   const box = $("fault-params");
-  box.innerHTML = "";
+  box.replaceChildren();
   (f ? f.params : []).forEach((p) => {
-    const l = document.createElement("label");
     let input;
     if (p === "cabin" || p === "branch") {
-      input = "<select id='p-" + p + "'><option>1</option><option>2</option></select>";
+      input = el("select", { id: "p-" + p }, el("option", {}, "1"), el("option", {}, "2"));
     } else if (p === "end") {
-      input = "<select id='p-end'><option>wheel</option><option>cabin</option></select>";
+      input = el("select", { id: "p-end" }, el("option", {}, "wheel"), el("option", {}, "cabin"));
     } else {
-      input = "<input id='p-" + p + "' type='number' step='any' value='" +
-        ({ factor: 0.5, remaining: 0.5, probability: 1, delay_s: 0.05, mass_kg: 5000, counts_per_s: 500, offset_n: 50000 }[p] ?? 0) + "'>";
+      const v = { factor: 0.5, remaining: 0.5, probability: 1, delay_s: 0.05, mass_kg: 5000, counts_per_s: 500, offset_n: 50000 }[p] ?? 0;
+      input = el("input", { id: "p-" + p, type: "number", step: "any", value: v });
     }
-    l.innerHTML = p + " " + input;
-    box.appendChild(l);
+    box.appendChild(el("label", {}, p + " ", input));
   });
 }
 
@@ -168,7 +181,13 @@ function update(s) {
   $("enable").textContent = s.enable ? "enabled" : "disabled";
   $("brake").textContent = fmt(s.bt / 1e3, 0) + " kN m";
   $("fault").textContent = ["none", "numerical", "geometry", "bad input"][s.fault] || s.fault;
-  $("source").textContent = s.source ? "client " + s.source : "none yet";
+  $("source").textContent = s.source ? "client " + s.source + " (connection #" + s.conn + ")" : "none";
+  if (s.commander_changes !== commanderChanges) {
+    if (commanderChanges !== null) {
+      oplog(s.source ? "command authority: client " + s.source + " (connection #" + s.conn + ")" : "command authority: nobody (the commander's session ended)");
+    }
+    commanderChanges = s.commander_changes;
+  }
   $("rejected").textContent = s.rejected;
   $("late").textContent = fmt(s.late_us, 0) + " us";
   $("overruns").textContent = s.overruns + " / " + s.stalls + " (max " + fmt(s.max_stall_ms, 1) + " ms)";
@@ -182,16 +201,16 @@ function update(s) {
   $("cmd-rate").textContent = fmt(rate.perS, 0);
   if (info) {
     info.functions.forEach((f, i) => {
-      const el = $("lamp-" + f.name);
+      const lamp = $("lamp-" + i);
       const bit = 1 << i;
-      el.className = "lamp" + (s.sa & bit ? " active" : s.sl & bit ? " latched" : "");
-      const det = $("lamp-" + f.name + "-detail");
+      lamp.className = "lamp" + (s.sa & bit ? " active" : s.sl & bit ? " latched" : "");
+      const det = $("lamp-" + i + "-detail");
       det.textContent = s.trip_count[i] > 0
         ? s.trip_count[i] + "x, " + fmt(s.trip_v[i], 3) + " " + f.unit + " at " + fmt(s.trip_t[i], 2) + " s"
         : f.action;
     });
-    info.flags.forEach((f) => {
-      $("flag-" + f.name).className = s.flags & f.bit ? "on" : "";
+    info.flags.forEach((f, i) => {
+      $("flag-" + i).className = s.flags & f.bit ? "on" : "";
     });
     if (info.scenario) {
       info.scenario.events.forEach((_, i) => {
@@ -200,9 +219,9 @@ function update(s) {
       });
       info.scenario.expects.forEach((_, i) => {
         const st = s.xs[i];
-        const el = $("expect-" + i);
-        el.textContent = (st === 1 ? "PASS so far" : st === 2 ? "FAIL" : "pending") + " (" + fmt(s.xv[i], 3) + ")";
-        el.className = st === 1 ? "pass" : st === 2 ? "fail" : "pending";
+        const cell = $("expect-" + i);
+        cell.textContent = (st === 1 ? "PASS so far" : st === 2 ? "FAIL" : "pending") + " (" + fmt(s.xv[i], 3) + ")";
+        cell.className = st === 1 ? "pass" : st === 2 ? "fail" : "pending";
       });
     }
   }
@@ -375,14 +394,44 @@ async function start() {
   document.querySelectorAll("input[name=span]").forEach((r) => {
     r.onchange = () => { span = r.value; draw(); };
   });
-  $("estop").onclick = () => post("estop");
-  $("fault-inject").onclick = () => post("inject", faultLine(true));
-  $("fault-undo").onclick = () => post("undo", faultLine(false));
-  $("trip-start").onclick = () => post("trip-start");
-  $("trip-stop").onclick = () => post("trip-stop");
-  const es = new EventSource("/api/stream");
-  es.onmessage = (m) => update(JSON.parse(m.data));
-  es.onerror = () => message("live stream interrupted; reconnecting", true);
+  $("fault-form").addEventListener("submit", (e) => e.preventDefault());
+  $("estop").onclick = () => post({ op: "estop" });
+  $("fault-inject").onclick = () => post({ op: "inject", line: faultLine(true) });
+  $("fault-undo").onclick = () => post({ op: "undo", kind: $("fault-kind").value });
+  $("trip-start").onclick = () => post({ op: "trip-start" });
+  $("trip-stop").onclick = () => post({ op: "trip-stop" });
+  $("claim").onclick = () => post({ op: "claim", client: Number($("claim-client").value) });
+  stream();
+}
+
+// The live stream (server-sent events read with fetch, so the token goes in a header and
+// the stream slot kept for the operator's page is this page's); reconnects when cut.
+async function stream() {
+  for (;;) {
+    try {
+      const r = await fetch("/api/stream", { headers: token ? { "x-hoistsim-token": token } : {} });
+      if (!r.ok || !r.body) throw new Error("HTTP " + r.status);
+      const rd = r.body.getReader();
+      const dec = new TextDecoder();
+      let buf = "";
+      for (;;) {
+        const { value, done } = await rd.read();
+        if (done) break;
+        buf += dec.decode(value, { stream: true });
+        let i;
+        while ((i = buf.indexOf("\n\n")) >= 0) {
+          const ev = buf.slice(0, i);
+          buf = buf.slice(i + 2);
+          const data = ev.split("\n").filter((l) => l.startsWith("data:")).map((l) => l.slice(5).trimStart()).join("\n");
+          if (data) update(JSON.parse(data));
+        }
+      }
+      message("live stream ended; reconnecting", true);
+    } catch (e) {
+      message("live stream interrupted; reconnecting", true);
+    }
+    await new Promise((res) => setTimeout(res, 1000));
+  }
 }
 
 start();

@@ -1,0 +1,130 @@
+//! What a shaft costs to run, derived at load time, so that accepted extremes stay practical:
+//! the explicit integrator's sub-steps per tick follow from the rope's stiffness, damping and
+//! resolution (not from anything a user asked to see), and a stiff or heavily damped rope can
+//! make one tick cost milliseconds. Batch commands warn with the estimate and the keys that
+//! cause it; a real-time run refuses a tick that cannot fit its period.
+
+use crate::config::Config;
+use crate::plant::{Data, Input};
+
+/// Cost of one plant update of one rope node in one sub-step, ns (measured 8 ns on this
+/// project's reference machine; rounded up).
+pub const NS_PER_NODE_SUBSTEP: f64 = 10.0;
+
+/// A batch run estimated to take longer than this gets a warning, s.
+pub const BATCH_WARN_S: f64 = 60.0;
+
+/// A real-time tick may spend at most this share of its period in the plant step.
+pub const REALTIME_STEP_SHARE: f64 = 0.5;
+
+/// The estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cost {
+    /// Sub-steps of the rope integrator in the first tick (for the lumped chain the same in
+    /// every tick; for the Galerkin models it grows as a branch shortens).
+    pub substeps_per_tick: u32,
+    /// Rope nodes (or modes) updated per sub-step.
+    pub nodes: usize,
+    /// Estimated plant step, us.
+    pub step_us: f64,
+    /// Ticks of the configured batch trip (trip and settling).
+    pub batch_ticks: f64,
+}
+
+impl Cost {
+    /// Estimated wall time of the batch trip, s.
+    pub fn batch_s(&self) -> f64 {
+        self.step_us * 1e-6 * self.batch_ticks
+    }
+    /// The keys that set the cost, with their values, for messages.
+    pub fn keys(cfg: &Config) -> String {
+        let res = match cfg.model.rope {
+            crate::config::RopeModelKind::Lumped => {
+                format!("model.segments = {}", cfg.model.segments)
+            }
+            crate::config::RopeModelKind::Massless => "model.rope = massless".into(),
+            _ => format!("model.modes = {}", cfg.model.modes),
+        };
+        format!(
+            "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}, sim.dt_s = {}",
+            cfg.hoist_rope.axial_stiffness_n, cfg.hoist_rope.damping_time_s, cfg.sim.dt_s
+        )
+    }
+}
+
+/// Probe one prescribed tick of the shaft at rest and read the integrator's sub-steps.
+pub fn estimate(cfg: &Config) -> Cost {
+    let model = super::build(cfg);
+    let mut data = Data::new(&model);
+    let _ = crate::plant::rope::step(&model, &model.params, &mut data, &Input::prescribed());
+    let substeps = data.out.substeps.max(1);
+    let nodes = model.resolution.max(1);
+    let step_us = substeps as f64 * nodes as f64 * NS_PER_NODE_SUBSTEP * 1e-3;
+    let batch_ticks = (model.motion.end_time_s() + cfg.sim.settle_s) / cfg.sim.dt_s;
+    Cost {
+        substeps_per_tick: substeps,
+        nodes,
+        step_us,
+        batch_ticks,
+    }
+}
+
+/// A warning for a batch run of `cfg` that would take long, or `None`.
+pub fn batch_warning(cfg: &Config) -> Option<String> {
+    let c = estimate(cfg);
+    (c.batch_s() > BATCH_WARN_S).then(|| {
+        format!(
+            "this shaft needs {} rope sub-steps per tick ({}): the batch trip will take about {:.0} s (a step of ~{:.0} us, {:.0} ticks)",
+            c.substeps_per_tick,
+            Cost::keys(cfg),
+            c.batch_s(),
+            c.step_us,
+            c.batch_ticks
+        )
+    })
+}
+
+/// Refuse a real-time run whose plant step cannot fit the tick.
+pub fn check_realtime(cfg: &Config) -> Result<Cost, String> {
+    let c = estimate(cfg);
+    let period_us = cfg.sim.dt_s * 1e6;
+    if c.step_us > REALTIME_STEP_SHARE * period_us {
+        return Err(format!(
+            "this shaft needs {} rope sub-steps per tick ({}): a plant step of about {:.0} us does not fit the real-time tick of {:.0} us (at most {:.0} % of it); use fewer segments, a shorter damping time or a lower stiffness, or run --lockstep / --fast",
+            c.substeps_per_tick,
+            Cost::keys(cfg),
+            c.step_us,
+            period_us,
+            REALTIME_STEP_SHARE * 100.0
+        ));
+    }
+    Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(path: &str) -> Config {
+        crate::model::load_config(std::path::Path::new(path)).unwrap()
+    }
+
+    #[test]
+    fn the_damping_sets_the_substeps_and_extremes_are_refused_in_real_time() {
+        let mut c = cfg("config/paper-case2-damped.toml");
+        let base = estimate(&c);
+        assert!(check_realtime(&c).is_ok(), "{base:?}");
+        c.hoist_rope.damping_time_s = 1.0;
+        let heavy = estimate(&c);
+        assert!(
+            heavy.substeps_per_tick > 50 * base.substeps_per_tick,
+            "{base:?} {heavy:?}"
+        );
+        let e = check_realtime(&c).unwrap_err();
+        assert!(e.contains("hoist_rope.damping_time_s = 1"), "{e}");
+        assert!(batch_warning(&c).is_some());
+        let mut s = cfg("config/paper-case2-damped.toml");
+        s.hoist_rope.axial_stiffness_n = 1e11;
+        assert!(check_realtime(&s).is_err());
+    }
+}
