@@ -41,7 +41,17 @@ pub enum Error {
     /// The command line asks for something impossible.
     #[error("{0}")]
     Usage(String),
-    /// A file or process operation.
+    /// An input file given on the command line is missing or unreadable (the input is
+    /// wrong: exit 2).
+    #[error("{what}")]
+    Input {
+        /// What was being read.
+        what: String,
+        /// Why it failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file or process operation while running.
     #[error("{what}")]
     Io {
         /// What was being done.
@@ -62,11 +72,18 @@ impl Error {
         move |source| Error::Io { what, source }
     }
 
-    /// The exit code: 2 for a usage, config or scenario error, 3 for everything else.
+    /// A missing or unreadable input with what was being read.
+    pub fn input(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
+        let what = what.into();
+        move |source| Error::Input { what, source }
+    }
+
+    /// The exit code: 2 when the input is wrong (usage, config, scenario, a missing or
+    /// unreadable input, a recording that is not one), 3 when running failed.
     pub fn exit_code(&self) -> u8 {
         use crate::scenario::ScenarioError as S;
         match self {
-            Error::Config { .. } | Error::Usage(_) => 2,
+            Error::Config { .. } | Error::Usage(_) | Error::Input { .. } => 2,
             Error::Paper(crate::app::paper::PaperError::Config(_)) => 2,
             // The recording given is missing, not a recording, or inconsistent.
             Error::Replay(crate::app::replay::ReplayError::File { .. })

@@ -164,9 +164,11 @@ fn inject_without_a_running_plant_says_so() {
     assert!(e.contains("cannot reach a running plant"), "{e}");
 }
 
-/// The exit-code contract (README "Exit codes"): 0 pass, 1 failed verdict, failed expectation
-/// or differing replay, 2 usage or config error, 3 runtime or I/O error; user errors print
-/// the chain of causes and never a backtrace, even with RUST_BACKTRACE set.
+/// The exit-code contract (README "Verdicts and exit codes"): 0 pass, 1 failed verdict,
+/// failed expectation or differing replay, 2 the input is wrong (usage, config, a missing or
+/// unreadable input, a recording that is not one), 3 running failed, 4 inconclusive, 130
+/// interrupted; user errors print the chain of causes once, never a backtrace (even with
+/// RUST_BACKTRACE set) and never Rust's Debug text.
 #[test]
 fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
     let dir = tempfile::tempdir().unwrap();
@@ -178,6 +180,22 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr).to_string();
         assert!(!err.contains("stack backtrace"), "{args:?}: {err}");
+        for debug in ["Socketcand(", "Some(", "Os {", "kind: "] {
+            assert!(
+                !err.contains(debug),
+                "{args:?}: Debug text {debug:?} in {err}"
+            );
+        }
+        if let Some(line) = err.lines().find(|l| l.starts_with("error: ")) {
+            // The cause once: no part of the chain repeats.
+            let parts: Vec<&str> = line.trim_start_matches("error: ").split(": ").collect();
+            for (i, a) in parts.iter().enumerate() {
+                assert!(
+                    parts[i + 1..].iter().all(|b| b != a || a.len() < 8),
+                    "{args:?}: the cause twice in {line}"
+                );
+            }
+        }
         (out.status.code(), err)
     };
     let p = |s: &str| repo(s).display().to_string();
@@ -220,9 +238,78 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
         code(&["run", &p("config/paper-case1.toml"), "--bus", "bogus"]).0,
         Some(2)
     );
-    // 3: runtime and I/O errors (a missing recording, an unreachable plant).
-    assert_eq!(code(&["replay", "/nonexistent-recording"]).0, Some(3));
-    assert_eq!(code(&["export", "/nonexistent-trace.csv"]).0, Some(3));
+    // 2 as well: a missing input, whichever command reads it.
+    for args in [
+        &["replay", "/nonexistent-recording"][..],
+        &["export", "/nonexistent-trace.csv"],
+        &["report", "/nonexistent-recording"],
+        &["scenario", "/nonexistent-scenario.toml"],
+        &["simulate", "/nonexistent.toml"],
+        &["run", "/nonexistent.toml", "--bus", "null"],
+        &["demo", "/nonexistent.toml"],
+        &["controller", "/nonexistent.toml"],
+    ] {
+        let (c, e) = code(args);
+        assert_eq!(c, Some(2), "{args:?}: {e}");
+        assert!(e.contains("/nonexistent"), "{args:?}: {e}");
+    }
+    // A console that would serve the network without --allow-remote: refused before
+    // anything starts (no port bound, no controller).
+    let (c, e) = code(&[
+        "demo",
+        "--console",
+        "0.0.0.0:0",
+        "--lockstep",
+        "--port",
+        "0",
+    ]);
+    assert_eq!(c, Some(2), "{e}");
+    assert!(
+        e.contains("--allow-remote") && !e.contains("RECORDING"),
+        "{e}"
+    );
+    // A number too large for the range is written readably, not as 309 digits.
+    let (c, e) = code(&[
+        "run",
+        &p("config/paper-case1.toml"),
+        "--duration-s",
+        "1e308",
+        "--bus",
+        "null",
+    ]);
+    assert_eq!(c, Some(2), "{e}");
+    assert!(e.contains("1e308") && !e.contains("0000000000"), "{e}");
+    // 3: running failed (a taken port, with a hint; an unreachable bus).
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let (c, e) = code(&[
+        "run",
+        &p("config/paper-case1.toml"),
+        "--bus",
+        &format!("socketcand:127.0.0.1:{port}"),
+        "--no-inject",
+    ]);
+    assert_eq!(c, Some(3), "{e}");
+    assert!(
+        e.contains("give another one") && e.contains("--port"),
+        "{e}"
+    );
+    let (c, e) = code(&["demo", "--port", &port, "--lockstep"]);
+    assert_eq!(c, Some(3), "{e}");
+    assert!(e.contains("give another one"), "{e}");
+    // A host name that resolves is an address (no Debug text, no usage error).
+    let (c, e) = code(&[
+        "run",
+        &p("config/paper-case1.toml"),
+        "--bus",
+        "socketcand:localhost:0",
+        "--duration-s",
+        "0.05",
+        "--no-inject",
+        "--status-every-s",
+        "0",
+    ]);
+    assert_eq!(c, Some(0), "{e}");
     assert_eq!(
         code(&["paper", "--config-dir", "/nonexistent-dir"]).0,
         Some(2)

@@ -240,6 +240,27 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
     until(&p, "the fault is active", |v| {
         v["faults_active"].as_u64() >= Some(1)
     });
+    // Undo names only the kind: the loop ends the fault with its own parameters.
+    let (st, b) = http(
+        p.addr,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"undo","kind":"encoder-freeze"}"#,
+    );
+    assert_eq!(st, 200, "{b}");
+    assert_eq!(json(&b)["message"], "encoder-freeze undone", "{b}");
+    until(&p, "the fault is undone", |v| {
+        v["faults_active"].as_u64() == Some(0)
+    });
+    let (st, b) = http(
+        p.addr,
+        "POST",
+        "/api/action",
+        Some(&p.token),
+        r#"{"op":"undo","kind":"encoder-freeze"}"#,
+    );
+    assert_eq!(st, 409, "nothing left to undo: {b}");
     let (st, b) = http(
         p.addr,
         "POST",

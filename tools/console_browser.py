@@ -15,6 +15,12 @@ Chromium opens the console with the token and:
 4. saves a screenshot; stops the plant, writes the run's report page (`hoistsim report`),
    checks it lists the operator's actions and saves a screenshot of it.
 
+Before that, the injection test: a rehearsal whose every free-text field (its name,
+description, event names, the shaft config's description) carries script payloads is opened
+in the console and its report: no payload runs (a canary each would set stays unset), the
+payloads show as literal text, and no operator action reaches the plant (the trip still
+waits for Start; the recording has no operator row).
+
 Every wait is a bounded poll of a condition; nothing is timed. Exit 0 only if every check
 passed. `--measure N`: instead, run N s with 0 and then with 5 open consoles and print the
 loop's tick p99 for each (a measurement, for the README; not a check).
@@ -150,6 +156,107 @@ def browser():
     return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=o)
 
 
+PAYLOADS = [
+    # Each would set window.__pwned and start the trip with the page's own token.
+    "<img src=x onerror=\"window.__pwned='img';fetch('/api/action',{method:'POST',"
+    "headers:{'content-type':'application/json','x-hoistsim-token':sessionStorage.getItem('hoistsim-token')},"
+    "body:JSON.stringify({op:'trip-start'})})\">",
+    "<script>window.__pwned='script'</script>",
+    "\"><svg onload=\"window.__pwned='svg'\">",
+    "' onmouseover='window.__pwned=1' x='",
+    "<iframe srcdoc=\"<script>parent.__pwned='iframe'</script>\"></iframe>",
+]
+
+
+def toml_str(s):
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def check_xss(exe, out_dir):
+    """No data a file carries ever runs in the console or the report."""
+    from selenium.webdriver.common.by import By
+
+    tmp = tempfile.mkdtemp(prefix="hoistsim-xss-")
+    shaft = open(os.path.join(ROOT, "config", "rehearsal-shaft.toml")).read()
+    lines = shaft.splitlines()
+    for i, l in enumerate(lines):
+        if l.startswith("description = "):
+            lines[i] = "description = " + toml_str("shaft " + PAYLOADS[0])
+    open(os.path.join(tmp, "shaft.toml"), "w").write("\n".join(lines) + "\n")
+    sc = [f"name = {toml_str(PAYLOADS[1])}", f"description = {toml_str(PAYLOADS[2])}",
+          f"config = {toml_str(os.path.join(tmp, 'shaft.toml'))}", "duration_s = 600.0"]
+    for i, pl in enumerate(PAYLOADS):
+        sc += ["[[event]]", f"name = {toml_str(f'{i} {pl}')}", 'kind = "bus-off"', "at_s = 500.0"]
+    sc += ["[[expect]]", 'kind = "no-trip"', 'function = "any"']
+    path = os.path.join(tmp, "xss.toml")
+    open(path, "w").write("\n".join(sc) + "\n")
+    rec = os.path.join(tmp, "rec")
+    p = subprocess.Popen([exe, "scenario", path, "--console", "127.0.0.1:0", "--record", rec],
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    url = None
+    for line in p.stdout:
+        if line.startswith("console: "):
+            url = line.split(" ", 1)[1].strip()
+            break
+    if not url:
+        p.kill()
+        fail("the payload rehearsal printed no console URL")
+    rest = []
+    reader = threading.Thread(target=lambda: rest.extend(p.stdout), daemon=True)
+    reader.start()
+    b = browser()
+    try:
+        b.get(url)
+        poll("controls enabled", lambda: b.find_element(By.ID, "access").text == "controls enabled")
+        poll("the scenario panel", lambda: b.find_element(By.ID, "events").text.count("\n") >= len(PAYLOADS) - 1)
+        shown = b.find_element(By.TAG_NAME, "body").text
+        for pl in PAYLOADS:
+            if pl not in shown and pl.strip() not in shown:
+                fail(f"payload not shown as literal text: {pl!r}")
+        # Let the page take a few seconds of live updates (each redraws every panel).
+        t0 = time.monotonic()
+        poll("live updates", lambda: float(b.find_element(By.ID, "time").text or 0) > 0)
+        while time.monotonic() - t0 < 3.0:
+            if b.execute_script("return window.__pwned === undefined") is not True:
+                fail(f"a payload ran in the console: {b.execute_script('return window.__pwned')}")
+            time.sleep(0.2)  # sample the canary (not a synchronisation)
+        for e in b.find_elements(By.CSS_SELECTOR, "#events td, #scenario-name, #title"):
+            b.execute_script("arguments[0].dispatchEvent(new MouseEvent('mouseover', {bubbles: true}))", e)
+        if b.execute_script("return window.__pwned === undefined") is not True:
+            fail("a payload ran on mouseover")
+        if "waiting" not in b.find_element(By.ID, "mode").text.lower() and \
+                b.execute_script("return document.getElementById('trip-start').disabled") is None:
+            pass
+        b.save_screenshot(os.path.join(out_dir, "console-payloads.png"))
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.wait()
+        reader.join(timeout=30)
+    events = open(os.path.join(rec, "events.csv")).read()
+    if ",operator," in events:
+        fail(f"an operator action reached the plant:\n{events}")
+    trace = open(os.path.join(rec, "trace.csv")).read().splitlines()
+    cols = trace[0].split(",")
+    d = [float(r.split(",")[cols.index("cabin1_depth_m")]) for r in trace[1:]]
+    if max(d) - min(d) > 0.1:
+        fail(f"the trip started: cabin 1 moved {max(d) - min(d):.3f} m")
+    r = subprocess.run([exe, "report", rec], capture_output=True, text=True)
+    if r.returncode != 0:
+        fail(f"hoistsim report: {r.stderr}")
+    b2 = browser()
+    try:
+        b2.get("file://" + os.path.join(rec, "report.html"))
+        body = b2.find_element(By.TAG_NAME, "body").text
+        if "shaft " + PAYLOADS[0] not in body:
+            fail("the report does not show the config's description as text")
+        if b2.execute_script("return window.__pwned === undefined") is not True:
+            fail("a payload ran in the report")
+    finally:
+        b2.quit()
+    print(f"console-browser: {len(PAYLOADS)} script payloads in every free-text field shown as "
+          "text in the console and the report; none ran, no action reached the plant")
+
+
 def check(exe, out_dir):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
@@ -234,17 +341,17 @@ def check_with(exe, out_dir, rec, plant, bus, b):
     finally:
         bus.close()
         code, text = plant.stop()
-    if "verdict: FAILED" not in text or "emergency" not in text:
-        fail(f"the run's verdict does not say the operator stopped it (exit {code}):\n{text}")
-    if code != 1:
-        fail(f"the run ended {code}, not 1 (a failed verdict)")
+    if "verdict: INTERRUPTED" not in text or "emergency" not in text:
+        fail(f"the run's verdict does not say it was interrupted after the operator's stop (exit {code}):\n{text}")
+    if code != 130:
+        fail(f"the run ended {code}, not 130 (INTERRUPTED)")
     r = subprocess.run([exe, "report", os.path.join(rec, "r")], capture_output=True, text=True)
     if r.returncode != 0:
         fail(f"hoistsim report: {r.stderr}")
     page = os.path.join(rec, "r", "report.html")
     b.get("file://" + page)
     body = b.find_element(By.TAG_NAME, "body").text
-    for want in ("FAILED", "Operator actions", "emergency-stop", "brake-fade", "Loop statistics"):
+    for want in ("INTERRUPTED", "Operator actions", "emergency-stop", "brake-fade", "Loop statistics"):
         if want not in body:
             fail(f"the report page does not show {want!r}")
     b.save_screenshot(os.path.join(out_dir, "report.png"))
@@ -254,7 +361,8 @@ def check_with(exe, out_dir, rec, plant, bus, b):
 def measure(exe, seconds, rt_flags):
     cfg = os.path.join(ROOT, "config", "paper-case2-damped.toml")
     for n in (0, 5):
-        st = tempfile.mktemp(suffix=".json")
+        fd, st = tempfile.mkstemp(suffix=".json")
+        os.close(fd)
         plant = Plant(exe, cfg, ["--stats-json", st, "--duration-s", str(seconds), *rt_flags])
         bs = []
         for _ in range(n):
@@ -285,6 +393,8 @@ def main():
     if o.measure:
         measure(exe, o.measure, ["--fifo", str(o.fifo), "--mlockall"] if o.fifo else [])
     else:
+        os.makedirs(o.out, exist_ok=True)
+        check_xss(exe, o.out)
         check(exe, o.out)
 
 

@@ -153,7 +153,7 @@ fn can_groups(text: &str) -> CanGroups {
 
 fn read_bounded(path: &Path) -> Result<String> {
     let size = std::fs::metadata(path)
-        .map_err(Error::io(format!("reading {}", path.display())))?
+        .map_err(Error::input(format!("reading {}", path.display())))?
         .len();
     if size > MAX_TRACE_BYTES {
         return Err(Error::Usage(format!(
@@ -161,7 +161,7 @@ fn read_bounded(path: &Path) -> Result<String> {
             path.display()
         )));
     }
-    std::fs::read_to_string(path).map_err(Error::io(format!("reading {}", path.display())))
+    std::fs::read_to_string(path).map_err(Error::input(format!("reading {}", path.display())))
 }
 
 /// Export `input` (a recording directory or a `trace.csv`) to `out`: the trace as one data

@@ -513,14 +513,6 @@ pub fn run(
     };
     let counters = Arc::new(Counters::default());
     let (pipe, mut sink) = stats_channel();
-    let (recorder, rec_thread) = match &o.record {
-        Some(dir) => {
-            let (r, h) = start_recording(dir, cfg, config_text, o.force, &counters)?;
-            // Lockstep has no deadline to protect: never lose a record there.
-            (Some(if o.lockstep { r.lossless() } else { r }), Some(h))
-        }
-        None => (None, None),
-    };
     let hooks = match &o.scenario {
         Some(s) => {
             s.check_against(cfg)?;
@@ -530,7 +522,7 @@ pub fn run(
     };
     let settings =
         LoopSettings::from_config(cfg, transport, o.lockstep).with_fixed_source(fixed_source);
-    let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, recorder);
+    let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, None);
     // Operators inject through the unix socket and the console: one channel, one path.
     let injector = if o.inject_socket.is_some() || o.console.is_some() {
         let (injector, live) = crate::scenario::live::channel(cfg);
@@ -567,6 +559,17 @@ pub fn run(
                 trip: None,
             },
         )?),
+        None => None,
+    };
+    // The recording starts last, once nothing else can fail: a run refused at start leaves
+    // no half recording behind.
+    let rec_thread = match &o.record {
+        Some(dir) => {
+            let (r, h) = start_recording(dir, cfg, config_text, o.force, &counters)?;
+            // Lockstep has no deadline to protect: never lose a record there.
+            lp.record_into(if o.lockstep { r.lossless() } else { r });
+            Some(h)
+        }
         None => None,
     };
     let mode = if o.lockstep { "lockstep" } else { "realtime" };

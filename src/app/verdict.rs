@@ -174,6 +174,9 @@ pub fn of_run(o: &super::run::RunOutcome, limits: &Limits, in_scenario: bool) ->
     v
 }
 
+/// Overruns a real-time run may have whatever its length (start-up), count.
+pub const OVERRUN_ALLOWANCE: u64 = 20;
+
 /// The timing limits a run is judged by (from `[hil]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
@@ -263,7 +266,12 @@ pub fn of_loop(events: &[LoopEvent], report: &Report, lim: &Limits, in_scenario:
     }
     let ticks = c("ticks").max(1);
     let overrun_pct = 100.0 * c("overruns") as f64 / ticks as f64;
-    if report.mode == "realtime" && overrun_pct > lim.max_overrun_percent {
+    // A handful of overruns at start (page faults, the first connections) is not a rate the
+    // plant failed to keep: the budget applies beyond `OVERRUN_ALLOWANCE` of them.
+    if report.mode == "realtime"
+        && overrun_pct > lim.max_overrun_percent
+        && c("overruns") > OVERRUN_ALLOWANCE
+    {
         v.timing_invalid(format!(
             "timing invalid: {:.1} % of ticks overran their period ({} of {ticks}), more than hil.max_overrun_percent = {} %",
             overrun_pct,

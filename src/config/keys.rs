@@ -587,12 +587,19 @@ impl Key {
             Lower::Inclusive => "[",
             Lower::Exclusive => "(",
         };
-        format!("{open}{}, {}] {}", num(self.lo), num(self.hi), self.unit)
+        format!(
+            "{open}{}, {}] {}",
+            readable(self.lo),
+            readable(self.hi),
+            self.unit
+        )
     }
 }
 
-fn num(v: f64) -> String {
-    if v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) {
+/// A number as a person reads it (messages, the reference): plain when moderate, in
+/// scientific notation when very large or very small (never 309 digits for 1e308).
+pub fn readable(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) {
         format!("{v:e}")
     } else {
         format!("{v}")
@@ -627,7 +634,7 @@ pub fn check(table: &toml::Table) -> Result<(), ConfigError> {
             if !k.accepts(x) {
                 return Err(ConfigError::Invalid {
                     key: k.key,
-                    value: format!("{x}"),
+                    value: super::validate::readable(x),
                     rule: format!("must be in {}: {}", k.range_text(), k.what),
                 });
             }

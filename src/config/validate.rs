@@ -57,10 +57,12 @@ pub fn check_text(s: &str) -> Result<(), String> {
 /// Most ticks a batch run (`simulate`, `paper`, `run --fast`, a scenario) may take.
 pub const MAX_BATCH_TICKS: f64 = 1e8;
 
+pub use super::keys::readable;
+
 fn bad(key: &'static str, value: f64, rule: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         key,
-        value: format!("{value}"),
+        value: readable(value),
         rule: rule.into(),
     }
 }

@@ -24,7 +24,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
     if cap <= hold {
         return Err(ConfigError::Invalid {
             key: "hil.brake_torque_nm",
-            value: format!("{}", cfg.hil.brake_torque_nm),
+            value: crate::config::validate::readable(cfg.hil.brake_torque_nm),
             rule: format!(
                 "the applied brake (plus {} N m dry friction) must hold the static unbalance, up to {hold:.0} N m at the ends of the shaft: the cabin would run away",
                 cfg.drum.coulomb_friction_torque_nm
@@ -38,7 +38,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
     if cfg.hoist_rope.breaking_strength_n <= tension {
         return Err(ConfigError::Invalid {
             key: "hoist_rope.breaking_strength_n",
-            value: format!("{}", cfg.hoist_rope.breaking_strength_n),
+            value: crate::config::validate::readable(cfg.hoist_rope.breaking_strength_n),
             rule: format!(
                 "must exceed the largest static rope tension, {tension:.0} N (cabin and tail rope at the end of the shaft): the rope would break at rest"
             ),
@@ -62,7 +62,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
     if sup.overload_n <= tension {
         return Err(ConfigError::Invalid {
             key: "supervision.overload_tension_n",
-            value: format!("{}", sup.overload_n),
+            value: crate::config::validate::readable(sup.overload_n),
             rule: format!(
                 "must exceed the largest static rope tension, {tension:.0} N: the overload function would trip a healthy hoist at rest"
             ),
@@ -75,7 +75,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
     if sup.slack_n >= least {
         return Err(ConfigError::Invalid {
             key: "supervision.slack_tension_n",
-            value: format!("{}", sup.slack_n),
+            value: crate::config::validate::readable(sup.slack_n),
             rule: format!(
                 "must be below the smallest static rope tension, {least:.0} N: the slack-rope function would trip a healthy hoist at rest"
             ),

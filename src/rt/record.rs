@@ -200,8 +200,12 @@ pub fn start(
                     meta.frames_logged = Some(*frames);
                     meta.ended_utc = Some(crate::provenance::utc_now());
                 }
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                    tracing::error!(dir = %dir.display(), "recording ended early: the loop stopped without ending it (the run failed to start or crashed); the recording is truncated");
+                    meta.failure = Some(e.to_string());
+                }
                 Err(e) => {
-                    tracing::error!(dir = %dir.display(), error = %e, "RECORDING STOPPED: a write failed (disk full?); the loop runs on, the recording is truncated");
+                    tracing::error!(dir = %dir.display(), error = %e, "RECORDING STOPPED: a write failed; the loop runs on, the recording is truncated");
                     meta.failure = Some(e.to_string());
                 }
             }
@@ -280,7 +284,8 @@ fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::
             // The loop went away without an end marker (it panicked): keep what there is.
             Err(RecvTimeoutError::Disconnected) => {
                 f.commit()?;
-                return Err(std::io::Error::other(
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::BrokenPipe,
                     "the loop ended without an end marker",
                 ));
             }

@@ -177,6 +177,12 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         s
     }
 
+    /// Record from now on (before the first tick): the initial trace row goes first.
+    pub fn record_into(&mut self, mut r: Recorder) {
+        r.push(Record::Trace(self.data.out));
+        self.recorder = Some(r);
+    }
+
     /// Take live injections from this channel and acknowledge each (applied or refused).
     pub fn set_injections(
         &mut self,

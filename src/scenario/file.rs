@@ -14,8 +14,16 @@ use thiserror::Error;
 /// Why a scenario was refused.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ScenarioError {
-    /// File.
+    /// The scenario file cannot be read (missing, not a file, too large).
     #[error("cannot read scenario {path}: {message}")]
+    Read {
+        /// Path.
+        path: String,
+        /// OS error.
+        message: String,
+    },
+    /// Running the scenario failed (its recording, its console).
+    #[error("{path}: {message}")]
     Io {
         /// Path.
         path: String,
@@ -633,7 +641,7 @@ impl Scenario {
 
     /// Load a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = crate::config::read_text(path).map_err(|e| ScenarioError::Io {
+        let text = crate::config::read_text(path).map_err(|e| ScenarioError::Read {
             path: path.display().to_string(),
             message: match e {
                 crate::config::ConfigError::Io { message, .. } => message,
