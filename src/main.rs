@@ -69,17 +69,21 @@ enum Cmd {
 /// Logs to stderr: ANSI colour only when stderr is a terminal and `NO_COLOR` is unset
 /// (<https://no-color.org>); `json` for machines.
 fn init_logs(f: LogFormat) {
-    use std::io::IsTerminal;
     let filter =
         tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
-    let b = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr);
+    let b = tracing_subscriber::fmt().with_env_filter(filter);
     match f {
-        LogFormat::Json => b.json().flatten_event(true).init(),
-        LogFormat::Text => b
-            .with_ansi(std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none())
+        LogFormat::Json => b
+            .with_writer(std::io::stderr)
+            .json()
+            .flatten_event(true)
             .init(),
+        // On a terminal every record is written above the live status line.
+        LogFormat::Text if app::terminal::interactive() => b
+            .with_writer(app::terminal::LogWriter)
+            .with_ansi(std::env::var_os("NO_COLOR").is_none())
+            .init(),
+        LogFormat::Text => b.with_writer(std::io::stderr).with_ansi(false).init(),
     }
 }
 

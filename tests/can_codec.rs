@@ -108,8 +108,8 @@ fn strict_encoding_refuses_nan_and_out_of_range_and_saturating_counts() {
     assert!(dbc::Message::decode(0x7FF, false, &[0; 8]).is_err());
 }
 
-fn cantools(req: &serde_json::Value) -> Option<serde_json::Value> {
-    let py = common::python_with(&["cantools", "can"])?;
+fn cantools(req: &serde_json::Value) -> serde_json::Value {
+    let py = common::python_with(&["cantools", "can"]);
     let mut child = Command::new(py)
         .arg(repo("tools/can_golden.py"))
         .arg(repo("can-dbc/hoist.dbc"))
@@ -125,10 +125,11 @@ fn cantools(req: &serde_json::Value) -> Option<serde_json::Value> {
         .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "can_golden.py failed");
-    Some(serde_json::from_slice(&out.stdout).unwrap())
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
+#[ignore = "needs cantools (requirements.txt): tools/test runs it"]
 fn golden_vectors_match_cantools_byte_for_byte_in_both_directions() {
     // Every signal at every probe value, plus whole realistic messages.
     let mut cases: Vec<(String, Vec<(&str, f64)>)> = Vec::new();
@@ -170,7 +171,7 @@ fn golden_vectors_match_cantools_byte_for_byte_in_both_directions() {
         "encode": cases.iter().map(|(m, v)| (m.clone(), v.iter().map(|(s, x)| (s.to_string(), serde_json::json!(*x))).collect::<serde_json::Map<_, _>>())).collect::<Vec<_>>(),
         "decode": cases.iter().map(|(m, v)| (m.clone(), hex(&encode(m, v)))).collect::<Vec<_>>(),
     });
-    let Some(out) = cantools(&req) else { return };
+    let out = cantools(&req);
     let enc = out["encoded"].as_array().unwrap();
     let dec = out["decoded"].as_array().unwrap();
     for (i, (m, v)) in cases.iter().enumerate() {
@@ -196,6 +197,7 @@ fn golden_vectors_match_cantools_byte_for_byte_in_both_directions() {
 }
 
 #[test]
+#[ignore = "needs python-can and cantools (requirements.txt): tools/test runs it"]
 fn candump_log_opens_in_python_can_and_decodes_with_cantools() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("rec.log");
@@ -228,9 +230,7 @@ fn candump_log_opens_in_python_can_and_decodes_with_cantools() {
         assert_eq!(candump::parse_line(&line).unwrap().1, *f);
     }
     std::fs::write(&path, &text).unwrap();
-    let Some(out) = cantools(&serde_json::json!({"log": path})) else {
-        return;
-    };
+    let out = cantools(&serde_json::json!({"log": path}));
     assert_eq!(out["log_frames"], 3);
     assert_eq!(out["log_decoded"], 3);
     assert_eq!(out["cli_decoded"], 3, "`cantools decode` reads the log");

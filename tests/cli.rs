@@ -353,6 +353,7 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
 /// reads: one case per expectation and one per verdict, the failing one with its measured
 /// value; exit 1 for a failed expectation, 2 for a scenario that does not parse.
 #[test]
+#[ignore = "needs junitparser (requirements.txt): tools/test runs it"]
 fn a_campaign_writes_junit_that_a_junit_parser_reads_and_exits_by_the_contract() {
     let dir = tempfile::tempdir().unwrap();
     let campaign = dir.path().join("c");

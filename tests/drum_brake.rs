@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use hoistsim::config::RopeModelKind::{self, *};
-use hoistsim::plant::{Drive, Input};
+use hoistsim::plant::Input;
 
 const MODELS: [(RopeModelKind, usize); 3] = [(Lumped, 100), (GalerkinSc, 3), (Massless, 0)];
 
@@ -61,7 +61,7 @@ fn brake_stops_a_running_drum() {
         let cap = 6.0e5; // above the ~0.37 MN m static unbalance, so it also holds
         let brake = Input {
             brake_torque_nm: cap,
-            drive: Drive::Torque { torque_nm: 0.0 },
+            ..Input::torque(0.0)
         };
         let out = run(&m, &mut st, &brake, 12_000);
         assert!(

@@ -9,6 +9,7 @@ use common::succeeds;
 use std::process::Command;
 
 #[test]
+#[ignore = "needs asammdf, cantools and python-can (requirements.txt): tools/test runs it"]
 fn an_mf4_export_reads_back_in_asammdf_with_units_and_the_traces_values() {
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("rec");

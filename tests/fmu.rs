@@ -32,10 +32,9 @@ fn script(py: &str, tool: &str, args: &[&dyn AsRef<std::ffi::OsStr>]) -> String 
 }
 
 #[test]
+#[ignore = "needs FMPy and numpy (requirements.txt): tools/test runs it"]
 fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls() {
-    let Some(py) = python_with(&["fmpy", "numpy"]) else {
-        return;
-    };
+    let py = python_with(&["fmpy", "numpy"]);
     let dir = tempfile::tempdir().unwrap();
     let cfg_path = repo("config/paper-case2-damped.toml");
     let check = dir.path().join("check.txt");
@@ -80,10 +79,9 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
 }
 
 #[test]
+#[ignore = "needs FMPy and libcosimpy (requirements.txt): tools/test runs it"]
 fn two_importers_replay_a_lockstep_demo_to_its_trace_bit_for_bit() {
-    let Some(py) = python_with(&["fmpy", "libcosimpy"]) else {
-        return;
-    };
+    let py = python_with(&["fmpy", "libcosimpy"]);
     let dir = tempfile::tempdir().unwrap();
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()

@@ -19,22 +19,15 @@ fn exe() -> &'static str {
 
 const NOBODY: u32 = 65534;
 
-/// Root is needed to act as another user; without it the test says SKIPPED (CI: fails).
+/// Root is needed to act as another user (these tests are `#[ignore]`d in a plain `cargo
+/// test`; `tools/test` runs them as root, as CI does); without root they fail and say why.
 fn as_root() -> bool {
-    use std::io::Write;
     // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } == 0 {
-        return true;
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!("this test acts as another user and needs root in CI");
-    }
-    let _ = writeln!(
-        std::io::stderr(),
-        "SKIPPED {}: needs root to act as another user",
-        std::thread::current().name().unwrap_or("?")
+    assert!(
+        unsafe { libc::geteuid() } == 0,
+        "NOT RUN: this test acts as another user and needs root (tools/test as root)"
     );
-    false
+    true
 }
 
 /// Run `cmd` as user `nobody`.
@@ -98,6 +91,7 @@ fn a_regular_file_at_the_socket_path_is_refused_and_left_alone() {
 }
 
 #[test]
+#[ignore = "needs root (acts as another user): tools/test runs it as root"]
 fn the_default_socket_is_private_and_other_users_cannot_inject() {
     let rt = tempfile::tempdir().unwrap();
     std::fs::set_permissions(rt.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -136,6 +130,7 @@ fn the_default_socket_is_private_and_other_users_cannot_inject() {
 }
 
 #[test]
+#[ignore = "needs root (acts as another user): tools/test runs it as root"]
 fn a_squatter_can_neither_block_the_plant_quietly_nor_forge_an_ok() {
     if !as_root() {
         return;

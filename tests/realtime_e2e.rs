@@ -179,10 +179,9 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
 /// attempt is run again, at most three in all; every attempt with valid timing must pass in
 /// full, and three invalid ones fail the test.
 #[test]
+#[ignore = "needs python-can and cantools (requirements.txt): tools/test runs it"]
 fn the_python_controller_completes_the_case2_trip_in_real_time_with_the_shipped_defaults() {
-    let Some(py) = common::python_with(&["can", "cantools"]) else {
-        return;
-    };
+    let py = common::python_with(&["can", "cantools"]);
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut invalid = Vec::new();
     for attempt in 1..=3 {

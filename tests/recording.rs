@@ -297,6 +297,7 @@ fn on_a_full_disk(dir: &Path, out: &Path, script: &str) -> Output {
 }
 
 #[test]
+#[ignore = "needs a mount namespace (unshare, root or user namespaces): tools/test runs it"]
 fn on_a_full_disk_the_verdict_and_statistics_still_print_and_the_exit_code_says_failed() {
     let d = tempfile::tempdir().unwrap();
     let outside = tempfile::tempdir().unwrap();

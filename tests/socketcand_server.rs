@@ -192,10 +192,9 @@ fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server(
 }
 
 #[test]
+#[ignore = "needs python-can and cantools (requirements.txt): tools/test runs it"]
 fn stock_python_can_receives_decodes_and_commands() {
-    let Some(py) = common::python_with(&["can", "cantools"]) else {
-        return;
-    };
+    let py = common::python_with(&["can", "cantools"]);
     let rt = runtime();
     let mut bus = server(&rt);
     let port = bus.local_addr().port();

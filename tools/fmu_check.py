@@ -158,8 +158,10 @@ def read_trace(path):
 def read_inputs(path):
     with open(path) as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["tick", "drive_torque_nm", "brake_torque_nm"], rows[0]
-    return [(int(t), float(d), float(b)) for t, d, b in rows[1:]]
+    assert rows[0][:3] == ["tick", "drive_torque_nm", "brake_torque_nm"], rows[0]
+    # (tick, the torque the plant applied, the brake); the controller's own request
+    # (commanded_torque_nm) equals the applied torque whenever the drive is enabled.
+    return [(int(r[0]), float(r[1]), float(r[2])) for r in rows[1:]]
 
 
 def replay(fmu, recording):

@@ -46,7 +46,7 @@ def main(fmu, recording, seconds=None):
     header, body = rows[0], rows[1:]
     trace = {round(float(r[0]) * 1e6): r for r in body}
     with open(recording + "/inputs.csv") as f:
-        inputs = [(int(t), float(d), float(b)) for t, d, b in list(csv.reader(f))[1:]]
+        inputs = [(int(r[0]), float(r[1]), float(r[2])) for r in list(csv.reader(f))[1:]]
     dt = float(body[1][0]) - float(body[0][0])  # traced period; the tick is read below
     ex, idx, vr, obs, man = load(fmu, 1_000_000)
     out = [vr[c] for c in header]

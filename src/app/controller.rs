@@ -144,6 +144,10 @@ pub struct ControllerReport {
     pub max_command_gap_ms: f64,
     /// Status frames that reported the plant in `SafeState` or `Fault`.
     pub plant_safe_frames: u64,
+    /// The plant went to its safe state during the trip at this controller time, s: the
+    /// controller disabled the drive and applied the brake.
+    #[serde(default)]
+    pub plant_safe_at_s: Option<f64>,
     /// Scheduling achieved.
     pub rt_setup: crate::rt::sched::RtSetup,
 }
@@ -157,6 +161,10 @@ impl ControllerReport {
         let mut v = Verdict::default();
         if self.feedback_lost {
             v.fail("the plant's frames stopped: trip abandoned (brake applied, drive disabled)");
+        } else if let Some(t) = self.plant_safe_at_s {
+            v.fail(format!(
+                "the plant went to its safe state at t = {t:.3} s: the controller took the torque to zero, disabled the drive and applied the brake; trip abandoned"
+            ));
         } else if !self.done {
             v.fail("the trip did not finish");
         }
@@ -314,7 +322,7 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
             );
             return Err(ControllerError::DiedOnPurpose(sent));
         }
-        if ctrl.done() {
+        if ctrl.finished() {
             after_done += 1;
             if o.shuttle && after_done > o.linger_ticks && ctrl.succeeded() {
                 ctrl.next_trip();
@@ -391,6 +399,7 @@ pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, Cont
         skipped_periods: skipped,
         max_command_gap_ms: max_gap_ns as f64 / 1e6,
         plant_safe_frames: safe_frames,
+        plant_safe_at_s: ctrl.plant_safe_at_s,
         rt_setup: setup,
     })
 }

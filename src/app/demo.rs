@@ -73,6 +73,9 @@ pub fn exec(a: Args) -> Result<super::Ended> {
         );
     }
     println!("wrote {} (recording/, stats.json, demo.png; `hoistsim report {}` makes the run's HTML page)", a.out.display(), rec.display());
+    if let Some(c) = &d.console {
+        c.end(&v);
+    }
     Ok(v.print())
 }
 
@@ -101,6 +104,8 @@ pub struct DemoOutcome {
     pub summary: String,
     /// The verdict.
     pub verdict: Verdict,
+    /// The console, if one served the demo (it shows the verdict when told).
+    pub console: Option<crate::console::Console>,
 }
 
 /// The scheduling the demo asks for: plant loop FIFO 80 with memory locked on the last CPU,
@@ -276,10 +281,17 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
             verdict::distance(err)
         ));
     }
-    plot_trip(&trace_p, &o.out.join("demo.png"), target, &outcome.events)?;
+    plot_trip(
+        &trace_p,
+        &o.out.join("demo.png"),
+        target,
+        &outcome.events,
+        &cfg,
+    )?;
     Ok(DemoOutcome {
         summary,
         verdict: v,
+        console: outcome.console,
     })
 }
 
@@ -362,12 +374,30 @@ pub fn safe_intervals(events: &[LoopEvent], end_s: f64) -> Vec<(f64, f64)> {
     v
 }
 
-fn plot_trip(trace_path: &Path, png: &Path, target_m: f64, events: &[LoopEvent]) -> Result<()> {
-    let c = trace::read_columns(
-        trace_path,
-        &["t_s", "elongation1_m", "tension1_drum_n", "cabin1_depth_m"],
-    )
-    .map_err(Error::io(format!("reading {}", trace_path.display())))?;
+/// `demo.png`: four panels over the trip, the plant's safe states shaded and its supervision
+/// trips marked in each: cabin 1's depth against its target (with the stop error zoomed in
+/// mm), its speed against the supervision envelope, the wheel tensions against the static
+/// tensions and the breaking strength, and the torque the controller commanded beside the
+/// torque the drive applied and the safety brake.
+fn plot_trip(
+    trace_path: &Path,
+    png: &Path,
+    target_m: f64,
+    events: &[LoopEvent],
+    cfg: &crate::config::Config,
+) -> Result<()> {
+    let names = [
+        "t_s",
+        "cabin1_depth_m",
+        "cabin1_velocity_m_s",
+        "tension1_drum_n",
+        "tension2_drum_n",
+        "commanded_torque_nm",
+        "drive_torque_nm",
+        "brake_torque_nm",
+    ];
+    let c = trace::read_columns(trace_path, &names)
+        .map_err(Error::io(format!("reading {}", trace_path.display())))?;
     let pts = |i: usize, k: f64| {
         c[0].iter()
             .zip(&c[i])
@@ -380,32 +410,136 @@ fn plot_trip(trace_path: &Path, png: &Path, target_m: f64, events: &[LoopEvent])
         .filter(|e| matches!(e.kind, LoopEventKind::SupervisionTrip { .. }))
         .map(|e| e.t_s)
         .collect();
-    plot::line_plot_marked(
-        png,
-        "HIL demo: trip closed over CAN (socketcand)",
-        "t [s]",
-        "u1 [m], T1 [MN], depth [km]",
-        &[
-            plot::Series {
-                label: "elongation branch 1 [m]",
-                points: pts(1, 1.0),
-            },
-            plot::Series {
-                label: "wheel tension branch 1 [MN]",
-                points: pts(2, 1e-6),
-            },
-            plot::Series {
-                label: "cabin 1 depth [km]",
-                points: pts(3, 1e-3),
-            },
-        ],
-        &plot::Marks {
-            shaded: safe_intervals(events, end),
-            shaded_label: "SafeState / Fault",
-            hlines: vec![(target_m * 1e-3, "cabin 1 target depth [km]")],
-            vlines: trips,
-            vlines_label: "supervision trip",
+    let model = crate::model::build(cfg);
+    let sup = &model.hoist.supervision;
+    let p = &model.params;
+    let envelope: Vec<(f64, f64)> = c[0]
+        .iter()
+        .zip(&c[1])
+        .map(|(t, d)| (*t, sup.speed_limit_m_s(*d)))
+        .collect();
+    let marks = |hlines: Vec<(f64, &'static str)>| plot::Marks {
+        shaded: safe_intervals(events, end),
+        shaded_label: "SafeState / Fault",
+        hlines,
+        vlines: trips.clone(),
+        vlines_label: "supervision trip",
+    };
+    let depth = [plot::Series {
+        label: "cabin 1 depth",
+        points: pts(1, 1.0),
+    }];
+    let speed = [
+        plot::Series {
+            label: "cabin 1 speed (up +)",
+            points: pts(2, -1.0),
         },
+        plot::Series {
+            label: "supervision envelope",
+            points: envelope,
+        },
+    ];
+    let tension = [
+        plot::Series {
+            label: "wheel tension 1",
+            points: pts(3, 1e-3),
+        },
+        plot::Series {
+            label: "wheel tension 2",
+            points: pts(4, 1e-3),
+        },
+    ];
+    let torque = [
+        plot::Series {
+            label: "commanded by the controller",
+            points: pts(5, 1e-3),
+        },
+        plot::Series {
+            label: "applied by the drive",
+            points: pts(6, 1e-3),
+        },
+        plot::Series {
+            label: "safety brake",
+            points: pts(7, 1e-3),
+        },
+    ];
+    let m_depth = marks(vec![(target_m, "target")]);
+    let m_speed = marks(vec![]);
+    let m_tension = marks(vec![
+        (
+            p.static_tension_drum_n(0, p.l0_m[0]) * 1e-3,
+            "static 1 at the start",
+        ),
+        (p.breaking_strength_n * 1e-3, "breaking strength"),
+    ]);
+    let m_torque = marks(vec![]);
+    let panels = [
+        plot::Panel {
+            title: "cabin 1 depth against its target",
+            y_label: "depth [m]",
+            series: &depth,
+            marks: &m_depth,
+        },
+        plot::Panel {
+            title: "speed against the supervision envelope",
+            y_label: "speed [m/s]",
+            series: &speed,
+            marks: &m_speed,
+        },
+        plot::Panel {
+            title: "wheel tensions",
+            y_label: "tension [kN]",
+            series: &tension,
+            marks: &m_tension,
+        },
+        plot::Panel {
+            title: "drive torque commanded and applied, safety brake",
+            y_label: "torque [kN m]",
+            series: &torque,
+            marks: &m_torque,
+        },
+    ];
+    // The stop error, zoomed: from when the cabin first came within 0.2 m of its target to
+    // the end, in mm.
+    let from = c[0]
+        .iter()
+        .zip(&c[1])
+        .find(|(_, d)| (**d - target_m).abs() < 0.2)
+        .map_or((end - 10.0).max(0.0), |(t, _)| (*t - 1.0).max(0.0));
+    let err: Vec<(f64, f64)> = c[0]
+        .iter()
+        .zip(&c[1])
+        .filter(|(t, _)| **t >= from)
+        .map(|(t, d)| (*t, (d - target_m) * 1e3))
+        .collect();
+    let final_mm = err.last().map_or(f64::NAN, |p| p.1);
+    let title = format!("stop error, final {final_mm:+.1} mm");
+    let err_series = [plot::Series {
+        label: "depth - target",
+        points: err,
+    }];
+    let m_err = plot::Marks {
+        hlines: vec![(0.0, "target")],
+        ..Default::default()
+    };
+    let insets = [plot::Inset {
+        panel: 0,
+        chart: plot::Panel {
+            title: &title,
+            y_label: "error [mm]",
+            series: &err_series,
+            marks: &m_err,
+        },
+        x_label: "t [s]",
+    }];
+    plot::panels_plot(
+        png,
+        "HIL demo: the trip closed over CAN (socketcand)",
+        "t [s]",
+        &panels,
+        &[3, 2, 2, 2],
+        &insets,
+        (1300, 1500),
     )?;
     Ok(())
 }

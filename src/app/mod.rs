@@ -19,6 +19,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod simulate;
+pub mod terminal;
 pub mod verdict;
 
 use crate::config::{Config, RopeModelKind};

@@ -6,20 +6,40 @@ use crate::can::command::Reject;
 use crate::rt::stats::{Counters, Percentiles, PhaseHists};
 use std::time::{Duration, Instant};
 
-/// The live status line: the last window's lateness percentiles, stalls and overruns.
+/// The live status: on a terminal one line redrawn in place five times a second (depth,
+/// speed, the distance to the target, tensions, torques, mode, lateness, stalls, and the
+/// warnings of the last seconds folded into it); in a pipe a log line every `every` (as
+/// CI logs want them).
 pub(crate) struct StatusLine {
     every: Duration,
     last: Instant,
     prev: [u64; 5],
+    interactive: bool,
+    target_m: Option<f64>,
+    notices: Vec<(Instant, String)>,
 }
 
+/// How long a warning stays in the status line, s.
+const NOTICE_S: f64 = 5.0;
+
 impl StatusLine {
-    pub(crate) fn new(every_s: f64) -> Self {
+    pub(crate) fn new(every_s: f64, target_m: Option<f64>) -> Self {
         Self {
             every: Duration::from_secs_f64(every_s.max(0.0)),
             last: Instant::now(),
             prev: [0; 5],
+            interactive: super::terminal::interactive() && every_s > 0.0,
+            target_m,
+            notices: Vec::new(),
         }
+    }
+    /// Warnings go into the line on a terminal (true), or to the log (false).
+    pub(crate) fn folds_warnings(&self) -> bool {
+        self.interactive
+    }
+    /// A warning to show in the line for a few seconds.
+    pub(crate) fn notice(&mut self, text: String) {
+        self.notices.push((Instant::now(), text));
     }
     pub(crate) fn maybe_print(
         &mut self,
@@ -28,11 +48,57 @@ impl StatusLine {
         server: Option<&crate::can::socketcand::ServerStats>,
         window: &mut PhaseHists,
     ) {
-        if self.every.is_zero() || self.last.elapsed() < self.every {
+        let period = if self.interactive {
+            Duration::from_millis(200)
+        } else {
+            self.every
+        };
+        if period.is_zero() || self.last.elapsed() < period {
             return;
         }
         self.last = Instant::now();
         let s = snapshot.read().unwrap_or_default();
+        let mode = ["?", "Ready", "Running", "SafeState", "Fault"]
+            .get(s.mode as usize)
+            .unwrap_or(&"?");
+        let to_target = self
+            .target_m
+            .map(|t| {
+                format!(
+                    " ({} to target)",
+                    super::verdict::distance(t - s.cabin_depth_m[0])
+                )
+            })
+            .unwrap_or_default();
+        if self.interactive {
+            let lat = Percentiles::of(&window.lateness);
+            self.notices
+                .retain(|(at, _)| at.elapsed().as_secs_f64() < NOTICE_S);
+            let notes: Vec<&str> = self.notices.iter().map(|(_, n)| n.as_str()).collect();
+            let warn = if notes.is_empty() {
+                String::new()
+            } else {
+                format!(" | ! {}", notes.join("; "))
+            };
+            super::terminal::draw(&format!(
+                "t {:7.1} s {:9} | cabin 1 {:8.2} m {:+6.2} m/s{to_target} | wheel {:6.0}/{:6.0} kN | torque cmd {:7.0} applied {:7.0} kN m | late p99 {:.0} us | stalls {}{warn}",
+                s.t_s,
+                mode,
+                s.cabin_depth_m[0],
+                -s.cabin_velocity_m_s[0],
+                s.tension_drum_n[0] / 1e3,
+                s.tension_drum_n[1] / 1e3,
+                s.commanded_torque_nm / 1e3,
+                s.drive_torque_nm / 1e3,
+                lat.p99_us,
+                s.stalls,
+            ));
+            // The window stays for the once-a-second figures of a pipe's line.
+            if self.prev[0] == 0 || self.last.elapsed() >= self.every {
+                window.reset();
+            }
+            return;
+        }
         let g = Counters::get;
         let now = [
             g(&c.overruns),
@@ -59,12 +125,13 @@ impl StatusLine {
             })
             .unwrap_or_default();
         tracing::info!(
-            "t={:7.2}s {:9} cabin1 {:8.3} m {:+6.2} m/s | T1 wheel {:7.1} kN | torque {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | cmd gap max {:.1} ms | overruns {} catch-up {} stalls {} | rx {} rej {}{}",
+            "t={:7.2}s {:9} cabin1 {:8.3} m {:+6.2} m/s{to_target} | T1 wheel {:7.1} kN | torque cmd {:8.1} applied {:8.1} kNm | late p50/p99/max {:.0}/{:.0}/{:.0} us | cmd gap max {:.1} ms | overruns {} catch-up {} stalls {} | rx {} rej {}{}",
             s.t_s,
-            ["?", "Ready", "Running", "SafeState", "Fault"].get(s.mode as usize).unwrap_or(&"?"),
+            mode,
             s.cabin_depth_m[0],
             -s.cabin_velocity_m_s[0],
             s.tension_drum_n[0] / 1e3,
+            s.commanded_torque_nm / 1e3,
             s.drive_torque_nm / 1e3,
             lat.p50_us,
             lat.p99_us,
@@ -172,7 +239,9 @@ pub(crate) struct Warnings {
 }
 
 impl Warnings {
-    pub(crate) fn maybe_log(&mut self, c: &Counters) {
+    /// Log what grew (at most once a second per counter), or, with `into` (a terminal's
+    /// status line), put it there instead.
+    pub(crate) fn maybe_log(&mut self, c: &Counters, mut into: Option<&mut StatusLine>) {
         if self
             .last
             .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
@@ -210,6 +279,8 @@ impl Warnings {
                         max_stall_ms = g(&c.max_stall_ns) as f64 / 1e6,
                         "the loop stalled (host stall, SIGSTOP or debugger): timing invalid"
                     );
+                } else if let Some(st) = into.as_deref_mut() {
+                    st.notice(format!("{} +{}", names[i], now[i] - self.prev[i]));
                 } else {
                     tracing::warn!(
                         counter = names[i],
@@ -224,12 +295,16 @@ impl Warnings {
         for (i, r) in Reject::ALL.iter().enumerate() {
             let v = g(&c.rejected_by_kind[i]);
             if v > self.prev_rej[i] {
-                tracing::warn!(
-                    kind = r.name(),
-                    new = v - self.prev_rej[i],
-                    total = v,
-                    "command frames rejected (not applied)"
-                );
+                if let Some(st) = into.as_deref_mut() {
+                    st.notice(format!("rejected {} +{}", r.name(), v - self.prev_rej[i]));
+                } else {
+                    tracing::warn!(
+                        kind = r.name(),
+                        new = v - self.prev_rej[i],
+                        total = v,
+                        "command frames rejected (not applied)"
+                    );
+                }
                 self.prev_rej[i] = v;
             }
         }

@@ -263,6 +263,7 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     let mut input = Input {
         drive: Drive::Torque { torque_nm: 0.0 },
         brake_torque_nm: cfg.hil.brake_torque_nm,
+        commanded_torque_nm: 0.0,
     };
     for tick in 1..=ticks {
         while k < inputs.len() && inputs[k].0 <= tick {

@@ -77,6 +77,133 @@ pub fn keep_json<T: serde::Serialize>(
     }
 }
 
+/// The first screen for the commissioning record: how the trip stopped (final depth against
+/// the target), the emergency stop (distance and mean deceleration from the safe state to
+/// rest), the peak rope tension against the breaking strength, and the loop's timing in a
+/// few figures.
+fn result_section(
+    trace: &Path,
+    config_text: &str,
+    events: &[EventRow],
+    stats: Option<&serde_json::Value>,
+) -> String {
+    let mut h = String::from("<h2>Result</h2><table>");
+    let row = |h: &mut String, k: &str, v: String| {
+        let _ = write!(h, "<tr><th>{}</th><td>{}</td></tr>", esc(k), esc(&v));
+    };
+    let cfg = crate::model::parse_config(config_text).ok();
+    let cols = crate::record::trace::read_columns(
+        trace,
+        &[
+            "t_s",
+            "cabin1_depth_m",
+            "cabin1_velocity_m_s",
+            "tension1_drum_n",
+            "tension2_drum_n",
+        ],
+    )
+    .ok();
+    match (&cfg, &cols) {
+        (Some(cfg), Some(c)) if !c[0].is_empty() => {
+            let p = crate::model::params(cfg);
+            let n = c[0].len();
+            let target =
+                cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
+            let last = c[1][n - 1];
+            row(
+                &mut h,
+                "stop",
+                format!(
+                    "cabin 1 at {last:.3} m, target {target:.3} m (incl. static elongation): error {}",
+                    super::verdict::distance(last - target)
+                ),
+            );
+            // The first safe state: the stop from there to rest.
+            let safe_t = events
+                .iter()
+                .find(|e| e.kind == "mode" && e.detail.starts_with("SafeState"))
+                .map(|e| e.t_s);
+            match safe_t.and_then(|t| c[0].iter().position(|x| *x >= t)) {
+                Some(k) => {
+                    let v0 = c[2][k].abs();
+                    let rest = (k..n).find(|&i| c[2][i].abs() < 0.01).unwrap_or(n - 1);
+                    let dist = (c[1][rest] - c[1][k]).abs();
+                    let dt = c[0][rest] - c[0][k];
+                    let decel = if dt > 0.0 { v0 / dt } else { f64::NAN };
+                    let cause = events
+                        .iter()
+                        .find(|e| e.kind == "mode" && e.detail.starts_with("SafeState"))
+                        .map(|e| e.detail.clone())
+                        .unwrap_or_default();
+                    row(
+                        &mut h,
+                        "emergency stop",
+                        format!(
+                            "{cause} at t = {:.3} s from {v0:.2} m/s: {dist:.2} m to rest in {dt:.2} s, mean deceleration {decel:.2} m/s^2",
+                            c[0][k]
+                        ),
+                    );
+                }
+                None => row(
+                    &mut h,
+                    "emergency stop",
+                    "none: the plant never entered its safe state".into(),
+                ),
+            }
+            let peak = c[3].iter().chain(&c[4]).cloned().fold(f64::MIN, f64::max);
+            let b = p.breaking_strength_n;
+            row(
+                &mut h,
+                "peak rope tension",
+                format!(
+                    "{:.1} kN at the wheel: {:.1} % of the breaking strength ({:.1} kN), dynamic safety factor {:.2}",
+                    peak / 1e3,
+                    100.0 * peak / b,
+                    b / 1e3,
+                    b / peak
+                ),
+            );
+        }
+        _ => row(
+            &mut h,
+            "stop",
+            "unknown: the trace or the config could not be read".into(),
+        ),
+    }
+    if let Some(s) = stats {
+        let c = |k: &str| s["counters"][k].as_u64().unwrap_or(0);
+        let late = &s["lateness"];
+        row(
+            &mut h,
+            "timing",
+            format!(
+                "{} mode at {} Hz: {} ticks, lateness p99 {} us (max {} us), {} overruns, {} stall(s) (longest {:.1} ms)",
+                s["mode"].as_str().unwrap_or("?"),
+                s["rate_hz"].as_f64().unwrap_or(0.0),
+                c("ticks"),
+                late["p99_us"].as_f64().map_or("-".into(), |v| format!("{v:.0}")),
+                late["max_us"].as_f64().map_or("-".into(), |v| format!("{v:.0}")),
+                c("overruns"),
+                c("stalls"),
+                c("max_stall_us") as f64 / 1e3
+            ),
+        );
+        row(
+            &mut h,
+            "commands",
+            format!(
+                "{} applied, {} rejected, {} watchdog trip(s), {} supervision trip(s)",
+                c("commands_applied"),
+                c("frames_rejected"),
+                c("watchdog_trips"),
+                c("supervision_trips")
+            ),
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
 /// One chart: a title, a unit, and named series over the trace's time.
 struct Chart {
     title: &'static str,
@@ -117,7 +244,8 @@ const CHARTS: &[Chart] = &[
         unit: "kN m",
         scale: 1e-3,
         series: &[
-            ("drive_demand_nm", "drive demanded"),
+            ("commanded_torque_nm", "commanded by the controller"),
+            ("drive_demand_nm", "drive demanded (after the safety chain)"),
             ("drive_torque_nm", "drive applied"),
             ("brake_torque_nm", "safety brake"),
         ],
@@ -416,6 +544,7 @@ table{{border-collapse:collapse;font-size:13px}} td,th{{border:1px solid #ccc;pa
         }
         None => h.push_str("<p><span class=\"unknown\">NO VERDICT</span></p><p>The run did not leave its verdict in the recording (it was cut off, or an older version made it): nothing here says it passed.</p>"),
     }
+    h.push_str(&result_section(&trace, &config, &events, stats.as_ref()));
     h.push_str("<h2>Charts over the whole run</h2><p>Dashed lines: the loop's events below (hover for the detail).</p>");
     let mut k = 1;
     for c in CHARTS {
@@ -470,7 +599,7 @@ table{{border-collapse:collapse;font-size:13px}} td,th{{border:1px solid #ccc;pa
     h.push_str("<h2>Loop statistics</h2>");
     match &stats {
         Some(s) => {
-            h.push_str("<table><tr><th>counter</th><th>value</th></tr>");
+            h.push_str("<details><summary>every counter and histogram (raw)</summary><table><tr><th>counter</th><th>value</th></tr>");
             if let Some(m) = s["counters"].as_object() {
                 for (k, v) in m {
                     let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(k), esc(&v.to_string()));
@@ -482,6 +611,7 @@ table{{border-collapse:collapse;font-size:13px}} td,th{{border:1px solid #ccc;pa
                     let _ = write!(h, "<h3>{}</h3><pre>{}</pre>", esc(k), esc(&serde_json::to_string_pretty(v).unwrap_or_default()));
                 }
             }
+            h.push_str("</details>");
         }
         None => h.push_str("<p>No loop statistics in the recording: the run did not end normally, or it was a virtual-time rehearsal (whose counters are in its report).</p>"),
     }

@@ -236,6 +236,9 @@ pub fn exec(a: Args) -> crate::Result<super::Ended> {
         super::report::keep_stats(dir, &o.report, &mut v);
         super::report::keep_verdict(dir, &mut v);
     }
+    if let Some(c) = &o.console {
+        c.end(&v);
+    }
     Ok(v.print())
 }
 
@@ -347,6 +350,8 @@ pub struct RunOutcome {
     pub recording_error: Option<String>,
     /// A signal ended the run.
     pub interrupted: Option<Interruption>,
+    /// The console, still serving: [`crate::console::Console::end`] shows the verdict.
+    pub console: Option<crate::console::Console>,
 }
 
 /// Wait for the recorder: its write error, if it stopped early.
@@ -548,7 +553,7 @@ pub fn run(
         _ => None,
     };
     let snapshot = lp.snapshot();
-    let _console = match &o.console {
+    let console = match &o.console {
         Some(co) => Some(start_console(
             co,
             crate::console::ConsoleSources {
@@ -627,7 +632,9 @@ pub fn run(
         })
         .map_err(|e| RunError::Thread(format!("starting the real-time thread: {e}")))?;
 
-    let mut status = StatusLine::new(o.status_every_s);
+    let p = crate::model::params(cfg);
+    let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
+    let mut status = StatusLine::new(o.status_every_s, Some(target));
     let mut stats_log = StatsLog::open(o)?;
     let mut warn = Warnings::default();
     let mut last_trips = 0u64;
@@ -654,7 +661,11 @@ pub fn run(
                 );
             }
         }
-        warn.maybe_log(&counters);
+        if status.folds_warnings() {
+            warn.maybe_log(&counters, Some(&mut status));
+        } else {
+            warn.maybe_log(&counters, None);
+        }
         let changes = Counters::get(&counters.command_source_changes);
         // Logged once the live view shows the change (it is published a few ticks later).
         let view = snapshot
@@ -679,6 +690,7 @@ pub fn run(
             }
         }
     }
+    super::terminal::finish();
     let (mut lp, setup, interrupted) = handle
         .join()
         .map_err(|_| RunError::Thread("the real-time thread panicked".into()))?;
@@ -724,6 +736,7 @@ pub fn run(
         scenario,
         recording_error,
         interrupted,
+        console,
     })
 }
 
@@ -803,5 +816,6 @@ pub fn run_fast(
         scenario: None,
         recording_error,
         interrupted: None,
+        console: None,
     })
 }

@@ -130,6 +130,9 @@ pub fn exec(a: Args) -> Result<super::Ended> {
         }]);
         super::write_file(p, &x)?;
     }
+    if let Some(c) = &o.console {
+        c.end(&v);
+    }
     Ok(v.print())
 }
 
@@ -185,6 +188,8 @@ pub struct ScenarioOutcome {
     pub verdict: Verdict,
     /// The loop's statistics.
     pub stats: crate::rt::stats::Report,
+    /// The console, if one served the rehearsal (it shows the verdict when told).
+    pub console: Option<crate::console::Console>,
 }
 
 /// The verdict of a report: every failed expectation is a reason.
@@ -201,8 +206,11 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     let limits = super::verdict::Limits::of(&cfg);
     if !o.realtime {
-        let (report, lp) = match &o.console {
-            None => runner::run(&s, &cfg, o.record.as_deref(), o.force)?,
+        let (report, lp, console) = match &o.console {
+            None => {
+                let (r, lp) = runner::run(&s, &cfg, o.record.as_deref(), o.force)?;
+                (r, lp, None)
+            }
             Some(co) => watched(&s, &cfg, co, o)?,
         };
         let stats = crate::rt::stats::Report::new(
@@ -226,6 +234,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
             report,
             verdict,
             stats,
+            console,
         });
     }
     let ctrl_cfg = runner::controller_config(&cfg, &s.controller)?;
@@ -300,6 +309,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
         report,
         verdict,
         stats: outcome.report,
+        console: outcome.console,
     })
 }
 
@@ -313,6 +323,7 @@ fn watched(
 ) -> Result<(
     ScenarioReport,
     crate::rt::HilLoop<crate::can::memory::MemoryBus, crate::scenario::EventEngine>,
+    Option<crate::console::Console>,
 )> {
     use crate::rt::hooks::{TripControl, TripRequest};
     if !co.addr.ip().is_loopback() && !co.allow_remote {
@@ -355,8 +366,7 @@ fn watched(
             started: &mut started,
         }),
     )?;
-    drop(console);
-    Ok(r)
+    Ok((r.0, r.1, console))
 }
 
 /// Scenario files from the command line: files as given, directories as their `*.toml`

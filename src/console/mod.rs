@@ -121,6 +121,7 @@ pub struct Console {
     pub token: String,
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
+    state: std::sync::Arc<server::State>,
 }
 
 impl Console {
@@ -132,6 +133,17 @@ impl Console {
     pub fn view_url(&self) -> String {
         format!("http://{}/", self.addr)
     }
+    /// The run ended: every open page gets the verdict and keeps showing the final state.
+    /// Waits (at most 2 s) until every page's stream has taken it.
+    pub fn end(&self, verdict: &crate::app::verdict::Verdict) {
+        let json = serde_json::to_string(verdict).unwrap_or_else(|_| "{}".into());
+        self.state.end(&json);
+        let t0 = std::time::Instant::now();
+        while self.state.open_streams() > 0 && t0.elapsed() < std::time::Duration::from_secs(2) {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+
     /// Stop serving (also on drop).
     pub fn stop(&mut self) {
         if let Some(s) = self.shutdown.take() {
@@ -176,6 +188,7 @@ pub fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, Console
     let token = new_token()?;
     let (tx, rx) = tokio::sync::oneshot::channel();
     let state = server::State::new(src, token.clone(), guard::Allowed::new(addr, &o.hosts));
+    let kept = state.clone();
     let thread = std::thread::Builder::new()
         .name("console".into())
         .spawn(move || {
@@ -197,5 +210,6 @@ pub fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, Console
         token,
         shutdown: Some(tx),
         thread: Some(thread),
+        state: kept,
     })
 }

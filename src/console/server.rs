@@ -33,12 +33,16 @@ pub const HISTORY_COLUMNS: &[&str] = &[
     "tension2_drum_n",
     "tension1_cabin_n",
     "tension2_cabin_n",
+    "commanded_torque_nm",
     "drive_demand_nm",
     "drive_torque_nm",
     "brake_torque_nm",
     "elongation1_m",
     "elongation2_m",
 ];
+
+/// Values per history row.
+pub const HISTORY_WIDTH: usize = 15;
 
 /// The console's shared state.
 pub struct State {
@@ -49,6 +53,8 @@ pub struct State {
     trip: Option<Arc<TripControl>>,
     token: String,
     latest: tokio::sync::watch::Sender<Arc<str>>,
+    /// The run ended: its verdict, for every open page (then the streams end).
+    ended: tokio::sync::watch::Sender<Option<Arc<str>>>,
     history: Mutex<History>,
     streams: AtomicUsize,
     allowed: Allowed,
@@ -56,7 +62,7 @@ pub struct State {
 
 #[derive(Default)]
 struct History {
-    rows: VecDeque<[f64; 14]>,
+    rows: VecDeque<[f64; HISTORY_WIDTH]>,
     dropped: u64,
 }
 
@@ -78,8 +84,19 @@ impl State {
             latest,
             history: Mutex::new(History::default()),
             streams: AtomicUsize::new(0),
+            ended: tokio::sync::watch::channel(None).0,
             allowed,
         })
+    }
+
+    /// The run ended with this verdict (JSON): every page shows it and keeps the final view.
+    pub fn end(&self, verdict_json: &str) {
+        self.ended.send_replace(Some(Arc::from(verdict_json)));
+    }
+
+    /// Live streams open now.
+    pub fn open_streams(&self) -> usize {
+        self.streams.load(Ordering::Acquire)
     }
 
     fn authorised(&self, h: &HeaderMap) -> bool {
@@ -110,6 +127,7 @@ struct LiveJson<'a> {
     slip: f64,
     slipping: u64,
     ratio: f64,
+    ct: f64,
     dd: f64,
     dt: f64,
     bt: f64,
@@ -133,12 +151,17 @@ struct LiveJson<'a> {
     catch_up: u64,
     overruns: u64,
     faults_active: u64,
+    live_kind: &'a [u64],
+    live_left_s: &'a [f64],
+    /// The scenario's trip: "waiting" for Start, "running", "stopping" (None: no trip
+    /// control here).
+    trip: Option<&'static str>,
     events: &'a [f64],
     xv: &'a [f64],
     xs: &'a [u64],
 }
 
-fn live_json(v: &LiveView, c: &Counters) -> String {
+fn live_json(v: &LiveView, c: &Counters, trip: Option<&TripControl>) -> String {
     let j = LiveJson {
         tick: v.tick,
         t: v.t_s,
@@ -154,6 +177,7 @@ fn live_json(v: &LiveView, c: &Counters) -> String {
         slip: v.slip_m,
         slipping: v.slipping,
         ratio: v.traction_ratio,
+        ct: v.commanded_torque_nm,
         dd: v.drive_demand_nm,
         dt: v.drive_torque_nm,
         bt: v.brake_torque_nm,
@@ -177,6 +201,13 @@ fn live_json(v: &LiveView, c: &Counters) -> String {
         catch_up: v.catch_up_ticks,
         overruns: Counters::get(&c.overruns),
         faults_active: v.faults_active,
+        live_kind: &v.live_kind,
+        live_left_s: &v.live_left_s,
+        trip: trip.map(|t| match t.get() {
+            TripRequest::Hold => "waiting",
+            TripRequest::Run => "running",
+            TripRequest::Stop => "stopping",
+        }),
         events: &v.event_t_s,
         xv: &v.expect_value,
         xs: &v.expect_state,
@@ -198,7 +229,7 @@ async fn sample(st: Arc<State>) {
             continue;
         }
         st.latest
-            .send_replace(Arc::from(live_json(&v, &st.counters)));
+            .send_replace(Arc::from(live_json(&v, &st.counters, st.trip.as_deref())));
         n += 1;
         if n.is_multiple_of(SAMPLE_HZ / HISTORY_HZ) && v.tick != last_tick {
             last_tick = v.tick;
@@ -212,6 +243,7 @@ async fn sample(st: Arc<State>) {
                 v.tension_drum_n[1],
                 v.tension_cabin_n[0],
                 v.tension_cabin_n[1],
+                v.commanded_torque_nm,
                 v.drive_demand_nm,
                 v.drive_torque_nm,
                 v.brake_torque_nm,
@@ -321,7 +353,7 @@ async fn history(AxState(st): AxState<Arc<State>>) -> Response {
     #[derive(Serialize)]
     struct H<'a> {
         columns: &'a [&'a str],
-        rows: Vec<[f64; 14]>,
+        rows: Vec<[f64; HISTORY_WIDTH]>,
         dropped: u64,
     }
     let (rows, dropped) = match st.history.lock() {
@@ -365,14 +397,35 @@ async fn stream(AxState(st): AxState<Arc<State>>, headers: HeaderMap) -> Respons
     }
     let slot = StreamSlot(st.clone());
     let rx = st.latest.subscribe();
-    let s = futures_util::stream::unfold((rx, slot), |(mut rx, slot)| async move {
-        rx.changed().await.ok()?;
-        let data = rx.borrow_and_update().to_string();
-        Some((
-            Ok::<_, std::convert::Infallible>(Event::default().data(data)),
-            (rx, slot),
-        ))
-    });
+    let end = st.ended.subscribe();
+    // Each live view as it comes; once the run has ended, the verdict (`event: end`) and the
+    // end of the stream.
+    let s = futures_util::stream::unfold(
+        (rx, end, slot, false),
+        |(mut rx, mut end, slot, done)| async move {
+            if done {
+                return None;
+            }
+            let ended = end.borrow_and_update().clone();
+            if let Some(v) = ended {
+                let e = Event::default().event("end").data(&*v);
+                return Some((Ok::<_, std::convert::Infallible>(e), (rx, end, slot, true)));
+            }
+            tokio::select! {
+                r = rx.changed() => {
+                    r.ok()?;
+                    let data = rx.borrow_and_update().to_string();
+                    Some((Ok(Event::default().data(data)), (rx, end, slot, false)))
+                }
+                r = end.changed() => {
+                    r.ok()?;
+                    let v = end.borrow_and_update().clone().unwrap_or_default();
+                    let e = Event::default().event("end").data(&*v);
+                    Some((Ok(e), (rx, end, slot, true)))
+                }
+            }
+        },
+    );
     Sse::new(s)
         .keep_alive(KeepAlive::new().interval(Duration::from_secs(5)))
         .into_response()

@@ -54,8 +54,13 @@ pub enum Phase {
     Brake,
     /// Disabled: trip complete.
     Done,
-    /// The plant's frames stopped for longer than [`LOST_S`]: brake applied, drive disabled.
+    /// The plant's frames stopped for longer than [`LOST_S`], or the plant stayed in its safe
+    /// state: brake applied, drive disabled.
     Aborted,
+    /// The plant reported SafeState or Fault during the trip: torque to zero, drive
+    /// disabled, brake applied at once, as a drive controller does on a safety-chain trip.
+    /// The trip is abandoned; the controller stays here (it does not re-enable).
+    PlantSafe,
 }
 
 /// Latest plant measurements decoded from the bus.
@@ -115,6 +120,9 @@ pub struct RefController {
     pub stale_commands: u64,
     /// The plant's frames stopped for longer than [`LOST_S`] (the trip was abandoned).
     pub feedback_lost: bool,
+    /// The plant went to its safe state (or faulted) during the trip, at this controller
+    /// time, s: the controller disabled the drive and applied the brake.
+    pub plant_safe_at_s: Option<f64>,
     /// Rope travel at the start of the current trip (0 for the first), m.
     pub origin_m: f64,
     /// Trips completed.
@@ -167,6 +175,7 @@ impl RefController {
             slew_limited_commands: 0,
             stale_commands: 0,
             feedback_lost: false,
+            plant_safe_at_s: None,
             origin_m: 0.0,
             trips_done: 0,
             trip,
@@ -295,6 +304,22 @@ impl RefController {
                 "controller: no plant frames for longer than {LOST_S} s: brake applied, drive disabled, trip abandoned"
             );
         }
+        // The plant's safety chain opened (SafeState, Fault): stop driving at once.
+        let active = matches!(
+            self.phase,
+            Phase::Enable | Phase::Trip | Phase::Settle | Phase::Brake
+        );
+        if active && matches!(self.meas.mode, 3 | 4) {
+            self.phase = Phase::PlantSafe;
+            self.phase_start_s = Some(t_s);
+            self.plant_safe_at_s = Some(t_s);
+            self.integral_nm = 0.0;
+            tracing::warn!(
+                t_s,
+                mode = if self.meas.mode == 3 { "SafeState" } else { "Fault" },
+                "controller: the plant reports its safe state: torque to zero, drive disabled, brake applied"
+            );
+        }
         let lim = self.torque_limit_nm;
         let (target, enable, release) = match self.phase {
             Phase::Enable => (self.holding_torque_nm(self.origin_m), true, false),
@@ -330,7 +355,7 @@ impl RefController {
                 };
                 (ff + fb, true, self.phase != Phase::Brake)
             }
-            Phase::Done | Phase::Aborted => (0.0, false, false),
+            Phase::Done | Phase::Aborted | Phase::PlantSafe => (0.0, false, false),
         };
         let held = self
             .control
@@ -394,6 +419,12 @@ impl RefController {
     /// Trip complete (or abandoned: see [`Self::feedback_lost`]).
     pub fn done(&self) -> bool {
         matches!(self.phase, Phase::Done | Phase::Aborted)
+    }
+
+    /// Nothing left to do: the trip is done or abandoned, or the plant went safe during it
+    /// and the drum has come to rest (a controller process may then end).
+    pub fn finished(&self) -> bool {
+        self.done() || (self.phase == Phase::PlantSafe && self.meas.drum_speed_rad_s.abs() < 1e-3)
     }
 
     /// Trip complete as planned.

@@ -46,6 +46,11 @@ pub struct Input {
     /// Mechanical brake torque capacity acting now, N m (>= 0; 0 = released; negative is a
     /// `BadInput` fault, never silently taken as 0).
     pub brake_torque_nm: f64,
+    /// What the controller under test asked for, N m, before the safety chain cut it (its
+    /// last valid command's torque, whatever the plant's mode; 0 without a controller). Not
+    /// used by the physics: copied to the outputs so the trace shows the request beside the
+    /// torque the plant applied.
+    pub commanded_torque_nm: f64,
 }
 
 impl Input {
@@ -54,13 +59,23 @@ impl Input {
         Self {
             drive: Drive::Prescribed,
             brake_torque_nm: 0.0,
+            commanded_torque_nm: 0.0,
         }
     }
-    /// Torque drive, brake released.
+    /// Torque drive, brake released (the torque commanded as applied).
     pub fn torque(torque_nm: f64) -> Self {
         Self {
             drive: Drive::Torque { torque_nm },
             brake_torque_nm: 0.0,
+            commanded_torque_nm: torque_nm,
+        }
+    }
+    /// Torque drive with this brake torque (the torque commanded as applied).
+    pub fn torque_braked(torque_nm: f64, brake_torque_nm: f64) -> Self {
+        Self {
+            drive: Drive::Torque { torque_nm },
+            brake_torque_nm,
+            commanded_torque_nm: torque_nm,
         }
     }
 }

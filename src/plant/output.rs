@@ -114,7 +114,11 @@ pub struct Sensed {
 /// The hoist layer's part of the outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HoistOut {
-    /// Drive torque the controller demanded (after the validity checks), N m.
+    /// What the controller asked for before the safety chain (its last valid command's
+    /// torque, in any mode), N m.
+    pub commanded_torque_nm: f64,
+    /// Drive torque demanded of the drive after the safety chain (0 while safe or
+    /// disabled), N m.
     pub drive_demand_nm: f64,
     /// The demand exceeded the drive's torque limit this tick.
     pub drive_limited: bool,

@@ -1,12 +1,13 @@
 //! `inputs.csv`: the plant input applied from each tick on, one row when it changes:
-//! `tick,drive_torque_nm,brake_torque_nm` (a NaN torque = prescribed kinematics). Floats in
-//! Rust's shortest round-trip form, so `replay` gets the exact values back.
+//! `tick,drive_torque_nm,brake_torque_nm,commanded_torque_nm` (a NaN torque = prescribed
+//! kinematics; the last column is what the controller asked before the safety chain). Floats
+//! in Rust's shortest round-trip form, so `replay` gets the exact values back.
 
 use crate::plant::{Drive, Input};
 use std::io::{self, Write};
 
 /// The header row.
-pub const HEADER: &str = "tick,drive_torque_nm,brake_torque_nm";
+pub const HEADER: &str = "tick,drive_torque_nm,brake_torque_nm,commanded_torque_nm";
 
 /// Write the header.
 pub fn write_header(w: &mut impl Write) -> io::Result<()> {
@@ -19,7 +20,11 @@ pub fn write_row(w: &mut impl Write, tick: u64, input: &Input) -> io::Result<()>
         Drive::Torque { torque_nm } => torque_nm,
         Drive::Prescribed => f64::NAN,
     };
-    writeln!(w, "{tick},{t},{}", input.brake_torque_nm)
+    writeln!(
+        w,
+        "{tick},{t},{},{}",
+        input.brake_torque_nm, input.commanded_torque_nm
+    )
 }
 
 /// Parse the text: rows with strictly increasing ticks. The error names the line. A last
@@ -37,12 +42,13 @@ pub fn parse(text: &str) -> Result<(Vec<(u64, Input)>, bool), String> {
     for (n, line) in lines.enumerate() {
         let bad = || format!("line {}: expected {HEADER}", n + 2);
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 3 {
+        if f.len() != 4 {
             return Err(bad());
         }
         let tick: u64 = f[0].parse().map_err(|_| bad())?;
         let t: f64 = f[1].parse().map_err(|_| bad())?;
         let b: f64 = f[2].parse().map_err(|_| bad())?;
+        let c: f64 = f[3].parse().map_err(|_| bad())?;
         if v.last().is_some_and(|(last, _)| *last >= tick) {
             return Err(format!("line {}: tick {tick} does not increase", n + 2));
         }
@@ -56,6 +62,7 @@ pub fn parse(text: &str) -> Result<(Vec<(u64, Input)>, bool), String> {
             Input {
                 drive,
                 brake_torque_nm: b,
+                commanded_torque_nm: c,
             },
         ));
     }

@@ -57,6 +57,7 @@ pub const COLUMNS: &[&str] = &[
     "sensed_tension2_cabin_n",
     "switches",
     "supervision_bits",
+    "commanded_torque_nm",
 ];
 
 /// The units trace column names end in, longest suffix first: (suffix, unit as a measurement
@@ -152,6 +153,7 @@ pub fn values(o: &Outputs, initial_mechanical_j: f64) -> [f64; WIDTH] {
         s.tension_n[1][1],
         s.switches as f64,
         h.supervision_bits as f64,
+        h.commanded_torque_nm,
     ]
 }
 

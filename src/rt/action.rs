@@ -34,7 +34,32 @@ pub enum Action {
     EmergencyStop,
 }
 
+/// Every kind of action, by name: the one list the scenario files, `hoistsim inject`, the
+/// console's fault menu and the live view's fault slots use ([`Action::name`] is one of these).
+pub const KINDS: [&str; 15] = [
+    "payload",
+    "rope-stiffness",
+    "rope-damping",
+    "brake-fade",
+    "encoder-freeze",
+    "encoder-drift",
+    "load-cell-stuck",
+    "load-cell-offset",
+    "command-drop",
+    "command-delay",
+    "command-corrupt",
+    "plant-frame-drop",
+    "bus-off",
+    "controller-silence",
+    "emergency-stop",
+];
+
 impl Action {
+    /// This action's index in [`KINDS`].
+    pub fn kind_index(&self) -> usize {
+        let n = self.name();
+        KINDS.iter().position(|k| *k == n).unwrap_or(0)
+    }
     /// Short name.
     pub fn name(&self) -> &'static str {
         match self {

@@ -60,6 +60,21 @@ impl BusFaults {
         }
     }
 
+    /// How many kinds of bus fault are in force.
+    pub fn active_count(&self) -> u64 {
+        [
+            self.command_drop > 0.0,
+            self.command_delay_ticks > 0,
+            self.command_corrupt,
+            self.plant_drop > 0.0,
+            self.bus_off,
+            self.controller_silence,
+        ]
+        .iter()
+        .filter(|x| **x)
+        .count() as u64
+    }
+
     /// Any fault in force.
     pub fn any(&self) -> bool {
         self.command_drop > 0.0

@@ -253,6 +253,7 @@ impl CommandLatch {
         Input {
             drive: Drive::Torque { torque_nm: torque },
             brake_torque_nm: brake,
+            commanded_torque_nm: if self.armed { self.torque_nm } else { 0.0 },
         }
     }
 }
@@ -292,7 +293,8 @@ mod tests {
             s.input(false, brake),
             Input {
                 drive: Drive::Torque { torque_nm: 1000.0 },
-                brake_torque_nm: 0.0
+                brake_torque_nm: 0.0,
+                commanded_torque_nm: 1000.0,
             }
         );
         for k in 0..4 {

@@ -16,6 +16,8 @@ pub const FUNCTIONS: usize = 8;
 pub const MAX_EVENTS: usize = 32;
 /// Scenario expectations in the view.
 pub const MAX_EXPECTS: usize = 32;
+/// Operator injections the view names at once (the loop's live slots).
+pub const LIVE_SLOTS: usize = super::action::LIVE_SLOTS;
 
 /// Declares the view's fields once: the struct, its word count and its (de)serialisation to
 /// words all follow from this list.
@@ -108,7 +110,9 @@ live_view! {
     slipping: u64,
     /// Tension ratio across the wheel, -.
     traction_ratio: f64,
-    /// Drive torque demanded, N m.
+    /// Drive torque the controller commanded (before the safety chain), N m.
+    commanded_torque_nm: f64,
+    /// Drive torque demanded of the drive (after the safety chain), N m.
     drive_demand_nm: f64,
     /// Drive torque applied, N m.
     drive_torque_nm: f64,
@@ -150,8 +154,13 @@ live_view! {
     max_stall_ns: u64,
     /// Catch-up ticks since the start, count.
     catch_up_ticks: u64,
-    /// Plant faults active now, count.
+    /// Faults in force now (plant faults of any origin and bus faults, each once), count.
     faults_active: u64,
+    /// The operator's injections in force: 1 + the kind's index in `rt::action::KINDS`
+    /// (0: a free slot).
+    live_kind: u64[LIVE_SLOTS],
+    /// Their remaining time, s (NaN: until undone).
+    live_left_s: f64[LIVE_SLOTS],
     /// Scenario events that fired: their plant time, s (NaN: not yet).
     event_t_s: f64[MAX_EVENTS],
     /// Scenario expectations: the value measured so far.

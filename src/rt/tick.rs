@@ -514,6 +514,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             slip_m: o.hoist.slip_m,
             slipping: o.hoist.slipping as u64,
             traction_ratio: o.hoist.traction_ratio,
+            commanded_torque_nm: o.hoist.commanded_torque_nm,
             drive_demand_nm: o.hoist.drive_demand_nm,
             drive_torque_nm: o.drive_torque_nm,
             brake_torque_nm: o.hoist.brake_torque_nm,
@@ -541,9 +542,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             stalls: Counters::get(&self.counters.stalls),
             max_stall_ns: Counters::get(&self.counters.max_stall_ns),
             catch_up_ticks: Counters::get(&self.counters.catch_up_ticks),
-            faults_active: (h.faults_active as u64)
-                + self.faults.any() as u64
-                + self.live.any_active() as u64,
+            faults_active: h.faults_active as u64 + self.faults.active_count(),
             ..LiveView::default()
         };
         for f in 0..crate::rt::snapshot::FUNCTIONS {
@@ -553,6 +552,19 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             v.trip_value[f] = last.map_or(f64::NAN, |t| t.value);
         }
         v.event_t_s = [f64::NAN; crate::rt::snapshot::MAX_EVENTS];
+        v.live_left_s = [f64::NAN; crate::rt::snapshot::LIVE_SLOTS];
+        for (i, l) in self
+            .live
+            .active()
+            .enumerate()
+            .take(crate::rt::snapshot::LIVE_SLOTS)
+        {
+            v.live_kind[i] = 1 + l.action.kind_index() as u64;
+            if l.end_tick != u64::MAX {
+                v.live_left_s[i] =
+                    l.end_tick.saturating_sub(self.data.tick) as f64 * self.model.dt_s;
+            }
+        }
         self.hooks.live(&mut v);
         self.snapshot.publish(&v);
     }

@@ -4,24 +4,9 @@ use super::signal::Signal;
 
 pub use crate::rt::action::Action;
 
-/// Every event kind name (for error messages and the docs).
-pub const KINDS: [&str; 15] = [
-    "payload",
-    "rope-stiffness",
-    "rope-damping",
-    "brake-fade",
-    "encoder-freeze",
-    "encoder-drift",
-    "load-cell-stuck",
-    "load-cell-offset",
-    "command-drop",
-    "command-delay",
-    "command-corrupt",
-    "plant-frame-drop",
-    "bus-off",
-    "controller-silence",
-    "emergency-stop",
-];
+/// Every kind an event or an injection can name (the loop's vocabulary, declared in
+/// [`crate::rt::action`]).
+pub use crate::rt::action::KINDS;
 
 /// When an event fires.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -90,16 +90,127 @@ pub fn line_plot_marked(
     marks: &Marks<'_>,
 ) -> Result<(), PlotError> {
     ensure_font()?;
-    let err = |e: String| PlotError::Draw {
+    let err = draw_err(path);
+    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let panel = Panel {
+        title,
+        y_label,
+        series,
+        marks,
+    };
+    let x = x_range(std::slice::from_ref(&panel));
+    draw_panel(&root, &panel, x, x_label, 24, &err)?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// One panel of a stacked figure: a title, the y axis, its lines and marks.
+pub struct Panel<'a> {
+    /// Panel title.
+    pub title: &'a str,
+    /// y-axis label with its unit.
+    pub y_label: &'a str,
+    /// The lines.
+    pub series: &'a [Series<'a>],
+    /// Shaded intervals and marker lines.
+    pub marks: &'a Marks<'a>,
+}
+
+/// A small chart drawn in the upper right corner of a panel (e.g. the stop error, zoomed).
+pub struct Inset<'a> {
+    /// Which panel (index) it sits in.
+    pub panel: usize,
+    /// The inset itself (its own x and y ranges).
+    pub chart: Panel<'a>,
+    /// Its x-axis label.
+    pub x_label: &'a str,
+}
+
+fn draw_err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
+    move |e| PlotError::Draw {
         path: path.display().to_string(),
         message: e,
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    }
+}
+
+fn x_range(panels: &[Panel<'_>]) -> (f64, f64) {
+    let (mut x0, mut x1) = (f64::MAX, f64::MIN);
+    for p in panels {
+        for s in p.series {
+            for &(x, y) in &s.points {
+                if x.is_finite() && y.is_finite() {
+                    x0 = x0.min(x);
+                    x1 = x1.max(x);
+                }
+            }
+        }
+    }
+    if x0 >= x1 {
+        x1 = x0 + 1.0;
+    }
+    (x0, x1)
+}
+
+/// Panels stacked top to bottom over one time axis (heights in proportion to `weights`),
+/// with optional insets, into a `w` x `h` PNG.
+pub fn panels_plot(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel<'_>],
+    weights: &[u32],
+    insets: &[Inset<'_>],
+    size: (u32, u32),
+) -> Result<(), PlotError> {
+    ensure_font()?;
+    let err = draw_err(path);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 26))
+        .map_err(|e| err(e.to_string()))?;
+    let x = x_range(panels);
+    let total: u32 = weights.iter().sum::<u32>().max(1);
+    let mut rest = root;
+    let (_, h) = rest.dim_in_pixel();
+    for (k, p) in panels.iter().enumerate() {
+        let last = k + 1 == panels.len();
+        let ph = h * weights.get(k).copied().unwrap_or(1) / total;
+        let (area, below) = if last {
+            (rest.clone(), rest.clone())
+        } else {
+            rest.split_vertically(ph)
+        };
+        draw_panel(&area, p, x, if last { x_label } else { "" }, 18, &err)?;
+        for inset in insets.iter().filter(|i| i.panel == k) {
+            let (aw, ah) = area.dim_in_pixel();
+            let sub = area
+                .clone()
+                .shrink((aw * 52 / 100, 30), (aw * 44 / 100, ah * 55 / 100));
+            sub.fill(&WHITE.mix(0.92)).map_err(|e| err(e.to_string()))?;
+            let ix = x_range(std::slice::from_ref(&inset.chart));
+            draw_panel(&sub, &inset.chart, ix, inset.x_label, 14, &err)?;
+        }
+        rest = below;
+    }
+    rest.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel<'_>,
+    (x0, x1): (f64, f64),
+    x_label: &str,
+    title_px: u32,
+    err: &impl Fn(String) -> PlotError,
+) -> Result<(), PlotError> {
+    let (series, marks) = (panel.series, panel.marks);
+    let (mut y0, mut y1) = (f64::MAX, f64::MIN);
     for s in series {
         for &(x, y) in &s.points {
-            if x.is_finite() && y.is_finite() {
-                x0 = x0.min(x);
-                x1 = x1.max(x);
+            if x.is_finite() && y.is_finite() && x >= x0 && x <= x1 {
                 y0 = y0.min(y);
                 y1 = y1.max(y);
             }
@@ -111,25 +222,27 @@ pub fn line_plot_marked(
             y1 = y1.max(y);
         }
     }
-    if x0 >= x1 {
-        x1 = x0 + 1.0;
+    if y0 > y1 {
+        (y0, y1) = (0.0, 1.0);
     }
-    let pad = ((y1 - y0) * 0.05).max(1e-9);
+    let pad = ((y1 - y0) * 0.08).max(1e-9);
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
-        .margin(12)
-        .x_label_area_size(45)
+    let mut chart = ChartBuilder::on(area)
+        .caption(panel.title, ("sans-serif", title_px))
+        .margin(10)
+        .x_label_area_size(if x_label.is_empty() { 25 } else { 45 })
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
         .x_desc(x_label)
-        .y_desc(y_label)
-        .label_style(("sans-serif", 15))
+        .y_desc(panel.y_label)
+        .x_labels(8)
+        .y_labels(6)
+        .y_label_formatter(&|v| round_label(*v))
+        .x_label_formatter(&|v| round_label(*v))
+        .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| err(e.to_string()))?;
     let shade = RGBColor(255, 160, 160).mix(0.35);
@@ -181,7 +294,10 @@ pub fn line_plot_marked(
         let color = COLORS[i % COLORS.len()];
         chart
             .draw_series(LineSeries::new(
-                s.points.iter().cloned(),
+                s.points
+                    .iter()
+                    .cloned()
+                    .filter(|&(x, _)| x >= x0 && x <= x1),
                 color.stroke_width(2),
             ))
             .map_err(|e| err(e.to_string()))?
@@ -195,11 +311,45 @@ pub fn line_plot_marked(
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", 13))
+            .position(SeriesLabelPosition::UpperLeft)
             .draw()
             .map_err(|e| err(e.to_string()))?;
     }
-    root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
+}
+
+/// An axis tick as a person reads it: at most four significant digits, no float noise.
+pub fn round_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn tick_labels_are_rounded() {
+        for (v, want) in [
+            (0.30000000000000004, "0.3"),
+            (930.0, "930"),
+            (12.3456, "12.35"),
+            (-0.25, "-0.25"),
+            (1234.6, "1235"),
+            (2.5e6, "2.50e6"),
+        ] {
+            assert_eq!(super::round_label(v), want);
+        }
+    }
 }

@@ -144,35 +144,33 @@ pub fn wait_for(what: &str, limit: std::time::Duration, mut cond: impl FnMut() -
     }
 }
 
-/// A Python interpreter that imports `modules`, or None. Without them a test cannot run: in
-/// CI (`CI` set) that is a failure; elsewhere the test says SKIPPED on the real stderr (past
-/// the test harness's capture, so it shows in the normal output) and returns.
-pub fn python_with(modules: &[&str]) -> Option<&'static str> {
-    use std::io::Write;
+/// A Python interpreter that imports `modules` (`$HOISTSIM_PYTHON`, the `python3` on the
+/// PATH, then /usr/bin/python3). The tests that need one are `#[ignore]`d in a plain `cargo
+/// test` (reported as ignored, never as passed) and run by `tools/test`, which installs
+/// requirements.txt into .venv; run without the modules, such a test fails and says why.
+pub fn python_with(modules: &[&str]) -> &'static str {
     let code = format!("import {}", modules.join(", "));
-    let found = ["/usr/bin/python3", "python3"].into_iter().find(|p| {
-        std::process::Command::new(p)
-            .args(["-c", &code])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    });
-    if found.is_none() {
-        let msg = format!(
-            "needs Python with {} (pip install python-can cantools)",
+    let env: Option<&'static str> = std::env::var("HOISTSIM_PYTHON")
+        .ok()
+        .map(|p| &*Box::leak(p.into_boxed_str()));
+    let found = env
+        .into_iter()
+        .chain(["python3", "/usr/bin/python3"])
+        .find(|p| {
+            std::process::Command::new(p)
+                .args(["-c", &code])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success())
+        });
+    match found {
+        Some(p) => p,
+        None => panic!(
+            "NOT RUN: needs Python with {} (tools/test installs requirements.txt into .venv)",
             modules.join(", ")
-        );
-        if std::env::var_os("CI").is_some() {
-            panic!("{msg}: missing in CI");
-        }
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED {}: {msg}",
-            std::thread::current().name().unwrap_or("?")
-        );
+        ),
     }
-    found
 }
 
 /// A recording of `cfg` into `dir` (a fresh directory).

@@ -75,7 +75,7 @@ function sample(s) {
   return {
     t: s.t, d1: s.d[0], d2: s.d[1], v1: -s.v[0], v2: -s.v[1],
     td1: s.td[0], td2: s.td[1], tc1: s.tc[0], tc2: s.tc[1],
-    dd: s.dd, dt: s.dt, bt: s.bt, e1: s.e[0], e2: s.e[1],
+    ct: s.ct, dd: s.dd, dt: s.dt, bt: s.bt, e1: s.e[0], e2: s.e[1],
   };
 }
 
@@ -125,7 +125,7 @@ function buildPanels() {
   const controls = token && info.controls;
   $("access").textContent = controls ? "controls enabled" : (info.controls ? "view only (no token)" : "view only");
   $("access").className = "access" + (controls ? " control" : "");
-  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop", "claim"]) {
+  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop", "claim", "banner-start"]) {
     $(id).disabled = !controls;
   }
 }
@@ -193,7 +193,24 @@ function update(s) {
   $("overruns").textContent = s.overruns + " / " + s.stalls + " (max " + fmt(s.max_stall_ms, 1) + " ms)";
   $("faults-active").textContent = s.faults_active;
   $("fault-lamp").className = "lamp" + (s.faults_active > 0 ? " active" : "");
-  $("fault-lamp-detail").textContent = s.faults_active > 0 ? s.faults_active + " active" : "none";
+  // Each operator injection by name with its remaining time; faults of the scenario counted.
+  const named = [];
+  (s.live_kind || []).forEach((k, i) => {
+    if (!k || !info) return;
+    const kind = (info.faults[k - 1] || { kind: "?" }).kind;
+    const left = s.live_left_s[i];
+    named.push(kind + (left === null ? " (until undone)" : " (" + fmt(left, 1) + " s left)"));
+  });
+  const others = Math.max(0, s.faults_active - named.length);
+  if (others > 0) named.push(others + " from the scenario");
+  $("fault-lamp-detail").textContent = named.length ? named.join(", ") : "none";
+  // A rehearsal waiting for its Start: say so where it cannot be missed.
+  const waiting = s.trip === "waiting";
+  $("banner").classList.toggle("hidden", !waiting);
+  if (waiting) {
+    $("mode").textContent = "waiting for Start";
+    $("mode").className = "mode waiting";
+  }
   if (s.t - rate.t >= 1 || s.t < rate.t) {
     rate.perS = s.t > rate.t ? (s.commands - rate.n) / (s.t - rate.t) : 0;
     rate = { t: s.t, n: s.commands, perS: rate.perS };
@@ -299,17 +316,43 @@ function drawShaft() {
   void tr;
 }
 
+// Round tick values: steps of 1, 2 or 5 times a power of ten, about five per axis.
+function ticks(lo, hi, n) {
+  const raw = (hi - lo) / Math.max(n, 1);
+  const p = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 5, 10].map((m) => m * p).find((s) => s >= raw) || 10 * p;
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(v);
+  return { step, out };
+}
+
+function tickText(v, step) {
+  const d = Math.max(0, -Math.floor(Math.log10(step)));
+  return (Math.abs(v) < step / 2 ? 0 : v).toFixed(Math.min(d, 6));
+}
+
 function drawChart(id, title, series, guides, unit) {
   const c = $(id);
   const g = c.getContext("2d");
-  const W = c.width, H = c.height, L = 56, R = 8, T = 16, B = 18;
+  // Title on the first line, the legend on the second, the plot below: they never overlap.
+  const W = c.width, H = c.height, L = 56, R = 8, T = 30, B = 18;
   g.clearRect(0, 0, W, H);
+  g.font = "11px sans-serif";
+  g.fillStyle = "#d8dee6";
+  g.fillText(title + (unit ? " [" + unit + "]" : ""), L, 11);
+  let lx = L;
+  for (const s of series) {
+    if (!s.label) continue;
+    g.fillStyle = s.color; g.fillRect(lx, 17, 10, 3);
+    g.fillStyle = "#aab4bf"; g.fillText(s.label, lx + 13, 23);
+    lx += 22 + g.measureText(s.label).width;
+  }
   const data = span === "60" ? live : whole;
   if (!data.length) return;
   const t1 = data[data.length - 1].t;
   const t0 = span === "60" ? t1 - WINDOW_S : data[0].t;
   let lo = Infinity, hi = -Infinity;
-  for (const s of series) for (const p of data) { const v = s.f(p); if (v !== null && isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
+  for (const s of series) for (const p of data) { if (p.t < t0) continue; const v = s.f(p); if (v !== null && isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
   for (const gd of guides) { lo = Math.min(lo, gd.v); hi = Math.max(hi, gd.v); }
   if (!isFinite(lo)) return;
   if (hi - lo < 1e-9) { hi += 1; lo -= 1; }
@@ -317,21 +360,20 @@ function drawChart(id, title, series, guides, unit) {
   const X = (t) => L + ((t - t0) / Math.max(t1 - t0, 1e-9)) * (W - L - R);
   const Y = (v) => T + (1 - (v - lo) / (hi - lo)) * (H - T - B);
   g.strokeStyle = "#26313d"; g.fillStyle = "#7d8a98"; g.font = "10px sans-serif";
-  for (let k = 0; k <= 4; k++) {
-    const v = lo + (k / 4) * (hi - lo);
+  const yt = ticks(lo, hi, 4);
+  for (const v of yt.out) {
     g.beginPath(); g.moveTo(L, Y(v)); g.lineTo(W - R, Y(v)); g.stroke();
-    g.fillText(v.toPrecision(4), 2, Y(v) + 3);
+    g.fillText(tickText(v, yt.step), 2, Y(v) + 3);
   }
-  g.fillText(fmt(t0, 0) + " s", L, H - 4);
-  g.fillText(fmt(t1, 1) + " s", W - R - 40, H - 4);
-  g.fillStyle = "#d8dee6";
-  g.fillText(title + (unit ? " [" + unit + "]" : ""), L, 11);
+  const xt = ticks(t0, t1, 6);
+  for (const t of xt.out) {
+    g.fillText(tickText(t, xt.step) + " s", X(t) - 10, H - 4);
+  }
   for (const gd of guides) {
     g.strokeStyle = gd.color; g.setLineDash([5, 4]);
     g.beginPath(); g.moveTo(L, Y(gd.v)); g.lineTo(W - R, Y(gd.v)); g.stroke();
     g.setLineDash([]); g.fillStyle = gd.color; g.fillText(gd.label, W - R - 90, Y(gd.v) - 2);
   }
-  let lx = L + 200;
   for (const s of series) {
     g.strokeStyle = s.color; g.beginPath();
     let first = true;
@@ -342,7 +384,6 @@ function drawChart(id, title, series, guides, unit) {
       if (first) { g.moveTo(X(p.t), Y(v)); first = false; } else g.lineTo(X(p.t), Y(v));
     }
     g.stroke();
-    g.fillStyle = s.color; g.fillText(s.label, lx, 11); lx += 8 + 6 * s.label.length;
   }
 }
 
@@ -370,7 +411,8 @@ function draw() {
     { v: info.static_tension_n[1] / kN, label: "static 2", color: "#f2a33a" },
     { v: info.breaking_n / kN, label: "breaking", color: "#e5484d" },
   ], "kN");
-  drawChart("chart-torque", "drive demanded / applied, brake", [
+  drawChart("chart-torque", "drive: commanded by the controller / demanded after the safety chain / applied; brake", [
+    { label: "commanded", color: "#c792ea", f: (p) => p.ct / kN },
     { label: "demand", color: "#8ecbff", f: (p) => p.dd / kN },
     { label: "drive", color: "#4aa3ff", f: (p) => p.dt / kN },
     { label: "brake", color: "#e5484d", f: (p) => p.bt / kN },
@@ -388,8 +430,11 @@ async function start() {
     const h = await (await fetch("/api/history")).json();
     for (const r of h.rows) {
       whole.push({ t: r[0], d1: r[1], d2: r[2], v1: r[3], v2: r[4], td1: r[5], td2: r[6],
-        tc1: r[7], tc2: r[8], dd: r[9], dt: r[10], bt: r[11], e1: r[12], e2: r[13] });
+        tc1: r[7], tc2: r[8], ct: r[9], dd: r[10], dt: r[11], bt: r[12], e1: r[13], e2: r[14] });
     }
+    // The last 60 s start with what the history holds, not empty.
+    const t1 = whole.length ? whole[whole.length - 1].t : 0;
+    for (const x of whole) if (x.t >= t1 - WINDOW_S) live.push(x);
   } catch (e) { /* a fresh run has none */ }
   document.querySelectorAll("input[name=span]").forEach((r) => {
     r.onchange = () => { span = r.value; draw(); };
@@ -399,9 +444,24 @@ async function start() {
   $("fault-inject").onclick = () => post({ op: "inject", line: faultLine(true) });
   $("fault-undo").onclick = () => post({ op: "undo", kind: $("fault-kind").value });
   $("trip-start").onclick = () => post({ op: "trip-start" });
+  $("banner-start").onclick = () => post({ op: "trip-start" });
   $("trip-stop").onclick = () => post({ op: "trip-stop" });
   $("claim").onclick = () => post({ op: "claim", client: Number($("claim-client").value) });
   stream();
+}
+
+// The run ended: keep the final view, show the verdict, stop reconnecting.
+function ended(v) {
+  const b = $("ended");
+  b.classList.remove("hidden");
+  b.className = "ended " + (v.verdict === "PASS" ? "pass" : "fail");
+  const lines = [].concat(v.interrupted ? [v.interrupted] : [], v.timing || [], v.reasons || []);
+  b.replaceChildren(
+    el("b", {}, "The run ended" + (last ? " at t = " + fmt(last.t, 2) + " s" : "") + ": verdict " + (v.verdict || "?")),
+    el("ul", {}, ...lines.map((l) => el("li", {}, l))),
+    el("small", {}, "The page keeps the final state; the plant has stopped serving it."));
+  for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop", "claim"]) $(id).disabled = true;
+  message("the run ended", false);
 }
 
 // The live stream (server-sent events read with fetch, so the token goes in a header and
@@ -422,8 +482,14 @@ async function stream() {
         while ((i = buf.indexOf("\n\n")) >= 0) {
           const ev = buf.slice(0, i);
           buf = buf.slice(i + 2);
-          const data = ev.split("\n").filter((l) => l.startsWith("data:")).map((l) => l.slice(5).trimStart()).join("\n");
-          if (data) update(JSON.parse(data));
+          const lines = ev.split("\n");
+          const data = lines.filter((l) => l.startsWith("data:")).map((l) => l.slice(5).trimStart()).join("\n");
+          if (!data) continue;
+          if (lines.some((l) => l === "event: end")) {
+            ended(JSON.parse(data));
+            return;
+          }
+          update(JSON.parse(data));
         }
       }
       message("live stream ended; reconnecting", true);

@@ -110,6 +110,7 @@ pub fn step(model: &Model, data: &mut Data, demand: &Input) -> Result<(), PlantF
     let (h, out) = (&mut data.hoist, &mut data.out);
     traction::fill_outputs(&h.live, &h.wheel, out);
     out.hoist.drive_demand_nm = demand_nm;
+    out.hoist.commanded_torque_nm = demand.commanded_torque_nm;
     out.hoist.drive_limited = limited;
     out.hoist.brake_torque_nm = brake;
     h.sens.read(&hp.sensors, dt, out);

@@ -20,7 +20,7 @@
 use crate::plant::drum::DrumState;
 use crate::plant::output::Outputs;
 use crate::plant::params::Params;
-use crate::plant::{rope, Data, Drive, Input, Model, PlantFault};
+use crate::plant::{rope, Data, Input, Model, PlantFault};
 
 /// Immutable traction parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,17 +107,9 @@ pub fn step(
     let r = live.radius_m;
     if prescribed || !data.hoist.wheel.slipping {
         let input = if prescribed {
-            Input {
-                drive: Drive::Prescribed,
-                brake_torque_nm: 0.0,
-            }
+            Input::prescribed()
         } else {
-            Input {
-                drive: Drive::Torque {
-                    torque_nm: motor_nm,
-                },
-                brake_torque_nm: brake_nm,
-            }
+            Input::torque_braked(motor_nm, brake_nm)
         };
         if data.hoist.wheel.switched && !prescribed {
             model
