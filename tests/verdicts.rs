@@ -218,3 +218,72 @@ fn one_rehearsal_gives_one_verdict_through_scenario_and_run_lockstep_scenario() 
     };
     assert_eq!(expects(&s_out), expects(&rest), "{s_out}\n---\n{rest}");
 }
+
+/// After the e-stop the reference controller behaves like a drive controller: no torque, the
+/// drive disabled, the brake applied, and never a saturated command while the plant is safe
+/// (it once sent the 3 MN m limit for 80 s); the trace shows what it commanded.
+#[test]
+fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
+    use hoistsim::can::dbc::{DriveCommand, Message};
+    let d = tempfile::tempdir().unwrap();
+    let rec = d.path().join("rec");
+    let o = hoistsim()
+        .arg("scenario")
+        .arg(repo("config/scenarios/estop-full-speed-up.toml"))
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let events =
+        hoistsim::record::events::parse(&std::fs::read_to_string(rec.join("events.csv")).unwrap())
+            .unwrap();
+    let safe_t = events
+        .iter()
+        .find(|e| e.kind == "mode" && e.detail.starts_with("SafeState"))
+        .expect("the e-stop put the plant in SafeState")
+        .t_s;
+    let cfg = hoistsim::config::Config::load(&repo("config/rehearsal-shaft.toml")).unwrap();
+    let limit = cfg.hil.max_drive_torque_nm as i32;
+    let log = std::fs::read_to_string(rec.join("frames.log")).unwrap();
+    let (mut after, mut driving) = (0, 0);
+    for line in log.lines() {
+        let Ok((_, f)) = hoistsim::can::candump::parse_line(line) else {
+            continue;
+        };
+        if f.id != DriveCommand::ID {
+            continue;
+        }
+        let Ok(Message::DriveCommand(c)) = Message::decode(f.id, f.extended, f.payload()) else {
+            continue;
+        };
+        let t = f.t_us as f64 / 1e6;
+        // One publish period for the controller to see the status frame.
+        if t > safe_t + 0.05 {
+            after += 1;
+            assert!(
+                c.torque_command.abs() < limit,
+                "saturated at t = {t}: {c:?}"
+            );
+            if c.torque_command != 0 || c.drive_enable || c.brake_release {
+                driving += 1;
+            }
+        }
+    }
+    assert!(after > 1000, "commands after the e-stop: {after}");
+    assert_eq!(driving, 0, "commands that still drive after the e-stop");
+    let c = hoistsim::record::trace::read_columns(
+        &rec.join("trace.csv"),
+        &["t_s", "commanded_torque_nm", "drive_torque_nm"],
+    )
+    .unwrap();
+    let k = c[0].iter().position(|t| *t > safe_t + 0.1).unwrap();
+    assert!(
+        c[1][k..].iter().all(|v| *v == 0.0),
+        "the trace shows the zero command"
+    );
+    assert!(
+        c[1][..k].iter().any(|v| *v > 1e5),
+        "and the command before it"
+    );
+}

@@ -257,6 +257,58 @@ def check_xss(exe, out_dir):
           "text in the console and the report; none ran, no action reached the plant")
 
 
+def check_rehearsal(exe, out_dir):
+    """A rehearsal in the console from its start to its end: the page says it waits for Start
+    (banner, mode), Start runs it, and after the run the page keeps the final view and shows
+    the verdict."""
+    from selenium.webdriver.common.by import By
+
+    p = subprocess.Popen([exe, "scenario", os.path.join(ROOT, "config", "scenarios", "normal-trip.toml"),
+                          "--console", "127.0.0.1:0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    url = None
+    for line in p.stdout:
+        if line.startswith("console: "):
+            url = line.split(" ", 1)[1].strip()
+            break
+    if not url:
+        p.kill()
+        fail("the rehearsal printed no console URL")
+    rest = []
+    reader = threading.Thread(target=lambda: rest.extend(p.stdout), daemon=True)
+    reader.start()
+    b = browser()
+    try:
+        b.get(url)
+        poll("the waiting banner", lambda: b.find_element(By.ID, "banner").is_displayed())
+        poll("the mode says so", lambda: b.find_element(By.ID, "mode").text == "waiting for Start")
+        if "token=" in b.current_url:
+            fail(f"the token stayed in the address bar: {b.current_url}")
+        b.save_screenshot(os.path.join(out_dir, "console-waiting.png"))
+        b.find_element(By.ID, "banner-start").click()
+        poll("the banner goes", lambda: not b.find_element(By.ID, "banner").is_displayed())
+        poll("the trip runs", lambda: b.find_element(By.ID, "mode").text == "Running")
+        d0 = float(b.find_element(By.ID, "cabin1-depth").text)
+        poll("the cabin moves", lambda: abs(float(b.find_element(By.ID, "cabin1-depth").text) - d0) > 20, 60)
+        b.save_screenshot(os.path.join(out_dir, "console-trip.png"))
+        p.send_signal(signal.SIGINT)
+        poll("the end banner", lambda: b.find_element(By.ID, "ended").is_displayed(), 30)
+        text = b.find_element(By.ID, "ended").text
+        if "INTERRUPTED" not in text or "SIGINT" not in text:
+            fail(f"the page does not show the run's verdict: {text!r}")
+        if b.find_element(By.ID, "cabin1-depth").text in ("", "-"):
+            fail("the final view was not kept")
+        b.save_screenshot(os.path.join(out_dir, "console-ended.png"))
+    finally:
+        b.quit()
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+        p.wait()
+        reader.join(timeout=30)
+    print("console-browser: a rehearsal waits for Start with a banner, runs on Start, and its "
+          "page keeps the final view and shows the verdict when it ends")
+
+
 def check(exe, out_dir):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
@@ -395,6 +447,7 @@ def main():
     else:
         os.makedirs(o.out, exist_ok=True)
         check_xss(exe, o.out)
+        check_rehearsal(exe, o.out)
         check(exe, o.out)
 
 

@@ -514,6 +514,53 @@ mod tests {
         assert!(c.feedback_lost && c.phase == Phase::Aborted && !c.succeeded());
     }
 
+    fn status(mode: u8) -> Frame {
+        use crate::can::dbc::PlantStatus;
+        let b = PlantStatus {
+            plant_mode: mode,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap();
+        Frame::new(PlantStatus::ID, false, &b, 0)
+    }
+
+    #[test]
+    fn a_safe_plant_gets_zero_torque_the_drive_disabled_and_the_brake_applied() {
+        for mode in [3u8, 4] {
+            let (mut c, mut t) = tripping();
+            c.on_frame(&status(2));
+            assert!(decoded(&c.command(t)).drive_enable);
+            // SafeState (or Fault) while the trip runs, with a feedback that would saturate.
+            c.on_frame(&status(mode));
+            c.on_frame(&drum(-4_000_000, 9.0));
+            let before = c.saturated_commands;
+            for _ in 0..2000 {
+                t += 0.001;
+                let d = decoded(&c.command(t));
+                assert!(
+                    d.torque_command == 0
+                        && !d.drive_enable
+                        && !d.brake_release
+                        && !d.emergency_stop,
+                    "mode {mode}: {d:?}"
+                );
+            }
+            assert_eq!(c.phase, Phase::PlantSafe);
+            assert_eq!(
+                c.saturated_commands, before,
+                "no saturated command while safe"
+            );
+            assert!(c.plant_safe_at_s.is_some() && !c.succeeded());
+            assert!(!c.done(), "the rehearsal decides when it ends");
+            c.on_frame(&drum(-4_000_000, 0.0));
+            assert!(
+                c.finished(),
+                "a controller process may end once the drum rests"
+            );
+        }
+    }
+
     #[test]
     fn the_commanded_torque_moves_at_most_the_slew_rate() {
         let (mut c, mut t) = tripping();
