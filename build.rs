@@ -98,13 +98,23 @@ fn provenance(dbc_text: &str) {
         std::env::var("CARGO_PKG_VERSION").unwrap_or_default(),
         fnv64(dbc_text.as_bytes())
     );
+    // Never `.git/index`: every `git status` and IDE refresh rewrites it, and watching it
+    // rebuilt the library and every test binary. The commit comes from HEAD and its ref; the
+    // dirty mark is looked at again whenever what the binary is built from changes (the
+    // sources, the configs and the DBC are watched below, Cargo.toml and this file by cargo).
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
         println!("cargo:rerun-if-changed={dir}/HEAD");
-        println!("cargo:rerun-if-changed={dir}/index");
         if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            println!("cargo:rerun-if-changed={dir}/{r}");
+            let loose = std::path::Path::new(&dir).join(&r);
+            if loose.exists() {
+                println!("cargo:rerun-if-changed={}", loose.display());
+            } else {
+                println!("cargo:rerun-if-changed={dir}/packed-refs");
+            }
         }
     }
+    println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=Cargo.lock");
 }
 
 /// The shipped configs and scenarios, embedded so `demo`, `paper` and `scenario` run from any

@@ -14,7 +14,6 @@ pub mod can;
 pub mod config;
 pub mod console;
 pub mod controller;
-pub mod error;
 pub mod fmu;
 pub mod model;
 pub mod plant;
@@ -24,5 +23,3 @@ pub mod rt;
 pub mod scenario;
 pub mod sim;
 pub mod xml;
-
-pub use error::{Error, Result};

@@ -7,9 +7,9 @@ mod common;
 use common::{command_frame, config, repo};
 use hoistsim::can::command::Reject;
 use hoistsim::can::socketcand::{self, ServerConfig, SocketcandBus};
+use hoistsim::model::settings::{LoopSettings, Transport};
 use hoistsim::rt::hooks::NoHooks;
 use hoistsim::rt::log::LoopEventKind;
-use hoistsim::rt::settings::{LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters};
 use hoistsim::rt::HilLoop;
 use std::io::{Read, Write};
@@ -101,11 +101,11 @@ fn wait_rx(bus: &SocketcandBus, slot: usize, n: u64) {
 fn a_loop(bus: SocketcandBus, fixed: Option<u16>) -> HilLoop<SocketcandBus, NoHooks> {
     let cfg = config("rehearsal-shaft.toml");
     let (pipe, _sink) = stats_channel();
-    let settings = LoopSettings::from_config(&cfg, Transport::SocketCan, false)
+    let settings = LoopSettings::of(&cfg, Transport::SocketCan, false)
         .publishing_every(1)
         .with_fixed_source(fixed);
     HilLoop::new(
-        &cfg,
+        hoistsim::model::build(&cfg),
         settings,
         bus,
         NoHooks,

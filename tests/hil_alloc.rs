@@ -3,9 +3,9 @@
 use hoistsim::can::memory::MemoryBus;
 use hoistsim::can::Bus;
 use hoistsim::controller::RefController;
+use hoistsim::model::settings::{LoopSettings, Transport};
 use hoistsim::rt::clock::MonotonicClock;
 use hoistsim::rt::hooks::NoHooks;
-use hoistsim::rt::settings::{LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters, PhaseHists};
 use hoistsim::rt::HilLoop;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -60,9 +60,9 @@ fn a_hil_tick_allocates_nothing_after_warm_up() {
         force: false,
     };
     let (rec, rec_h) = hoistsim::rt::record::start(&spec, counters.clone()).unwrap();
-    let settings = LoopSettings::from_config(&cfg, Transport::InProcess, false);
+    let settings = LoopSettings::of(&cfg, Transport::InProcess, false);
     let mut lp = HilLoop::new(
-        &cfg,
+        hoistsim::model::build(&cfg),
         settings,
         plant_bus,
         NoHooks,

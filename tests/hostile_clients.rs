@@ -9,10 +9,11 @@ use common::{config, repo};
 use hoistsim::can::any::AnyBus;
 use hoistsim::can::dbc::PlantStatus;
 use hoistsim::can::socketcand::{self, ServerConfig};
+use hoistsim::model::settings::{LoopSettings, Transport};
 use hoistsim::rt::clock::MonotonicClock;
 use hoistsim::rt::hooks::NoHooks;
+use hoistsim::rt::pacer::PacerConfig;
 use hoistsim::rt::realtime::run_realtime;
-use hoistsim::rt::settings::{pacer_config, LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters};
 use hoistsim::rt::stop::StopWhen;
 use hoistsim::rt::HilLoop;
@@ -111,9 +112,10 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
     let _ = (text, e0);
     let (rec, rec_h) = common::recorder(dir.path(), &cfg, &counters);
     let (pipe, _sink) = stats_channel();
+    let settings = LoopSettings::of(&cfg, Transport::Socketcand, true);
     let mut lp = HilLoop::new(
-        &cfg,
-        LoopSettings::from_config(&cfg, Transport::Socketcand, true),
+        hoistsim::model::build(&cfg),
+        settings,
         AnyBus::Server(bus),
         NoHooks,
         counters.clone(),
@@ -122,7 +124,7 @@ fn the_plant_and_good_clients_survive_hostile_clients() {
     );
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = stop.clone();
-    let pacing = pacer_config(&cfg);
+    let pacing = PacerConfig::of(&settings);
     let plant = std::thread::spawn(move || {
         run_realtime(
             &mut lp,

@@ -7,12 +7,13 @@ mod common;
 
 use hoistsim::can::{Bus, BusError, Frame};
 use hoistsim::config::{Config, StallPolicy};
+use hoistsim::model::settings::{LoopSettings, Transport};
 use hoistsim::rt::clock::{Clock, FakeClock};
 use hoistsim::rt::hooks::NoHooks;
 use hoistsim::rt::latch::{Mode, SafeCause};
 use hoistsim::rt::log::LoopEventKind;
+use hoistsim::rt::pacer::PacerConfig;
 use hoistsim::rt::realtime::run_realtime;
-use hoistsim::rt::settings::{pacer_config, LoopSettings, Transport};
 use hoistsim::rt::stats::{stats_channel, Counters};
 use hoistsim::rt::stop::StopWhen;
 use hoistsim::rt::HilLoop;
@@ -104,13 +105,21 @@ struct Run {
 fn run(cfg: &Config, clock: &FakeClock, ctrl: ScriptedController, ticks: u64) -> Run {
     let counters = Arc::new(Counters::default());
     let (pipe, _sink) = stats_channel();
-    let settings = LoopSettings::from_config(cfg, Transport::SocketCan, false).publishing_every(1);
-    let mut lp = HilLoop::new(cfg, settings, ctrl, NoHooks, counters.clone(), pipe, None);
+    let settings = LoopSettings::of(cfg, Transport::SocketCan, false).publishing_every(1);
+    let mut lp = HilLoop::new(
+        hoistsim::model::build(cfg),
+        settings,
+        ctrl,
+        NoHooks,
+        counters.clone(),
+        pipe,
+        None,
+    );
     let stop = AtomicBool::new(false);
     run_realtime(
         &mut lp,
         clock,
-        pacer_config(cfg),
+        PacerConfig::of(&settings),
         0,
         &stop,
         StopWhen {

@@ -2,10 +2,10 @@
 //! one fails here, before a controller could reach someone else's plant), a SocketCAN
 //! interface opened, or the null bus; and who may reach it (README "Security").
 
-use super::run::RunError;
+use super::error::RunError;
 use crate::can::any::{AnyBus, BusSpec};
+use crate::model::settings::Transport;
 use crate::rt::sched::{setup_current_thread, RtOptions};
-use crate::rt::settings::Transport;
 use std::sync::{Arc, Mutex};
 
 /// Who may reach the bus (socketcand; README "Security").

@@ -12,7 +12,7 @@ pub struct Args {
 }
 
 /// Validate a config and print its derived quantities.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let cfg = super::load(&a.config, None)?;
     print!("{}", report(&cfg));
     Ok(super::Ended::Pass)

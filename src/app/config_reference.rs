@@ -12,9 +12,9 @@ pub struct Args {
 }
 
 /// Write the configuration reference and its JSON Schema.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let path = std::path::Path::new(crate::config::reference::REFERENCE_CONFIG);
-    let config_err = |source| crate::Error::Config {
+    let config_err = |source| super::Error::Config {
         path: path.display().to_string(),
         source,
     };

@@ -5,6 +5,7 @@
 //! a stall of its own it skips the missed periods (counted) instead of sending a burst of
 //! commands computed from the same stale measurements.
 
+use super::error::ControllerError;
 use super::verdict::Verdict;
 use crate::can::any::{AnyBus, BusSpec};
 use crate::can::dbc::PlantStatus;
@@ -14,21 +15,6 @@ use crate::controller::RefController;
 use crate::rt::clock::{Clock, MonotonicClock};
 use crate::rt::sched::{period_ns, setup_current_thread, RtOptions};
 use std::time::Duration;
-use thiserror::Error;
-
-/// Controller failure.
-#[derive(Debug, Error)]
-pub enum ControllerError {
-    /// Could not reach the bus.
-    #[error("controller bus: {0}")]
-    Bus(String),
-    /// The plant stopped answering in lockstep (seconds waited, the tick awaited).
-    #[error("the plant was silent for {0:.1} s while the controller waited for tick {1}")]
-    PlantSilent(f64, u64),
-    /// `--die-after-commands`: it stopped sending on purpose (fault injection for tests).
-    #[error("stopped on purpose after {0} commands (--die-after-commands)")]
-    DiedOnPurpose(u64),
-}
 
 /// `hoistsim controller CONFIG`.
 #[derive(Debug, clap::Args)]
@@ -65,11 +51,11 @@ pub struct Args {
 
 /// Run the reference controller over a bus; its verdict on stderr, its report as the last
 /// stdout line (JSON, for `demo`).
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let cfg = super::load(&a.config, None)?;
     let rate = a.rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
     if !(rate.is_finite() && (1.0..=100_000.0).contains(&rate)) {
-        return Err(crate::Error::Usage(format!(
+        return Err(super::Error::Usage(format!(
             "--rate-hz {rate:e}: must be in [1, 100000] Hz"
         )));
     }

@@ -8,13 +8,13 @@ use super::bus::{io_thread_options, open_bus, pass_stream, Access, CommanderSock
 use super::child::ChildGuard;
 use super::run::{run, RunOptions};
 use super::verdict::{self, Verdict};
+use super::{Error, Result};
 use crate::can::any::BusSpec;
 use crate::record::trace;
 use crate::rt::latch::Mode;
 use crate::rt::log::{LoopEvent, LoopEventKind};
 use crate::rt::sched::RtOptions;
 use crate::sim::plot;
-use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -52,7 +52,7 @@ pub struct Args {
 pub fn exec(a: Args) -> Result<super::Ended> {
     let console = a.console.options(a.allow_remote)?;
     let signals =
-        super::run::Signals::install().map_err(Error::io("installing the signal handlers"))?;
+        super::run::install_signals().map_err(Error::io("installing the signal handlers"))?;
     let d = demo(&DemoOptions {
         config: a.config,
         lockstep: a.lockstep,
@@ -246,7 +246,7 @@ pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     if interrupted && v.interrupted.is_none() {
         v.interrupt(format!(
             "interrupted by {} before the trip ended",
-            super::run::signal_name(o.signals.received().unwrap_or(0))
+            super::outcome::signal_name(o.signals.received().unwrap_or(0))
         ));
     }
     match status {

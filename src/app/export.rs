@@ -2,8 +2,8 @@
 //! ([`crate::record::mf4`]) for the measurement tools a drive team already has: the trace,
 //! and every CAN message of the recording decoded with the DBC into channels of its own.
 
+use super::{Error, Result};
 use crate::record::mf4::{Channel, Group};
-use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// `hoistsim export DIR|trace.csv`.

@@ -3,8 +3,8 @@
 //! the `hoistsim` binary), `resources/shaft.toml` (the config text, byte for byte) and a
 //! short `documentation/index.html`. Equal inputs give an equal file.
 
+use super::{Error, Result};
 use crate::fmu::{description, MODEL_IDENTIFIER, SHAFT_RESOURCE};
-use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// `hoistsim fmu CONFIG`.

@@ -2,8 +2,8 @@
 //! ([`crate::scenario::socket`]): a fault with its parameters, the undo of a kind, a claim of
 //! command authority, or the list of plants. The answer names the plant that gave it.
 
+use super::{Error, Result};
 use crate::scenario::socket::{self, Reply};
-use crate::{Error, Result};
 use std::path::PathBuf;
 
 /// `hoistsim inject KIND [key=value ...]`, `inject undo KIND`, `inject claim N`,

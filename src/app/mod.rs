@@ -9,10 +9,12 @@ pub mod child;
 pub mod config_reference;
 pub mod controller;
 pub mod demo;
+pub mod error;
 pub mod export;
 pub mod fmu;
 pub mod inject;
 pub mod monitor;
+pub mod outcome;
 pub mod paper;
 pub mod replay;
 pub mod report;
@@ -21,6 +23,8 @@ pub mod scenario;
 pub mod simulate;
 pub mod terminal;
 pub mod verdict;
+
+pub use error::{Error, Result};
 
 use crate::config::{Config, RopeModelKind};
 use std::path::{Path, PathBuf};
@@ -137,10 +141,7 @@ pub struct ConsoleFlags {
 impl ConsoleFlags {
     /// The console's options, checked now (a non-loopback address without `allow_remote`
     /// is a usage error before anything starts).
-    pub fn options(
-        &self,
-        allow_remote: bool,
-    ) -> crate::Result<Option<crate::console::ConsoleOptions>> {
+    pub fn options(&self, allow_remote: bool) -> Result<Option<crate::console::ConsoleOptions>> {
         let Some(addr) = self.console else {
             return Ok(None);
         };
@@ -149,14 +150,14 @@ impl ConsoleFlags {
             allow_remote,
             hosts: self.console_host.clone(),
         };
-        o.check().map_err(|e| crate::Error::Usage(e.to_string()))?;
+        o.check().map_err(|e| Error::Usage(e.to_string()))?;
         Ok(Some(o))
     }
 }
 
 /// Load a config file (validated), with the model flags applied.
-pub fn load(path: &Path, flags: Option<&ModelFlags>) -> crate::Result<Config> {
-    let config_err = |source| crate::Error::Config {
+pub fn load(path: &Path, flags: Option<&ModelFlags>) -> Result<Config> {
+    let config_err = |source| Error::Config {
         path: path.display().to_string(),
         source,
     };
@@ -164,7 +165,7 @@ pub fn load(path: &Path, flags: Option<&ModelFlags>) -> crate::Result<Config> {
     if let Some(f) = flags {
         f.to_override()
             .apply(&mut cfg)
-            .map_err(|source| crate::Error::Config {
+            .map_err(|source| Error::Config {
                 path: format!("{} with the command-line overrides", path.display()),
                 source,
             })?;
@@ -173,22 +174,21 @@ pub fn load(path: &Path, flags: Option<&ModelFlags>) -> crate::Result<Config> {
 }
 
 /// The text of a config file, for a recording.
-pub fn load_text(path: &Path) -> crate::Result<String> {
-    read_config_text(path).map_err(|source| crate::Error::Config {
+pub fn load_text(path: &Path) -> Result<String> {
+    read_config_text(path).map_err(|source| Error::Config {
         path: path.display().to_string(),
         source,
     })
 }
 
 /// Write `text` to `path` (a command's output file); the error names the file.
-pub fn write_file(path: &Path, text: &str) -> crate::Result<()> {
-    std::fs::write(path, text).map_err(crate::Error::io(format!("writing {}", path.display())))
+pub fn write_file(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(Error::io(format!("writing {}", path.display())))
 }
 
 /// A directory given on the command line, created if missing.
-pub fn out_dir(dir: &Path) -> crate::Result<PathBuf> {
-    std::fs::create_dir_all(dir)
-        .map_err(crate::Error::io(format!("creating {}", dir.display())))?;
+pub fn out_dir(dir: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir).map_err(Error::io(format!("creating {}", dir.display())))?;
     Ok(dir.to_path_buf())
 }
 

@@ -1,7 +1,7 @@
 //! What a person watching a run sees while it runs, off the real-time thread: the status
 //! line, the rate-limited warnings and the `--stats-log` interval lines.
 
-use super::run::RunError;
+use super::error::RunError;
 use crate::can::command::Reject;
 use crate::rt::stats::{Counters, Percentiles, PhaseHists};
 use std::time::{Duration, Instant};
@@ -158,8 +158,12 @@ pub(crate) struct StatsLog {
 }
 
 impl StatsLog {
-    pub(crate) fn open(o: &super::run::RunOptions) -> Result<Option<Self>, RunError> {
-        let Some(p) = &o.stats_log else {
+    /// `--stats-log FILE` every `every_s` (None: no log asked for).
+    pub(crate) fn open(
+        file: Option<&std::path::Path>,
+        every_s: f64,
+    ) -> Result<Option<Self>, RunError> {
+        let Some(p) = file else {
             return Ok(None);
         };
         let path = p.display().to_string();
@@ -171,7 +175,7 @@ impl StatsLog {
         let mut l = Self {
             w: std::io::BufWriter::new(f),
             path: path.clone(),
-            every_s: o.stats_every_s,
+            every_s,
             last: Instant::now(),
             started: Instant::now(),
             prev: [0; 8],

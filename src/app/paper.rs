@@ -1,7 +1,8 @@
 //! `hoistsim paper`: the paper's case studies 1-3 with every model, as a markdown table
 //! and figures in the style of the paper's Figs. 4-13.
 
-use super::simulate::OutputError;
+use super::error::OutputError;
+use super::error::PaperError;
 use crate::config::{Config, RopeModelKind};
 use crate::plant::Outputs;
 use crate::sim::{plot, run_trip, RunResult};
@@ -22,7 +23,7 @@ pub struct Args {
 /// Run the paper's case studies 1-3 with every model: validation table and figures. A bar
 /// on a terminal; elsewhere (CI logs, pipes) one plain line per run, since indicatif draws
 /// nothing when stderr is not a terminal.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let bar = indicatif::ProgressBar::new(RUNS as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -200,17 +201,6 @@ pub fn write_all(
     })?;
     figures(out, &rows)?;
     Ok(text)
-}
-
-/// What `hoistsim paper` can fail on.
-#[derive(Debug, thiserror::Error)]
-pub enum PaperError {
-    /// A case's config.
-    #[error("reading the paper cases")]
-    Config(#[from] crate::config::ConfigError),
-    /// Writing the table or figures.
-    #[error(transparent)]
-    Output(#[from] OutputError),
 }
 
 /// Run every case with every model (configs are read from `config_dir`).

@@ -7,6 +7,7 @@
 //! last complete trace row and reported as truncated there. The number of ticks replayed never
 //! exceeds what the trace shows, whatever `meta.json` says.
 
+use super::error::ReplayError;
 use crate::can::candump;
 use crate::can::dbc::PlantStatus;
 use crate::plant::{Drive, Input};
@@ -18,7 +19,6 @@ use crate::rt::latch::CommandLatch;
 use crate::rt::tick::advance_plant;
 use std::io::Write;
 use std::path::Path;
-use thiserror::Error;
 
 /// `hoistsim replay DIR`.
 #[derive(Debug, clap::Args)]
@@ -31,7 +31,7 @@ pub struct Args {
 }
 
 /// Re-run a recording offline; exit 1 unless its trace and frames are reproduced bit for bit.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let r = replay(&a.dir, a.out.as_deref())?;
     if let Some(t) = r.truncated_at {
         println!(
@@ -69,30 +69,6 @@ pub fn exec(a: Args) -> crate::Result<super::Ended> {
     } else {
         super::Ended::Failed
     })
-}
-
-/// Replay failure (the recording cannot be replayed at all).
-#[derive(Debug, Error)]
-pub enum ReplayError {
-    /// A file of the recording is missing, unreadable or inconsistent (the input is wrong).
-    #[error("{path}: {message}")]
-    File {
-        /// File.
-        path: String,
-        /// Problem.
-        message: String,
-    },
-    /// Writing the replayed trace failed.
-    #[error("writing {path}: {message}")]
-    Output {
-        /// File.
-        path: String,
-        /// Problem.
-        message: String,
-    },
-    /// Config.
-    #[error(transparent)]
-    Config(#[from] crate::config::ConfigError),
 }
 
 /// Outcome.

@@ -6,8 +6,8 @@
 //! The run leaves `verdict.json` and `stats.json` in its recording when it ends; a recording
 //! without them (cut off by a crash or power loss) is reported as such, never as a pass.
 
+use super::{Error, Result};
 use crate::record::events::EventRow;
-use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

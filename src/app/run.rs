@@ -9,26 +9,21 @@
 //! else starts, so a taken port fails at once.
 
 use super::bus::{Access, OpenBus, PeerArg};
+use super::error::RunError;
 use super::monitor::{latest_trip, StatsLog, StatusLine, Warnings};
+use super::outcome::{Interruption, RunOutcome};
 use crate::can::any::{AnyBus, BusSpec};
 use crate::can::Bus;
 use crate::config::Config;
-use crate::rt::clock::MonotonicClock;
-use crate::rt::lockstep::{run_lockstep, LockstepEnd};
-use crate::rt::log::LoopEvent;
-use crate::rt::realtime::run_realtime;
+use crate::model::settings::{LoopSettings, Transport};
 use crate::rt::record;
 use crate::rt::sched::{setup_current_thread, RtOptions, RtSetup};
-use crate::rt::settings::{pacer_config, watchdog_ms, LoopSettings, Transport};
-use crate::rt::stats::{stats_channel, Counters, PhaseHists, Report};
+use crate::rt::session::{BusDriver, Driver, Session, Virtual};
+use crate::rt::stats::{Counters, PhaseHists, Report};
 use crate::rt::stop::StopWhen;
-use crate::rt::HilLoop;
 use crate::scenario::EventEngine;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
-use thiserror::Error;
 
 /// `hoistsim run CONFIG`.
 #[derive(Debug, clap::Args)]
@@ -112,24 +107,24 @@ pub struct Args {
 }
 
 /// Check a flag's value against its range.
-fn flag_in(name: &str, v: f64, lo: f64, hi: f64, unit: &str) -> crate::Result<()> {
+fn flag_in(name: &str, v: f64, lo: f64, hi: f64, unit: &str) -> super::Result<()> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(crate::Error::Usage(format!(
+        Err(super::Error::Usage(format!(
             "{name} {v:e}: must be in [{lo}, {hi}] {unit}"
         )))
     }
 }
 
 /// An output file's directory must exist now: a bad path fails before the run, not after it.
-pub fn check_output_path(flag: &str, p: &std::path::Path) -> crate::Result<()> {
+pub fn check_output_path(flag: &str, p: &std::path::Path) -> super::Result<()> {
     let dir = match p.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => std::path::Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(crate::Error::Usage(format!(
+        return Err(super::Error::Usage(format!(
             "{flag} {}: the directory {} does not exist",
             p.display(),
             dir.display()
@@ -140,17 +135,17 @@ pub fn check_output_path(flag: &str, p: &std::path::Path) -> crate::Result<()> {
 
 /// Run the plant on a bus (or `--fast` with the reference controller in process); print the
 /// statistics table, a scenario's report and the verdict.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let mut text = super::load_text(&a.config)?;
     let mut cfg = super::load(&a.config, None)?;
     if let Some(r) = a.rate_hz {
         flag_in("--rate-hz", r, 10.0, 100_000.0, "Hz")?;
         cfg.sim.dt_s = 1.0 / r;
-        cfg.validate().map_err(|source| crate::Error::Config {
+        cfg.validate().map_err(|source| super::Error::Config {
             path: format!("{} with --rate-hz {r}", a.config.display()),
             source,
         })?;
-        text = toml::to_string(&cfg).map_err(|e| crate::Error::Usage(e.to_string()))?;
+        text = toml::to_string(&cfg).map_err(|e| super::Error::Usage(e.to_string()))?;
     }
     if let Some(d) = a.duration_s {
         flag_in("--duration-s", d, 1e-6, 1.0e6, "s")?;
@@ -180,9 +175,9 @@ pub fn exec(a: Args) -> crate::Result<super::Ended> {
         }
         return Ok(v.print());
     }
-    let signals = Signals::install().map_err(crate::Error::io("installing the signal handlers"))?;
+    let signals = install_signals().map_err(super::Error::io("installing the signal handlers"))?;
     if !a.lockstep {
-        crate::model::cost::check_realtime(&cfg).map_err(crate::Error::Usage)?;
+        crate::model::cost::check_realtime(&cfg).map_err(super::Error::Usage)?;
     }
     let rt = RtOptions {
         fifo_priority: a.fifo,
@@ -227,7 +222,7 @@ pub fn exec(a: Args) -> crate::Result<super::Ended> {
     let mut v = super::verdict::of_run(&o, &super::verdict::Limits::of(&cfg), o.scenario.is_some());
     if let Some(r) = &o.scenario {
         print!("{}", r.text());
-        v.merge(super::scenario::verdict_of(r));
+        v.merge(super::verdict::of_scenario(r));
     }
     if let Some(p) = &a.stats_json {
         super::report::keep_json(p, &o.report, "the statistics", &mut v);
@@ -279,215 +274,38 @@ pub struct RunOptions {
     pub console: Option<crate::console::ConsoleOptions>,
 }
 
-/// A run that could not start or went wrong at run time.
-#[derive(Debug, Error)]
-pub enum RunError {
-    /// The bus could not be opened.
-    #[error("bus {spec}: {message}")]
-    Bus {
-        /// The spec.
-        spec: String,
-        /// What went wrong.
-        message: String,
-    },
-    /// The scenario does not fit the shaft.
-    #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
-    /// The operator console could not start.
-    #[error(transparent)]
-    Console(#[from] crate::console::ConsoleError),
-    /// The live-injection socket.
-    #[error("inject socket {path}: {source}")]
-    Inject {
-        /// Its path.
-        path: String,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// The recording directory or its files.
-    #[error("recording {path}: {source}")]
-    Recording {
-        /// The directory.
-        path: String,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// A statistics file (`--stats-json`, `--stats-log`).
-    #[error("statistics file {path}: {source}")]
-    Stats {
-        /// The file.
-        path: String,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// A thread of the run.
-    #[error("{0}")]
-    Thread(String),
-    /// Asked for something the safe defaults refuse (e.g. a non-loopback address without
-    /// `--allow-remote`).
-    #[error("{0}")]
-    NotPermitted(String),
-    /// A `--bus` that cannot be used here (a usage error).
-    #[error("{0}")]
-    BadBus(String),
-}
-
-/// What a finished run reports.
-pub struct RunOutcome {
-    /// Statistics.
-    pub report: Report,
-    /// Final plant outputs.
-    pub final_out: crate::plant::Outputs,
-    /// Plant fault, if any.
-    pub fault: Option<crate::plant::PlantFault>,
-    /// Watchdog tripped during the run.
-    pub watchdog_tripped: bool,
-    /// The loop's events (mode changes with causes, stalls, supervision trips).
-    pub events: Vec<LoopEvent>,
-    /// The scenario report, if a scenario ran.
-    pub scenario: Option<crate::scenario::report::ScenarioReport>,
-    /// Why the recording stopped early (a write failed), if it did.
-    pub recording_error: Option<String>,
-    /// A signal ended the run.
-    pub interrupted: Option<Interruption>,
-    /// The console, still serving: [`crate::console::Console::end`] shows the verdict.
-    pub console: Option<crate::console::Console>,
-}
-
-/// Wait for the recorder: its write error, if it stopped early.
-fn join_recorder(
-    h: Option<std::thread::JoinHandle<std::io::Result<u64>>>,
-) -> Result<Option<String>, RunError> {
-    match h.map(|h| h.join()) {
-        None | Some(Ok(Ok(_))) => Ok(None),
-        Some(Ok(Err(e))) => Ok(Some(e.to_string())),
-        Some(Err(_)) => Err(RunError::Thread("the recorder thread panicked".into())),
-    }
-}
-
 /// SIGINT and SIGTERM for a run: they set `stop` (the run then ends cleanly: statistics and
 /// recording are written) and `signal` says which arrived (the verdict is INTERRUPTED).
-#[derive(Debug, Clone, Default)]
-pub struct Signals {
-    /// Set to stop the run (by a signal, or by the command itself).
-    pub stop: Arc<AtomicBool>,
-    /// The signal that arrived (0: none).
-    pub signal: Arc<AtomicUsize>,
+pub type Signals = crate::rt::stop::Shutdown;
+
+/// Catch SIGINT and SIGTERM from now on.
+pub fn install_signals() -> std::io::Result<Signals> {
+    let s = Signals::default();
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        signal_hook::flag::register_usize(sig, s.signal.clone(), sig as usize)?;
+        signal_hook::flag::register(sig, s.stop.clone())?;
+    }
+    Ok(s)
 }
 
-impl Signals {
-    /// Catch SIGINT and SIGTERM from now on.
-    pub fn install() -> std::io::Result<Self> {
-        let s = Self::default();
-        for sig in [libc::SIGINT, libc::SIGTERM] {
-            signal_hook::flag::register_usize(sig, s.signal.clone(), sig as usize)?;
-            signal_hook::flag::register(sig, s.stop.clone())?;
-        }
-        Ok(s)
-    }
-    /// The same signal record with another stop flag (a command that stops its plant itself).
-    pub fn with_stop(&self, stop: Arc<AtomicBool>) -> Self {
-        Self {
-            stop,
-            signal: self.signal.clone(),
-        }
-    }
-    /// The signal that arrived, if one did.
-    pub fn received(&self) -> Option<i32> {
-        match self.signal.load(Ordering::Relaxed) {
-            0 => None,
-            s => Some(s as i32),
-        }
-    }
-}
-
-/// `SIGINT`, `SIGTERM` or `signal N`.
-pub fn signal_name(sig: i32) -> String {
-    match sig {
-        libc::SIGINT => "SIGINT".into(),
-        libc::SIGTERM => "SIGTERM".into(),
-        s => format!("signal {s}"),
-    }
-}
-
-/// Where a signal caught the run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interruption {
-    /// The signal.
-    pub signal: i32,
-    /// Ticks done.
-    pub tick: u64,
-    /// Plant time, s.
-    pub t_s: f64,
-    /// Cabin 1's depth, m.
-    pub depth_m: f64,
-    /// Cabin 1's speed, m/s (up positive).
-    pub speed_m_s: f64,
-    /// The plant's mode.
-    pub mode: crate::rt::latch::Mode,
-}
-
-impl Interruption {
-    /// Of a loop stopped now by `signal`.
-    pub fn of<B: Bus, H: crate::rt::hooks::TickHooks>(signal: i32, lp: &HilLoop<B, H>) -> Self {
-        let c = &lp.outputs().cabin[0];
-        Self {
-            signal,
-            tick: lp.ticks(),
-            t_s: lp.t_s(),
-            depth_m: c.depth_m,
-            speed_m_s: -c.velocity_m_s,
-            mode: lp.mode(),
-        }
-    }
-    /// The verdict's line.
-    pub fn text(&self) -> String {
-        format!(
-            "interrupted by {} at t = {:.3} s (tick {}): cabin 1 at {:.3} m moving {:+.2} m/s (up +), mode {}; the run did not end by itself",
-            signal_name(self.signal),
-            self.t_s,
-            self.tick,
-            self.depth_m,
-            self.speed_m_s,
-            self.mode.name()
-        )
-    }
-}
-
-/// Start a recording of `cfg` into `dir` (refusing an existing one unless `force`).
-pub fn start_recording(
+/// Record the session into `dir` (refusing an existing recording unless `force`).
+pub fn start_recording<B: Bus, H: crate::rt::hooks::TickHooks>(
+    s: &mut Session<B, H>,
     dir: &std::path::Path,
-    cfg: &Config,
     config_text: &str,
     force: bool,
-    counters: &Arc<Counters>,
-) -> Result<
-    (
-        record::Recorder,
-        std::thread::JoinHandle<std::io::Result<u64>>,
-    ),
-    RunError,
-> {
-    let spec = record::RecordingSpec {
-        dir,
-        config_text,
-        iface: "hoist0",
-        initial_mechanical_j: crate::plant::Data::new(&crate::model::build(cfg))
-            .initial_mechanical_j,
-        dt_s: cfg.sim.dt_s,
-        trace_every: cfg.sim.trace_every as u64,
-        capacity: 1 << 16,
-        force,
-    };
-    record::start(&spec, counters.clone()).map_err(|e| match e {
-        record::StartError::Exists(m) => RunError::NotPermitted(format!(
-            "{m} already holds a recording (pass --force to overwrite it)"
-        )),
-        record::StartError::Io(source) => RunError::Recording {
-            path: dir.display().to_string(),
-            source,
-        },
-    })
+    lossless: bool,
+) -> Result<(), RunError> {
+    s.record(dir, config_text, "hoist0", force, lossless)
+        .map_err(|e| match e {
+            record::StartError::Exists(m) => RunError::NotPermitted(format!(
+                "{m} already holds a recording (pass --force to overwrite it)"
+            )),
+            record::StartError::Io(source) => RunError::Recording {
+                path: dir.display().to_string(),
+                source,
+            },
+        })
 }
 
 /// Run the plant on an opened bus. `config_text` is stored with a recording for replay.
@@ -516,8 +334,6 @@ pub fn run(
         AnyBus::Server(s) => Some(s.stats.clone()),
         _ => None,
     };
-    let counters = Arc::new(Counters::default());
-    let (pipe, mut sink) = stats_channel();
     let hooks = match &o.scenario {
         Some(s) => {
             s.check_against(cfg)?;
@@ -525,13 +341,13 @@ pub fn run(
         }
         None => None,
     };
-    let settings =
-        LoopSettings::from_config(cfg, transport, o.lockstep).with_fixed_source(fixed_source);
-    let mut lp = HilLoop::new(cfg, settings, bus, hooks, counters.clone(), pipe, None);
+    let settings = LoopSettings::of(cfg, transport, o.lockstep).with_fixed_source(fixed_source);
+    let mut session = Session::new(crate::model::build(cfg), settings, bus, hooks);
+    let counters = session.counters();
     // Operators inject through the unix socket and the console: one channel, one path.
     let injector = if o.inject_socket.is_some() || o.console.is_some() {
         let (injector, live) = crate::scenario::live::channel(cfg);
-        lp.set_injections(live.rx, live.acks);
+        session.injections(live.rx, live.acks);
         Some(injector)
     } else {
         None
@@ -552,7 +368,7 @@ pub fn run(
         }
         _ => None,
     };
-    let snapshot = lp.snapshot();
+    let snapshot = session.snapshot();
     let console = match &o.console {
         Some(co) => Some(start_console(
             co,
@@ -567,19 +383,13 @@ pub fn run(
         None => None,
     };
     // The recording starts last, once nothing else can fail: a run refused at start leaves
-    // no half recording behind.
-    let rec_thread = match &o.record {
-        Some(dir) => {
-            let (r, h) = start_recording(dir, cfg, config_text, o.force, &counters)?;
-            // Lockstep has no deadline to protect: never lose a record there.
-            lp.record_into(if o.lockstep { r.lossless() } else { r });
-            Some(h)
-        }
-        None => None,
-    };
+    // no half recording behind. Lockstep has no deadline to protect: it never loses a record.
+    if let Some(dir) = &o.record {
+        start_recording(&mut session, dir, config_text, o.force, o.lockstep)?;
+    }
     let mode = if o.lockstep { "lockstep" } else { "realtime" };
-    let wd_ms = watchdog_ms(cfg, transport);
-    tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %lp.model().label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
+    let wd_ms = settings.watchdog_ms();
+    tracing::info!(bus = %describe, mode, rate_hz = o.rate_hz, model = %session.plant().model().label(), "plant ready: Ready state, safety brake applied, waiting for the first valid DriveCommand");
     if o.lockstep {
         tracing::info!(
             silence_s = cfg.hil.lockstep_silence_s,
@@ -594,58 +404,37 @@ pub fn run(
             "watchdog in force"
         );
     }
-    let pacing = pacer_config(cfg);
-    let silence = Duration::from_secs_f64(cfg.hil.lockstep_silence_s);
-    let (spin, lock, rt_opts) = (o.spin_us * 1000, o.lockstep, o.rt.clone());
+    let spin_ns = o.spin_us * 1000;
+    let driver = if o.lockstep {
+        BusDriver::Lockstep { spin_ns }
+    } else {
+        BusDriver::Realtime { spin_ns }
+    };
     let when = StopWhen {
         max_ticks: o.duration_s.map(|d| (d * o.rate_hz).round() as u64),
         safe_and_held_s: o.exit_on_safe_stop_s,
     };
-    let signals = o.signals.clone();
-    let handle = std::thread::Builder::new()
-        .name("hoistsim-rt".into())
-        .spawn(move || -> (HilLoop<AnyBus, Option<EventEngine>>, RtSetup, Option<Interruption>) {
-            let setup = setup_current_thread(&rt_opts);
-            let clock = MonotonicClock;
-            let stop = &signals.stop;
-            if !lock {
-                run_realtime(&mut lp, &clock, pacing, spin, stop, when);
-            } else if run_lockstep(&mut lp, &clock, silence, stop, when) == LockstepEnd::Silence {
-                // The lockstep controller left (silence): the watchdog tripped. The plant
-                // runs on in real time only until the hoist rests on its brake (at most a
-                // minute), then the run ends by itself with its verdict.
-                let rest = StopWhen {
-                    max_ticks: Some(
-                        (lp.ticks() + (60.0 / lp.model().dt_s) as u64)
-                            .min(when.max_ticks.unwrap_or(u64::MAX)),
-                    ),
-                    safe_and_held_s: when.safe_and_held_s.or(Some(1.0)),
-                };
-                run_realtime(&mut lp, &clock, pacing, spin, stop, rest);
-            }
-            let interrupted = signals.received().map(|sig| {
-                lp.interrupted(sig);
-                Interruption::of(sig, &lp)
-            });
-            lp.finish();
-            (lp, setup, interrupted)
+    let rt_opts = o.rt.clone();
+    let mut running = session
+        .spawn(driver, when, o.signals.clone(), move || {
+            setup_current_thread(&rt_opts)
         })
         .map_err(|e| RunError::Thread(format!("starting the real-time thread: {e}")))?;
 
     let p = crate::model::params(cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let mut status = StatusLine::new(o.status_every_s, Some(target));
-    let mut stats_log = StatsLog::open(o)?;
+    let mut stats_log = StatsLog::open(o.stats_log.as_deref(), o.stats_every_s)?;
     let mut warn = Warnings::default();
     let mut last_trips = 0u64;
     let mut last_source_changes = 0u64;
     let mut window = PhaseHists::new();
-    while !handle.is_finished() {
+    while !running.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
-        sink.drain(&mut window);
+        running.drain(&mut window);
         status.maybe_print(&snapshot, &counters, server_stats.as_deref(), &mut window);
         if let Some(l) = stats_log.as_mut() {
-            l.maybe_write(&mut sink, &counters)?;
+            l.maybe_write(running.sink_mut(), &counters)?;
         }
         let trips = Counters::get(&counters.supervision_trips);
         if trips > last_trips {
@@ -691,10 +480,8 @@ pub fn run(
         }
     }
     super::terminal::finish();
-    let (mut lp, setup, interrupted) = handle
-        .join()
-        .map_err(|_| RunError::Thread("the real-time thread panicked".into()))?;
-    for w in &setup.warnings {
+    let ended = running.join().map_err(RunError::Thread)?;
+    for w in &ended.setup.warnings {
         tracing::warn!("{w}");
     }
     if let Ok(mut w) = io_warnings.lock() {
@@ -704,18 +491,23 @@ pub fn run(
             tracing::warn!("socketcand I/O threads: {w}");
         }
     }
-    sink.drain(&mut window);
-    lp.close_recorder();
-    let recording_error = join_recorder(rec_thread)?;
-    let mut report = Report::new(mode, o.rate_hz, &sink.total, &counters, setup)
-        .with_watchdog(if o.lockstep { 0.0 } else { wd_ms }, transport.name());
+    let lp = &ended.lp;
+    let interrupted = ended.interrupted_by.map(|sig| Interruption::of(sig, lp));
+    let mut report = Report::new(
+        mode,
+        o.rate_hz,
+        &ended.sink.total,
+        &counters,
+        ended.setup.clone(),
+    )
+    .with_watchdog(if o.lockstep { 0.0 } else { wd_ms }, transport.name());
     if let AnyBus::Server(s) = lp.bus() {
         report = report.with_server(&s.stats, s.clients(), &counters);
     }
     let scenario = o
         .scenario
         .as_ref()
-        .map(|s| crate::scenario::runner::report_of(s, cfg, &lp));
+        .map(|s| crate::scenario::runner::report_of(s, lp));
     if let Some(p) = &o.stats_json {
         std::fs::write(
             p,
@@ -734,7 +526,7 @@ pub fn run(
         watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario,
-        recording_error,
+        recording_error: ended.recording_error.clone(),
         interrupted,
         console,
     })
@@ -765,45 +557,40 @@ pub fn run_fast(
     force: bool,
     after_done_ticks: u64,
 ) -> Result<RunOutcome, RunError> {
-    let counters = Arc::new(Counters::default());
-    let (pipe, mut sink) = stats_channel();
-    let (recorder, rec_thread) = match record_dir {
-        Some(dir) => {
-            let (r, h) = start_recording(dir, cfg, config_text, force, &counters)?;
-            (Some(r.lossless()), Some(h))
-        }
-        None => (None, None),
-    };
     let (plant_bus, mut ctrl_bus) = crate::can::memory::MemoryBus::pair(256);
-    let settings = LoopSettings::from_config(cfg, Transport::InProcess, true);
-    let mut lp = HilLoop::new(
-        cfg,
+    let settings = LoopSettings::of(cfg, Transport::InProcess, true);
+    let mut session = Session::new(
+        crate::model::build(cfg),
         settings,
         plant_bus,
         crate::rt::hooks::NoHooks,
-        counters.clone(),
-        pipe,
-        recorder,
     );
+    if let Some(dir) = record_dir {
+        start_recording(&mut session, dir, config_text, force, true)?;
+    }
+    let counters = session.counters();
     let mut ctrl = crate::controller::RefController::new(cfg);
     let limit = ((crate::model::motion_law(&cfg.trip).end_time_s() + 60.0) / cfg.sim.dt_s) as u64;
-    crate::rt::virtual_time::run_virtual(
-        &mut lp,
-        &mut ctrl_bus,
-        &mut ctrl,
-        &crate::rt::clock::MonotonicClock,
-        after_done_ticks,
-        limit,
+    let ended = session.run(
+        Driver::Virtual(Virtual {
+            controller: &mut ctrl,
+            bus: &mut ctrl_bus,
+            force_publish: true,
+            pace: false,
+            hold: None,
+            after_done_ticks: Some(after_done_ticks),
+        }),
+        StopWhen {
+            max_ticks: Some(limit),
+            safe_and_held_s: None,
+        },
+        &Signals::default(),
     );
-    lp.finish();
-    let mut window = PhaseHists::new();
-    sink.drain(&mut window);
-    lp.close_recorder();
-    let recording_error = join_recorder(rec_thread)?;
+    let lp = &ended.lp;
     let report = Report::new(
         "fast",
         1.0 / cfg.sim.dt_s,
-        &sink.total,
+        &ended.sink.total,
         &counters,
         RtSetup::default(),
     );
@@ -814,7 +601,7 @@ pub fn run_fast(
         watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario: None,
-        recording_error,
+        recording_error: ended.recording_error.clone(),
         interrupted: None,
         console: None,
     })

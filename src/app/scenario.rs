@@ -7,13 +7,13 @@ use super::bus::{open_bus, pass_stream, Access, CommanderSocket};
 use super::child::ChildGuard;
 use super::run::{run, RunOptions};
 use super::verdict::Verdict;
+use super::{Error, Result};
 use crate::can::any::BusSpec;
 use crate::config::Config;
 use crate::rt::sched::RtOptions;
 use crate::scenario::report::ScenarioReport;
 use crate::scenario::runner;
 use crate::scenario::Scenario;
-use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -98,7 +98,7 @@ pub fn exec(a: Args) -> Result<super::Ended> {
     }
     let file = files.into_iter().next().expect("clap requires one");
     let signals = if a.realtime || console.is_some() {
-        super::run::Signals::install().map_err(Error::io("installing the signal handlers"))?
+        super::run::install_signals().map_err(Error::io("installing the signal handlers"))?
     } else {
         super::run::Signals::default()
     };
@@ -192,15 +192,6 @@ pub struct ScenarioOutcome {
     pub console: Option<crate::console::Console>,
 }
 
-/// The verdict of a report: every failed expectation is a reason.
-pub fn verdict_of(r: &ScenarioReport) -> Verdict {
-    let mut v = Verdict::default();
-    for x in r.expects.iter().filter(|x| !x.pass) {
-        v.fail(format!("expectation failed: {}: {}", x.label, x.measured));
-    }
-    v
-}
-
 /// Run one scenario.
 pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
@@ -226,9 +217,9 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
         );
         let events: Vec<_> = lp.log().iter().copied().collect();
         let mut verdict = super::verdict::of_loop(&events, &stats, &limits, true);
-        verdict.merge(verdict_of(&report));
+        verdict.merge(super::verdict::of_scenario(&report));
         if let Some(sig) = o.signals.received() {
-            verdict.interrupt(super::run::Interruption::of(sig, &lp).text());
+            verdict.interrupt(super::outcome::Interruption::of(sig, &lp).text());
         }
         return Ok(ScenarioOutcome {
             report,
@@ -237,7 +228,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
             console,
         });
     }
-    let ctrl_cfg = runner::controller_config(&cfg, &s.controller)?;
+    let ctrl_cfg = crate::scenario::file::controller_config(&cfg, &s.controller)?;
     // The controller's connection is bound first and pinned as the only commander; then the
     // plant's port is bound: a taken port fails here, before the controller starts.
     let commander =
@@ -260,7 +251,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let settle = s.controller.settle_s.unwrap_or(3.0);
     let duration = s
         .duration_s
-        .unwrap_or_else(|| runner::default_duration_s(&ctrl_cfg, settle));
+        .unwrap_or_else(|| crate::scenario::file::default_duration_s(&ctrl_cfg, settle));
     let opts = RunOptions {
         rate_hz: 1.0 / cfg.sim.dt_s,
         lockstep: false,
@@ -304,7 +295,7 @@ pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let report = outcome
         .scenario
         .ok_or_else(|| Error::Thread("the run did not return a scenario report".into()))?;
-    verdict.merge(verdict_of(&report));
+    verdict.merge(super::verdict::of_scenario(&report));
     Ok(ScenarioOutcome {
         report,
         verdict,
@@ -362,7 +353,7 @@ fn watched(
         Some(runner::Watched {
             injections,
             trip: trip.clone(),
-            stop: o.signals.stop.clone(),
+            stop: o.signals.clone(),
             started: &mut started,
         }),
     )?;

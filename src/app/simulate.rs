@@ -1,28 +1,12 @@
 //! `hoistsim simulate`: a whole trip in prescribed mode, faster than real time.
 
+use super::error::OutputError;
 use crate::config::Config;
 use crate::plant::Model;
 use crate::record::trace;
 use crate::sim::{plot, run_trip, RunResult};
 use std::io::Write;
 use std::path::Path;
-use thiserror::Error;
-
-/// Failure writing results.
-#[derive(Debug, Error)]
-pub enum OutputError {
-    /// File system.
-    #[error("writing {path}: {source}")]
-    Io {
-        /// File.
-        path: String,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// Plot.
-    #[error(transparent)]
-    Plot(#[from] plot::PlotError),
-}
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
     move |source| OutputError::Io {
@@ -52,7 +36,7 @@ pub struct Args {
 
 /// Run a whole prescribed trip faster than real time; write trace.csv, summary.json, PNGs;
 /// print the summary and a verdict.
-pub fn exec(a: Args) -> crate::Result<super::Ended> {
+pub fn exec(a: Args) -> super::Result<super::Ended> {
     let cfg = super::load(&a.config, Some(&a.flags))?;
     check_output_size(&cfg, a.allow_large_output)?;
     if let Some(w) = crate::model::cost::batch_warning(&cfg) {
@@ -73,7 +57,7 @@ pub fn exec(a: Args) -> crate::Result<super::Ended> {
         bar.set_position(done);
     });
     bar.finish_and_clear();
-    let cfg_text = toml::to_string(&cfg).map_err(|e| crate::Error::Usage(e.to_string()))?;
+    let cfg_text = toml::to_string(&cfg).map_err(|e| super::Error::Usage(e.to_string()))?;
     write_results(&out, &res, &cfg_text)?;
     if !a.no_plots {
         write_plots(&out, &res)?;
@@ -136,10 +120,10 @@ pub fn trace_rows(cfg: &Config) -> u64 {
 }
 
 /// Refuse a run whose trace would pass [`MAX_TRACE_ROWS`] unless `allow`.
-pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), crate::Error> {
+pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), super::Error> {
     let rows = trace_rows(cfg);
     if rows > MAX_TRACE_ROWS && !allow {
-        return Err(crate::Error::Usage(format!(
+        return Err(super::Error::Usage(format!(
             "the trace would have {rows} rows (about {:.1} GB): more than {MAX_TRACE_ROWS}; raise sim.trace_every (now {}), lengthen sim.dt_s, or pass --allow-large-output",
             rows as f64 * 700.0 / 1e9,
             cfg.sim.trace_every

@@ -162,8 +162,17 @@ pub fn distance(m: f64) -> String {
     }
 }
 
+/// The verdict of a rehearsal's report: every failed expectation is a reason.
+pub fn of_scenario(r: &crate::scenario::report::ScenarioReport) -> Verdict {
+    let mut v = Verdict::default();
+    for x in r.expects.iter().filter(|x| !x.pass) {
+        v.fail(format!("expectation failed: {}: {}", x.label, x.measured));
+    }
+    v
+}
+
 /// The verdict of a finished run: [`of_loop`] and the recording.
-pub fn of_run(o: &super::run::RunOutcome, limits: &Limits, in_scenario: bool) -> Verdict {
+pub fn of_run(o: &super::outcome::RunOutcome, limits: &Limits, in_scenario: bool) -> Verdict {
     let mut v = of_loop(&o.events, &o.report, limits, in_scenario);
     if let Some(e) = &o.recording_error {
         v.fail(format!("recording failed and is truncated: {e}"));

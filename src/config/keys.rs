@@ -4,7 +4,7 @@
 //! Schema are generated from it. The ranges are generous around real hoists and tight enough
 //! that no accepted value can make a run panic, allocate without bound or run for days.
 
-use super::validate::ConfigError;
+use super::error::ConfigError;
 
 /// How a range treats its lower end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -634,7 +634,7 @@ pub fn check(table: &toml::Table) -> Result<(), ConfigError> {
             if !k.accepts(x) {
                 return Err(ConfigError::Invalid {
                     key: k.key,
-                    value: super::validate::readable(x),
+                    value: readable(x),
                     rule: format!("must be in {}: {}", k.range_text(), k.what),
                 });
             }

@@ -5,6 +5,7 @@
 //! everything else (branch lengths of the Koepe geometry, inertia, static tensions) from it,
 //! so no length is typed twice. Validation lives in [`validate`].
 
+mod error;
 pub mod hoist;
 pub mod keys;
 pub mod reference;
@@ -13,10 +14,10 @@ pub mod validate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use error::ConfigError;
 pub use hoist::{
     ActuatorsConfig, BrakeModeKind, SensorsConfig, SupervisionConfig, TractionConfig, TripAction,
 };
-pub use validate::ConfigError;
 
 /// The whole configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -135,7 +135,7 @@ impl Console {
     }
     /// The run ended: every open page gets the verdict and keeps showing the final state.
     /// Waits (at most 2 s) until every page's stream has taken it.
-    pub fn end(&self, verdict: &crate::app::verdict::Verdict) {
+    pub fn end(&self, verdict: &impl serde::Serialize) {
         let json = serde_json::to_string(verdict).unwrap_or_else(|_| "{}".into());
         self.state.end(&json);
         let t0 = std::time::Instant::now();

@@ -7,6 +7,7 @@ pub mod check;
 pub mod cost;
 pub mod hoist;
 pub mod params;
+pub mod settings;
 
 pub use check::{check as check_config, load as load_config, parse as parse_config};
 pub use params::params;

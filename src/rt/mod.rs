@@ -18,7 +18,7 @@ pub mod pacer;
 pub mod realtime;
 pub mod record;
 pub mod sched;
-pub mod settings;
+pub mod session;
 pub mod snapshot;
 pub mod source;
 pub mod stats;

@@ -13,7 +13,8 @@
 //! tick is credited with the wall time since the previous tick start, but at most two periods
 //! ([`TickPlan::listened_ns`]). Catch-up ticks, run microseconds apart, credit microseconds.
 
-pub use crate::config::StallPolicy;
+use crate::model::settings::LoopSettings;
+pub use crate::model::settings::StallPolicy;
 
 /// Pacing settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +27,18 @@ pub struct PacerConfig {
     pub max_stall_ns: u64,
     /// What a stall does.
     pub policy: StallPolicy,
+}
+
+impl PacerConfig {
+    /// The pacing of these loop settings.
+    pub fn of(s: &LoopSettings) -> Self {
+        Self {
+            period_ns: s.period_ns,
+            max_catch_up: s.max_catch_up_ticks,
+            max_stall_ns: s.max_stall_ns,
+            policy: s.stall_policy,
+        }
+    }
 }
 
 /// A stall the loop just woke from.

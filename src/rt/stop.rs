@@ -48,3 +48,30 @@ impl StopCheck {
         false
     }
 }
+
+/// How a run is told to stop from outside (signals, an embedding caller), and which signal
+/// asked: the run then ends cleanly and its verdict says INTERRUPTED.
+#[derive(Debug, Clone, Default)]
+pub struct Shutdown {
+    /// Set to stop the run (by a signal, or by the command itself).
+    pub stop: std::sync::Arc<AtomicBool>,
+    /// The signal that arrived (0: none).
+    pub signal: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl Shutdown {
+    /// The same signal record with another stop flag (a command that stops its plant itself).
+    pub fn with_stop(&self, stop: std::sync::Arc<AtomicBool>) -> Self {
+        Self {
+            stop,
+            signal: self.signal.clone(),
+        }
+    }
+    /// The signal that arrived, if one did.
+    pub fn received(&self) -> Option<i32> {
+        match self.signal.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+}

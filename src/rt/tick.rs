@@ -18,13 +18,12 @@ use super::latch::{CommandLatch, Mode, SafeCause};
 use super::log::{LoopEvent, LoopEventKind, LoopLog};
 use super::pacer::{Stall, StallPolicy};
 use super::record::{Record, Recorder};
-use super::settings::LoopSettings;
 use super::snapshot::{LiveView, SnapshotCell, SnapshotWriter};
 use super::source::{Admit, Client, SessionEnd};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
 use crate::can::command::{CommandChecker, Reject, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
-use crate::config::Config;
+use crate::model::settings::LoopSettings;
 use crate::plant::hoist::{HoistData, HoistParams};
 use crate::plant::{Data, Input, Model, Outputs, PlantFault};
 use std::sync::Arc;
@@ -128,7 +127,7 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
 impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Build the loop around `bus` (the only allocations of the loop's life).
     pub fn new(
-        cfg: &Config,
+        model: Model,
         settings: LoopSettings,
         bus: B,
         hooks: H,
@@ -136,17 +135,16 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         pipe: StatsPipe,
         recorder: Option<Recorder>,
     ) -> Self {
-        let model = crate::model::build(cfg);
         let data = Data::new(&model);
         let actions = ActionQueue::new(hooks.max_actions_per_tick() + 2 * LIVE_SLOTS + 16);
         let mut s = Self {
-            faults: BusFaults::new(cfg.sensors.seed),
+            faults: BusFaults::new(settings.fault_seed),
             hooks,
             live: LiveActions::default(),
             actions,
             inject_rx: None,
             checker: CommandChecker::with_alive_delta(
-                cfg.hil.max_drive_torque_nm,
+                settings.max_drive_torque_nm,
                 settings.max_alive_delta,
             ),
             source: super::source::CommandArbiter::new(settings.fixed_source),

@@ -10,8 +10,8 @@ use crate::can::Bus;
 
 /// One virtual-time tick: the controller takes the plant's frames, sends its command for this
 /// tick (unless an injected `controller-silence` mutes it), then the plant ticks.
-pub fn tick_virtual<H: TickHooks, C: InProcessController, K: Clock>(
-    lp: &mut HilLoop<MemoryBus, H>,
+pub fn tick_virtual<B: Bus, H: TickHooks, C: InProcessController + ?Sized, K: Clock>(
+    lp: &mut HilLoop<B, H>,
     ctrl_bus: &mut MemoryBus,
     ctrl: &mut C,
     clock: &K,

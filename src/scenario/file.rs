@@ -719,11 +719,8 @@ impl Scenario {
         if self.duration_s.is_none() {
             // The default length follows from the controller's trip: it obeys the same cap
             // as an explicit `duration_s`.
-            let ctrl = crate::scenario::runner::controller_config(cfg, &self.controller)?;
-            let d = crate::scenario::runner::default_duration_s(
-                &ctrl,
-                self.controller.settle_s.unwrap_or(3.0),
-            );
+            let ctrl = controller_config(cfg, &self.controller)?;
+            let d = default_duration_s(&ctrl, self.controller.settle_s.unwrap_or(3.0));
             if d > MAX_SCENARIO_S {
                 return Err(invalid(
                     "[controller]".into(),
@@ -767,4 +764,33 @@ pub fn check_payload(
         }
     }
     Ok(())
+}
+
+/// The controller's configuration: the plant's with the scenario's `[controller]` overrides.
+pub fn controller_config(
+    cfg: &crate::config::Config,
+    o: &ControllerOverrides,
+) -> Result<crate::config::Config, ScenarioError> {
+    let mut c = cfg.clone();
+    if let Some(a) = o.acceleration_m_s2 {
+        c.trip.acceleration_m_s2 = a;
+    }
+    if let Some(v) = o.max_speed_m_s {
+        c.trip.max_speed_m_s = v;
+    }
+    if let Some(t) = o.target_depth1_m {
+        c.trip.target_depth1_m = t;
+    }
+    c.validate().map_err(|e| ScenarioError::Invalid {
+        row: "[controller]".into(),
+        message: format!("the overridden trip is not valid: {e}"),
+    })?;
+    Ok(c)
+}
+
+/// Default run length: the controller's trip, its settle and brake phases, and 10 s, s.
+pub fn default_duration_s(ctrl_cfg: &crate::config::Config, settle_s: f64) -> f64 {
+    let mut trip = ctrl_cfg.trip.clone();
+    trip.start_delay_s = 0.0;
+    crate::model::motion_law(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0
 }

@@ -3,44 +3,20 @@
 //! its configured rate. Deterministic: the same scenario gives the same report, whatever the
 //! machine's load.
 
-use super::file::{ControllerOverrides, Scenario, ScenarioError};
+use super::file::{controller_config, default_duration_s, Scenario, ScenarioError};
 use super::report::{EventLine, ExpectLine, ScenarioReport, TripLine};
 use super::EventEngine;
 use crate::can::memory::MemoryBus;
 use crate::can::Bus;
 use crate::config::Config;
 use crate::controller::RefController;
+use crate::model::settings::{LoopSettings, Transport};
 use crate::plant::hoist::supervision::FUNCTIONS;
 use crate::rt::hooks::TickHooks;
-use crate::rt::settings::{LoopSettings, Transport};
-use crate::rt::stats::{stats_channel, Counters, SharedCounters};
+use crate::rt::session::{Driver, Session, Virtual};
+use crate::rt::stats::{Counters, SharedCounters};
+use crate::rt::stop::{Shutdown, StopWhen};
 use crate::rt::HilLoop;
-
-/// The controller's configuration: the plant's with the scenario's `[controller]` overrides.
-pub fn controller_config(cfg: &Config, o: &ControllerOverrides) -> Result<Config, ScenarioError> {
-    let mut c = cfg.clone();
-    if let Some(a) = o.acceleration_m_s2 {
-        c.trip.acceleration_m_s2 = a;
-    }
-    if let Some(v) = o.max_speed_m_s {
-        c.trip.max_speed_m_s = v;
-    }
-    if let Some(t) = o.target_depth1_m {
-        c.trip.target_depth1_m = t;
-    }
-    c.validate().map_err(|e| ScenarioError::Invalid {
-        row: "[controller]".into(),
-        message: format!("the overridden trip is not valid: {e}"),
-    })?;
-    Ok(c)
-}
-
-/// Default run length: the controller's trip, its settle and brake phases, and 10 s, s.
-pub fn default_duration_s(ctrl_cfg: &Config, settle_s: f64) -> f64 {
-    let mut trip = ctrl_cfg.trip.clone();
-    trip.start_delay_s = 0.0;
-    crate::model::motion_law(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0
-}
 
 /// Run `s` on the shaft `cfg`; `record` writes a recording (frames, trace, inputs, faults).
 pub fn run(
@@ -62,8 +38,8 @@ pub struct Watched<'a> {
     /// The trip's start/stop; the trip waits while it says `Hold` (ticks spent holding do
     /// not count against the scenario's duration).
     pub trip: std::sync::Arc<crate::rt::hooks::TripControl>,
-    /// Set to end the run early (signals).
-    pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// Ends the run early (signals); a signal is recorded as the run's interruption.
+    pub stop: Shutdown,
     /// Called once the loop exists, with its live view and counters (starts the console).
     pub started: &'a mut dyn FnMut(
         std::sync::Arc<crate::rt::snapshot::SnapshotCell>,
@@ -71,13 +47,15 @@ pub struct Watched<'a> {
     ) -> Result<(), ScenarioError>,
 }
 
-/// [`run`], optionally [`Watched`].
+/// [`run`], optionally [`Watched`]: one [`Session`] in virtual time with the reference
+/// controller in this process. Without a fixed duration it ends 5 s after the controller's
+/// trip is done, or once the plant has rested in its safe state, wheel held, for 5 s.
 pub fn run_with(
     s: &Scenario,
     cfg: &Config,
     record: Option<&std::path::Path>,
     force: bool,
-    mut watched: Option<Watched<'_>>,
+    watched: Option<Watched<'_>>,
 ) -> Result<(ScenarioReport, HilLoop<MemoryBus, EventEngine>), ScenarioError> {
     s.check_against(cfg)?;
     let ctrl_cfg = controller_config(cfg, &s.controller)?;
@@ -92,127 +70,73 @@ pub fn run_with(
         .duration_s
         .unwrap_or_else(|| default_duration_s(&ctrl_cfg, ctrl.settle_s));
     let (plant_bus, mut ctrl_bus) = MemoryBus::pair(4096);
-    let counters: SharedCounters = Default::default();
-    let (pipe, _sink) = stats_channel();
-    let mut rec_handle = None;
-    let recorder = match record {
-        Some(dir) => {
-            let text = toml::to_string(cfg).map_err(|e| ScenarioError::Parse(e.to_string()))?;
-            let spec = crate::rt::record::RecordingSpec {
-                dir,
-                config_text: &text,
-                iface: "vcan0",
-                initial_mechanical_j: crate::plant::Data::new(&crate::model::build(cfg))
-                    .initial_mechanical_j,
-                dt_s: cfg.sim.dt_s,
-                trace_every: cfg.sim.trace_every as u64,
-                capacity: 1 << 16,
-                force,
-            };
-            let (r, h) = crate::rt::record::start(&spec, counters.clone()).map_err(|e| {
-                ScenarioError::Io {
-                    path: dir.display().to_string(),
-                    message: e.to_string(),
-                }
+    let settings = LoopSettings::of(cfg, Transport::InProcess, false);
+    let model = crate::model::build(cfg);
+    let mut session = Session::new(model, settings, plant_bus, EventEngine::from_scenario(s));
+    if let Some(dir) = record {
+        let text = toml::to_string(cfg).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        session
+            .record(dir, &text, "vcan0", force, true)
+            .map_err(|e| ScenarioError::Io {
+                path: dir.display().to_string(),
+                message: e.to_string(),
             })?;
-            rec_handle = Some(h);
-            Some(r.lossless())
+    }
+    let (stop, hold, pace) = match watched {
+        Some(w) => {
+            session.injections(w.injections.rx, w.injections.acks);
+            (w.started)(session.snapshot(), session.counters())?;
+            (w.stop, Some(w.trip), true)
         }
-        None => None,
+        None => (Shutdown::default(), None, false),
     };
-    let settings = LoopSettings::from_config(cfg, Transport::InProcess, false);
-    let mut lp = HilLoop::new(
-        cfg,
-        settings,
-        plant_bus,
-        EventEngine::from_scenario(s),
-        counters.clone(),
-        pipe,
-        recorder,
+    let open_ended = s.duration_s.is_none();
+    let ended = session.run(
+        Driver::Virtual(Virtual {
+            controller: &mut ctrl,
+            bus: &mut ctrl_bus,
+            force_publish: false,
+            pace,
+            hold,
+            after_done_ticks: open_ended.then(|| (5.0 / cfg.sim.dt_s).round() as u64),
+        }),
+        StopWhen {
+            max_ticks: Some((duration / cfg.sim.dt_s).round() as u64),
+            safe_and_held_s: open_ended.then_some(5.0),
+        },
+        &stop,
     );
-    let mut max_ticks = (duration / cfg.sim.dt_s).round() as u64;
-    let mut done_at = None;
-    let mut held_since: Option<f64> = None;
-    let clock = crate::rt::clock::MonotonicClock;
-    let wall0 = std::time::Instant::now();
-    if let Some(w) = watched.as_mut() {
-        let inj = std::mem::replace(&mut w.injections, crate::scenario::live::channel(cfg).1);
-        lp.set_injections(inj.rx, inj.acks);
-        (w.started)(lp.snapshot(), counters.clone())?;
+    if let Some(sig) = ended.interrupted_by {
+        tracing::warn!(
+            t_s = ended.lp.t_s(),
+            signal = sig,
+            "stopped by a signal: the report covers the run so far"
+        );
     }
-    while lp.ticks() < max_ticks {
-        crate::rt::virtual_time::tick_virtual(&mut lp, &mut ctrl_bus, &mut ctrl, &clock, false);
-        if let Some(w) = &watched {
-            use std::sync::atomic::Ordering;
-            if w.stop.load(Ordering::Relaxed) {
-                tracing::warn!(
-                    t_s = lp.t_s(),
-                    "stopped by a signal: the report covers the run so far"
-                );
-                break;
-            }
-            if w.trip.get() == crate::rt::hooks::TripRequest::Hold {
-                max_ticks += 1;
-            }
-            // Pace to the wall clock (in 5 ms steps: a watcher sees 200 updates a second
-            // at most anyway).
-            let ahead = lp.ticks() as f64 * cfg.sim.dt_s - wall0.elapsed().as_secs_f64();
-            if ahead > 0.005 {
-                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
-            }
-        }
-        let o = lp.outputs();
-        let new = lp.hoist_state().sup.new_trips;
-        if new != 0 {
-            for f in FUNCTIONS {
-                if new & f.bit() != 0 {
-                    let v = lp
-                        .hoist_state()
-                        .sup
-                        .last
-                        .map(|t| t.value)
-                        .unwrap_or(f64::NAN);
-                    tracing::warn!(
-                        t_s = o.t_s,
-                        function = f.name(),
-                        value = v,
-                        unit = f.unit(),
-                        "supervision trip"
-                    );
-                }
-            }
-        }
-        // Stop early once the rehearsal is over: the controller finished, or the plant is in
-        // its safe state with the wheel held, for 5 s.
-        if ctrl.done() {
-            let d = *done_at.get_or_insert(lp.t_s());
-            if lp.t_s() - d >= 5.0 && s.duration_s.is_none() {
-                break;
-            }
-        }
-        if lp.is_safe() && lp.outputs().drum_stuck && s.duration_s.is_none() {
-            let h0 = *held_since.get_or_insert(lp.t_s());
-            if lp.t_s() - h0 >= 5.0 {
-                break;
-            }
-        } else {
-            held_since = None;
-        }
-    }
-    lp.finish();
-    lp.close_recorder();
-    if let Some(h) = rec_handle {
-        let r = h.join().map_err(|_| ScenarioError::Io {
+    log_trips(&ended.lp);
+    if let Some(e) = ended.recording_error {
+        return Err(ScenarioError::Io {
             path: "recording".into(),
-            message: "recorder thread panicked".into(),
-        })?;
-        r.map_err(|e| ScenarioError::Io {
-            path: "recording".into(),
-            message: e.to_string(),
-        })?;
+            message: e,
+        });
     }
-    let report = report_of(s, cfg, &lp);
-    Ok((report, lp))
+    let report = report_of(s, &ended.lp);
+    Ok((report, ended.lp))
+}
+
+/// Every supervision trip of the run, logged once it is over (the loop never formats).
+fn log_trips<B: Bus, H: TickHooks>(lp: &HilLoop<B, H>) {
+    for e in lp.log().iter() {
+        if let crate::rt::log::LoopEventKind::SupervisionTrip { function, value } = e.kind {
+            tracing::warn!(
+                t_s = e.t_s,
+                function = function.name(),
+                value,
+                unit = function.unit(),
+                "supervision trip"
+            );
+        }
+    }
 }
 
 /// The event engine of a loop's hooks.
@@ -234,7 +158,6 @@ impl HasEngine for Option<EventEngine> {
 /// The report of a loop that ran scenario `s` (any bus, any mode).
 pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
     s: &Scenario,
-    cfg: &Config,
     lp: &HilLoop<B, H>,
 ) -> ScenarioReport {
     let empty = EventEngine::default();
@@ -303,7 +226,7 @@ pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
         counters.insert(k.to_string(), v);
     }
     let mode = lp.mode().name();
-    let model = crate::model::build(cfg).label();
+    let model = lp.model().label();
     ScenarioReport {
         name: s.name.clone(),
         description: s.description.clone(),

@@ -93,13 +93,13 @@ pub fn memory_loop(
     let (plant_bus, ctrl_bus) = hoistsim::can::memory::MemoryBus::pair(64);
     let counters = std::sync::Arc::new(hoistsim::rt::stats::Counters::default());
     let (pipe, _sink) = hoistsim::rt::stats::stats_channel();
-    let settings = hoistsim::rt::settings::LoopSettings::from_config(
+    let settings = hoistsim::model::settings::LoopSettings::of(
         cfg,
-        hoistsim::rt::settings::Transport::InProcess,
+        hoistsim::model::settings::Transport::InProcess,
         true,
     );
     let lp = hoistsim::rt::HilLoop::new(
-        cfg,
+        hoistsim::model::build(cfg),
         settings,
         plant_bus,
         hoistsim::rt::hooks::NoHooks,

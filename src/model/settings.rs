@@ -1,8 +1,7 @@
-//! The loop's settings, built once from the config and the transport (the tick never reads
-//! the config).
+//! The HIL loop's settings, built once here from a validated config and the transport: the
+//! real-time side ([`crate::rt`]) never reads the schema, only these numbers.
 
-use super::pacer::{PacerConfig, StallPolicy};
-use crate::config::Config;
+use crate::config::{self, Config};
 
 /// Which kind of transport the plant serves (sets the watchdog default).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,51 +28,86 @@ impl Transport {
     }
 }
 
-/// Everything the tick needs from the config.
+/// What the real-time loop does about a stall of its own (`hil.stall_policy`; the words are
+/// the config's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StallPolicy {
+    /// Run the missed ticks back to back (up to the catch-up limit): plant time stays locked
+    /// to the wall clock. The stall is flagged.
+    CatchUp,
+    /// Plant time stops for the stall and resumes, behind the wall clock by the stall.
+    Pause,
+    /// Catch up, then open the safety circuit: the run is not trusted past a stall.
+    Trip,
+}
+
+/// Everything the loop, its drivers and its pacer need from the config.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopSettings {
+    /// Tick period, ns (`sim.dt_s`).
+    pub period_ns: u64,
     /// Watchdog: listening time without a valid command before the safe state, ns.
     pub watchdog_ns: u64,
     /// Safety brake torque when applied, N m.
     pub brake_torque_nm: f64,
+    /// Largest drive torque a command may ask for, N m (`hil.max_drive_torque_nm`).
+    pub max_drive_torque_nm: f64,
     /// Publish every this many ticks.
     pub publish_every: u64,
     /// Trace every this many ticks.
     pub trace_every: u64,
     /// What a stall does (the tick acts on `Trip`; the pacer on the others).
     pub stall_policy: StallPolicy,
+    /// Most missed deadlines caught up back to back (`hil.max_catch_up_ticks`).
+    pub max_catch_up_ticks: u64,
+    /// A gap between tick starts longer than the period plus this is a stall, ns.
+    pub max_stall_ns: u64,
     /// `TimingDegraded` stays set this many ticks after a stall.
     pub timing_hold_ticks: u64,
     /// Histograms are handed off the thread every this many ticks.
     pub swap_every: u64,
     /// The transport the watchdog was chosen for.
     pub transport: Transport,
-    /// Only this client may command (`--command-client`; the server gives it number 1).
+    /// Only this client may command (`--commander`; the server gives it number 1).
     pub fixed_source: Option<u16>,
     /// Largest alive-counter step accepted (`hil.max_alive_delta`).
     pub max_alive_delta: u8,
+    /// Seed of the injected bus faults' random choices (`sensors.seed`).
+    pub fault_seed: u64,
+    /// Lockstep: wall-clock silence of an armed controller that trips the watchdog, ns.
+    pub lockstep_silence_ns: u64,
 }
 
 impl LoopSettings {
     /// From a validated config. `lockstep` publishes every tick.
-    pub fn from_config(cfg: &Config, transport: Transport, lockstep: bool) -> Self {
+    pub fn of(cfg: &Config, transport: Transport, lockstep: bool) -> Self {
         let h = &cfg.hil;
         let rate = (1.0 / cfg.sim.dt_s).round().max(1.0) as u64;
         Self {
+            period_ns: (cfg.sim.dt_s * 1e9).round().max(1.0) as u64,
             watchdog_ns: (watchdog_ms(cfg, transport) * 1e6).round() as u64,
             brake_torque_nm: h.brake_torque_nm,
+            max_drive_torque_nm: h.max_drive_torque_nm,
             publish_every: if lockstep {
                 1
             } else {
                 h.publish_every_ticks.max(1) as u64
             },
             trace_every: cfg.sim.trace_every.max(1) as u64,
-            stall_policy: h.stall_policy,
+            stall_policy: match h.stall_policy {
+                config::StallPolicy::CatchUp => StallPolicy::CatchUp,
+                config::StallPolicy::Pause => StallPolicy::Pause,
+                config::StallPolicy::Trip => StallPolicy::Trip,
+            },
+            max_catch_up_ticks: h.max_catch_up_ticks as u64,
+            max_stall_ns: (h.max_stall_ms * 1e6).round() as u64,
             timing_hold_ticks: rate,
             swap_every: rate,
             transport,
             fixed_source: None,
             max_alive_delta: h.max_alive_delta,
+            fault_seed: cfg.sensors.seed,
+            lockstep_silence_ns: (h.lockstep_silence_s * 1e9).round() as u64,
         }
     }
 
@@ -92,6 +126,11 @@ impl LoopSettings {
             ..self
         }
     }
+
+    /// The watchdog in force, ms.
+    pub fn watchdog_ms(&self) -> f64 {
+        self.watchdog_ns as f64 / 1e6
+    }
 }
 
 /// The watchdog in force for `transport`, ms.
@@ -101,14 +140,4 @@ pub fn watchdog_ms(cfg: &Config, transport: Transport) -> f64 {
         Transport::Socketcand => h.watchdog_socketcand_ms,
         _ => h.watchdog_socketcan_ms,
     })
-}
-
-/// The real-time pacing of a validated config.
-pub fn pacer_config(cfg: &Config) -> PacerConfig {
-    PacerConfig {
-        period_ns: (cfg.sim.dt_s * 1e9).round().max(1.0) as u64,
-        max_catch_up: cfg.hil.max_catch_up_ticks as u64,
-        max_stall_ns: (cfg.hil.max_stall_ms * 1e6).round() as u64,
-        policy: cfg.hil.stall_policy,
-    }
 }

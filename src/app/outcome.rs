@@ -1,0 +1,82 @@
+//! What a finished run leaves for its verdict and its printing: [`RunOutcome`], and where a
+//! signal caught it ([`Interruption`]).
+
+use crate::can::Bus;
+use crate::rt::log::LoopEvent;
+use crate::rt::stats::Report;
+use crate::rt::HilLoop;
+
+/// What a finished run reports.
+pub struct RunOutcome {
+    /// Statistics.
+    pub report: Report,
+    /// Final plant outputs.
+    pub final_out: crate::plant::Outputs,
+    /// Plant fault, if any.
+    pub fault: Option<crate::plant::PlantFault>,
+    /// Watchdog tripped during the run.
+    pub watchdog_tripped: bool,
+    /// The loop's events (mode changes with causes, stalls, supervision trips).
+    pub events: Vec<LoopEvent>,
+    /// The scenario report, if a scenario ran.
+    pub scenario: Option<crate::scenario::report::ScenarioReport>,
+    /// Why the recording stopped early (a write failed), if it did.
+    pub recording_error: Option<String>,
+    /// A signal ended the run.
+    pub interrupted: Option<Interruption>,
+    /// The console, still serving: [`crate::console::Console::end`] shows the verdict.
+    pub console: Option<crate::console::Console>,
+}
+
+/// `SIGINT`, `SIGTERM` or `signal N`.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        s => format!("signal {s}"),
+    }
+}
+
+/// Where a signal caught the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interruption {
+    /// The signal.
+    pub signal: i32,
+    /// Ticks done.
+    pub tick: u64,
+    /// Plant time, s.
+    pub t_s: f64,
+    /// Cabin 1's depth, m.
+    pub depth_m: f64,
+    /// Cabin 1's speed, m/s (up positive).
+    pub speed_m_s: f64,
+    /// The plant's mode.
+    pub mode: crate::rt::latch::Mode,
+}
+
+impl Interruption {
+    /// Of a loop stopped now by `signal`.
+    pub fn of<B: Bus, H: crate::rt::hooks::TickHooks>(signal: i32, lp: &HilLoop<B, H>) -> Self {
+        let c = &lp.outputs().cabin[0];
+        Self {
+            signal,
+            tick: lp.ticks(),
+            t_s: lp.t_s(),
+            depth_m: c.depth_m,
+            speed_m_s: -c.velocity_m_s,
+            mode: lp.mode(),
+        }
+    }
+    /// The verdict's line.
+    pub fn text(&self) -> String {
+        format!(
+            "interrupted by {} at t = {:.3} s (tick {}): cabin 1 at {:.3} m moving {:+.2} m/s (up +), mode {}; the run did not end by itself",
+            signal_name(self.signal),
+            self.t_s,
+            self.tick,
+            self.depth_m,
+            self.speed_m_s,
+            self.mode.name()
+        )
+    }
+}
