@@ -216,7 +216,7 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         .unwrap() as u64;
     // Holding at the start: time runs, the cabin does not move.
     let v0 = until(&p, "ticks", |v| v["tick"].as_u64() > Some(100));
-    let d0 = v0["d"][0].as_f64().unwrap();
+    let d0 = v0["cabin_depth_m"][0].as_f64().unwrap();
     let (st, b) = http(
         p.addr,
         "POST",
@@ -225,9 +225,56 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         r#"{"op":"trip-start"}"#,
     );
     assert_eq!(st, 200, "{b}");
-    until(&p, "the cabin moves", |v| {
-        (v["d"][0].as_f64().unwrap() - d0).abs() > 0.5
+    let moving = until(&p, "the cabin moves", |v| {
+        (v["cabin_depth_m"][0].as_f64().unwrap() - d0).abs() > 0.5
     });
+    // One name per quantity: a history row holds live-view fields under the live view's
+    // names, and the page reads exactly those (its HISTORY_FIELDS).
+    let t0 = Instant::now();
+    let rows = loop {
+        let (_, h) = http(p.addr, "GET", "/api/history", None, "");
+        let h = json(&h);
+        if h["rows"].as_array().is_some_and(|r| !r.is_empty()) {
+            break h["rows"].as_array().unwrap().clone();
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no history row: {h}"
+        );
+        std::thread::sleep(Duration::from_millis(200)); // one history sample
+    };
+    let row = rows.last().unwrap().as_object().unwrap();
+    for (k, x) in row {
+        let live = &moving[k.as_str()];
+        assert!(
+            !live.is_null(),
+            "history field {k} is not a live-view field: {moving}"
+        );
+        assert_eq!(
+            x.as_array().map(Vec::len),
+            live.as_array().map(Vec::len),
+            "{k}: the history row and the live view disagree on its shape"
+        );
+    }
+    let js = std::fs::read_to_string(repo("src/console/assets/app.js")).unwrap();
+    let list = js
+        .split("const HISTORY_FIELDS = [")
+        .nth(1)
+        .and_then(|s| s.split(']').next())
+        .expect("app.js declares HISTORY_FIELDS");
+    let page: Vec<&str> = list
+        .split(',')
+        .map(|s| s.trim().trim_matches('"'))
+        .filter(|s| !s.is_empty())
+        .collect();
+    let server: Vec<&str> = row.keys().map(String::as_str).collect();
+    let (mut a, mut b) = (page.clone(), server.clone());
+    a.sort_unstable();
+    b.sort_unstable();
+    assert_eq!(
+        a, b,
+        "the page's HISTORY_FIELDS and the server's history row differ"
+    );
     let (st, b) = http(
         p.addr,
         "POST",
@@ -270,7 +317,7 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
     );
     assert_eq!(st, 200, "{b}");
     let v = until(&p, "SafeState", |v| v["mode"].as_u64() == Some(safe));
-    assert!(v["enable"] == 0, "{v}");
+    assert!(v["drive_enable"] == 0, "{v}");
     let (code, report) = stop(p);
     // Ctrl-C ended the rehearsal before it ended by itself: INTERRUPTED, never a pass.
     assert_eq!(code, Some(130), "{report}");

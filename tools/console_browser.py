@@ -356,7 +356,8 @@ def check_with(exe, out_dir, rec, plant, bus, b):
                 newest = bus.newest_tick
             can_d = poll(f"the CAN frame of tick {k}",
                          lambda: bus.depth_by_tick.get(k % 65536), 10)
-            if abs(d - can_d) > 0.0011:
+            # The page shows what the bus carries (1 mm resolution), to the digit.
+            if abs(d - can_d) > 0.00051:
                 fail(f"tick {k}: page shows {d} m, PlantCabin1 says {can_d} m")
             matched += 1
             if newest is not None:

@@ -22,27 +22,37 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// The history's columns (one row per sample, 5 Hz).
-pub const HISTORY_COLUMNS: &[&str] = &[
-    "t_s",
-    "cabin1_depth_m",
-    "cabin2_depth_m",
-    "cabin1_speed_m_s",
-    "cabin2_speed_m_s",
-    "tension1_drum_n",
-    "tension2_drum_n",
-    "tension1_cabin_n",
-    "tension2_cabin_n",
-    "commanded_torque_nm",
-    "drive_demand_nm",
-    "drive_torque_nm",
-    "brake_torque_nm",
-    "elongation1_m",
-    "elongation2_m",
-];
+/// Declares the history row as a subset of [`LiveView`]'s fields: the struct and its
+/// conversion follow from the names, so a row can only hold what the view holds, under the
+/// view's names (the page reads live samples and history rows with the same code).
+macro_rules! history_row {
+    ($($name:ident: $ty:ty,)+) => {
+        /// One history sample (5 Hz): the live view's fields of the strip charts.
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+        pub struct HistoryRow {
+            $(#[doc = concat!("[`LiveView::", stringify!($name), "`].")] pub $name: $ty,)+
+        }
+        impl From<&LiveView> for HistoryRow {
+            fn from(v: &LiveView) -> Self {
+                Self { $($name: v.$name,)+ }
+            }
+        }
+    };
+}
 
-/// Values per history row.
-pub const HISTORY_WIDTH: usize = 15;
+history_row! {
+    t_s: f64,
+    cabin_depth_m: [f64; 2],
+    sensed_depth_m: [f64; 2],
+    cabin_velocity_m_s: [f64; 2],
+    tension_drum_n: [f64; 2],
+    tension_cabin_n: [f64; 2],
+    commanded_torque_nm: f64,
+    drive_demand_nm: f64,
+    drive_torque_nm: f64,
+    brake_torque_nm: f64,
+    elongation_m: [f64; 2],
+}
 
 /// The console's shared state.
 pub struct State {
@@ -62,7 +72,7 @@ pub struct State {
 
 #[derive(Default)]
 struct History {
-    rows: VecDeque<[f64; HISTORY_WIDTH]>,
+    rows: VecDeque<HistoryRow>,
     dropped: u64,
 }
 
@@ -110,107 +120,28 @@ impl State {
     }
 }
 
-/// The live view as the page reads it (short keys; NaN becomes null).
+/// The live view as the page reads it: every [`LiveView`] field under its own name (NaN
+/// becomes `null`), and what the console adds.
 #[derive(Serialize)]
-struct LiveJson<'a> {
-    tick: u64,
-    t: f64,
-    d: [f64; 2],
-    sd: [f64; 2],
-    v: [f64; 2],
-    td: [f64; 2],
-    tc: [f64; 2],
-    e: [f64; 2],
-    ws: f64,
-    wa: f64,
-    rs: f64,
-    slip: f64,
-    slipping: u64,
-    ratio: f64,
-    ct: f64,
-    dd: f64,
-    dt: f64,
-    bt: f64,
-    sl: u64,
-    sa: u64,
-    trip_count: &'a [u64],
-    trip_t: &'a [f64],
-    trip_v: &'a [f64],
-    mode: u64,
-    flags: u64,
-    fault: u64,
-    enable: u64,
-    source: u64,
-    conn: u64,
-    commander_changes: u64,
-    commands: u64,
-    rejected: u64,
-    late_us: f64,
-    stalls: u64,
-    max_stall_ms: f64,
-    catch_up: u64,
+struct Live<'a> {
+    #[serde(flatten)]
+    view: &'a LiveView,
+    /// Ticks that overran their period so far.
     overruns: u64,
-    faults_active: u64,
-    live_kind: &'a [u64],
-    live_left_s: &'a [f64],
     /// The scenario's trip: "waiting" for Start, "running", "stopping" (None: no trip
     /// control here).
     trip: Option<&'static str>,
-    events: &'a [f64],
-    xv: &'a [f64],
-    xs: &'a [u64],
 }
 
 fn live_json(v: &LiveView, c: &Counters, trip: Option<&TripControl>) -> String {
-    let j = LiveJson {
-        tick: v.tick,
-        t: v.t_s,
-        d: v.cabin_depth_m,
-        sd: v.sensed_depth_m,
-        v: v.cabin_velocity_m_s,
-        td: v.tension_drum_n,
-        tc: v.tension_cabin_n,
-        e: v.elongation_m,
-        ws: v.drum_speed_rad_s,
-        wa: v.drum_angle_rad,
-        rs: v.rope_speed_m_s,
-        slip: v.slip_m,
-        slipping: v.slipping,
-        ratio: v.traction_ratio,
-        ct: v.commanded_torque_nm,
-        dd: v.drive_demand_nm,
-        dt: v.drive_torque_nm,
-        bt: v.brake_torque_nm,
-        sl: v.supervision_latched,
-        sa: v.supervision_active,
-        trip_count: &v.trip_count,
-        trip_t: &v.trip_t_s,
-        trip_v: &v.trip_value,
-        mode: v.mode,
-        flags: v.flags,
-        fault: v.plant_fault,
-        enable: v.drive_enable,
-        source: v.command_source,
-        conn: v.command_conn,
-        commander_changes: v.commander_changes,
-        commands: v.commands_applied,
-        rejected: v.frames_rejected,
-        late_us: v.late_ns as f64 / 1e3,
-        stalls: v.stalls,
-        max_stall_ms: v.max_stall_ns as f64 / 1e6,
-        catch_up: v.catch_up_ticks,
+    let j = Live {
+        view: v,
         overruns: Counters::get(&c.overruns),
-        faults_active: v.faults_active,
-        live_kind: &v.live_kind,
-        live_left_s: &v.live_left_s,
         trip: trip.map(|t| match t.get() {
             TripRequest::Hold => "waiting",
             TripRequest::Run => "running",
             TripRequest::Stop => "stopping",
         }),
-        events: &v.event_t_s,
-        xv: &v.expect_value,
-        xs: &v.expect_state,
     };
     serde_json::to_string(&j).unwrap_or_else(|_| "{}".into())
 }
@@ -233,23 +164,7 @@ async fn sample(st: Arc<State>) {
         n += 1;
         if n.is_multiple_of(SAMPLE_HZ / HISTORY_HZ) && v.tick != last_tick {
             last_tick = v.tick;
-            let row = [
-                v.t_s,
-                v.cabin_depth_m[0],
-                v.cabin_depth_m[1],
-                -v.cabin_velocity_m_s[0],
-                -v.cabin_velocity_m_s[1],
-                v.tension_drum_n[0],
-                v.tension_drum_n[1],
-                v.tension_cabin_n[0],
-                v.tension_cabin_n[1],
-                v.commanded_torque_nm,
-                v.drive_demand_nm,
-                v.drive_torque_nm,
-                v.brake_torque_nm,
-                v.elongation_m[0],
-                v.elongation_m[1],
-            ];
+            let row = HistoryRow::from(&v);
             if let Ok(mut h) = st.history.lock() {
                 if h.rows.len() as u64 >= HISTORY_S * HISTORY_HZ {
                     h.rows.pop_front();
@@ -351,23 +266,15 @@ async fn live(AxState(st): AxState<Arc<State>>) -> Response {
 
 async fn history(AxState(st): AxState<Arc<State>>) -> Response {
     #[derive(Serialize)]
-    struct H<'a> {
-        columns: &'a [&'a str],
-        rows: Vec<[f64; HISTORY_WIDTH]>,
+    struct H {
+        rows: Vec<HistoryRow>,
         dropped: u64,
     }
     let (rows, dropped) = match st.history.lock() {
         Ok(h) => (h.rows.iter().copied().collect(), h.dropped),
         Err(_) => (Vec::new(), 0),
     };
-    json_text(
-        serde_json::to_string(&H {
-            columns: HISTORY_COLUMNS,
-            rows,
-            dropped,
-        })
-        .unwrap_or_else(|_| "{}".into()),
-    )
+    json_text(serde_json::to_string(&H { rows, dropped }).unwrap_or_else(|_| "{}".into()))
 }
 
 /// Counts an open stream; frees its slot when dropped.

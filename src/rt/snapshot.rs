@@ -23,8 +23,10 @@ pub const LIVE_SLOTS: usize = super::action::LIVE_SLOTS;
 /// words all follow from this list.
 macro_rules! live_view {
     ($($(#[$doc:meta])* $name:ident: $ty:ident $([$n:expr])?,)+) => {
-        /// One tick's live view of the loop (plain numbers; `Copy`).
-        #[derive(Debug, Clone, Copy, PartialEq)]
+        /// One tick's live view of the loop (plain numbers; `Copy`). Its field names are
+        /// the names everywhere downstream: the console's JSON and history rows serialise
+        /// these fields under these names (NaN as `null`).
+        #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
         pub struct LiveView {
             $($(#[$doc])* pub $name: live_view!(@ty $ty $([$n])?),)+
         }

@@ -17,6 +17,10 @@ const $ = (id) => document.getElementById(id);
 let info = null;
 let last = null;
 const WINDOW_S = 60;
+// The fields of a history row (src/console/server.rs, HistoryRow).
+const HISTORY_FIELDS = ["t_s", "cabin_depth_m", "sensed_depth_m", "cabin_velocity_m_s",
+  "tension_drum_n", "tension_cabin_n", "commanded_torque_nm", "drive_demand_nm",
+  "drive_torque_nm", "brake_torque_nm", "elongation_m"];
 // Live samples of the last 60 s (25 Hz) and the whole run (5 Hz).
 const live = [];
 const whole = [];
@@ -24,6 +28,7 @@ let span = "60";
 let drawPending = false;
 let rate = { t: 0, n: 0, perS: 0 };
 let commanderChanges = null;
+let commandsBefore = Infinity; // commands applied at the last update
 
 function fmt(x, d = 1) {
   return x === null || x === undefined || Number.isNaN(x) ? "-" : Number(x).toFixed(d);
@@ -47,7 +52,7 @@ function el(tag, attrs, ...children) {
 
 function oplog(text) {
   const li = document.createElement("li");
-  li.textContent = (last ? "t = " + fmt(last.t, 2) + " s: " : "") + text;
+  li.textContent = (last ? "t = " + fmt(last.t_s, 2) + " s: " : "") + text;
   $("oplog").prepend(li);
 }
 
@@ -71,12 +76,12 @@ async function post(body) {
   }
 }
 
+// A chart sample: the history row's fields (the same names as the live view's and as
+// /api/history's rows).
 function sample(s) {
-  return {
-    t: s.t, d1: s.d[0], d2: s.d[1], v1: -s.v[0], v2: -s.v[1],
-    td1: s.td[0], td2: s.td[1], tc1: s.tc[0], tc2: s.tc[1],
-    ct: s.ct, dd: s.dd, dt: s.dt, bt: s.bt, e1: s.e[0], e2: s.e[1],
-  };
+  const x = {};
+  for (const k of HISTORY_FIELDS) x[k] = s[k];
+  return x;
 }
 
 function envelope(d1) {
@@ -164,33 +169,39 @@ function faultLine(withDuration) {
 
 function update(s) {
   last = s;
-  $("time").textContent = fmt(s.t, 2);
+  $("time").textContent = fmt(s.t_s, 2);
   const mode = info ? info.modes[s.mode] || "?" : s.mode;
   $("mode").textContent = mode;
   $("mode").className = "mode " + mode;
-  $("cabin1-depth").textContent = fmt(s.d[0], 3);
+  // What the bus carries (the shaft encoder's depth), and the model's true depth beside it.
+  $("cabin1-depth").textContent = fmt(s.sensed_depth_m[0], 3);
   $("cabin1-depth").dataset.tick = s.tick; // the plant tick it shows (tests compare with CAN)
-  $("cabin2-depth").textContent = fmt(s.d[1], 3);
-  $("cabin1-speed").textContent = fmt(-s.v[0], 2);
-  $("cabin2-speed").textContent = fmt(-s.v[1], 2);
+  $("cabin2-depth").textContent = fmt(s.sensed_depth_m[1], 3);
+  $("cabin1-true").textContent = fmt(s.cabin_depth_m[0], 3);
+  $("cabin2-true").textContent = fmt(s.cabin_depth_m[1], 3);
+  $("cabin1-speed").textContent = fmt(-s.cabin_velocity_m_s[0], 2);
+  $("cabin2-speed").textContent = fmt(-s.cabin_velocity_m_s[1], 2);
   const r = info ? info.radius_m : 1;
-  $("wheel-speed").textContent = fmt(s.ws * r, 2);
-  $("rope-speed").textContent = fmt(s.rs, 2);
-  $("slip").textContent = fmt(s.slip, 3);
+  $("wheel-speed").textContent = fmt(s.drum_speed_rad_s * r, 2);
+  $("rope-speed").textContent = fmt(s.rope_speed_m_s, 2);
+  $("slip").textContent = fmt(s.slip_m, 3);
   $("slipping").textContent = s.slipping ? "SLIPPING" : "";
-  $("enable").textContent = s.enable ? "enabled" : "disabled";
-  $("brake").textContent = fmt(s.bt / 1e3, 0) + " kN m";
-  $("fault").textContent = ["none", "numerical", "geometry", "bad input"][s.fault] || s.fault;
-  $("source").textContent = s.source ? "client " + s.source + " (connection #" + s.conn + ")" : "none";
+  $("enable").textContent = s.drive_enable ? "enabled" : "disabled";
+  $("brake").textContent = fmt(s.brake_torque_nm / 1e3, 0) + " kN m";
+  $("fault").textContent = ["none", "numerical", "geometry", "bad input"][s.plant_fault] || s.plant_fault;
+  // Frames without a client (SocketCAN, the in-process controller) are not arbitrated.
+  $("source").textContent = s.command_source ? "client " + s.command_source + " (connection #" + s.command_conn + ")"
+    : (s.commands_applied > commandsBefore ? "the bus (no client sessions)" : "none");
+  commandsBefore = s.commands_applied;
   if (s.commander_changes !== commanderChanges) {
     if (commanderChanges !== null) {
-      oplog(s.source ? "command authority: client " + s.source + " (connection #" + s.conn + ")" : "command authority: nobody (the commander's session ended)");
+      oplog(s.command_source ? "command authority: client " + s.command_source + " (connection #" + s.command_conn + ")" : "command authority: nobody (the commander's session ended)");
     }
     commanderChanges = s.commander_changes;
   }
-  $("rejected").textContent = s.rejected;
-  $("late").textContent = fmt(s.late_us, 0) + " us";
-  $("overruns").textContent = s.overruns + " / " + s.stalls + " (max " + fmt(s.max_stall_ms, 1) + " ms)";
+  $("rejected").textContent = s.frames_rejected;
+  $("late").textContent = fmt(s.late_ns / 1e3, 0) + " us";
+  $("overruns").textContent = s.overruns + " / " + s.stalls + " (max " + fmt(s.max_stall_ns / 1e6, 1) + " ms)";
   $("faults-active").textContent = s.faults_active;
   $("fault-lamp").className = "lamp" + (s.faults_active > 0 ? " active" : "");
   // Each operator injection by name with its remaining time; faults of the scenario counted.
@@ -211,19 +222,19 @@ function update(s) {
     $("mode").textContent = "waiting for Start";
     $("mode").className = "mode waiting";
   }
-  if (s.t - rate.t >= 1 || s.t < rate.t) {
-    rate.perS = s.t > rate.t ? (s.commands - rate.n) / (s.t - rate.t) : 0;
-    rate = { t: s.t, n: s.commands, perS: rate.perS };
+  if (s.t_s - rate.t >= 1 || s.t_s < rate.t) {
+    rate.perS = s.t_s > rate.t ? (s.commands_applied - rate.n) / (s.t_s - rate.t) : 0;
+    rate = { t: s.t_s, n: s.commands_applied, perS: rate.perS };
   }
   $("cmd-rate").textContent = fmt(rate.perS, 0);
   if (info) {
     info.functions.forEach((f, i) => {
       const lamp = $("lamp-" + i);
       const bit = 1 << i;
-      lamp.className = "lamp" + (s.sa & bit ? " active" : s.sl & bit ? " latched" : "");
+      lamp.className = "lamp" + (s.supervision_active & bit ? " active" : s.supervision_latched & bit ? " latched" : "");
       const det = $("lamp-" + i + "-detail");
       det.textContent = s.trip_count[i] > 0
-        ? s.trip_count[i] + "x, " + fmt(s.trip_v[i], 3) + " " + f.unit + " at " + fmt(s.trip_t[i], 2) + " s"
+        ? s.trip_count[i] + "x, " + fmt(s.trip_value[i], 3) + " " + f.unit + " at " + fmt(s.trip_t_s[i], 2) + " s"
         : f.action;
     });
     info.flags.forEach((f, i) => {
@@ -231,23 +242,23 @@ function update(s) {
     });
     if (info.scenario) {
       info.scenario.events.forEach((_, i) => {
-        const t = s.events[i];
+        const t = s.event_t_s[i];
         $("event-" + i).textContent = t === null ? "pending" : "fired at " + fmt(t, 2) + " s";
       });
       info.scenario.expects.forEach((_, i) => {
-        const st = s.xs[i];
+        const st = s.expect_state[i];
         const cell = $("expect-" + i);
-        cell.textContent = (st === 1 ? "PASS so far" : st === 2 ? "FAIL" : "pending") + " (" + fmt(s.xv[i], 3) + ")";
+        cell.textContent = (st === 1 ? "PASS so far" : st === 2 ? "FAIL" : "pending") + " (" + fmt(s.expect_value[i], 3) + ")";
         cell.className = st === 1 ? "pass" : st === 2 ? "fail" : "pending";
       });
     }
   }
   const x = sample(s);
-  if (!live.length || x.t > live[live.length - 1].t) {
+  if (!live.length || x.t_s > live[live.length - 1].t_s) {
     live.push(x);
-    while (live.length && live[0].t < x.t - WINDOW_S) live.shift();
-    if (!whole.length || x.t - whole[whole.length - 1].t >= 0.2) whole.push(x);
-  } else if (x.t < live[live.length - 1].t) {
+    while (live.length && live[0].t_s < x.t_s - WINDOW_S) live.shift();
+    if (!whole.length || x.t_s - whole[whole.length - 1].t_s >= 0.2) whole.push(x);
+  } else if (x.t_s < live[live.length - 1].t_s) {
     live.length = 0; // a new run
   }
   if (!drawPending) {
@@ -285,14 +296,14 @@ function drawShaft() {
   g.beginPath(); g.arc(wx, wy, wr, 0, 2 * Math.PI); g.stroke();
   g.lineWidth = 1;
   for (let k = 0; k < 4; k++) {
-    const a = -last.wa + (k * Math.PI) / 2;
+    const a = -last.drum_angle_rad + (k * Math.PI) / 2;
     g.beginPath(); g.moveTo(wx, wy); g.lineTo(wx + wr * Math.cos(a), wy + wr * Math.sin(a)); g.stroke();
   }
-  const ra = -(last.wa - last.slip / info.radius_m);
+  const ra = -(last.drum_angle_rad - last.slip_m / info.radius_m);
   g.fillStyle = "#4aa3ff";
   g.beginPath(); g.arc(wx + (wr + 4) * Math.cos(ra), wy + (wr + 4) * Math.sin(ra), 4, 0, 2 * Math.PI); g.fill();
   // ropes, cabins, tail loop
-  const depths = last.d;
+  const depths = last.cabin_depth_m;
   g.strokeStyle = "#b0bac5";
   for (let cab = 0; cab < 2; cab++) {
     g.beginPath(); g.moveTo(xs[cab], wy); g.lineTo(xs[cab], y(depths[cab]) - 14); g.stroke();
@@ -303,7 +314,7 @@ function drawShaft() {
   g.lineTo(xs[1], y(depths[1]) + 14); g.stroke();
   const tr = info.static_tension_n;
   for (let cab = 0; cab < 2; cab++) {
-    const load = last.td[cab] / (info.breaking_n || 1);
+    const load = last.tension_drum_n[cab] / (info.breaking_n || 1);
     g.fillStyle = load > 0.9 ? "#e5484d" : load > 0.7 ? "#f2a33a" : "#4aa3ff";
     g.fillRect(xs[cab] - 16, y(depths[cab]) - 14, 32, 28);
     g.fillStyle = "#000";
@@ -349,10 +360,13 @@ function drawChart(id, title, series, guides, unit) {
   }
   const data = span === "60" ? live : whole;
   if (!data.length) return;
-  const t1 = data[data.length - 1].t;
-  const t0 = span === "60" ? t1 - WINDOW_S : data[0].t;
+  // The last 60 s fill from the left until the run is 60 s old: the axis is run time and
+  // never shows times before the run began.
+  const tEnd = data[data.length - 1].t_s;
+  const t0 = span === "60" ? Math.max(tEnd - WINDOW_S, Math.min(data[0].t_s, 0)) : data[0].t_s;
+  const t1 = span === "60" ? Math.max(tEnd, t0 + WINDOW_S) : tEnd;
   let lo = Infinity, hi = -Infinity;
-  for (const s of series) for (const p of data) { if (p.t < t0) continue; const v = s.f(p); if (v !== null && isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
+  for (const s of series) for (const p of data) { if (p.t_s < t0) continue; const v = s.f(p); if (v !== null && isFinite(v)) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
   for (const gd of guides) { lo = Math.min(lo, gd.v); hi = Math.max(hi, gd.v); }
   if (!isFinite(lo)) return;
   if (hi - lo < 1e-9) { hi += 1; lo -= 1; }
@@ -378,10 +392,10 @@ function drawChart(id, title, series, guides, unit) {
     g.strokeStyle = s.color; g.beginPath();
     let first = true;
     for (const p of data) {
-      if (p.t < t0) continue;
+      if (p.t_s < t0) continue;
       const v = s.f(p);
       if (v === null || !isFinite(v)) { first = true; continue; }
-      if (first) { g.moveTo(X(p.t), Y(v)); first = false; } else g.lineTo(X(p.t), Y(v));
+      if (first) { g.moveTo(X(p.t_s), Y(v)); first = false; } else g.lineTo(X(p.t_s), Y(v));
     }
     g.stroke();
   }
@@ -392,34 +406,34 @@ function draw() {
   if (!info) return;
   const kN = 1e3;
   drawChart("chart-depth", "cabin depths", [
-    { label: "cabin 1", color: "#4aa3ff", f: (p) => p.d1 },
-    { label: "cabin 2", color: "#f2a33a", f: (p) => p.d2 },
+    { label: "cabin 1", color: "#4aa3ff", f: (p) => p.cabin_depth_m[0] },
+    { label: "cabin 2", color: "#f2a33a", f: (p) => p.cabin_depth_m[1] },
   ], [], "m");
   drawChart("chart-speed", "cabin speeds (up +) against the envelope", [
-    { label: "cabin 1", color: "#4aa3ff", f: (p) => p.v1 },
-    { label: "cabin 2", color: "#f2a33a", f: (p) => p.v2 },
-    { label: "envelope", color: "#e5484d", f: (p) => envelope(p.d1) },
-    { label: "", color: "#e5484d", f: (p) => -envelope(p.d1) },
+    { label: "cabin 1", color: "#4aa3ff", f: (p) => -p.cabin_velocity_m_s[0] },
+    { label: "cabin 2", color: "#f2a33a", f: (p) => -p.cabin_velocity_m_s[1] },
+    { label: "envelope", color: "#e5484d", f: (p) => envelope(p.cabin_depth_m[0]) },
+    { label: "", color: "#e5484d", f: (p) => -envelope(p.cabin_depth_m[0]) },
   ], [], "m/s");
   drawChart("chart-tension", "tensions", [
-    { label: "T1 wheel", color: "#4aa3ff", f: (p) => p.td1 / kN },
-    { label: "T2 wheel", color: "#f2a33a", f: (p) => p.td2 / kN },
-    { label: "T1 cabin", color: "#8ecbff", f: (p) => p.tc1 / kN },
-    { label: "T2 cabin", color: "#ffd08a", f: (p) => p.tc2 / kN },
+    { label: "T1 wheel", color: "#4aa3ff", f: (p) => p.tension_drum_n[0] / kN },
+    { label: "T2 wheel", color: "#f2a33a", f: (p) => p.tension_drum_n[1] / kN },
+    { label: "T1 cabin", color: "#8ecbff", f: (p) => p.tension_cabin_n[0] / kN },
+    { label: "T2 cabin", color: "#ffd08a", f: (p) => p.tension_cabin_n[1] / kN },
   ], [
     { v: info.static_tension_n[0] / kN, label: "static 1", color: "#4aa3ff" },
     { v: info.static_tension_n[1] / kN, label: "static 2", color: "#f2a33a" },
     { v: info.breaking_n / kN, label: "breaking", color: "#e5484d" },
   ], "kN");
   drawChart("chart-torque", "drive: commanded by the controller / demanded after the safety chain / applied; brake", [
-    { label: "commanded", color: "#c792ea", f: (p) => p.ct / kN },
-    { label: "demand", color: "#8ecbff", f: (p) => p.dd / kN },
-    { label: "drive", color: "#4aa3ff", f: (p) => p.dt / kN },
-    { label: "brake", color: "#e5484d", f: (p) => p.bt / kN },
+    { label: "commanded", color: "#c792ea", f: (p) => p.commanded_torque_nm / kN },
+    { label: "demand", color: "#8ecbff", f: (p) => p.drive_demand_nm / kN },
+    { label: "drive", color: "#4aa3ff", f: (p) => p.drive_torque_nm / kN },
+    { label: "brake", color: "#e5484d", f: (p) => p.brake_torque_nm / kN },
   ], [], "kN m");
   drawChart("chart-elong", "elongations", [
-    { label: "branch 1", color: "#4aa3ff", f: (p) => p.e1 },
-    { label: "branch 2", color: "#f2a33a", f: (p) => p.e2 },
+    { label: "branch 1", color: "#4aa3ff", f: (p) => p.elongation_m[0] },
+    { label: "branch 2", color: "#f2a33a", f: (p) => p.elongation_m[1] },
   ], [], "m");
 }
 
@@ -428,13 +442,10 @@ async function start() {
   buildPanels();
   try {
     const h = await (await fetch("/api/history")).json();
-    for (const r of h.rows) {
-      whole.push({ t: r[0], d1: r[1], d2: r[2], v1: r[3], v2: r[4], td1: r[5], td2: r[6],
-        tc1: r[7], tc2: r[8], ct: r[9], dd: r[10], dt: r[11], bt: r[12], e1: r[13], e2: r[14] });
-    }
+    for (const row of h.rows) whole.push(sample(row));
     // The last 60 s start with what the history holds, not empty.
-    const t1 = whole.length ? whole[whole.length - 1].t : 0;
-    for (const x of whole) if (x.t >= t1 - WINDOW_S) live.push(x);
+    const t1 = whole.length ? whole[whole.length - 1].t_s : 0;
+    for (const x of whole) if (x.t_s >= t1 - WINDOW_S) live.push(x);
   } catch (e) { /* a fresh run has none */ }
   document.querySelectorAll("input[name=span]").forEach((r) => {
     r.onchange = () => { span = r.value; draw(); };
@@ -457,7 +468,7 @@ function ended(v) {
   b.className = "ended " + (v.verdict === "PASS" ? "pass" : "fail");
   const lines = [].concat(v.interrupted ? [v.interrupted] : [], v.timing || [], v.reasons || []);
   b.replaceChildren(
-    el("b", {}, "The run ended" + (last ? " at t = " + fmt(last.t, 2) + " s" : "") + ": verdict " + (v.verdict || "?")),
+    el("b", {}, "The run ended" + (last ? " at t = " + fmt(last.t_s, 2) + " s" : "") + ": verdict " + (v.verdict || "?")),
     el("ul", {}, ...lines.map((l) => el("li", {}, l))),
     el("small", {}, "The page keeps the final state; the plant has stopped serving it."));
   for (const id of ["estop", "fault-inject", "fault-undo", "trip-start", "trip-stop", "claim"]) $(id).disabled = true;
