@@ -569,3 +569,52 @@ fn paper_reports_its_progress_run_by_run_when_stderr_is_not_a_terminal() {
     );
     assert!(out_dir.path().join("validation-table.md").exists());
 }
+
+/// Every rope model of the plant's registry is selectable by its name from a config file
+/// (`model.rope`) and from the command line (`--model`), and listed in the help: a new model
+/// needs no edit here.
+#[test]
+fn every_registered_rope_model_is_selectable_from_config_and_command_line() {
+    use hoistsim::config::RopeModelKind;
+    let base = std::fs::read_to_string(repo("config/rehearsal-shaft.toml")).unwrap();
+    let help = hoistsim().args(["simulate", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout).to_string();
+    for &kind in RopeModelKind::ALL {
+        let name = kind.name();
+        assert!(
+            help.contains(name),
+            "simulate --help does not list {name}:\n{help}"
+        );
+        // From the config file: [model] rope = "NAME".
+        let mut t: toml::Table = toml::from_str(&base).unwrap();
+        let model = t
+            .entry("model")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        model
+            .as_table_mut()
+            .unwrap()
+            .insert("rope".into(), toml::Value::String(name.into()));
+        let text = toml::to_string(&t).unwrap();
+        let cfg = hoistsim::config::Config::from_toml_str(&text)
+            .unwrap_or_else(|e| panic!("model.rope = {name:?}: {e}"));
+        assert_eq!(cfg.model.rope, kind);
+        assert_eq!(hoistsim::model::build(&cfg).kind, kind);
+        // From the command line: a whole batch trip with --model NAME.
+        let dir = tempfile::tempdir().unwrap();
+        succeeds(
+            hoistsim()
+                .args(["simulate"])
+                .arg(repo("config/rehearsal-shaft.toml"))
+                .args(["--model", name, "--no-plots", "--out"])
+                .arg(dir.path()),
+            &format!("simulate --model {name}"),
+        );
+        let summary = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+        let label = summary["model"].as_str().unwrap_or_default();
+        assert!(
+            label == name || label.starts_with(&format!("{name} ")),
+            "--model {name} ran {label:?}"
+        );
+    }
+}

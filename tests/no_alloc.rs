@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use hoistsim::config::RopeModelKind::*;
+use hoistsim::config::RopeModelKind;
 use hoistsim::plant::Input;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -42,7 +42,9 @@ static A: Counting = Counting;
 
 #[test]
 fn plant_steps_allocate_nothing() {
-    for (rope, res) in [(Galerkin, 3), (GalerkinSc, 5), (Lumped, 100), (Massless, 0)] {
+    // Every model of the registry (a new one is checked without editing this test).
+    for &rope in RopeModelKind::ALL {
+        let res = rope.reference_resolution();
         let mut c = case1(rope, res);
         c.hoist_rope.damping_time_s = 0.002;
         c.drum.coulomb_friction_torque_nm = 1000.0;

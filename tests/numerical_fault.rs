@@ -15,12 +15,9 @@ use hoistsim::scenario::event::Action;
 
 #[test]
 fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
-    for (kind, res) in [
-        (RopeModelKind::Lumped, 100),
-        (RopeModelKind::Galerkin, 3),
-        (RopeModelKind::GalerkinSc, 2),
-        (RopeModelKind::Massless, 0),
-    ] {
+    // Every model of the registry (a new one is checked without editing this test).
+    for &kind in RopeModelKind::ALL {
+        let res = kind.reference_resolution();
         let cfg = with_model(config("rehearsal-shaft.toml"), kind, res);
         let (mut lp, mut ctrl, _) = common::memory_loop(&cfg);
         let mut k = 0u32;

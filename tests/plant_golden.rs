@@ -44,12 +44,9 @@ fn fingerprints() -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let dir = tempfile::tempdir().unwrap();
     for (name, cfg) in configs() {
-        for (kind, res) in [
-            (RopeModelKind::Lumped, 100),
-            (RopeModelKind::Galerkin, 3),
-            (RopeModelKind::GalerkinSc, 2),
-            (RopeModelKind::Massless, 0),
-        ] {
+        // Every model of the registry, at its reference resolution.
+        for &kind in RopeModelKind::ALL {
+            let res = kind.reference_resolution();
             let mut c = cfg.clone();
             c.sim.settle_s = 1.0;
             let c = common::with_model(c, kind, res);
@@ -106,6 +103,11 @@ fn every_shipped_config_and_rehearsal_gives_the_golden_trace() {
                 .map(|(h, k)| (k.to_string(), h.to_string()))
         })
         .collect();
+    let new: Vec<&String> = got.keys().filter(|k| !want.contains_key(*k)).collect();
+    assert!(
+        new.is_empty(),
+        "runs without a golden fingerprint (a new model or config): {new:?}; check them, then bless (HOISTSIM_BLESS=1 cargo test --release --test plant_golden) and commit the file"
+    );
     let differ: Vec<&String> = got.keys().filter(|k| want.get(*k) != got.get(*k)).collect();
     assert!(
         differ.is_empty() && want.len() == got.len(),

@@ -6,6 +6,7 @@
 mod common;
 
 use hoistsim::config::{Config, RopeModelKind};
+use hoistsim::plant::rope::Resolution;
 use hoistsim::plant::{step, Data, Input, Outputs};
 use proptest::prelude::*;
 
@@ -33,7 +34,7 @@ fn shaft() -> impl Strategy<Value = Shaft> {
             3.0f64..15.0,
         ),
         (0.5f64..1.5, 5e7f64..3e8, 0.0f64..0.003, 0.1f64..0.9),
-        (0u8..4, 1usize..4, any::<bool>()),
+        (any::<u8>(), 1usize..4, any::<bool>()),
     )
         .prop_map(|((d, e, p, r), (tr, ea, eta, sf), (m, n, slip))| Shaft {
             depth_m: d,
@@ -68,11 +69,12 @@ fn config(s: &Shaft) -> Option<Config> {
     };
     c.trip.max_speed_m_s = 5.0;
     c.traction.slip_model = s.slip;
-    let (kind, res) = match s.model {
-        0 => (RopeModelKind::Lumped, 10 + 15 * s.resolution),
-        1 => (RopeModelKind::GalerkinSc, s.resolution),
-        2 => (RopeModelKind::Galerkin, s.resolution),
-        _ => (RopeModelKind::Massless, 0),
+    // Any model of the registry, at a resolution its key accepts.
+    let kind = RopeModelKind::ALL[s.model as usize % RopeModelKind::ALL.len()];
+    let res = match kind.resolution() {
+        Resolution::Segments => 10 + 15 * s.resolution,
+        Resolution::Modes => s.resolution,
+        Resolution::None => 0,
     };
     c = common::with_model_checked(c, kind, res)?;
     c.validate().ok().map(|_| c)

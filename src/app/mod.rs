@@ -70,27 +70,14 @@ pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
     parts.join(": ")
 }
 
-/// The rope model as the command line names it.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum ModelArg {
-    /// The paper's Lagrange-Galerkin sine modes.
-    Galerkin,
-    /// Galerkin with the static-correction function.
-    GalerkinSc,
-    /// The lumped n-mass chain.
-    Lumped,
-    /// Weightless springs.
-    Massless,
-}
-
-impl From<ModelArg> for RopeModelKind {
-    fn from(m: ModelArg) -> Self {
-        match m {
-            ModelArg::Galerkin => RopeModelKind::Galerkin,
-            ModelArg::GalerkinSc => RopeModelKind::GalerkinSc,
-            ModelArg::Lumped => RopeModelKind::Lumped,
-            ModelArg::Massless => RopeModelKind::Massless,
-        }
+/// `--model NAME`: the rope models of the plant's registry, by their names, each with its
+/// one line of help.
+impl clap::ValueEnum for RopeModelKind {
+    fn value_variants<'a>() -> &'a [Self] {
+        RopeModelKind::ALL
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()).help(self.what()))
     }
 }
 
@@ -99,7 +86,7 @@ impl From<ModelArg> for RopeModelKind {
 pub struct ModelFlags {
     /// Rope model (overrides model.rope).
     #[arg(long, value_enum)]
-    pub model: Option<ModelArg>,
+    pub model: Option<RopeModelKind>,
     /// Galerkin modes per branch (overrides model.modes).
     #[arg(long)]
     pub modes: Option<usize>,
@@ -115,7 +102,7 @@ impl ModelFlags {
     /// As an override.
     pub fn to_override(&self) -> ModelOverride {
         ModelOverride {
-            rope: self.model.map(Into::into),
+            rope: self.model,
             modes: self.modes,
             segments: self.segments,
             dt_s: self.dt_s,

@@ -317,31 +317,9 @@ pub struct TripConfig {
     pub start_delay_s: f64,
 }
 
-/// Which rope model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RopeModelKind {
-    /// The paper's Lagrange-Galerkin model, sine modes X_i = sin((2i-1) pi x / 2l).
-    Galerkin,
-    /// Galerkin with a static-correction basis: X_1 = x/l, then the paper's sines.
-    GalerkinSc,
-    /// n point masses joined by massless Kelvin-Voigt elements (material coordinates).
-    Lumped,
-    /// Weightless springs; the rope moves rigidly with the wheel (classical baseline).
-    Massless,
-}
-
-impl RopeModelKind {
-    /// Name used in config files, CLI flags and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            RopeModelKind::Galerkin => "galerkin",
-            RopeModelKind::GalerkinSc => "galerkin-sc",
-            RopeModelKind::Lumped => "lumped",
-            RopeModelKind::Massless => "massless",
-        }
-    }
-}
+/// Which rope model: the plant's registry of rope models ([`crate::plant::rope::RopeKind`]),
+/// named in `model.rope` by the registry's names.
+pub use crate::plant::rope::RopeKind as RopeModelKind;
 
 /// Rope model selection and resolution.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

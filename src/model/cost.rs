@@ -38,12 +38,11 @@ impl Cost {
     }
     /// The keys that set the cost, with their values, for messages.
     pub fn keys(cfg: &Config) -> String {
-        let res = match cfg.model.rope {
-            crate::config::RopeModelKind::Lumped => {
-                format!("model.segments = {}", cfg.model.segments)
-            }
-            crate::config::RopeModelKind::Massless => "model.rope = massless".into(),
-            _ => format!("model.modes = {}", cfg.model.modes),
+        use crate::plant::rope::Resolution;
+        let res = match cfg.model.rope.resolution() {
+            Resolution::Segments => format!("model.segments = {}", cfg.model.segments),
+            Resolution::Modes => format!("model.modes = {}", cfg.model.modes),
+            Resolution::None => format!("model.rope = {}", cfg.model.rope.name()),
         };
         format!(
             "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}, sim.dt_s = {}",

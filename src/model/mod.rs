@@ -12,51 +12,26 @@ pub mod settings;
 pub use check::{check as check_config, load as load_config, parse as parse_config};
 pub use params::params;
 
-use crate::config::{Config, MotionLawKind, RopeModelKind, TripConfig};
+use crate::config::{Config, MotionLawKind, TripConfig};
+use crate::plant;
 use crate::plant::motion::{LawKind, MotionLaw, TripSpec};
-use crate::plant::rope::{galerkin, lumped, massless, Rope, RopeKind};
-use crate::plant::{self, rope::basis::BasisKind};
+use crate::plant::rope::{Resolution, Rope};
 
 /// Build the plant model of a validated configuration.
 pub fn build(cfg: &Config) -> plant::Model {
     let params = params(cfg);
-    let (kind, rope, resolution) = match cfg.model.rope {
-        RopeModelKind::Galerkin => (
-            RopeKind::Galerkin,
-            Rope::Galerkin(Box::new(galerkin::GalerkinModel::new(
-                BasisKind::Sine,
-                cfg.model.modes,
-            ))),
-            cfg.model.modes,
-        ),
-        RopeModelKind::GalerkinSc => (
-            RopeKind::GalerkinSc,
-            Rope::Galerkin(Box::new(galerkin::GalerkinModel::new(
-                BasisKind::StaticCorrected,
-                cfg.model.modes,
-            ))),
-            cfg.model.modes,
-        ),
-        RopeModelKind::Lumped => (
-            RopeKind::Lumped,
-            Rope::Lumped(Box::new(lumped::LumpedModel::new(
-                &params,
-                cfg.model.segments,
-            ))),
-            cfg.model.segments,
-        ),
-        RopeModelKind::Massless => (
-            RopeKind::Massless,
-            Rope::Massless(Box::new(massless::MasslessModel)),
-            0,
-        ),
+    let kind = cfg.model.rope;
+    let resolution = match kind.resolution() {
+        Resolution::None => 0,
+        Resolution::Modes => cfg.model.modes,
+        Resolution::Segments => cfg.model.segments,
     };
     plant::Model {
         hoist: hoist::hoist_params(cfg, &params),
+        rope: Rope::build(kind, &params, resolution),
         params,
         kind,
         resolution,
-        rope,
         motion: motion_law(&cfg.trip),
         dt_s: cfg.sim.dt_s,
     }

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use hoistsim::config::{Config, RopeModelKind};
+use hoistsim::plant::rope::Resolution;
 use hoistsim::plant::{rope, Data, Input, Model, Outputs};
 use std::path::PathBuf;
 
@@ -23,10 +24,10 @@ pub fn case1(rope: RopeModelKind, resolution: usize) -> Config {
 /// Set the rope model and its resolution.
 pub fn with_model(mut c: Config, rope: RopeModelKind, resolution: usize) -> Config {
     c.model.rope = rope;
-    match rope {
-        RopeModelKind::Galerkin | RopeModelKind::GalerkinSc => c.model.modes = resolution,
-        RopeModelKind::Lumped => c.model.segments = resolution,
-        RopeModelKind::Massless => {}
+    match rope.resolution() {
+        Resolution::Modes => c.model.modes = resolution,
+        Resolution::Segments => c.model.segments = resolution,
+        Resolution::None => {}
     }
     c.validate().expect("valid");
     c
@@ -124,10 +125,10 @@ pub fn vtick<B: hoistsim::can::Bus, H: hoistsim::rt::hooks::TickHooks>(
 /// [`with_model`] that reports an invalid result instead of panicking (property tests).
 pub fn with_model_checked(mut c: Config, rope: RopeModelKind, resolution: usize) -> Option<Config> {
     c.model.rope = rope;
-    match rope {
-        RopeModelKind::Galerkin | RopeModelKind::GalerkinSc => c.model.modes = resolution,
-        RopeModelKind::Lumped => c.model.segments = resolution,
-        RopeModelKind::Massless => {}
+    match rope.resolution() {
+        Resolution::Modes => c.model.modes = resolution,
+        Resolution::Segments => c.model.segments = resolution,
+        Resolution::None => {}
     }
     c.validate().ok().map(|_| c)
 }

@@ -33,8 +33,10 @@
 //! bound hit, a non-finite state or an impossible parameter set returns
 //! [`PlantFault::Numerical`]. [`step`] checks the outputs after every model the same way.
 //!
-//! A fifth model is one file implementing [`RopeModel`] and one line in the `rope_models!`
-//! list below (plus its name in [`RopeKind`] and the builder in [`crate::model`]).
+//! A fifth model is one file implementing [`RopeModel`] and one entry in the `rope_models!`
+//! registry below: its name, what sets its resolution and how it is built. The config's
+//! `model.rope`, the command line's `--model` and the tests that run every model take it
+//! from there (docs/architecture.md, "Add a rope model").
 
 pub mod basis;
 pub mod galerkin;
@@ -111,45 +113,72 @@ pub trait RopeModel {
     }
 }
 
-/// Which rope model, as reports name it.
+/// What sets a model's resolution: the config key (and command-line flag) it reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RopeKind {
-    /// Lagrange-Galerkin with the paper's sine modes.
-    Galerkin,
-    /// Lagrange-Galerkin with the static-corrected basis.
-    GalerkinSc,
-    /// Lumped masses.
-    Lumped,
-    /// Weightless springs.
-    Massless,
+pub enum Resolution {
+    /// None: the model has no discretisation.
+    None,
+    /// `model.modes` (`--modes`): basis functions per branch, shown as `N`.
+    Modes,
+    /// `model.segments` (`--segments`): elements over the shaft depth, shown as `n`.
+    Segments,
 }
 
-impl RopeKind {
-    /// Name as in the config (`model.rope`) and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            RopeKind::Galerkin => "galerkin",
-            RopeKind::GalerkinSc => "galerkin-sc",
-            RopeKind::Lumped => "lumped",
-            RopeKind::Massless => "massless",
-        }
-    }
-
-    /// Symbol of the resolution in labels: `N` modes, `n` segments, none for a model without
-    /// one.
-    pub fn resolution_symbol(self) -> Option<&'static str> {
-        match self {
-            RopeKind::Galerkin | RopeKind::GalerkinSc => Some("N"),
-            RopeKind::Lumped => Some("n"),
-            RopeKind::Massless => None,
-        }
-    }
-}
-
-/// Declares the rope models once: the immutable [`Rope`] and mutable [`RopeData`] enums and
-/// their dispatch to [`RopeModel`] all follow from this list.
+/// Declares the rope models once. Each line is a kind: its variant, its name (config
+/// `model.rope`, `--model`, reports), what it is, what sets its resolution, the resolution
+/// the cross-model tests and golden traces run it at, its model type and how it is built
+/// from the parameters and the resolution. Everything else follows from this list: the
+/// [`RopeKind`] vocabulary (with `ALL`, names, parsing), the immutable [`Rope`] and mutable
+/// [`RopeData`] enums, their dispatch to [`RopeModel`], and [`Rope::build`].
 macro_rules! rope_models {
-    ($($(#[$doc:meta])* $variant:ident => $model:ty;)+) => {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal, $what:literal, $res:ident, $test_res:literal
+        => $model:ty, |$p:ident, $n:ident| $build:expr;)+) => {
+        /// Which rope model (the registry's kinds; `model.rope` in a config).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+        pub enum RopeKind {
+            $($(#[$doc])* #[serde(rename = $name)] $variant,)+
+        }
+
+        impl RopeKind {
+            /// Every kind, in the registry's order.
+            pub const ALL: &'static [RopeKind] = &[$(RopeKind::$variant,)+];
+
+            /// Name as in the config (`model.rope`), the command line and reports.
+            pub fn name(self) -> &'static str {
+                match self { $(RopeKind::$variant => $name,)+ }
+            }
+
+            /// One line on what the model is (command-line help, docs).
+            pub fn what(self) -> &'static str {
+                match self { $(RopeKind::$variant => $what,)+ }
+            }
+
+            /// What sets its resolution.
+            pub fn resolution(self) -> Resolution {
+                match self { $(RopeKind::$variant => Resolution::$res,)+ }
+            }
+
+            /// The resolution the cross-model tests and the golden traces run it at.
+            pub fn reference_resolution(self) -> usize {
+                match self { $(RopeKind::$variant => $test_res,)+ }
+            }
+
+            /// The kind of this name.
+            pub fn from_name(name: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|k| k.name() == name)
+            }
+
+            /// Symbol of the resolution in labels: `N` modes, `n` segments, none for a
+            /// model without one.
+            pub fn resolution_symbol(self) -> Option<&'static str> {
+                match self.resolution() {
+                    Resolution::None => None,
+                    Resolution::Modes => Some("N"),
+                    Resolution::Segments => Some("n"),
+                }
+            }
+        }
+
         /// The rope model in use: its immutable part.
         #[derive(Debug, Clone, PartialEq)]
         pub enum Rope {
@@ -163,6 +192,23 @@ macro_rules! rope_models {
         }
 
         impl Rope {
+            /// Build the model of `kind` for these parameters at `resolution` (ignored by a
+            /// model without one).
+            pub fn build(kind: RopeKind, params: &Params, resolution: usize) -> Self {
+                match kind {
+                    $(RopeKind::$variant => {
+                        let ($p, $n): (&Params, usize) = (params, resolution);
+                        let _ = ($p, $n);
+                        Rope::$variant(Box::new($build))
+                    })+
+                }
+            }
+
+            /// Its kind.
+            pub fn kind(&self) -> RopeKind {
+                match self { $(Rope::$variant(_) => RopeKind::$variant,)+ }
+            }
+
             /// [`RopeModel::init`] of the model in use.
             pub fn init(
                 &self,
@@ -227,12 +273,18 @@ macro_rules! rope_models {
 }
 
 rope_models! {
-    /// Lagrange-Galerkin (either basis).
-    Galerkin => galerkin::GalerkinModel;
-    /// Lumped masses.
-    Lumped => lumped::LumpedModel;
-    /// Weightless springs.
-    Massless => massless::MasslessModel;
+    /// The paper's Lagrange-Galerkin formulation, sine modes X_i = sin((2i-1) pi x / 2l).
+    Galerkin = "galerkin", "the paper's Lagrange-Galerkin sine modes", Modes, 3
+        => galerkin::GalerkinModel, |_p, n| galerkin::GalerkinModel::new(basis::BasisKind::Sine, n);
+    /// Galerkin with a static-correction function x/l before the paper's sines.
+    GalerkinSc = "galerkin-sc", "Galerkin with the static-correction function x/l", Modes, 2
+        => galerkin::GalerkinModel, |_p, n| galerkin::GalerkinModel::new(basis::BasisKind::StaticCorrected, n);
+    /// n point masses joined by massless Kelvin-Voigt elements (material coordinates).
+    Lumped = "lumped", "the lumped n-mass chain", Segments, 100
+        => lumped::LumpedModel, |p, n| lumped::LumpedModel::new(p, n);
+    /// Weightless springs; the rope moves rigidly with the wheel (classical baseline).
+    Massless = "massless", "weightless springs (the classical baseline)", None, 0
+        => massless::MasslessModel, |_p, _n| massless::MasslessModel;
 }
 
 /// Advance the rope layer alone by one tick, with the physical parameters `params` in force:
