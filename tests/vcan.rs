@@ -2,12 +2,6 @@
 //! root: `tools/vcan-vm` provides such a guest on CI runners without CAN). Each test uses its
 //! own interface. Timing inside a TCG guest is poor, so these check counts, order and content.
 
-#[cfg(not(feature = "vcan-tests"))]
-#[test]
-fn vcan_tests_need_the_vcan_tests_feature() {
-    eprintln!("vcan tests skipped: build with --features vcan-tests and run as root where vcan exists (tools/vcan-vm does this on CI)");
-}
-
 #[cfg(feature = "vcan-tests")]
 mod vcan {
     use std::path::{Path, PathBuf};

@@ -72,3 +72,33 @@ pub struct SignalInfo {
 }
 
 include!(concat!(env!("OUT_DIR"), "/hoist_dbc.rs"));
+
+#[cfg(test)]
+mod tests {
+    /// The generator's output, as this build compiled it.
+    const GENERATED: &str = include_str!(concat!(env!("OUT_DIR"), "/hoist_dbc.rs"));
+
+    /// The generated codec is committed as a snapshot, so a change of the DBC or of the
+    /// generator shows in review as a diff of the code it produces. After such a change:
+    /// `HOISTSIM_BLESS=1 cargo test --release --lib generated_codec` and review the diff.
+    #[test]
+    fn generated_codec_matches_the_committed_snapshot() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/can-dbc/hoist.dbc.rs.snapshot");
+        if std::env::var_os("HOISTSIM_BLESS").is_some() {
+            std::fs::write(path, GENERATED).expect("write the snapshot");
+            return;
+        }
+        let want = std::fs::read_to_string(path).expect("can-dbc/hoist.dbc.rs.snapshot");
+        if want != GENERATED {
+            let line = want
+                .lines()
+                .zip(GENERATED.lines())
+                .position(|(a, b)| a != b)
+                .map_or(want.lines().count().min(GENERATED.lines().count()), |i| i);
+            panic!(
+                "the generated codec differs from can-dbc/hoist.dbc.rs.snapshot from line {} on; review and bless (HOISTSIM_BLESS=1 cargo test --release --lib generated_codec)",
+                line + 1
+            );
+        }
+    }
+}

@@ -21,7 +21,7 @@
 //! out of the address bar into the tab's session storage); without it the page is
 //! view-only. The page sets every piece of data as text, never as markup, under a strict
 //! Content-Security-Policy; `Host` and `Origin` are checked ([`guard`]); connections, header
-//! and idle times and stream writes are bounded ([`conn`]); bodies are at most 4 KiB;
+//! and idle times and stream writes are bounded (`conn.rs`); bodies are at most 4 KiB;
 //! [`MAX_STREAMS`] live streams, the last kept for a page with the token.
 
 pub mod assets;

@@ -213,7 +213,8 @@ async fn screen(AxState(st): AxState<Arc<State>>, req: Request, next: Next) -> R
     r
 }
 
-/// Serve until `shutdown` fires (connections bounded as [`super::conn`] says).
+/// Serve until `shutdown` fires (connections bounded as the console's `conn` module says:
+/// count, header and idle time, stream writes).
 pub async fn serve(
     listener: std::net::TcpListener,
     st: Arc<State>,

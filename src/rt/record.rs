@@ -260,7 +260,8 @@ impl Files {
     }
 }
 
-/// Everything is committed ([`Files::commit`]) at least this often.
+/// Everything is committed (synced, and the held-back trace written after the other files) at
+/// least this often.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 /// Write every record until the end marker: (ticks, frame lines written).

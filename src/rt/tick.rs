@@ -5,7 +5,7 @@
 //! the measured period. The drivers ([`super::realtime`], [`super::lockstep`],
 //! [`super::virtual_time`]) differ only in how they wait and what they tell the tick in its
 //! [`TickTime`]. After warm-up a tick allocates nothing, formats nothing and never blocks
-//! (`tests/hil_alloc.rs`).
+//! (`tests/alloc/hil_alloc.rs`).
 
 use super::action::{Action, ActionQueue, LiveActions, LIVE_SLOTS};
 use super::action::{Injection, Outcome, Request};

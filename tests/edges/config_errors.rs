@@ -1,0 +1,270 @@
+//! Bad configurations are refused with the key, the value and the rule.
+
+use crate::common;
+
+use common::repo;
+use hoistsim::config::{Config, ConfigError};
+
+fn base() -> String {
+    std::fs::read_to_string(repo("config/paper-case1.toml")).unwrap()
+}
+
+fn refused(text: &str) -> ConfigError {
+    Config::from_toml_str(text).expect_err("must be refused")
+}
+
+fn invalid_key(text: &str) -> (&'static str, String) {
+    match refused(text) {
+        ConfigError::Invalid { key, value, rule } => {
+            assert!(!rule.is_empty());
+            (key, value)
+        }
+        e => panic!("expected Invalid, got {e}"),
+    }
+}
+
+#[test]
+fn every_shipped_config_is_valid() {
+    for f in std::fs::read_dir(repo("config")).unwrap() {
+        let p = f.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            Config::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        }
+    }
+}
+
+#[test]
+fn bad_values_name_their_key() {
+    let b = base();
+    let cases = [
+        (
+            "empty_mass_kg = 39500.0",
+            "empty_mass_kg = -1.0",
+            "cabins.empty_mass_kg",
+        ),
+        (
+            "axial_stiffness_n = 1.5246e8",
+            "axial_stiffness_n = 0.0",
+            "hoist_rope.axial_stiffness_n",
+        ),
+        (
+            "axial_stiffness_n = 1.5246e8",
+            "axial_stiffness_n = nan",
+            "hoist_rope.axial_stiffness_n",
+        ),
+        (
+            "start_depth1_m = 930.0",
+            "start_depth1_m = 955.0",
+            "trip.start_depth1_m",
+        ),
+        (
+            "target_depth1_m = 30.0",
+            "target_depth1_m = -5.0",
+            "trip.target_depth1_m",
+        ),
+        (
+            "min_branch_length_m = 10.0",
+            "min_branch_length_m = 480.0",
+            "shaft.min_branch_length_m",
+        ),
+        ("diameter_m = 4.5", "diameter_m = inf", "drum.diameter_m"),
+        (
+            "max_speed_m_s = 9.31",
+            "max_speed_m_s = 26.0",
+            "trip.target_depth1_m",
+        ),
+        (
+            "max_speed_m_s = 9.31",
+            "max_speed_m_s = 1e-300",
+            "trip.max_speed_m_s",
+        ),
+        ("settle_s = 5.0", "settle_s = 1e9", "sim.settle_s"),
+        (
+            "start_delay_s = 0.0",
+            "start_delay_s = 1e308",
+            "trip.start_delay_s",
+        ),
+        ("dt_s = 0.001", "dt_s = 1e-300", "sim.dt_s"),
+        ("depth_m = 960.0", "depth_m = 1e308", "shaft.depth_m"),
+        ("modes = 1", "modes = 11", "model.modes"),
+        ("dt_s = 0.001", "dt_s = 0.0", "sim.dt_s"),
+    ];
+    for (from, to, key) in cases {
+        assert!(b.contains(from), "{from}");
+        let (k, v) = invalid_key(&b.replace(from, to));
+        assert_eq!(k, key, "{to}");
+        assert!(!v.is_empty());
+    }
+    // the message reads well
+    let msg = refused(&b.replace("empty_mass_kg = 39500.0", "empty_mass_kg = -1.0")).to_string();
+    assert!(
+        msg.contains("cabins.empty_mass_kg") && msg.contains("-1") && msg.contains("[100, 1e6] kg"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn unknown_keys_and_missing_sections_are_parse_errors() {
+    let b = base();
+    match refused(&b.replace("mass_kg = 4345.0", "mass_kg = 4345.0\nmas_kg = 1.0")) {
+        ConfigError::Parse { message } => assert!(message.contains("mas_kg"), "{message}"),
+        e => panic!("{e}"),
+    }
+    let without_drum = b.replace("[drum]", "[drumm]");
+    assert!(matches!(refused(&without_drum), ConfigError::Parse { .. }));
+    let s_curve_without_jerk = b.replace("law = \"trapezoid\"", "law = \"s-curve\"");
+    assert_eq!(invalid_key(&s_curve_without_jerk).0, "trip.jerk_m_s3");
+}
+
+/// docs/config.md and docs/config.schema.json are what the key table generates (run
+/// `hoistsim config-reference --out docs` after changing a key).
+#[test]
+fn the_config_reference_and_schema_in_docs_are_up_to_date() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text =
+        std::fs::read_to_string(root.join(hoistsim::config::reference::REFERENCE_CONFIG)).unwrap();
+    let (md, schema) = hoistsim::config::reference::generate(&text).unwrap();
+    let stale = "is out of date: run `cargo run --release -- config-reference --out docs`";
+    assert_eq!(
+        std::fs::read_to_string(root.join("docs/config.md")).unwrap_or_default(),
+        md,
+        "docs/config.md {stale}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(root.join("docs/config.schema.json")).unwrap_or_default(),
+        schema,
+        "docs/config.schema.json {stale}"
+    );
+    // The schema says what the validator says: a key's range in both.
+    let v: serde_json::Value = serde_json::from_str(&schema).unwrap();
+    let speed = &v["properties"]["trip"]["properties"]["max_speed_m_s"];
+    assert_eq!(speed["maximum"], 30.0);
+    assert!(speed["description"].as_str().unwrap().contains("m/s"));
+}
+
+#[test]
+fn nonsense_that_would_make_a_run_absurd_is_refused_with_the_key() {
+    let b = base();
+    // Values inside the old ranges that made runs absurd (115 672 slip trips, a cabin of
+    // no mass, an overspeed trip at any speed).
+    for (from, to, key) in [
+        (
+            "wrap_angle_rad = 3.141592653589793",
+            "wrap_angle_rad = 1e-300",
+            "drum.wrap_angle_rad",
+        ),
+        (
+            "gravity_m_s2 = 9.81",
+            "gravity_m_s2 = 1e-300",
+            "physics.gravity_m_s2",
+        ),
+        ("diameter_m = 4.5", "diameter_m = 1e-300", "drum.diameter_m"),
+        (
+            "empty_mass_kg = 39500.0",
+            "empty_mass_kg = 1e-300",
+            "cabins.empty_mass_kg",
+        ),
+    ] {
+        assert!(b.contains(from), "{from}");
+        let (k, _) = invalid_key(&b.replace(from, to));
+        assert_eq!(k, key, "{to}");
+    }
+    for (extra, key) in [
+        (
+            "[supervision]\noverspeed_factor = 1e-300\n",
+            "supervision.overspeed_factor",
+        ),
+        (
+            "[supervision]\noverload_tension_n = 1e-300\n",
+            "supervision.overload_tension_n",
+        ),
+    ] {
+        let (k, _) = invalid_key(&format!("{b}\n{extra}"));
+        assert_eq!(k, key, "{extra}");
+    }
+    // Cross-key rules (they need the derived stops and tensions).
+    for (extra, key, says) in [
+        (
+            "[supervision]\noverwind_depth_m = 900.0\nunderwind_depth_m = 100.0\n",
+            "supervision",
+            "overwind must be at or above the top stop",
+        ),
+        (
+            "[supervision]\noverload_tension_n = 100000.0\n",
+            "supervision.overload_tension_n",
+            "would trip a healthy hoist at rest",
+        ),
+        (
+            "[supervision]\nslack_tension_n = 2000000.0\n",
+            "supervision.slack_tension_n",
+            "would trip a healthy hoist at rest",
+        ),
+    ] {
+        match hoistsim::model::parse_config(&format!("{b}\n{extra}")) {
+            Err(ConfigError::Invalid { key: k, rule, .. }) => {
+                assert_eq!(k, key, "{extra}");
+                assert!(rule.contains(says), "{rule}");
+            }
+            r => panic!("{extra}: expected a refusal, got {r:?}"),
+        }
+    }
+}
+
+#[test]
+fn a_scenario_whose_trip_would_run_for_a_day_is_refused_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("slow.toml");
+    std::fs::write(
+        &f,
+        format!(
+            "name = \"slow\"\nconfig = {:?}\n[controller]\nmax_speed_m_s = 0.01\n",
+            repo("config/rehearsal-shaft.toml").display().to_string()
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("scenario")
+        .arg(&f)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("max_speed_m_s = 0.01") && err.contains("3600 s"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_shaft_whose_step_cannot_fit_the_tick_is_refused_in_real_time_and_warned_in_batch() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to) in [
+        ("axial_stiffness_n = 1.5246e8", "axial_stiffness_n = 1e11"),
+        ("damping_time_s = 0.001", "damping_time_s = 1.0"),
+    ] {
+        let b = std::fs::read_to_string(repo("config/paper-case2-damped.toml")).unwrap();
+        assert!(b.contains(from), "{from}");
+        let f = dir.path().join("stiff.toml");
+        std::fs::write(&f, b.replace(from, to)).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .arg("run")
+            .arg(&f)
+            .args(["--bus", "null", "--duration-s", "1", "--no-inject"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        let key = to.split(" =").next().unwrap();
+        assert!(
+            err.contains("sub-steps per tick") && err.contains(key),
+            "{err}"
+        );
+        let check = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .arg("check")
+            .arg(&f)
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&check.stdout);
+        assert!(said.contains("rope sub-steps per tick"), "{said}");
+    }
+}

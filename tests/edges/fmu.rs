@@ -1,0 +1,276 @@
+//! `hoistsim fmu`: the FMU checked by two importers that share no code with hoistsim. FMPy
+//! validates the model description, holds the static equilibrium `hoistsim check` prints, refuses
+//! bad calls with a logged rule, and replays a `demo --lockstep` recording's inputs to the
+//! recording's trace bit for bit; libcosim (the Open Simulation Platform, through FMI Library)
+//! replays the same recording bit for bit too. The scripts are tools/fmu_check.py and
+//! tools/fmu_libcosim.py.
+
+use crate::common;
+
+use common::{python_with, repo, succeeds};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+fn hoistsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+}
+
+fn build_fmu(config: &Path, out: &Path) -> String {
+    succeeds(
+        hoistsim().arg("fmu").arg(config).arg("--out").arg(out),
+        "hoistsim fmu",
+    )
+}
+
+fn script(py: &str, tool: &str, args: &[&dyn AsRef<std::ffi::OsStr>]) -> String {
+    let mut c = Command::new(py);
+    c.arg(repo(tool));
+    for a in args {
+        c.arg(a);
+    }
+    succeeds(&mut c, tool)
+}
+
+#[test]
+#[ignore = "needs FMPy and numpy (requirements.txt): tools/test runs it"]
+fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls() {
+    let py = python_with(&["fmpy", "numpy"]);
+    let dir = tempfile::tempdir().unwrap();
+    let cfg_path = repo("config/paper-case2-damped.toml");
+    let check = dir.path().join("check.txt");
+    let printed = succeeds(hoistsim().arg("check").arg(&cfg_path), "check");
+    std::fs::write(&check, printed).unwrap();
+    let cfg = hoistsim::model::load_config(&cfg_path).unwrap();
+    // The lumped chain's top spring carries the rope below it, not the half segment at the
+    // wheel's node: its wheel tension is below the closed form by rho g (l1 / n) / 2.
+    let half_segment_n =
+        cfg.hoist_rope.mass_per_length_kg_m * cfg.physics.gravity_m_s2 * cfg.trip.start_depth1_m
+            / (2.0 * cfg.model.segments as f64);
+    let lumped = dir.path().join("lumped.fmu");
+    let text = build_fmu(&cfg_path, &lumped);
+    assert!(text.contains("FMI 2.0 co-simulation"), "{text}");
+    let out = script(py, "tools/fmu_check.py", &[&"validate", &lumped]);
+    assert!(out.contains("validate ok"), "{out}");
+    let out = script(
+        py,
+        "tools/fmu_check.py",
+        &[&"static", &lumped, &check, &format!("{half_segment_n}")],
+    );
+    assert!(out.contains("static ok"), "{out}");
+    // The Galerkin model gives the closed-form wheel tension itself: only print rounding.
+    let galerkin_cfg = dir.path().join("galerkin.toml");
+    let text = std::fs::read_to_string(&cfg_path).unwrap();
+    assert!(text.contains("rope = \"lumped\""));
+    std::fs::write(
+        &galerkin_cfg,
+        text.replace("rope = \"lumped\"", "rope = \"galerkin-sc\""),
+    )
+    .unwrap();
+    let galerkin = dir.path().join("galerkin.fmu");
+    build_fmu(&galerkin_cfg, &galerkin);
+    let out = script(
+        py,
+        "tools/fmu_check.py",
+        &[&"static", &galerkin, &check, &"0"],
+    );
+    assert!(out.contains("static ok"), "{out}");
+    let out = script(py, "tools/fmu_check.py", &[&"refusals", &lumped]);
+    assert!(out.contains("refusals ok"), "{out}");
+}
+
+#[test]
+#[ignore = "needs FMPy and libcosimpy (requirements.txt): tools/test runs it"]
+fn two_importers_replay_a_lockstep_demo_to_its_trace_bit_for_bit() {
+    let py = python_with(&["fmpy", "libcosimpy"]);
+    let dir = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let demo = dir.path().join("demo");
+    succeeds(
+        hoistsim()
+            .args(["demo", "--lockstep", "--port", &port.to_string(), "--out"])
+            .arg(&demo)
+            .stdin(Stdio::null()),
+        "demo --lockstep",
+    );
+    let rec = demo.join("recording");
+    let fmu = dir.path().join("demo.fmu");
+    build_fmu(&rec.join("config.toml"), &fmu);
+    let out = script(py, "tools/fmu_check.py", &[&"replay", &fmu, &rec]);
+    assert!(out.contains("replay ok"), "{out}");
+    let out = script(py, "tools/fmu_libcosim.py", &[&fmu, &rec]);
+    assert!(out.contains("libcosim replay ok"), "{out}");
+    assert!(out.contains("libcosim static ok"), "{out}");
+}
+
+#[test]
+fn the_fmu_is_reproducible_and_bad_inputs_to_the_command_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = repo("config/paper-case1.toml");
+    let (a, b) = (dir.path().join("a.fmu"), dir.path().join("b.fmu"));
+    build_fmu(&cfg, &a);
+    build_fmu(&cfg, &b);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    // The config travels byte for byte.
+    let zip = std::fs::read(&a).unwrap();
+    let text = std::fs::read(&cfg).unwrap();
+    assert!(zip.windows(text.len()).any(|w| w == text.as_slice()));
+    // A config that does not validate, a library that is not one, a library that is missing.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[drum]\ndiameter_m = -1\n").unwrap();
+    let out = hoistsim()
+        .arg("fmu")
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.path().join("x.fmu"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = hoistsim()
+        .arg("fmu")
+        .arg(&cfg)
+        .arg("--library")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.path().join("x.fmu"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not the FMU's shared library"));
+    let out = hoistsim()
+        .arg("fmu")
+        .arg(&cfg)
+        .env("HOISTSIM_FMU_LIBRARY", dir.path().join("nowhere.so"))
+        .arg("--out")
+        .arg(dir.path().join("x.fmu"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nowhere.so"));
+    assert!(!dir.path().join("x.fmu").exists());
+}
+
+mod any_call_sequence {
+    //! Whatever an importer calls, in whatever order, with whatever values: no panic, a
+    //! refused set leaves the value as it was, the plant's time stays on its tick grid.
+    use hoistsim::fmu::{Instance, Kind, VARIABLES};
+    use proptest::prelude::*;
+
+    #[derive(Debug, Clone)]
+    enum Call {
+        SetReal(u32, f64),
+        SetBoolean(u32, bool),
+        Enter,
+        Exit,
+        Step(f64, f64),
+        Terminate,
+        Reset,
+        SaveRestore,
+        GetAll,
+    }
+
+    fn vr() -> impl Strategy<Value = u32> {
+        prop_oneof![
+            (0..VARIABLES.len()).prop_map(|i| VARIABLES[i].vr),
+            any::<u32>(),
+        ]
+    }
+
+    fn real() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -5e6..5e6f64,
+            0.0..1e5f64,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(-1.0),
+            Just(0.0),
+            any::<f64>(),
+        ]
+    }
+
+    fn call() -> impl Strategy<Value = Call> {
+        prop_oneof![
+            (vr(), real()).prop_map(|(v, x)| Call::SetReal(v, x)),
+            (vr(), any::<bool>()).prop_map(|(v, b)| Call::SetBoolean(v, b)),
+            Just(Call::Enter),
+            Just(Call::Exit),
+            (
+                prop_oneof![Just(0.0), -1.0..1.0f64, Just(f64::NAN)],
+                prop_oneof![
+                    (1u32..50).prop_map(|n| n as f64 * 1e-3),
+                    -1.0..1.0f64,
+                    Just(1e12),
+                    Just(f64::NAN)
+                ]
+            )
+                .prop_map(|(dt, h)| Call::Step(dt, h)),
+            Just(Call::Terminate),
+            Just(Call::Reset),
+            Just(Call::SaveRestore),
+            Just(Call::GetAll),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+        #[test]
+        fn no_call_sequence_panics_or_corrupts(calls in proptest::collection::vec(call(), 1..40)) {
+            let text = std::fs::read_to_string(super::repo("config/paper-case2-damped.toml")).unwrap();
+            let mut i = Instance::new(&text).unwrap();
+            let dt = i.dt_s();
+            for c in calls {
+                match c {
+                    Call::SetReal(v, x) => {
+                        let before = i.get_real(v).ok();
+                        if i.set_real(v, x).is_err() {
+                            let after = i.get_real(v).ok();
+                            prop_assert_eq!(
+                                before.map(f64::to_bits),
+                                after.map(f64::to_bits),
+                                "a refused set of {} changed it", v
+                            );
+                        }
+                    }
+                    Call::SetBoolean(v, b) => {
+                        let _ = i.set_boolean(v, b);
+                    }
+                    Call::Enter => {
+                        let _ = i.enter_initialization();
+                    }
+                    Call::Exit => {
+                        let _ = i.exit_initialization();
+                    }
+                    Call::Step(offset, h) => {
+                        let t = i.time_s() + offset;
+                        let _ = i.do_step(t, h);
+                    }
+                    Call::Terminate => {
+                        let _ = i.terminate();
+                    }
+                    Call::Reset => i.reset(),
+                    Call::SaveRestore => {
+                        if let Ok(s) = i.save() {
+                            let _ = i.restore(&s);
+                        }
+                    }
+                    Call::GetAll => {
+                        for v in VARIABLES.iter() {
+                            let _ = match v.kind {
+                                Kind::Real => i.get_real(v.vr).map(|_| ()),
+                                Kind::Integer => i.get_integer(v.vr).map(|_| ()),
+                                Kind::Boolean => i.get_boolean(v.vr).map(|_| ()),
+                            };
+                        }
+                    }
+                }
+                let t = i.time_s();
+                prop_assert!(t.is_finite() && t >= 0.0);
+                let ticks = t / dt;
+                prop_assert!((ticks - ticks.round()).abs() < 1e-6, "t = {} off the tick grid", t);
+            }
+        }
+    }
+}
