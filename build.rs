@@ -140,7 +140,7 @@ fn embed_configs() {
             files.push((name, p));
         }
     }
-    let mut out = String::from("/// Shipped configs and scenarios by repository path.\npub const EMBEDDED: &[(&str, &str)] = &[\n");
+    let mut out = String::from("/// Shipped configs and scenarios by repository path.\npub(crate) const EMBEDDED: &[(&str, &str)] = &[\n");
     for (name, p) in files {
         out += &format!(
             "    ({name:?}, include_str!({:?})),\n",

@@ -15,39 +15,34 @@ pub fn fnv64(bytes: &[u8]) -> u64 {
 }
 
 /// The tool's version.
-pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The git commit of the build (`-dirty` with uncommitted changes; `unknown` outside git).
-pub const COMMIT: &str = env!("HOISTSIM_GIT_COMMIT");
+pub(crate) const COMMIT: &str = env!("HOISTSIM_GIT_COMMIT");
 /// FNV-1a 64 of the DBC the codec was generated from, hex.
-pub const DBC_FNV64: &str = env!("HOISTSIM_DBC_FNV64");
+pub(crate) const DBC_FNV64: &str = env!("HOISTSIM_DBC_FNV64");
 
 /// The `--version` text: version, commit and DBC hash (composed at build time so clap can
 /// print it as a static string).
 pub const VERSION_TEXT: &str = env!("HOISTSIM_VERSION_TEXT");
 
-/// The `--version` text.
-pub fn version_text() -> String {
-    VERSION_TEXT.to_string()
-}
-
 /// Provenance of one run.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Provenance {
+pub(crate) struct Provenance {
     /// hoistsim version.
-    pub tool_version: String,
+    pub(crate) tool_version: String,
     /// Build commit.
-    pub commit: String,
+    pub(crate) commit: String,
     /// DBC hash (FNV-1a 64, hex).
-    pub dbc_fnv64: String,
+    pub(crate) dbc_fnv64: String,
     /// Config hash (FNV-1a 64 of the config text stored with the run, hex).
-    pub config_fnv64: String,
+    pub(crate) config_fnv64: String,
     /// Start, UTC, ISO 8601.
-    pub started_utc: String,
+    pub(crate) started_utc: String,
 }
 
 impl Provenance {
     /// For a run of the config `config_text`, starting now.
-    pub fn now(config_text: &str) -> Self {
+    pub(crate) fn now(config_text: &str) -> Self {
         Self {
             tool_version: VERSION.into(),
             commit: COMMIT.into(),
@@ -59,7 +54,7 @@ impl Provenance {
 }
 
 /// Now as `YYYY-MM-DDTHH:MM:SSZ`.
-pub fn utc_now() -> String {
+pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
@@ -67,7 +62,7 @@ pub fn utc_now() -> String {
 }
 
 /// Unix seconds as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian, Howard Hinnant's algorithm).
-pub fn utc(secs: u64) -> String {
+pub(crate) fn utc(secs: u64) -> String {
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     let z = days + 719_468;

@@ -5,7 +5,7 @@
 /// every character XML 1.0 forbids even escaped (the controls below U+0020 but tab, newline
 /// and carriage return; U+FFFE and U+FFFF) replaced by a space. The C1 controls and the other
 /// noncharacters are allowed by XML 1.0 and are kept.
-pub fn escape(s: &str) -> String {
+pub(crate) fn escape(s: &str) -> String {
     let mut o = String::with_capacity(s.len());
     for c in s.chars() {
         match c {

@@ -7,7 +7,7 @@
 //! not format, print it as it is.
 #![deny(missing_docs)]
 #![allow(non_snake_case, non_camel_case_types)]
-#![allow(clippy::missing_safety_doc)]
+#![deny(unsafe_op_in_unsafe_fn, missing_debug_implementations, unreachable_pub)]
 
 use hoistsim::fmu::{FmuError, Instance, Mode};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
@@ -43,6 +43,7 @@ pub type fmi2CallbackLogger = Option<
 
 /// fmi2CallbackFunctions.
 #[repr(C)]
+#[derive(Debug)]
 pub struct fmi2CallbackFunctions {
     /// Logger.
     pub logger: fmi2CallbackLogger,
@@ -66,6 +67,14 @@ pub struct Component {
     /// The FMU states this instance made and has not freed: a pointer not in here (another
     /// instance's, another model's, garbage) is refused before it is read.
     states: std::collections::HashSet<usize>,
+}
+
+impl std::fmt::Debug for Component {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Component")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Component {
@@ -232,6 +241,12 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 }
 
 /// fmi2SetDebugLogging: on or off for every category (this FMU has two).
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: *mut c_void,
@@ -251,6 +266,11 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 
 /// fmi2Instantiate: reads `resources/shaft.toml` from `resource_location`, checks the GUID
 /// against it and validates the config. Null (with a logged reason) on any failure.
+///
+/// # Safety
+///
+/// Every string argument must be null or NUL-terminated and valid for the call; `functions`
+/// must be null or point to callbacks valid for the instance's life (FMI 2.0, 2.1.5).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Instantiate(
     instance_name: *const c_char,
@@ -362,6 +382,12 @@ unsafe fn instantiate(
 }
 
 /// fmi2FreeInstance.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
     if !c.is_null() {
@@ -376,6 +402,12 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
 /// fmi2SetupExperiment: only before initialisation (after it, an error); the start time must
 /// be 0 (the plant starts at rest at t = 0); a tolerance is not used (fixed step); a stop
 /// time is accepted.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: *mut c_void,
@@ -394,6 +426,12 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 }
 
 /// fmi2EnterInitializationMode.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> fmi2Status {
     unsafe {
@@ -405,6 +443,12 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> fmi2Stat
 }
 
 /// fmi2ExitInitializationMode: the plant is built at rest with the parameters set.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> fmi2Status {
     unsafe {
@@ -419,6 +463,12 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> fmi2Statu
 }
 
 /// fmi2Terminate.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> fmi2Status {
     unsafe {
@@ -430,6 +480,12 @@ pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> fmi2Status {
 }
 
 /// fmi2Reset.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> fmi2Status {
     unsafe {
@@ -492,6 +548,14 @@ unsafe fn set_each<T: Copy>(
 }
 
 /// fmi2GetReal.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(
     c: *mut c_void,
@@ -503,6 +567,14 @@ pub unsafe extern "C" fn fmi2GetReal(
 }
 
 /// fmi2GetInteger.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(
     c: *mut c_void,
@@ -514,6 +586,14 @@ pub unsafe extern "C" fn fmi2GetInteger(
 }
 
 /// fmi2GetBoolean.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(
     c: *mut c_void,
@@ -529,6 +609,14 @@ pub unsafe extern "C" fn fmi2GetBoolean(
 }
 
 /// fmi2GetString: this FMU has no String variables.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(
     c: *mut c_void,
@@ -552,6 +640,14 @@ fn no_strings(c: &mut Component, n: usize, call: &str) -> fmi2Status {
 }
 
 /// fmi2SetReal.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(
     c: *mut c_void,
@@ -563,6 +659,14 @@ pub unsafe extern "C" fn fmi2SetReal(
 }
 
 /// fmi2SetInteger.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(
     c: *mut c_void,
@@ -574,6 +678,14 @@ pub unsafe extern "C" fn fmi2SetInteger(
 }
 
 /// fmi2SetBoolean (any non-zero value is true).
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(
     c: *mut c_void,
@@ -589,6 +701,14 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 }
 
 /// fmi2SetString: this FMU has no String variables.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(
     c: *mut c_void,
@@ -602,6 +722,15 @@ pub unsafe extern "C" fn fmi2SetString(
 // ---- FMU state -----------------------------------------------------------------------------
 
 /// fmi2GetFMUstate: a copy of the whole plant state (reusing `*state` if it is one).
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void) -> fmi2Status {
     unsafe {
@@ -632,6 +761,15 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void
 }
 
 /// fmi2SetFMUstate.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> fmi2Status {
     unsafe {
@@ -651,6 +789,15 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> 
 }
 
 /// fmi2FreeFMUstate.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> fmi2Status {
     unsafe {
@@ -683,6 +830,15 @@ fn unsupported(c: &mut Component, call: &str, why: &str) -> fmi2Status {
 }
 
 /// fmi2SerializedFMUstateSize: not supported (canSerializeFMUstate="false").
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: *mut c_void,
@@ -701,6 +857,15 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 }
 
 /// fmi2SerializeFMUstate: not supported.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: *mut c_void,
@@ -720,6 +885,15 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 }
 
 /// fmi2DeSerializeFMUstate: not supported.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: *mut c_void,
@@ -739,6 +913,12 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 }
 
 /// fmi2GetDirectionalDerivative: not provided.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: *mut c_void,
@@ -763,6 +943,14 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 // ---- co-simulation ---------------------------------------------------------------------------
 
 /// fmi2SetRealInputDerivatives: not supported (canInterpolateInputs="false").
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: *mut c_void,
@@ -783,6 +971,14 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 }
 
 /// fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder="0").
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `vr` and the value array must each be null with `nvr` = 0 or point to `nvr` valid elements
+/// for the duration of the call (a string array's elements NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: *mut c_void,
@@ -804,6 +1000,15 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 
 /// fmi2DoStep: a whole number of plant ticks from the plant's own time; anything else is
 /// refused with fmi2Error and the rule.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `state` must be null or a state this instance's [`fmi2GetFMUstate`] or
+/// [`fmi2DeSerializeFMUstate`] returned and [`fmi2FreeFMUstate`] has not freed; byte arrays
+/// must hold the size given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DoStep(
     c: *mut c_void,
@@ -821,6 +1026,12 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 /// fmi2CancelStep: steps are synchronous and bounded (at most `MAX_TICKS_PER_STEP` plant
 /// ticks each); nothing is pending to cancel, so this is an error.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> fmi2Status {
     unsafe {
@@ -835,6 +1046,12 @@ pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> fmi2Status {
 }
 
 /// fmi2GetStatus: steps are synchronous; no status to ask for.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(
     c: *mut c_void,
@@ -845,6 +1062,13 @@ pub unsafe extern "C" fn fmi2GetStatus(
 }
 
 /// fmi2GetRealStatus: `fmi2LastSuccessfulTime` (2) is the plant's time.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `value` must be null or point to writable storage of its type.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(
     c: *mut c_void,
@@ -864,6 +1088,12 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
 }
 
 /// fmi2GetIntegerStatus: none.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: *mut c_void,
@@ -874,6 +1104,13 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 }
 
 /// fmi2GetBooleanStatus: `fmi2Terminated` (3) is whether the plant stopped on a fault.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
+/// `value` must be null or point to writable storage of its type.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: *mut c_void,
@@ -893,6 +1130,12 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 }
 
 /// fmi2GetStringStatus: none.
+///
+/// # Safety
+///
+/// `c` must be null or a component that [`fmi2Instantiate`] returned and [`fmi2FreeInstance`]
+/// has not freed, and no other call may use it at the same time (FMI 2.0: an instance is not
+/// shared between threads).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: *mut c_void,

@@ -3,7 +3,7 @@
 //! beta L tan(beta L) = rho L / M with omega = beta sqrt(EA / rho).
 
 /// k-th root (k = 1, 2, ...) of x tan x = r, x in ((k-1) pi, (k-1) pi + pi/2), by bisection.
-pub fn tip_mass_root(k: usize, r: f64) -> f64 {
+pub(crate) fn tip_mass_root(k: usize, r: f64) -> f64 {
     let base = (k.max(1) - 1) as f64 * std::f64::consts::PI;
     let (mut lo, mut hi) = (base + 1e-15, base + std::f64::consts::FRAC_PI_2 - 1e-15);
     for _ in 0..200 {
@@ -30,7 +30,7 @@ pub fn tip_mass_frequency_rad_s(
 }
 
 /// The weightless-spring estimate sqrt(EA / (L M)), rad/s.
-pub fn massless_frequency_rad_s(length_m: f64, ea_n: f64, tip_mass_kg: f64) -> f64 {
+pub(crate) fn massless_frequency_rad_s(length_m: f64, ea_n: f64, tip_mass_kg: f64) -> f64 {
     (ea_n / (length_m * tip_mass_kg)).sqrt()
 }
 

@@ -10,17 +10,17 @@ use std::sync::{Arc, Mutex};
 
 /// Who may reach the bus (socketcand; README "Security").
 #[derive(Debug, Clone, Default)]
-pub struct Access {
+pub(crate) struct Access {
     /// Listening on an address other than loopback is allowed (`--allow-remote`).
-    pub allow_remote: bool,
+    pub(crate) allow_remote: bool,
     /// Only these peers may connect (`--allow-client`).
-    pub allow: Option<Vec<std::net::IpAddr>>,
+    pub(crate) allow: Option<Vec<std::net::IpAddr>>,
     /// The one client allowed to command (`--command-client`).
-    pub commander: Option<std::net::SocketAddr>,
+    pub(crate) commander: Option<std::net::SocketAddr>,
 }
 
 /// An opened bus and the runtime that serves it.
-pub struct OpenBus {
+pub(crate) struct OpenBus {
     pub(crate) bus: AnyBus,
     pub(crate) runtime: Option<tokio::runtime::Runtime>,
     pub(crate) transport: Transport,
@@ -30,21 +30,21 @@ pub struct OpenBus {
 
 impl OpenBus {
     /// The socketcand address, when serving one.
-    pub fn socketcand_addr(&self) -> Option<std::net::SocketAddr> {
+    pub(crate) fn socketcand_addr(&self) -> Option<std::net::SocketAddr> {
         match &self.bus {
             AnyBus::Server(s) => Some(s.local_addr()),
             _ => None,
         }
     }
-    /// The transport.
-    pub fn transport(&self) -> Transport {
-        self.transport
-    }
 }
 
 /// Open the bus now: bind a socketcand port (a taken one fails here), open a SocketCAN
 /// interface. `io_rt`: scheduling for the socketcand I/O threads.
-pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions, access: &Access) -> Result<OpenBus, RunError> {
+pub(crate) fn open_bus(
+    spec: &BusSpec,
+    io_rt: &RtOptions,
+    access: &Access,
+) -> Result<OpenBus, RunError> {
     let err = |m: String| RunError::Bus {
         spec: spec.to_string(),
         message: m,
@@ -143,7 +143,7 @@ pub fn open_bus(spec: &BusSpec, io_rt: &RtOptions, access: &Access) -> Result<Op
 
 /// The scheduling of the socketcand I/O threads for a loop scheduled `rt`: the same, one
 /// FIFO priority below the loop, not pinned (they share the other CPU with the controller).
-pub fn io_thread_options(rt: &RtOptions) -> RtOptions {
+pub(crate) fn io_thread_options(rt: &RtOptions) -> RtOptions {
     RtOptions {
         fifo_priority: rt.fifo_priority.map(|p| (p - 1).max(1)),
         mlockall: false,
@@ -153,7 +153,7 @@ pub fn io_thread_options(rt: &RtOptions) -> RtOptions {
 
 /// `IP` or `IP:PORT` (a peer on the command line).
 #[derive(Clone, Copy, Debug)]
-pub struct PeerArg(pub std::net::SocketAddr);
+pub(crate) struct PeerArg(pub std::net::SocketAddr);
 
 impl std::str::FromStr for PeerArg {
     type Err = String;
@@ -170,7 +170,7 @@ impl std::str::FromStr for PeerArg {
 
 /// `HOST:PORT` as the address to bind: an IP literal, or a name that resolves on this host
 /// (`localhost`); the IPv4 address first.
-pub fn resolve(addr: &str) -> Result<std::net::SocketAddr, String> {
+pub(crate) fn resolve(addr: &str) -> Result<std::net::SocketAddr, String> {
     use std::net::ToSocketAddrs;
     if let Ok(a) = addr.parse() {
         return Ok(a);
@@ -190,14 +190,14 @@ pub fn resolve(addr: &str) -> Result<std::net::SocketAddr, String> {
 /// controller process: its address is known before the plant serves, so the plant can pin it
 /// as its only commander (`--commander`). No other process can bind that address meanwhile,
 /// and the connection is made by this process: nothing can race it.
-pub struct CommanderSocket {
+pub(crate) struct CommanderSocket {
     sock: socket2::Socket,
     local: std::net::SocketAddr,
 }
 
 impl CommanderSocket {
     /// Bind a fresh port on 127.0.0.1.
-    pub fn bind() -> std::io::Result<Self> {
+    pub(crate) fn bind() -> std::io::Result<Self> {
         let sock = socket2::Socket::new(socket2::Domain::IPV4, socket2::Type::STREAM, None)?;
         sock.bind(&std::net::SocketAddr::from(([127, 0, 0, 1], 0)).into())?;
         let local = sock
@@ -207,12 +207,15 @@ impl CommanderSocket {
         Ok(Self { sock, local })
     }
     /// The address the plant pins.
-    pub fn local(&self) -> std::net::SocketAddr {
+    pub(crate) fn local(&self) -> std::net::SocketAddr {
         self.local
     }
     /// Connect to the plant; the connected stream, to hand to the controller with
     /// [`pass_stream`].
-    pub fn connect(self, plant: std::net::SocketAddr) -> std::io::Result<std::net::TcpStream> {
+    pub(crate) fn connect(
+        self,
+        plant: std::net::SocketAddr,
+    ) -> std::io::Result<std::net::TcpStream> {
         self.sock.connect(&plant.into())?;
         Ok(self.sock.into())
     }
@@ -221,7 +224,7 @@ impl CommanderSocket {
 /// Let `cmd`'s child inherit `stream` as its descriptor (returned: the `N` of
 /// `--bus socketcand-fd:N`); every other descriptor stays close-on-exec. The parent's copy
 /// closes when `stream` drops after the spawn.
-pub fn pass_stream(cmd: &mut std::process::Command, stream: &std::net::TcpStream) -> i32 {
+pub(crate) fn pass_stream(cmd: &mut std::process::Command, stream: &std::net::TcpStream) -> i32 {
     use std::os::fd::AsRawFd;
     use std::os::unix::process::CommandExt;
     let fd = stream.as_raw_fd();

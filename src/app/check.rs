@@ -8,7 +8,7 @@ use std::fmt::Write;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Config file (TOML).
-    pub config: std::path::PathBuf,
+    pub(crate) config: std::path::PathBuf,
 }
 
 /// Validate a config and print its derived quantities.
@@ -19,7 +19,7 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
 }
 
 /// Render the report.
-pub fn report(cfg: &Config) -> String {
+pub(crate) fn report(cfg: &Config) -> String {
     let p = crate::model::params(cfg);
     let law = crate::model::motion_law(&cfg.trip);
     let mut s = String::new();

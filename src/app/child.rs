@@ -7,19 +7,19 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 
 /// The guard.
-pub struct ChildGuard {
+pub(crate) struct ChildGuard {
     child: Option<Child>,
     stdout: Option<std::thread::JoinHandle<String>>,
 }
 
 impl ChildGuard {
     /// Spawn `cmd` (its stdout, if piped, is collected on a thread).
-    pub fn spawn(cmd: &mut Command) -> std::io::Result<Self> {
+    pub(crate) fn spawn(cmd: &mut Command) -> std::io::Result<Self> {
         Self::start(cmd, None)
     }
 
     /// Spawn `cmd` with `input` on its stdin (written on a thread, then closed).
-    pub fn spawn_with_stdin(cmd: &mut Command, input: Vec<u8>) -> std::io::Result<Self> {
+    pub(crate) fn spawn_with_stdin(cmd: &mut Command, input: Vec<u8>) -> std::io::Result<Self> {
         Self::start(cmd, Some(input))
     }
 
@@ -72,7 +72,7 @@ impl ChildGuard {
     }
 
     /// The exit status if it has ended.
-    pub fn try_wait(&mut self) -> std::io::Result<Option<ExitStatus>> {
+    pub(crate) fn try_wait(&mut self) -> std::io::Result<Option<ExitStatus>> {
         match self.child.as_mut() {
             Some(c) => c.try_wait(),
             None => Ok(None),
@@ -80,20 +80,15 @@ impl ChildGuard {
     }
 
     /// Kill it now and reap it.
-    pub fn kill(&mut self) {
+    pub(crate) fn kill(&mut self) {
         if let Some(mut c) = self.child.take() {
             let _ = c.kill();
             let _ = c.wait();
         }
     }
 
-    /// Its process id.
-    pub fn id(&self) -> Option<u32> {
-        self.child.as_ref().map(|c| c.id())
-    }
-
     /// What it wrote to stdout (after it ended or was killed).
-    pub fn take_stdout(&mut self) -> String {
+    pub(crate) fn take_stdout(&mut self) -> String {
         self.kill();
         self.stdout
             .take()

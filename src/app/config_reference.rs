@@ -8,7 +8,7 @@ use std::path::PathBuf;
 pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "docs")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 /// Write the configuration reference and its JSON Schema.

@@ -20,33 +20,33 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Config file (the same shaft and trip the plant uses; `-` reads it from stdin).
-    pub config: std::path::PathBuf,
+    pub(crate) config: std::path::PathBuf,
     /// socketcand:HOST:PORT (connect), socketcand-fd:N (an inherited connection) or
     /// socketcan:IFACE.
     #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
-    pub bus: BusSpec,
+    pub(crate) bus: BusSpec,
     /// Lockstep: send one command, wait for the plant's status frame of that tick.
     #[arg(long)]
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// Command rate in real-time mode, Hz (default: from the config).
     #[arg(long)]
-    pub rate_hz: Option<f64>,
+    pub(crate) rate_hz: Option<f64>,
     /// Keep commanding (brake applied, drive disabled) this many ticks after the trip.
     #[arg(long, default_value_t = 200)]
-    pub linger_ticks: u64,
+    pub(crate) linger_ticks: u64,
     /// Fault injection: stop dead after this many commands (exit code 3).
     #[arg(long)]
-    pub die_after_commands: Option<u64>,
+    pub(crate) die_after_commands: Option<u64>,
     /// Shuttle: after each trip (and --linger-ticks) drive back, forever (soak runs).
     #[arg(long)]
-    pub shuttle: bool,
+    pub(crate) shuttle: bool,
     /// SCHED_FIFO priority for the controller (with mlockall; warns and continues if
     /// refused).
     #[arg(long)]
-    pub fifo: Option<i32>,
+    pub(crate) fifo: Option<i32>,
     /// Pin the controller to this CPU.
     #[arg(long)]
-    pub cpu: Option<usize>,
+    pub(crate) cpu: Option<usize>,
 }
 
 /// Run the reference controller over a bus; its verdict on stderr, its report as the last
@@ -88,62 +88,62 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
 
 /// Options.
 #[derive(Debug, Clone)]
-pub struct ControllerOptions {
+pub(crate) struct ControllerOptions {
     /// Bus.
-    pub bus: BusSpec,
+    pub(crate) bus: BusSpec,
     /// Lockstep.
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// Command rate in real time, Hz.
-    pub rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// Keep commanding (brake applied, drive disabled) this many periods after the trip.
-    pub linger_ticks: u64,
+    pub(crate) linger_ticks: u64,
     /// Stop dead after this many commands (fault injection for tests).
-    pub die_after: Option<u64>,
+    pub(crate) die_after: Option<u64>,
     /// Shuttle trips forever (soak).
-    pub shuttle: bool,
+    pub(crate) shuttle: bool,
     /// Scheduling of the controller's thread.
-    pub rt: RtOptions,
+    pub(crate) rt: RtOptions,
 }
 
 /// Summary of a controller run.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct ControllerReport {
+pub(crate) struct ControllerReport {
     /// Commands sent.
-    pub commands: u64,
+    pub(crate) commands: u64,
     /// Trip finished as planned (brake applied, drive disabled).
-    pub done: bool,
+    pub(crate) done: bool,
     /// The plant's frames stopped for longer than the controller's limit: trip abandoned.
-    pub feedback_lost: bool,
+    pub(crate) feedback_lost: bool,
     /// Last cabin 1 depth seen, m.
-    pub cabin1_depth_m: f64,
+    pub(crate) cabin1_depth_m: f64,
     /// The target including the static stretch there, m.
-    pub target_depth1_m: f64,
+    pub(crate) target_depth1_m: f64,
     /// Commands saturated at the drive torque limit.
-    pub saturated_commands: u64,
+    pub(crate) saturated_commands: u64,
     /// Commands held to the torque slew limit.
-    pub slew_limited_commands: u64,
+    pub(crate) slew_limited_commands: u64,
     /// Commands computed without fresh measurements.
-    pub stale_commands: u64,
+    pub(crate) stale_commands: u64,
     /// Periods skipped after a stall of the controller itself.
-    pub skipped_periods: u64,
+    pub(crate) skipped_periods: u64,
     /// The longest gap between two of its own commands, ms (real time).
-    pub max_command_gap_ms: f64,
+    pub(crate) max_command_gap_ms: f64,
     /// Status frames that reported the plant in `SafeState` or `Fault`.
-    pub plant_safe_frames: u64,
+    pub(crate) plant_safe_frames: u64,
     /// The plant went to its safe state during the trip at this controller time, s: the
     /// controller disabled the drive and applied the brake.
     #[serde(default)]
-    pub plant_safe_at_s: Option<f64>,
+    pub(crate) plant_safe_at_s: Option<f64>,
     /// Scheduling achieved.
-    pub rt_setup: crate::rt::sched::RtSetup,
+    pub(crate) rt_setup: crate::rt::sched::RtSetup,
 }
 
 /// Largest stop error at the target before a trip counts as missed, m.
-pub const TARGET_TOLERANCE_M: f64 = 0.05;
+pub(crate) const TARGET_TOLERANCE_M: f64 = 0.05;
 
 impl ControllerReport {
     /// The controller's verdict on its trip.
-    pub fn verdict(&self) -> Verdict {
+    pub(crate) fn verdict(&self) -> Verdict {
         let mut v = Verdict::default();
         if self.feedback_lost {
             v.fail("the plant's frames stopped: trip abandoned (brake applied, drive disabled)");
@@ -256,7 +256,10 @@ fn inherited_stream(fd: i32) -> Result<std::net::TcpStream, String> {
 
 /// Run the controller until its trip is done (plus `linger_ticks`), or until it is told to
 /// die after `die_after` commands (fault injection for tests: it just stops sending).
-pub fn run(cfg: &Config, o: &ControllerOptions) -> Result<ControllerReport, ControllerError> {
+pub(crate) fn run(
+    cfg: &Config,
+    o: &ControllerOptions,
+) -> Result<ControllerReport, ControllerError> {
     let setup = setup_current_thread(&o.rt);
     for w in &setup.warnings {
         tracing::warn!("controller: {w}");

@@ -25,26 +25,26 @@ use std::time::Duration;
 pub struct Args {
     /// Config file.
     #[arg(default_value = "config/paper-case2-damped.toml")]
-    pub config: PathBuf,
+    pub(crate) config: PathBuf,
     /// Lockstep (as fast as the processes exchange frames) instead of real time.
     #[arg(long)]
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// socketcand TCP port on 127.0.0.1.
     #[arg(long, default_value_t = 29536)]
-    pub port: u16,
+    pub(crate) port: u16,
     /// Output directory.
     #[arg(long, default_value = "out/demo")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Do not ask for real-time scheduling (SCHED_FIFO, mlockall, CPU pinning).
     #[arg(long)]
-    pub no_rt: bool,
+    pub(crate) no_rt: bool,
     /// The operator console.
     #[command(flatten)]
-    pub console: super::ConsoleFlags,
+    pub(crate) console: super::ConsoleFlags,
     /// Let the console listen on an address other than loopback (controls still need
     /// the token).
     #[arg(long)]
-    pub allow_remote: bool,
+    pub(crate) allow_remote: bool,
 }
 
 /// The main job: plant on socketcand + the reference controller as a second process, a
@@ -81,31 +81,31 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 
 /// Demo options.
 #[derive(Debug, Clone)]
-pub struct DemoOptions {
+pub(crate) struct DemoOptions {
     /// Config file.
-    pub config: PathBuf,
+    pub(crate) config: PathBuf,
     /// Lockstep (as fast as the two processes can exchange frames) instead of real time.
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// TCP port of the socketcand server.
-    pub port: u16,
+    pub(crate) port: u16,
     /// Output directory (recording, statistics, plot).
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Signals (they stop the demo: INTERRUPTED).
-    pub signals: super::run::Signals,
+    pub(crate) signals: super::run::Signals,
     /// Ask for real-time scheduling (SCHED_FIFO, mlockall, one CPU each).
-    pub realtime_scheduling: bool,
+    pub(crate) realtime_scheduling: bool,
     /// Serve the operator console.
-    pub console: Option<crate::console::ConsoleOptions>,
+    pub(crate) console: Option<crate::console::ConsoleOptions>,
 }
 
 /// What the demo reports.
-pub struct DemoOutcome {
+pub(crate) struct DemoOutcome {
     /// Summary text (table, loop statistics).
-    pub summary: String,
+    pub(crate) summary: String,
     /// The verdict.
-    pub verdict: Verdict,
+    pub(crate) verdict: Verdict,
     /// The console, if one served the demo (it shows the verdict when told).
-    pub console: Option<crate::console::Console>,
+    pub(crate) console: Option<crate::console::Console>,
 }
 
 /// The scheduling the demo asks for: plant loop FIFO 80 with memory locked on the last CPU,
@@ -140,7 +140,7 @@ fn describe(s: &crate::rt::sched::RtSetup) -> String {
 }
 
 /// Run the demo.
-pub fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
+pub(crate) fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
     let config_err = |source| Error::Config {
         path: o.config.display().to_string(),
         source,
@@ -352,7 +352,7 @@ fn summarize(
 }
 
 /// Safe-state intervals from the loop events, s.
-pub fn safe_intervals(events: &[LoopEvent], end_s: f64) -> Vec<(f64, f64)> {
+pub(crate) fn safe_intervals(events: &[LoopEvent], end_s: f64) -> Vec<(f64, f64)> {
     let mut v = Vec::new();
     let mut from = None;
     for e in events {

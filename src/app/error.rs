@@ -67,13 +67,13 @@ pub enum Error {
 
 impl Error {
     /// An I/O error with what was being done.
-    pub fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
+    pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
         let what = what.into();
         move |source| Error::Io { what, source }
     }
 
     /// A missing or unreadable input with what was being read.
-    pub fn input(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
+    pub(crate) fn input(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
         let what = what.into();
         move |source| Error::Input { what, source }
     }
@@ -217,4 +217,4 @@ pub enum RunError {
 }
 
 /// The commands' result.
-pub type Result<T, E = Error> = std::result::Result<T, E>;
+pub(crate) type Result<T, E = Error> = std::result::Result<T, E>;

@@ -10,10 +10,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Recording directory or trace.csv.
-    pub input: PathBuf,
+    pub(crate) input: PathBuf,
     /// Output file (default DIR/trace.mf4 or TRACE.mf4).
     #[arg(long)]
-    pub mf4: Option<PathBuf>,
+    pub(crate) mf4: Option<PathBuf>,
 }
 
 /// Export a recording (or a trace.csv) as ASAM MDF 4.
@@ -38,10 +38,10 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 }
 
 /// Largest trace exported, bytes (the whole trace is held in memory once).
-pub const MAX_TRACE_BYTES: u64 = 2 << 30;
+pub(crate) const MAX_TRACE_BYTES: u64 = 2 << 30;
 
 /// Seconds since 1970 of `YYYY-MM-DDTHH:MM:SSZ` (the recordings' own format), if it is one.
-pub fn parse_utc(s: &str) -> Option<u64> {
+pub(crate) fn parse_utc(s: &str) -> Option<u64> {
     let b = s.as_bytes();
     if b.len() != 20 || b[4] != b'-' || b[7] != b'-' || b[10] != b'T' || b[19] != b'Z' {
         return None;
@@ -65,20 +65,20 @@ pub fn parse_utc(s: &str) -> Option<u64> {
 
 /// What an export wrote.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Exported {
+pub(crate) struct Exported {
     /// Trace records.
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Trace channels (the time included).
-    pub channels: usize,
+    pub(crate) channels: usize,
     /// CAN messages with at least one frame in the recording: one data group each.
-    pub can_messages: usize,
+    pub(crate) can_messages: usize,
     /// CAN frames decoded into those groups.
-    pub can_frames: u64,
+    pub(crate) can_frames: u64,
     /// Frames of `frames.log` left out: an id the DBC does not define or a payload length
     /// it does not allow (a hostile or corrupted command, say), or a remote or error frame.
-    pub frames_not_in_dbc: u64,
+    pub(crate) frames_not_in_dbc: u64,
     /// Lines of `frames.log` that are not candump records (left out).
-    pub lines_unparsed: u64,
+    pub(crate) lines_unparsed: u64,
 }
 
 /// One data group per DBC message seen in `frames.log`: the frame time (s, the recording's
@@ -167,7 +167,7 @@ fn read_bounded(path: &Path) -> Result<String> {
 /// Export `input` (a recording directory or a `trace.csv`) to `out`: the trace as one data
 /// group with units from its column names and, for a recording, every CAN message of its
 /// `frames.log` as a data group of its own with the DBC's signal names and units.
-pub fn mf4(input: &Path, out: &Path) -> Result<Exported> {
+pub(crate) fn mf4(input: &Path, out: &Path) -> Result<Exported> {
     let (trace, meta) = if input.is_dir() {
         (
             input.join("trace.csv"),
@@ -272,7 +272,7 @@ pub fn mf4(input: &Path, out: &Path) -> Result<Exported> {
 }
 
 /// The default output name: `DIR/trace.mf4` or `TRACE.mf4`.
-pub fn default_out(input: &Path) -> PathBuf {
+pub(crate) fn default_out(input: &Path) -> PathBuf {
     if input.is_dir() {
         input.join("trace.mf4")
     } else {

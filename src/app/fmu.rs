@@ -11,14 +11,14 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Config file (packed into the FMU as resources/shaft.toml).
-    pub config: PathBuf,
+    pub(crate) config: PathBuf,
     /// Output file.
     #[arg(long, default_value = "hoist.fmu")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// The hoistsim-fmu shared library (default: $HOISTSIM_FMU_LIBRARY, else
     /// libhoistsim_fmu.so beside this binary).
     #[arg(long)]
-    pub library: Option<PathBuf>,
+    pub(crate) library: Option<PathBuf>,
 }
 
 /// Build an FMI 2.0 co-simulation FMU of the shaft in CONFIG.
@@ -36,14 +36,14 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 }
 
 /// The library's file name as cargo builds it.
-pub const LIBRARY_FILE: &str = "libhoistsim_fmu.so";
+pub(crate) const LIBRARY_FILE: &str = "libhoistsim_fmu.so";
 
 /// Environment variable naming the library when it is not beside the binary.
-pub const LIBRARY_ENV: &str = "HOISTSIM_FMU_LIBRARY";
+pub(crate) const LIBRARY_ENV: &str = "HOISTSIM_FMU_LIBRARY";
 
 /// Where the FMU's library is: `explicit`, else `$HOISTSIM_FMU_LIBRARY`, else beside the
 /// running binary (where `cargo build` puts both) or in its `deps/` (after `cargo test`).
-pub fn find_library(explicit: Option<&Path>) -> Result<PathBuf> {
+pub(crate) fn find_library(explicit: Option<&Path>) -> Result<PathBuf> {
     if let Some(p) = explicit {
         return Ok(p.to_path_buf());
     }
@@ -72,15 +72,15 @@ pub fn find_library(explicit: Option<&Path>) -> Result<PathBuf> {
 
 /// What `build` wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Built {
+pub(crate) struct Built {
     /// The FMU's GUID.
-    pub guid: String,
+    pub(crate) guid: String,
     /// Bytes written.
-    pub bytes: usize,
+    pub(crate) bytes: usize,
 }
 
 /// Build the FMU of the config at `config` into `out` with the library at `library`.
-pub fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> {
+pub(crate) fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> {
     let text = crate::config::read_text(config).map_err(|source| Error::Config {
         path: config.display().to_string(),
         source,

@@ -14,19 +14,19 @@ pub struct Args {
     /// encoder-drift, load-cell-stuck, load-cell-offset, command-drop, command-delay,
     /// command-corrupt, plant-frame-drop, bus-off, controller-silence, emergency-stop), or
     /// `undo KIND`, `claim CLIENT` (command authority for that client), `list` (the plants).
-    pub kind: String,
+    pub(crate) kind: String,
     /// Parameters as key=value (e.g. duration_s=2, cabin=1, end=wheel); for `undo` the kind,
     /// for `claim` the client number.
-    pub params: Vec<String>,
+    pub(crate) params: Vec<String>,
     /// The plant's socket (default: the only running plant's, see --pid).
     #[arg(long, conflicts_with = "pid")]
-    pub socket: Option<PathBuf>,
+    pub(crate) socket: Option<PathBuf>,
     /// The plant with this process id (its default socket).
     #[arg(long)]
-    pub pid: Option<u32>,
+    pub(crate) pid: Option<u32>,
     /// Print the plant's answer as the JSON line it sent.
     #[arg(long)]
-    pub json: bool,
+    pub(crate) json: bool,
 }
 
 /// The plant to talk to: `--socket`, `--pid`, or the only live one.

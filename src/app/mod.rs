@@ -3,7 +3,7 @@
 //! `main.rs` is only the table of them. Shared here: how a command ended (the exit code),
 //! the model flags, the console flags and config loading.
 
-pub mod bus;
+pub(crate) mod bus;
 pub mod check;
 pub mod child;
 pub mod config_reference;
@@ -14,7 +14,7 @@ pub mod export;
 pub mod fmu;
 pub mod inject;
 pub mod monitor;
-pub mod outcome;
+pub(crate) mod outcome;
 pub mod paper;
 pub mod replay;
 pub mod report;
@@ -24,7 +24,7 @@ pub mod simulate;
 pub mod terminal;
 pub mod verdict;
 
-pub use error::{Error, Result};
+pub(crate) use error::{Error, Result};
 
 use crate::config::{Config, RopeModelKind};
 use std::path::{Path, PathBuf};
@@ -83,24 +83,24 @@ impl clap::ValueEnum for RopeModelKind {
 
 /// Flags that override the config's `[model]` and `sim.dt_s`.
 #[derive(Debug, Clone, clap::Args)]
-pub struct ModelFlags {
+pub(crate) struct ModelFlags {
     /// Rope model (overrides model.rope).
     #[arg(long, value_enum)]
-    pub model: Option<RopeModelKind>,
+    pub(crate) model: Option<RopeModelKind>,
     /// Galerkin modes per branch (overrides model.modes).
     #[arg(long)]
-    pub modes: Option<usize>,
+    pub(crate) modes: Option<usize>,
     /// Lumped segments over the shaft depth (overrides model.segments).
     #[arg(long)]
-    pub segments: Option<usize>,
+    pub(crate) segments: Option<usize>,
     /// Plant tick in seconds (overrides sim.dt_s).
     #[arg(long)]
-    pub dt_s: Option<f64>,
+    pub(crate) dt_s: Option<f64>,
 }
 
 impl ModelFlags {
     /// As an override.
-    pub fn to_override(&self) -> ModelOverride {
+    pub(crate) fn to_override(&self) -> ModelOverride {
         ModelOverride {
             rope: self.model,
             modes: self.modes,
@@ -112,23 +112,26 @@ impl ModelFlags {
 
 /// `--console ADDR` and the names it answers under.
 #[derive(Debug, Clone, clap::Args)]
-pub struct ConsoleFlags {
+pub(crate) struct ConsoleFlags {
     /// Serve the operator console here (e.g. 127.0.0.1:8080; port 0 picks one); the URL
     /// with its control token is printed at start. A non-loopback address needs
     /// --allow-remote.
     #[arg(long, value_name = "ADDR")]
-    pub console: Option<std::net::SocketAddr>,
+    pub(crate) console: Option<std::net::SocketAddr>,
     /// A host name the console also answers under (repeatable; its bound address and, on
     /// loopback, `localhost` always): requests naming any other host are refused (DNS
     /// rebinding).
     #[arg(long, value_name = "NAME")]
-    pub console_host: Vec<String>,
+    pub(crate) console_host: Vec<String>,
 }
 
 impl ConsoleFlags {
     /// The console's options, checked now (a non-loopback address without `allow_remote`
     /// is a usage error before anything starts).
-    pub fn options(&self, allow_remote: bool) -> Result<Option<crate::console::ConsoleOptions>> {
+    pub(crate) fn options(
+        &self,
+        allow_remote: bool,
+    ) -> Result<Option<crate::console::ConsoleOptions>> {
         let Some(addr) = self.console else {
             return Ok(None);
         };
@@ -143,7 +146,7 @@ impl ConsoleFlags {
 }
 
 /// Load a config file (validated), with the model flags applied.
-pub fn load(path: &Path, flags: Option<&ModelFlags>) -> Result<Config> {
+pub(crate) fn load(path: &Path, flags: Option<&ModelFlags>) -> Result<Config> {
     let config_err = |source| Error::Config {
         path: path.display().to_string(),
         source,
@@ -161,7 +164,7 @@ pub fn load(path: &Path, flags: Option<&ModelFlags>) -> Result<Config> {
 }
 
 /// The text of a config file, for a recording.
-pub fn load_text(path: &Path) -> Result<String> {
+pub(crate) fn load_text(path: &Path) -> Result<String> {
     read_config_text(path).map_err(|source| Error::Config {
         path: path.display().to_string(),
         source,
@@ -169,38 +172,40 @@ pub fn load_text(path: &Path) -> Result<String> {
 }
 
 /// Write `text` to `path` (a command's output file); the error names the file.
-pub fn write_file(path: &Path, text: &str) -> Result<()> {
+pub(crate) fn write_file(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(Error::io(format!("writing {}", path.display())))
 }
 
 /// A directory given on the command line, created if missing.
-pub fn out_dir(dir: &Path) -> Result<PathBuf> {
+pub(crate) fn out_dir(dir: &Path) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).map_err(Error::io(format!("creating {}", dir.display())))?;
     Ok(dir.to_path_buf())
 }
 
 /// Read a config or scenario file: a regular file of at most [`crate::config::MAX_FILE_BYTES`]
 /// (a device, a FIFO or a huge file is refused, never read until memory runs out).
-pub fn read_config_text(path: &std::path::Path) -> Result<String, crate::config::ConfigError> {
+pub(crate) fn read_config_text(
+    path: &std::path::Path,
+) -> Result<String, crate::config::ConfigError> {
     crate::config::read_text(path)
 }
 
 /// Model overrides from the command line (flags win over the config file).
 #[derive(Debug, Clone, Default)]
-pub struct ModelOverride {
+pub(crate) struct ModelOverride {
     /// `--model`.
-    pub rope: Option<RopeModelKind>,
+    pub(crate) rope: Option<RopeModelKind>,
     /// `--modes`.
-    pub modes: Option<usize>,
+    pub(crate) modes: Option<usize>,
     /// `--segments`.
-    pub segments: Option<usize>,
+    pub(crate) segments: Option<usize>,
     /// `--dt-s`.
-    pub dt_s: Option<f64>,
+    pub(crate) dt_s: Option<f64>,
 }
 
 impl ModelOverride {
     /// Apply to a config and re-validate it.
-    pub fn apply(&self, cfg: &mut Config) -> Result<(), crate::config::ConfigError> {
+    pub(crate) fn apply(&self, cfg: &mut Config) -> Result<(), crate::config::ConfigError> {
         if let Some(r) = self.rope {
             cfg.model.rope = r;
         }

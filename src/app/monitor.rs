@@ -316,7 +316,7 @@ impl Warnings {
 }
 
 /// The supervision function that tripped last in a live view: (function, time, value).
-pub fn latest_trip(
+pub(crate) fn latest_trip(
     v: &crate::rt::snapshot::LiveView,
 ) -> Option<(crate::plant::hoist::supervision::Function, f64, f64)> {
     use crate::plant::hoist::supervision::FUNCTIONS;

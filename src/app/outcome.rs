@@ -7,29 +7,26 @@ use crate::rt::stats::Report;
 use crate::rt::HilLoop;
 
 /// What a finished run reports.
+#[derive(Debug)]
 pub struct RunOutcome {
     /// Statistics.
     pub report: Report,
     /// Final plant outputs.
-    pub final_out: crate::plant::Outputs,
-    /// Plant fault, if any.
-    pub fault: Option<crate::plant::PlantFault>,
-    /// Watchdog tripped during the run.
-    pub watchdog_tripped: bool,
+    pub(crate) final_out: crate::plant::Outputs,
     /// The loop's events (mode changes with causes, stalls, supervision trips).
-    pub events: Vec<LoopEvent>,
+    pub(crate) events: Vec<LoopEvent>,
     /// The scenario report, if a scenario ran.
-    pub scenario: Option<crate::scenario::report::ScenarioReport>,
+    pub(crate) scenario: Option<crate::scenario::report::ScenarioReport>,
     /// Why the recording stopped early (a write failed), if it did.
-    pub recording_error: Option<String>,
+    pub(crate) recording_error: Option<String>,
     /// A signal ended the run.
-    pub interrupted: Option<Interruption>,
+    pub(crate) interrupted: Option<Interruption>,
     /// The console, still serving: [`crate::console::Console::end`] shows the verdict.
-    pub console: Option<crate::console::Console>,
+    pub(crate) console: Option<crate::console::Console>,
 }
 
 /// `SIGINT`, `SIGTERM` or `signal N`.
-pub fn signal_name(sig: i32) -> String {
+pub(crate) fn signal_name(sig: i32) -> String {
     match sig {
         libc::SIGINT => "SIGINT".into(),
         libc::SIGTERM => "SIGTERM".into(),
@@ -39,24 +36,27 @@ pub fn signal_name(sig: i32) -> String {
 
 /// Where a signal caught the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interruption {
+pub(crate) struct Interruption {
     /// The signal.
-    pub signal: i32,
+    pub(crate) signal: i32,
     /// Ticks done.
-    pub tick: u64,
+    pub(crate) tick: u64,
     /// Plant time, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// Cabin 1's depth, m.
-    pub depth_m: f64,
+    pub(crate) depth_m: f64,
     /// Cabin 1's speed, m/s (up positive).
-    pub speed_m_s: f64,
+    pub(crate) speed_m_s: f64,
     /// The plant's mode.
-    pub mode: crate::rt::latch::Mode,
+    pub(crate) mode: crate::rt::latch::Mode,
 }
 
 impl Interruption {
     /// Of a loop stopped now by `signal`.
-    pub fn of<B: Bus, H: crate::rt::hooks::TickHooks>(signal: i32, lp: &HilLoop<B, H>) -> Self {
+    pub(crate) fn of<B: Bus, H: crate::rt::hooks::TickHooks>(
+        signal: i32,
+        lp: &HilLoop<B, H>,
+    ) -> Self {
         let c = &lp.outputs().cabin[0];
         Self {
             signal,
@@ -68,7 +68,7 @@ impl Interruption {
         }
     }
     /// The verdict's line.
-    pub fn text(&self) -> String {
+    pub(crate) fn text(&self) -> String {
         format!(
             "interrupted by {} at t = {:.3} s (tick {}): cabin 1 at {:.3} m moving {:+.2} m/s (up +), mode {}; the run did not end by itself",
             signal_name(self.signal),

@@ -14,10 +14,10 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// Directory holding the paper-case*.toml configs.
     #[arg(long, default_value = "config")]
-    pub config_dir: PathBuf,
+    pub(crate) config_dir: PathBuf,
     /// Output directory for validation-table.md and the figures.
     #[arg(long, default_value = "out/paper")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 /// Run the paper's case studies 1-3 with every model: validation table and figures. A bar
@@ -50,15 +50,15 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
 }
 
 /// One run of the table.
-pub struct Row {
+pub(crate) struct Row {
     /// Case label.
-    pub case: &'static str,
+    pub(crate) case: &'static str,
     /// The run.
-    pub result: RunResult,
+    pub(crate) result: RunResult,
     /// Wheel radius, m (to plot drum-surface kinematics).
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
     /// End of the trip (the drum at rest at the target), s.
-    pub trip_end_s: f64,
+    pub(crate) trip_end_s: f64,
 }
 
 const CASES: &[(&str, &str)] = &[
@@ -89,19 +89,19 @@ fn run(cfg: &Config, rope: RopeModelKind, res: usize) -> RunResult {
 }
 
 /// One case under the other tail-rope formulation (`tail_rope.formulation = "rigid"`).
-pub struct TailRow {
+pub(crate) struct TailRow {
     /// Case label.
-    pub case: &'static str,
+    pub(crate) case: &'static str,
     /// Model label.
-    pub model: String,
+    pub(crate) model: String,
     /// The momentum-flux run (the default).
-    pub flux: RunResult,
+    pub(crate) flux: RunResult,
     /// The rigid run.
-    pub rigid: RunResult,
+    pub(crate) rigid: RunResult,
 }
 
 /// Run every case with lumped n = 200 and galerkin-sc N = 3 in both tail formulations.
-pub fn run_tails(
+pub(crate) fn run_tails(
     config_dir: &Path,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<TailRow>, crate::config::ConfigError> {
@@ -133,7 +133,7 @@ pub fn run_tails(
 }
 
 /// The two tail formulations side by side.
-pub fn tail_table(rows: &[TailRow]) -> String {
+pub(crate) fn tail_table(rows: &[TailRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| case | model | max u1 [m] flux / rigid | dynamic swing u1 [m] flux / rigid | largest difference of u1 [mm] | at t [s] | energy residual flux / rigid | mass-change work, rigid [kJ] |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
@@ -173,11 +173,11 @@ pub fn tail_table(rows: &[TailRow]) -> String {
 }
 
 /// Runs [`write_all`] makes: every case with every model, and the tail comparison.
-pub const RUNS: usize = CASES.len() * MODELS.len() + CASES.len() * 4;
+pub(crate) const RUNS: usize = CASES.len() * MODELS.len() + CASES.len() * 4;
 
 /// Run everything and write `validation-table.md` (the three tables) and the figures into
 /// `out`; returns the tables' text. `progress` is told each finished run (of [`RUNS`]).
-pub fn write_all(
+pub(crate) fn write_all(
     config_dir: &Path,
     out: &Path,
     progress: &mut dyn FnMut(&str),
@@ -204,7 +204,7 @@ pub fn write_all(
 }
 
 /// Run every case with every model (configs are read from `config_dir`).
-pub fn run_all(
+pub(crate) fn run_all(
     config_dir: &Path,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<Row>, crate::config::ConfigError> {
@@ -226,7 +226,7 @@ pub fn run_all(
 }
 
 /// The markdown table.
-pub fn table(rows: &[Row]) -> String {
+pub(crate) fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| case | model | static u1 [m] | max u1 [m] | at t [s] | dynamic swing u1 [m] | window [s] | raw swing u1 [m] | wheel tension at t = 0 [kN] | peak wheel tension [kN] | min wheel tension [kN] | slack events | energy residual |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -314,7 +314,7 @@ fn compare_until(reference: &Row) -> f64 {
 /// The tension of every model against lumped n = 200: at t = 0 and the largest deviation of
 /// 20 ms means over the trip (see [`tension_deviation`]), both branches, at the wheel and at
 /// the cabin; last, galerkin-sc N = 10 against lumped n = 800 (the two finest runs).
-pub fn tension_table(rows: &[Row]) -> String {
+pub(crate) fn tension_table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| case | model | compared until [s] | wheel, t = 0 | wheel, worst over the trip | at t [s] | cabin, t = 0 | cabin, worst over the trip | at t [s] |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
@@ -393,7 +393,7 @@ fn series<'a>(
 }
 
 /// Write the comparison figures into `dir`.
-pub fn figures(dir: &Path, rows: &[Row]) -> Result<(), OutputError> {
+pub(crate) fn figures(dir: &Path, rows: &[Row]) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.display().to_string(),
         source,

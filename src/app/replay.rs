@@ -24,10 +24,10 @@ use std::path::Path;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Recording directory (from `run --record`).
-    pub dir: std::path::PathBuf,
+    pub(crate) dir: std::path::PathBuf,
     /// Output trace (default DIR/replay-trace.csv).
     #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
+    pub(crate) out: Option<std::path::PathBuf>,
 }
 
 /// Re-run a recording offline; exit 1 unless its trace and frames are reproduced bit for bit.
@@ -81,18 +81,18 @@ pub struct ReplayOutcome {
     /// First differing trace line (1-based), if any.
     pub first_difference: Option<usize>,
     /// The recording ended early at this tick (no final `meta.json`, or a cut-off file).
-    pub truncated_at: Option<u64>,
+    pub(crate) truncated_at: Option<u64>,
     /// Why, when the recording says (e.g. the disk was full).
-    pub failure: Option<String>,
+    pub(crate) failure: Option<String>,
     /// Plant frames of the candump log compared with the replay.
-    pub frames_checked: u64,
+    pub(crate) frames_checked: u64,
     /// The first logged plant frame that differs: (tick, id).
-    pub frame_difference: Option<(u64, u32)>,
+    pub(crate) frame_difference: Option<(u64, u32)>,
 }
 
 impl ReplayOutcome {
     /// Trace and frames identical.
-    pub fn passed(&self) -> bool {
+    pub(crate) fn passed(&self) -> bool {
         self.identical && self.frame_difference.is_none()
     }
 }
@@ -105,7 +105,7 @@ fn file_err(p: &Path, m: impl ToString) -> ReplayError {
 }
 
 /// Largest recording file read, bytes (a 1-hour soak's trace is ~40 MB).
-pub const MAX_FILE_BYTES: u64 = 8 << 30;
+pub(crate) const MAX_FILE_BYTES: u64 = 8 << 30;
 
 fn read(p: &Path) -> Result<String, ReplayError> {
     let m = std::fs::metadata(p).map_err(|e| file_err(p, e))?;

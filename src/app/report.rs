@@ -12,23 +12,23 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The verdict file a run leaves in its recording.
-pub const VERDICT_FILE: &str = "verdict.json";
+pub(crate) const VERDICT_FILE: &str = "verdict.json";
 /// The statistics file a run leaves in its recording.
-pub const STATS_FILE: &str = "stats.json";
+pub(crate) const STATS_FILE: &str = "stats.json";
 /// Points per chart line at most (the trace is decimated by min/max pairs to keep peaks).
-pub const MAX_POINTS: usize = 2000;
+pub(crate) const MAX_POINTS: usize = 2000;
 /// Largest trace a report reads, bytes (a 4-hour run at 100 Hz is about 1 GB; beyond this
 /// the report refuses rather than exhaust memory).
-pub const MAX_TRACE_BYTES: u64 = 2 << 30;
+pub(crate) const MAX_TRACE_BYTES: u64 = 2 << 30;
 
 /// `hoistsim report DIR`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Recording directory (from `--record`, or a demo's out/demo/recording).
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Output file (default DIR/report.html).
     #[arg(long)]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
 }
 
 /// Write one self-contained HTML page of a recorded run.
@@ -41,7 +41,7 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 /// Save the verdict into a recording (the command that made it, before printing it). A
 /// failed write (a full disk) does not hide the verdict: it becomes one of its reasons (the
 /// recording is incomplete), and the command still prints it and exits with its code.
-pub fn keep_verdict(dir: &Path, v: &mut super::verdict::Verdict) {
+pub(crate) fn keep_verdict(dir: &Path, v: &mut super::verdict::Verdict) {
     v.verdict = v.outcome();
     let p = dir.join(VERDICT_FILE);
     let text = serde_json::to_string_pretty(&*v).unwrap_or_default() + "\n";
@@ -56,12 +56,16 @@ pub fn keep_verdict(dir: &Path, v: &mut super::verdict::Verdict) {
 
 /// Save the loop statistics into a recording; a failed write is a reason of `v` (as
 /// [`keep_verdict`]).
-pub fn keep_stats(dir: &Path, r: &crate::rt::stats::Report, v: &mut super::verdict::Verdict) {
+pub(crate) fn keep_stats(
+    dir: &Path,
+    r: &crate::rt::stats::Report,
+    v: &mut super::verdict::Verdict,
+) {
     keep_json(&dir.join(STATS_FILE), r, "the statistics", v)
 }
 
 /// Write `value` as JSON to `path` (e.g. `--stats-json`); a failed write is a reason of `v`.
-pub fn keep_json<T: serde::Serialize>(
+pub(crate) fn keep_json<T: serde::Serialize>(
     path: &Path,
     value: &T,
     what: &str,
@@ -452,7 +456,7 @@ fn read(dir: &Path, name: &str) -> Option<String> {
 }
 
 /// Write the report of the recording in `dir` to `out` (default `DIR/report.html`).
-pub fn write(dir: &Path, out: Option<&Path>) -> Result<PathBuf> {
+pub(crate) fn write(dir: &Path, out: Option<&Path>) -> Result<PathBuf> {
     let meta = crate::record::meta::Meta::read(dir)
         .map_err(|e| Error::Usage(format!("{}: not a recording: {e}", dir.display())))?;
     let trace = dir.join("trace.csv");

@@ -29,81 +29,81 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Config file.
-    pub config: PathBuf,
+    pub(crate) config: PathBuf,
     /// socketcand:HOST:PORT (serve), socketcan:IFACE, or null.
     #[arg(long, default_value = "socketcand:127.0.0.1:29536")]
-    pub bus: BusSpec,
+    pub(crate) bus: BusSpec,
     /// Tick rate; sets sim.dt_s = 1/rate (default: from the config).
     #[arg(long)]
-    pub rate_hz: Option<f64>,
+    pub(crate) rate_hz: Option<f64>,
     /// Lockstep (virtual time): one tick per valid command frame.
     #[arg(long)]
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// As fast as possible with the built-in reference controller in this process (no bus).
     #[arg(long, conflicts_with = "lockstep")]
-    pub fast: bool,
+    pub(crate) fast: bool,
     /// Record frames, trace and inputs into this directory (replayable).
     #[arg(long)]
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
     /// Overwrite an existing recording in --record DIR.
     #[arg(long)]
-    pub force: bool,
+    pub(crate) force: bool,
     /// Write loop statistics (JSON) here at exit.
     #[arg(long)]
-    pub stats_json: Option<PathBuf>,
+    pub(crate) stats_json: Option<PathBuf>,
     /// Stop after this much simulated time, s.
     #[arg(long)]
-    pub duration_s: Option<f64>,
+    pub(crate) duration_s: Option<f64>,
     /// Exit once in the safe state with the drum held this long (simulated s).
     #[arg(long)]
-    pub exit_on_safe_stop_s: Option<f64>,
+    pub(crate) exit_on_safe_stop_s: Option<f64>,
     /// SCHED_FIFO priority for the loop thread (warns and continues if refused).
     #[arg(long)]
-    pub fifo: Option<i32>,
+    pub(crate) fifo: Option<i32>,
     /// mlockall (warns and continues if refused).
     #[arg(long)]
-    pub mlockall: bool,
+    pub(crate) mlockall: bool,
     /// Pin the loop thread to this CPU.
     #[arg(long)]
-    pub cpu: Option<usize>,
+    pub(crate) cpu: Option<usize>,
     /// Spin this long before each deadline, us.
     #[arg(long, default_value_t = 100)]
-    pub spin_us: u64,
+    pub(crate) spin_us: u64,
     /// Live status line period, s (0 = off).
     #[arg(long, default_value_t = 1.0)]
-    pub status_every_s: f64,
+    pub(crate) status_every_s: f64,
     /// Run this scenario's events and expectations inside the loop (against whatever
     /// controller is on the bus); the report is printed at the end.
     #[arg(long)]
-    pub scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Serve `hoistsim inject` on this unix socket (default: inject-PID.sock in the user's
     /// private runtime directory).
     #[arg(long)]
-    pub inject_socket: Option<PathBuf>,
+    pub(crate) inject_socket: Option<PathBuf>,
     /// Do not serve live injections.
     #[arg(long, conflicts_with = "inject_socket")]
-    pub no_inject: bool,
+    pub(crate) no_inject: bool,
     /// Append a JSON line of interval statistics (lateness percentiles, overruns, frames,
     /// RSS) to this file every --stats-every-s (soak runs).
     #[arg(long)]
-    pub stats_log: Option<PathBuf>,
+    pub(crate) stats_log: Option<PathBuf>,
     /// Interval of --stats-log, s.
     #[arg(long, default_value_t = 60.0)]
-    pub stats_every_s: f64,
+    pub(crate) stats_every_s: f64,
     /// Let socketcand (and the console) listen on an address other than loopback (other
     /// hosts can then reach the plant: see README "Security").
     #[arg(long)]
-    pub allow_remote: bool,
+    pub(crate) allow_remote: bool,
     /// Only this peer address may connect to socketcand (repeatable).
     #[arg(long, value_name = "IP")]
-    pub allow_client: Vec<std::net::IpAddr>,
+    pub(crate) allow_client: Vec<std::net::IpAddr>,
     /// Only this peer may ever command (IP, or IP:PORT): it alone gets client number 1,
     /// kept free for it; every other client's commands are rejected and counted.
     #[arg(long, value_name = "IP[:PORT]", alias = "command-client")]
-    pub commander: Option<PeerArg>,
+    pub(crate) commander: Option<PeerArg>,
     /// The operator console.
     #[command(flatten)]
-    pub console: super::ConsoleFlags,
+    pub(crate) console: super::ConsoleFlags,
 }
 
 /// Check a flag's value against its range.
@@ -118,7 +118,7 @@ fn flag_in(name: &str, v: f64, lo: f64, hi: f64, unit: &str) -> super::Result<()
 }
 
 /// An output file's directory must exist now: a bad path fails before the run, not after it.
-pub fn check_output_path(flag: &str, p: &std::path::Path) -> super::Result<()> {
+pub(crate) fn check_output_path(flag: &str, p: &std::path::Path) -> super::Result<()> {
     let dir = match p.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => std::path::Path::new("."),
@@ -239,47 +239,47 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
 
 /// Options of a run.
 #[derive(Debug, Clone)]
-pub struct RunOptions {
+pub(crate) struct RunOptions {
     /// Tick rate, Hz (sets dt = 1/rate).
-    pub rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// Lockstep instead of real time.
-    pub lockstep: bool,
+    pub(crate) lockstep: bool,
     /// Record into this directory.
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
     /// Overwrite an existing recording there.
-    pub force: bool,
+    pub(crate) force: bool,
     /// Write the statistics report here.
-    pub stats_json: Option<PathBuf>,
+    pub(crate) stats_json: Option<PathBuf>,
     /// Stop after this much simulated time, s.
-    pub duration_s: Option<f64>,
+    pub(crate) duration_s: Option<f64>,
     /// Stop once safe and held this long (simulated s).
-    pub exit_on_safe_stop_s: Option<f64>,
+    pub(crate) exit_on_safe_stop_s: Option<f64>,
     /// Real-time thread options.
-    pub rt: RtOptions,
+    pub(crate) rt: RtOptions,
     /// Spin this long before each deadline, us.
-    pub spin_us: u64,
+    pub(crate) spin_us: u64,
     /// Live status line period, s (0 = off).
-    pub status_every_s: f64,
+    pub(crate) status_every_s: f64,
     /// A scenario whose events and expectations run inside the loop.
-    pub scenario: Option<crate::scenario::Scenario>,
+    pub(crate) scenario: Option<crate::scenario::Scenario>,
     /// Serve live injections (`hoistsim inject`) on this unix socket.
-    pub inject_socket: Option<PathBuf>,
+    pub(crate) inject_socket: Option<PathBuf>,
     /// Append one JSON line of interval statistics here every `stats_every_s` (soak runs).
-    pub stats_log: Option<PathBuf>,
+    pub(crate) stats_log: Option<PathBuf>,
     /// Interval of `stats_log`, s (wall clock).
-    pub stats_every_s: f64,
+    pub(crate) stats_every_s: f64,
     /// Stops the run (signals, an embedding caller) and records the signal.
-    pub signals: Signals,
+    pub(crate) signals: Signals,
     /// Serve the operator console (`--console ADDR`).
-    pub console: Option<crate::console::ConsoleOptions>,
+    pub(crate) console: Option<crate::console::ConsoleOptions>,
 }
 
 /// SIGINT and SIGTERM for a run: they set `stop` (the run then ends cleanly: statistics and
 /// recording are written) and `signal` says which arrived (the verdict is INTERRUPTED).
-pub type Signals = crate::rt::stop::Shutdown;
+pub(crate) type Signals = crate::rt::stop::Shutdown;
 
 /// Catch SIGINT and SIGTERM from now on.
-pub fn install_signals() -> std::io::Result<Signals> {
+pub(crate) fn install_signals() -> std::io::Result<Signals> {
     let s = Signals::default();
     for sig in [libc::SIGINT, libc::SIGTERM] {
         signal_hook::flag::register_usize(sig, s.signal.clone(), sig as usize)?;
@@ -289,7 +289,7 @@ pub fn install_signals() -> std::io::Result<Signals> {
 }
 
 /// Record the session into `dir` (refusing an existing recording unless `force`).
-pub fn start_recording<B: Bus, H: crate::rt::hooks::TickHooks>(
+pub(crate) fn start_recording<B: Bus, H: crate::rt::hooks::TickHooks>(
     s: &mut Session<B, H>,
     dir: &std::path::Path,
     config_text: &str,
@@ -309,7 +309,7 @@ pub fn start_recording<B: Bus, H: crate::rt::hooks::TickHooks>(
 }
 
 /// Run the plant on an opened bus. `config_text` is stored with a recording for replay.
-pub fn run(
+pub(crate) fn run(
     cfg: &Config,
     config_text: &str,
     open: OpenBus,
@@ -522,8 +522,6 @@ pub fn run(
     Ok(RunOutcome {
         report,
         final_out: *lp.outputs(),
-        fault: lp.fault(),
-        watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario,
         recording_error: ended.recording_error.clone(),
@@ -534,7 +532,7 @@ pub fn run(
 
 /// Start the console and say where it is: the URL with the token on stdout (for the operator
 /// and for scripts), the view-only URL in the log.
-pub fn start_console(
+pub(crate) fn start_console(
     o: &crate::console::ConsoleOptions,
     src: crate::console::ConsoleSources,
 ) -> Result<crate::console::Console, crate::console::ConsoleError> {
@@ -597,8 +595,6 @@ pub fn run_fast(
     Ok(RunOutcome {
         report,
         final_out: *lp.outputs(),
-        fault: lp.fault(),
-        watchdog_tripped: lp.latch_state().watchdog_fault,
         events: lp.log().iter().copied().collect(),
         scenario: None,
         recording_error: ended.recording_error.clone(),

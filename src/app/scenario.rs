@@ -23,37 +23,37 @@ pub struct Args {
     /// Scenario file(s) (TOML), e.g. config/scenarios/estop-full-speed-up.toml, or
     /// directories of them: several run as a campaign, in parallel on the cores.
     #[arg(required = true, num_args = 1..)]
-    pub files: Vec<PathBuf>,
+    pub(crate) files: Vec<PathBuf>,
     /// Write JUnit XML here (one test case per expectation, one per verdict).
     #[arg(long)]
-    pub junit: Option<PathBuf>,
+    pub(crate) junit: Option<PathBuf>,
     /// Shaft config (default: the scenario's `config`).
     #[arg(long)]
-    pub config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Real time over socketcand with the controller as a second process (default:
     /// virtual time, deterministic).
     #[arg(long)]
-    pub realtime: bool,
+    pub(crate) realtime: bool,
     /// socketcand port for --realtime.
     #[arg(long, default_value_t = 29537)]
-    pub port: u16,
+    pub(crate) port: u16,
     /// Record frames, trace, inputs and faults (replayable).
     #[arg(long)]
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
     /// Overwrite an existing recording in --record DIR.
     #[arg(long)]
-    pub force: bool,
+    pub(crate) force: bool,
     /// Also write the report as JSON.
     #[arg(long)]
-    pub json: Option<PathBuf>,
+    pub(crate) json: Option<PathBuf>,
     /// The operator console (in virtual time the run is then paced to the wall clock and
     /// the trip waits for the console's Start button).
     #[command(flatten)]
-    pub console: super::ConsoleFlags,
+    pub(crate) console: super::ConsoleFlags,
     /// Let the console listen on an address other than loopback (controls still need
     /// the token).
     #[arg(long)]
-    pub allow_remote: bool,
+    pub(crate) allow_remote: bool,
 }
 
 /// Run one rehearsal, or a campaign of several in parallel; print each report, the verdict
@@ -138,23 +138,23 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 
 /// Options.
 #[derive(Debug, Clone)]
-pub struct ScenarioOptions {
+pub(crate) struct ScenarioOptions {
     /// Scenario file.
-    pub file: PathBuf,
+    pub(crate) file: PathBuf,
     /// Shaft config (overrides the scenario's `config`).
-    pub config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Real time over socketcand instead of virtual time.
-    pub realtime: bool,
+    pub(crate) realtime: bool,
     /// socketcand port for `--realtime`.
-    pub port: u16,
+    pub(crate) port: u16,
     /// Record into this directory.
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
     /// Overwrite an existing recording there.
-    pub force: bool,
+    pub(crate) force: bool,
     /// Signals (they stop the rehearsal: INTERRUPTED).
-    pub signals: super::run::Signals,
+    pub(crate) signals: super::run::Signals,
     /// Serve the operator console (virtual time is then paced to the wall clock).
-    pub console: Option<crate::console::ConsoleOptions>,
+    pub(crate) console: Option<crate::console::ConsoleOptions>,
 }
 
 /// Load the scenario and the shaft config it names.
@@ -181,19 +181,19 @@ pub fn load(file: &Path, config: Option<&Path>) -> Result<(Scenario, Config, Str
 
 /// A scenario's outcome: its report, the verdict (the loop's own record and the
 /// expectations, one rule with `run` and `demo`) and the loop's statistics.
-pub struct ScenarioOutcome {
+pub(crate) struct ScenarioOutcome {
     /// The report.
-    pub report: ScenarioReport,
+    pub(crate) report: ScenarioReport,
     /// The verdict.
-    pub verdict: Verdict,
+    pub(crate) verdict: Verdict,
     /// The loop's statistics.
-    pub stats: crate::rt::stats::Report,
+    pub(crate) stats: crate::rt::stats::Report,
     /// The console, if one served the rehearsal (it shows the verdict when told).
-    pub console: Option<crate::console::Console>,
+    pub(crate) console: Option<crate::console::Console>,
 }
 
 /// Run one scenario.
-pub fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
+pub(crate) fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
     let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
     let limits = super::verdict::Limits::of(&cfg);
     if !o.realtime {
@@ -362,7 +362,7 @@ fn watched(
 
 /// Scenario files from the command line: files as given, directories as their `*.toml`
 /// files in name order.
-pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
@@ -387,11 +387,11 @@ pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 /// One campaign entry: the file and how it ended.
-pub type CampaignResult = (PathBuf, Result<ScenarioOutcome>);
+pub(crate) type CampaignResult = (PathBuf, Result<ScenarioOutcome>);
 
 /// Run every file in virtual time, as many at once as there are cores; results in the
 /// files' order.
-pub fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult> {
+pub(crate) fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult> {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(files.len())
@@ -435,7 +435,7 @@ pub fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult>
 }
 
 /// (passed, failed, could not run).
-pub fn tally(c: &[CampaignResult]) -> (usize, usize, usize) {
+pub(crate) fn tally(c: &[CampaignResult]) -> (usize, usize, usize) {
     c.iter().fold((0, 0, 0), |(p, f, e), (_, r)| match r {
         Ok(o) if o.verdict.passed() => (p + 1, f, e),
         Ok(_) => (p, f + 1, e),
@@ -444,7 +444,7 @@ pub fn tally(c: &[CampaignResult]) -> (usize, usize, usize) {
 }
 
 /// The campaign as JUnit XML (scenarios that could not run are a failed `verdict` case).
-pub fn junit(c: &[CampaignResult]) -> String {
+pub(crate) fn junit(c: &[CampaignResult]) -> String {
     let names: Vec<String> = c.iter().map(|(f, _)| f.display().to_string()).collect();
     let errors: Vec<(ScenarioReport, Vec<String>)> = c
         .iter()

@@ -19,19 +19,19 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Config file (TOML).
-    pub config: std::path::PathBuf,
+    pub(crate) config: std::path::PathBuf,
     /// Model overrides.
     #[command(flatten)]
-    pub flags: super::ModelFlags,
+    pub(crate) flags: super::ModelFlags,
     /// Output directory (default: a run folder of its own, out/simulate/CONFIG-MODEL).
     #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
+    pub(crate) out: Option<std::path::PathBuf>,
     /// Skip the PNG plots.
     #[arg(long)]
-    pub no_plots: bool,
+    pub(crate) no_plots: bool,
     /// Write a trace of more than 2 000 000 rows (see README "Reliability").
     #[arg(long)]
-    pub allow_large_output: bool,
+    pub(crate) allow_large_output: bool,
 }
 
 /// Run a whole prescribed trip faster than real time; write trace.csv, summary.json, PNGs;
@@ -72,7 +72,7 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
 }
 
 /// The lines `simulate` prints about a run.
-pub fn summary_text(label: &str, res: &RunResult) -> String {
+pub(crate) fn summary_text(label: &str, res: &RunResult) -> String {
     use std::fmt::Write as _;
     let s = &res.summary;
     let mut t = String::new();
@@ -110,17 +110,17 @@ pub fn summary_text(label: &str, res: &RunResult) -> String {
 
 /// Most trace rows `simulate` writes unless `--allow-large-output` (about 1.4 GB of CSV and as
 /// much memory while the run lasts).
-pub const MAX_TRACE_ROWS: u64 = 2_000_000;
+pub(crate) const MAX_TRACE_ROWS: u64 = 2_000_000;
 
 /// The trace rows a batch run of `cfg` writes (every `sim.trace_every` ticks, plus the ends).
-pub fn trace_rows(cfg: &Config) -> u64 {
+pub(crate) fn trace_rows(cfg: &Config) -> u64 {
     let model = crate::model::build(cfg);
     let ticks = ((model.motion.end_time_s() + cfg.sim.settle_s) / cfg.sim.dt_s).ceil();
     (ticks / cfg.sim.trace_every as f64) as u64 + 2
 }
 
 /// Refuse a run whose trace would pass [`MAX_TRACE_ROWS`] unless `allow`.
-pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), super::Error> {
+pub(crate) fn check_output_size(cfg: &Config, allow: bool) -> Result<(), super::Error> {
     let rows = trace_rows(cfg);
     if rows > MAX_TRACE_ROWS && !allow {
         return Err(super::Error::Usage(format!(
@@ -133,7 +133,7 @@ pub fn check_output_size(cfg: &Config, allow: bool) -> Result<(), super::Error> 
 }
 
 /// Run the configured trip; `progress` sees (done, total) ticks.
-pub fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResult) {
+pub(crate) fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResult) {
     let model = crate::model::build(cfg);
     let res = run_trip(&model, cfg.sim.settle_s, cfg.sim.trace_every, progress);
     (model, res)
@@ -142,7 +142,7 @@ pub fn simulate(cfg: &Config, progress: impl FnMut(u64, u64)) -> (Model, RunResu
 /// Where `simulate` writes without `--out`: a folder of this run's own,
 /// `out/simulate/<config file stem>-<model>` (e.g. `out/simulate/paper-case1-lumped-n100`), so
 /// two runs never mix their files.
-pub fn default_run_dir(config: &Path, cfg: &Config) -> std::path::PathBuf {
+pub(crate) fn default_run_dir(config: &Path, cfg: &Config) -> std::path::PathBuf {
     let stem = config
         .file_stem()
         .map_or_else(|| "config".into(), |s| s.to_string_lossy().into_owned());
@@ -164,7 +164,11 @@ pub fn default_run_dir(config: &Path, cfg: &Config) -> std::path::PathBuf {
 /// Write `trace.csv` and `summary.json` into `dir`; the summary carries the run's
 /// provenance (tool version, commit, DBC and config hashes, start time) like a recording's
 /// `meta.json`.
-pub fn write_results(dir: &Path, res: &RunResult, config_text: &str) -> Result<(), OutputError> {
+pub(crate) fn write_results(
+    dir: &Path,
+    res: &RunResult,
+    config_text: &str,
+) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let p = dir.join("trace.csv");
     let f = std::fs::File::create(&p).map_err(io_err(&p))?;
@@ -186,7 +190,7 @@ pub fn write_results(dir: &Path, res: &RunResult, config_text: &str) -> Result<(
 }
 
 /// Write the per-run figures (like the paper's Figs. 4-8) into `dir`.
-pub fn write_plots(dir: &Path, res: &RunResult) -> Result<Vec<String>, OutputError> {
+pub(crate) fn write_plots(dir: &Path, res: &RunResult) -> Result<Vec<String>, OutputError> {
     let tr = &res.trace;
     let pts = |f: &dyn Fn(&crate::plant::Outputs) -> f64| {
         tr.iter().map(|o| (o.t_s, f(o))).collect::<Vec<_>>()

@@ -15,7 +15,7 @@ pub fn interactive() -> bool {
 }
 
 /// Draw `text` as the status line (cut to the terminal's width).
-pub fn draw(text: &str) {
+pub(crate) fn draw(text: &str) {
     let width = std::env::var("COLUMNS")
         .ok()
         .and_then(|c| c.parse::<usize>().ok())
@@ -30,7 +30,7 @@ pub fn draw(text: &str) {
 }
 
 /// Clear the status line for good (the run ended: what follows is the summary).
-pub fn finish() {
+pub(crate) fn finish() {
     if let Ok(mut l) = LINE.lock() {
         if l.take().is_some() {
             let mut e = std::io::stderr().lock();

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "UPPERCASE")]
-pub enum Outcome {
+pub(crate) enum Outcome {
     /// No reason against it.
     #[default]
     Pass,
@@ -39,7 +39,7 @@ pub enum Outcome {
 
 impl Outcome {
     /// `PASS`, `FAILED`, `INCONCLUSIVE`, `INTERRUPTED`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Outcome::Pass => "PASS",
             Outcome::Failed => "FAILED",
@@ -48,7 +48,7 @@ impl Outcome {
         }
     }
     /// How the command ends.
-    pub fn ended(self) -> Ended {
+    pub(crate) fn ended(self) -> Ended {
         match self {
             Outcome::Pass => Ended::Pass,
             Outcome::Failed => Ended::Failed,
@@ -60,22 +60,22 @@ impl Outcome {
 
 /// A verdict: its outcome follows from what it holds.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct Verdict {
+pub(crate) struct Verdict {
     /// The outcome (written for readers of `verdict.json`; recomputed from the rest).
     #[serde(default = "pass")]
-    pub verdict: Outcome,
+    pub(crate) verdict: Outcome,
     /// Why it failed.
     #[serde(default)]
-    pub reasons: Vec<String>,
+    pub(crate) reasons: Vec<String>,
     /// Why its timing is invalid (INCONCLUSIVE).
     #[serde(default)]
-    pub timing: Vec<String>,
+    pub(crate) timing: Vec<String>,
     /// The signal that ended it, with the time and state (INTERRUPTED).
     #[serde(default)]
-    pub interrupted: Option<String>,
+    pub(crate) interrupted: Option<String>,
     /// What is worth knowing but does not fail the run.
     #[serde(default)]
-    pub notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
 }
 
 fn pass() -> Outcome {
@@ -84,7 +84,7 @@ fn pass() -> Outcome {
 
 impl Verdict {
     /// The outcome: interrupted, else inconclusive, else failed, else pass.
-    pub fn outcome(&self) -> Outcome {
+    pub(crate) fn outcome(&self) -> Outcome {
         if self.interrupted.is_some() {
             Outcome::Interrupted
         } else if !self.timing.is_empty() {
@@ -96,30 +96,30 @@ impl Verdict {
         }
     }
     /// PASS.
-    pub fn passed(&self) -> bool {
+    pub(crate) fn passed(&self) -> bool {
         self.outcome() == Outcome::Pass
     }
     /// Add a reason against it.
-    pub fn fail(&mut self, r: impl Into<String>) {
+    pub(crate) fn fail(&mut self, r: impl Into<String>) {
         self.reasons.push(r.into());
         self.verdict = self.outcome();
     }
     /// The run's timing is invalid for this reason.
-    pub fn timing_invalid(&mut self, r: impl Into<String>) {
+    pub(crate) fn timing_invalid(&mut self, r: impl Into<String>) {
         self.timing.push(r.into());
         self.verdict = self.outcome();
     }
     /// A signal ended the run.
-    pub fn interrupt(&mut self, what: impl Into<String>) {
+    pub(crate) fn interrupt(&mut self, what: impl Into<String>) {
         self.interrupted = Some(what.into());
         self.verdict = self.outcome();
     }
     /// Add a note.
-    pub fn note(&mut self, n: impl Into<String>) {
+    pub(crate) fn note(&mut self, n: impl Into<String>) {
         self.notes.push(n.into());
     }
     /// Merge another verdict.
-    pub fn merge(&mut self, o: Verdict) {
+    pub(crate) fn merge(&mut self, o: Verdict) {
         self.reasons.extend(o.reasons);
         self.timing.extend(o.timing);
         if self.interrupted.is_none() {
@@ -129,14 +129,14 @@ impl Verdict {
         self.verdict = self.outcome();
     }
     /// Every line that says why it is not a pass (interruption, timing, reasons).
-    pub fn against(&self) -> Vec<String> {
+    pub(crate) fn against(&self) -> Vec<String> {
         let mut v: Vec<String> = self.interrupted.iter().cloned().collect();
         v.extend(self.timing.iter().cloned());
         v.extend(self.reasons.iter().cloned());
         v
     }
     /// `verdict: OUTCOME`, then one line per interruption, timing reason, reason and note.
-    pub fn text(&self) -> String {
+    pub(crate) fn text(&self) -> String {
         let mut s = format!("verdict: {}\n", self.outcome().name());
         for r in self.against() {
             s += &format!("  - {r}\n");
@@ -147,14 +147,14 @@ impl Verdict {
         s
     }
     /// Print [`Self::text`] on stdout; how the command ended.
-    pub fn print(&self) -> Ended {
+    pub(crate) fn print(&self) -> Ended {
         print!("{}", self.text());
         self.outcome().ended()
     }
 }
 
 /// A signed distance as a person reads it: millimetres below a metre, metres above.
-pub fn distance(m: f64) -> String {
+pub(crate) fn distance(m: f64) -> String {
     if m.abs() < 1.0 {
         format!("{:+.1} mm", m * 1e3)
     } else {
@@ -163,7 +163,7 @@ pub fn distance(m: f64) -> String {
 }
 
 /// The verdict of a rehearsal's report: every failed expectation is a reason.
-pub fn of_scenario(r: &crate::scenario::report::ScenarioReport) -> Verdict {
+pub(crate) fn of_scenario(r: &crate::scenario::report::ScenarioReport) -> Verdict {
     let mut v = Verdict::default();
     for x in r.expects.iter().filter(|x| !x.pass) {
         v.fail(format!("expectation failed: {}: {}", x.label, x.measured));
@@ -172,7 +172,11 @@ pub fn of_scenario(r: &crate::scenario::report::ScenarioReport) -> Verdict {
 }
 
 /// The verdict of a finished run: [`of_loop`] and the recording.
-pub fn of_run(o: &super::outcome::RunOutcome, limits: &Limits, in_scenario: bool) -> Verdict {
+pub(crate) fn of_run(
+    o: &super::outcome::RunOutcome,
+    limits: &Limits,
+    in_scenario: bool,
+) -> Verdict {
     let mut v = of_loop(&o.events, &o.report, limits, in_scenario);
     if let Some(e) = &o.recording_error {
         v.fail(format!("recording failed and is truncated: {e}"));
@@ -184,20 +188,20 @@ pub fn of_run(o: &super::outcome::RunOutcome, limits: &Limits, in_scenario: bool
 }
 
 /// Overruns a real-time run may have whatever its length (start-up), count.
-pub const OVERRUN_ALLOWANCE: u64 = 20;
+pub(crate) const OVERRUN_ALLOWANCE: u64 = 20;
 
 /// The timing limits a run is judged by (from `[hil]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
+pub(crate) struct Limits {
     /// `hil.max_stall_ms`.
-    pub max_stall_ms: f64,
+    pub(crate) max_stall_ms: f64,
     /// `hil.max_overrun_percent`.
-    pub max_overrun_percent: f64,
+    pub(crate) max_overrun_percent: f64,
 }
 
 impl Limits {
     /// From a config.
-    pub fn of(cfg: &crate::config::Config) -> Self {
+    pub(crate) fn of(cfg: &crate::config::Config) -> Self {
         Self {
             max_stall_ms: cfg.hil.max_stall_ms,
             max_overrun_percent: cfg.hil.max_overrun_percent,
@@ -211,7 +215,12 @@ impl Limits {
 /// notes here); outside one an unplanned safe state fails the run. Everywhere an emergency
 /// stop the controller commanded is its own decision (a note) and a watchdog trip after the
 /// controller parked the hoist only ends its session (a note).
-pub fn of_loop(events: &[LoopEvent], report: &Report, lim: &Limits, in_scenario: bool) -> Verdict {
+pub(crate) fn of_loop(
+    events: &[LoopEvent],
+    report: &Report,
+    lim: &Limits,
+    in_scenario: bool,
+) -> Verdict {
     let mut v = Verdict::default();
     let c = |k: &str| report.counters.get(k).copied().unwrap_or(0);
     for e in events {

@@ -10,7 +10,7 @@ use thiserror::Error;
 
 /// A parsed `--bus` value.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum BusSpec {
+pub(crate) enum BusSpec {
     /// `socketcand:HOST:PORT`: serve (plant) or connect (controller).
     Socketcand(String),
     /// `socketcan:IFACE`.
@@ -26,7 +26,7 @@ pub enum BusSpec {
 /// A `--bus` value that does not parse.
 #[derive(Debug, Error)]
 #[error("bad --bus {0:?}: expected socketcand:HOST:PORT (e.g. socketcand:127.0.0.1:29536), socketcan:IFACE or null")]
-pub struct BusSpecError(pub String);
+pub(crate) struct BusSpecError(pub String);
 
 impl std::fmt::Display for BusSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -64,6 +64,7 @@ impl std::str::FromStr for BusSpec {
 /// Any bus. Built once per run and never moved in the loop: the variants keep their size
 /// (boxing the server would add a pointer chase to every frame read).
 #[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
 pub enum AnyBus {
     /// The plant's socketcand server.
     Server(SocketcandBus),

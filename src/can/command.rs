@@ -35,11 +35,11 @@ pub enum Reject {
 }
 
 /// Kinds of [`Reject`], the size of every per-kind table.
-pub const REJECT_KINDS: usize = 11;
+pub(crate) const REJECT_KINDS: usize = 11;
 
 impl Reject {
     /// Every kind, in counter order.
-    pub const ALL: [Reject; REJECT_KINDS] = [
+    pub(crate) const ALL: [Reject; REJECT_KINDS] = [
         Reject::UnknownId,
         Reject::NotACommand,
         Reject::IdType,
@@ -53,7 +53,7 @@ impl Reject {
         Reject::NotCommandSource,
     ];
     /// Short name for logs and statistics.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Reject::UnknownId => "unknown_id",
             Reject::NotACommand => "not_a_command",
@@ -97,9 +97,9 @@ pub struct CommandChecker {
     /// Command-id frames rejected since the last valid one (their counters are unknown).
     lost_since_valid: u8,
     /// Rejections so far.
-    pub rejected: RejectCounters,
+    pub(crate) rejected: RejectCounters,
     /// Frames accepted.
-    pub accepted: u64,
+    pub(crate) accepted: u64,
 }
 
 /// Fill the CRC of an encoded drive command in place (controller side).
@@ -118,7 +118,7 @@ impl CommandChecker {
     /// protection profiles allow a configured delta for lost frames). Frames of the command
     /// id that were rejected before the alive check (bad CRC, bad DLC) widen the allowed step
     /// by one each: a corrupted frame never costs the next good one.
-    pub fn with_alive_delta(max_torque_nm: f64, max_alive_delta: u8) -> Self {
+    pub(crate) fn with_alive_delta(max_torque_nm: f64, max_alive_delta: u8) -> Self {
         Self {
             max_torque_nm,
             max_alive_delta: max_alive_delta.clamp(1, 14),
@@ -130,7 +130,7 @@ impl CommandChecker {
     }
 
     /// Forget the alive-counter reference (a new command source).
-    pub fn resync(&mut self) {
+    pub(crate) fn resync(&mut self) {
         self.last_alive = None;
         self.lost_since_valid = 0;
     }
@@ -148,7 +148,7 @@ impl CommandChecker {
 
     /// The checks of the frame alone (kind, id, length, CRC): `Ok` for a well-formed drive
     /// command, whoever sent it.
-    pub fn check_frame(&mut self, f: &Frame) -> Result<DriveCommand, Reject> {
+    pub(crate) fn check_frame(&mut self, f: &Frame) -> Result<DriveCommand, Reject> {
         if f.error {
             return self.reject(Reject::ErrorFrame);
         }
@@ -183,14 +183,14 @@ impl CommandChecker {
     }
 
     /// A command from a client that is not the command source (counted, not applied).
-    pub fn reject_source(&mut self) -> Reject {
+    pub(crate) fn reject_source(&mut self) -> Reject {
         self.rejected.by_kind[Reject::NotCommandSource as usize] += 1;
         Reject::NotCommandSource
     }
 
     /// The checks of the sequence (alive counter, torque range) of the command source's
     /// well-formed commands.
-    pub fn check_sequence(&mut self, cmd: &DriveCommand) -> Result<DriveCommand, Reject> {
+    pub(crate) fn check_sequence(&mut self, cmd: &DriveCommand) -> Result<DriveCommand, Reject> {
         let cmd = *cmd;
         let alive = cmd.alive_counter & 0x0F;
         if let Some(last) = self.last_alive {

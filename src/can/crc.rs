@@ -24,7 +24,7 @@ const fn table() -> [u8; 256] {
 static TABLE: [u8; 256] = table();
 
 /// CRC-8/SAE-J1850 of `bytes`.
-pub fn crc8_sae_j1850(bytes: &[u8]) -> u8 {
+pub(crate) fn crc8_sae_j1850(bytes: &[u8]) -> u8 {
     let mut c = 0xFFu8;
     for &b in bytes {
         c = TABLE[(c ^ b) as usize];

@@ -14,11 +14,11 @@ pub struct EncodeError {
     /// Signal name.
     pub signal: &'static str,
     /// Offending physical value.
-    pub value: f64,
+    pub(crate) value: f64,
     /// DBC minimum.
-    pub min: f64,
+    pub(crate) min: f64,
     /// DBC maximum.
-    pub max: f64,
+    pub(crate) max: f64,
 }
 
 /// A frame that cannot be decoded.
@@ -54,11 +54,11 @@ pub struct SignalInfo {
     /// Message identifier.
     pub id: u32,
     /// Start bit (Intel).
-    pub start_bit: u64,
+    pub(crate) start_bit: u64,
     /// Size, bits.
     pub size: u64,
     /// Two's complement.
-    pub signed: bool,
+    pub(crate) signed: bool,
     /// Scale.
     pub factor: f64,
     /// Offset.
@@ -68,7 +68,7 @@ pub struct SignalInfo {
     /// Physical maximum.
     pub max: f64,
     /// Unit.
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
 }
 
 include!(concat!(env!("OUT_DIR"), "/hoist_dbc.rs"));

@@ -22,7 +22,7 @@ pub struct Frame {
     /// Payload length, bytes.
     pub len: u8,
     /// Payload (first `len` bytes valid).
-    pub data: [u8; MAX_DATA],
+    pub(crate) data: [u8; MAX_DATA],
     /// Timestamp, microseconds.
     pub t_us: u64,
     /// When the receiving transport took it off the wire, CLOCK_MONOTONIC ns
@@ -33,7 +33,7 @@ pub struct Frame {
     pub client: u16,
     /// The serial of the connection that sent it (never reused by a transport, unlike the
     /// client number); 0 = not known or a single-peer bus.
-    pub conn: u32,
+    pub(crate) conn: u32,
 }
 
 impl PartialEq for Frame {
@@ -91,7 +91,7 @@ impl Frame {
 
 /// CLOCK_MONOTONIC now, ns: the clock of [`Frame::rx_ns`] and of the loop's deadlines.
 #[inline]
-pub fn monotonic_ns() -> u64 {
+pub(crate) fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,

@@ -6,12 +6,13 @@ use super::frame::Frame;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 /// One end of an in-memory bus.
+#[derive(Debug)]
 pub struct MemoryBus {
     tx: SyncSender<Frame>,
     rx: Receiver<Frame>,
     name: &'static str,
     /// Frames dropped because the peer's queue was full.
-    pub dropped: u64,
+    pub(crate) dropped: u64,
 }
 
 impl MemoryBus {

@@ -3,7 +3,7 @@
 //! transport never knows signals; the codec never knows sockets.
 
 pub mod any;
-pub mod bus;
+pub(crate) mod bus;
 pub mod candump;
 pub mod command;
 pub mod crc;

@@ -1,6 +1,7 @@
 //! Real SocketCAN (`can0`, `vcan0`) through the `socketcan` crate, non-blocking. Linux only and
 //! behind the `socketcan` cargo feature; elsewhere [`open`] reports that it is unavailable.
 
+#[cfg(all(target_os = "linux", feature = "socketcan"))]
 use super::bus::BusError;
 #[cfg(all(target_os = "linux", feature = "socketcan"))]
 use super::{bus::Bus, frame::Frame};
@@ -13,15 +14,17 @@ pub struct OpenError {
     /// Interface name.
     pub iface: String,
     /// What went wrong, with a hint.
-    pub message: String,
+    pub(crate) message: String,
 }
 
+#[cfg(all(target_os = "linux", feature = "socketcan"))]
 fn errno(e: &std::io::Error) -> i32 {
     e.raw_os_error().unwrap_or(0)
 }
 
 /// Classify an OS error the way the loop reacts to it.
-pub fn classify(e: &std::io::Error) -> BusError {
+#[cfg(all(target_os = "linux", feature = "socketcan"))]
+pub(crate) fn classify(e: &std::io::Error) -> BusError {
     match errno(e) {
         libc::ENOBUFS | libc::EAGAIN => BusError::TxFull,
         libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::ENETUNREACH => BusError::Down(errno(e)),
@@ -38,6 +41,7 @@ mod imp {
     };
 
     /// A non-blocking raw CAN socket.
+    #[derive(Debug)]
     pub struct SocketCanBus {
         sock: CanSocket,
         iface: String,
@@ -118,4 +122,5 @@ pub fn open(iface: &str) -> Result<NoSocketCan, OpenError> {
 
 /// Placeholder type where SocketCAN is not available.
 #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
+#[derive(Debug)]
 pub struct NoSocketCan;

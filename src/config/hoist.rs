@@ -14,9 +14,9 @@ pub struct TractionConfig {
     pub slip_model: bool,
     /// Static friction coefficient between rope and wheel lining (-). Slip starts when the
     /// tension ratio across the wheel exceeds e^(mu_static * wrap_angle).
-    pub mu_static: f64,
+    pub(crate) mu_static: f64,
     /// Kinetic friction coefficient while slipping (-), <= `mu_static`.
-    pub mu_kinetic: f64,
+    pub(crate) mu_kinetic: f64,
 }
 
 impl Default for TractionConfig {
@@ -35,7 +35,7 @@ impl Default for TractionConfig {
 pub struct ActuatorsConfig {
     /// Drive torque limit, N m: larger demands are applied at the limit (counted, flagged
     /// `SignalSaturated`-style in the trace as `drive_limited`). Default: `hil.max_drive_torque_nm`.
-    pub drive_torque_limit_nm: Option<f64>,
+    pub(crate) drive_torque_limit_nm: Option<f64>,
     /// First-order time constant of the drive's torque response, s (0 = instantaneous).
     pub drive_time_constant_s: f64,
     /// Dead time from a brake-apply demand to the first brake torque, s.
@@ -43,35 +43,35 @@ pub struct ActuatorsConfig {
     /// Time for the brake torque to rise linearly from 0 to full (`hil.brake_torque_nm`), s.
     pub brake_rise_time_s: f64,
     /// Dead time from a brake-release demand to the torque starting to fall, s.
-    pub brake_release_delay_s: f64,
+    pub(crate) brake_release_delay_s: f64,
     /// Time for the brake torque to fall linearly from full to 0 on release, s.
-    pub brake_release_time_s: f64,
+    pub(crate) brake_release_time_s: f64,
     /// How the safety brake applies (see `docs/supervision.md`, "Safety brake modes"):
     /// `single-stage` (full torque after the dead time, the default), `two-stage` (a first
     /// stage sized for `brake_target_decel_m_s2`, full torque after
     /// `brake_stage2_delay_s`) or `constant-deceleration` (the brake torque follows a
     /// deceleration set-point from the measured wheel speed; full torque at standstill).
-    pub brake_mode: BrakeModeKind,
+    pub(crate) brake_mode: BrakeModeKind,
     /// Deceleration the two-stage brake's first stage is sized for and the
     /// constant-deceleration brake's set-point, m/s^2.
-    pub brake_target_decel_m_s2: f64,
+    pub(crate) brake_target_decel_m_s2: f64,
     /// Two-stage: the first stage's torque, N m. Default: sized for
     /// `brake_target_decel_m_s2` with the largest static unbalance of the shaft pulling
     /// against it (the rigid hoist's inertia times the target plus that unbalance).
-    pub brake_stage1_torque_nm: Option<f64>,
+    pub(crate) brake_stage1_torque_nm: Option<f64>,
     /// Two-stage: time from the apply demand to the second stage starting to rise, s.
     /// Default: the dead time plus the time the first stage needs to stop the hoist from
     /// `trip.max_speed_m_s` at the target deceleration.
-    pub brake_stage2_delay_s: Option<f64>,
+    pub(crate) brake_stage2_delay_s: Option<f64>,
     /// Constant deceleration: bandwidth of the speed-tracking controller, Hz (well below the
     /// rope's axial modes at the bottom of the shaft).
-    pub brake_control_bandwidth_hz: f64,
+    pub(crate) brake_control_bandwidth_hz: f64,
     /// Constant deceleration: first-order time constant of the brake pressure following the
     /// controller's demand, s (the valve and the brake's own delay, on top of the dead time).
-    pub brake_pressure_time_constant_s: f64,
+    pub(crate) brake_pressure_time_constant_s: f64,
     /// Constant deceleration: below this wheel speed the brake goes to full torque and holds,
     /// m/s.
-    pub brake_hold_speed_m_s: f64,
+    pub(crate) brake_hold_speed_m_s: f64,
 }
 
 /// Safety brake control mode (`actuators.brake_mode`).
@@ -114,23 +114,23 @@ pub struct SensorsConfig {
     /// Seed of the load-cell noise (same seed, same run: deterministic).
     pub seed: u64,
     /// Resolution of the shaft (cabin) position measurement, m (values are quantised to it).
-    pub shaft_position_resolution_m: f64,
+    pub(crate) shaft_position_resolution_m: f64,
     /// 1-sigma noise of each load cell, N.
-    pub load_cell_noise_n: f64,
+    pub(crate) load_cell_noise_n: f64,
     /// Time constant of the load cells' first-order filter, s (0 = unfiltered).
-    pub load_cell_filter_time_s: f64,
+    pub(crate) load_cell_filter_time_s: f64,
     /// Slow-down switches: this far before each cabin's normal stop (top and bottom), m.
-    pub slowdown_distance_m: f64,
+    pub(crate) slowdown_distance_m: f64,
     /// Limit switches: this far beyond each cabin's normal stop, m.
-    pub limit_overtravel_m: f64,
+    pub(crate) limit_overtravel_m: f64,
     /// Top slow-down switch as an absolute cabin depth for both cabins, m (overrides the distance).
-    pub slowdown_top_depth_m: Option<f64>,
+    pub(crate) slowdown_top_depth_m: Option<f64>,
     /// Bottom slow-down switch as an absolute cabin depth, m.
     pub slowdown_bottom_depth_m: Option<f64>,
     /// Top limit switch as an absolute cabin depth, m (overrides the overtravel).
     pub limit_top_depth_m: Option<f64>,
     /// Bottom limit switch as an absolute cabin depth, m.
-    pub limit_bottom_depth_m: Option<f64>,
+    pub(crate) limit_bottom_depth_m: Option<f64>,
 }
 
 impl Default for SensorsConfig {
@@ -168,47 +168,47 @@ pub struct SupervisionConfig {
     /// Overwind: a cabin shallower than its normal top stop minus this margin, m.
     pub overwind_margin_m: f64,
     /// Overwind limit as an absolute cabin depth for both cabins, m (overrides the margin).
-    pub overwind_depth_m: Option<f64>,
+    pub(crate) overwind_depth_m: Option<f64>,
     /// Action on overwind.
     pub overwind_action: TripAction,
     /// Underwind: a cabin deeper than its normal bottom stop plus this margin, m.
-    pub underwind_margin_m: f64,
+    pub(crate) underwind_margin_m: f64,
     /// Underwind limit as an absolute cabin depth for both cabins, m (overrides the margin).
-    pub underwind_depth_m: Option<f64>,
+    pub(crate) underwind_depth_m: Option<f64>,
     /// Action on underwind.
-    pub underwind_action: TripAction,
+    pub(crate) underwind_action: TripAction,
     /// Overspeed envelope, mid-shaft part: this factor times `trip.max_speed_m_s` (-).
-    pub overspeed_factor: f64,
+    pub(crate) overspeed_factor: f64,
     /// Overspeed envelope at a normal stop position (the creep speed allowed there), m/s.
-    pub overspeed_creep_m_s: f64,
+    pub(crate) overspeed_creep_m_s: f64,
     /// Overspeed envelope near the ends: sqrt(creep^2 + 2 a d) with d the cabins' distance to
     /// their next stop; this is `a`, m/s^2. Default 1.5 * `trip.acceleration_m_s2`.
-    pub overspeed_decel_m_s2: Option<f64>,
+    pub(crate) overspeed_decel_m_s2: Option<f64>,
     /// Action on overspeed.
     pub overspeed_action: TripAction,
     /// Slack rope: a hoisting-rope tension (either end of either branch, or a lumped element)
     /// below this, N. Default 5 % of the weight of an empty cabin.
-    pub slack_tension_n: Option<f64>,
+    pub(crate) slack_tension_n: Option<f64>,
     /// Action on slack rope.
     pub slack_action: TripAction,
     /// Overload: a rope tension above this, N. Default 90 % of `hoist_rope.breaking_strength_n`.
-    pub overload_tension_n: Option<f64>,
+    pub(crate) overload_tension_n: Option<f64>,
     /// Overload: the static safety factor (breaking strength over the tension while the wheel
     /// is held) below this (-).
-    pub min_static_safety_factor: f64,
+    pub(crate) min_static_safety_factor: f64,
     /// Action on overload.
     pub overload_action: TripAction,
     /// Action on rope slip (the capstan limit exceeded, rope and wheel speeds part).
     pub slip_action: TripAction,
     /// A safety-brake stop decelerating the wheel faster than this is "too high", m/s^2.
-    pub brake_decel_max_m_s2: f64,
+    pub(crate) brake_decel_max_m_s2: f64,
     /// A safety-brake stop decelerating the wheel slower than this is "too low", m/s^2.
-    pub brake_decel_min_m_s2: f64,
+    pub(crate) brake_decel_min_m_s2: f64,
     /// The stop's deceleration is measured over this window after the brake reached full
     /// torque (or until standstill, if sooner), s.
-    pub brake_decel_window_s: f64,
+    pub(crate) brake_decel_window_s: f64,
     /// Action on a brake deceleration out of range.
-    pub brake_decel_action: TripAction,
+    pub(crate) brake_decel_action: TripAction,
 }
 
 impl Default for SupervisionConfig {

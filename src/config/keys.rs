@@ -8,7 +8,7 @@ use super::error::ConfigError;
 
 /// How a range treats its lower end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Lower {
+pub(crate) enum Lower {
     /// `lo <= v`.
     Inclusive,
     /// `lo < v`.
@@ -17,19 +17,19 @@ pub enum Lower {
 
 /// One key.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Key {
+pub(crate) struct Key {
     /// Dotted path, e.g. `trip.max_speed_m_s`.
-    pub key: &'static str,
+    pub(crate) key: &'static str,
     /// Unit (as in the key's name).
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
     /// Lower end.
-    pub lo: f64,
+    pub(crate) lo: f64,
     /// Whether the lower end is allowed.
-    pub lower: Lower,
+    pub(crate) lower: Lower,
     /// Upper end (allowed).
-    pub hi: f64,
+    pub(crate) hi: f64,
     /// What it is.
-    pub what: &'static str,
+    pub(crate) what: &'static str,
 }
 
 const fn k(key: &'static str, unit: &'static str, lo: f64, hi: f64, what: &'static str) -> Key {
@@ -55,7 +55,7 @@ const fn kx(key: &'static str, unit: &'static str, lo: f64, hi: f64, what: &'sta
 }
 
 /// The table.
-pub const KEYS: &[Key] = &[
+pub(crate) const KEYS: &[Key] = &[
     k(
         "physics.gravity_m_s2",
         "m/s^2",
@@ -568,13 +568,13 @@ pub const KEYS: &[Key] = &[
 ];
 
 /// The entry of `key`.
-pub fn find(key: &str) -> Option<&'static Key> {
+pub(crate) fn find(key: &str) -> Option<&'static Key> {
     KEYS.iter().find(|k| k.key == key)
 }
 
 impl Key {
     /// Is `v` accepted?
-    pub fn accepts(&self, v: f64) -> bool {
+    pub(crate) fn accepts(&self, v: f64) -> bool {
         let lo_ok = match self.lower {
             Lower::Inclusive => v >= self.lo,
             Lower::Exclusive => v > self.lo,
@@ -582,7 +582,7 @@ impl Key {
         v.is_finite() && lo_ok && v <= self.hi
     }
     /// The range as text, e.g. `(0, 30] m/s^2`.
-    pub fn range_text(&self) -> String {
+    pub(crate) fn range_text(&self) -> String {
         let open = match self.lower {
             Lower::Inclusive => "[",
             Lower::Exclusive => "(",
@@ -598,7 +598,7 @@ impl Key {
 
 /// A number as a person reads it (messages, the reference): plain when moderate, in
 /// scientific notation when very large or very small (never 309 digits for 1e308).
-pub fn readable(v: f64) -> String {
+pub(crate) fn readable(v: f64) -> String {
     if v.is_finite() && v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) {
         format!("{v:e}")
     } else {
@@ -607,7 +607,7 @@ pub fn readable(v: f64) -> String {
 }
 
 /// Check every numeric value of `table` (a config as TOML) against [`KEYS`].
-pub fn check(table: &toml::Table) -> Result<(), ConfigError> {
+pub(crate) fn check(table: &toml::Table) -> Result<(), ConfigError> {
     fn walk(prefix: &str, t: &toml::Table) -> Result<(), ConfigError> {
         for (name, v) in t {
             let key = if prefix.is_empty() {

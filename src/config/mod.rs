@@ -6,8 +6,8 @@
 //! so no length is typed twice. Validation lives in [`validate`].
 
 mod error;
-pub mod hoist;
-pub mod keys;
+pub(crate) mod hoist;
+pub(crate) mod keys;
 pub mod reference;
 pub mod validate;
 
@@ -25,7 +25,7 @@ pub use hoist::{
 pub struct Config {
     /// Free-text description shown by `hoistsim check`.
     #[serde(default)]
-    pub description: String,
+    pub(crate) description: String,
     /// Physical constants.
     #[serde(default)]
     pub physics: PhysicsConfig,
@@ -78,33 +78,33 @@ pub struct HilConfig {
     pub max_drive_torque_nm: f64,
     /// Watchdog for every transport, ms of the loop's listening time without a valid command
     /// (unset: the transport's own default below).
-    pub watchdog_ms: Option<f64>,
+    pub(crate) watchdog_ms: Option<f64>,
     /// Watchdog on SocketCAN and in virtual time, ms: hardware-like.
     pub watchdog_socketcan_ms: f64,
     /// Watchdog on socketcand (TCP), ms: a soft-real-time default sized from the command gaps
     /// measured on a shared 2-core VM (README "Timing").
-    pub watchdog_socketcand_ms: f64,
+    pub(crate) watchdog_socketcand_ms: f64,
     /// Lockstep mode: wall-clock silence before the watchdog trips and the plant runs on in
     /// real time in its safe state, s.
-    pub lockstep_silence_s: f64,
+    pub(crate) lockstep_silence_s: f64,
     /// A gap between two tick starts longer than the period plus this is a stall: flagged
     /// (`TimingDegraded`), counted, logged, and the run's timing is invalid, ms.
-    pub max_stall_ms: f64,
+    pub(crate) max_stall_ms: f64,
     /// What a stall does: `catch-up`, `pause` or `trip` (README "Timing").
     pub stall_policy: StallPolicy,
     /// A real-time run in which more than this share of ticks overran their period is
     /// timing-invalid (INCONCLUSIVE), %: the plant did not keep its rate.
-    pub max_overrun_percent: f64,
+    pub(crate) max_overrun_percent: f64,
     /// Most missed deadlines run back to back after a stall; the rest are skipped (counted).
     pub max_catch_up_ticks: u32,
     /// Largest alive-counter step a command may take (1 = every frame; more lets a protocol
     /// lose frames, as E2E profiles allow). A frame rejected for its CRC or length widens the
     /// next step by one in any case.
-    pub max_alive_delta: u8,
+    pub(crate) max_alive_delta: u8,
     /// Plant frames are published every this many ticks (lockstep: every tick).
-    pub publish_every_ticks: u32,
+    pub(crate) publish_every_ticks: u32,
     /// Drum encoder resolution, counts per revolution.
-    pub encoder_counts_per_rev: u32,
+    pub(crate) encoder_counts_per_rev: u32,
 }
 
 impl Default for HilConfig {
@@ -159,7 +159,7 @@ impl Default for PhysicsConfig {
 /// How the drum's moment of inertia is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum DrumInertiaShape {
+pub(crate) enum DrumInertiaShape {
     /// Thin ring at the rope radius: J = m R^2 (flywheel-type hoist, the default).
     Ring,
     /// Uniform solid disc: J = m R^2 / 2.
@@ -173,13 +173,13 @@ pub struct DrumConfig {
     /// Rope-centre diameter of the wheel, m (the paper's D).
     pub diameter_m: f64,
     /// Mass of the rotating hoist (wheel, shaft, rotor), kg.
-    pub mass_kg: f64,
+    pub(crate) mass_kg: f64,
     /// Shape used to derive the inertia from `mass_kg` when `inertia_kg_m2` is not given.
     #[serde(default = "default_inertia_shape")]
-    pub inertia_shape: DrumInertiaShape,
+    pub(crate) inertia_shape: DrumInertiaShape,
     /// Explicit moment of inertia about the wheel axis, kg m^2 (overrides `inertia_shape`).
     #[serde(default)]
-    pub inertia_kg_m2: Option<f64>,
+    pub(crate) inertia_kg_m2: Option<f64>,
     /// Coulomb (dry) friction torque of bearings and gearbox, N m (acts against rotation).
     #[serde(default)]
     pub coulomb_friction_torque_nm: f64,
@@ -189,7 +189,7 @@ pub struct DrumConfig {
     /// Rope wrap angle on the wheel, rad (pi for the paper's geometry). Sets the rope length
     /// on the wheel (wrap * R).
     #[serde(default = "default_wrap")]
-    pub wrap_angle_rad: f64,
+    pub(crate) wrap_angle_rad: f64,
 }
 
 fn default_inertia_shape() -> DrumInertiaShape {
@@ -243,7 +243,7 @@ pub enum TailFormulationKind {
 
 impl TailFormulationKind {
     /// Name as in the config.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             TailFormulationKind::MomentumFlux => "momentum-flux",
             TailFormulationKind::Rigid => "rigid",
@@ -261,7 +261,7 @@ pub struct CabinsConfig {
     pub payload1_kg: f64,
     /// Payload in cabin 2, kg.
     #[serde(default)]
-    pub payload2_kg: f64,
+    pub(crate) payload2_kg: f64,
 }
 
 /// Shaft geometry (Koepe, eq. 15 of the paper).
@@ -306,7 +306,7 @@ pub struct TripConfig {
     pub law: MotionLawKind,
     /// Acceleration of the trapezoid law a0, m/s^2; the sine law peaks at pi/2 times this;
     /// the S-curve's maximum acceleration.
-    pub acceleration_m_s2: f64,
+    pub(crate) acceleration_m_s2: f64,
     /// Maximum (cruise) speed, m/s.
     pub max_speed_m_s: f64,
     /// Jerk limit of the S-curve, m/s^3 (S-curve only).
@@ -383,7 +383,7 @@ impl Config {
 }
 
 /// Largest config or scenario file read, bytes (the shipped ones are a few kB).
-pub const MAX_FILE_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// Read a config or scenario file: a regular file of at most [`MAX_FILE_BYTES`]. A device
 /// (`/dev/zero`), a FIFO or a larger file is refused with a clear error, never read until
@@ -447,7 +447,7 @@ mod embedded_files {
 /// The shipped copy of `path` if it names one relative to the repository
 /// (`config/paper-case1.toml`, `config/scenarios/../rehearsal-shaft.toml`): resolved lexically,
 /// so a missing file elsewhere is never replaced by a shipped one.
-pub fn embedded(path: &Path) -> Option<&'static str> {
+pub(crate) fn embedded(path: &Path) -> Option<&'static str> {
     if path.is_absolute() {
         return None;
     }

@@ -5,13 +5,13 @@ use super::{Config, MotionLawKind};
 use super::error::ConfigError;
 
 /// Longest free text (a description, a scenario's or event's name), characters.
-pub const MAX_TEXT_CHARS: usize = 500;
+pub(crate) const MAX_TEXT_CHARS: usize = 500;
 
 /// A free-text field a person reads on a terminal, a page or a report: at most
 /// [`MAX_TEXT_CHARS`] characters and no control characters (C0, DEL, C1: they would move
 /// the cursor, recolour or clear a terminal) nor bidirectional overrides (they would make
 /// the text read otherwise than it is). Markup characters are fine: every output escapes.
-pub fn check_text(s: &str) -> Result<(), String> {
+pub(crate) fn check_text(s: &str) -> Result<(), String> {
     if s.chars().count() > MAX_TEXT_CHARS {
         return Err(format!("longer than {MAX_TEXT_CHARS} characters"));
     }
@@ -27,9 +27,9 @@ pub fn check_text(s: &str) -> Result<(), String> {
 }
 
 /// Most ticks a batch run (`simulate`, `paper`, `run --fast`, a scenario) may take.
-pub const MAX_BATCH_TICKS: f64 = 1e8;
+pub(crate) const MAX_BATCH_TICKS: f64 = 1e8;
 
-pub use super::keys::readable;
+pub(crate) use super::keys::readable;
 
 fn bad(key: &'static str, value: f64, rule: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {

@@ -1,8 +1,8 @@
 //! The page, embedded in the binary (nothing is fetched at run time; no CDN).
 
 /// The page.
-pub const INDEX_HTML: &str = include_str!("assets/index.html");
+pub(crate) const INDEX_HTML: &str = include_str!("assets/index.html");
 /// Its script (plain JavaScript, canvas drawing; no framework).
-pub const APP_JS: &str = include_str!("assets/app.js");
+pub(crate) const APP_JS: &str = include_str!("assets/app.js");
 /// Its style sheet.
-pub const APP_CSS: &str = include_str!("assets/app.css");
+pub(crate) const APP_CSS: &str = include_str!("assets/app.css");

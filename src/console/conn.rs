@@ -22,13 +22,13 @@ use tokio::sync::Notify;
 use tokio::time::{Instant, Sleep};
 
 /// Connections served at once.
-pub const MAX_CONNECTIONS: usize = 64;
+pub(crate) const MAX_CONNECTIONS: usize = 64;
 /// Time a client has to send a request's headers.
-pub const HEADER_TIMEOUT: Duration = Duration::from_secs(5);
+pub(crate) const HEADER_TIMEOUT: Duration = Duration::from_secs(5);
 /// A connection with no traffic either way for this long is closed.
-pub const IDLE_TIMEOUT: Duration = Duration::from_secs(15);
+pub(crate) const IDLE_TIMEOUT: Duration = Duration::from_secs(15);
 /// A write that cannot proceed for this long closes the connection.
-pub const WRITE_DEADLINE: Duration = Duration::from_secs(2);
+pub(crate) const WRITE_DEADLINE: Duration = Duration::from_secs(2);
 
 /// One connection's book-keeping, shared by its IO wrapper, its service and the table.
 #[derive(Debug)]

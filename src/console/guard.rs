@@ -18,7 +18,8 @@ use axum::http::{HeaderMap, HeaderValue, Method};
 use std::net::{IpAddr, SocketAddr};
 
 /// The Content-Security-Policy of every response.
-pub const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; \
+pub(crate) const CSP: &str =
+    "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; \
 connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'";
 
 /// The names and the port a request may address.
@@ -30,7 +31,7 @@ pub struct Allowed {
 
 /// Why a request was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Refusal {
+pub(crate) enum Refusal {
     /// No `Host`, or one that is not this console.
     Host,
     /// A state-changing request from another origin.
@@ -39,7 +40,7 @@ pub enum Refusal {
 
 impl Refusal {
     /// The text the client gets.
-    pub fn message(self) -> &'static str {
+    pub(crate) fn message(self) -> &'static str {
         match self {
             Refusal::Host => "this console answers only requests addressed to it (Host must name its bound address, or a name given with --console-host)",
             Refusal::Origin => "refused: a state-changing request from another origin (the console accepts actions only from its own page)",
@@ -61,7 +62,7 @@ impl Allowed {
 
     /// Whether `host` (a `Host` header value, or the authority of an `Origin`) names this
     /// console.
-    pub fn host_ok(&self, host: &str) -> bool {
+    pub(crate) fn host_ok(&self, host: &str) -> bool {
         let Some((name, port)) = split_host(host) else {
             return false;
         };
@@ -77,7 +78,7 @@ impl Allowed {
     }
 
     /// The rules above for one request.
-    pub fn screen(&self, method: &Method, h: &HeaderMap) -> Result<(), Refusal> {
+    pub(crate) fn screen(&self, method: &Method, h: &HeaderMap) -> Result<(), Refusal> {
         let host = h
             .get(axum::http::header::HOST)
             .and_then(|v| v.to_str().ok());
@@ -136,7 +137,7 @@ fn split_host(h: &str) -> Option<(&str, Option<u16>)> {
 }
 
 /// Add the security headers to a response's headers.
-pub fn secure(h: &mut HeaderMap) {
+pub(crate) fn secure(h: &mut HeaderMap) {
     let set = |h: &mut HeaderMap, k: &'static str, v: &'static str| {
         h.insert(k, HeaderValue::from_static(v));
     };

@@ -8,97 +8,97 @@ use serde::Serialize;
 
 /// One supervision function.
 #[derive(Debug, Clone, Serialize)]
-pub struct FunctionInfo {
+pub(crate) struct FunctionInfo {
     /// Name.
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Unit of its trip value.
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
     /// Its action: `trip` or `report`.
-    pub action: &'static str,
+    pub(crate) action: &'static str,
 }
 
 /// One loop flag.
 #[derive(Debug, Clone, Serialize)]
-pub struct FlagInfo {
+pub(crate) struct FlagInfo {
     /// Name.
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Bit in [`crate::rt::snapshot::LiveView::flags`].
-    pub bit: u16,
+    pub(crate) bit: u16,
 }
 
 /// One fault kind of the catalogue.
 #[derive(Debug, Clone, Serialize)]
-pub struct FaultInfo {
+pub(crate) struct FaultInfo {
     /// Kind (as in `hoistsim inject KIND`).
-    pub kind: &'static str,
+    pub(crate) kind: &'static str,
     /// Its parameters (besides `duration_s`).
-    pub params: &'static [&'static str],
+    pub(crate) params: &'static [&'static str],
 }
 
 /// The scenario, if one runs.
 #[derive(Debug, Clone, Serialize)]
-pub struct ScenarioInfo {
+pub(crate) struct ScenarioInfo {
     /// Name.
-    pub name: String,
+    pub(crate) name: String,
     /// Events: (name, kind).
-    pub events: Vec<(String, String)>,
+    pub(crate) events: Vec<(String, String)>,
     /// Expectation labels.
-    pub expects: Vec<String>,
+    pub(crate) expects: Vec<String>,
 }
 
 /// Everything static.
 #[derive(Debug, Clone, Serialize)]
 pub struct Info {
     /// The config's description.
-    pub title: String,
+    pub(crate) title: String,
     /// Rope model label.
-    pub model: String,
+    pub(crate) model: String,
     /// Tail-loop depth, m.
-    pub depth_m: f64,
+    pub(crate) depth_m: f64,
     /// Rope radius on the wheel, m.
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
     /// Each cabin's normal stops `[top, bottom]`, m.
-    pub stops_m: [[f64; 2]; 2],
+    pub(crate) stops_m: [[f64; 2]; 2],
     /// Slow-down switch depths per cabin `[top, bottom]`, m.
-    pub slowdown_m: [[f64; 2]; 2],
+    pub(crate) slowdown_m: [[f64; 2]; 2],
     /// Limit switch depths per cabin, m.
-    pub limit_m: [[f64; 2]; 2],
+    pub(crate) limit_m: [[f64; 2]; 2],
     /// Overwind limit per cabin, m.
-    pub overwind_m: [f64; 2],
+    pub(crate) overwind_m: [f64; 2],
     /// Underwind limit per cabin, m.
-    pub underwind_m: [f64; 2],
+    pub(crate) underwind_m: [f64; 2],
     /// Speed envelope: mid-shaft limit, m/s.
-    pub speed_mid_m_s: f64,
+    pub(crate) speed_mid_m_s: f64,
     /// Speed envelope: creep speed at a stop, m/s.
-    pub speed_creep_m_s: f64,
+    pub(crate) speed_creep_m_s: f64,
     /// Speed envelope: deceleration near the ends, m/s^2.
-    pub speed_decel_m_s2: f64,
+    pub(crate) speed_decel_m_s2: f64,
     /// Static wheel tension of each branch at the start, N.
-    pub static_tension_n: [f64; 2],
+    pub(crate) static_tension_n: [f64; 2],
     /// Breaking strength, N.
-    pub breaking_n: f64,
+    pub(crate) breaking_n: f64,
     /// Overload threshold, N.
-    pub overload_n: f64,
+    pub(crate) overload_n: f64,
     /// Slack threshold, N.
-    pub slack_n: f64,
+    pub(crate) slack_n: f64,
     /// Drive torque limit, N m.
-    pub drive_limit_nm: f64,
+    pub(crate) drive_limit_nm: f64,
     /// Full safety-brake torque, N m.
-    pub brake_full_nm: f64,
+    pub(crate) brake_full_nm: f64,
     /// Mode names by code.
-    pub modes: [&'static str; 5],
+    pub(crate) modes: [&'static str; 5],
     /// Supervision functions in bit order.
-    pub functions: Vec<FunctionInfo>,
+    pub(crate) functions: Vec<FunctionInfo>,
     /// Loop flags.
-    pub flags: Vec<FlagInfo>,
+    pub(crate) flags: Vec<FlagInfo>,
     /// Fault catalogue.
-    pub faults: Vec<FaultInfo>,
+    pub(crate) faults: Vec<FaultInfo>,
     /// The scenario, if one runs.
-    pub scenario: Option<ScenarioInfo>,
+    pub(crate) scenario: Option<ScenarioInfo>,
     /// Controls are wired (an injection channel exists).
-    pub controls: bool,
+    pub(crate) controls: bool,
     /// The trip can be started and stopped from the console.
-    pub trip_control: bool,
+    pub(crate) trip_control: bool,
 }
 
 impl Info {

@@ -24,7 +24,7 @@
 //! and idle times and stream writes are bounded (`conn.rs`); bodies are at most 4 KiB;
 //! [`MAX_STREAMS`] live streams, the last kept for a page with the token.
 
-pub mod assets;
+pub(crate) mod assets;
 pub(crate) mod conn;
 pub mod guard;
 pub mod info;
@@ -39,40 +39,31 @@ use std::sync::Arc;
 use thiserror::Error;
 
 /// Live streams served at once (one more is answered 503).
-pub const MAX_STREAMS: usize = 32;
+pub(crate) const MAX_STREAMS: usize = 32;
 /// Largest request body, bytes.
-pub const MAX_BODY_BYTES: usize = 4096;
+pub(crate) const MAX_BODY_BYTES: usize = 4096;
 /// Samples of the live view per second.
-pub const SAMPLE_HZ: u64 = 25;
+pub(crate) const SAMPLE_HZ: u64 = 25;
 /// Samples of the whole-run history per second.
-pub const HISTORY_HZ: u64 = 5;
+pub(crate) const HISTORY_HZ: u64 = 5;
 /// Longest whole-run history kept, s (4 h; older samples are dropped and counted).
-pub const HISTORY_S: u64 = 4 * 3600;
+pub(crate) const HISTORY_S: u64 = 4 * 3600;
 
 /// How the console is offered.
 #[derive(Debug, Clone)]
-pub struct ConsoleOptions {
+pub(crate) struct ConsoleOptions {
     /// Address to bind (`127.0.0.1:8080`).
-    pub addr: SocketAddr,
+    pub(crate) addr: SocketAddr,
     /// A non-loopback address is allowed.
-    pub allow_remote: bool,
+    pub(crate) allow_remote: bool,
     /// Host names the console also answers under (`--console-host`; its bound address and,
     /// on loopback, `localhost` always).
-    pub hosts: Vec<String>,
+    pub(crate) hosts: Vec<String>,
 }
 
 impl ConsoleOptions {
-    /// Options for `addr` (no extra host names).
-    pub fn new(addr: SocketAddr, allow_remote: bool) -> Self {
-        Self {
-            addr,
-            allow_remote,
-            hosts: Vec::new(),
-        }
-    }
-
     /// Refuse a non-loopback address without `--allow-remote` (before anything starts).
-    pub fn check(&self) -> Result<(), ConsoleError> {
+    pub(crate) fn check(&self) -> Result<(), ConsoleError> {
         if !self.addr.ip().is_loopback() && !self.allow_remote {
             return Err(ConsoleError::NotPermitted(self.addr));
         }
@@ -81,6 +72,7 @@ impl ConsoleOptions {
 }
 
 /// What the console reads and where its controls go.
+#[derive(Debug)]
 pub struct ConsoleSources {
     /// The loop's live view.
     pub cell: Arc<SnapshotCell>,
@@ -114,28 +106,36 @@ pub enum ConsoleError {
 }
 
 /// A running console.
-pub struct Console {
+pub(crate) struct Console {
     /// Where it listens.
-    pub addr: SocketAddr,
+    pub(crate) addr: SocketAddr,
     /// The control token.
-    pub token: String,
+    pub(crate) token: String,
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
     state: std::sync::Arc<server::State>,
 }
 
+impl std::fmt::Debug for Console {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Console")
+            .field("addr", &self.addr)
+            .finish_non_exhaustive()
+    }
+}
+
 impl Console {
     /// The URL to open, with the token as its fragment (controls enabled).
-    pub fn url(&self) -> String {
+    pub(crate) fn url(&self) -> String {
         format!("http://{}/#token={}", self.addr, self.token)
     }
     /// The URL without the token (view only).
-    pub fn view_url(&self) -> String {
+    pub(crate) fn view_url(&self) -> String {
         format!("http://{}/", self.addr)
     }
     /// The run ended: every open page gets the verdict and keeps showing the final state.
     /// Waits (at most 2 s) until every page's stream has taken it.
-    pub fn end(&self, verdict: &impl serde::Serialize) {
+    pub(crate) fn end(&self, verdict: &impl serde::Serialize) {
         let json = serde_json::to_string(verdict).unwrap_or_else(|_| "{}".into());
         self.state.end(&json);
         let t0 = std::time::Instant::now();
@@ -145,7 +145,7 @@ impl Console {
     }
 
     /// Stop serving (also on drop).
-    pub fn stop(&mut self) {
+    pub(crate) fn stop(&mut self) {
         if let Some(s) = self.shutdown.take() {
             let _ = s.send(());
         }
@@ -162,7 +162,7 @@ impl Drop for Console {
 }
 
 /// A fresh random token (128 bits from the kernel's generator), hex.
-pub fn new_token() -> Result<String, ConsoleError> {
+pub(crate) fn new_token() -> Result<String, ConsoleError> {
     use std::io::Read;
     let mut b = [0u8; 16];
     std::fs::File::open("/dev/urandom")
@@ -172,7 +172,7 @@ pub fn new_token() -> Result<String, ConsoleError> {
 }
 
 /// Bind (now, so a taken port fails before anything runs) and serve on a thread of its own.
-pub fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, ConsoleError> {
+pub(crate) fn start(o: &ConsoleOptions, src: ConsoleSources) -> Result<Console, ConsoleError> {
     o.check()?;
     let listener = std::net::TcpListener::bind(o.addr).map_err(|source| ConsoleError::Bind {
         addr: o.addr,

@@ -29,7 +29,7 @@ macro_rules! history_row {
     ($($name:ident: $ty:ty,)+) => {
         /// One history sample (5 Hz): the live view's fields of the strip charts.
         #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-        pub struct HistoryRow {
+        pub(crate) struct HistoryRow {
             $(#[doc = concat!("[`LiveView::", stringify!($name), "`].")] pub $name: $ty,)+
         }
         impl From<&LiveView> for HistoryRow {
@@ -55,6 +55,7 @@ history_row! {
 }
 
 /// The console's shared state.
+#[derive(Debug)]
 pub struct State {
     cell: Arc<SnapshotCell>,
     counters: SharedCounters,
@@ -70,7 +71,7 @@ pub struct State {
     allowed: Allowed,
 }
 
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct History {
     rows: VecDeque<HistoryRow>,
     dropped: u64,
@@ -100,12 +101,12 @@ impl State {
     }
 
     /// The run ended with this verdict (JSON): every page shows it and keeps the final view.
-    pub fn end(&self, verdict_json: &str) {
+    pub(crate) fn end(&self, verdict_json: &str) {
         self.ended.send_replace(Some(Arc::from(verdict_json)));
     }
 
     /// Live streams open now.
-    pub fn open_streams(&self) -> usize {
+    pub(crate) fn open_streams(&self) -> usize {
         self.streams.load(Ordering::Acquire)
     }
 
@@ -215,7 +216,7 @@ async fn screen(AxState(st): AxState<Arc<State>>, req: Request, next: Next) -> R
 
 /// Serve until `shutdown` fires (connections bounded as the console's `conn` module says:
 /// count, header and idle time, stream writes).
-pub async fn serve(
+pub(crate) async fn serve(
     listener: std::net::TcpListener,
     st: Arc<State>,
     shutdown: tokio::sync::oneshot::Receiver<()>,
@@ -342,19 +343,19 @@ async fn stream(AxState(st): AxState<Arc<State>>, headers: HeaderMap) -> Respons
 /// An operator action.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ActionRequest {
+pub(crate) struct ActionRequest {
     /// `estop`, `inject`, `undo`, `claim`, `trip-start` or `trip-stop`.
-    pub op: String,
+    pub(crate) op: String,
     /// For `inject`: the keys of a scenario event row without a trigger, as `hoistsim
     /// inject` takes them (`kind = "encoder-drift", counts_per_s = 500, duration_s = 2`).
     #[serde(default)]
-    pub line: Option<String>,
+    pub(crate) line: Option<String>,
     /// For `undo`: the fault kind to end (its parameters are the loop's own).
     #[serde(default)]
-    pub kind: Option<String>,
+    pub(crate) kind: Option<String>,
     /// For `claim`: the client number to hand command authority to.
     #[serde(default)]
-    pub client: Option<u16>,
+    pub(crate) client: Option<u16>,
 }
 
 #[derive(Serialize)]

@@ -33,13 +33,13 @@ use std::f64::consts::TAU;
 /// Largest change of the commanded torque per second, N m/s: a drive's torque ramp (the full
 /// 3 MN m in 0.15 s). The position loop's own torque rate on the elastic rope needs more
 /// than 5 MN m/s: a 5 MN m/s limit was measured to limit-cycle into overload trips.
-pub const SLEW_NM_PER_S: f64 = 20.0e6;
+pub(crate) const SLEW_NM_PER_S: f64 = 20.0e6;
 /// Measurements older than this are not fed back, s (5 publish periods at 100 Hz).
-pub const STALE_S: f64 = 0.05;
+pub(crate) const STALE_S: f64 = 0.05;
 /// Largest torque of the integral term (anti-windup clamp), N m.
-pub const INTEGRAL_MAX_NM: f64 = 1.0e5;
+pub(crate) const INTEGRAL_MAX_NM: f64 = 1.0e5;
 /// Measurements older than this mean the plant is lost, s.
-pub const LOST_S: f64 = 0.5;
+pub(crate) const LOST_S: f64 = 0.5;
 
 /// Controller phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,23 +65,23 @@ pub enum Phase {
 
 /// Latest plant measurements decoded from the bus.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Measured {
+pub(crate) struct Measured {
     /// Drum angle from the encoder (unwrapped), rad.
-    pub drum_angle_rad: f64,
+    pub(crate) drum_angle_rad: f64,
     /// Drum speed, rad/s.
-    pub drum_speed_rad_s: f64,
+    pub(crate) drum_speed_rad_s: f64,
     /// Cabin 1 depth, m.
-    pub cabin1_depth_m: f64,
+    pub(crate) cabin1_depth_m: f64,
     /// Plant tick counter of the last status frame.
-    pub tick: u16,
+    pub(crate) tick: u16,
     /// Status frames seen.
-    pub status_frames: u64,
+    pub(crate) status_frames: u64,
     /// Plant mode.
-    pub mode: u8,
+    pub(crate) mode: u8,
     /// The plant reports a stall (`TimingDegraded`).
-    pub timing_degraded: bool,
+    pub(crate) timing_degraded: bool,
     /// Controller time of the last drum frame, s.
-    pub at_s: Option<f64>,
+    pub(crate) at_s: Option<f64>,
     last_count: Option<i32>,
     turns: i64,
 }
@@ -102,29 +102,29 @@ pub struct RefController {
     now_s: f64,
     alive: u8,
     /// Latest measurements.
-    pub meas: Measured,
+    pub(crate) meas: Measured,
     /// Hold the target this long before braking, s.
-    pub settle_s: f64,
+    pub(crate) settle_s: f64,
     /// Last torque commanded, N m.
-    pub last_torque_nm: f64,
+    pub(crate) last_torque_nm: f64,
     last_t_s: Option<f64>,
     integral_nm: f64,
     held_feedback_nm: f64,
     /// Drive torque limit (the plant's `hil.max_drive_torque_nm`), N m.
-    pub torque_limit_nm: f64,
+    pub(crate) torque_limit_nm: f64,
     /// Commands whose torque was saturated at the limit (reported, never silent).
     pub saturated_commands: u64,
     /// Commands whose torque change was held to the slew limit.
-    pub slew_limited_commands: u64,
+    pub(crate) slew_limited_commands: u64,
     /// Commands computed without fresh measurements (feedback held).
-    pub stale_commands: u64,
+    pub(crate) stale_commands: u64,
     /// The plant's frames stopped for longer than [`LOST_S`] (the trip was abandoned).
-    pub feedback_lost: bool,
+    pub(crate) feedback_lost: bool,
     /// The plant went to its safe state (or faulted) during the trip, at this controller
     /// time, s: the controller disabled the drive and applied the brake.
-    pub plant_safe_at_s: Option<f64>,
+    pub(crate) plant_safe_at_s: Option<f64>,
     /// Rope travel at the start of the current trip (0 for the first), m.
-    pub origin_m: f64,
+    pub(crate) origin_m: f64,
     /// Trips completed.
     pub trips_done: u64,
     trip: crate::config::TripConfig,
@@ -187,7 +187,7 @@ impl RefController {
     /// Let an operator start and stop the trip ([`crate::rt::hooks::TripControl`]): the
     /// controller waits at the start while it says `Hold`, and on `Stop` decelerates to a
     /// standstill at the trip's acceleration, holds and ends the trip there.
-    pub fn with_control(mut self, c: std::sync::Arc<crate::rt::hooks::TripControl>) -> Self {
+    pub(crate) fn with_control(mut self, c: std::sync::Arc<crate::rt::hooks::TripControl>) -> Self {
         self.control = Some(c);
         self
     }
@@ -282,7 +282,7 @@ impl RefController {
 
     /// Age of the last drum measurement at the controller's time `t_s`, s (infinite before
     /// the first).
-    pub fn measurement_age_s(&self, t_s: f64) -> f64 {
+    pub(crate) fn measurement_age_s(&self, t_s: f64) -> f64 {
         self.meas.at_s.map_or(f64::INFINITY, |a| t_s - a)
     }
 
@@ -423,12 +423,12 @@ impl RefController {
 
     /// Nothing left to do: the trip is done or abandoned, or the plant went safe during it
     /// and the drum has come to rest (a controller process may then end).
-    pub fn finished(&self) -> bool {
+    pub(crate) fn finished(&self) -> bool {
         self.done() || (self.phase == Phase::PlantSafe && self.meas.drum_speed_rad_s.abs() < 1e-3)
     }
 
     /// Trip complete as planned.
-    pub fn succeeded(&self) -> bool {
+    pub(crate) fn succeeded(&self) -> bool {
         self.phase == Phase::Done
     }
 }

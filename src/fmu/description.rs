@@ -6,7 +6,7 @@ use super::variables::{Causality, Kind, UNITS, VARIABLES};
 use crate::config::Config;
 use std::fmt::Write as _;
 
-pub use crate::xml::escape;
+pub(crate) use crate::xml::escape;
 
 /// A double in a form XML readers parse back exactly (Rust's shortest round trip).
 fn real(x: f64) -> String {
@@ -14,7 +14,7 @@ fn real(x: f64) -> String {
 }
 
 /// The model description of an FMU for `cfg`, whose config text gave `guid`.
-pub fn model_description(cfg: &Config, guid: &str) -> String {
+pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
     let mut x = String::new();
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(

@@ -10,7 +10,7 @@ use thiserror::Error;
 
 /// Most plant ticks one `doStep` may take (10^7: 2.8 h of a 1 ms tick); a longer step is
 /// refused rather than left to run for hours.
-pub const MAX_TICKS_PER_STEP: u64 = 10_000_000;
+pub(crate) const MAX_TICKS_PER_STEP: u64 = 10_000_000;
 
 /// The FMI 2.0 co-simulation states this instance can be in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -359,8 +359,9 @@ impl Instance {
         })
     }
 
-    /// Every Real trace output at once, in trace-column order.
-    pub fn trace_row(&mut self) -> Result<[f64; crate::record::trace::WIDTH], FmuError> {
+    /// Every Real trace output at once, in trace-column order (tests).
+    #[cfg(test)]
+    fn trace_row(&mut self) -> Result<[f64; crate::record::trace::WIDTH], FmuError> {
         self.readable("fmi2GetReal")?;
         Ok(self.sim()?.row)
     }

@@ -9,7 +9,7 @@
 //! emergency stop or a supervision trip, the brake capacity of the config), so a recorded
 //! input sequence gives the recording's trace bit for bit.
 
-pub mod description;
+pub(crate) mod description;
 pub mod instance;
 pub mod variables;
 pub mod zip;
@@ -18,7 +18,7 @@ pub use instance::{FmuError, Instance, Mode};
 pub use variables::{Causality, Kind, Var, VARIABLES};
 
 /// The model identifier: the shared library's name inside the FMU (`binaries/linux64/`).
-pub const MODEL_IDENTIFIER: &str = "hoistsim";
+pub(crate) const MODEL_IDENTIFIER: &str = "hoistsim";
 
 /// The FMU's resource file holding the shaft's config.
 pub const SHAFT_RESOURCE: &str = "shaft.toml";

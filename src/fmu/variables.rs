@@ -31,7 +31,7 @@ pub enum Causality {
 
 /// What a variable is bound to in the instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Binding {
+pub(crate) enum Binding {
     /// Input: the drive torque, N m.
     DriveTorque,
     /// Input: drive enable.
@@ -74,21 +74,21 @@ pub struct Var {
     /// Value reference.
     pub vr: u32,
     /// Name.
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Type.
     pub kind: Kind,
     /// Causality.
-    pub causality: Causality,
+    pub(crate) causality: Causality,
     /// FMI unit name ("" for none).
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
     /// Description.
-    pub description: &'static str,
+    pub(crate) description: &'static str,
     /// Binding.
-    pub binding: Binding,
+    pub(crate) binding: Binding,
 }
 
 /// First value reference of the trace outputs (trace column `i` is `TRACE_VR0 + i`).
-pub const TRACE_VR0: u32 = 100;
+pub(crate) const TRACE_VR0: u32 = 100;
 
 const fn v(
     vr: u32,
@@ -159,12 +159,12 @@ const DISCRETE_COLUMNS: &[&str] = &[
 ];
 
 /// The FMI unit of a trace column ([`crate::record::trace::unit_of`]); "" for a count or flag.
-pub fn fmi_unit(column: &str) -> &'static str {
+pub(crate) fn fmi_unit(column: &str) -> &'static str {
     crate::record::trace::unit_of(column).map_or("", |(_, fmi)| fmi)
 }
 
 /// Every unit used, with its SI base-unit exponents (kg, m, s, rad) for the model description.
-pub const UNITS: &[(&str, [i8; 4])] = &[
+pub(crate) const UNITS: &[(&str, [i8; 4])] = &[
     ("m", [0, 1, 0, 0]),
     ("m/s", [0, 1, -1, 0]),
     ("m/s2", [0, 1, -2, 0]),
@@ -227,7 +227,7 @@ fn all() -> Vec<Var> {
 }
 
 /// The variable of a value reference and kind.
-pub fn find(vr: u32, kind: Kind) -> Option<&'static Var> {
+pub(crate) fn find(vr: u32, kind: Kind) -> Option<&'static Var> {
     VARIABLES.iter().find(|v| v.vr == vr && v.kind == kind)
 }
 

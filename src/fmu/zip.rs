@@ -2,7 +2,7 @@
 //! which is a ZIP archive, and reproducible byte for byte (equal inputs give an equal file).
 
 /// CRC-32 (IEEE 802.3, reflected, as ZIP uses).
-pub fn crc32(data: &[u8]) -> u32 {
+pub(crate) fn crc32(data: &[u8]) -> u32 {
     let mut table = [0u32; 256];
     for (i, t) in table.iter_mut().enumerate() {
         let mut c = i as u32;
@@ -23,10 +23,10 @@ pub fn crc32(data: &[u8]) -> u32 {
 }
 
 /// Largest entry or archive this writer makes (no ZIP64).
-pub const MAX_BYTES: usize = u32::MAX as usize - 1;
+pub(crate) const MAX_BYTES: usize = u32::MAX as usize - 1;
 
 /// The archive of `entries` (name, bytes), in order. DOS time 1980-01-01 00:00 on every entry.
-pub fn archive(entries: &[(&str, &[u8])]) -> Result<Vec<u8>, String> {
+pub(crate) fn archive(entries: &[(&str, &[u8])]) -> Result<Vec<u8>, String> {
     let total: usize = entries.iter().map(|(n, d)| 30 + n.len() + d.len()).sum();
     if total > MAX_BYTES || entries.len() > u16::MAX as usize {
         return Err(format!(

@@ -9,35 +9,35 @@ use crate::plant::{Data, Input};
 
 /// Cost of one plant update of one rope node in one sub-step, ns (measured 8 ns on this
 /// project's reference machine; rounded up).
-pub const NS_PER_NODE_SUBSTEP: f64 = 10.0;
+pub(crate) const NS_PER_NODE_SUBSTEP: f64 = 10.0;
 
 /// A batch run estimated to take longer than this gets a warning, s.
-pub const BATCH_WARN_S: f64 = 60.0;
+pub(crate) const BATCH_WARN_S: f64 = 60.0;
 
 /// A real-time tick may spend at most this share of its period in the plant step.
-pub const REALTIME_STEP_SHARE: f64 = 0.5;
+pub(crate) const REALTIME_STEP_SHARE: f64 = 0.5;
 
 /// The estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cost {
+pub(crate) struct Cost {
     /// Sub-steps of the rope integrator in the first tick (for the lumped chain the same in
     /// every tick; for the Galerkin models it grows as a branch shortens).
-    pub substeps_per_tick: u32,
+    pub(crate) substeps_per_tick: u32,
     /// Rope nodes (or modes) updated per sub-step.
-    pub nodes: usize,
+    pub(crate) nodes: usize,
     /// Estimated plant step, us.
-    pub step_us: f64,
+    pub(crate) step_us: f64,
     /// Ticks of the configured batch trip (trip and settling).
-    pub batch_ticks: f64,
+    pub(crate) batch_ticks: f64,
 }
 
 impl Cost {
     /// Estimated wall time of the batch trip, s.
-    pub fn batch_s(&self) -> f64 {
+    pub(crate) fn batch_s(&self) -> f64 {
         self.step_us * 1e-6 * self.batch_ticks
     }
     /// The keys that set the cost, with their values, for messages.
-    pub fn keys(cfg: &Config) -> String {
+    pub(crate) fn keys(cfg: &Config) -> String {
         use crate::plant::rope::Resolution;
         let res = match cfg.model.rope.resolution() {
             Resolution::Segments => format!("model.segments = {}", cfg.model.segments),
@@ -52,7 +52,7 @@ impl Cost {
 }
 
 /// Probe one prescribed tick of the shaft at rest and read the integrator's sub-steps.
-pub fn estimate(cfg: &Config) -> Cost {
+pub(crate) fn estimate(cfg: &Config) -> Cost {
     let model = super::build(cfg);
     let mut data = Data::new(&model);
     let _ = crate::plant::rope::step(&model, &model.params, &mut data, &Input::prescribed());
@@ -69,7 +69,7 @@ pub fn estimate(cfg: &Config) -> Cost {
 }
 
 /// A warning for a batch run of `cfg` that would take long, or `None`.
-pub fn batch_warning(cfg: &Config) -> Option<String> {
+pub(crate) fn batch_warning(cfg: &Config) -> Option<String> {
     let c = estimate(cfg);
     (c.batch_s() > BATCH_WARN_S).then(|| {
         format!(
@@ -84,7 +84,7 @@ pub fn batch_warning(cfg: &Config) -> Option<String> {
 }
 
 /// Refuse a real-time run whose plant step cannot fit the tick.
-pub fn check_realtime(cfg: &Config) -> Result<Cost, String> {
+pub(crate) fn check_realtime(cfg: &Config) -> Result<Cost, String> {
     let c = estimate(cfg);
     let period_us = cfg.sim.dt_s * 1e6;
     if c.step_us > REALTIME_STEP_SHARE * period_us {

@@ -10,7 +10,7 @@ use crate::plant::hoist::HoistParams;
 use crate::plant::Params;
 
 /// Every hoist-layer parameter of a validated configuration.
-pub fn hoist_params(cfg: &Config, p: &Params) -> HoistParams {
+pub(crate) fn hoist_params(cfg: &Config, p: &Params) -> HoistParams {
     let stops = stop_depths_m(cfg, p);
     HoistParams {
         traction: traction(cfg),
@@ -22,7 +22,7 @@ pub fn hoist_params(cfg: &Config, p: &Params) -> HoistParams {
 
 /// Normal stop depth of each cabin at the trip's two ends, `[top, bottom]`: the nominal branch
 /// length plus the static stretch there, m.
-pub fn stop_depths_m(cfg: &Config, p: &Params) -> [[f64; 2]; 2] {
+pub(crate) fn stop_depths_m(cfg: &Config, p: &Params) -> [[f64; 2]; 2] {
     let a = cfg.trip.start_depth1_m;
     let b = cfg.trip.target_depth1_m;
     let mut out = [[0.0; 2]; 2];
@@ -42,7 +42,7 @@ pub fn stop_depths_m(cfg: &Config, p: &Params) -> [[f64; 2]; 2] {
 }
 
 /// Capstan limits of the friction wheel.
-pub fn traction(cfg: &Config) -> TractionParams {
+pub(crate) fn traction(cfg: &Config) -> TractionParams {
     let th = cfg.drum.wrap_angle_rad;
     TractionParams {
         enabled: cfg.traction.slip_model,
@@ -54,7 +54,7 @@ pub fn traction(cfg: &Config) -> TractionParams {
 /// Mass of the whole hoist moving rigidly, referred to the rope on the wheel: wheel inertia
 /// over R^2, the hoisting rope (both branches and the arc on the wheel), the tail rope, both
 /// cabins, kg.
-pub fn rigid_mass_kg(p: &Params) -> f64 {
+pub(crate) fn rigid_mass_kg(p: &Params) -> f64 {
     p.wheel_inertia_kg_m2 / (p.radius_m * p.radius_m)
         + p.rho_c_kg_m * (p.depth_m + p.rope_on_wheel_m)
         + p.rho_b_kg_m * p.depth_m
@@ -63,7 +63,7 @@ pub fn rigid_mass_kg(p: &Params) -> f64 {
 }
 
 /// Largest static unbalance torque anywhere in the shaft, N m.
-pub fn max_unbalance_nm(p: &Params) -> f64 {
+pub(crate) fn max_unbalance_nm(p: &Params) -> f64 {
     let (lo, hi) = (p.min_branch_m, p.depth_m - p.min_branch_m);
     let mid = 0.5 * p.depth_m;
     [lo, mid, hi]
@@ -73,7 +73,7 @@ pub fn max_unbalance_nm(p: &Params) -> f64 {
 }
 
 /// The safety brake's mode with its derived defaults (see `docs/supervision.md`).
-pub fn brake_mode(cfg: &Config, p: &Params) -> BrakeMode {
+pub(crate) fn brake_mode(cfg: &Config, p: &Params) -> BrakeMode {
     let a = &cfg.actuators;
     let full = cfg.hil.brake_torque_nm;
     let inertia_nm = rigid_mass_kg(p) * p.radius_m * a.brake_target_decel_m_s2;
@@ -110,7 +110,7 @@ pub fn brake_mode(cfg: &Config, p: &Params) -> BrakeMode {
 }
 
 /// Drive and safety brake.
-pub fn actuators(cfg: &Config, p: &Params) -> ActuatorParams {
+pub(crate) fn actuators(cfg: &Config, p: &Params) -> ActuatorParams {
     let a = &cfg.actuators;
     ActuatorParams {
         brake_mode: brake_mode(cfg, p),
@@ -128,7 +128,7 @@ pub fn actuators(cfg: &Config, p: &Params) -> ActuatorParams {
 }
 
 /// Sensors, with each cabin's normal stop depths `[top, bottom]` placing the switches.
-pub fn sensors(cfg: &Config, stops_m: [[f64; 2]; 2]) -> SensorParams {
+pub(crate) fn sensors(cfg: &Config, stops_m: [[f64; 2]; 2]) -> SensorParams {
     let s = &cfg.sensors;
     let mut slowdown_m = [[0.0; 2]; 2];
     let mut limit_m = [[0.0; 2]; 2];
@@ -159,7 +159,7 @@ pub fn sensors(cfg: &Config, stops_m: [[f64; 2]; 2]) -> SensorParams {
 }
 
 /// The plant's action of a configured supervision action.
-pub fn action(a: TripAction) -> Action {
+pub(crate) fn action(a: TripAction) -> Action {
     match a {
         TripAction::Trip => Action::Trip,
         TripAction::Report => Action::Report,
@@ -167,7 +167,7 @@ pub fn action(a: TripAction) -> Action {
 }
 
 /// Supervision limits; `stops_m` from the trip's end points.
-pub fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> SupervisionParams {
+pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> SupervisionParams {
     let s = &cfg.supervision;
     let mut overwind_m = [0.0; 2];
     let mut underwind_m = [0.0; 2];

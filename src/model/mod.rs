@@ -3,10 +3,10 @@
 //! limits, motion law), so physics never imports the schema. [`check`] refuses configs that
 //! are well-formed key by key but describe a hoist that cannot work.
 
-pub mod check;
-pub mod cost;
-pub mod hoist;
-pub mod params;
+pub(crate) mod check;
+pub(crate) mod cost;
+pub(crate) mod hoist;
+pub(crate) mod params;
 pub mod settings;
 
 pub use check::{check as check_config, load as load_config, parse as parse_config};

@@ -18,7 +18,7 @@ pub enum Transport {
 
 impl Transport {
     /// Name for logs.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Transport::SocketCan => "SocketCAN",
             Transport::Socketcand => "socketcand (TCP)",
@@ -31,7 +31,7 @@ impl Transport {
 /// What the real-time loop does about a stall of its own (`hil.stall_policy`; the words are
 /// the config's).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StallPolicy {
+pub(crate) enum StallPolicy {
     /// Run the missed ticks back to back (up to the catch-up limit): plant time stays locked
     /// to the wall clock. The stall is flagged.
     CatchUp,
@@ -47,35 +47,35 @@ pub struct LoopSettings {
     /// Tick period, ns (`sim.dt_s`).
     pub period_ns: u64,
     /// Watchdog: listening time without a valid command before the safe state, ns.
-    pub watchdog_ns: u64,
+    pub(crate) watchdog_ns: u64,
     /// Safety brake torque when applied, N m.
     pub brake_torque_nm: f64,
     /// Largest drive torque a command may ask for, N m (`hil.max_drive_torque_nm`).
-    pub max_drive_torque_nm: f64,
+    pub(crate) max_drive_torque_nm: f64,
     /// Publish every this many ticks.
-    pub publish_every: u64,
+    pub(crate) publish_every: u64,
     /// Trace every this many ticks.
-    pub trace_every: u64,
+    pub(crate) trace_every: u64,
     /// What a stall does (the tick acts on `Trip`; the pacer on the others).
-    pub stall_policy: StallPolicy,
+    pub(crate) stall_policy: StallPolicy,
     /// Most missed deadlines caught up back to back (`hil.max_catch_up_ticks`).
-    pub max_catch_up_ticks: u64,
+    pub(crate) max_catch_up_ticks: u64,
     /// A gap between tick starts longer than the period plus this is a stall, ns.
-    pub max_stall_ns: u64,
+    pub(crate) max_stall_ns: u64,
     /// `TimingDegraded` stays set this many ticks after a stall.
-    pub timing_hold_ticks: u64,
+    pub(crate) timing_hold_ticks: u64,
     /// Histograms are handed off the thread every this many ticks.
-    pub swap_every: u64,
+    pub(crate) swap_every: u64,
     /// The transport the watchdog was chosen for.
-    pub transport: Transport,
+    pub(crate) transport: Transport,
     /// Only this client may command (`--commander`; the server gives it number 1).
-    pub fixed_source: Option<u16>,
+    pub(crate) fixed_source: Option<u16>,
     /// Largest alive-counter step accepted (`hil.max_alive_delta`).
-    pub max_alive_delta: u8,
+    pub(crate) max_alive_delta: u8,
     /// Seed of the injected bus faults' random choices (`sensors.seed`).
-    pub fault_seed: u64,
+    pub(crate) fault_seed: u64,
     /// Lockstep: wall-clock silence of an armed controller that trips the watchdog, ns.
-    pub lockstep_silence_ns: u64,
+    pub(crate) lockstep_silence_ns: u64,
 }
 
 impl LoopSettings {
@@ -128,13 +128,13 @@ impl LoopSettings {
     }
 
     /// The watchdog in force, ms.
-    pub fn watchdog_ms(&self) -> f64 {
+    pub(crate) fn watchdog_ms(&self) -> f64 {
         self.watchdog_ns as f64 / 1e6
     }
 }
 
 /// The watchdog in force for `transport`, ms.
-pub fn watchdog_ms(cfg: &Config, transport: Transport) -> f64 {
+pub(crate) fn watchdog_ms(cfg: &Config, transport: Transport) -> f64 {
     let h = &cfg.hil;
     h.watchdog_ms.unwrap_or(match transport {
         Transport::Socketcand => h.watchdog_socketcand_ms,

@@ -18,20 +18,20 @@ pub struct DrumState {
     /// Angle, rad (positive raises cabin 1).
     pub angle_rad: f64,
     /// Speed, rad/s.
-    pub speed_rad_s: f64,
+    pub(crate) speed_rad_s: f64,
     /// Acceleration, rad/s^2.
-    pub accel_rad_s2: f64,
+    pub(crate) accel_rad_s2: f64,
     /// Held by dry friction and the brake.
     pub stuck: bool,
     /// Drive torque acting on it, N m.
-    pub motor_nm: f64,
+    pub(crate) motor_nm: f64,
     /// Dry-friction (bearing + brake) torque acting on it, N m.
-    pub dry_nm: f64,
+    pub(crate) dry_nm: f64,
 }
 
 impl DrumState {
     /// At rest at angle 0, held.
-    pub fn held() -> Self {
+    pub(crate) fn held() -> Self {
         Self {
             stuck: true,
             ..Self::default()
@@ -42,7 +42,7 @@ impl DrumState {
     /// dry friction, `cap_nm` the dry-friction capacity, `inertia_kg_m2` the body's inertia.
     /// Sets `stuck`, `dry_nm` and `accel_rad_s2`; leaves the speed alone.
     #[inline]
-    pub fn resolve(&mut self, net_nm: f64, cap_nm: f64, inertia_kg_m2: f64) {
+    pub(crate) fn resolve(&mut self, net_nm: f64, cap_nm: f64, inertia_kg_m2: f64) {
         let omega = self.speed_rad_s;
         if (self.stuck || omega == 0.0) && holds(net_nm, cap_nm) {
             self.stuck = true;
@@ -59,7 +59,7 @@ impl DrumState {
     /// capacity `cap_nm` stops the body within the step. Returns the unclipped speed when the
     /// step was clipped (the caller books the kinetic energy the stop took), else `None`.
     #[inline]
-    pub fn kick(&mut self, dt_s: f64, cap_nm: f64) -> Option<f64> {
+    pub(crate) fn kick(&mut self, dt_s: f64, cap_nm: f64) -> Option<f64> {
         let w0 = self.speed_rad_s;
         let w_dyn = w0 + self.accel_rad_s2 * dt_s;
         let (w, stuck) = clip_zero_crossing(w0, w_dyn, cap_nm);
@@ -70,7 +70,7 @@ impl DrumState {
 
     /// Write this body into the drum fields of the outputs (angle, speed, acceleration,
     /// drive and dry-friction torques, held).
-    pub fn write_outputs(&self, out: &mut super::Outputs) {
+    pub(crate) fn write_outputs(&self, out: &mut super::Outputs) {
         out.drum_angle_rad = self.angle_rad;
         out.drum_speed_rad_s = self.speed_rad_s;
         out.drum_accel_rad_s2 = self.accel_rad_s2;
@@ -81,7 +81,7 @@ impl DrumState {
 
     /// Set the speed of a body that is moving (the rope grips the wheel again after a slip and
     /// both take their common speed), rad/s.
-    pub fn release_at(&mut self, omega_rad_s: f64) {
+    pub(crate) fn release_at(&mut self, omega_rad_s: f64) {
         self.speed_rad_s = omega_rad_s;
         self.stuck = false;
     }
@@ -89,7 +89,7 @@ impl DrumState {
 
 /// Dry-friction torque on a moving drum: opposes `omega`, or the net torque at zero speed.
 #[inline]
-pub fn sliding_torque_nm(omega: f64, net_torque_nm: f64, cap_nm: f64) -> f64 {
+pub(crate) fn sliding_torque_nm(omega: f64, net_torque_nm: f64, cap_nm: f64) -> f64 {
     let dir = if omega != 0.0 {
         omega.signum()
     } else {
@@ -100,14 +100,14 @@ pub fn sliding_torque_nm(omega: f64, net_torque_nm: f64, cap_nm: f64) -> f64 {
 
 /// Does a stuck drum stay stuck under `net_torque_nm` (everything but dry friction)?
 #[inline]
-pub fn holds(net_torque_nm: f64, cap_nm: f64) -> bool {
+pub(crate) fn holds(net_torque_nm: f64, cap_nm: f64) -> bool {
     net_torque_nm.abs() <= cap_nm
 }
 
 /// Speed after a step that started at `omega0` and would end at `omega1`: a zero crossing
 /// with dry friction acting ends at rest (the next step decides whether it stays there).
 #[inline]
-pub fn clip_zero_crossing(omega0: f64, omega1: f64, cap_nm: f64) -> (f64, bool) {
+pub(crate) fn clip_zero_crossing(omega0: f64, omega1: f64, cap_nm: f64) -> (f64, bool) {
     if cap_nm > 0.0 && omega0 != 0.0 && omega0 * omega1 <= 0.0 {
         (0.0, true)
     } else {

@@ -10,11 +10,11 @@
 //! (wheel and slip, actuators, sensors, supervision, injected faults). [`drum`] is the one
 //! stick-slip body both use.
 
-pub mod drum;
+pub(crate) mod drum;
 pub mod hoist;
-pub mod motion;
-pub mod output;
-pub mod params;
+pub(crate) mod motion;
+pub(crate) mod output;
+pub(crate) mod params;
 pub mod rope;
 
 use drum::DrumState;
@@ -24,7 +24,7 @@ use rope::{Rope, RopeData, RopeKind};
 use thiserror::Error;
 
 pub use output::{BranchOut, CabinOut, Energy, HoistOut, Outputs, Sensed};
-pub use params::{Branch, Params, TailFormulation, BRANCH_SIGN};
+pub(crate) use params::{Params, TailFormulation, BRANCH_SIGN};
 
 /// How the drum is driven this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +71,7 @@ impl Input {
         }
     }
     /// Torque drive with this brake torque (the torque commanded as applied).
-    pub fn torque_braked(torque_nm: f64, brake_torque_nm: f64) -> Self {
+    pub(crate) fn torque_braked(torque_nm: f64, brake_torque_nm: f64) -> Self {
         Self {
             drive: Drive::Torque { torque_nm },
             brake_torque_nm,
@@ -104,13 +104,13 @@ pub struct Model {
     /// Rope model kind (for reports).
     pub kind: RopeKind,
     /// Resolution: modes (Galerkin) or segments (lumped), 0 for massless.
-    pub resolution: usize,
+    pub(crate) resolution: usize,
     /// Rope model data.
-    pub rope: Rope,
+    pub(crate) rope: Rope,
     /// Hoist-layer parameters.
-    pub hoist: HoistParams,
+    pub(crate) hoist: HoistParams,
     /// The prescribed trip.
-    pub motion: MotionLaw,
+    pub(crate) motion: MotionLaw,
     /// Tick, s.
     pub dt_s: f64,
 }
@@ -119,9 +119,9 @@ pub struct Model {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Data {
     /// Ticks done.
-    pub tick: u64,
+    pub(crate) tick: u64,
     /// Time, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// Outputs after the last tick (or of the initial state).
     pub out: Outputs,
     /// Mechanical energy at the start, J (reference for the energy residual).
@@ -129,16 +129,16 @@ pub struct Data {
     /// Latched fault, if any.
     pub fault: Option<PlantFault>,
     /// The drum (rope travel) coordinate, shared by every rope model.
-    pub drum: DrumState,
+    pub(crate) drum: DrumState,
     /// Rope model state.
-    pub rope: RopeData,
+    pub(crate) rope: RopeData,
     /// Hoist-layer state.
     pub hoist: HoistData,
 }
 
 impl Model {
     /// Label such as `lumped n=100` or `galerkin N=3`.
-    pub fn label(&self) -> String {
+    pub(crate) fn label(&self) -> String {
         match self.kind.resolution_symbol() {
             Some(sym) => format!("{} {sym}={}", self.kind.name(), self.resolution),
             None => self.kind.name().to_string(),

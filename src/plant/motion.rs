@@ -19,32 +19,32 @@ pub enum LawKind {
 
 /// A trip to resolve into a [`MotionLaw`] (the plant's own copy of the configured trip).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TripSpec {
+pub(crate) struct TripSpec {
     /// Law.
-    pub law: LawKind,
+    pub(crate) law: LawKind,
     /// Start depth of cabin 1 (nominal branch length), m.
-    pub start_depth1_m: f64,
+    pub(crate) start_depth1_m: f64,
     /// Target depth of cabin 1, m.
-    pub target_depth1_m: f64,
+    pub(crate) target_depth1_m: f64,
     /// Trapezoid a0; the sine law peaks at pi/2 times this; the S-curve's maximum, m/s^2.
-    pub acceleration_m_s2: f64,
+    pub(crate) acceleration_m_s2: f64,
     /// Cruise speed, m/s.
-    pub max_speed_m_s: f64,
+    pub(crate) max_speed_m_s: f64,
     /// S-curve jerk limit, m/s^3 (`None` = unlimited).
-    pub jerk_m_s3: Option<f64>,
+    pub(crate) jerk_m_s3: Option<f64>,
     /// Rest before the start, s.
-    pub start_delay_s: f64,
+    pub(crate) start_delay_s: f64,
 }
 
 /// Position, speed and acceleration of the drum surface at one instant (positive raises cabin 1).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Kinematics {
+pub(crate) struct Kinematics {
     /// Travel since the start, m.
-    pub s_m: f64,
+    pub(crate) s_m: f64,
     /// Speed, m/s.
-    pub v_m_s: f64,
+    pub(crate) v_m_s: f64,
     /// Acceleration, m/s^2.
-    pub a_m_s2: f64,
+    pub(crate) a_m_s2: f64,
 }
 
 /// A motion law, fully resolved to phase durations.
@@ -53,26 +53,26 @@ pub struct MotionLaw {
     /// Law kind.
     pub kind: LawKind,
     /// +1 raises cabin 1, -1 lowers it.
-    pub direction: f64,
+    pub(crate) direction: f64,
     /// Trip length (magnitude), m.
-    pub distance_m: f64,
+    pub(crate) distance_m: f64,
     /// Cruise speed, m/s.
-    pub v_max_m_s: f64,
+    pub(crate) v_max_m_s: f64,
     /// Trapezoid: a0. Sine: peak a1 = pi a0 / 2. S-curve: a_max. m/s^2.
-    pub a_peak_m_s2: f64,
+    pub(crate) a_peak_m_s2: f64,
     /// S-curve jerk, m/s^3 (0 for the other laws).
-    pub jerk_m_s3: f64,
+    pub(crate) jerk_m_s3: f64,
     /// Rest before the start, s.
-    pub delay_s: f64,
+    pub(crate) delay_s: f64,
     /// Duration of the acceleration phase (= deceleration phase), s.
-    pub t_acc_s: f64,
+    pub(crate) t_acc_s: f64,
     /// Duration of the cruise phase, s.
-    pub t_cruise_s: f64,
+    pub(crate) t_cruise_s: f64,
 }
 
 impl MotionLaw {
     /// Resolve a validated trip.
-    pub fn new(t: &TripSpec) -> Self {
+    pub(crate) fn new(t: &TripSpec) -> Self {
         let d = t.start_depth1_m - t.target_depth1_m;
         let (a0, v) = (t.acceleration_m_s2, t.max_speed_m_s);
         let (a_peak, jerk, t_acc) = match t.law {
@@ -158,7 +158,7 @@ impl MotionLaw {
     }
 
     /// Kinematics at time `t_s` since the start of the simulation.
-    pub fn at(&self, t_s: f64) -> Kinematics {
+    pub(crate) fn at(&self, t_s: f64) -> Kinematics {
         let t = t_s - self.delay_s;
         let ta = self.t_acc_s;
         let vm = self.v_max_m_s;

@@ -21,7 +21,7 @@ pub struct BranchOut {
     /// Elongation at the cabin u_i(l_i, t), m.
     pub elongation_m: f64,
     /// Rate of that elongation, m/s.
-    pub elongation_rate_m_s: f64,
+    pub(crate) elongation_rate_m_s: f64,
     /// Rope tension where the branch leaves the wheel, N.
     pub tension_drum_n: f64,
     /// Rope tension at the cabin attachment (load cell), N.
@@ -37,7 +37,7 @@ pub struct Energy {
     /// Elastic strain energy of the hoisting rope.
     pub elastic_j: f64,
     /// Gravitational potential energy (reference: the wheel axis).
-    pub gravitational_j: f64,
+    pub(crate) gravitational_j: f64,
     /// Energy dissipated by Kelvin-Voigt damping since the start (cumulative).
     pub dissipated_j: f64,
     /// Work done by the drive torque since the start (cumulative).
@@ -73,7 +73,7 @@ pub struct Outputs {
     /// Drum speed, rad/s.
     pub drum_speed_rad_s: f64,
     /// Drum angular acceleration, rad/s^2.
-    pub drum_accel_rad_s2: f64,
+    pub(crate) drum_accel_rad_s2: f64,
     /// Cabins 1 and 2.
     pub cabin: [CabinOut; 2],
     /// Branches 1 and 2.
@@ -92,7 +92,7 @@ pub struct Outputs {
     /// Elements slack right now, count.
     pub slack_elements: u32,
     /// Sub-steps taken in the last tick.
-    pub substeps: u32,
+    pub(crate) substeps: u32,
     /// What the hoist layer adds (actuators, traction, sensors, supervision); zero when the
     /// rope model is stepped on its own (batch `simulate`).
     pub hoist: HoistOut,
@@ -104,7 +104,7 @@ pub struct Sensed {
     /// Wheel encoder count since the start (wraps as i32), counts.
     pub encoder_count: i32,
     /// Shaft position measurement of cabins 1 and 2, m (quantised).
-    pub cabin_depth_m: [f64; 2],
+    pub(crate) cabin_depth_m: [f64; 2],
     /// Load cells, `[branch][end]` with end 0 = at the wheel, 1 = at the cabin, N (noisy, filtered).
     pub tension_n: [[f64; 2]; 2],
     /// Slow-down and limit switches, one bit each (see `plant::sensors::SW_*`).
@@ -116,22 +116,22 @@ pub struct Sensed {
 pub struct HoistOut {
     /// What the controller asked for before the safety chain (its last valid command's
     /// torque, in any mode), N m.
-    pub commanded_torque_nm: f64,
+    pub(crate) commanded_torque_nm: f64,
     /// Drive torque demanded of the drive after the safety chain (0 while safe or
     /// disabled), N m.
     pub drive_demand_nm: f64,
     /// The demand exceeded the drive's torque limit this tick.
-    pub drive_limited: bool,
+    pub(crate) drive_limited: bool,
     /// Safety brake torque capacity acting now, N m.
     pub brake_torque_nm: f64,
     /// Rope speed at the wheel (rope travel, positive raising cabin 1), m/s.
-    pub rope_speed_m_s: f64,
+    pub(crate) rope_speed_m_s: f64,
     /// Wheel surface travel minus rope travel since the start (accumulated slip), m.
-    pub slip_m: f64,
+    pub(crate) slip_m: f64,
     /// The rope slips on the wheel now.
     pub slipping: bool,
     /// Tension ratio across the wheel, high over low (infinite if the low side is slack), -.
-    pub traction_ratio: f64,
+    pub(crate) traction_ratio: f64,
     /// Sensor readings.
     pub sensed: Sensed,
     /// Supervision bits latched (see `plant::supervision::Function`).

@@ -3,16 +3,16 @@
 //! injected fault may change.
 
 /// Index of a hoisting-rope branch: 0 = branch 1 (cabin 1, the loaded one), 1 = branch 2.
-pub type Branch = usize;
+pub(crate) type Branch = usize;
 
 /// Direction of each branch's length change per unit of drum surface travel:
 /// positive drum angle raises cabin 1, so l1 = l1_0 - R phi and l2 = l2_0 + R phi.
-pub const BRANCH_SIGN: [f64; 2] = [-1.0, 1.0];
+pub(crate) const BRANCH_SIGN: [f64; 2] = [-1.0, 1.0];
 
 /// How the changing tail-rope mass below a cabin enters the cabin's equation of motion (see
 /// `docs/model.md`, "The tail rope").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TailFormulation {
+pub(crate) enum TailFormulation {
     /// Lagrange's equations with the tail length a function of the drum angle: d(M V)/dt = F
     /// on the cabin, and the tail's kinetic energy varies with the drum angle (a torque on the
     /// wheel). The energy balance closes with no source term.
@@ -25,7 +25,7 @@ pub enum TailFormulation {
 
 impl TailFormulation {
     /// Name as in the config (`tail_rope.formulation`).
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             TailFormulation::MomentumFlux => "momentum-flux",
             TailFormulation::Rigid => "rigid",
@@ -42,21 +42,21 @@ pub struct Params {
     /// Rope radius on the wheel, m.
     pub radius_m: f64,
     /// Moment of inertia of the wheel alone, kg m^2.
-    pub wheel_inertia_kg_m2: f64,
+    pub(crate) wheel_inertia_kg_m2: f64,
     /// Rope length lying on the wheel (wrap * R), m.
-    pub rope_on_wheel_m: f64,
+    pub(crate) rope_on_wheel_m: f64,
     /// Coulomb friction torque, N m.
-    pub coulomb_friction_nm: f64,
+    pub(crate) coulomb_friction_nm: f64,
     /// Viscous friction, N m per rad/s.
-    pub viscous_friction_nm_per_rad_s: f64,
+    pub(crate) viscous_friction_nm_per_rad_s: f64,
     /// Hoisting rope mass per length, kg/m.
     pub rho_c_kg_m: f64,
     /// Axial stiffness EA, N.
     pub ea_n: f64,
     /// Kelvin-Voigt retardation time, s.
-    pub eta_s: f64,
+    pub(crate) eta_s: f64,
     /// Breaking strength, N.
-    pub breaking_strength_n: f64,
+    pub(crate) breaking_strength_n: f64,
     /// Tail rope mass per length, kg/m.
     pub rho_b_kg_m: f64,
     /// Mass of cabin 1 and cabin 2 including payload, kg.
@@ -64,23 +64,23 @@ pub struct Params {
     /// Tail-loop depth H, m: l1 + l2 = H, tail below branch i is H - l_i.
     pub depth_m: f64,
     /// Shortest allowed branch, m.
-    pub min_branch_m: f64,
+    pub(crate) min_branch_m: f64,
     /// Nominal branch lengths at the start, m.
     pub l0_m: [f64; 2],
     /// Tail-rope formulation.
-    pub tail: TailFormulation,
+    pub(crate) tail: TailFormulation,
 }
 
 impl Params {
     /// Nominal branch length for a drum angle, m.
     #[inline]
-    pub fn branch_length_m(&self, b: Branch, phi_rad: f64) -> f64 {
+    pub(crate) fn branch_length_m(&self, b: Branch, phi_rad: f64) -> f64 {
         self.l0_m[b] + BRANCH_SIGN[b] * self.radius_m * phi_rad
     }
 
     /// Tail rope length hanging below the cabin of a branch of nominal length `l`, m.
     #[inline]
-    pub fn tail_length_m(&self, l: f64) -> f64 {
+    pub(crate) fn tail_length_m(&self, l: f64) -> f64 {
         self.depth_m - l
     }
 
@@ -109,7 +109,7 @@ impl Params {
 
     /// Whether the changing tail mass carries its momentum (the momentum-flux formulation).
     #[inline]
-    pub fn tail_flux(&self) -> bool {
+    pub(crate) fn tail_flux(&self) -> bool {
         self.tail == TailFormulation::MomentumFlux
     }
 
@@ -119,7 +119,13 @@ impl Params {
     /// `M (g - a)` plus, in the momentum-flux formulation, the tail's momentum flux
     /// `rho_b c^2`; the rope adds `rho_c (g - a)` per metre above it:
     /// `(T_cabin l + rho_c (g - a) l^2 / 2) / EA`. At rest it is [`Self::static_elongation_m`].
-    pub fn quasi_static_elongation_m(&self, b: Branch, l: f64, a_m_s2: f64, c_m_s: f64) -> f64 {
+    pub(crate) fn quasi_static_elongation_m(
+        &self,
+        b: Branch,
+        l: f64,
+        a_m_s2: f64,
+        c_m_s: f64,
+    ) -> f64 {
         let g_eff = self.g_m_s2 - a_m_s2;
         let flux = if self.tail_flux() {
             self.rho_b_kg_m * c_m_s * c_m_s
@@ -145,7 +151,7 @@ impl Params {
     /// These parameters without the wheel: its inertia, bearing friction and viscous friction
     /// belong to the wheel body while the rope slips on it, so the rope model is stepped
     /// with them removed.
-    pub fn rope_side(&self) -> Self {
+    pub(crate) fn rope_side(&self) -> Self {
         Self {
             wheel_inertia_kg_m2: 0.0,
             coulomb_friction_nm: 0.0,

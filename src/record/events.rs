@@ -5,7 +5,7 @@
 use std::io::{self, Write};
 
 /// The header row.
-pub const HEADER: &str = "tick,t_s,kind,detail";
+pub(crate) const HEADER: &str = "tick,t_s,kind,detail";
 
 /// One row as read back.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,12 +21,12 @@ pub struct EventRow {
 }
 
 /// Write the header.
-pub fn write_header(w: &mut impl Write) -> io::Result<()> {
+pub(crate) fn write_header(w: &mut impl Write) -> io::Result<()> {
     writeln!(w, "{HEADER}")
 }
 
 /// Write one row (commas in the detail become semicolons).
-pub fn write_row(
+pub(crate) fn write_row(
     w: &mut impl Write,
     tick: u64,
     t_s: f64,

@@ -8,7 +8,7 @@ use std::io::{self, Write};
 /// The header row.
 pub const HEADER: &str = "tick,on,kind,a,b,c";
 /// The kind of a supervision reset row.
-pub const RESET_KIND: &str = "supervision-reset";
+pub(crate) const RESET_KIND: &str = "supervision-reset";
 
 /// One row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,7 +21,7 @@ pub enum FaultRow {
 
 impl FaultRow {
     /// Its tick.
-    pub fn tick(&self) -> u64 {
+    pub(crate) fn tick(&self) -> u64 {
         match self {
             FaultRow::Fault(t, _, _) | FaultRow::Reset(t) => *t,
         }
@@ -29,12 +29,12 @@ impl FaultRow {
 }
 
 /// Write the header.
-pub fn write_header(w: &mut impl Write) -> io::Result<()> {
+pub(crate) fn write_header(w: &mut impl Write) -> io::Result<()> {
     writeln!(w, "{HEADER}")
 }
 
 /// Write one row.
-pub fn write_row(w: &mut impl Write, row: &FaultRow) -> io::Result<()> {
+pub(crate) fn write_row(w: &mut impl Write, row: &FaultRow) -> io::Result<()> {
     match row {
         FaultRow::Fault(tick, on, f) => writeln!(w, "{}", f.csv_row(*tick, *on)),
         FaultRow::Reset(tick) => writeln!(w, "{tick},1,{RESET_KIND},0.0,0.0,0.0"),
@@ -42,7 +42,7 @@ pub fn write_row(w: &mut impl Write, row: &FaultRow) -> io::Result<()> {
 }
 
 /// Parse the text; ticks must not decrease; a cut-off last line is ignored (reported).
-pub fn parse(text: &str) -> Result<(Vec<FaultRow>, bool), String> {
+pub(crate) fn parse(text: &str) -> Result<(Vec<FaultRow>, bool), String> {
     let (body, truncated) = super::inputs::complete_lines(text);
     let mut lines = body.lines();
     match lines.next() {

@@ -7,15 +7,15 @@ use crate::plant::{Drive, Input};
 use std::io::{self, Write};
 
 /// The header row.
-pub const HEADER: &str = "tick,drive_torque_nm,brake_torque_nm,commanded_torque_nm";
+pub(crate) const HEADER: &str = "tick,drive_torque_nm,brake_torque_nm,commanded_torque_nm";
 
 /// Write the header.
-pub fn write_header(w: &mut impl Write) -> io::Result<()> {
+pub(crate) fn write_header(w: &mut impl Write) -> io::Result<()> {
     writeln!(w, "{HEADER}")
 }
 
 /// Write one row.
-pub fn write_row(w: &mut impl Write, tick: u64, input: &Input) -> io::Result<()> {
+pub(crate) fn write_row(w: &mut impl Write, tick: u64, input: &Input) -> io::Result<()> {
     let t = match input.drive {
         Drive::Torque { torque_nm } => torque_nm,
         Drive::Prescribed => f64::NAN,
@@ -30,7 +30,7 @@ pub fn write_row(w: &mut impl Write, tick: u64, input: &Input) -> io::Result<()>
 /// Parse the text: rows with strictly increasing ticks. The error names the line. A last
 /// line without its newline (a recording cut off mid-write) is ignored and reported by
 /// `truncated`.
-pub fn parse(text: &str) -> Result<(Vec<(u64, Input)>, bool), String> {
+pub(crate) fn parse(text: &str) -> Result<(Vec<(u64, Input)>, bool), String> {
     let mut v: Vec<(u64, Input)> = Vec::new();
     let (body, truncated) = complete_lines(text);
     let mut lines = body.lines();
@@ -70,7 +70,7 @@ pub fn parse(text: &str) -> Result<(Vec<(u64, Input)>, bool), String> {
 }
 
 /// The complete lines of a text (up to its last newline) and whether a partial line was cut.
-pub fn complete_lines(text: &str) -> (&str, bool) {
+pub(crate) fn complete_lines(text: &str) -> (&str, bool) {
     match text.rfind('\n') {
         Some(i) => (&text[..=i], i + 1 < text.len()),
         None => ("", !text.is_empty()),

@@ -7,39 +7,39 @@ use serde::{Deserialize, Serialize};
 
 /// The metadata.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Meta {
+pub(crate) struct Meta {
     /// Where the run came from.
-    pub provenance: Provenance,
+    pub(crate) provenance: Provenance,
     /// Plant tick, s.
-    pub dt_s: f64,
+    pub(crate) dt_s: f64,
     /// A trace row every this many ticks.
-    pub trace_every: u64,
+    pub(crate) trace_every: u64,
     /// The recording ended normally.
-    pub complete: bool,
+    pub(crate) complete: bool,
     /// Ticks run (when complete).
-    pub ticks: Option<u64>,
+    pub(crate) ticks: Option<u64>,
     /// Lines written to `frames.log` (when complete): `replay` refuses a complete recording
     /// whose frame log is missing, empty or shorter.
     #[serde(default)]
-    pub frames_logged: Option<u64>,
+    pub(crate) frames_logged: Option<u64>,
     /// End, UTC (when complete).
-    pub ended_utc: Option<String>,
+    pub(crate) ended_utc: Option<String>,
     /// Why the recording stopped early, if it did (e.g. the disk was full).
-    pub failure: Option<String>,
+    pub(crate) failure: Option<String>,
 }
 
 /// Largest `meta.json` read, bytes.
-pub const MAX_BYTES: u64 = 64 * 1024;
+pub(crate) const MAX_BYTES: u64 = 64 * 1024;
 
 impl Meta {
     /// Write atomically ([`super::write_atomic`]).
-    pub fn write(&self, dir: &std::path::Path) -> std::io::Result<()> {
+    pub(crate) fn write(&self, dir: &std::path::Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).expect("meta serialises") + "\n";
         super::write_atomic(&dir.join(super::META), text.as_bytes())
     }
 
     /// Read (bounded in size).
-    pub fn read(dir: &std::path::Path) -> Result<Self, String> {
+    pub(crate) fn read(dir: &std::path::Path) -> Result<Self, String> {
         use std::io::Read;
         let p = dir.join(super::META);
         let f = std::fs::File::open(&p).map_err(|e| e.to_string())?;

@@ -13,12 +13,12 @@ use std::io::{self, Write};
 
 /// The unit of a trace column, from its name's suffix ([`super::trace::unit_of`]); "" for a
 /// count or a flag.
-pub fn unit_of(column: &str) -> &'static str {
+pub(crate) fn unit_of(column: &str) -> &'static str {
     super::trace::unit_of(column).map_or("", |(text, _)| text)
 }
 
 /// The channels of a trace's columns (the first, `t_s`, is the master), units from the names.
-pub fn trace_channels<'a>(columns: &[&'a str]) -> Vec<Channel<'a>> {
+pub(crate) fn trace_channels<'a>(columns: &[&'a str]) -> Vec<Channel<'a>> {
     columns
         .iter()
         .map(|c| Channel {
@@ -77,52 +77,30 @@ impl Blocks {
 
 /// One channel of a [`Group`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Channel<'a> {
+pub(crate) struct Channel<'a> {
     /// Name.
-    pub name: &'a str,
+    pub(crate) name: &'a str,
     /// Unit ("" for none).
-    pub unit: &'a str,
+    pub(crate) unit: &'a str,
     /// Comment ("" for none).
-    pub comment: &'a str,
+    pub(crate) comment: &'a str,
 }
 
 /// One data group with one channel group: channel 0 is the master (time, s); every row holds
 /// one f64 per channel (a missing value is written as NaN).
 #[derive(Debug, Clone, Copy)]
-pub struct Group<'a> {
+pub(crate) struct Group<'a> {
     /// The channel group's acquisition name.
-    pub name: &'a str,
+    pub(crate) name: &'a str,
     /// Channels, the master first.
-    pub channels: &'a [Channel<'a>],
+    pub(crate) channels: &'a [Channel<'a>],
     /// Records.
-    pub rows: &'a [Vec<f64>],
-}
-
-/// Write `columns` (names) with `rows` (one f64 per column each; column 0 is the time in s)
-/// as MDF 4.1 to `w`, units from the names. `start_ns`: the measurement's start, ns since
-/// 1970 (UTC).
-pub fn write(
-    w: &mut impl Write,
-    columns: &[&str],
-    rows: &[Vec<f64>],
-    start_ns: u64,
-    tool_version: &str,
-) -> io::Result<()> {
-    if columns.is_empty() || columns[0] != "t_s" {
-        return Err(io::Error::other("the first column must be the time t_s"));
-    }
-    let channels = trace_channels(columns);
-    let g = Group {
-        name: "hoistsim trace",
-        channels: &channels,
-        rows,
-    };
-    write_groups(w, &[g], start_ns, tool_version)
+    pub(crate) rows: &'a [Vec<f64>],
 }
 
 /// Write `groups` as MDF 4.1 to `w`, one data group each, in order. `start_ns`: the
 /// measurement's start, ns since 1970 (UTC).
-pub fn write_groups(
+pub(crate) fn write_groups(
     w: &mut impl Write,
     groups: &[Group],
     start_ns: u64,
@@ -260,20 +238,20 @@ mod tests {
     #[test]
     fn blocks_are_aligned_and_linked() {
         let mut out = Vec::new();
-        write(
-            &mut out,
-            &["t_s", "x_m"],
-            &[vec![0.0, 1.0], vec![0.1, 2.0]],
-            0,
-            "0",
-        )
-        .unwrap();
+        let channels = trace_channels(&["t_s", "x_m"]);
+        let rows = [vec![0.0, 1.0], vec![0.1, 2.0]];
+        let g = Group {
+            name: "trace",
+            channels: &channels,
+            rows: &rows,
+        };
+        write_groups(&mut out, &[g], 0, "0").unwrap();
         assert_eq!(&out[..8], b"MDF     ");
         assert_eq!(&out[64..68], b"##HD");
         assert_eq!(out.len() % 8, 0);
         // The HD's first link points at a DG block.
         let dg = u64::from_le_bytes(out[88..96].try_into().unwrap()) as usize;
         assert_eq!(&out[dg..dg + 4], b"##DG");
-        assert!(write(&mut Vec::new(), &["x_m"], &[], 0, "0").is_err());
+        assert!(write_groups(&mut Vec::new(), &[], 0, "0").is_err());
     }
 }

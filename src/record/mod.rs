@@ -7,32 +7,32 @@
 pub mod events;
 pub mod faults;
 pub mod inputs;
-pub mod meta;
-pub mod mf4;
+pub(crate) mod meta;
+pub(crate) mod mf4;
 pub mod trace;
 
 /// File names inside a recording directory.
 pub const FRAMES: &str = "frames.log";
 /// Trace file.
-pub const TRACE: &str = "trace.csv";
+pub(crate) const TRACE: &str = "trace.csv";
 /// Inputs file (replay).
-pub const INPUTS: &str = "inputs.csv";
+pub(crate) const INPUTS: &str = "inputs.csv";
 /// Plant faults file (replay).
-pub const FAULTS: &str = "faults.csv";
+pub(crate) const FAULTS: &str = "faults.csv";
 /// Loop events (mode changes with causes, stalls, command-source changes, trips).
-pub const EVENTS: &str = "events.csv";
+pub(crate) const EVENTS: &str = "events.csv";
 /// Config copy.
-pub const CONFIG: &str = "config.toml";
+pub(crate) const CONFIG: &str = "config.toml";
 /// Run metadata.
-pub const META: &str = "meta.json";
+pub(crate) const META: &str = "meta.json";
 /// Every file of a recording.
-pub const FILES: [&str; 7] = [FRAMES, TRACE, INPUTS, FAULTS, EVENTS, CONFIG, META];
+pub(crate) const FILES: [&str; 7] = [FRAMES, TRACE, INPUTS, FAULTS, EVENTS, CONFIG, META];
 
 /// Write `bytes` to `path` atomically: into a fresh temporary file beside it (created
 /// exclusively, so never through a link someone left there), synced, then renamed over
 /// `path`. On any failure (a full disk) the temporary file is removed and `path` keeps what it
 /// held before: never a half-written or empty file.
-pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
     let name = path
         .file_name()

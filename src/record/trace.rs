@@ -6,7 +6,7 @@ use crate::plant::Outputs;
 use std::io::{self, Write};
 
 /// Column names, in order (documented in README.md).
-pub const COLUMNS: &[&str] = &[
+pub(crate) const COLUMNS: &[&str] = &[
     "t_s",
     "drum_angle_rad",
     "drum_speed_rad_s",
@@ -63,7 +63,7 @@ pub const COLUMNS: &[&str] = &[
 /// The units trace column names end in, longest suffix first: (suffix, unit as a measurement
 /// file writes it, unit as FMI/Modelica names it). The one list the MF4 export and the FMU's
 /// model description read.
-pub const UNIT_SUFFIXES: &[(&str, &str, &str)] = &[
+pub(crate) const UNIT_SUFFIXES: &[(&str, &str, &str)] = &[
     ("_rad_s2", "rad/s^2", "rad/s2"),
     ("_rad_s", "rad/s", "rad/s"),
     ("_m_s2", "m/s^2", "m/s2"),
@@ -79,7 +79,7 @@ pub const UNIT_SUFFIXES: &[(&str, &str, &str)] = &[
 ];
 
 /// The unit of a column from its name's suffix: (text, FMI name); None for a count or flag.
-pub fn unit_of(column: &str) -> Option<(&'static str, &'static str)> {
+pub(crate) fn unit_of(column: &str) -> Option<(&'static str, &'static str)> {
     UNIT_SUFFIXES
         .iter()
         .find(|(s, _, _)| column.ends_with(s))
@@ -87,16 +87,16 @@ pub fn unit_of(column: &str) -> Option<(&'static str, &'static str)> {
 }
 
 /// Write the header row.
-pub fn write_header<W: Write>(w: &mut W) -> io::Result<()> {
+pub(crate) fn write_header<W: Write>(w: &mut W) -> io::Result<()> {
     writeln!(w, "{}", COLUMNS.join(","))
 }
 
 /// Number of columns.
-pub const WIDTH: usize = COLUMNS.len();
+pub(crate) const WIDTH: usize = COLUMNS.len();
 
 /// One row's values, in [`COLUMNS`] order (flags as 0/1, counts as whole numbers): what
 /// [`write_row`] writes and what the FMU's outputs read.
-pub fn values(o: &Outputs, initial_mechanical_j: f64) -> [f64; WIDTH] {
+pub(crate) fn values(o: &Outputs, initial_mechanical_j: f64) -> [f64; WIDTH] {
     let e = &o.energy;
     let h = &o.hoist;
     let s = &h.sensed;
@@ -158,7 +158,11 @@ pub fn values(o: &Outputs, initial_mechanical_j: f64) -> [f64; WIDTH] {
 }
 
 /// Write one row ([`values`] in Rust's shortest round-trip form).
-pub fn write_row<W: Write>(w: &mut W, o: &Outputs, initial_mechanical_j: f64) -> io::Result<()> {
+pub(crate) fn write_row<W: Write>(
+    w: &mut W,
+    o: &Outputs,
+    initial_mechanical_j: f64,
+) -> io::Result<()> {
     let v = values(o, initial_mechanical_j);
     write!(w, "{}", v[0])?;
     for x in &v[1..] {

@@ -36,7 +36,7 @@ pub enum Action {
 
 /// Every kind of action, by name: the one list the scenario files, `hoistsim inject`, the
 /// console's fault menu and the live view's fault slots use ([`Action::name`] is one of these).
-pub const KINDS: [&str; 15] = [
+pub(crate) const KINDS: [&str; 15] = [
     "payload",
     "rope-stiffness",
     "rope-damping",
@@ -56,12 +56,12 @@ pub const KINDS: [&str; 15] = [
 
 impl Action {
     /// This action's index in [`KINDS`].
-    pub fn kind_index(&self) -> usize {
+    pub(crate) fn kind_index(&self) -> usize {
         let n = self.name();
         KINDS.iter().position(|k| *k == n).unwrap_or(0)
     }
     /// Short name.
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Action::Plant(p) => p.name(),
             Action::CommandDrop { .. } => "command-drop",
@@ -86,7 +86,7 @@ pub enum Origin {
 
 impl Origin {
     /// Name in the log.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Origin::Socket => "inject socket",
             Origin::Console => "console",
@@ -137,12 +137,12 @@ pub struct Injection {
     /// Its number, for the acknowledgement ([`InjectionAcks`]).
     pub seq: u64,
     /// Who sent it.
-    pub origin: Origin,
+    pub(crate) origin: Origin,
 }
 
 impl Injection {
     /// The duration in whole ticks of `dt_s` (at least one; saturating, never wrapping).
-    pub fn duration_ticks(&self, dt_s: f64) -> Option<u64> {
+    pub(crate) fn duration_ticks(&self, dt_s: f64) -> Option<u64> {
         match self.request {
             Request::Start { duration_s, .. } => {
                 duration_s.map(|d| ((d / dt_s).round().clamp(1.0, u64::MAX as f64 / 2.0)) as u64)
@@ -173,11 +173,11 @@ impl Outcome {
         Outcome::ClaimRefused,
     ];
     /// Applied.
-    pub fn applied(self) -> bool {
+    pub(crate) fn applied(self) -> bool {
         self == Outcome::Applied
     }
     /// Words for the answer and the log.
-    pub fn message(self) -> &'static str {
+    pub(crate) fn message(self) -> &'static str {
         match self {
             Outcome::Applied => "applied",
             Outcome::SlotsBusy => "refused: every injection slot holds a fault (undo one first)",
@@ -198,7 +198,7 @@ pub struct InjectionAcks {
 }
 
 /// Acknowledgement slots (more requests in flight than this overwrite the oldest).
-pub const ACK_SLOTS: usize = 64;
+pub(crate) const ACK_SLOTS: usize = 64;
 
 impl Default for InjectionAcks {
     fn default() -> Self {
@@ -218,7 +218,7 @@ impl InjectionAcks {
         );
     }
     /// What the loop did with `seq`, if it has taken it.
-    pub fn get(&self, seq: u64) -> Option<Outcome> {
+    pub(crate) fn get(&self, seq: u64) -> Option<Outcome> {
         let v = self.slots[(seq as usize) % ACK_SLOTS].load(std::sync::atomic::Ordering::Acquire);
         (v != u64::MAX && v >> 8 == seq & (u64::MAX >> 8))
             .then(|| Outcome::ALL.get((v & 0xff) as usize).copied())
@@ -236,7 +236,7 @@ pub struct ActionQueue {
     carried: Vec<(Action, bool)>,
     carried_len: usize,
     /// Actions that did not fit in their tick and were applied one tick later, count.
-    pub overflow: u64,
+    pub(crate) overflow: u64,
 }
 
 impl ActionQueue {
@@ -252,7 +252,7 @@ impl ActionQueue {
         }
     }
     /// Queue one action for this tick.
-    pub fn push(&mut self, a: Action, start: bool) {
+    pub(crate) fn push(&mut self, a: Action, start: bool) {
         if self.len < self.buf.len() {
             self.buf[self.len] = (a, start);
             self.len += 1;
@@ -282,15 +282,15 @@ impl ActionQueue {
 }
 
 /// Operator injections in force at once (each undoable by its kind).
-pub const LIVE_SLOTS: usize = 16;
+pub(crate) const LIVE_SLOTS: usize = 16;
 
 /// One operator injection in force.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Live {
+pub(crate) struct Live {
     /// What.
-    pub action: Action,
+    pub(crate) action: Action,
     /// Undone at this tick (`u64::MAX`: until the operator undoes it).
-    pub end_tick: u64,
+    pub(crate) end_tick: u64,
 }
 
 /// Operator injections (`hoistsim inject`, the console) in force: kept so that an undo of a
@@ -298,18 +298,18 @@ pub struct Live {
 /// remaining time. The shaft's e-stop needs no slot (it is latched, and left by the enable
 /// edge, not undone).
 #[derive(Debug, Clone, Default)]
-pub struct LiveActions {
+pub(crate) struct LiveActions {
     slots: [Option<Live>; LIVE_SLOTS],
     /// Injections refused because every slot was busy, count.
-    pub refused: u64,
+    pub(crate) refused: u64,
     /// Injections applied, count.
-    pub applied: u64,
+    pub(crate) applied: u64,
 }
 
 impl LiveActions {
     /// Take an injection at tick `tick`: queue it now and keep it for its undo (after
     /// `duration_ticks`, or when the operator says); refused (counted) if every slot is busy.
-    pub fn inject(
+    pub(crate) fn inject(
         &mut self,
         q: &mut ActionQueue,
         action: Action,
@@ -331,7 +331,7 @@ impl LiveActions {
         Outcome::Applied
     }
     /// End every injection of `kind` now, each with its own parameters; how many.
-    pub fn undo(&mut self, q: &mut ActionQueue, kind: &str) -> usize {
+    pub(crate) fn undo(&mut self, q: &mut ActionQueue, kind: &str) -> usize {
         let mut n = 0;
         for s in self.slots.iter_mut() {
             if let Some(l) = *s {
@@ -346,7 +346,7 @@ impl LiveActions {
     }
 
     /// Queue the undo of every timed injection due at `tick`.
-    pub fn due(&mut self, q: &mut ActionQueue, tick: u64) {
+    pub(crate) fn due(&mut self, q: &mut ActionQueue, tick: u64) {
         for s in self.slots.iter_mut() {
             if let Some(l) = *s {
                 if tick >= l.end_tick {
@@ -357,11 +357,11 @@ impl LiveActions {
         }
     }
     /// An operator injection is in force.
-    pub fn any_active(&self) -> bool {
+    pub(crate) fn any_active(&self) -> bool {
         self.slots.iter().any(|s| s.is_some())
     }
     /// The injections in force, in slot order.
-    pub fn active(&self) -> impl Iterator<Item = &Live> {
+    pub(crate) fn active(&self) -> impl Iterator<Item = &Live> {
         self.slots.iter().flatten()
     }
 }

@@ -6,34 +6,34 @@ use crate::can::Frame;
 use crate::plant::hoist::sensors::SplitMix64;
 
 /// Capacity of the delay line, frames (a longer backlog is dropped and counted).
-pub const DELAY_SLOTS: usize = 256;
+pub(crate) const DELAY_SLOTS: usize = 256;
 
 /// Bus-side faults in force and their counters.
 #[derive(Debug, Clone)]
-pub struct BusFaults {
+pub(crate) struct BusFaults {
     /// Probability that a received command frame is dropped (1 = all), -.
-    pub command_drop: f64,
+    pub(crate) command_drop: f64,
     /// Command frames are held this many ticks before the loop sees them.
-    pub command_delay_ticks: u32,
+    pub(crate) command_delay_ticks: u32,
     /// Received command frames get one bit flipped (their CRC then fails).
-    pub command_corrupt: bool,
+    pub(crate) command_corrupt: bool,
     /// Probability that a plant frame is not sent, -.
-    pub plant_drop: f64,
+    pub(crate) plant_drop: f64,
     /// Bus-off: nothing is received or sent.
-    pub bus_off: bool,
+    pub(crate) bus_off: bool,
     /// The controller is silent (the in-process reference controller stops sending; on a
     /// real bus every received frame is dropped).
-    pub controller_silence: bool,
+    pub(crate) controller_silence: bool,
     /// Frames dropped by these faults: received, sent.
-    pub dropped_rx: u64,
+    pub(crate) dropped_rx: u64,
     /// See `dropped_rx`.
-    pub dropped_tx: u64,
+    pub(crate) dropped_tx: u64,
     /// Frames corrupted.
-    pub corrupted: u64,
+    pub(crate) corrupted: u64,
     /// Frames delayed.
-    pub delayed: u64,
+    pub(crate) delayed: u64,
     /// Delay-line overflows.
-    pub delay_overflow: u64,
+    pub(crate) delay_overflow: u64,
     rng: SplitMix64,
     line: [(u64, Frame); DELAY_SLOTS],
     line_len: usize,
@@ -41,7 +41,7 @@ pub struct BusFaults {
 
 impl BusFaults {
     /// No faults; `seed` drives the probabilistic drops.
-    pub fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Self {
             command_drop: 0.0,
             command_delay_ticks: 0,
@@ -61,7 +61,7 @@ impl BusFaults {
     }
 
     /// How many kinds of bus fault are in force.
-    pub fn active_count(&self) -> u64 {
+    pub(crate) fn active_count(&self) -> u64 {
         [
             self.command_drop > 0.0,
             self.command_delay_ticks > 0,
@@ -76,7 +76,7 @@ impl BusFaults {
     }
 
     /// Any fault in force.
-    pub fn any(&self) -> bool {
+    pub(crate) fn any(&self) -> bool {
         self.command_drop > 0.0
             || self.command_delay_ticks > 0
             || self.command_corrupt
@@ -91,7 +91,7 @@ impl BusFaults {
 
     /// A received frame at `tick`: `Some` if the loop sees it now (maybe corrupted), `None`
     /// if dropped or delayed.
-    pub fn on_rx(&mut self, mut f: Frame, tick: u64) -> Option<Frame> {
+    pub(crate) fn on_rx(&mut self, mut f: Frame, tick: u64) -> Option<Frame> {
         if self.bus_off || self.controller_silence {
             self.dropped_rx += 1;
             return None;
@@ -120,7 +120,7 @@ impl BusFaults {
     }
 
     /// The next delayed frame due at `tick`, if any (in arrival order).
-    pub fn due(&mut self, tick: u64) -> Option<Frame> {
+    pub(crate) fn due(&mut self, tick: u64) -> Option<Frame> {
         if self.line_len > 0 && self.line[0].0 <= tick {
             let f = self.line[0].1;
             self.line.copy_within(1..self.line_len, 0);
@@ -131,7 +131,7 @@ impl BusFaults {
     }
 
     /// Should this plant frame be sent?
-    pub fn on_tx(&mut self) -> bool {
+    pub(crate) fn on_tx(&mut self) -> bool {
         if self.bus_off {
             self.dropped_tx += 1;
             return false;

@@ -34,7 +34,7 @@ impl Clock for MonotonicClock {
 /// Sleep until `deadline_ns` (absolute, CLOCK_MONOTONIC), waking `spin_ns` early and spinning.
 /// Returns the lateness after the deadline, ns (0 if woken exactly on time).
 #[inline]
-pub fn wait_until(deadline_ns: u64, spin_ns: u64) -> u64 {
+pub(crate) fn wait_until(deadline_ns: u64, spin_ns: u64) -> u64 {
     let now = crate::can::frame::monotonic_ns;
     let wake = deadline_ns.saturating_sub(spin_ns);
     if now() < wake {
@@ -84,10 +84,6 @@ impl FakeClock {
         let mut s = self.stalls.lock().expect("test clock");
         s.push((at_ns, stall_ns));
         s.sort();
-    }
-    /// Move time on by `ns` (a tick that costs time).
-    pub fn advance(&self, ns: u64) {
-        self.now.fetch_add(ns, Ordering::SeqCst);
     }
     /// The shared time cell (for a test bus that stamps arrivals).
     pub fn handle(&self) -> Arc<AtomicU64> {

@@ -4,7 +4,7 @@
 /// A loop flag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
-pub enum LoopFlag {
+pub(crate) enum LoopFlag {
     /// Watchdog tripped.
     Watchdog = 0,
     /// Emergency stop latched.
@@ -26,7 +26,7 @@ pub enum LoopFlag {
 }
 
 /// Every flag with its name, in bit order.
-pub const LOOP_FLAGS: [(LoopFlag, &str); 9] = [
+pub(crate) const LOOP_FLAGS: [(LoopFlag, &str); 9] = [
     (LoopFlag::Watchdog, "watchdog"),
     (LoopFlag::EmergencyStop, "emergency-stop"),
     (LoopFlag::SafeState, "safe-state"),
@@ -40,15 +40,15 @@ pub const LOOP_FLAGS: [(LoopFlag, &str); 9] = [
 
 impl LoopFlag {
     /// By name.
-    pub fn parse(s: &str) -> Option<Self> {
+    pub(crate) fn parse(s: &str) -> Option<Self> {
         LOOP_FLAGS.iter().find(|(_, n)| *n == s).map(|(f, _)| *f)
     }
     /// Name.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         LOOP_FLAGS[self as usize].1
     }
     /// Bit in a flag set.
-    pub fn bit(self) -> u16 {
+    pub(crate) fn bit(self) -> u16 {
         1 << self as u8
     }
 }

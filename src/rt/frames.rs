@@ -13,37 +13,37 @@ use crate::plant::{Drive, Input, Outputs, PlantFault};
 
 /// Flags gathered between two status frames.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct StatusFlags {
+pub(crate) struct StatusFlags {
     /// A command was rejected.
-    pub bad_input: bool,
+    pub(crate) bad_input: bool,
     /// The bus reported an error.
-    pub bus_error: bool,
+    pub(crate) bus_error: bool,
     /// A plant frame could not be queued.
-    pub tx_overflow: bool,
+    pub(crate) tx_overflow: bool,
     /// A signal was saturated.
-    pub saturated: bool,
+    pub(crate) saturated: bool,
     /// The loop stalled beyond `hil.max_stall_ms` within the hold time.
-    pub timing_degraded: bool,
+    pub(crate) timing_degraded: bool,
 }
 
 /// Number of plant frames per publish instant.
-pub const PLANT_FRAMES: usize = 7;
+pub(crate) const PLANT_FRAMES: usize = 7;
 
 /// What the status frame reports besides the outputs.
 #[derive(Debug, Clone, Copy)]
-pub struct StatusView<'a> {
+pub(crate) struct StatusView<'a> {
     /// The latch (mode, causes).
-    pub latch: &'a CommandLatch,
+    pub(crate) latch: &'a CommandLatch,
     /// The plant's latched fault.
-    pub fault: Option<PlantFault>,
+    pub(crate) fault: Option<PlantFault>,
     /// Flags since the last status frame.
-    pub flags: StatusFlags,
+    pub(crate) flags: StatusFlags,
 }
 
 /// Encode the plant frames of one publish instant, status last (lockstep controllers wait
 /// for it as the end-of-tick marker). Returns the number of saturated signals.
 #[allow(clippy::too_many_arguments)]
-pub fn plant_frames(
+pub(crate) fn plant_frames(
     out: &mut [Frame; PLANT_FRAMES],
     o: &Outputs,
     view: StatusView<'_>,
@@ -161,7 +161,7 @@ pub fn plant_frames(
 
 /// What `PlantStatus.DriveEnabled` (and the console) reports: the plant applies a drive
 /// torque, or the latched command enables the drive while the plant runs.
-pub fn drive_enabled(
+pub(crate) fn drive_enabled(
     input: &crate::plant::Input,
     latch: &super::latch::CommandLatch,
     mode: Mode,

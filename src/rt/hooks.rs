@@ -10,15 +10,15 @@ use crate::plant::Outputs;
 pub struct TickView<'a> {
     /// Ticks done (before the tick for [`TickHooks::due`], after it for
     /// [`TickHooks::observe`]).
-    pub tick: u64,
+    pub(crate) tick: u64,
     /// Plant time, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// Tick length, s.
-    pub dt_s: f64,
+    pub(crate) dt_s: f64,
     /// Outputs (of the last tick for `due`, of this tick for `observe`).
-    pub out: &'a Outputs,
+    pub(crate) out: &'a Outputs,
     /// Wheel radius in force, m.
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
 }
 
 /// Scenario-style hooks: actions due at a tick, and what each tick showed.
@@ -111,7 +111,7 @@ impl TripControl {
         c
     }
     /// Ask for `r`.
-    pub fn set(&self, r: TripRequest) {
+    pub(crate) fn set(&self, r: TripRequest) {
         let v = match r {
             TripRequest::Run => 0,
             TripRequest::Hold => 1,
@@ -120,7 +120,7 @@ impl TripControl {
         self.0.store(v, std::sync::atomic::Ordering::Release);
     }
     /// What is asked now.
-    pub fn get(&self) -> TripRequest {
+    pub(crate) fn get(&self) -> TripRequest {
         match self.0.load(std::sync::atomic::Ordering::Acquire) {
             1 => TripRequest::Hold,
             2 => TripRequest::Stop,

@@ -32,7 +32,7 @@ pub enum Mode {
 
 impl Mode {
     /// Name for logs and reports.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Mode::Ready => "Ready",
             Mode::Running => "Running",
@@ -61,7 +61,7 @@ pub enum SafeCause {
 
 impl SafeCause {
     /// Name for logs and reports.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             SafeCause::Watchdog => "watchdog",
             SafeCause::CommandedEmergencyStop => "emergency stop commanded",
@@ -79,30 +79,30 @@ pub struct CommandLatch {
     /// Last valid command's torque, N m.
     pub torque_nm: f64,
     /// Last valid command's enable.
-    pub enable: bool,
+    pub(crate) enable: bool,
     /// Last valid command's brake release.
-    pub brake_release: bool,
+    pub(crate) brake_release: bool,
     /// Armed by the first valid command.
     pub armed: bool,
     /// Listening time since the last valid command, ns.
-    pub silent_ns: u64,
+    pub(crate) silent_ns: u64,
     /// Safe state latched.
-    pub safe: bool,
+    pub(crate) safe: bool,
     /// The first cause of the safe state in force.
-    pub cause: Option<SafeCause>,
+    pub(crate) cause: Option<SafeCause>,
     /// The watchdog tripped (until recovery).
     pub watchdog_fault: bool,
     /// An emergency stop is latched (commanded or the shaft's).
-    pub estop: bool,
+    pub(crate) estop: bool,
     /// A supervision function opened the safety circuit.
-    pub supervision_trip: bool,
+    pub(crate) supervision_trip: bool,
     /// A stall opened the safety circuit (policy `trip`).
     pub stall_trip: bool,
     /// A `DriveEnable = 0` was seen while safe (first half of the recovery edge).
-    pub saw_disable: bool,
+    pub(crate) saw_disable: bool,
     /// The last command recovered from the safe state (the loop resets the supervision
     /// latches and clears this).
-    pub recovered: bool,
+    pub(crate) recovered: bool,
 }
 
 impl Default for CommandLatch {
@@ -135,7 +135,7 @@ impl CommandLatch {
     }
 
     /// Apply one valid command (already checked).
-    pub fn command(&mut self, c: &DriveCommand) {
+    pub(crate) fn command(&mut self, c: &DriveCommand) {
         self.apply(
             c.torque_command as f64,
             c.drive_enable,
@@ -147,7 +147,7 @@ impl CommandLatch {
     /// Apply one command's fields: the DriveCommand rule for any source (the bus through
     /// [`Self::command`], the FMU's inputs each tick). An emergency stop enters the safe state;
     /// leaving it takes the drive disabled and then enabled again, without the stop.
-    pub fn apply(
+    pub(crate) fn apply(
         &mut self,
         torque_nm: f64,
         enable: bool,
@@ -182,7 +182,7 @@ impl CommandLatch {
 
     /// Credit `listened_ns` of listening without a valid command; trips the watchdog after
     /// `watchdog_ns`. Returns true on a new trip.
-    pub fn listen(&mut self, listened_ns: u64, watchdog_ns: u64) -> bool {
+    pub(crate) fn listen(&mut self, listened_ns: u64, watchdog_ns: u64) -> bool {
         if !self.armed {
             return false;
         }
@@ -195,37 +195,37 @@ impl CommandLatch {
     }
 
     /// Trip the watchdog now (lockstep silence).
-    pub fn trip_watchdog(&mut self) {
+    pub(crate) fn trip_watchdog(&mut self) {
         self.enter_safe(SafeCause::Watchdog);
         self.watchdog_fault = true;
     }
 
     /// Open the safety circuit on a supervision trip (latched like an emergency stop).
-    pub fn trip_supervision(&mut self) {
+    pub(crate) fn trip_supervision(&mut self) {
         self.enter_safe(SafeCause::Supervision);
         self.supervision_trip = true;
     }
 
     /// Open the safety circuit on a loop stall (policy `trip`).
-    pub fn trip_stall(&mut self) {
+    pub(crate) fn trip_stall(&mut self) {
         self.enter_safe(SafeCause::Stall);
         self.stall_trip = true;
     }
 
     /// The operator handed command authority to another client: the safe state, left by
     /// the new commander's enable edge.
-    pub fn handover(&mut self) {
+    pub(crate) fn handover(&mut self) {
         self.enter_safe(SafeCause::Handover);
     }
 
     /// The shaft's own emergency-stop button (an injected event): as `EmergencyStop = 1`.
-    pub fn emergency_stop(&mut self) {
+    pub(crate) fn emergency_stop(&mut self) {
         self.enter_safe(SafeCause::ShaftEmergencyStop);
         self.estop = true;
     }
 
     /// Mode for the status frame (`faulted`: the plant holds a fault).
-    pub fn mode(&self, faulted: bool) -> Mode {
+    pub(crate) fn mode(&self, faulted: bool) -> Mode {
         if faulted {
             Mode::Fault
         } else if self.safe {

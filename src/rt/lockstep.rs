@@ -14,7 +14,7 @@ use std::time::Duration;
 
 /// How a lockstep run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LockstepEnd {
+pub(crate) enum LockstepEnd {
     /// A stop condition was met.
     Stopped,
     /// The controller went silent: the watchdog tripped; continue in real time.
@@ -22,7 +22,7 @@ pub enum LockstepEnd {
 }
 
 /// Run in lockstep until a stop condition or controller silence.
-pub fn run_lockstep<B: Bus, H: TickHooks, C: Clock>(
+pub(crate) fn run_lockstep<B: Bus, H: TickHooks, C: Clock>(
     lp: &mut HilLoop<B, H>,
     clock: &C,
     silence: Duration,

@@ -161,13 +161,13 @@ pub struct LoopEvent {
     /// Tick count when it happened.
     pub tick: u64,
     /// Plant time, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// What.
     pub kind: LoopEventKind,
 }
 
 /// Events kept in memory (the first ones; later ones are only counted and recorded).
-pub const LOG_CAPACITY: usize = 256;
+pub(crate) const LOG_CAPACITY: usize = 256;
 
 /// The log.
 #[derive(Debug, Clone)]
@@ -175,7 +175,7 @@ pub struct LoopLog {
     events: [Option<LoopEvent>; LOG_CAPACITY],
     len: usize,
     /// Events beyond the capacity (still in the recording), count.
-    pub overflow: u64,
+    pub(crate) overflow: u64,
 }
 
 impl Default for LoopLog {
@@ -190,7 +190,7 @@ impl Default for LoopLog {
 
 impl LoopLog {
     /// Keep one event.
-    pub fn push(&mut self, e: LoopEvent) {
+    pub(crate) fn push(&mut self, e: LoopEvent) {
         if self.len < LOG_CAPACITY {
             self.events[self.len] = Some(e);
             self.len += 1;

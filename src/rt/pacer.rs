@@ -14,7 +14,7 @@
 //! ([`TickPlan::listened_ns`]). Catch-up ticks, run microseconds apart, credit microseconds.
 
 use crate::model::settings::LoopSettings;
-pub use crate::model::settings::StallPolicy;
+pub(crate) use crate::model::settings::StallPolicy;
 
 /// Pacing settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,11 +22,11 @@ pub struct PacerConfig {
     /// Tick period, ns.
     pub period_ns: u64,
     /// Most missed deadlines caught up back to back; the rest are skipped (missed cycles).
-    pub max_catch_up: u64,
+    pub(crate) max_catch_up: u64,
     /// A gap between tick starts longer than the period plus this is a stall, ns.
-    pub max_stall_ns: u64,
+    pub(crate) max_stall_ns: u64,
     /// What a stall does.
-    pub policy: StallPolicy,
+    pub(crate) policy: StallPolicy,
 }
 
 impl PacerConfig {
@@ -54,25 +54,25 @@ pub struct Stall {
 
 /// The plan of the tick about to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TickPlan {
+pub(crate) struct TickPlan {
     /// The tick's nominal time (deadline) on the monotonic clock, ns: it reads frames that had
     /// arrived by then.
-    pub deadline_ns: u64,
+    pub(crate) deadline_ns: u64,
     /// How late it starts, ns.
-    pub late_ns: u64,
+    pub(crate) late_ns: u64,
     /// It runs a whole period or more behind its deadline (back to back).
-    pub catch_up: bool,
+    pub(crate) catch_up: bool,
     /// Time since the previous tick started that the watchdog credits, ns.
-    pub listened_ns: u64,
+    pub(crate) listened_ns: u64,
     /// The loop just woke from a stall.
-    pub stall: Option<Stall>,
+    pub(crate) stall: Option<Stall>,
     /// Deadlines skipped before this tick (missed cycles).
-    pub skipped: u64,
+    pub(crate) skipped: u64,
 }
 
 /// The pacing state.
 #[derive(Debug, Clone)]
-pub struct Pacer {
+pub(crate) struct Pacer {
     cfg: PacerConfig,
     next_ns: u64,
     prev_start_ns: Option<u64>,
@@ -80,7 +80,7 @@ pub struct Pacer {
 
 impl Pacer {
     /// First deadline one period after `now_ns`.
-    pub fn new(cfg: PacerConfig, now_ns: u64) -> Self {
+    pub(crate) fn new(cfg: PacerConfig, now_ns: u64) -> Self {
         let cfg = PacerConfig {
             period_ns: cfg.period_ns.max(1),
             ..cfg
@@ -93,18 +93,13 @@ impl Pacer {
     }
 
     /// The deadline to wait for.
-    pub fn next_deadline_ns(&self) -> u64 {
+    pub(crate) fn next_deadline_ns(&self) -> u64 {
         self.next_ns
-    }
-
-    /// The settings.
-    pub fn config(&self) -> &PacerConfig {
-        &self.cfg
     }
 
     /// A tick starts at `now_ns` (after the wait): decide its deadline, lateness, catch-up,
     /// watchdog credit and any stall, and move the next deadline on.
-    pub fn start(&mut self, now_ns: u64) -> TickPlan {
+    pub(crate) fn start(&mut self, now_ns: u64) -> TickPlan {
         let p = self.cfg.period_ns;
         let gap = self.prev_start_ns.map(|s| now_ns.saturating_sub(s));
         let mut stall = None;
@@ -152,7 +147,7 @@ impl Pacer {
     }
 
     /// The tick ended at `now_ns`: an overrun if that is after the next deadline.
-    pub fn finish(&self, now_ns: u64) -> bool {
+    pub(crate) fn finish(&self, now_ns: u64) -> bool {
         now_ns > self.next_ns
     }
 }

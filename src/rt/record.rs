@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 /// would allocate on the real-time thread).
 #[derive(Debug, Clone, Copy)]
 #[allow(clippy::large_enum_variant)]
-pub enum Record {
+pub(crate) enum Record {
     /// A frame the plant received.
     Rx(Frame),
     /// A frame the plant sent.
@@ -70,6 +70,7 @@ pub enum Record {
 }
 
 /// The loop's end of the recorder.
+#[derive(Debug)]
 pub struct Recorder {
     tx: SyncSender<Record>,
     counters: SharedCounters,
@@ -80,7 +81,7 @@ impl Recorder {
     /// Queue a record; a full queue is counted (real time), or waited for ([`Self::lossless`]).
     /// After the writer stopped (a write error) every record is counted as dropped.
     #[inline]
-    pub fn push(&mut self, r: Record) {
+    pub(crate) fn push(&mut self, r: Record) {
         let lost = if self.lossless {
             self.tx.send(r).is_err()
         } else {
@@ -93,7 +94,7 @@ impl Recorder {
 
     /// Wait for room instead of dropping: for virtual-time runs, which have no deadline and
     /// would otherwise outrun the writer and lose records.
-    pub fn lossless(mut self) -> Self {
+    pub(crate) fn lossless(mut self) -> Self {
         self.lossless = true;
         self
     }
@@ -237,7 +238,7 @@ struct Files {
 }
 
 /// Trace bytes held back at most before a commit (besides the commit once a second).
-pub const TRACE_HOLD_BYTES: usize = 64 << 10;
+pub(crate) const TRACE_HOLD_BYTES: usize = 64 << 10;
 
 impl Files {
     /// Write and sync everything recorded so far, then the held trace rows: a trace row
@@ -262,7 +263,7 @@ impl Files {
 
 /// Everything is committed (synced, and the held-back trace written after the other files) at
 /// least this often.
-pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+pub(crate) const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 /// Write every record until the end marker: (ticks, frame lines written).
 fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<(u64, u64)> {

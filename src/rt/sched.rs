@@ -6,32 +6,32 @@ use std::time::Duration;
 
 /// What the real-time set-up achieved (each item warns and continues when refused).
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
-pub struct RtSetup {
+pub(crate) struct RtSetup {
     /// PR_SET_TIMERSLACK to 1 ns succeeded.
-    pub timer_slack_1ns: bool,
+    pub(crate) timer_slack_1ns: bool,
     /// SCHED_FIFO priority, if set.
-    pub fifo_priority: Option<i32>,
+    pub(crate) fifo_priority: Option<i32>,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) succeeded.
-    pub memory_locked: bool,
+    pub(crate) memory_locked: bool,
     /// Pinned to this CPU.
-    pub cpu: Option<usize>,
+    pub(crate) cpu: Option<usize>,
     /// Warnings to log (from the non-real-time side).
-    pub warnings: Vec<String>,
+    pub(crate) warnings: Vec<String>,
 }
 
 /// Requested real-time options.
 #[derive(Debug, Clone, Default)]
-pub struct RtOptions {
+pub(crate) struct RtOptions {
     /// SCHED_FIFO priority (1..=99), none = normal scheduling.
-    pub fifo_priority: Option<i32>,
+    pub(crate) fifo_priority: Option<i32>,
     /// Lock memory.
-    pub mlockall: bool,
+    pub(crate) mlockall: bool,
     /// Pin the calling thread to this CPU.
-    pub cpu: Option<usize>,
+    pub(crate) cpu: Option<usize>,
 }
 
 /// Apply to the calling thread (call it from the real-time thread before its loop).
-pub fn setup_current_thread(o: &RtOptions) -> RtSetup {
+pub(crate) fn setup_current_thread(o: &RtOptions) -> RtSetup {
     // SAFETY: prctl with PR_SET_TIMERSLACK and an integer argument.
     let slack_ok =
         unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) } == 0;
@@ -87,6 +87,6 @@ pub fn setup_current_thread(o: &RtOptions) -> RtSetup {
 }
 
 /// Period of a rate, ns.
-pub fn period_ns(rate_hz: f64) -> u64 {
+pub(crate) fn period_ns(rate_hz: f64) -> u64 {
     Duration::from_secs_f64(1.0 / rate_hz).as_nanos() as u64
 }

@@ -28,7 +28,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 /// How the loop is driven.
-pub enum Driver<'a> {
+pub(crate) enum Driver<'a> {
     /// Over a bus, against a controller elsewhere.
     Bus(BusDriver),
     /// Virtual time with a controller in this process.
@@ -38,7 +38,7 @@ pub enum Driver<'a> {
 /// The drivers of a loop whose controller is on the bus (these also run on a thread of
 /// their own: [`Session::spawn`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BusDriver {
+pub(crate) enum BusDriver {
     /// Real time: absolute deadlines and the pacer's overrun, catch-up and stall policy.
     Realtime {
         /// Spin this long before each deadline, ns (at most a quarter period is used).
@@ -55,46 +55,46 @@ pub enum BusDriver {
 
 /// The virtual-time driver: the controller takes the plant's frames and sends one command
 /// per tick over its end of an in-memory bus.
-pub struct Virtual<'a> {
+pub(crate) struct Virtual<'a> {
     /// The controller.
-    pub controller: &'a mut dyn InProcessController,
+    pub(crate) controller: &'a mut dyn InProcessController,
     /// Its end of the bus.
-    pub bus: &'a mut MemoryBus,
+    pub(crate) bus: &'a mut MemoryBus,
     /// Publish every plant frame every tick.
-    pub force_publish: bool,
+    pub(crate) force_publish: bool,
     /// Pace to the wall clock (a watched rehearsal; in 5 ms steps). Plant time stays
     /// virtual: a late step is late on the screen only.
-    pub pace: bool,
+    pub(crate) pace: bool,
     /// Ticks while this says [`TripRequest::Hold`] do not count against the tick limit.
-    pub hold: Option<Arc<TripControl>>,
+    pub(crate) hold: Option<Arc<TripControl>>,
     /// End this many ticks after the controller's trip is done.
-    pub after_done_ticks: Option<u64>,
+    pub(crate) after_done_ticks: Option<u64>,
 }
 
 /// A run ready to go.
-pub struct Session<B: Bus, H: TickHooks> {
+pub(crate) struct Session<B: Bus, H: TickHooks> {
     lp: HilLoop<B, H>,
     sink: StatsSink,
     recording: Option<std::thread::JoinHandle<std::io::Result<u64>>>,
 }
 
 /// What a run left: the loop (its plant, log, counters), the statistics, and how it ended.
-pub struct Ended<B: Bus, H: TickHooks> {
+pub(crate) struct Ended<B: Bus, H: TickHooks> {
     /// The loop as it ended.
-    pub lp: HilLoop<B, H>,
+    pub(crate) lp: HilLoop<B, H>,
     /// The statistics side, every histogram handed over.
-    pub sink: StatsSink,
+    pub(crate) sink: StatsSink,
     /// Why the recording stopped early (a write failed), if it did.
-    pub recording_error: Option<String>,
+    pub(crate) recording_error: Option<String>,
     /// The signal that stopped the run, if one did (already an `Interrupted` event).
-    pub interrupted_by: Option<i32>,
+    pub(crate) interrupted_by: Option<i32>,
     /// What the real-time thread set-up achieved (spawned runs).
-    pub setup: RtSetup,
+    pub(crate) setup: RtSetup,
 }
 
 impl<B: Bus, H: TickHooks> Session<B, H> {
     /// A session of `model` on `bus` (the loop's only allocations happen here).
-    pub fn new(model: Model, settings: LoopSettings, bus: B, hooks: H) -> Self {
+    pub(crate) fn new(model: Model, settings: LoopSettings, bus: B, hooks: H) -> Self {
         let counters = SharedCounters::default();
         let (pipe, sink) = stats_channel();
         Self {
@@ -107,7 +107,7 @@ impl<B: Bus, H: TickHooks> Session<B, H> {
     /// Record into `dir` from now on (make it the last fallible step of an assembly: a run
     /// refused at start then leaves no half recording). `lossless`: the loop waits for the
     /// writer instead of counting a dropped record (virtual time, lockstep).
-    pub fn record(
+    pub(crate) fn record(
         &mut self,
         dir: &std::path::Path,
         config_text: &str,
@@ -132,7 +132,7 @@ impl<B: Bus, H: TickHooks> Session<B, H> {
     }
 
     /// Take the operators' injections from this channel and acknowledge each.
-    pub fn injections(
+    pub(crate) fn injections(
         &mut self,
         rx: std::sync::mpsc::Receiver<Injection>,
         acks: Arc<InjectionAcks>,
@@ -141,22 +141,22 @@ impl<B: Bus, H: TickHooks> Session<B, H> {
     }
 
     /// The live view (console, status line).
-    pub fn snapshot(&self) -> Arc<SnapshotCell> {
+    pub(crate) fn snapshot(&self) -> Arc<SnapshotCell> {
         self.lp.snapshot()
     }
 
     /// The loop's counters.
-    pub fn counters(&self) -> SharedCounters {
+    pub(crate) fn counters(&self) -> SharedCounters {
         self.lp.counters().clone()
     }
 
     /// The loop before it runs.
-    pub fn plant(&self) -> &HilLoop<B, H> {
+    pub(crate) fn plant(&self) -> &HilLoop<B, H> {
         &self.lp
     }
 
     /// Run in this thread until `when` or `stop`.
-    pub fn run(self, driver: Driver<'_>, when: StopWhen, stop: &Shutdown) -> Ended<B, H> {
+    pub(crate) fn run(self, driver: Driver<'_>, when: StopWhen, stop: &Shutdown) -> Ended<B, H> {
         let Self {
             mut lp,
             sink,
@@ -170,7 +170,7 @@ impl<B: Bus, H: TickHooks> Session<B, H> {
 impl<B: Bus + Send + 'static, H: TickHooks + 'static> Session<B, H> {
     /// Run on a thread of its own (named `hoistsim-rt`), set up first by `setup` (scheduling,
     /// memory locking, pinning). The caller watches the run through [`Running`].
-    pub fn spawn(
+    pub(crate) fn spawn(
         self,
         driver: BusDriver,
         when: StopWhen,
@@ -182,8 +182,6 @@ impl<B: Bus + Send + 'static, H: TickHooks + 'static> Session<B, H> {
             sink,
             recording,
         } = self;
-        let counters = lp.counters().clone();
-        let snapshot = lp.snapshot();
         let handle = std::thread::Builder::new()
             .name("hoistsim-rt".into())
             .spawn(move || {
@@ -195,44 +193,32 @@ impl<B: Bus + Send + 'static, H: TickHooks + 'static> Session<B, H> {
             handle,
             sink,
             recording,
-            counters,
-            snapshot,
         })
     }
 }
 
 /// A spawned run, watched from another thread.
-pub struct Running<B: Bus, H: TickHooks> {
+pub(crate) struct Running<B: Bus, H: TickHooks> {
     handle: std::thread::JoinHandle<(HilLoop<B, H>, Shutdown, RtSetup)>,
     sink: StatsSink,
     recording: Option<std::thread::JoinHandle<std::io::Result<u64>>>,
-    counters: SharedCounters,
-    snapshot: Arc<SnapshotCell>,
 }
 
 impl<B: Bus, H: TickHooks> Running<B, H> {
     /// The run has ended (call [`Self::join`]).
-    pub fn is_finished(&self) -> bool {
+    pub(crate) fn is_finished(&self) -> bool {
         self.handle.is_finished()
     }
     /// Take the histograms the loop handed over since the last call into `window`.
-    pub fn drain(&mut self, window: &mut PhaseHists) {
+    pub(crate) fn drain(&mut self, window: &mut PhaseHists) {
         self.sink.drain(window);
     }
     /// The statistics side (interval logs).
-    pub fn sink_mut(&mut self) -> &mut StatsSink {
+    pub(crate) fn sink_mut(&mut self) -> &mut StatsSink {
         &mut self.sink
     }
-    /// The loop's counters.
-    pub fn counters(&self) -> &SharedCounters {
-        &self.counters
-    }
-    /// The live view.
-    pub fn snapshot(&self) -> &Arc<SnapshotCell> {
-        &self.snapshot
-    }
     /// Wait for the end. Err: the loop's thread panicked.
-    pub fn join(self) -> Result<Ended<B, H>, String> {
+    pub(crate) fn join(self) -> Result<Ended<B, H>, String> {
         let (lp, stop, setup) = self
             .handle
             .join()

@@ -11,13 +11,13 @@
 use std::sync::atomic::{fence, AtomicU64, Ordering};
 
 /// Supervision functions, events and expectations the view carries at most.
-pub const FUNCTIONS: usize = 8;
+pub(crate) const FUNCTIONS: usize = 8;
 /// Scenario events in the view (later ones are not shown live).
-pub const MAX_EVENTS: usize = 32;
+pub(crate) const MAX_EVENTS: usize = 32;
 /// Scenario expectations in the view.
-pub const MAX_EXPECTS: usize = 32;
+pub(crate) const MAX_EXPECTS: usize = 32;
 /// Operator injections the view names at once (the loop's live slots).
-pub const LIVE_SLOTS: usize = super::action::LIVE_SLOTS;
+pub(crate) const LIVE_SLOTS: usize = super::action::LIVE_SLOTS;
 
 /// Declares the view's fields once: the struct, its word count and its (de)serialisation to
 /// words all follow from this list.
@@ -38,7 +38,7 @@ macro_rules! live_view {
         }
 
         /// Words of a [`LiveView`].
-        pub const WORDS: usize = 0 $(+ live_view!(@len $([$n])?))+;
+        pub(crate) const WORDS: usize = 0 $(+ live_view!(@len $([$n])?))+;
 
         impl LiveView {
             fn write_words(&self, w: &mut [u64; WORDS]) {
@@ -186,7 +186,7 @@ impl std::fmt::Debug for SnapshotCell {
 }
 
 /// Tries of one read before it gives up (the loop wrote during every one).
-pub const READ_TRIES: usize = 64;
+pub(crate) const READ_TRIES: usize = 64;
 
 impl SnapshotCell {
     /// A cell holding the default view, and its only writer.
@@ -200,7 +200,7 @@ impl SnapshotCell {
 
     /// A consistent copy of the latest view, or `None` if the loop wrote during each of
     /// [`READ_TRIES`] tries (read again later).
-    pub fn read(&self) -> Option<LiveView> {
+    pub(crate) fn read(&self) -> Option<LiveView> {
         let mut w = [0u64; WORDS];
         for _ in 0..READ_TRIES {
             let s1 = self.seq.load(Ordering::Acquire);
@@ -220,7 +220,7 @@ impl SnapshotCell {
     }
 
     /// Views published so far, count.
-    pub fn published(&self) -> u64 {
+    pub(crate) fn published(&self) -> u64 {
         self.seq.load(Ordering::Acquire) / 2
     }
 }
@@ -234,7 +234,7 @@ pub struct SnapshotWriter {
 
 impl SnapshotWriter {
     /// Publish `v` (wait-free: a fixed number of atomic stores; no allocation).
-    pub fn publish(&mut self, v: &LiveView) {
+    pub(crate) fn publish(&mut self, v: &LiveView) {
         let c = &*self.cell;
         let mut w = [0u64; WORDS];
         v.write_words(&mut w);
@@ -248,7 +248,7 @@ impl SnapshotWriter {
     }
 
     /// The cell (for readers).
-    pub fn cell(&self) -> std::sync::Arc<SnapshotCell> {
+    pub(crate) fn cell(&self) -> std::sync::Arc<SnapshotCell> {
         self.cell.clone()
     }
 }

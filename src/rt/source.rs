@@ -24,7 +24,7 @@ pub struct Client {
     /// Client number (the transport's slot + 1; 0 = not known).
     pub number: u16,
     /// The connection's serial (never reused; 0 = not known).
-    pub conn: u32,
+    pub(crate) conn: u32,
 }
 
 /// How a session began.
@@ -40,7 +40,7 @@ pub enum Handover {
 
 impl Handover {
     /// Words for the audit line.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Handover::First => "first valid command",
             Handover::AfterLoss => "first valid command after the last commander's session ended",
@@ -51,7 +51,7 @@ impl Handover {
 
 /// What to do with a well-formed command from a client.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Admit {
+pub(crate) enum Admit {
     /// From the commander (or from a transport without clients).
     Source,
     /// From a client that now takes authority.
@@ -78,7 +78,7 @@ pub enum SessionEnd {
 
 impl SessionEnd {
     /// Words for the audit line.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             SessionEnd::Disconnected => "its connection closed",
             SessionEnd::Silent => "its silence tripped the watchdog",
@@ -89,11 +89,11 @@ impl SessionEnd {
 
 /// A claim for a client that may not command (`--commander` pins another, or number 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ClaimRefused;
+pub(crate) struct ClaimRefused;
 
 /// The arbiter.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct CommandArbiter {
+pub(crate) struct CommandArbiter {
     pinned: Option<u16>,
     designated: Option<u16>,
     current: Option<Client>,
@@ -102,7 +102,7 @@ pub struct CommandArbiter {
 
 impl CommandArbiter {
     /// `pinned`: only this client number may ever command (`--commander`).
-    pub fn new(pinned: Option<u16>) -> Self {
+    pub(crate) fn new(pinned: Option<u16>) -> Self {
         Self {
             pinned,
             ..Self::default()
@@ -110,17 +110,12 @@ impl CommandArbiter {
     }
 
     /// The commander now.
-    pub fn current(&self) -> Option<Client> {
+    pub(crate) fn current(&self) -> Option<Client> {
         self.current
     }
 
-    /// The client the operator designated, until it takes authority.
-    pub fn designated(&self) -> Option<u16> {
-        self.designated
-    }
-
     /// A well-formed command from `c`; `plant_safe`: the plant is Ready, safe or faulted.
-    pub fn admit(&mut self, c: Client, plant_safe: bool) -> Admit {
+    pub(crate) fn admit(&mut self, c: Client, plant_safe: bool) -> Admit {
         if c.number == 0 {
             return Admit::Source;
         }
@@ -151,7 +146,7 @@ impl CommandArbiter {
     }
 
     /// End the commander's session (if any); returns it.
-    pub fn end_session(&mut self) -> Option<Client> {
+    pub(crate) fn end_session(&mut self) -> Option<Client> {
         let c = self.current.take();
         if c.is_some() {
             self.previous = c;
@@ -162,7 +157,7 @@ impl CommandArbiter {
     /// The operator claims authority for client `number`: it is the only one that may take
     /// authority next. Returns the session this ends, if another client held it. Refused
     /// when `--commander` pins someone else.
-    pub fn claim(&mut self, number: u16) -> Result<Option<Client>, ClaimRefused> {
+    pub(crate) fn claim(&mut self, number: u16) -> Result<Option<Client>, ClaimRefused> {
         if number == 0 || self.pinned.is_some_and(|p| p != number) {
             return Err(ClaimRefused);
         }

@@ -13,18 +13,18 @@ use std::sync::Arc;
 #[derive(Debug, Clone)]
 pub struct PhaseHists {
     /// Wake-up lateness after the deadline.
-    pub lateness: Histogram<u64>,
+    pub(crate) lateness: Histogram<u64>,
     /// read bus + decode + latch.
-    pub read: Histogram<u64>,
+    pub(crate) read: Histogram<u64>,
     /// plant step.
-    pub step: Histogram<u64>,
+    pub(crate) step: Histogram<u64>,
     /// encode + write bus + record.
-    pub write: Histogram<u64>,
+    pub(crate) write: Histogram<u64>,
     /// The whole tick (actions to stats).
-    pub tick: Histogram<u64>,
+    pub(crate) tick: Histogram<u64>,
     /// Gap between the arrivals of consecutive valid commands (stamped arrivals, or the
     /// tick times at which they were read).
-    pub command_gap: Histogram<u64>,
+    pub(crate) command_gap: Histogram<u64>,
 }
 
 fn hist() -> Histogram<u64> {
@@ -44,7 +44,7 @@ impl PhaseHists {
         }
     }
     /// Empty them (no allocation).
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.lateness.reset();
         self.read.reset();
         self.step.reset();
@@ -53,7 +53,7 @@ impl PhaseHists {
         self.command_gap.reset();
     }
     /// Add another set.
-    pub fn add(&mut self, o: &PhaseHists) {
+    pub(crate) fn add(&mut self, o: &PhaseHists) {
         let _ = self.lateness.add(&o.lateness);
         let _ = self.read.add(&o.read);
         let _ = self.step.add(&o.step);
@@ -63,7 +63,7 @@ impl PhaseHists {
     }
     /// Record without allocating (values saturate at the upper bound).
     #[inline]
-    pub fn record(h: &mut Histogram<u64>, v_ns: u64) {
+    pub(crate) fn record(h: &mut Histogram<u64>, v_ns: u64) {
         h.saturating_record(v_ns.max(1));
     }
 }
@@ -92,13 +92,13 @@ pub struct Counters {
     /// Plant time stood still for stalls (policy `pause`), ns.
     pub paused_ns: AtomicU64,
     /// Frames received.
-    pub frames_rx: AtomicU64,
+    pub(crate) frames_rx: AtomicU64,
     /// Frames sent.
-    pub frames_tx: AtomicU64,
+    pub(crate) frames_tx: AtomicU64,
     /// Frames the bus could not take (TX queue full).
-    pub tx_dropped: AtomicU64,
+    pub(crate) tx_dropped: AtomicU64,
     /// Bus errors (interface down, I/O).
-    pub bus_errors: AtomicU64,
+    pub(crate) bus_errors: AtomicU64,
     /// Command frames rejected (all kinds; per kind in the checker's counters).
     pub rejected: AtomicU64,
     /// Valid commands applied.
@@ -108,17 +108,17 @@ pub struct Counters {
     /// Watchdog trips.
     pub watchdog_trips: AtomicU64,
     /// Plant signals sent saturated at their DBC range.
-    pub saturated_signals: AtomicU64,
+    pub(crate) saturated_signals: AtomicU64,
     /// Rejections by kind (indexed like `Reject::ALL`).
-    pub rejected_by_kind: [AtomicU64; crate::can::command::REJECT_KINDS],
+    pub(crate) rejected_by_kind: [AtomicU64; crate::can::command::REJECT_KINDS],
     /// Supervision trips (all functions; per function in the plant's supervision state).
-    pub supervision_trips: AtomicU64,
+    pub(crate) supervision_trips: AtomicU64,
     /// Safety-circuit openings by supervision functions whose action is `trip`.
-    pub safety_circuit_trips: AtomicU64,
+    pub(crate) safety_circuit_trips: AtomicU64,
     /// Faults and events injected (scenario events and live injections, starts and ends).
-    pub events_applied: AtomicU64,
+    pub(crate) events_applied: AtomicU64,
     /// Live injections refused because every timed-injection slot was busy.
-    pub injections_refused: AtomicU64,
+    pub(crate) injections_refused: AtomicU64,
     /// Received frames an injected bus fault dropped.
     pub injected_rx_dropped: AtomicU64,
     /// Plant frames an injected bus fault kept off the bus.
@@ -128,7 +128,7 @@ pub struct Counters {
     /// The client commanding now (0 = none, or a bus without clients).
     pub command_source: AtomicU64,
     /// Changes of the command source.
-    pub command_source_changes: AtomicU64,
+    pub(crate) command_source_changes: AtomicU64,
     /// Valid commands by client (index `Frame::client`: 0 = unknown or single peer).
     pub client_commands: [AtomicU64; Counters::CLIENT_SLOTS],
     /// Rejected frames by client (as `client_commands`).
@@ -172,15 +172,15 @@ impl Default for Counters {
 
 impl Counters {
     /// Client slots counted (socketcand's 64 clients and "unknown").
-    pub const CLIENT_SLOTS: usize = crate::can::socketcand::server::MAX_CLIENTS + 1;
+    pub(crate) const CLIENT_SLOTS: usize = crate::can::socketcand::server::MAX_CLIENTS + 1;
     /// Raise a counter to `v` if it is below.
     #[inline]
-    pub fn max(c: &AtomicU64, v: u64) {
+    pub(crate) fn max(c: &AtomicU64, v: u64) {
         c.fetch_max(v, Ordering::Relaxed);
     }
     /// Add to a counter.
     #[inline]
-    pub fn add(c: &AtomicU64, n: u64) {
+    pub(crate) fn add(c: &AtomicU64, n: u64) {
         c.fetch_add(n, Ordering::Relaxed);
     }
     /// Read a counter.
@@ -190,6 +190,7 @@ impl Counters {
 }
 
 /// Real-time side of the histogram swap.
+#[derive(Debug)]
 pub struct StatsPipe {
     /// Histograms being recorded.
     pub cur: Box<PhaseHists>,
@@ -198,13 +199,14 @@ pub struct StatsPipe {
 }
 
 /// Statistics side of the histogram swap.
+#[derive(Debug)]
 pub struct StatsSink {
     full: Receiver<Box<PhaseHists>>,
     empty: SyncSender<Box<PhaseHists>>,
     /// Everything merged so far.
-    pub total: PhaseHists,
+    pub(crate) total: PhaseHists,
     /// Merged since the last [`StatsSink::take_interval`] (per-minute soak statistics).
-    pub interval: PhaseHists,
+    pub(crate) interval: PhaseHists,
 }
 
 /// A connected pipe/sink pair with two spare histogram sets.
@@ -232,7 +234,7 @@ pub fn stats_channel() -> (StatsPipe, StatsSink) {
 
 impl StatsPipe {
     /// Hand the current histograms over if an empty set is available (never blocks).
-    pub fn publish(&mut self) {
+    pub(crate) fn publish(&mut self) {
         if let Ok(fresh) = self.empty.try_recv() {
             let full = std::mem::replace(&mut self.cur, fresh);
             if let Err(e) = self.full.try_send(full) {
@@ -250,7 +252,7 @@ impl StatsPipe {
 
 impl StatsSink {
     /// Lateness and step percentiles since the last call, then start a new interval.
-    pub fn take_interval(&mut self) -> (Percentiles, Percentiles) {
+    pub(crate) fn take_interval(&mut self) -> (Percentiles, Percentiles) {
         let r = (
             Percentiles::of(&self.interval.lateness),
             Percentiles::of(&self.interval.step),
@@ -274,22 +276,22 @@ impl StatsSink {
 
 /// Percentiles of one histogram, us.
 #[derive(Debug, Clone, Serialize)]
-pub struct Percentiles {
+pub(crate) struct Percentiles {
     /// Samples.
-    pub count: u64,
+    pub(crate) count: u64,
     /// Median, us.
-    pub p50_us: f64,
+    pub(crate) p50_us: f64,
     /// 99th percentile, us.
-    pub p99_us: f64,
+    pub(crate) p99_us: f64,
     /// 99.9th percentile, us.
-    pub p999_us: f64,
+    pub(crate) p999_us: f64,
     /// Maximum, us.
-    pub max_us: f64,
+    pub(crate) max_us: f64,
 }
 
 impl Percentiles {
     /// From a ns histogram.
-    pub fn of(h: &Histogram<u64>) -> Self {
+    pub(crate) fn of(h: &Histogram<u64>) -> Self {
         let us = |v: u64| v as f64 / 1000.0;
         if h.is_empty() {
             return Self {
@@ -316,47 +318,47 @@ pub struct Report {
     /// Loop mode.
     pub mode: String,
     /// Tick rate, Hz.
-    pub rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// Wake-up lateness (real-time mode).
-    pub lateness: Percentiles,
+    pub(crate) lateness: Percentiles,
     /// Read phase duration.
-    pub read: Percentiles,
+    pub(crate) read: Percentiles,
     /// Step phase duration.
-    pub step: Percentiles,
+    pub(crate) step: Percentiles,
     /// Write phase duration.
-    pub write: Percentiles,
+    pub(crate) write: Percentiles,
     /// Whole tick duration.
-    pub tick: Percentiles,
+    pub(crate) tick: Percentiles,
     /// Gaps between consecutive valid commands.
-    pub command_gap: Percentiles,
+    pub(crate) command_gap: Percentiles,
     /// The watchdog in force, ms, and the transport it was chosen for.
-    pub watchdog_ms: f64,
+    pub(crate) watchdog_ms: f64,
     /// See `watchdog_ms`.
-    pub transport: String,
+    pub(crate) transport: String,
     /// Counters.
-    pub counters: std::collections::BTreeMap<String, u64>,
+    pub(crate) counters: std::collections::BTreeMap<String, u64>,
     /// Real-time set-up achieved.
-    pub rt_setup: super::sched::RtSetup,
+    pub(crate) rt_setup: super::sched::RtSetup,
     /// The socketcand server's connections, if it served (per client: rx, tx, over quota,
     /// throttled, forward drops; and the plant's per-client commands and rejections).
-    pub clients: Vec<ClientReport>,
+    pub(crate) clients: Vec<ClientReport>,
 }
 
 /// One client connection in the report.
 #[derive(Debug, Clone, Serialize)]
-pub struct ClientReport {
+pub(crate) struct ClientReport {
     /// The server's view.
     #[serde(flatten)]
-    pub server: crate::can::socketcand::server::ClientSummary,
+    pub(crate) server: crate::can::socketcand::server::ClientSummary,
     /// Valid commands the plant took from this client's slot (all its connections).
-    pub commands_applied: u64,
+    pub(crate) commands_applied: u64,
     /// Frames the plant rejected from this slot (all its connections).
-    pub frames_rejected: u64,
+    pub(crate) frames_rejected: u64,
 }
 
 impl Report {
     /// Build from the merged histograms and the counters.
-    pub fn new(
+    pub(crate) fn new(
         mode: &str,
         rate_hz: f64,
         h: &PhaseHists,
@@ -414,14 +416,14 @@ impl Report {
     }
 
     /// Add the watchdog in force.
-    pub fn with_watchdog(mut self, ms: f64, transport: &str) -> Self {
+    pub(crate) fn with_watchdog(mut self, ms: f64, transport: &str) -> Self {
         self.watchdog_ms = ms;
         self.transport = transport.into();
         self
     }
 
     /// Add the socketcand server's counters and connections.
-    pub fn with_server(
+    pub(crate) fn with_server(
         mut self,
         stats: &crate::can::socketcand::ServerStats,
         clients: Vec<crate::can::socketcand::server::ClientSummary>,
@@ -443,7 +445,7 @@ impl Report {
     }
 
     /// A plain-text table.
-    pub fn table(&self) -> String {
+    pub(crate) fn table(&self) -> String {
         let mut s = format!(
             "loop statistics ({} mode, {} Hz)\n",
             self.mode, self.rate_hz
@@ -505,10 +507,10 @@ impl Report {
 }
 
 /// Shared handle to the counters.
-pub type SharedCounters = Arc<Counters>;
+pub(crate) type SharedCounters = Arc<Counters>;
 
 /// Resident set size of this process, kB (Linux `/proc/self/statm`; 0 elsewhere).
-pub fn rss_kb() -> u64 {
+pub(crate) fn rss_kb() -> u64 {
     std::fs::read_to_string("/proc/self/statm")
         .ok()
         .and_then(|s| {

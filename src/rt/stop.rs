@@ -17,21 +17,25 @@ pub struct StopWhen {
 
 /// Tracks [`StopWhen`] over a run.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct StopCheck {
+pub(crate) struct StopCheck {
     when: StopWhen,
     held_since: Option<f64>,
 }
 
 impl StopCheck {
     /// For these conditions.
-    pub fn new(when: StopWhen) -> Self {
+    pub(crate) fn new(when: StopWhen) -> Self {
         Self {
             when,
             held_since: None,
         }
     }
     /// Should the run stop now?
-    pub fn now<B: Bus, H: TickHooks>(&mut self, lp: &HilLoop<B, H>, stop: &AtomicBool) -> bool {
+    pub(crate) fn now<B: Bus, H: TickHooks>(
+        &mut self,
+        lp: &HilLoop<B, H>,
+        stop: &AtomicBool,
+    ) -> bool {
         if stop.load(Ordering::Relaxed) {
             return true;
         }
@@ -52,23 +56,23 @@ impl StopCheck {
 /// How a run is told to stop from outside (signals, an embedding caller), and which signal
 /// asked: the run then ends cleanly and its verdict says INTERRUPTED.
 #[derive(Debug, Clone, Default)]
-pub struct Shutdown {
+pub(crate) struct Shutdown {
     /// Set to stop the run (by a signal, or by the command itself).
-    pub stop: std::sync::Arc<AtomicBool>,
+    pub(crate) stop: std::sync::Arc<AtomicBool>,
     /// The signal that arrived (0: none).
-    pub signal: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    pub(crate) signal: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl Shutdown {
     /// The same signal record with another stop flag (a command that stops its plant itself).
-    pub fn with_stop(&self, stop: std::sync::Arc<AtomicBool>) -> Self {
+    pub(crate) fn with_stop(&self, stop: std::sync::Arc<AtomicBool>) -> Self {
         Self {
             stop,
             signal: self.signal.clone(),
         }
     }
     /// The signal that arrived, if one did.
-    pub fn received(&self) -> Option<i32> {
+    pub(crate) fn received(&self) -> Option<i32> {
         match self.signal.load(Ordering::Relaxed) {
             0 => None,
             s => Some(s as i32),

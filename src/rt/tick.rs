@@ -21,7 +21,7 @@ use super::record::{Record, Recorder};
 use super::snapshot::{LiveView, SnapshotCell, SnapshotWriter};
 use super::source::{Admit, Client, SessionEnd};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
-use crate::can::command::{CommandChecker, Reject, RejectCounters};
+use crate::can::command::{CommandChecker, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
 use crate::model::settings::LoopSettings;
 use crate::plant::hoist::{HoistData, HoistParams};
@@ -85,7 +85,7 @@ pub enum TickOutcome {
 }
 
 /// Most frames read in one tick (the rest wait for the next tick).
-pub const MAX_RX_PER_TICK: usize = 256;
+pub(crate) const MAX_RX_PER_TICK: usize = 256;
 
 /// Everything one tick touches (private: callers read accessors or reports).
 pub struct HilLoop<B: Bus, H: TickHooks> {
@@ -115,13 +115,23 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     frames: [Frame; PLANT_FRAMES],
     last_input: Option<Input>,
     last_mode: Mode,
-    last_rejected: [u64; Reject::ALL.len()],
     /// Ticks the TimingDegraded bit stays up after a stall.
     degraded_until: u64,
     /// Arrival of the last valid command, ns (its stamp, or the tick's time when unstamped).
     last_command_ns: Option<u64>,
     got_command: bool,
     phase_t0: u64,
+}
+
+impl<B: Bus, H: TickHooks> std::fmt::Debug for HilLoop<B, H> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HilLoop")
+            .field("bus", &self.bus.describe())
+            .field("model", &self.model.label())
+            .field("tick", &self.data.tick)
+            .field("mode", &self.last_mode)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<B: Bus, H: TickHooks> HilLoop<B, H> {
@@ -163,7 +173,6 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             frames: [Frame::default(); PLANT_FRAMES],
             last_input: None,
             last_mode: Mode::Ready,
-            last_rejected: [0; Reject::ALL.len()],
             degraded_until: 0,
             last_command_ns: None,
             got_command: false,
@@ -176,7 +185,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     }
 
     /// Record from now on (before the first tick): the initial trace row goes first.
-    pub fn record_into(&mut self, mut r: Recorder) {
+    pub(crate) fn record_into(&mut self, mut r: Recorder) {
         r.push(Record::Trace(self.data.out));
         self.recorder = Some(r);
     }
@@ -761,7 +770,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     }
 
     /// Flags an expectation can watch, now ([`LoopFlag`] bits).
-    pub fn flag_set(&self) -> u16 {
+    pub(crate) fn flag_set(&self) -> u16 {
         let mut f = 0u16;
         let mut set = |x: LoopFlag, on: bool| {
             if on {
@@ -790,7 +799,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Publish only the status frame of the current state, without ticking (the lockstep
     /// presence beacon before the first command: a controller waits for it, so no command is
     /// sent before the plant listens; on SocketCAN such a frame would simply be lost).
-    pub fn publish_status_only(&mut self) {
+    pub(crate) fn publish_status_only(&mut self) {
         let input = self.input();
         plant_frames(
             &mut self.frames,
@@ -816,7 +825,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
 
     /// Trip the watchdog from the driver (lockstep wall-clock silence): the commander's
     /// session ends and the mode change is logged now.
-    pub fn trip_watchdog(&mut self) {
+    pub(crate) fn trip_watchdog(&mut self) {
         if !self.latch.watchdog_fault {
             self.latch.trip_watchdog();
             Counters::add(&self.counters.watchdog_trips, 1);
@@ -833,12 +842,12 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     }
 
     /// Hand the histograms gathered so far to the statistics side.
-    pub fn publish_stats(&mut self) {
+    pub(crate) fn publish_stats(&mut self) {
         self.pipe.publish();
     }
 
     /// A signal stopped the run: logged and recorded (`events.csv`) before [`Self::finish`].
-    pub fn interrupted(&mut self, signal: i32) {
+    pub(crate) fn interrupted(&mut self, signal: i32) {
         self.event(LoopEventKind::Interrupted { signal });
     }
 
@@ -882,7 +891,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         self.data.fault
     }
     /// In the safe state or faulted.
-    pub fn is_safe(&self) -> bool {
+    pub(crate) fn is_safe(&self) -> bool {
         self.latch.safe || self.data.fault.is_some()
     }
     /// The latched command and safe-state causes.
@@ -898,7 +907,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         &self.model
     }
     /// The hoist-layer parameters.
-    pub fn hoist(&self) -> &HoistParams {
+    pub(crate) fn hoist(&self) -> &HoistParams {
         &self.model.hoist
     }
     /// The hoist-layer state (supervision, actuators, sensors, wheel, live parameters).
@@ -917,10 +926,6 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     pub fn bus(&self) -> &B {
         &self.bus
     }
-    /// The bus, mutably (tests; a driver's own frames).
-    pub fn bus_mut(&mut self) -> &mut B {
-        &mut self.bus
-    }
     /// Command rejections by kind.
     pub fn rejections(&self) -> &RejectCounters {
         &self.checker.rejected
@@ -930,7 +935,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         &self.counters
     }
     /// The live view's cell (for readers off the real-time thread).
-    pub fn snapshot(&self) -> Arc<SnapshotCell> {
+    pub(crate) fn snapshot(&self) -> Arc<SnapshotCell> {
         self.snapshot.cell()
     }
     /// Loop events so far (mode changes with their causes, stalls, supervision trips).
@@ -943,28 +948,19 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     }
     /// The injected controller-silence fault is in force (the in-process controller stops
     /// sending).
-    pub fn controller_silenced(&self) -> bool {
+    pub(crate) fn controller_silenced(&self) -> bool {
         self.faults.controller_silence
     }
     /// Any bus-side fault in force.
     pub fn bus_faults_active(&self) -> bool {
         self.faults.any()
     }
-    /// Rejection kinds that grew since the last call (for rate-limited logs off the RT thread).
-    pub fn new_rejections(&mut self) -> [u64; Reject::ALL.len()] {
-        let mut d = [0; Reject::ALL.len()];
-        for (i, v) in self.checker.rejected.by_kind.iter().enumerate() {
-            d[i] = v - self.last_rejected[i];
-        }
-        self.last_rejected = self.checker.rejected.by_kind;
-        d
-    }
 }
 
 /// One plant tick as the loop does it (shared with `replay`, so both take the same path): a
 /// plant fault latches in the plant state and freezes it while the tick count goes on.
 #[inline]
-pub fn advance_plant(model: &Model, data: &mut Data, input: &Input) {
+pub(crate) fn advance_plant(model: &Model, data: &mut Data, input: &Input) {
     if data.fault.is_none() {
         let _ = crate::plant::step(model, data, input);
     } else {

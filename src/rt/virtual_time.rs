@@ -10,7 +10,7 @@ use crate::can::Bus;
 
 /// One virtual-time tick: the controller takes the plant's frames, sends its command for this
 /// tick (unless an injected `controller-silence` mutes it), then the plant ticks.
-pub fn tick_virtual<B: Bus, H: TickHooks, C: InProcessController + ?Sized, K: Clock>(
+pub(crate) fn tick_virtual<B: Bus, H: TickHooks, C: InProcessController + ?Sized, K: Clock>(
     lp: &mut HilLoop<B, H>,
     ctrl_bus: &mut MemoryBus,
     ctrl: &mut C,

@@ -15,11 +15,11 @@ pub struct EventRun {
     /// Fire time, s.
     pub fired_s: Option<f64>,
     /// Cabin 1 depth when it fired, m.
-    pub fired_depth1_m: f64,
+    pub(crate) fired_depth1_m: f64,
     /// Undo at this tick.
-    pub end_tick: Option<u64>,
+    pub(crate) end_tick: Option<u64>,
     /// Undone.
-    pub undone: bool,
+    pub(crate) undone: bool,
     prev: f64,
 }
 
@@ -27,7 +27,7 @@ pub struct EventRun {
 #[derive(Debug, Clone)]
 pub struct EventEngine {
     /// Scenario events.
-    pub events: Vec<Event>,
+    pub(crate) events: Vec<Event>,
     /// Their run state.
     pub runs: Vec<EventRun>,
     /// Expectations.
@@ -35,13 +35,13 @@ pub struct EventEngine {
     /// Their tracking state.
     pub states: Vec<ExpectState>,
     /// Highest rope tension seen, N.
-    pub peak_tension_n: f64,
+    pub(crate) peak_tension_n: f64,
     /// Lowest rope tension seen, N.
-    pub min_tension_n: f64,
+    pub(crate) min_tension_n: f64,
     /// Highest wheel surface speed seen, m/s.
-    pub peak_speed_m_s: f64,
+    pub(crate) peak_speed_m_s: f64,
     /// Largest accumulated slip seen, m.
-    pub max_slip_m: f64,
+    pub(crate) max_slip_m: f64,
 }
 
 impl Default for EventEngine {
@@ -52,7 +52,7 @@ impl Default for EventEngine {
 
 impl EventEngine {
     /// Build for these events and expectations (the only allocation).
-    pub fn new(events: Vec<Event>, expects: Vec<Expect>) -> Self {
+    pub(crate) fn new(events: Vec<Event>, expects: Vec<Expect>) -> Self {
         let states = expects
             .iter()
             .map(|x| {
@@ -158,7 +158,7 @@ impl EventEngine {
     }
 
     /// Any event in force (fired, not undone, with a duration) or permanent.
-    pub fn any_active(&self) -> bool {
+    pub(crate) fn any_active(&self) -> bool {
         self.runs.iter().any(|r| r.fired_s.is_some() && !r.undone)
     }
 }

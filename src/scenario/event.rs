@@ -6,11 +6,11 @@ pub use crate::rt::action::Action;
 
 /// Every kind an event or an injection can name (the loop's vocabulary, declared in
 /// [`crate::rt::action`]).
-pub use crate::rt::action::KINDS;
+pub(crate) use crate::rt::action::KINDS;
 
 /// When an event fires.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Trigger {
+pub(crate) enum Trigger {
     /// At the next tick (live injection).
     Now,
     /// At this plant time, s.

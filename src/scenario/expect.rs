@@ -7,7 +7,7 @@ use crate::plant::Outputs;
 
 /// Which supervision function(s).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FunctionSel {
+pub(crate) enum FunctionSel {
     /// Any function.
     Any,
     /// This one.
@@ -29,11 +29,11 @@ impl FunctionSel {
     }
 }
 
-pub use crate::rt::flags::LoopFlag as Flag;
+pub(crate) use crate::rt::flags::LoopFlag as Flag;
 
 /// Where an expectation's clock starts.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Reference {
+pub(crate) enum Reference {
     /// At the start of the run.
     Start,
     /// When the named event fires.
@@ -49,7 +49,7 @@ pub enum Reference {
 
 /// What is expected.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ExpectKind {
+pub(crate) enum ExpectKind {
     /// The function trips after the reference (within `within_s`, if given).
     Trip {
         /// Function.
@@ -107,9 +107,9 @@ pub struct Expect {
     /// Row label for the report.
     pub label: String,
     /// What.
-    pub kind: ExpectKind,
+    pub(crate) kind: ExpectKind,
     /// From when.
-    pub reference: Reference,
+    pub(crate) reference: Reference,
 }
 
 /// Tracking state of one expectation.
@@ -118,22 +118,22 @@ pub struct ExpectState {
     /// Reference time, once known, s.
     pub t_ref_s: Option<f64>,
     /// Event index for `Reference::Event`.
-    pub event_index: Option<usize>,
+    pub(crate) event_index: Option<usize>,
     /// First hit after the reference (trip, flag), s.
-    pub t_hit_s: Option<f64>,
+    pub(crate) t_hit_s: Option<f64>,
     /// A hit before the reference.
-    pub early_hit_s: Option<f64>,
+    pub(crate) early_hit_s: Option<f64>,
     /// Peak / low / final / distance so far.
     pub value: f64,
     /// Cabin 1 depth at the reference, m.
-    pub d0_m: f64,
+    pub(crate) d0_m: f64,
     prev_depth_m: f64,
     started: bool,
 }
 
 impl ExpectState {
     /// Fresh.
-    pub fn new(x: &Expect, event_index: Option<usize>) -> Self {
+    pub(crate) fn new(x: &Expect, event_index: Option<usize>) -> Self {
         let value = match x.kind {
             ExpectKind::Max { .. } => f64::NEG_INFINITY,
             ExpectKind::Min { .. } => f64::INFINITY,
@@ -153,7 +153,7 @@ impl ExpectState {
 
     /// Track one tick. `fired_s` is the fire time of the referenced event, if fired;
     /// `new_trips` the supervision trips of this tick; `flags` the loop flags now.
-    pub fn observe(
+    pub(crate) fn observe(
         &mut self,
         x: &Expect,
         out: &Outputs,
@@ -215,7 +215,7 @@ impl ExpectState {
 
     /// Does it pass with what was seen so far? (The verdict at the end; while running, the
     /// console's live lamp.) No allocation: the real-time thread calls it for the live view.
-    pub fn passes(&self, x: &Expect) -> bool {
+    pub(crate) fn passes(&self, x: &Expect) -> bool {
         let Some(r) = self.t_ref_s else {
             return false;
         };
@@ -241,7 +241,7 @@ impl ExpectState {
 
     /// The live state for the console: 0 its reference has not happened yet, 1 passing so
     /// far, 2 failing now.
-    pub fn live_state(&self, x: &Expect) -> u64 {
+    pub(crate) fn live_state(&self, x: &Expect) -> u64 {
         match (self.t_ref_s, self.passes(x)) {
             (None, _) => 0,
             (Some(_), true) => 1,

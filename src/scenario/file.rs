@@ -46,15 +46,15 @@ pub enum ScenarioError {
 /// Controller overrides (`[controller]`): how the reference controller drives this rehearsal.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControllerOverrides {
+pub(crate) struct ControllerOverrides {
     /// Trip acceleration, m/s^2.
-    pub acceleration_m_s2: Option<f64>,
+    pub(crate) acceleration_m_s2: Option<f64>,
     /// Trip speed, m/s.
-    pub max_speed_m_s: Option<f64>,
+    pub(crate) max_speed_m_s: Option<f64>,
     /// Target (nominal) depth of cabin 1, m.
-    pub target_depth1_m: Option<f64>,
+    pub(crate) target_depth1_m: Option<f64>,
     /// Hold the target this long before braking, s.
-    pub settle_s: Option<f64>,
+    pub(crate) settle_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -79,7 +79,7 @@ struct RawFile {
 /// One event row as written (also the line format of `hoistsim inject`).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawEvent {
+pub(crate) struct RawEvent {
     name: Option<String>,
     kind: String,
     at_s: Option<f64>,
@@ -121,11 +121,11 @@ pub struct Event {
     /// Name (for `after = ...` and the report).
     pub name: String,
     /// What it does.
-    pub action: Action,
+    pub(crate) action: Action,
     /// When.
-    pub trigger: Trigger,
+    pub(crate) trigger: Trigger,
     /// Undone after this long, s (None = stays).
-    pub duration_s: Option<f64>,
+    pub(crate) duration_s: Option<f64>,
 }
 
 /// A validated scenario.
@@ -134,19 +134,19 @@ pub struct Scenario {
     /// Name.
     pub name: String,
     /// Description.
-    pub description: String,
+    pub(crate) description: String,
     /// Shaft config (resolved against the scenario's directory), if given.
     pub config: Option<PathBuf>,
     /// Longest run, plant s (None: the trip's duration + 10 s).
-    pub duration_s: Option<f64>,
+    pub(crate) duration_s: Option<f64>,
     /// Reference controller overrides.
-    pub controller: ControllerOverrides,
+    pub(crate) controller: ControllerOverrides,
     /// Config keys merged over the shaft config (`[plant]`).
-    pub plant: Option<toml::Table>,
+    pub(crate) plant: Option<toml::Table>,
     /// Events.
-    pub events: Vec<Event>,
+    pub(crate) events: Vec<Event>,
     /// Expectations.
-    pub expects: Vec<Expect>,
+    pub(crate) expects: Vec<Expect>,
 }
 
 fn invalid(row: String, message: impl Into<String>) -> ScenarioError {
@@ -229,7 +229,7 @@ fn parse_when(row: &str, s: &str) -> Result<Trigger, ScenarioError> {
 }
 
 /// Validate one event row. `live`: no trigger allowed (it fires now).
-pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, ScenarioError> {
+pub(crate) fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, ScenarioError> {
     let triggers = [r.at_s.is_some(), r.at_depth_m.is_some(), r.when.is_some()]
         .iter()
         .filter(|x| **x)
@@ -382,7 +382,7 @@ pub fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Event, Scen
 }
 
 /// Longest time a scenario, an event or an expectation may name, s (about 11.6 days).
-pub const MAX_TIME_S: f64 = 1e6;
+pub(crate) const MAX_TIME_S: f64 = 1e6;
 
 fn bounded(row: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ScenarioError> {
     let v = finite(row, key, v)?;
@@ -398,7 +398,7 @@ fn bounded(row: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, Scenar
 
 /// The parameters each event kind takes (kinds not listed take none beyond the common
 /// `duration_s`, `at_s`, triggers and name). The console's fault buttons show these fields.
-pub const KIND_PARAMS: &[(&str, &[&str])] = &[
+pub(crate) const KIND_PARAMS: &[(&str, &[&str])] = &[
     ("payload", &["cabin", "mass_kg"]),
     ("rope-stiffness", &["factor"]),
     ("rope-damping", &["factor"]),
@@ -640,7 +640,7 @@ impl Scenario {
     }
 
     /// Load a scenario file.
-    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+    pub(crate) fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = crate::config::read_text(path).map_err(|e| ScenarioError::Read {
             path: path.display().to_string(),
             message: match e {
@@ -736,10 +736,10 @@ impl Scenario {
 }
 
 /// Longest a scenario may run, s (its `duration_s`, or the length its trip gives).
-pub const MAX_SCENARIO_S: f64 = 3600.0;
+pub(crate) const MAX_SCENARIO_S: f64 = 3600.0;
 
 /// Refuse a payload change that would leave cabin `cabin` with no mass.
-pub fn check_payload(
+pub(crate) fn check_payload(
     a: &Action,
     cfg: &crate::config::Config,
     row: &str,
@@ -767,7 +767,7 @@ pub fn check_payload(
 }
 
 /// The controller's configuration: the plant's with the scenario's `[controller]` overrides.
-pub fn controller_config(
+pub(crate) fn controller_config(
     cfg: &crate::config::Config,
     o: &ControllerOverrides,
 ) -> Result<crate::config::Config, ScenarioError> {
@@ -789,7 +789,7 @@ pub fn controller_config(
 }
 
 /// Default run length: the controller's trip, its settle and brake phases, and 10 s, s.
-pub fn default_duration_s(ctrl_cfg: &crate::config::Config, settle_s: f64) -> f64 {
+pub(crate) fn default_duration_s(ctrl_cfg: &crate::config::Config, settle_s: f64) -> f64 {
     let mut trip = ctrl_cfg.trip.clone();
     trip.start_delay_s = 0.0;
     crate::model::motion_law(&trip).end_time_s() + 0.2 + settle_s + 1.5 + 10.0

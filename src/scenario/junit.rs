@@ -9,17 +9,17 @@ use std::fmt::Write as _;
 use crate::xml::escape as esc;
 
 /// One scenario's result: its report and the reasons its verdict failed (empty: passed).
-pub struct Case<'a> {
+pub(crate) struct Case<'a> {
     /// The file it came from (the suite's name in CI).
-    pub file: &'a str,
+    pub(crate) file: &'a str,
     /// The report.
-    pub report: &'a ScenarioReport,
+    pub(crate) report: &'a ScenarioReport,
     /// Every reason against the verdict.
-    pub reasons: &'a [String],
+    pub(crate) reasons: &'a [String],
 }
 
 /// The XML document for `cases`.
-pub fn xml(cases: &[Case<'_>]) -> String {
+pub(crate) fn xml(cases: &[Case<'_>]) -> String {
     let tests: usize = cases.iter().map(|c| c.report.expects.len() + 1).sum();
     let failures: usize = cases
         .iter()

@@ -21,13 +21,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Queue depth between the operators and the loop.
-pub const QUEUE: usize = 16;
+pub(crate) const QUEUE: usize = 16;
 /// How long a sender waits for the loop to take a request before it says so.
-pub const APPLY_TIMEOUT: Duration = Duration::from_secs(5);
+pub(crate) const APPLY_TIMEOUT: Duration = Duration::from_secs(5);
 /// Longest request line, bytes.
-pub const MAX_LINE: usize = 4096;
+pub(crate) const MAX_LINE: usize = 4096;
 
 /// What the loop needs: the requests and where to acknowledge them.
+#[derive(Debug)]
 pub struct LiveInjections {
     /// Requests, in order.
     pub rx: Receiver<Injection>,
@@ -119,18 +120,18 @@ fn one_line(s: &str) -> String {
 
 /// The answer to one request.
 #[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Answer {
+pub(crate) struct Answer {
     /// Done.
-    pub ok: bool,
+    pub(crate) ok: bool,
     /// What was asked (`emergency-stop`, `undo`, `claim`, `info`; empty if unreadable).
-    pub request: String,
+    pub(crate) request: String,
     /// What happened, in words.
-    pub message: String,
+    pub(crate) message: String,
 }
 
 impl Answer {
     /// A refusal.
-    pub fn error(request: &str, message: impl Into<String>) -> Self {
+    pub(crate) fn error(request: &str, message: impl Into<String>) -> Self {
         Self {
             ok: false,
             request: request.into(),
@@ -141,7 +142,7 @@ impl Answer {
 
 /// The sending side, shared by every way an operator reaches the loop. `Clone`: every clone
 /// feeds the same loop.
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub struct Injector {
     tx: SyncSender<Injection>,
     acks: Arc<InjectionAcks>,
@@ -166,12 +167,12 @@ pub fn channel(cfg: &crate::config::Config) -> (Injector, LiveInjections) {
 
 impl Injector {
     /// The shaft the requests are validated against.
-    pub fn config(&self) -> &crate::config::Config {
+    pub(crate) fn config(&self) -> &crate::config::Config {
         &self.cfg
     }
 
     /// Queue a request for the loop; returns its number.
-    pub fn queue(&self, request: Request, origin: Origin) -> Result<u64, String> {
+    pub(crate) fn queue(&self, request: Request, origin: Origin) -> Result<u64, String> {
         let seq = self.seq.fetch_add(1, Ordering::Relaxed);
         match self.tx.try_send(Injection {
             request,
@@ -185,13 +186,13 @@ impl Injector {
     }
 
     /// What the loop did with request `seq`, if it has taken it.
-    pub fn ack(&self, seq: u64) -> Option<Outcome> {
+    pub(crate) fn ack(&self, seq: u64) -> Option<Outcome> {
         self.acks.get(seq)
     }
 
     /// The answer to `request` once the loop took it (or [`APPLY_TIMEOUT`] passed).
     /// Polls the acknowledgement from a blocking thread.
-    pub fn submit(&self, request: Request, origin: Origin) -> Answer {
+    pub(crate) fn submit(&self, request: Request, origin: Origin) -> Answer {
         let name = request.name();
         let seq = match self.queue(request, origin) {
             Ok(s) => s,
@@ -211,7 +212,7 @@ impl Injector {
 }
 
 /// The answer for a request the loop took with outcome `o`.
-pub fn answer_of(request: Request, o: Outcome) -> Answer {
+pub(crate) fn answer_of(request: Request, o: Outcome) -> Answer {
     let name = request.name();
     let message = match (request, o) {
         (Request::Undo { kind }, Outcome::Applied) => format!("{kind} undone"),
@@ -232,7 +233,7 @@ pub fn answer_of(request: Request, o: Outcome) -> Answer {
 }
 
 /// The words when the loop did not take a request in time.
-pub fn timeout_message() -> String {
+pub(crate) fn timeout_message() -> String {
     format!(
         "the loop did not take it within {} s (is the plant running?)",
         APPLY_TIMEOUT.as_secs()

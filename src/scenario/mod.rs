@@ -5,11 +5,11 @@
 //! [`engine`] runs inside the HIL loop's tick without allocating; the [`runner`] closes the
 //! loop with the reference controller in virtual time and writes the [`report`].
 
-pub mod engine;
+pub(crate) mod engine;
 pub mod event;
-pub mod expect;
+pub(crate) mod expect;
 pub mod file;
-pub mod junit;
+pub(crate) mod junit;
 pub mod live;
 pub mod report;
 pub mod runner;

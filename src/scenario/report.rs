@@ -5,15 +5,15 @@ use serde::Serialize;
 
 /// One event as it happened.
 #[derive(Debug, Clone, Serialize)]
-pub struct EventLine {
+pub(crate) struct EventLine {
     /// Name.
-    pub name: String,
+    pub(crate) name: String,
     /// Kind.
-    pub kind: String,
+    pub(crate) kind: String,
     /// Fire time, s (None: never fired).
-    pub fired_s: Option<f64>,
+    pub(crate) fired_s: Option<f64>,
     /// Cabin 1 depth when it fired, m.
-    pub depth1_m: Option<f64>,
+    pub(crate) depth1_m: Option<f64>,
 }
 
 /// One supervision trip (the first of its function) and how often it tripped.
@@ -22,15 +22,15 @@ pub struct TripLine {
     /// Function.
     pub function: String,
     /// First trip, s.
-    pub first_s: f64,
+    pub(crate) first_s: f64,
     /// Its value.
-    pub value: f64,
+    pub(crate) value: f64,
     /// Unit of the value.
-    pub unit: String,
+    pub(crate) unit: String,
     /// Trips, count.
-    pub count: u64,
+    pub(crate) count: u64,
     /// Configured action.
-    pub action: String,
+    pub(crate) action: String,
 }
 
 /// One expectation judged.
@@ -50,15 +50,15 @@ pub struct ScenarioReport {
     /// Scenario name.
     pub name: String,
     /// Its description.
-    pub description: String,
+    pub(crate) description: String,
     /// Rope model.
-    pub model: String,
+    pub(crate) model: String,
     /// Plant time run, s.
-    pub run_s: f64,
+    pub(crate) run_s: f64,
     /// Every expectation passed.
     pub passed: bool,
     /// Events.
-    pub events: Vec<EventLine>,
+    pub(crate) events: Vec<EventLine>,
     /// Trips.
     pub trips: Vec<TripLine>,
     /// Expectations.
@@ -66,15 +66,15 @@ pub struct ScenarioReport {
     /// Highest rope tension, N.
     pub peak_tension_n: f64,
     /// Lowest rope tension, N.
-    pub min_tension_n: f64,
+    pub(crate) min_tension_n: f64,
     /// Highest wheel surface speed, m/s.
-    pub peak_speed_m_s: f64,
+    pub(crate) peak_speed_m_s: f64,
     /// Largest accumulated slip, m.
     pub max_slip_m: f64,
     /// Cabin 1 depth at the end, m.
-    pub final_depth1_m: f64,
+    pub(crate) final_depth1_m: f64,
     /// Plant mode at the end.
-    pub final_mode: String,
+    pub(crate) final_mode: String,
     /// Deceleration of the last safety-brake stop, m/s^2 (0 if none).
     pub last_brake_stop_decel_m_s2: f64,
     /// Notable counters (frames dropped by injected faults, rejections, watchdog trips).
@@ -83,7 +83,7 @@ pub struct ScenarioReport {
 
 impl ScenarioReport {
     /// A report of a scenario that did not run (its name only; nothing passed).
-    pub fn empty(name: &str) -> Self {
+    pub(crate) fn empty(name: &str) -> Self {
         Self {
             name: name.into(),
             description: String::new(),

@@ -32,16 +32,16 @@ pub fn run(
 /// injections, the trip's start/stop, and pacing to the wall clock so people can follow it.
 /// Virtual time stays virtual: the plant's time advances one tick per step and a late step
 /// is only late on the screen, never in the physics.
-pub struct Watched<'a> {
+pub(crate) struct Watched<'a> {
     /// The operators' injections (the console and any other injector).
-    pub injections: crate::scenario::live::LiveInjections,
+    pub(crate) injections: crate::scenario::live::LiveInjections,
     /// The trip's start/stop; the trip waits while it says `Hold` (ticks spent holding do
     /// not count against the scenario's duration).
-    pub trip: std::sync::Arc<crate::rt::hooks::TripControl>,
+    pub(crate) trip: std::sync::Arc<crate::rt::hooks::TripControl>,
     /// Ends the run early (signals); a signal is recorded as the run's interruption.
-    pub stop: Shutdown,
+    pub(crate) stop: Shutdown,
     /// Called once the loop exists, with its live view and counters (starts the console).
-    pub started: &'a mut dyn FnMut(
+    pub(crate) started: &'a mut dyn FnMut(
         std::sync::Arc<crate::rt::snapshot::SnapshotCell>,
         SharedCounters,
     ) -> Result<(), ScenarioError>,
@@ -50,7 +50,7 @@ pub struct Watched<'a> {
 /// [`run`], optionally [`Watched`]: one [`Session`] in virtual time with the reference
 /// controller in this process. Without a fixed duration it ends 5 s after the controller's
 /// trip is done, or once the plant has rested in its safe state, wheel held, for 5 s.
-pub fn run_with(
+pub(crate) fn run_with(
     s: &Scenario,
     cfg: &Config,
     record: Option<&std::path::Path>,
@@ -140,7 +140,7 @@ fn log_trips<B: Bus, H: TickHooks>(lp: &HilLoop<B, H>) {
 }
 
 /// The event engine of a loop's hooks.
-pub trait HasEngine {
+pub(crate) trait HasEngine {
     /// The engine, if the loop runs one.
     fn engine(&self) -> Option<&EventEngine>;
 }
@@ -156,7 +156,7 @@ impl HasEngine for Option<EventEngine> {
 }
 
 /// The report of a loop that ran scenario `s` (any bus, any mode).
-pub fn report_of<B: Bus, H: TickHooks + HasEngine>(
+pub(crate) fn report_of<B: Bus, H: TickHooks + HasEngine>(
     s: &Scenario,
     lp: &HilLoop<B, H>,
 ) -> ScenarioReport {

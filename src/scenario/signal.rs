@@ -5,7 +5,7 @@ use crate::plant::Outputs;
 
 /// A named quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Signal {
+pub(crate) enum Signal {
     /// Plant time, s.
     TimeS,
     /// Cabin 1 depth, m.
@@ -43,7 +43,7 @@ pub enum Signal {
 }
 
 /// Every signal with its name.
-pub const SIGNALS: [(Signal, &str); 17] = [
+pub(crate) const SIGNALS: [(Signal, &str); 17] = [
     (Signal::TimeS, "time_s"),
     (Signal::Cabin1DepthM, "cabin1_depth_m"),
     (Signal::Cabin2DepthM, "cabin2_depth_m"),
@@ -65,11 +65,11 @@ pub const SIGNALS: [(Signal, &str); 17] = [
 
 impl Signal {
     /// By name.
-    pub fn parse(s: &str) -> Option<Self> {
+    pub(crate) fn parse(s: &str) -> Option<Self> {
         SIGNALS.iter().find(|(_, n)| *n == s).map(|(x, _)| *x)
     }
     /// Its name.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         SIGNALS
             .iter()
             .find(|(x, _)| *x == self)
@@ -77,7 +77,7 @@ impl Signal {
             .unwrap_or("?")
     }
     /// All names, for error messages.
-    pub fn all_names() -> String {
+    pub(crate) fn all_names() -> String {
         SIGNALS
             .iter()
             .map(|(_, n)| *n)
@@ -85,7 +85,7 @@ impl Signal {
             .join(", ")
     }
     /// Its value in `o` (`radius_m` converts the wheel speed).
-    pub fn value(self, o: &Outputs, radius_m: f64) -> f64 {
+    pub(crate) fn value(self, o: &Outputs, radius_m: f64) -> f64 {
         let t = |b: usize, e: usize| {
             if e == 0 {
                 o.branch[b].tension_drum_n

@@ -40,7 +40,7 @@ fn euid() -> u32 {
 }
 
 /// The private directory the default sockets live in.
-pub fn default_dir() -> PathBuf {
+pub(crate) fn default_dir() -> PathBuf {
     match std::env::var_os("XDG_RUNTIME_DIR") {
         Some(d) if !d.is_empty() => Path::new(&d).join("hoistsim"),
         _ => PathBuf::from(format!("/tmp/hoistsim-{}", euid())),
@@ -48,12 +48,12 @@ pub fn default_dir() -> PathBuf {
 }
 
 /// This process's default socket: `inject-PID.sock` in [`default_dir`].
-pub fn default_socket() -> PathBuf {
+pub(crate) fn default_socket() -> PathBuf {
     socket_of(std::process::id())
 }
 
 /// The default socket of plant `pid`.
-pub fn socket_of(pid: u32) -> PathBuf {
+pub(crate) fn socket_of(pid: u32) -> PathBuf {
     default_dir().join(format!("inject-{pid}.sock"))
 }
 
@@ -156,7 +156,7 @@ pub struct PlantId {
     /// The config it runs (path as given, and its description).
     pub config: String,
     /// When it started, UTC.
-    pub started_utc: String,
+    pub(crate) started_utc: String,
 }
 
 impl PlantId {
@@ -184,15 +184,9 @@ pub struct Reply {
 }
 
 /// A served socket: removed when dropped (the plant's every exit path that unwinds).
+#[derive(Debug)]
 pub struct Served {
     path: PathBuf,
-}
-
-impl Served {
-    /// Its path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
 }
 
 impl Drop for Served {
@@ -479,7 +473,7 @@ pub fn send(path: &Path, line: &str) -> std::io::Result<Reply> {
 
 /// The live plants' default sockets of this user: (pid, path), by pid. Stale sockets (no
 /// one listening) are left out.
-pub fn live_sockets() -> Vec<(u32, PathBuf)> {
+pub(crate) fn live_sockets() -> Vec<(u32, PathBuf)> {
     live_sockets_in(&default_dir())
 }
 

@@ -38,11 +38,11 @@ fn ensure_font() -> Result<(), PlotError> {
 }
 
 /// One named line.
-pub struct Series<'a> {
+pub(crate) struct Series<'a> {
     /// Legend label.
-    pub label: &'a str,
+    pub(crate) label: &'a str,
     /// (x, y) points.
-    pub points: Vec<(f64, f64)>,
+    pub(crate) points: Vec<(f64, f64)>,
 }
 
 const COLORS: [RGBColor; 6] = [
@@ -56,21 +56,21 @@ const COLORS: [RGBColor; 6] = [
 
 /// What a plot marks besides its lines.
 #[derive(Debug, Clone, Default)]
-pub struct Marks<'a> {
+pub(crate) struct Marks<'a> {
     /// Shaded x intervals, e.g. the plant in its safe state: (from, to).
-    pub shaded: Vec<(f64, f64)>,
+    pub(crate) shaded: Vec<(f64, f64)>,
     /// Legend label of the shaded intervals.
-    pub shaded_label: &'a str,
+    pub(crate) shaded_label: &'a str,
     /// Horizontal lines: (y, label).
-    pub hlines: Vec<(f64, &'a str)>,
+    pub(crate) hlines: Vec<(f64, &'a str)>,
     /// Vertical lines, e.g. supervision trips: x.
-    pub vlines: Vec<f64>,
+    pub(crate) vlines: Vec<f64>,
     /// Legend label of the vertical lines.
-    pub vlines_label: &'a str,
+    pub(crate) vlines_label: &'a str,
 }
 
 /// Draw `series` as lines into a 1000x600 PNG.
-pub fn line_plot(
+pub(crate) fn line_plot(
     path: &Path,
     title: &str,
     x_label: &str,
@@ -81,7 +81,7 @@ pub fn line_plot(
 }
 
 /// [`line_plot`] with shaded intervals and horizontal and vertical marker lines.
-pub fn line_plot_marked(
+pub(crate) fn line_plot_marked(
     path: &Path,
     title: &str,
     x_label: &str,
@@ -106,25 +106,25 @@ pub fn line_plot_marked(
 }
 
 /// One panel of a stacked figure: a title, the y axis, its lines and marks.
-pub struct Panel<'a> {
+pub(crate) struct Panel<'a> {
     /// Panel title.
-    pub title: &'a str,
+    pub(crate) title: &'a str,
     /// y-axis label with its unit.
-    pub y_label: &'a str,
+    pub(crate) y_label: &'a str,
     /// The lines.
-    pub series: &'a [Series<'a>],
+    pub(crate) series: &'a [Series<'a>],
     /// Shaded intervals and marker lines.
-    pub marks: &'a Marks<'a>,
+    pub(crate) marks: &'a Marks<'a>,
 }
 
 /// A small chart drawn in the upper right corner of a panel (e.g. the stop error, zoomed).
-pub struct Inset<'a> {
+pub(crate) struct Inset<'a> {
     /// Which panel (index) it sits in.
-    pub panel: usize,
+    pub(crate) panel: usize,
     /// The inset itself (its own x and y ranges).
-    pub chart: Panel<'a>,
+    pub(crate) chart: Panel<'a>,
     /// Its x-axis label.
-    pub x_label: &'a str,
+    pub(crate) x_label: &'a str,
 }
 
 fn draw_err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
@@ -154,7 +154,7 @@ fn x_range(panels: &[Panel<'_>]) -> (f64, f64) {
 
 /// Panels stacked top to bottom over one time axis (heights in proportion to `weights`),
 /// with optional insets, into a `w` x `h` PNG.
-pub fn panels_plot(
+pub(crate) fn panels_plot(
     path: &Path,
     title: &str,
     x_label: &str,
@@ -320,7 +320,7 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 /// An axis tick as a person reads it: at most four significant digits, no float noise.
-pub fn round_label(v: f64) -> String {
+pub(crate) fn round_label(v: f64) -> String {
     if v == 0.0 || !v.is_finite() {
         return "0".into();
     }

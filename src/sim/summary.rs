@@ -7,7 +7,7 @@ use serde::Serialize;
 
 /// Hysteresis of the extremum detector, m: a peak counts once the signal has dropped this
 /// far below it (keeps high-mode ripple from splitting one swing into many).
-pub const EXTREMUM_HYSTERESIS_M: f64 = 1e-3;
+pub(crate) const EXTREMUM_HYSTERESIS_M: f64 = 1e-3;
 
 /// Largest trough-to-peak swing of a signal between consecutive extrema (a trough and the
 /// next peak, or a peak and the next trough: half an oscillation period apart).
@@ -16,9 +16,9 @@ pub struct Swing {
     /// Peak minus trough, m.
     pub amplitude_m: f64,
     /// Time of the first extremum of the swing, s.
-    pub from_s: f64,
+    pub(crate) from_s: f64,
     /// Time of the second extremum, s.
-    pub to_s: f64,
+    pub(crate) to_s: f64,
 }
 
 /// Per-branch figures.
@@ -27,7 +27,7 @@ pub struct BranchSummary {
     /// Elongation at the cabin at the start (static equilibrium of the model), m.
     pub static_elongation_m: f64,
     /// Closed-form static elongation (P L + q L^2/2) / EA at the start, m.
-    pub static_elongation_closed_form_m: f64,
+    pub(crate) static_elongation_closed_form_m: f64,
     /// Largest elongation, m.
     pub max_elongation_m: f64,
     /// When it occurred, s.
@@ -36,27 +36,27 @@ pub struct BranchSummary {
     /// dynamic part. On a branch whose length changes this includes the quasi-static growth
     /// between the two extrema, so it is not the oscillation amplitude (earlier versions
     /// reported it as `max_swing`).
-    pub raw_elongation_swing: Swing,
+    pub(crate) raw_elongation_swing: Swing,
     /// Largest dynamic elongation: the elongation minus the quasi-static elongation for the
     /// current length, acceleration and speed ([`Params::quasi_static_elongation_m`]), m.
-    pub max_dynamic_elongation_m: f64,
+    pub(crate) max_dynamic_elongation_m: f64,
     /// When, s.
-    pub max_dynamic_elongation_t_s: f64,
+    pub(crate) max_dynamic_elongation_t_s: f64,
     /// Smallest (most negative) dynamic elongation, m.
-    pub min_dynamic_elongation_m: f64,
+    pub(crate) min_dynamic_elongation_m: f64,
     /// Largest trough-to-peak swing of the dynamic elongation between consecutive extrema:
     /// the oscillation's peak-to-peak amplitude, with its window.
     pub dynamic_swing: Swing,
     /// Highest rope tension at the wheel, N.
-    pub peak_tension_drum_n: f64,
+    pub(crate) peak_tension_drum_n: f64,
     /// When, s.
-    pub peak_tension_drum_t_s: f64,
+    pub(crate) peak_tension_drum_t_s: f64,
     /// Lowest rope tension at the wheel, N.
-    pub min_tension_drum_n: f64,
+    pub(crate) min_tension_drum_n: f64,
     /// Highest tension at the cabin, N.
-    pub peak_tension_cabin_n: f64,
+    pub(crate) peak_tension_cabin_n: f64,
     /// Lowest tension at the cabin, N.
-    pub min_tension_cabin_n: f64,
+    pub(crate) min_tension_cabin_n: f64,
 }
 
 /// Whole-run summary (`summary.json`).
@@ -65,29 +65,29 @@ pub struct Summary {
     /// Model label.
     pub model: String,
     /// Tail-rope formulation (`tail_rope.formulation`).
-    pub tail_formulation: String,
+    pub(crate) tail_formulation: String,
     /// Simulated time, s.
-    pub duration_s: f64,
+    pub(crate) duration_s: f64,
     /// Ticks run.
-    pub ticks: u64,
+    pub(crate) ticks: u64,
     /// Branches 1 and 2.
     pub branch: [BranchSummary; 2],
     /// Peak drive torque magnitude, N m.
-    pub peak_drive_torque_nm: f64,
+    pub(crate) peak_drive_torque_nm: f64,
     /// Final depth of cabin 1, m.
-    pub final_depth1_m: f64,
+    pub(crate) final_depth1_m: f64,
     /// Slack events over the run.
-    pub slack_events: u64,
+    pub(crate) slack_events: u64,
     /// Largest |energy residual| relative to the largest energy moved, dimensionless.
     pub max_energy_residual_rel: f64,
     /// Static safety factor at the start: breaking strength / static wheel-side tension.
-    pub static_safety_factor: f64,
+    pub(crate) static_safety_factor: f64,
     /// Lowest dynamic safety factor over the run: breaking strength / peak tension.
-    pub min_dynamic_safety_factor: f64,
+    pub(crate) min_dynamic_safety_factor: f64,
     /// Wall-clock seconds the run took (not part of the deterministic trace).
-    pub wall_time_s: f64,
+    pub(crate) wall_time_s: f64,
     /// Simulated seconds per wall-clock second.
-    pub real_time_factor: f64,
+    pub(crate) real_time_factor: f64,
     /// Plant fault that ended the run early, if any.
     pub fault: Option<String>,
 }
@@ -157,7 +157,7 @@ impl Extrema {
 
 /// Accumulates a [`Summary`] tick by tick.
 #[derive(Debug, Clone)]
-pub struct Analyzer {
+pub(crate) struct Analyzer {
     s: Summary,
     /// Raw-elongation swings (extrema of the dynamic part, measured on the raw elongation).
     ext_raw: [Extrema; 2],
@@ -172,7 +172,7 @@ pub struct Analyzer {
 
 impl Analyzer {
     /// Start from the initial outputs.
-    pub fn new(
+    pub(crate) fn new(
         model: String,
         params: &Params,
         initial: &Outputs,
@@ -229,7 +229,7 @@ impl Analyzer {
     }
 
     /// Feed one tick's outputs.
-    pub fn feed(&mut self, o: &Outputs) {
+    pub(crate) fn feed(&mut self, o: &Outputs) {
         for b in 0..2 {
             let dynamic = o.branch[b].elongation_m - self.quasi_static_m(b, o);
             let br = &mut self.s.branch[b];
@@ -267,7 +267,7 @@ impl Analyzer {
     }
 
     /// Finish.
-    pub fn finish(mut self, ticks: u64, wall_time_s: f64, fault: Option<String>) -> Summary {
+    pub(crate) fn finish(mut self, ticks: u64, wall_time_s: f64, fault: Option<String>) -> Summary {
         for b in 0..2 {
             self.s.branch[b].raw_elongation_swing = self.ext_raw[b].best;
             self.s.branch[b].dynamic_swing = self.ext_dyn[b].best;

@@ -14,7 +14,7 @@ use thiserror::Error;
 
 /// Connecting failed.
 #[derive(Debug, Error)]
-pub enum ConnectError {
+pub(crate) enum ConnectError {
     /// TCP.
     #[error("connecting to socketcand at {addr}: {source}")]
     Io {
@@ -36,6 +36,7 @@ pub enum ConnectError {
 }
 
 /// A connected client in raw mode.
+#[derive(Debug)]
 pub struct SocketcandClient {
     sock: TcpStream,
     rx: Receiver<Frame>,
@@ -62,7 +63,7 @@ fn read_reply(s: &mut TcpStream, addr: &str, expected: &'static str) -> Result<(
 
 impl SocketcandClient {
     /// Connect to `addr` (`host:port`) and open `channel` in raw mode.
-    pub fn connect(addr: &str, channel: &str) -> Result<Self, ConnectError> {
+    pub(crate) fn connect(addr: &str, channel: &str) -> Result<Self, ConnectError> {
         let sock = TcpStream::connect(addr).map_err(|source| ConnectError::Io {
             addr: addr.into(),
             source,
@@ -73,7 +74,11 @@ impl SocketcandClient {
     /// Open `channel` in raw mode over a stream already connected to a socketcand server
     /// (e.g. one a launcher connected and handed to this process, `socketcand-fd:N`);
     /// `addr` names it in messages.
-    pub fn over(mut sock: TcpStream, addr: &str, channel: &str) -> Result<Self, ConnectError> {
+    pub(crate) fn over(
+        mut sock: TcpStream,
+        addr: &str,
+        channel: &str,
+    ) -> Result<Self, ConnectError> {
         let io = |source| ConnectError::Io {
             addr: addr.into(),
             source,

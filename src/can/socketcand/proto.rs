@@ -4,11 +4,11 @@
 use crate::can::frame::Frame;
 
 /// Data bytes of a classic CAN frame, the most a `send` may carry.
-pub const CLASSIC_MAX_DATA: usize = 8;
+pub(crate) const CLASSIC_MAX_DATA: usize = 8;
 use std::fmt::Write as _;
 
 /// Longest message accepted, bytes (a `send` of 64 bytes is ~220).
-pub const MAX_MESSAGE: usize = 256;
+pub(crate) const MAX_MESSAGE: usize = 256;
 
 /// A client command.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -35,7 +35,7 @@ pub enum Command {
 }
 
 /// The daemon's commands this server knows of and does not serve.
-pub const UNSUPPORTED: &[&str] = &[
+pub(crate) const UNSUPPORTED: &[&str] = &[
     "add",
     "update",
     "delete",

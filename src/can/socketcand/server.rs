@@ -43,13 +43,13 @@ use tokio::sync::broadcast;
 pub const MAX_CLIENTS: usize = 64;
 
 /// Error replies a client gets per second at most (the rest of its errors are only counted).
-pub const ERROR_REPLIES_PER_S: f64 = 10.0;
+pub(crate) const ERROR_REPLIES_PER_S: f64 = 10.0;
 
 /// A client whose socket accepts no data for this long is dropped (it stopped reading).
-pub const STALL_TIMEOUT: Duration = Duration::from_secs(2);
+pub(crate) const STALL_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// A connection is evicted for a newcomer only if it has sent nothing for this long.
-pub const EVICT_IDLE: Duration = Duration::from_secs(1);
+pub(crate) const EVICT_IDLE: Duration = Duration::from_secs(1);
 
 /// Per-client counters (one per slot; they accumulate over the connections a slot serves).
 #[derive(Debug, Default)]
@@ -57,15 +57,15 @@ pub struct ClientCounters {
     /// Frames received from the client.
     pub rx: AtomicU64,
     /// Frames sent to the client.
-    pub tx: AtomicU64,
+    pub(crate) tx: AtomicU64,
     /// Frames dropped because the client's ring into the plant was full (over its quota).
     pub over_quota: AtomicU64,
     /// Times the server paused reading the client's socket (ingress rate budget spent).
-    pub throttled: AtomicU64,
+    pub(crate) throttled: AtomicU64,
     /// Frames not forwarded to the other clients (forward rate budget spent, or a plant id).
-    pub forward_dropped: AtomicU64,
+    pub(crate) forward_dropped: AtomicU64,
     /// Frames with one of the plant's own ids (never forwarded).
-    pub reserved_ids: AtomicU64,
+    pub(crate) reserved_ids: AtomicU64,
 }
 
 /// Server counters (read by the statistics side).
@@ -86,9 +86,9 @@ pub struct ServerStats {
     /// Connections closed because the handshake did not finish in time.
     pub handshake_timeouts: AtomicU64,
     /// `accept` failures (e.g. EMFILE at the file-descriptor limit).
-    pub accept_errors: AtomicU64,
+    pub(crate) accept_errors: AtomicU64,
     /// Frames received from clients.
-    pub frames_from_clients: AtomicU64,
+    pub(crate) frames_from_clients: AtomicU64,
     /// Client frames dropped because their client's ring into the plant was full.
     pub to_plant_dropped: AtomicU64,
     /// Frames a slow client missed before it was dropped.
@@ -128,7 +128,7 @@ impl Default for ServerStats {
 
 impl ServerStats {
     /// A flat map for reports (`--stats-json`, the exit table).
-    pub fn totals(&self) -> Vec<(&'static str, u64)> {
+    pub(crate) fn totals(&self) -> Vec<(&'static str, u64)> {
         let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
         vec![
             ("server_clients_now", g(&self.clients_now)),
@@ -160,21 +160,21 @@ pub struct ClientSummary {
     /// The connection's serial (frames from it carry it as `conn`).
     pub conn: u32,
     /// Peer address.
-    pub peer: String,
+    pub(crate) peer: String,
     /// Still connected at the time of the report.
     pub connected: bool,
     /// Why it ended ("" while connected).
-    pub ended: String,
+    pub(crate) ended: String,
     /// Counters of the slot while this connection held it.
-    pub rx: u64,
+    pub(crate) rx: u64,
     /// See `rx`.
-    pub tx: u64,
+    pub(crate) tx: u64,
     /// See `rx`.
-    pub over_quota: u64,
+    pub(crate) over_quota: u64,
     /// See `rx`.
-    pub throttled: u64,
+    pub(crate) throttled: u64,
     /// See `rx`.
-    pub forward_dropped: u64,
+    pub(crate) forward_dropped: u64,
 }
 
 /// Something to run at the start of each of the server's own threads (e.g. real-time
@@ -320,7 +320,20 @@ pub struct SocketcandBus {
     /// Counters.
     pub stats: Arc<ServerStats>,
     /// Plant frames dropped because the server queue was full.
-    pub tx_dropped: u64,
+    pub(crate) tx_dropped: u64,
+}
+
+impl std::fmt::Debug for SocketcandBus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SocketcandBus")
+            .field("addr", &self.addr)
+            .field(
+                "clients",
+                &self.shared.live.load(Ordering::Relaxed).count_ones(),
+            )
+            .field("tx_dropped", &self.tx_dropped)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Bus for SocketcandBus {
@@ -449,20 +462,13 @@ impl SocketcandBus {
 
 /// A bound but not yet serving listener: bind first (a taken port fails here, before anything
 /// else starts), serve later with [`serve`].
-pub struct Bound {
+pub(crate) struct Bound {
     listener: std::net::TcpListener,
     cfg: ServerConfig,
 }
 
-impl Bound {
-    /// The bound address.
-    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
-        self.listener.local_addr()
-    }
-}
-
 /// Bind `cfg.bind`.
-pub fn bind(cfg: ServerConfig) -> std::io::Result<Bound> {
+pub(crate) fn bind(cfg: ServerConfig) -> std::io::Result<Bound> {
     let listener = std::net::TcpListener::bind(cfg.bind)?;
     listener.set_nonblocking(true)?;
     Ok(Bound { listener, cfg })
@@ -474,7 +480,7 @@ pub fn start(rt: &tokio::runtime::Handle, cfg: ServerConfig) -> std::io::Result<
 }
 
 /// Serve a bound listener on `rt`.
-pub fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<SocketcandBus> {
+pub(crate) fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<SocketcandBus> {
     let Bound {
         listener: std_listener,
         mut cfg,
@@ -764,7 +770,7 @@ fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
 }
 
 /// BCM subscriptions one client may hold.
-pub const MAX_SUBSCRIPTIONS: usize = 64;
+pub(crate) const MAX_SUBSCRIPTIONS: usize = 64;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Phase {

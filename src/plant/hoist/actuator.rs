@@ -3,7 +3,7 @@
 //! discretisations, no allocation.
 
 /// Per-tick gain `1 - e^(-dt/tau)` of an exactly discretised first-order lag (1 for tau = 0).
-pub fn first_order_gain(dt_s: f64, tau_s: f64) -> f64 {
+pub(crate) fn first_order_gain(dt_s: f64, tau_s: f64) -> f64 {
     if tau_s > 0.0 {
         1.0 - (-dt_s / tau_s).exp()
     } else {
@@ -13,7 +13,7 @@ pub fn first_order_gain(dt_s: f64, tau_s: f64) -> f64 {
 
 /// How the safety brake applies.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BrakeMode {
+pub(crate) enum BrakeMode {
     /// Full torque after the dead time, rising linearly over the rise time.
     SingleStage,
     /// A first stage of `stage1_level` of full torque after the dead time; the rest starts
@@ -54,48 +54,48 @@ pub enum BrakeMode {
 
 /// Immutable actuator parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ActuatorParams {
+pub(crate) struct ActuatorParams {
     /// Drive torque limit, N m.
-    pub drive_limit_nm: f64,
+    pub(crate) drive_limit_nm: f64,
     /// Drive torque time constant, s.
-    pub drive_tau_s: f64,
+    pub(crate) drive_tau_s: f64,
     /// Full safety-brake torque, N m.
-    pub brake_full_nm: f64,
+    pub(crate) brake_full_nm: f64,
     /// Apply dead time, s.
-    pub apply_delay_s: f64,
+    pub(crate) apply_delay_s: f64,
     /// Rise time 0 -> full, s.
-    pub rise_s: f64,
+    pub(crate) rise_s: f64,
     /// Release dead time, s.
-    pub release_delay_s: f64,
+    pub(crate) release_delay_s: f64,
     /// Fall time full -> 0, s.
-    pub fall_s: f64,
+    pub(crate) fall_s: f64,
     /// Per-tick gain of the drive's first-order response, 1 - e^(-dt/tau) (1 = instantaneous).
-    pub drive_gain: f64,
+    pub(crate) drive_gain: f64,
     /// How the safety brake applies.
-    pub brake_mode: BrakeMode,
+    pub(crate) brake_mode: BrakeMode,
 }
 
 /// The constant-deceleration brake's controller.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BrakeLoop {
+pub(crate) struct BrakeLoop {
     /// The loop runs (the dead time after an apply demand has passed).
-    pub active: bool,
+    pub(crate) active: bool,
     /// Wheel surface speed when the apply demand came, m/s (signed: positive raises cabin 1).
-    pub speed_at_demand_m_s: f64,
+    pub(crate) speed_at_demand_m_s: f64,
     /// Drive torque when the apply demand came, N m (the load it was holding).
-    pub drive_at_demand_nm: f64,
+    pub(crate) drive_at_demand_nm: f64,
     /// Filtered wheel surface speed magnitude, m/s.
-    pub filtered_m_s: f64,
+    pub(crate) filtered_m_s: f64,
     /// Speed reference, m/s (wheel surface speed magnitude).
-    pub reference_m_s: f64,
+    pub(crate) reference_m_s: f64,
     /// Integral term, N m.
-    pub integral_nm: f64,
+    pub(crate) integral_nm: f64,
     /// Torque demand, N m.
-    pub demand_nm: f64,
+    pub(crate) demand_nm: f64,
     /// Time since the loop started, s.
-    pub active_s: f64,
+    pub(crate) active_s: f64,
     /// Holding at full torque (below the hold speed or the reference at zero).
-    pub holding: bool,
+    pub(crate) holding: bool,
 }
 
 /// Actuator state.
@@ -106,20 +106,20 @@ pub struct ActuatorState {
     /// Brake demand: true = apply.
     pub brake_apply: bool,
     /// Time since the brake demand last changed, s.
-    pub since_change_s: f64,
+    pub(crate) since_change_s: f64,
     /// Brake level 0..1 of full torque (before fade).
     pub brake_level: f64,
     /// Remaining brake torque fraction (1 = healthy; an injected fade lowers it).
-    pub brake_health: f64,
+    pub(crate) brake_health: f64,
     /// Ticks whose demand exceeded the drive limit, count.
-    pub drive_limited_ticks: u64,
+    pub(crate) drive_limited_ticks: u64,
     /// The constant-deceleration controller (idle in the other modes).
-    pub brake_loop: BrakeLoop,
+    pub(crate) brake_loop: BrakeLoop,
 }
 
 impl ActuatorState {
     /// At rest with the brake applied (the state before the first command).
-    pub fn applied() -> Self {
+    pub(crate) fn applied() -> Self {
         Self {
             drive_nm: 0.0,
             brake_apply: true,
@@ -134,7 +134,7 @@ impl ActuatorState {
     /// Advance one tick: `demand_nm` drive torque, `brake_apply` demand, `wheel_speed_m_s` the
     /// wheel's surface speed measured at the end of the last tick (the constant-deceleration
     /// brake's feedback). Returns whether the drive demand was limited.
-    pub fn step(
+    pub(crate) fn step(
         &mut self,
         p: &ActuatorParams,
         demand_nm: f64,
@@ -286,14 +286,14 @@ impl ActuatorState {
     }
 
     /// Brake torque capacity acting now, N m.
-    pub fn brake_nm(&self, p: &ActuatorParams) -> f64 {
+    pub(crate) fn brake_nm(&self, p: &ActuatorParams) -> f64 {
         p.brake_full_nm * self.brake_level * self.brake_health
     }
 
     /// The brake has developed the torque it decelerates with (what the supervision's stop
     /// deceleration is measured from): full torque (single stage), the first stage (two
     /// stage), or the loop running for a rise time (constant deceleration).
-    pub fn brake_developed(&self, p: &ActuatorParams) -> bool {
+    pub(crate) fn brake_developed(&self, p: &ActuatorParams) -> bool {
         if !self.brake_apply {
             return false;
         }

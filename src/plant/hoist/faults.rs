@@ -122,7 +122,7 @@ impl PlantFaultEvent {
     }
 
     /// Short name (reports, recording).
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             PlantFaultEvent::Payload { .. } => "payload",
             PlantFaultEvent::RopeStiffness { .. } => "rope-stiffness",
@@ -136,7 +136,7 @@ impl PlantFaultEvent {
     }
 
     /// Start (`on`) or undo (`!on`) the fault.
-    pub fn apply(&self, model: &Model, hs: &mut HoistData, on: bool) {
+    pub(crate) fn apply(&self, model: &Model, hs: &mut HoistData, on: bool) {
         let base = &model.params;
         match *self {
             PlantFaultEvent::Payload { cabin, delta_kg } => {

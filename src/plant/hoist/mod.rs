@@ -4,11 +4,11 @@
 //! physical parameters in force (an injected fault changes that copy, never the model). No
 //! allocation, no I/O.
 
-pub mod actuator;
+pub(crate) mod actuator;
 pub mod faults;
 pub mod sensors;
 pub mod supervision;
-pub mod traction;
+pub(crate) mod traction;
 
 use super::params::Params;
 use super::{Data, Drive, Input, Model, PlantFault};
@@ -19,15 +19,15 @@ use traction::{TractionParams, WheelState};
 
 /// Immutable hoist-layer parameters.
 #[derive(Debug, Clone, PartialEq)]
-pub struct HoistParams {
+pub(crate) struct HoistParams {
     /// Rope slip.
-    pub traction: TractionParams,
+    pub(crate) traction: TractionParams,
     /// Drive and brake.
-    pub actuators: ActuatorParams,
+    pub(crate) actuators: ActuatorParams,
     /// Sensors.
-    pub sensors: SensorParams,
+    pub(crate) sensors: SensorParams,
     /// Supervision limits.
-    pub supervision: SupervisionParams,
+    pub(crate) supervision: SupervisionParams,
 }
 
 /// Everything of the hoist layer that changes.
@@ -50,7 +50,7 @@ pub struct HoistData {
 
 impl HoistData {
     /// At rest with the brake applied; does not touch the outputs (see [`start`]).
-    pub fn at_rest(model: &Model) -> Self {
+    pub(crate) fn at_rest(model: &Model) -> Self {
         Self {
             live: model.params,
             wheel: WheelState {
@@ -82,7 +82,7 @@ pub fn start(model: &Model, data: &mut Data) {
 /// One tick of the whole hoist. `demand`: the drive torque the controller asks for (or
 /// prescribed kinematics), and the brake demand (`brake_torque_nm > 0` = apply). A plant
 /// fault latches in `data.fault` as with [`super::rope::step`].
-pub fn step(model: &Model, data: &mut Data, demand: &Input) -> Result<(), PlantFault> {
+pub(crate) fn step(model: &Model, data: &mut Data, demand: &Input) -> Result<(), PlantFault> {
     if let Some(f) = data.fault {
         return Err(f);
     }

@@ -14,10 +14,7 @@ pub const SW_C1_SLOWDOWN_TOP: u8 = 1 << 0;
 pub const SW_C1_LIMIT_TOP: u8 = 1 << 1;
 /// Cabin 1 slow-down at the bottom.
 pub const SW_C1_SLOWDOWN_BOTTOM: u8 = 1 << 2;
-/// Cabin 1 limit switch at the bottom.
-pub const SW_C1_LIMIT_BOTTOM: u8 = 1 << 3;
-/// Cabin 2 slow-down at the top (cabin 2's bits are cabin 1's shifted by 4).
-pub const SW_C2_SLOWDOWN_TOP: u8 = 1 << 4;
+// Bit 3: cabin 1's bottom limit switch; bits 4-7: cabin 2's, as cabin 1's shifted by 4.
 
 /// Small, fast, seedable generator (SplitMix64); never allocates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,11 +22,11 @@ pub struct SplitMix64(u64);
 
 impl SplitMix64 {
     /// Seeded generator.
-    pub fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Self(seed)
     }
     /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -37,11 +34,11 @@ impl SplitMix64 {
         z ^ (z >> 31)
     }
     /// Uniform in (0, 1].
-    pub fn uniform(&mut self) -> f64 {
+    pub(crate) fn uniform(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
     }
     /// Standard normal (Box-Muller, one value per call).
-    pub fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         let (u1, u2) = (self.uniform(), self.uniform());
         (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
     }
@@ -49,23 +46,23 @@ impl SplitMix64 {
 
 /// Immutable sensor parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SensorParams {
+pub(crate) struct SensorParams {
     /// Encoder counts per wheel revolution.
-    pub counts_per_rev: f64,
+    pub(crate) counts_per_rev: f64,
     /// Shaft position resolution, m.
-    pub position_resolution_m: f64,
+    pub(crate) position_resolution_m: f64,
     /// Load cell noise, N (1 sigma).
-    pub load_noise_n: f64,
+    pub(crate) load_noise_n: f64,
     /// Load cell filter time constant, s.
-    pub load_tau_s: f64,
+    pub(crate) load_tau_s: f64,
     /// Per-tick gain of the load cells' filter, 1 - e^(-dt/tau) (1 = unfiltered).
-    pub load_gain: f64,
+    pub(crate) load_gain: f64,
     /// Seed.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Per cabin: slow-down switch depths (top, bottom), m.
-    pub slowdown_m: [[f64; 2]; 2],
+    pub(crate) slowdown_m: [[f64; 2]; 2],
     /// Per cabin: limit switch depths (top, bottom), m.
-    pub limit_m: [[f64; 2]; 2],
+    pub(crate) limit_m: [[f64; 2]; 2],
 }
 
 /// Sensor state, including the injected sensor faults.
@@ -74,15 +71,15 @@ pub struct SensorState {
     /// Noise generator.
     pub rng: SplitMix64,
     /// Encoder frozen at this count (injected fault).
-    pub encoder_frozen: Option<i32>,
+    pub(crate) encoder_frozen: Option<i32>,
     /// Encoder drift (injected), counts/s.
     pub encoder_drift_counts_s: f64,
     /// Drift accumulated, counts.
-    pub encoder_drift_counts: f64,
+    pub(crate) encoder_drift_counts: f64,
     /// Filtered load cell values, `[branch][end]`, N.
-    pub load_filtered_n: [[f64; 2]; 2],
+    pub(crate) load_filtered_n: [[f64; 2]; 2],
     /// Load cell stuck at its value (injected).
-    pub load_stuck: [[bool; 2]; 2],
+    pub(crate) load_stuck: [[bool; 2]; 2],
     /// Load cell offset (injected), N.
     pub load_offset_n: [[f64; 2]; 2],
     started: bool,
@@ -90,7 +87,7 @@ pub struct SensorState {
 
 impl SensorState {
     /// Fresh sensors.
-    pub fn new(p: &SensorParams) -> Self {
+    pub(crate) fn new(p: &SensorParams) -> Self {
         Self {
             rng: SplitMix64::new(p.seed),
             encoder_frozen: None,
@@ -104,7 +101,7 @@ impl SensorState {
     }
 
     /// Current raw encoder count (without freeze), counts.
-    pub fn encoder_raw(&self, p: &SensorParams, wheel_angle_rad: f64) -> i32 {
+    pub(crate) fn encoder_raw(&self, p: &SensorParams, wheel_angle_rad: f64) -> i32 {
         let c = (wheel_angle_rad / TAU * p.counts_per_rev + self.encoder_drift_counts).floor();
         if c.is_finite() {
             (c as i64) as i32 // wraps like a 32-bit counter
@@ -114,7 +111,7 @@ impl SensorState {
     }
 
     /// Read every sensor from the truth in `out` into `out.hoist.sensed`.
-    pub fn read(&mut self, p: &SensorParams, dt_s: f64, out: &mut Outputs) {
+    pub(crate) fn read(&mut self, p: &SensorParams, dt_s: f64, out: &mut Outputs) {
         self.encoder_drift_counts += self.encoder_drift_counts_s * dt_s;
         let count = match self.encoder_frozen {
             Some(c) => c,

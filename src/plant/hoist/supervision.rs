@@ -23,7 +23,7 @@ use crate::plant::output::Outputs;
 
 /// What a supervision function does when it trips.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Action {
+pub(crate) enum Action {
     /// Open the safety circuit: drive off, safety brake on.
     Trip,
     /// Latch, count and report only.
@@ -32,7 +32,7 @@ pub enum Action {
 
 impl Action {
     /// Name as in the config and reports.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Action::Trip => "trip",
             Action::Report => "report",
@@ -63,7 +63,7 @@ pub enum Function {
 }
 
 /// Every function, in bit order.
-pub const FUNCTIONS: [Function; 8] = [
+pub(crate) const FUNCTIONS: [Function; 8] = [
     Function::Overwind,
     Function::Underwind,
     Function::Overspeed,
@@ -89,7 +89,7 @@ impl Function {
         }
     }
     /// Unit of the value that tripped it.
-    pub fn unit(self) -> &'static str {
+    pub(crate) fn unit(self) -> &'static str {
         match self {
             Function::Overwind | Function::Underwind => "m",
             Function::Overspeed => "m/s",
@@ -99,7 +99,7 @@ impl Function {
         }
     }
     /// By name.
-    pub fn parse(s: &str) -> Option<Self> {
+    pub(crate) fn parse(s: &str) -> Option<Self> {
         FUNCTIONS.iter().copied().find(|f| f.name() == s)
     }
     /// Its status bit.
@@ -110,38 +110,38 @@ impl Function {
 
 /// Per-site limits, derived once from the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SupervisionParams {
+pub(crate) struct SupervisionParams {
     /// Normal stop depth of each cabin, `[top, bottom]`, m.
-    pub stops_m: [[f64; 2]; 2],
+    pub(crate) stops_m: [[f64; 2]; 2],
     /// Overwind limit per cabin, m.
-    pub overwind_m: [f64; 2],
+    pub(crate) overwind_m: [f64; 2],
     /// Underwind limit per cabin, m.
-    pub underwind_m: [f64; 2],
+    pub(crate) underwind_m: [f64; 2],
     /// Envelope: mid-shaft speed limit, m/s.
-    pub speed_mid_m_s: f64,
+    pub(crate) speed_mid_m_s: f64,
     /// Envelope: creep speed at a stop, m/s.
-    pub speed_creep_m_s: f64,
+    pub(crate) speed_creep_m_s: f64,
     /// Envelope: deceleration near the ends, m/s^2.
-    pub speed_decel_m_s2: f64,
+    pub(crate) speed_decel_m_s2: f64,
     /// Slack threshold, N.
-    pub slack_n: f64,
+    pub(crate) slack_n: f64,
     /// Overload threshold, N.
-    pub overload_n: f64,
+    pub(crate) overload_n: f64,
     /// Minimum static safety factor, -.
-    pub min_static_sf: f64,
+    pub(crate) min_static_sf: f64,
     /// Breaking strength, N.
-    pub breaking_n: f64,
+    pub(crate) breaking_n: f64,
     /// Brake stop deceleration limits (min, max), m/s^2.
-    pub decel_min_max_m_s2: (f64, f64),
+    pub(crate) decel_min_max_m_s2: (f64, f64),
     /// Brake stop measuring window, s.
-    pub decel_window_s: f64,
+    pub(crate) decel_window_s: f64,
     /// Action of each function, in bit order.
-    pub actions: [Action; 8],
+    pub(crate) actions: [Action; 8],
 }
 
 impl SupervisionParams {
     /// Speed limit of the envelope with cabin 1 at `depth1_m`, m/s.
-    pub fn speed_limit_m_s(&self, depth1_m: f64) -> f64 {
+    pub(crate) fn speed_limit_m_s(&self, depth1_m: f64) -> f64 {
         let [top, bottom] = self.stops_m[0];
         let d = (depth1_m - top).max(0.0).min((bottom - depth1_m).max(0.0));
         let near = (self.speed_creep_m_s.powi(2) + 2.0 * self.speed_decel_m_s2 * d).sqrt();
@@ -155,7 +155,7 @@ pub struct Trip {
     /// Which function.
     pub function: Function,
     /// Plant time, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// The value that tripped it (unit: [`Function::unit`]).
     pub value: f64,
 }
@@ -175,27 +175,27 @@ pub struct SupervisionState {
     /// Bits latched since the last reset.
     pub latched: u16,
     /// Conditions true now.
-    pub active: u16,
+    pub(crate) active: u16,
     /// Trips per function since the start, count.
     pub counts: [u64; 8],
     /// First trip of each function since the start.
     pub first: [Option<Trip>; 8],
     /// The latest trip.
-    pub last: Option<Trip>,
+    pub(crate) last: Option<Trip>,
     /// The latest trip of each function.
-    pub last_of: [Option<Trip>; 8],
+    pub(crate) last_of: [Option<Trip>; 8],
     /// Functions that tripped in the last evaluation.
-    pub new_trips: u16,
+    pub(crate) new_trips: u16,
     /// A function whose action is `trip` tripped in the last evaluation.
-    pub trip_request: bool,
+    pub(crate) trip_request: bool,
     /// Safety-brake stops seen, count.
-    pub brake_stops: u64,
+    pub(crate) brake_stops: u64,
     /// Deceleration of the last evaluated safety-brake stop, m/s^2.
-    pub last_stop_decel_m_s2: f64,
+    pub(crate) last_stop_decel_m_s2: f64,
     /// Highest rope tension, low-pass filtered (1 s), for the static safety factor, N.
-    pub static_tension_n: f64,
+    pub(crate) static_tension_n: f64,
     /// The wheel has been held this long, s.
-    pub held_s: f64,
+    pub(crate) held_s: f64,
     last_t_s: f64,
     stop: BrakeStop,
     was_apply: bool,
@@ -203,7 +203,7 @@ pub struct SupervisionState {
 
 impl SupervisionState {
     /// Clear the latched bits (the loop's recovery edge).
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.latched = 0;
     }
 
@@ -242,7 +242,7 @@ impl SupervisionState {
     /// Evaluate every function on the outputs of the tick just done. `brake_apply` is the
     /// brake demand, `brake_full` whether the brake has developed its decelerating torque
     /// ([`super::actuator::ActuatorState::brake_developed`]).
-    pub fn evaluate(
+    pub(crate) fn evaluate(
         &mut self,
         p: &SupervisionParams,
         out: &Outputs,

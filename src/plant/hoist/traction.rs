@@ -24,13 +24,13 @@ use crate::plant::{rope, Data, Input, Model, PlantFault};
 
 /// Immutable traction parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TractionParams {
+pub(crate) struct TractionParams {
     /// Slip modelled.
-    pub enabled: bool,
+    pub(crate) enabled: bool,
     /// e^(mu_s theta), -.
-    pub e_static: f64,
+    pub(crate) e_static: f64,
     /// e^(mu_k theta), -.
-    pub e_kinetic: f64,
+    pub(crate) e_kinetic: f64,
 }
 
 /// The wheel as its own body, and the slip bookkeeping.
@@ -43,31 +43,31 @@ pub struct WheelState {
     /// friction; `dry_nm`: their torque).
     pub body: DrumState,
     /// Accumulated slip (wheel surface minus rope travel), m.
-    pub slip_m: f64,
+    pub(crate) slip_m: f64,
     /// Rope travel angle (the rope model's drum coordinate), rad.
-    pub rope_angle_rad: f64,
+    pub(crate) rope_angle_rad: f64,
     /// Rope travel speed at the wheel, rad/s.
-    pub rope_speed_rad_s: f64,
+    pub(crate) rope_speed_rad_s: f64,
     /// Rope speed and tension sum at the wheel, low-pass filtered over [`CONTACT_TAU_S`]: what
     /// the lining's friction responds to while slipping.
-    pub contact_speed_rad_s: f64,
+    pub(crate) contact_speed_rad_s: f64,
     /// See `contact_speed_rad_s`: the two wheel-end tensions, N.
-    pub contact_tension_n: [f64; 2],
+    pub(crate) contact_tension_n: [f64; 2],
     /// Slip episodes since the start, count.
-    pub slip_events: u64,
+    pub(crate) slip_events: u64,
     /// Tension ratio across the wheel after the last tick, -.
-    pub ratio: f64,
+    pub(crate) ratio: f64,
     /// The bodies parted or joined at the end of the last tick.
-    pub switched: bool,
+    pub(crate) switched: bool,
     /// The rope model was stepped apart from the wheel (with the rope-side parameters) this
     /// tick, so its energy outputs leave the wheel's kinetic energy out. Not `slipping`: at
     /// the tick slip starts the step was still coupled, at the tick the rope grips it was
     /// apart.
-    pub stepped_apart: bool,
+    pub(crate) stepped_apart: bool,
     /// Energy corrections for the energy balance while apart, J (cumulative).
-    pub extra_drive_j: f64,
+    pub(crate) extra_drive_j: f64,
     /// See `extra_drive_j`.
-    pub extra_friction_j: f64,
+    pub(crate) extra_friction_j: f64,
 }
 
 /// Time constant of the rope-lining contact while slipping, s. The rope arc on the wheel is
@@ -76,12 +76,12 @@ pub struct WheelState {
 /// tensions over this time, not each ring of the arc. Without it the kinetic friction,
 /// applied once per tick from the previous tick's state, pumps that ringing (measured: an
 /// undamped 200 m shaft gained 0.3 MJ in 60 ms).
-pub const CONTACT_TAU_S: f64 = 0.01;
+pub(crate) const CONTACT_TAU_S: f64 = 0.01;
 
 /// Tension ratio high/low of the two drum-end tensions (infinite if the low side is slack
 /// while the high side pulls, 1 if both are slack).
 #[inline]
-pub fn tension_ratio(t1: f64, t2: f64) -> f64 {
+pub(crate) fn tension_ratio(t1: f64, t2: f64) -> f64 {
     let (hi, lo) = if t1 >= t2 { (t1, t2) } else { (t2, t1) };
     if lo > 0.0 {
         hi / lo
@@ -94,7 +94,7 @@ pub fn tension_ratio(t1: f64, t2: f64) -> f64 {
 
 /// One tick of the rope model with the wheel coupled or apart, with the live parameters of
 /// `data.hoist` (the rope-side set derived from them while apart).
-pub fn step(
+pub(crate) fn step(
     model: &Model,
     data: &mut Data,
     motor_nm: f64,
@@ -233,7 +233,7 @@ pub fn step(
 
 /// Write the wheel's view into the outputs (drum = wheel; the rope travel goes to
 /// `hoist.rope_speed_m_s`; energy terms include the wheel while apart).
-pub fn fill_outputs(live: &Params, w: &WheelState, out: &mut Outputs) {
+pub(crate) fn fill_outputs(live: &Params, w: &WheelState, out: &mut Outputs) {
     let r = live.radius_m;
     let b = &w.body;
     out.hoist.rope_speed_m_s = w.rope_speed_rad_s * r;

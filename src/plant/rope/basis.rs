@@ -6,11 +6,11 @@
 use std::f64::consts::PI;
 
 /// Most modes per branch.
-pub const MAX_MODES: usize = 10;
+pub(crate) const MAX_MODES: usize = 10;
 
 /// Which family of shape functions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BasisKind {
+pub(crate) enum BasisKind {
     /// The paper's X_k = sin((2k-1) pi xi / 2): zero strain at the cabin end.
     Sine,
     /// X_1 = xi (carries the cabin-end strain, exact static tip elongation), then
@@ -21,7 +21,7 @@ pub enum BasisKind {
 impl BasisKind {
     /// Value, first and second derivative of shape function `k` (0-based) at `xi`.
     #[inline]
-    pub fn eval(self, k: usize, xi: f64) -> (f64, f64, f64) {
+    pub(crate) fn eval(self, k: usize, xi: f64) -> (f64, f64, f64) {
         let (lin, idx) = match self {
             BasisKind::Sine => (false, k),
             BasisKind::StaticCorrected => (k == 0, k.wrapping_sub(1)),
@@ -36,41 +36,41 @@ impl BasisKind {
 }
 
 /// Square table of at most [`MAX_MODES`] entries a side.
-pub type Table = [[f64; MAX_MODES]; MAX_MODES];
+pub(crate) type Table = [[f64; MAX_MODES]; MAX_MODES];
 /// Vector of at most [`MAX_MODES`] entries.
-pub type Vector = [f64; MAX_MODES];
+pub(crate) type Vector = [f64; MAX_MODES];
 
 /// The integrals (all over xi in [0, 1]); Y_k = (1 - xi) X_k'' - X_k'.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Tables {
+pub(crate) struct Tables {
     /// Modes per branch.
-    pub n: usize,
+    pub(crate) n: usize,
     /// Basis family.
-    pub kind: BasisKind,
+    pub(crate) kind: BasisKind,
     /// A_k = int (1-xi) X_k'.
-    pub a: Vector,
+    pub(crate) a: Vector,
     /// C_k = int X_k.
-    pub c: Vector,
+    pub(crate) c: Vector,
     /// e_k = X_k(1) (cabin end).
-    pub e: Vector,
+    pub(crate) e: Vector,
     /// X_k'(0) (wheel end strain).
-    pub d0: Vector,
+    pub(crate) d0: Vector,
     /// Y_k(0).
-    pub y0: Vector,
+    pub(crate) y0: Vector,
     /// B_jk = int (1-xi)^2 X_j' X_k'.
-    pub b: Table,
+    pub(crate) b: Table,
     /// D_jk = int (1-xi) X_j' X_k.
-    pub d: Table,
+    pub(crate) d: Table,
     /// N_jk = int X_j X_k.
-    pub nn: Table,
+    pub(crate) nn: Table,
     /// K_jk = int X_j' X_k'.
-    pub k: Table,
+    pub(crate) k: Table,
     /// G_jk = int X_j' Y_k.
-    pub g: Table,
+    pub(crate) g: Table,
     /// H_jk = int Y_j Y_k.
-    pub h: Table,
+    pub(crate) h: Table,
     /// Largest generalised eigenvalue of (K, N): the stiffest mode's omega^2 l^2 / c^2.
-    pub lambda_max: f64,
+    pub(crate) lambda_max: f64,
 }
 
 /// Gauss-Legendre nodes and weights on [-1, 1] (Newton iteration on P_n).
@@ -100,7 +100,7 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 
 impl Tables {
     /// Build the tables for `n` modes (1..=MAX_MODES) of `kind`.
-    pub fn new(kind: BasisKind, n: usize) -> Self {
+    pub(crate) fn new(kind: BasisKind, n: usize) -> Self {
         assert!(
             (1..=MAX_MODES).contains(&n),
             "modes out of range (validated upstream)"
@@ -166,7 +166,7 @@ impl Tables {
 }
 
 /// Largest eigenvalue of K v = lambda N v (both symmetric, N positive definite).
-pub fn max_generalised_eigenvalue(k: &Table, nn: &Table, n: usize) -> f64 {
+pub(crate) fn max_generalised_eigenvalue(k: &Table, nn: &Table, n: usize) -> f64 {
     let km = nalgebra::DMatrix::from_fn(n, n, |i, j| k[i][j]);
     let nm = nalgebra::DMatrix::from_fn(n, n, |i, j| nn[i][j]);
     let l = nm

@@ -23,14 +23,14 @@ const I_P: usize = 2;
 
 /// Immutable part of the Galerkin model.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GalerkinModel {
+pub(crate) struct GalerkinModel {
     /// Integral tables of the basis.
-    pub tables: Tables,
+    pub(crate) tables: Tables,
 }
 
 impl GalerkinModel {
     /// Build for `modes` shape functions per branch.
-    pub fn new(kind: BasisKind, modes: usize) -> Self {
+    pub(crate) fn new(kind: BasisKind, modes: usize) -> Self {
         Self {
             tables: Tables::new(kind, modes),
         }
@@ -54,7 +54,7 @@ impl GalerkinModel {
 /// drum coordinate is the shared [`DrumState`]; `y` holds a working copy of its angle and
 /// speed for the integrator, loaded at the start of each step and stored back at its end.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GalerkinState {
+pub(crate) struct GalerkinState {
     y: [f64; DIM_MAX],
     k: [[f64; DIM_MAX]; 4],
     tmp: [f64; DIM_MAX],
@@ -721,11 +721,6 @@ impl GalerkinModel {
         out.energy.dissipated_j = st.y[iw + 1];
         out.energy.friction_work_j = st.y[iw + 2];
         out.energy.mass_change_work_j = st.y[iw + 3];
-    }
-
-    /// Shape coefficients of branch `b` (for reconstructing u(x) in tests and plots).
-    pub fn coefficients(&self, st: &GalerkinState, b: usize) -> Vec<f64> {
-        (0..self.tables.n).map(|k| st.y[self.ip(b, k)]).collect()
     }
 }
 

@@ -6,7 +6,7 @@ use super::basis::{Table, Vector};
 /// Factor the leading `n` x `n` block of `a` in place (lower triangle = L, A = L L^T).
 /// Returns false if the matrix is not positive definite (a numerical fault upstream).
 #[inline]
-pub fn cholesky(a: &mut Table, n: usize) -> bool {
+pub(crate) fn cholesky(a: &mut Table, n: usize) -> bool {
     for j in 0..n {
         let mut d = a[j][j];
         for k in 0..j {
@@ -30,7 +30,7 @@ pub fn cholesky(a: &mut Table, n: usize) -> bool {
 
 /// Solve L L^T x = b in place with a factor from [`cholesky`].
 #[inline]
-pub fn cholesky_solve(l: &Table, n: usize, b: &mut Vector) {
+pub(crate) fn cholesky_solve(l: &Table, n: usize, b: &mut Vector) {
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {

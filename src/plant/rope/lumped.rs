@@ -16,16 +16,16 @@ use crate::plant::{Drive, Input, PlantFault};
 
 /// Immutable part of the lumped model.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LumpedModel {
+pub(crate) struct LumpedModel {
     /// Unstretched element length ds = shaft depth / segments, m.
-    pub ds_m: f64,
+    pub(crate) ds_m: f64,
     /// Node capacity per branch.
-    pub capacity: usize,
+    pub(crate) capacity: usize,
 }
 
 /// One branch's chain (buffers sized at start-up; `n` of them in use).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Chain {
+pub(crate) struct Chain {
     n: usize,
     y: Vec<f64>,
     v: Vec<f64>,
@@ -39,7 +39,7 @@ pub struct Chain {
 
 /// Mutable lumped state (the drum coordinate is the shared [`DrumState`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct LumpedState {
+pub(crate) struct LumpedState {
     chains: [Chain; 2],
     drive_work_j: f64,
     dissipated_j: f64,
@@ -58,7 +58,7 @@ pub struct LumpedState {
 impl LumpedModel {
     /// Build for `segments` elements over the shaft depth (the sub-step follows from the
     /// parameters in force each tick, see [`LumpedModel::substeps_for`]).
-    pub fn new(prm: &Params, segments: usize) -> Self {
+    pub(crate) fn new(prm: &Params, segments: usize) -> Self {
         Self {
             ds_m: prm.depth_m / segments as f64,
             capacity: segments + 3,
@@ -67,7 +67,7 @@ impl LumpedModel {
 
     /// Sub-steps per tick for the parameters in force (an injected stiffness or damping
     /// change re-derives it; it never depends on the state).
-    pub fn substeps_for(ds: f64, prm: &Params, dt_s: f64) -> u32 {
+    pub(crate) fn substeps_for(ds: f64, prm: &Params, dt_s: f64) -> u32 {
         // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
         let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
         let zeta = 0.5 * prm.eta_s * w;
@@ -429,12 +429,6 @@ impl LumpedModel {
         out.energy.friction_work_j = st.friction_work_j;
         out.slack_events = st.slack_events;
         out.slack_elements = slack_now;
-    }
-
-    /// Node depths of branch `b` from the cabin up (for tests and plots), m.
-    pub fn node_depths(&self, st: &LumpedState, b: usize) -> Vec<f64> {
-        let ch = &st.chains[b];
-        ch.y[..ch.n].to_vec()
     }
 
     /// Element tensions, node accelerations, wheel torque and dissipation of the current

@@ -13,11 +13,11 @@ use crate::plant::{Drive, Input, PlantFault};
 /// Immutable part of the massless model: nothing beyond the parameters (its sub-step follows
 /// from the parameters in force, see [`MasslessModel::substeps_for`]).
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct MasslessModel;
+pub(crate) struct MasslessModel;
 
 /// Mutable state: the two cabins (the drum coordinate is the shared [`DrumState`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct MasslessState {
+pub(crate) struct MasslessState {
     y: [f64; 2],
     v: [f64; 2],
     acc: [f64; 2],
@@ -33,7 +33,7 @@ pub struct MasslessState {
 
 impl MasslessModel {
     /// Sub-steps per tick (they resolve the stiffest cabin mode at the shortest branch) for the parameters in force (re-derived after an injected fault).
-    pub fn substeps_for(prm: &Params, dt_s: f64) -> u32 {
+    pub(crate) fn substeps_for(prm: &Params, dt_s: f64) -> u32 {
         let m_min = prm.cabin_mass_kg[0].min(prm.cabin_mass_kg[1]);
         let w = (prm.ea_n / (prm.min_branch_m * 0.5 * m_min)).sqrt();
         let zeta = 0.5 * prm.eta_s * w;
@@ -48,7 +48,7 @@ impl MasslessModel {
 
     /// The part of the kinetic energy that depends on the drum speed, at `omega`, J (the
     /// cabins' kinetic energy does not depend on it).
-    pub fn drum_kinetic_at(prm: &Params, omega: f64) -> f64 {
+    pub(crate) fn drum_kinetic_at(prm: &Params, omega: f64) -> f64 {
         0.5 * Self::j_eff(prm) * omega * omega
     }
 

@@ -38,11 +38,11 @@
 //! `model.rope`, the command line's `--model` and the tests that run every model take it
 //! from there (docs/architecture.md, "Add a rope model").
 
-pub mod basis;
-pub mod galerkin;
-pub mod linalg;
-pub mod lumped;
-pub mod massless;
+pub(crate) mod basis;
+pub(crate) mod galerkin;
+pub(crate) mod linalg;
+pub(crate) mod lumped;
+pub(crate) mod massless;
 
 use super::drum::DrumState;
 use super::motion::MotionLaw;
@@ -53,23 +53,23 @@ use super::{Data, Drive, Input, Model, PlantFault};
 /// Most sub-steps a tick may take, in every model: beyond it the parameters in force (an
 /// injected stiffness, a huge tick) cannot be integrated stably within a tick in real time,
 /// and the step returns a numerical fault instead of stalling the loop.
-pub const MAX_SUBSTEPS: u32 = 100_000;
+pub(crate) const MAX_SUBSTEPS: u32 = 100_000;
 
 /// What a rope model's step needs besides its own data and state.
 #[derive(Debug, Clone, Copy)]
-pub struct StepCtx<'a> {
+pub(crate) struct StepCtx<'a> {
     /// Physical parameters in force.
-    pub params: &'a Params,
+    pub(crate) params: &'a Params,
     /// The prescribed trip (used in [`Drive::Prescribed`]).
-    pub law: &'a MotionLaw,
+    pub(crate) law: &'a MotionLaw,
     /// Time at the start of the tick, s.
-    pub t_s: f64,
+    pub(crate) t_s: f64,
     /// Tick length, s.
-    pub dt_s: f64,
+    pub(crate) dt_s: f64,
 }
 
 /// The written contract every rope model implements (see the module documentation).
-pub trait RopeModel {
+pub(crate) trait RopeModel {
     /// Everything that changes, with every buffer the step needs (sized at build time).
     type State;
 
@@ -149,7 +149,7 @@ macro_rules! rope_models {
             }
 
             /// One line on what the model is (command-line help, docs).
-            pub fn what(self) -> &'static str {
+            pub(crate) fn what(self) -> &'static str {
                 match self { $(RopeKind::$variant => $what,)+ }
             }
 
@@ -163,14 +163,9 @@ macro_rules! rope_models {
                 match self { $(RopeKind::$variant => $test_res,)+ }
             }
 
-            /// The kind of this name.
-            pub fn from_name(name: &str) -> Option<Self> {
-                Self::ALL.iter().copied().find(|k| k.name() == name)
-            }
-
             /// Symbol of the resolution in labels: `N` modes, `n` segments, none for a
             /// model without one.
-            pub fn resolution_symbol(self) -> Option<&'static str> {
+            pub(crate) fn resolution_symbol(self) -> Option<&'static str> {
                 match self.resolution() {
                     Resolution::None => None,
                     Resolution::Modes => Some("N"),
@@ -181,20 +176,20 @@ macro_rules! rope_models {
 
         /// The rope model in use: its immutable part.
         #[derive(Debug, Clone, PartialEq)]
-        pub enum Rope {
+        pub(crate) enum Rope {
             $($(#[$doc])* $variant(Box<$model>),)+
         }
 
         /// The rope model in use: its mutable state.
         #[derive(Debug, Clone, PartialEq)]
-        pub enum RopeData {
+        pub(crate) enum RopeData {
             $($(#[$doc])* $variant(Box<<$model as RopeModel>::State>),)+
         }
 
         impl Rope {
             /// Build the model of `kind` for these parameters at `resolution` (ignored by a
             /// model without one).
-            pub fn build(kind: RopeKind, params: &Params, resolution: usize) -> Self {
+            pub(crate) fn build(kind: RopeKind, params: &Params, resolution: usize) -> Self {
                 match kind {
                     $(RopeKind::$variant => {
                         let ($p, $n): (&Params, usize) = (params, resolution);
@@ -204,13 +199,8 @@ macro_rules! rope_models {
                 }
             }
 
-            /// Its kind.
-            pub fn kind(&self) -> RopeKind {
-                match self { $(Rope::$variant(_) => RopeKind::$variant,)+ }
-            }
-
             /// [`RopeModel::init`] of the model in use.
-            pub fn init(
+            pub(crate) fn init(
                 &self,
                 prm: &Params,
                 law: &MotionLaw,
@@ -224,7 +214,7 @@ macro_rules! rope_models {
 
             /// [`RopeModel::step`] of the model in use (a state of another model is a
             /// numerical fault, never a panic).
-            pub fn step(
+            pub(crate) fn step(
                 &self,
                 cx: &StepCtx<'_>,
                 st: &mut RopeData,
@@ -240,7 +230,7 @@ macro_rules! rope_models {
             }
 
             /// [`RopeModel::kinetic_at`] of the model in use.
-            pub fn kinetic_at(
+            pub(crate) fn kinetic_at(
                 &self,
                 prm: &Params,
                 st: &RopeData,
@@ -255,7 +245,7 @@ macro_rules! rope_models {
             }
 
             /// [`RopeModel::retarget`] of the model in use.
-            pub fn retarget(
+            pub(crate) fn retarget(
                 &self,
                 prm: &Params,
                 st: &mut RopeData,
