@@ -460,24 +460,11 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
         self.flags.timing_degraded = tick < self.degraded_until;
         let input = self.last_input.unwrap_or_else(|| self.input());
-        let sat = plant_frames(
-            &mut self.frames,
-            &self.data.out,
-            StatusView {
-                latch: &self.latch,
-                fault: self.data.fault,
-                flags: self.flags,
-            },
-            tick,
-            self.checker.rejected.total(),
-            &input,
-            &self.data.hoist.sup,
-            self.data.hoist.faults_active > 0
-                || self.faults.any()
-                || self.live.any_active()
-                || self.hooks.any_active(),
-            self.data.hoist.live.radius_m,
-        );
+        let injected = self.data.hoist.faults_active > 0
+            || self.faults.any()
+            || self.live.any_active()
+            || self.hooks.any_active();
+        let sat = self.encode_frames(&input, injected);
         if sat > 0 {
             Counters::add(&self.counters.saturated_signals, sat as u64);
         }
@@ -499,6 +486,26 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             }
         }
         self.publish_view();
+    }
+
+    /// Every plant frame of the current state into `self.frames`; returns the signals sent
+    /// at a DBC limit.
+    fn encode_frames(&mut self, input: &Input, injected: bool) -> u32 {
+        plant_frames(
+            &mut self.frames,
+            &self.data.out,
+            StatusView {
+                latch: &self.latch,
+                fault: self.data.fault,
+                flags: self.flags,
+            },
+            self.data.tick,
+            self.checker.rejected.total(),
+            input,
+            &self.data.hoist.sup,
+            injected,
+            self.data.hoist.live.radius_m,
+        )
     }
 
     /// The live view for readers off the thread (console, status line): lock-free, no
@@ -801,21 +808,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// sent before the plant listens; on SocketCAN such a frame would simply be lost).
     pub(crate) fn publish_status_only(&mut self) {
         let input = self.input();
-        plant_frames(
-            &mut self.frames,
-            &self.data.out,
-            StatusView {
-                latch: &self.latch,
-                fault: self.data.fault,
-                flags: self.flags,
-            },
-            self.data.tick,
-            self.checker.rejected.total(),
-            &input,
-            &self.data.hoist.sup,
-            false,
-            self.data.hoist.live.radius_m,
-        );
+        self.encode_frames(&input, false);
         let f = self.frames[PLANT_FRAMES - 1];
         match self.bus.send(&f) {
             Ok(()) => Counters::add(&self.counters.frames_tx, 1),
