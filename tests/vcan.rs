@@ -58,6 +58,28 @@ mod vcan {
             .unwrap()
     }
     /// The plant exited 0; otherwise fail with what it printed (its verdict says why).
+    /// The short trip on `iface` for `duration_s`, writing its statistics; returns the
+    /// directory (kept while the test runs), the plant and the statistics' path.
+    fn a_short_trip_with_stats(
+        iface: &str,
+        duration_s: &str,
+    ) -> (tempfile::TempDir, Child, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let st = dir.path().join("stats.json");
+        let p = plant(
+            &cfg,
+            iface,
+            &[
+                "--duration-s",
+                duration_s,
+                "--stats-json",
+                st.to_str().unwrap(),
+            ],
+        );
+        (dir, p, st)
+    }
+
     fn ended_well(p: Child) {
         let out = p.wait_with_output().unwrap();
         assert!(
@@ -150,14 +172,7 @@ json.dump(out, sys.stdout)
     fn bad_frames_from_cansend_are_rejected_and_counted() {
         let iface = "vcan12";
         vcan(iface);
-        let dir = tempfile::tempdir().unwrap();
-        let cfg = short_trip(dir.path());
-        let st = dir.path().join("stats.json");
-        let p = plant(
-            &cfg,
-            iface,
-            &["--duration-s", "6", "--stats-json", st.to_str().unwrap()],
-        );
+        let (_dir, p, st) = a_short_trip_with_stats(iface, "6");
         // wait until the plant transmits
         sh(&format!("candump -n 1 {iface} > /dev/null"));
         for f in [
@@ -189,14 +204,7 @@ json.dump(out, sys.stdout)
     fn interface_down_and_up_is_reported_and_survived() {
         let iface = "vcan13";
         vcan(iface);
-        let dir = tempfile::tempdir().unwrap();
-        let cfg = short_trip(dir.path());
-        let st = dir.path().join("stats.json");
-        let p = plant(
-            &cfg,
-            iface,
-            &["--duration-s", "8", "--stats-json", st.to_str().unwrap()],
-        );
+        let (_dir, p, st) = a_short_trip_with_stats(iface, "8");
         sh(&format!("candump -n 1 {iface} > /dev/null"));
         sh(&format!(
             "ip link set down {iface} && sleep 1 && ip link set up {iface}"
@@ -219,14 +227,7 @@ json.dump(out, sys.stdout)
         sh(&format!(
             "tc qdisc add dev {iface} root netem delay 200ms limit 1"
         ));
-        let dir = tempfile::tempdir().unwrap();
-        let cfg = short_trip(dir.path());
-        let st = dir.path().join("stats.json");
-        let p = plant(
-            &cfg,
-            iface,
-            &["--duration-s", "3", "--stats-json", st.to_str().unwrap()],
-        );
+        let (_dir, p, st) = a_short_trip_with_stats(iface, "3");
         assert!(
             p.wait_with_output().unwrap().status.success(),
             "ENOBUFS is not fatal"

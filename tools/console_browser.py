@@ -63,6 +63,24 @@ def poll(what, cond, timeout_s=60.0, every_s=0.05):
         time.sleep(every_s)
 
 
+def start_rehearsal(argv, what):
+    """Start `hoistsim scenario ... --console`, read its console URL; the rest of its stdout
+    is collected by a thread. Returns (process, url, lines so far, reader thread)."""
+    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    url = None
+    for line in p.stdout:
+        if line.startswith("console: "):
+            url = line.split(" ", 1)[1].strip()
+            break
+    if not url:
+        p.kill()
+        fail(f"{what} printed no console URL")
+    rest = []
+    reader = threading.Thread(target=lambda: rest.extend(p.stdout), daemon=True)
+    reader.start()
+    return p, url, rest, reader
+
+
 class Plant:
     """`hoistsim run --console` on socketcand, and the reference controller."""
 
@@ -191,19 +209,8 @@ def check_xss(exe, out_dir):
     path = os.path.join(tmp, "xss.toml")
     open(path, "w").write("\n".join(sc) + "\n")
     rec = os.path.join(tmp, "rec")
-    p = subprocess.Popen([exe, "scenario", path, "--console", "127.0.0.1:0", "--record", rec],
-                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    url = None
-    for line in p.stdout:
-        if line.startswith("console: "):
-            url = line.split(" ", 1)[1].strip()
-            break
-    if not url:
-        p.kill()
-        fail("the payload rehearsal printed no console URL")
-    rest = []
-    reader = threading.Thread(target=lambda: rest.extend(p.stdout), daemon=True)
-    reader.start()
+    p, url, rest, reader = start_rehearsal(
+        [exe, "scenario", path, "--console", "127.0.0.1:0", "--record", rec], "the payload rehearsal")
     b = browser()
     try:
         b.get(url)
@@ -263,20 +270,9 @@ def check_rehearsal(exe, out_dir):
     the verdict."""
     from selenium.webdriver.common.by import By
 
-    p = subprocess.Popen([exe, "scenario", os.path.join(ROOT, "config", "scenarios", "normal-trip.toml"),
-                          "--console", "127.0.0.1:0"],
-                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    url = None
-    for line in p.stdout:
-        if line.startswith("console: "):
-            url = line.split(" ", 1)[1].strip()
-            break
-    if not url:
-        p.kill()
-        fail("the rehearsal printed no console URL")
-    rest = []
-    reader = threading.Thread(target=lambda: rest.extend(p.stdout), daemon=True)
-    reader.start()
+    p, url, rest, reader = start_rehearsal(
+        [exe, "scenario", os.path.join(ROOT, "config", "scenarios", "normal-trip.toml"),
+         "--console", "127.0.0.1:0"], "the rehearsal")
     b = browser()
     try:
         b.get(url)

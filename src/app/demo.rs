@@ -40,17 +40,13 @@ pub struct Args {
     pub(crate) no_rt: bool,
     /// The operator console.
     #[command(flatten)]
-    pub(crate) console: super::ConsoleFlags,
-    /// Let the console listen on an address other than loopback (controls still need
-    /// the token).
-    #[arg(long)]
-    pub(crate) allow_remote: bool,
+    pub(crate) console: super::ConsoleOnlyFlags,
 }
 
 /// The main job: plant on socketcand + the reference controller as a second process, a
 /// full trip closed over CAN, live status, summary table, plot and verdict.
 pub fn exec(a: Args) -> Result<super::Ended> {
-    let console = a.console.options(a.allow_remote)?;
+    let console = a.console.options()?;
     let signals =
         super::run::install_signals().map_err(Error::io("installing the signal handlers"))?;
     let d = demo(&DemoOptions {

@@ -110,6 +110,26 @@ impl ModelFlags {
     }
 }
 
+/// The console flags of a command whose only listener is the console (`demo`,
+/// `scenario`): there `--allow-remote` opens the console alone (`run`'s also opens
+/// socketcand, so `run` keeps its own).
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct ConsoleOnlyFlags {
+    #[command(flatten)]
+    pub(crate) console: ConsoleFlags,
+    /// Let the console listen on an address other than loopback (controls still need
+    /// the token).
+    #[arg(long)]
+    pub(crate) allow_remote: bool,
+}
+
+impl ConsoleOnlyFlags {
+    /// The console's options, checked now (see [`ConsoleFlags::options`]).
+    pub(crate) fn options(&self) -> Result<Option<crate::console::ConsoleOptions>> {
+        self.console.options(self.allow_remote)
+    }
+}
+
 /// `--console ADDR` and the names it answers under.
 #[derive(Debug, Clone, clap::Args)]
 pub(crate) struct ConsoleFlags {

@@ -49,17 +49,13 @@ pub struct Args {
     /// The operator console (in virtual time the run is then paced to the wall clock and
     /// the trip waits for the console's Start button).
     #[command(flatten)]
-    pub(crate) console: super::ConsoleFlags,
-    /// Let the console listen on an address other than loopback (controls still need
-    /// the token).
-    #[arg(long)]
-    pub(crate) allow_remote: bool,
+    pub(crate) console: super::ConsoleOnlyFlags,
 }
 
 /// Run one rehearsal, or a campaign of several in parallel; print each report, the verdict
 /// and (with `--junit`) write JUnit XML.
 pub fn exec(a: Args) -> Result<super::Ended> {
-    let console = a.console.options(a.allow_remote)?;
+    let console = a.console.options()?;
     for p in [&a.junit, &a.json].into_iter().flatten() {
         super::run::check_output_path("the output file", p)?;
     }

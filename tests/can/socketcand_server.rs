@@ -13,14 +13,6 @@ use std::process::Command;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
 fn server(rt: &tokio::runtime::Runtime) -> SocketcandBus {
     let cfg = ServerConfig {
         bind: "127.0.0.1:0".parse().unwrap(),
@@ -99,7 +91,7 @@ fn send_line(b: &[u8]) -> String {
 
 #[test]
 fn handshake_plant_frames_to_clients_and_client_frames_to_plant_and_peers() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server(&rt);
     let mut a = Client::handshake(&bus);
     let mut b = Client::handshake(&bus);
@@ -145,7 +137,7 @@ fn handshake_plant_frames_to_clients_and_client_frames_to_plant_and_peers() {
 
 #[test]
 fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server(&rt);
     let mut good = Client::handshake(&bus);
     // wrong bus name
@@ -195,7 +187,7 @@ fn garbage_partial_lines_disconnects_and_wrong_bus_names_do_not_hurt_the_server(
 #[ignore = "needs python-can and cantools (requirements.txt): tools/test runs it"]
 fn stock_python_can_receives_decodes_and_commands() {
     let py = common::python_with(&["can", "cantools"]);
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server(&rt);
     let port = bus.local_addr().port();
     let child = Command::new(py)
@@ -261,7 +253,7 @@ fn server_with(rt: &tokio::runtime::Runtime, f: impl FnOnce(&mut ServerConfig)) 
 
 #[test]
 fn connections_beyond_the_limit_are_refused_with_a_reply_and_counted() {
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server_with(&rt, |c| c.max_clients = 3);
     let held: Vec<Client> = (0..3).map(|_| Client::handshake(&bus)).collect();
     let mut extra = Client::connect(&bus);
@@ -280,7 +272,7 @@ fn connections_beyond_the_limit_are_refused_with_a_reply_and_counted() {
 
 #[test]
 fn a_connection_that_never_finishes_the_handshake_is_closed_and_sees_no_frames() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server_with(&rt, |c| c.handshake_timeout = Duration::from_millis(300));
     let mut lurker = Client::connect(&bus);
     assert_eq!(lurker.next(), "< hi >");
@@ -301,7 +293,7 @@ fn a_connection_that_never_finishes_the_handshake_is_closed_and_sees_no_frames()
 
 #[test]
 fn a_flood_from_one_client_cannot_crowd_out_another() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server_with(&rt, |_| {});
     let mut flood = Client::handshake(&bus);
     let mut good = Client::handshake(&bus);
@@ -341,17 +333,8 @@ fn at_the_file_descriptor_limit_the_server_backs_off_logs_and_recovers() {
     use std::os::unix::process::CommandExt;
     let dir = tempfile::tempdir().unwrap();
     let stats = dir.path().join("stats.json");
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hoistsim"));
-    cmd.arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            "socketcand:127.0.0.1:0",
-            "--status-every-s",
-            "0",
-            "--no-inject",
-            "--stats-json",
-        ])
+    let mut cmd = common::socketcand_plant(&repo("config/rehearsal-shaft.toml"));
+    cmd.arg("--stats-json")
         .arg(&stats)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped());
@@ -429,7 +412,7 @@ fn at_the_file_descriptor_limit_the_server_backs_off_logs_and_recovers() {
 
 #[test]
 fn unknown_and_malformed_commands_get_an_error_reply() {
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server(&rt);
     let mut c = Client::handshake(&bus);
     for (send, reply) in [
@@ -454,7 +437,7 @@ fn unknown_and_malformed_commands_get_an_error_reply() {
 /// this server does not serve get an error that says so, and the connection stays usable.
 #[test]
 fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server(&rt);
     let mut c = Client::connect(&bus);
     assert_eq!(c.next(), "< hi >");

@@ -217,3 +217,56 @@ pub fn succeeds(cmd: &mut std::process::Command, what: &str) -> String {
     );
     text
 }
+
+/// A one-worker tokio runtime for the tests that host a socketcand server in-process.
+pub fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// `hoistsim run CONFIG` as a socketcand server on a free loopback port, quiet (no status
+/// line, no inject socket): the base of every test that starts a plant process for a client.
+pub fn socketcand_plant(config: &std::path::Path) -> std::process::Command {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"));
+    cmd.arg("run").arg(config).args([
+        "--bus",
+        "socketcand:127.0.0.1:0",
+        "--status-every-s",
+        "0",
+        "--no-inject",
+    ]);
+    cmd
+}
+
+/// Spawn a plant (stdout piped, stderr dropped unless the command set it) and read the
+/// port it announces on its first line; returns the child, its stdout still open.
+pub fn spawn_announcing_port(cmd: &mut std::process::Command) -> (std::process::Child, u16) {
+    use std::io::BufRead;
+    let mut child = cmd.stdout(std::process::Stdio::piped()).spawn().unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port = line
+        .split("127.0.0.1:")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("plant did not announce its port: {line:?}"));
+    (child, port)
+}
+
+/// `hoistsim run` of the rehearsal shaft on the null bus (no controller, no inject socket),
+/// in real time, with `extra` arguments: the plant alone, as the verdict and recording tests
+/// stop, stall and kill it.
+pub fn null_bus_plant(extra: &[&str]) -> std::process::Command {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"));
+    cmd.arg("run")
+        .arg(repo("config/rehearsal-shaft.toml"))
+        .args(["--bus", "null", "--no-inject"])
+        .args(extra);
+    cmd
+}

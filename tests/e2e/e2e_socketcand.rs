@@ -4,7 +4,6 @@
 use crate::common;
 
 use common::repo;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
@@ -19,34 +18,13 @@ fn exe() -> &'static str {
 
 /// Start the plant on a free port; returns the child and the port.
 fn plant(config: &str, record: &Path, safe_stop_s: f64) -> (Child, u16) {
-    let mut child = Command::new(exe())
-        .args(["run"])
-        .arg(repo(config))
-        .args([
-            "--bus",
-            "socketcand:127.0.0.1:0",
-            "--lockstep",
-            "--status-every-s",
-            "0",
-            "--record",
-        ])
-        .arg(record)
-        .args(["--exit-on-safe-stop-s", &safe_stop_s.to_string()])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let port = line
-        .split("127.0.0.1:")
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("plant did not announce its port: {line:?}"));
-    (child, port)
+    common::spawn_announcing_port(
+        common::socketcand_plant(&repo(config))
+            .args(["--lockstep", "--record"])
+            .arg(record)
+            .args(["--exit-on-safe-stop-s", &safe_stop_s.to_string()])
+            .stderr(Stdio::null()),
+    )
 }
 
 fn controller(config: &str, port: u16, extra: &[&str]) -> std::process::ExitStatus {

@@ -31,35 +31,12 @@ fn short_trip(dir: &Path) -> PathBuf {
 
 /// `hoistsim run` in real time on a free port; returns the child and the port.
 fn plant(config: &Path, record: &Path) -> (Child, u16) {
-    let mut child = Command::new(exe())
-        .arg("run")
-        .arg(config)
-        .args([
-            "--bus",
-            "socketcand:127.0.0.1:0",
-            "--status-every-s",
-            "0",
-            "--no-inject",
-            "--exit-on-safe-stop-s",
-            "1",
-            "--record",
-        ])
-        .arg(record)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let port = line
-        .split("127.0.0.1:")
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("plant did not announce its port: {line:?}"));
-    (child, port)
+    common::spawn_announcing_port(
+        common::socketcand_plant(config)
+            .args(["--exit-on-safe-stop-s", "1", "--record"])
+            .arg(record)
+            .stderr(Stdio::null()),
+    )
 }
 
 fn plant_output(mut p: Child) -> (Option<i32>, String) {

@@ -63,17 +63,7 @@ fn signal(child: &Child, sig: i32) {
 fn an_interrupted_real_time_run_is_interrupted_never_a_pass_and_its_recording_replays() {
     let d = tempfile::tempdir().unwrap();
     let rec = d.path().join("rec");
-    let mut p = hoistsim()
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            "null",
-            "--no-inject",
-            "--duration-s",
-            "60",
-            "--record",
-        ])
+    let mut p = common::null_bus_plant(&["--duration-s", "60", "--record"])
         .arg(&rec)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -97,23 +87,26 @@ fn an_interrupted_real_time_run_is_interrupted_never_a_pass_and_its_recording_re
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
 }
 
-#[test]
-fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
-    let mut p = hoistsim()
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args(["--bus", "null", "--no-inject", "--duration-s", "60"])
+/// A real-time run of `duration_s` on the null bus, stopped by the test as a host would stop
+/// it (SIGSTOP for longer than hil.max_stall_ms) once its clock passes 1 s, then let go on:
+/// the plant must notice the stall itself. Returns the child and its log.
+fn a_run_stalled_at_1_s(duration_s: &str) -> (Child, std::sync::mpsc::Receiver<String>) {
+    let mut p = common::null_bus_plant(&["--duration-s", duration_s])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let log = logs(&mut p);
     until_logged(&log, |l| l.contains("t=   1."));
-    // Stop the plant as a host would (SIGSTOP for longer than hil.max_stall_ms), then let it
-    // go on: it notices the stall itself.
     signal(&p, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(300)); // the stall being made, not a wait
     signal(&p, libc::SIGCONT);
+    (p, log)
+}
+
+#[test]
+fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
+    let (p, log) = a_run_stalled_at_1_s("60");
     until_logged(&log, |l| l.contains("the loop stalled"));
     signal(&p, libc::SIGTERM);
     let (code, out) = stdout_of(p);
@@ -121,19 +114,7 @@ fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
     assert!(out.contains("interrupted by SIGTERM"), "{out}");
     assert!(out.contains("timing invalid: 1 stall(s)"), "{out}");
 
-    let mut p = hoistsim()
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args(["--bus", "null", "--no-inject", "--duration-s", "3"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let log = logs(&mut p);
-    until_logged(&log, |l| l.contains("t=   1."));
-    signal(&p, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(300)); // the stall being made, not a wait
-    signal(&p, libc::SIGCONT);
+    let (p, _log) = a_run_stalled_at_1_s("3");
     let (code, out) = stdout_of(p);
     assert_eq!(code, Some(4), "{out}");
     assert!(out.contains("verdict: INCONCLUSIVE"), "{out}");

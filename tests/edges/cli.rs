@@ -32,17 +32,13 @@ fn check_prints_the_derived_quantities() {
 #[test]
 fn simulate_writes_trace_summary_and_plots() {
     let dir = tempfile::tempdir().unwrap();
-    let out = hoistsim()
-        .args(["simulate"])
-        .arg(repo("config/paper-case2-damped.toml"))
-        .args(["--model", "galerkin-sc", "--modes", "2", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::succeeds(
+        hoistsim()
+            .args(["simulate"])
+            .arg(repo("config/paper-case2-damped.toml"))
+            .args(["--model", "galerkin-sc", "--modes", "2", "--out"])
+            .arg(dir.path()),
+        "simulate",
     );
     let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
     let header: Vec<&str> = trace.lines().next().unwrap().split(',').collect();
@@ -477,21 +473,15 @@ fn shipped_configs_and_scenarios_work_from_any_directory() {
         "scenario from elsewhere",
     );
     // simulate without --out writes a run folder of its own.
-    let out = hoistsim()
-        .current_dir(elsewhere.path())
-        .args([
+    common::succeeds(
+        hoistsim().current_dir(elsewhere.path()).args([
             "simulate",
             "config/paper-case1.toml",
             "--no-plots",
             "--model",
             "massless",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ]),
+        "simulate from elsewhere without --out",
     );
     let runs: Vec<_> = std::fs::read_dir(elsewhere.path().join("out/simulate"))
         .unwrap()

@@ -19,14 +19,6 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
 
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .unwrap()
-}
-
 fn server(rt: &tokio::runtime::Runtime, f: impl FnOnce(&mut ServerConfig)) -> SocketcandBus {
     let mut cfg = ServerConfig {
         bind: "127.0.0.1:0".parse().unwrap(),
@@ -115,6 +107,17 @@ fn a_loop(bus: SocketcandBus, fixed: Option<u16>) -> HilLoop<SocketcandBus, NoHo
     )
 }
 
+/// A default server with two clients connected (A first) and a loop over it.
+fn two_clients_on_a_loop(
+    rt: &tokio::runtime::Runtime,
+) -> (TcpStream, TcpStream, HilLoop<SocketcandBus, NoHooks>) {
+    let bus = server(rt, |_| {});
+    let addr = bus.local_addr();
+    let a = handshake(TcpStream::connect(addr).unwrap()).unwrap();
+    let b = handshake(TcpStream::connect(addr).unwrap()).unwrap();
+    (a, b, a_loop(bus, None))
+}
+
 #[test]
 fn a_non_loopback_address_needs_allow_remote_and_then_says_so_loudly() {
     for bind in ["socketcand:0.0.0.0:0", "socketcand:[::]:0"] {
@@ -151,7 +154,7 @@ fn a_non_loopback_address_needs_allow_remote_and_then_says_so_loudly() {
 
 #[test]
 fn the_allow_list_refuses_other_peers() {
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server(&rt, |c| c.allow = Some(vec!["127.0.0.2".parse().unwrap()]));
     let addr = bus.local_addr();
     let refused = handshake(connect_from([127, 0, 0, 1], addr)).unwrap_err();
@@ -162,12 +165,8 @@ fn the_allow_list_refuses_other_peers() {
 
 #[test]
 fn only_the_first_commanding_client_commands_and_others_are_counted() {
-    let rt = runtime();
-    let bus = server(&rt, |_| {});
-    let addr = bus.local_addr();
-    let mut a = handshake(TcpStream::connect(addr).unwrap()).unwrap();
-    let mut b = handshake(TcpStream::connect(addr).unwrap()).unwrap();
-    let mut lp = a_loop(bus, None);
+    let rt = common::runtime();
+    let (mut a, mut b, mut lp) = two_clients_on_a_loop(&rt);
     for k in 0..20u8 {
         send_command(&mut a, 400_000, k);
         send_command(&mut b, -900_000, k);
@@ -189,12 +188,8 @@ fn only_the_first_commanding_client_commands_and_others_are_counted() {
 
 #[test]
 fn the_source_changes_only_after_its_silence_tripped_the_watchdog() {
-    let rt = runtime();
-    let bus = server(&rt, |_| {});
-    let addr = bus.local_addr();
-    let mut a = handshake(TcpStream::connect(addr).unwrap()).unwrap();
-    let mut b = handshake(TcpStream::connect(addr).unwrap()).unwrap();
-    let mut lp = a_loop(bus, None);
+    let rt = common::runtime();
+    let (mut a, mut b, mut lp) = two_clients_on_a_loop(&rt);
     send_command(&mut a, 400_000, 0);
     wait_rx(lp.bus(), 0, 1);
     common::vtick(&mut lp);
@@ -245,7 +240,7 @@ fn audit(lp: &HilLoop<SocketcandBus, NoHooks>) -> Vec<(String, String)> {
 #[test]
 fn a_new_connection_in_the_commanders_slot_is_a_new_client_and_must_claim() {
     use hoistsim::rt::latch::Mode;
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server(&rt, |_| {});
     let addr = bus.local_addr();
     let mut a = handshake(TcpStream::connect(addr).unwrap()).unwrap();
@@ -317,7 +312,7 @@ fn a_new_connection_in_the_commanders_slot_is_a_new_client_and_must_claim() {
 #[test]
 fn idle_connections_cannot_lock_the_controller_out_nor_push_the_commander_off() {
     use hoistsim::rt::latch::Mode;
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server(&rt, |_| {});
     let addr = bus.local_addr();
     // Every slot taken by a connection that completes the handshake and then does nothing.
@@ -381,7 +376,7 @@ fn idle_connections_cannot_lock_the_controller_out_nor_push_the_commander_off() 
 
 #[test]
 fn a_named_command_client_is_the_only_one_whoever_comes_first() {
-    let rt = runtime();
+    let rt = common::runtime();
     let bus = server(&rt, |c| c.commander = Some("127.0.0.2:0".parse().unwrap()));
     let addr = bus.local_addr();
     let mut other = handshake(connect_from([127, 0, 0, 1], addr)).unwrap();
@@ -403,7 +398,7 @@ fn a_named_command_client_is_the_only_one_whoever_comes_first() {
 
 #[test]
 fn a_clients_fake_plant_frame_never_reaches_the_other_clients() {
-    let rt = runtime();
+    let rt = common::runtime();
     let mut bus = server(&rt, |_| {});
     let addr = bus.local_addr();
     let mut liar = handshake(TcpStream::connect(addr).unwrap()).unwrap();

@@ -9,19 +9,29 @@ use hoistsim::rt::clock::MonotonicClock;
 use hoistsim::rt::stats::Counters;
 use hoistsim::rt::virtual_time::run_virtual;
 
-#[test]
-fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
-    let cfg = config("paper-case2-damped.toml");
-    let (mut lp, mut ctrl_bus, counters) = memory_loop(&cfg);
-    let mut ctrl = RefController::new(&cfg);
+/// The reference controller against the plant in virtual time, in memory, up to 200 s;
+/// `extra_ticks` run on after the controller is done.
+fn a_reference_trip(
+    cfg: &hoistsim::config::Config,
+    extra_ticks: u64,
+) -> (common::MemoryLoop, RefController, std::sync::Arc<Counters>) {
+    let (mut lp, mut ctrl_bus, counters) = memory_loop(cfg);
+    let mut ctrl = RefController::new(cfg);
     run_virtual(
         &mut lp,
         &mut ctrl_bus,
         &mut ctrl,
         &MonotonicClock,
-        2000,
+        extra_ticks,
         200_000,
     );
+    (lp, ctrl, counters)
+}
+
+#[test]
+fn reference_controller_completes_a_case1_trip_and_stops_at_the_target() {
+    let cfg = config("paper-case2-damped.toml");
+    let (lp, ctrl, counters) = a_reference_trip(&cfg, 2000);
     assert!(ctrl.done(), "controller finished, phase {:?}", ctrl.phase);
     assert_eq!(
         ctrl.saturated_commands, 0,
@@ -181,16 +191,7 @@ fn reference_controller_follows_every_motion_law_to_the_target() {
         cfg.trip.law = law;
         cfg.trip.jerk_m_s3 = Some(0.5);
         cfg.validate().unwrap();
-        let (mut lp, mut ctrl_bus, _counters) = memory_loop(&cfg);
-        let mut ctrl = RefController::new(&cfg);
-        run_virtual(
-            &mut lp,
-            &mut ctrl_bus,
-            &mut ctrl,
-            &MonotonicClock,
-            1000,
-            200_000,
-        );
+        let (lp, ctrl, _counters) = a_reference_trip(&cfg, 1000);
         let p = &lp.model().params;
         let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
         let depth = lp.outputs().cabin[0].depth_m;

@@ -44,17 +44,7 @@ fn fast_recording(dir: &Path) {
 fn a_killed_run_leaves_a_prefix_that_replays_and_says_it_is_truncated() {
     let d = tempfile::tempdir().unwrap();
     let rec = d.path().join("rec");
-    let mut plant = hoistsim()
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            "null",
-            "--no-inject",
-            "--status-every-s",
-            "0",
-            "--record",
-        ])
+    let mut plant = common::null_bus_plant(&["--status-every-s", "0", "--record"])
         .arg(&rec)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -216,40 +206,23 @@ fn kill_points(n: usize) -> Vec<usize> {
 
 #[test]
 fn a_lockstep_run_killed_at_any_tick_replays_its_prefix_bit_for_bit_ten_times() {
-    use std::io::BufRead;
     for (k, rows) in kill_points(10).into_iter().enumerate() {
         let d = tempfile::tempdir().unwrap();
         let rec = d.path().join("rec");
-        let mut plant = hoistsim()
-            .arg("run")
-            .arg(repo("config/paper-case2-damped.toml"))
-            .args([
-                "--bus",
-                "socketcand:127.0.0.1:0",
-                "--lockstep",
-                "--no-inject",
-                "--status-every-s",
-                "0",
-                "--record",
-            ])
-            .arg(&rec)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        std::io::BufReader::new(plant.stdout.as_mut().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let addr = line
-            .split_whitespace()
-            .nth(3)
-            .unwrap_or_else(|| panic!("{line:?}"))
-            .to_string();
+        let (mut plant, port) = common::spawn_announcing_port(
+            common::socketcand_plant(&repo("config/paper-case2-damped.toml"))
+                .args(["--lockstep", "--record"])
+                .arg(&rec)
+                .stderr(Stdio::null()),
+        );
         let mut ctrl = hoistsim()
             .arg("controller")
             .arg(repo("config/paper-case2-damped.toml"))
-            .args(["--bus", &format!("socketcand:{addr}"), "--lockstep"])
+            .args([
+                "--bus",
+                &format!("socketcand:127.0.0.1:{port}"),
+                "--lockstep",
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()

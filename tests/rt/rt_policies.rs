@@ -141,6 +141,19 @@ fn g(c: &AtomicU64) -> u64 {
     Counters::get(c)
 }
 
+/// The loop's first entry into the safe state, if any.
+fn first_safe_state(r: &Run) -> Option<&hoistsim::rt::log::LoopEvent> {
+    r.lp.log().iter().find(|e| {
+        matches!(
+            e.kind,
+            LoopEventKind::Mode {
+                mode: Mode::SafeState,
+                ..
+            }
+        )
+    })
+}
+
 #[test]
 fn on_time_ticks_apply_one_command_each_and_never_trip() {
     let cfg = shaft(StallPolicy::CatchUp);
@@ -234,19 +247,7 @@ fn controller_silence_trips_after_the_watchdog_time_of_listening() {
     // The last command arrives at 500 ms; silence from then on.
     ctrl.silent = Some((T0 + 501 * MS, u64::MAX));
     let r = run(&cfg, &clock, ctrl, 1000);
-    let trip =
-        r.lp.log()
-            .iter()
-            .find(|e| {
-                matches!(
-                    e.kind,
-                    LoopEventKind::Mode {
-                        mode: Mode::SafeState,
-                        ..
-                    }
-                )
-            })
-            .expect("the watchdog tripped");
+    let trip = first_safe_state(&r).expect("the watchdog tripped");
     // 5 ms of listening (the SocketCAN default) after tick 500's command.
     assert_eq!(trip.tick, 505);
     assert_eq!(r.lp.safe_cause(), Some(SafeCause::Watchdog));
@@ -261,19 +262,7 @@ fn silence_during_a_plant_stall_is_judged_by_listening_time_after_it() {
     let mut ctrl = ScriptedController::new(&clock);
     ctrl.silent = Some((T0 + 1001 * MS, u64::MAX));
     let r = run(&cfg, &clock, ctrl, 2000);
-    let trip =
-        r.lp.log()
-            .iter()
-            .find(|e| {
-                matches!(
-                    e.kind,
-                    LoopEventKind::Mode {
-                        mode: Mode::SafeState,
-                        ..
-                    }
-                )
-            })
-            .expect("the watchdog tripped");
+    let trip = first_safe_state(&r).expect("the watchdog tripped");
     // Not in the catch-up (ticks 1003..1302), which took no wall time: 5 ms after the last
     // command, counting the stall's wake-up as at most two periods.
     assert!(

@@ -47,6 +47,11 @@ fn http(
     (status, body)
 }
 
+/// A tokened POST to the console's action endpoint: (status, body).
+fn action(p: &Plant, body: &str) -> (u16, String) {
+    http(p.addr, "POST", "/api/action", Some(&p.token), body)
+}
+
 fn json(body: &str) -> serde_json::Value {
     serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
 }
@@ -217,13 +222,7 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
     // Holding at the start: time runs, the cabin does not move.
     let v0 = until(&p, "ticks", |v| v["tick"].as_u64() > Some(100));
     let d0 = v0["cabin_depth_m"][0].as_f64().unwrap();
-    let (st, b) = http(
-        p.addr,
-        "POST",
-        "/api/action",
-        Some(&p.token),
-        r#"{"op":"trip-start"}"#,
-    );
+    let (st, b) = action(&p, r#"{"op":"trip-start"}"#);
     assert_eq!(st, 200, "{b}");
     let moving = until(&p, "the cabin moves", |v| {
         (v["cabin_depth_m"][0].as_f64().unwrap() - d0).abs() > 0.5
@@ -275,11 +274,8 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         a, b,
         "the page's HISTORY_FIELDS and the server's history row differ"
     );
-    let (st, b) = http(
-        p.addr,
-        "POST",
-        "/api/action",
-        Some(&p.token),
+    let (st, b) = action(
+        &p,
         r#"{"op":"inject","line":"kind = \"encoder-freeze\", duration_s = 30"}"#,
     );
     assert_eq!(st, 200, "{b}");
@@ -288,33 +284,15 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         v["faults_active"].as_u64() >= Some(1)
     });
     // Undo names only the kind: the loop ends the fault with its own parameters.
-    let (st, b) = http(
-        p.addr,
-        "POST",
-        "/api/action",
-        Some(&p.token),
-        r#"{"op":"undo","kind":"encoder-freeze"}"#,
-    );
+    let (st, b) = action(&p, r#"{"op":"undo","kind":"encoder-freeze"}"#);
     assert_eq!(st, 200, "{b}");
     assert_eq!(json(&b)["message"], "encoder-freeze undone", "{b}");
     until(&p, "the fault is undone", |v| {
         v["faults_active"].as_u64() == Some(0)
     });
-    let (st, b) = http(
-        p.addr,
-        "POST",
-        "/api/action",
-        Some(&p.token),
-        r#"{"op":"undo","kind":"encoder-freeze"}"#,
-    );
+    let (st, b) = action(&p, r#"{"op":"undo","kind":"encoder-freeze"}"#);
     assert_eq!(st, 409, "nothing left to undo: {b}");
-    let (st, b) = http(
-        p.addr,
-        "POST",
-        "/api/action",
-        Some(&p.token),
-        r#"{"op":"estop"}"#,
-    );
+    let (st, b) = action(&p, r#"{"op":"estop"}"#);
     assert_eq!(st, 200, "{b}");
     let v = until(&p, "SafeState", |v| v["mode"].as_u64() == Some(safe));
     assert!(v["drive_enable"] == 0, "{v}");
