@@ -80,13 +80,24 @@ mod vcan {
         (dir, p, st)
     }
 
+    /// The plant ended by itself with a PASS, or INCONCLUSIVE (exit 4) for its timing alone:
+    /// in the QEMU guest (TCG) ticks overrun, and these tests check what went over the wire,
+    /// not the timing. Any other reason, or any other exit, fails.
     fn ended_well(p: Child) {
         let out = p.wait_with_output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let reasons: Vec<&str> = text
+            .lines()
+            .skip_while(|l| !l.starts_with("verdict: "))
+            .filter(|l| l.starts_with("  - "))
+            .collect();
+        let timing_only = out.status.code() == Some(4)
+            && !reasons.is_empty()
+            && reasons.iter().all(|r| r.starts_with("  - timing invalid"));
         assert!(
-            out.status.success(),
-            "plant exited {:?}:\n{}",
+            out.status.success() || timing_only,
+            "plant exited {:?}:\n{text}",
             out.status.code(),
-            String::from_utf8_lossy(&out.stdout)
         );
     }
     fn stats(path: &Path) -> serde_json::Value {
@@ -228,10 +239,7 @@ json.dump(out, sys.stdout)
             "tc qdisc add dev {iface} root netem delay 200ms limit 1"
         ));
         let (_dir, p, st) = a_short_trip_with_stats(iface, "3");
-        assert!(
-            p.wait_with_output().unwrap().status.success(),
-            "ENOBUFS is not fatal"
-        );
+        ended_well(p); // ENOBUFS is not fatal
         let c = stats(&st)["counters"].clone();
         assert!(
             c["tx_dropped"].as_u64().unwrap() > 0,

@@ -20,10 +20,17 @@ fn exe() -> &'static str {
 
 /// A short trip on the rehearsal shaft: cabin 1 from 930 m up to 800 m (about 25 s).
 fn short_trip(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(repo("config/rehearsal-shaft.toml"))
-        .unwrap()
-        .replace("target_depth1_m = 30.0", "target_depth1_m = 800.0");
-    assert!(text.contains("target_depth1_m = 800.0"));
+    with_target("config/rehearsal-shaft.toml", 800.0, dir)
+}
+
+/// A shipped config (whose trip ends at 30 m) with cabin 1's target moved to `target_m`;
+/// everything else as shipped.
+fn with_target(config: &str, target_m: f64, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo(config)).unwrap().replace(
+        "target_depth1_m = 30.0",
+        &format!("target_depth1_m = {target_m:.1}"),
+    );
+    assert!(text.contains(&format!("target_depth1_m = {target_m:.1}")));
     let p = dir.join("short.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -149,6 +156,10 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
     );
 }
 
+/// The case-2 shaft as shipped (1 kHz, the shipped watchdog and limits) on a 330 m trip, 930 m
+/// to 600 m: full speed (9.31 m/s) is reached and held for 22 s, so every phase of the trip
+/// runs (about 50 s instead of the full trip's 110 s).
+///
 /// A real-time trip is a test of the controller only if the plant kept time: a host stall
 /// over `hil.max_stall_ms` (45-180 ms stalls happen on this VM even when idle) makes the plant
 /// declare the run's timing invalid, and what the controller did after it (a 1 kHz PI
@@ -157,13 +168,13 @@ fn a_trip_completes_while_another_client_floods_bad_frames() {
 /// full, and three invalid ones fail the test.
 #[test]
 #[ignore = "needs python-can and cantools (requirements.txt): tools/test runs it"]
-fn the_python_controller_completes_the_case2_trip_in_real_time_with_the_shipped_defaults() {
+fn the_python_controller_completes_a_case2_trip_in_real_time_with_the_shipped_defaults() {
     let py = common::python_with(&["can", "cantools"]);
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut invalid = Vec::new();
     for attempt in 1..=3 {
         let dir = tempfile::tempdir().unwrap();
-        let cfg = repo("config/paper-case2-damped.toml");
+        let cfg = with_target("config/paper-case2-damped.toml", 600.0, dir.path());
         let rec = dir.path().join("rec");
         let (p, port) = plant(&cfg, &rec);
         let ctrl = Command::new(py)

@@ -104,6 +104,16 @@ fn a_run_stalled_at_1_s(duration_s: &str) -> (Child, std::sync::mpsc::Receiver<S
     (p, log)
 }
 
+/// The stalls the verdict counts ("timing invalid: N stall(s)"); 0 when it names none. At
+/// least the one the test made: the host may add its own (see README "Timing").
+fn stalls_reported(out: &str) -> u64 {
+    out.split("timing invalid: ")
+        .nth(1)
+        .and_then(|r| r.split(" stall(s)").next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0)
+}
+
 #[test]
 fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
     let (p, log) = a_run_stalled_at_1_s("60");
@@ -112,13 +122,13 @@ fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
     let (code, out) = stdout_of(p);
     assert_eq!(code, Some(130), "SIGTERM ends it as INTERRUPTED: {out}");
     assert!(out.contains("interrupted by SIGTERM"), "{out}");
-    assert!(out.contains("timing invalid: 1 stall(s)"), "{out}");
+    assert!(stalls_reported(&out) >= 1, "{out}");
 
     let (p, _log) = a_run_stalled_at_1_s("3");
     let (code, out) = stdout_of(p);
     assert_eq!(code, Some(4), "{out}");
     assert!(out.contains("verdict: INCONCLUSIVE"), "{out}");
-    assert!(out.contains("timing invalid: 1 stall(s)"), "{out}");
+    assert!(stalls_reported(&out) >= 1, "{out}");
 }
 
 #[test]
