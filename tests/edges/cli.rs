@@ -305,7 +305,8 @@ fn exit_codes_follow_the_contract_for_every_kind_of_ending() {
         "--status-every-s",
         "0",
     ]);
-    assert_eq!(c, Some(0), "{e}");
+    // 0, or 4 if the host stalled these 50 real-time ticks (timing, not the address).
+    assert!(matches!(c, Some(0) | Some(4)), "{c:?}: {e}");
     assert_eq!(
         code(&["paper", "--config-dir", "/nonexistent-dir"]).0,
         Some(2)

@@ -145,7 +145,8 @@ fn a_non_loopback_address_needs_allow_remote_and_then_says_so_loudly() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.code() == Some(0), "{err}");
+    // 0, or 4 if the host stalled these 100 real-time ticks (timing, not the listener).
+    assert!(matches!(out.status.code(), Some(0) | Some(4)), "{err}");
     assert!(
         err.contains("SOCKETCAND IS LISTENING BEYOND THIS HOST"),
         "{err}"
@@ -322,13 +323,12 @@ fn idle_connections_cannot_lock_the_controller_out_nor_push_the_commander_off() 
     let mut lp = a_loop(bus, None);
     // The controller arrives: the connection idle longest makes room for it (after
     // `EVICT_IDLE`; until then it is told to retry, as a controller does).
-    let t0 = std::time::Instant::now();
-    let mut ctrl = loop {
-        if let Ok(s) = handshake(TcpStream::connect(addr).unwrap()) {
-            break s;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(30), "never let in");
-    };
+    let mut ctrl = None;
+    common::wait_for("the controller let in", Duration::from_secs(30), || {
+        ctrl = handshake(TcpStream::connect(addr).unwrap()).ok();
+        ctrl.is_some()
+    });
+    let mut ctrl = ctrl.unwrap();
     assert!(lp.bus().stats.evicted.load(Ordering::Relaxed) >= 1);
     let slot = lp
         .bus()

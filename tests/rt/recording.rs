@@ -99,7 +99,13 @@ fn a_full_disk_stops_the_recording_loudly_and_the_run_and_its_statistics_go_on()
     }
     let o = cmd.output().unwrap();
     let t = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{t}");
+    // FAILED for the lost recording; INCONCLUSIVE outranks it if the host also stalled these
+    // 4 real-time seconds, and then the timing must be why.
+    match o.status.code() {
+        Some(1) => {}
+        Some(4) => assert!(t.contains("timing invalid"), "{t}"),
+        c => panic!("exit {c:?}: {t}"),
+    }
     assert!(t.contains("RECORDING STOPPED"), "{t}");
     assert!(t.contains("recording failed and is truncated"), "{t}");
     let v: serde_json::Value =
