@@ -323,6 +323,48 @@ pub(crate) fn of_loop(
 mod tests {
     use super::*;
 
+    /// A report of `ticks` ticks of which `overruns` overran, in `mode`.
+    fn report(mode: &str, ticks: u64, overruns: u64) -> Report {
+        use crate::rt::stats::{Counters, PhaseHists};
+        use std::sync::atomic::Ordering;
+        let c = Counters::default();
+        c.ticks.store(ticks, Ordering::Relaxed);
+        c.overruns.store(overruns, Ordering::Relaxed);
+        Report::new(mode, 1000.0, &PhaseHists::default(), &c, Default::default())
+    }
+
+    #[test]
+    fn a_real_time_run_over_its_overrun_budget_is_inconclusive_never_a_pass() {
+        let lim = Limits {
+            max_stall_ms: 50.0,
+            max_overrun_percent: 5.0,
+        };
+        let judge =
+            |mode, ticks, overruns| of_loop(&[], &report(mode, ticks, overruns), &lim, false);
+        // 5.2 % of 6000 ticks (the QEMU guest's run): over the budget.
+        let v = judge("realtime", 6000, 310);
+        assert_eq!(v.outcome(), Outcome::Inconclusive);
+        assert!(
+            v.timing
+                .iter()
+                .any(|r| r.contains("310 of 6000") && r.contains("hil.max_overrun_percent = 5")),
+            "{:?}",
+            v.timing
+        );
+        // At the budget, or a start-up handful in a short run: notes at most.
+        assert_eq!(judge("realtime", 6000, 300).outcome(), Outcome::Pass);
+        assert_eq!(
+            judge("realtime", 100, OVERRUN_ALLOWANCE).outcome(),
+            Outcome::Pass
+        );
+        assert_eq!(
+            judge("realtime", 100, OVERRUN_ALLOWANCE + 1).outcome(),
+            Outcome::Inconclusive
+        );
+        // Lockstep and virtual time have no period to overrun.
+        assert_eq!(judge("lockstep", 6000, 6000).outcome(), Outcome::Pass);
+    }
+
     #[test]
     fn interrupted_beats_inconclusive_beats_failed_beats_pass() {
         let mut v = Verdict::default();

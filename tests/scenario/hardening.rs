@@ -216,6 +216,28 @@ fn names_that_would_drive_a_terminal_are_refused_markup_is_kept_as_text() {
 fn a_realtime_rehearsal_writes_nothing_under_the_temp_directory_even_when_killed() {
     use std::io::BufRead;
     let tmp = tempfile::tempdir().unwrap();
+    // The old attack: another user pre-creates the predictable per-pid directory with
+    // `controller-config.toml` in it a symlink to a file of root's. Plant such a trap for
+    // each of the next pids.
+    let victim_dir = tempfile::tempdir().unwrap();
+    let victim = victim_dir.path().join("victim");
+    std::fs::write(&victim, "root's file\n").unwrap();
+    let last: u32 = std::fs::read_to_string("/proc/sys/kernel/ns_last_pid")
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    let trapped = last + 1..last + 5000;
+    let mut traps: Vec<String> = trapped
+        .clone()
+        .map(|pid| format!("hoistsim-scenario-{pid}"))
+        .collect();
+    for t in &traps {
+        std::fs::create_dir(tmp.path().join(t)).unwrap();
+        std::os::unix::fs::symlink(&victim, tmp.path().join(t).join("controller-config.toml"))
+            .unwrap();
+    }
+    traps.sort();
     let mut p = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
         .arg("scenario")
         .arg(repo("config/scenarios/normal-trip.toml"))
@@ -242,15 +264,34 @@ fn a_realtime_rehearsal_writes_nothing_under_the_temp_directory_even_when_killed
             .any(|l| l.contains("now holds command authority")),
         "{seen:?}"
     );
-    let listing = |d: &std::path::Path| -> Vec<String> {
-        std::fs::read_dir(d)
+    assert!(trapped.contains(&p.id()), "the trap missed pid {}", p.id());
+    let untouched = |when: &str| {
+        let mut names: Vec<String> = std::fs::read_dir(tmp.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect()
+            .collect();
+        names.sort();
+        assert!(
+            names == traps,
+            "{when}: something was written under the temp dir"
+        );
+        for t in &traps {
+            let inside = std::fs::read_dir(tmp.path().join(t)).unwrap().count();
+            let l = tmp.path().join(t).join("controller-config.toml");
+            assert!(
+                inside == 1 && l.symlink_metadata().unwrap().file_type().is_symlink(),
+                "{when}: {t}"
+            );
+        }
+        assert_eq!(
+            std::fs::read_to_string(&victim).unwrap(),
+            "root's file\n",
+            "{when}: written through a planted link"
+        );
     };
-    assert!(listing(tmp.path()).is_empty(), "{:?}", listing(tmp.path()));
+    untouched("while running");
     // SAFETY: kill(2) on our own child.
     unsafe { libc::kill(p.id() as i32, libc::SIGKILL) };
     let _ = p.wait();
-    assert!(listing(tmp.path()).is_empty(), "{:?}", listing(tmp.path()));
+    untouched("after kill -9");
 }
