@@ -42,6 +42,10 @@ pub struct Args {
     /// As fast as possible with the built-in reference controller in this process (no bus).
     #[arg(long, conflicts_with = "lockstep")]
     pub(crate) fast: bool,
+    /// The codec on the bus: dbc (can-dbc/hoist.dbc) or canopen (CiA 402/406/404 nodes,
+    /// docs/canopen.md); default: the config's hil.profile.
+    #[arg(long, value_enum, conflicts_with = "fast")]
+    pub(crate) profile: Option<crate::config::Profile>,
     /// Record frames, trace and inputs into this directory (replayable).
     #[arg(long)]
     pub(crate) record: Option<PathBuf>,
@@ -143,6 +147,14 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
         cfg.sim.dt_s = 1.0 / r;
         cfg.validate().map_err(|source| super::Error::Config {
             path: format!("{} with --rate-hz {r}", a.config.display()),
+            source,
+        })?;
+        text = toml::to_string(&cfg).map_err(|e| super::Error::Usage(e.to_string()))?;
+    }
+    if let Some(p) = a.profile {
+        cfg.hil.profile = p;
+        cfg.validate().map_err(|source| super::Error::Config {
+            path: format!("{} with --profile {p:?}", a.config.display()),
             source,
         })?;
         text = toml::to_string(&cfg).map_err(|e| super::Error::Usage(e.to_string()))?;

@@ -32,10 +32,16 @@ pub enum Reject {
     /// A valid command from a client that is not the command source (another client holds
     /// it, or `--command-client` names another).
     NotCommandSource,
+    /// CANopen: an SDO request answered with an abort code.
+    SdoAbort,
+    /// CANopen: a PDO or SDO request in an NMT state that does not take it.
+    NmtState,
+    /// CANopen: a controlword CiA 402 has no transition for in the drive's state.
+    Transition,
 }
 
 /// Kinds of [`Reject`], the size of every per-kind table.
-pub(crate) const REJECT_KINDS: usize = 11;
+pub(crate) const REJECT_KINDS: usize = 14;
 
 impl Reject {
     /// Every kind, in counter order.
@@ -51,6 +57,9 @@ impl Reject {
         Reject::AliveJump,
         Reject::TorqueRange,
         Reject::NotCommandSource,
+        Reject::SdoAbort,
+        Reject::NmtState,
+        Reject::Transition,
     ];
     /// Short name for logs and statistics.
     pub(crate) fn name(self) -> &'static str {
@@ -66,6 +75,9 @@ impl Reject {
             Reject::AliveJump => "alive_jump",
             Reject::TorqueRange => "torque_range",
             Reject::NotCommandSource => "not_command_source",
+            Reject::SdoAbort => "sdo_abort",
+            Reject::NmtState => "nmt_state",
+            Reject::Transition => "cia402_transition",
         }
     }
 }
@@ -279,8 +291,8 @@ mod tests {
             Err(Reject::NotACommand)
         );
         assert_eq!(c.reject_source(), Reject::NotCommandSource);
-        for r in Reject::ALL {
-            assert_eq!(c.rejected.get(r), 1, "{r:?}");
+        for r in &Reject::ALL[..11] {
+            assert_eq!(c.rejected.get(*r), 1, "{r:?}");
         }
         assert_eq!(c.accepted, 3);
     }

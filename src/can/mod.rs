@@ -5,6 +5,7 @@
 pub mod any;
 pub(crate) mod bus;
 pub mod candump;
+pub mod canopen;
 pub mod command;
 pub mod crc;
 pub mod dbc;

@@ -62,6 +62,76 @@ pub struct Config {
     /// Hoist supervision functions.
     #[serde(default)]
     pub supervision: SupervisionConfig,
+    /// The CANopen profile's nodes (used with `hil.profile = "canopen"` or `--profile
+    /// canopen`).
+    #[serde(default)]
+    pub canopen: CanOpenConfig,
+}
+
+/// Which codec the plant speaks on the bus (`hil.profile`, `--profile`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Profile {
+    /// The project's DBC (`can-dbc/hoist.dbc`): one command frame, seven plant frames.
+    #[default]
+    Dbc,
+    /// CANopen slave nodes: a CiA 402 drive, CiA 406 encoders, CiA 404 load cells
+    /// (`docs/canopen.md`, EDS files in `can-dbc/eds/`).
+    Canopen,
+}
+
+/// The CANopen profile's node ids and device constants.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CanOpenConfig {
+    /// Node id of the hoist drive (CiA 402).
+    pub(crate) drive_node_id: u8,
+    /// Node id of cabin 1's shaft encoder (CiA 406, linear).
+    pub(crate) shaft_encoder1_node_id: u8,
+    /// Node id of cabin 2's shaft encoder (CiA 406, linear).
+    pub(crate) shaft_encoder2_node_id: u8,
+    /// Node id of the drum encoder (CiA 406, rotary).
+    pub(crate) drum_encoder_node_id: u8,
+    /// Node id of the rope load cells (CiA 404).
+    pub(crate) load_cells_node_id: u8,
+    /// Node id of the CANopen master whose heartbeat the drive consumes.
+    pub(crate) master_node_id: u8,
+    /// Motor rated torque (0x6076; target and actual torque are per mille of it), N m.
+    pub(crate) motor_rated_torque_nm: f64,
+    /// Producer heartbeat time of every node (0x1017 default), ms; 0 = off.
+    pub(crate) heartbeat_producer_ms: u16,
+    /// The drive's consumer heartbeat time for the master (0x1016:1 default), ms; 0 = off
+    /// until the master configures it.
+    pub(crate) heartbeat_consumer_ms: u16,
+}
+
+impl Default for CanOpenConfig {
+    fn default() -> Self {
+        Self {
+            drive_node_id: 1,
+            shaft_encoder1_node_id: 2,
+            shaft_encoder2_node_id: 3,
+            drum_encoder_node_id: 4,
+            load_cells_node_id: 5,
+            master_node_id: 0x7F,
+            motor_rated_torque_nm: 1.5e6,
+            heartbeat_producer_ms: 100,
+            heartbeat_consumer_ms: 0,
+        }
+    }
+}
+
+impl CanOpenConfig {
+    /// The node ids in device order (drive, encoder 1, encoder 2, drum encoder, load cells).
+    pub(crate) fn node_ids(&self) -> [u8; 5] {
+        [
+            self.drive_node_id,
+            self.shaft_encoder1_node_id,
+            self.shaft_encoder2_node_id,
+            self.drum_encoder_node_id,
+            self.load_cells_node_id,
+        ]
+    }
 }
 
 /// Hardware-in-the-loop settings.
@@ -105,6 +175,8 @@ pub struct HilConfig {
     pub(crate) publish_every_ticks: u32,
     /// Drum encoder resolution, counts per revolution.
     pub(crate) encoder_counts_per_rev: u32,
+    /// The codec on the bus: `dbc` (the default) or `canopen`.
+    pub profile: Profile,
 }
 
 impl Default for HilConfig {
@@ -123,6 +195,7 @@ impl Default for HilConfig {
             max_alive_delta: 1,
             publish_every_ticks: 10,
             encoder_counts_per_rev: 8192,
+            profile: Profile::Dbc,
         }
     }
 }

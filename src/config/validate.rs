@@ -313,6 +313,27 @@ impl Config {
                 });
             }
         }
+        let ids = self.canopen.node_ids();
+        for (i, a) in ids.iter().enumerate() {
+            if ids[..i].contains(a) || *a == self.canopen.master_node_id {
+                return Err(ConfigError::Invalid {
+                    key: "canopen.*_node_id",
+                    value: a.to_string(),
+                    rule: "every node id (the plant's five and the master's) must be different"
+                        .into(),
+                });
+            }
+        }
+        if self.hil.profile == super::Profile::Canopen {
+            let per_mille = h.max_drive_torque_nm / self.canopen.motor_rated_torque_nm * 1e3;
+            if per_mille > 32_767.0 {
+                return Err(bad(
+                    "canopen.motor_rated_torque_nm",
+                    self.canopen.motor_rated_torque_nm,
+                    format!("hil.max_drive_torque_nm is {per_mille:.0} per mille of it; the 16-bit torque objects reach 32767"),
+                ));
+            }
+        }
         let sim = &self.sim;
         positive("sim.dt_s", sim.dt_s)?;
         if sim.dt_s > 0.1 {

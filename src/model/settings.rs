@@ -76,6 +76,8 @@ pub struct LoopSettings {
     pub(crate) fault_seed: u64,
     /// Lockstep: wall-clock silence of an armed controller that trips the watchdog, ns.
     pub(crate) lockstep_silence_ns: u64,
+    /// The CANopen profile's nodes, when it is the codec (`None`: the DBC).
+    pub(crate) canopen: Option<crate::can::canopen::CanOpenSettings>,
 }
 
 impl LoopSettings {
@@ -108,6 +110,18 @@ impl LoopSettings {
             max_alive_delta: h.max_alive_delta,
             fault_seed: cfg.sensors.seed,
             lockstep_silence_ns: (h.lockstep_silence_s * 1e9).round() as u64,
+            canopen: (h.profile == config::Profile::Canopen).then(|| {
+                let c = &cfg.canopen;
+                crate::can::canopen::CanOpenSettings {
+                    node_ids: c.node_ids(),
+                    master_node_id: c.master_node_id,
+                    rated_torque_nm: c.motor_rated_torque_nm,
+                    max_torque_nm: h.max_drive_torque_nm,
+                    heartbeat_ms: c.heartbeat_producer_ms,
+                    consumer_heartbeat_ms: c.heartbeat_consumer_ms,
+                    counts_per_rev: h.encoder_counts_per_rev,
+                }
+            }),
         }
     }
 

@@ -21,7 +21,9 @@ use super::record::{Record, Recorder};
 use super::snapshot::{LiveView, SnapshotCell, SnapshotWriter};
 use super::source::{Admit, Client, SessionEnd};
 use super::stats::{Counters, PhaseHists, SharedCounters, StatsPipe};
-use crate::can::command::{CommandChecker, RejectCounters};
+use crate::can::canopen::profile::{PlantView, Trouble};
+use crate::can::canopen::CanOpen;
+use crate::can::command::{CommandChecker, Reject, RejectCounters};
 use crate::can::{Bus, BusError, Frame};
 use crate::model::settings::LoopSettings;
 use crate::plant::hoist::{HoistData, HoistParams};
@@ -121,7 +123,14 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     last_command_ns: Option<u64>,
     got_command: bool,
     phase_t0: u64,
+    /// The CANopen profile, when it is the codec (the DBC's checker and frames otherwise).
+    canopen: Option<Box<CanOpen>>,
+    /// CANopen frames drained for sending.
+    co_out: [Frame; CO_OUT],
 }
+
+/// Most CANopen frames sent in one drain (the rest wait in the nodes' queues).
+const CO_OUT: usize = 48;
 
 impl<B: Bus, H: TickHooks> std::fmt::Debug for HilLoop<B, H> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -177,6 +186,8 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             last_command_ns: None,
             got_command: false,
             phase_t0: 0,
+            canopen: settings.canopen.map(|c| Box::new(CanOpen::new(c))),
+            co_out: [Frame::default(); CO_OUT],
         };
         if let Some(r) = s.recorder.as_mut() {
             r.push(Record::Trace(s.data.out));
@@ -374,6 +385,15 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 }
             }
         }
+        if let Some(co) = self.canopen.as_mut() {
+            let now_us = (self.data.tick + 1) * self.settings.period_ns / 1000;
+            if co.advance(now_us) {
+                // The master's heartbeat is lost: the drive faulted (EMCY 0x8130) and the
+                // watchdog policy applies, as for silence.
+                self.trip_watchdog();
+            }
+            self.flush_canopen();
+        }
         if !self.got_command && self.latch.listen(t.listened_ns, self.settings.watchdog_ns) {
             Counters::add(&self.counters.watchdog_trips, 1);
             if let Some(c) = self.source.end_session() {
@@ -455,6 +475,15 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Encode the due plant frames and write them; the live snapshot.
     fn publish(&mut self, force: bool) {
         let tick = self.data.tick;
+        if self.canopen.is_some() {
+            // CANopen: every tick (TPDOs follow the SYNCs, heartbeats and event timers
+            // plant time); the live view at the publish rate.
+            self.publish_canopen();
+            if force || tick.is_multiple_of(self.settings.publish_every) {
+                self.publish_view();
+            }
+            return;
+        }
         if !(force || tick.is_multiple_of(self.settings.publish_every)) {
             return;
         }
@@ -471,21 +500,84 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         self.flags = StatusFlags::default();
         for i in 0..self.frames.len() {
             let f = self.frames[i];
-            if !self.faults.on_tx() {
-                Counters::add(&self.counters.injected_tx_dropped, 1);
-                continue;
-            }
-            match self.bus.send(&f) {
-                Ok(()) => {
-                    Counters::add(&self.counters.frames_tx, 1);
-                    if let Some(r) = self.recorder.as_mut() {
-                        r.push(Record::Tx(f));
-                    }
-                }
-                Err(e) => self.bus_error(e),
-            }
+            self.send_frame(f);
         }
         self.publish_view();
+    }
+
+    /// The CANopen nodes see this tick's plant: process objects, a new trouble's EMCY, the
+    /// TPDOs of a SYNC, heartbeats; then their frames go out.
+    fn publish_canopen(&mut self) {
+        let o = &self.data.out;
+        let s = &o.hoist.sensed;
+        let trouble = match self.data.fault {
+            Some(PlantFault::Numerical) | Some(PlantFault::BadInput) => Some(Trouble::Numerical),
+            Some(PlantFault::GeometryLimit) => Some(Trouble::Geometry),
+            None if self.latch.safe => match self.latch.cause {
+                Some(SafeCause::Watchdog) => Some(Trouble::Watchdog),
+                Some(SafeCause::Supervision) => Some(Trouble::Supervision(
+                    self.data.hoist.sup.last.map_or(0, |t| t.function as u8 + 1),
+                )),
+                Some(SafeCause::ShaftEmergencyStop) => Some(Trouble::ShaftEmergencyStop),
+                Some(SafeCause::Stall) => Some(Trouble::Stall),
+                Some(SafeCause::Handover) => Some(Trouble::Handover),
+                Some(SafeCause::CommandedEmergencyStop) | None => None,
+            },
+            None => None,
+        };
+        let view = PlantView {
+            now_us: self.data.tick * self.settings.period_ns / 1000,
+            drum_count: s.encoder_count,
+            drum_speed_rad_s: o.drum_speed_rad_s,
+            torque_nm: o.drive_torque_nm,
+            cabin_depth_m: s.cabin_depth_m,
+            cabin_speed_m_s: [o.cabin[0].velocity_m_s, o.cabin[1].velocity_m_s],
+            tension_n: s.tension_n,
+            trouble,
+            fault_clearable: self.data.fault.is_none(),
+        };
+        if let Some(co) = self.canopen.as_mut() {
+            let sat = co.publish(&view);
+            if sat > 0 {
+                Counters::add(&self.counters.saturated_signals, sat as u64);
+            }
+        }
+        self.flush_canopen();
+    }
+
+    /// Send every frame the CANopen nodes queued (SDO answers at once, in any driver).
+    fn flush_canopen(&mut self) {
+        let t_us = self.data.tick * self.settings.period_ns / 1000;
+        loop {
+            let n = match self.canopen.as_mut() {
+                Some(co) => co.drain(&mut self.co_out, t_us),
+                None => 0,
+            };
+            for i in 0..n {
+                let f = self.co_out[i];
+                self.send_frame(f);
+            }
+            if n < CO_OUT {
+                break;
+            }
+        }
+    }
+
+    /// One plant frame through the injected bus faults onto the bus, counted and recorded.
+    fn send_frame(&mut self, f: Frame) {
+        if !self.faults.on_tx() {
+            Counters::add(&self.counters.injected_tx_dropped, 1);
+            return;
+        }
+        match self.bus.send(&f) {
+            Ok(()) => {
+                Counters::add(&self.counters.frames_tx, 1);
+                if let Some(r) = self.recorder.as_mut() {
+                    r.push(Record::Tx(f));
+                }
+            }
+            Err(e) => self.bus_error(e),
+        }
     }
 
     /// Every plant frame of the current state into `self.frames`; returns the signals sent
@@ -659,6 +751,9 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Check and apply a frame that got past the bus faults: the frame's own checks, then
     /// whether its client is the command source, then the sequence (alive counter, range).
     fn accept(&mut self, f: Frame) -> bool {
+        if self.canopen.is_some() {
+            return self.accept_canopen(f);
+        }
         let client = (f.client as usize).min(Counters::CLIENT_SLOTS - 1);
         let who = Client {
             number: f.client,
@@ -701,6 +796,69 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 false
             }
         }
+    }
+
+    /// A frame under the CANopen profile: command authority for everything addressed to
+    /// the plant's nodes, then the nodes; a changed drive command is latched. True for a
+    /// SYNC (the lockstep tick).
+    fn accept_canopen(&mut self, f: Frame) -> bool {
+        let client = (f.client as usize).min(Counters::CLIENT_SLOTS - 1);
+        let who = Client {
+            number: f.client,
+            conn: f.conn,
+        };
+        let plant_safe = self.mode() != Mode::Running;
+        let addressed = self.canopen.as_ref().is_some_and(|co| co.addressed(&f));
+        if addressed {
+            match self.source.admit(who, plant_safe) {
+                Admit::Source => {}
+                Admit::NewSource { previous, how } => {
+                    Counters::add(&self.counters.command_source_changes, 1);
+                    self.counters
+                        .command_source
+                        .store(client as u64, std::sync::atomic::Ordering::Relaxed);
+                    self.bus.set_commander(Some((who.number, who.conn)));
+                    self.event(LoopEventKind::CommandSource {
+                        client: who,
+                        previous,
+                        how,
+                    });
+                }
+                Admit::Reject => {
+                    let r = self.checker.reject_source();
+                    self.count_reject(r, client);
+                    return false;
+                }
+            }
+        }
+        let Some(co) = self.canopen.as_mut() else {
+            return false;
+        };
+        let r = co.on_frame(&f);
+        let cmd = r.command.then(|| co.command());
+        self.flush_canopen();
+        if r.lost_master {
+            self.trip_watchdog();
+        }
+        if let Some(c) = cmd {
+            self.latch
+                .apply(c.torque_nm, c.enable, c.brake_release, c.emergency_stop);
+            self.got_command = true;
+            Counters::add(&self.counters.commands, 1);
+            Counters::add(&self.counters.client_commands[client], 1);
+        }
+        if let Some(rej) = r.reject {
+            self.checker.rejected.by_kind[rej as usize] += 1;
+            self.count_reject(rej, client);
+        }
+        r.sync
+    }
+
+    fn count_reject(&mut self, r: Reject, client: usize) {
+        Counters::add(&self.counters.rejected, 1);
+        Counters::add(&self.counters.rejected_by_kind[r as usize], 1);
+        Counters::add(&self.counters.client_rejected[client], 1);
+        self.flags.bad_input = true;
     }
 
     fn bus_error(&mut self, e: BusError) {
@@ -807,6 +965,11 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// presence beacon before the first command: a controller waits for it, so no command is
     /// sent before the plant listens; on SocketCAN such a frame would simply be lost).
     pub(crate) fn publish_status_only(&mut self) {
+        if let Some(co) = self.canopen.as_mut() {
+            co.heartbeats_now();
+            self.flush_canopen();
+            return;
+        }
         let input = self.input();
         self.encode_frames(&input, false);
         let f = self.frames[PLANT_FRAMES - 1];

@@ -6,6 +6,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod canopen_e2e;
 mod e2e_socketcand;
 mod realtime_e2e;
 mod verdicts;

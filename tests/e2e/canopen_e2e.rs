@@ -1,0 +1,161 @@
+//! The CANopen profile against a stock CANopen master (python `canopen` with the shipped EDS
+//! files, tools/canopen_master.py and tools/canopen_checks.py): a lockstep trip that replays
+//! bit for bit, and every CiA 301/402 service with its bad inputs in real time.
+
+use crate::common;
+
+use common::repo;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// Both tests start a plant and a Python master; one at a time on a 2-core machine (the
+/// lockstep plant's 0.5 s silence watchdog, the real-time plant's timing).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The rehearsal shaft with cabin 1's target at `target_m` and `extra` lines in `[hil]`.
+fn shaft(dir: &Path, target_m: f64, extra_hil: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo("config/rehearsal-shaft.toml"))
+        .unwrap()
+        .replace(
+            "target_depth1_m = 30.0",
+            &format!("target_depth1_m = {target_m:.1}"),
+        )
+        .replace("[hil]\n", &format!("[hil]\n{extra_hil}"));
+    assert!(text.contains(&format!("target_depth1_m = {target_m:.1}")) && text.contains(extra_hil));
+    let p = dir.join("shaft.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+#[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
+fn a_stock_canopen_master_drives_a_lockstep_trip_to_the_target_that_replays_bit_identically() {
+    let py = common::python_with(&["canopen"]);
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = shaft(dir.path(), 800.0, "");
+    let rec = dir.path().join("rec");
+    let (p, port) = common::spawn_announcing_port(
+        common::socketcand_plant(&cfg)
+            .args([
+                "--profile",
+                "canopen",
+                "--lockstep",
+                "--exit-on-safe-stop-s",
+                "1",
+                "--record",
+            ])
+            .arg(&rec)
+            .stderr(Stdio::null()),
+    );
+    let master = common::succeeds(
+        Command::new(py)
+            .arg(repo("tools/canopen_master.py"))
+            .args(["--lockstep", "--port", &port.to_string(), "--config"])
+            .arg(&cfg)
+            .arg("--eds-dir")
+            .arg(repo("can-dbc/eds")),
+        "the CANopen master",
+    );
+    let out = p.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\nmaster: {master}");
+    assert!(stdout.contains("verdict: PASS"), "{stdout}");
+    assert!(stdout.contains("after parking the hoist"), "{stdout}");
+    let c = hoistsim::record::trace::read_columns(
+        &rec.join("trace.csv"),
+        &["cabin1_depth_m", "drum_stuck"],
+    )
+    .unwrap();
+    let n = c[0].len();
+    let cfgv = hoistsim::config::Config::load(&cfg).unwrap();
+    let p = hoistsim::model::params(&cfgv);
+    let target = 800.0 + p.static_elongation_m(0, 800.0);
+    eprintln!(
+        "canopen lockstep trip: cabin 1 at {} m, target {target} m; master: {master}",
+        c[0][n - 1]
+    );
+    assert!(
+        (c[0][n - 1] - target).abs() < 0.5,
+        "cabin 1 stopped at {} m, target {target} m",
+        c[0][n - 1]
+    );
+    assert_eq!(c[1][n - 1], 1.0, "the brake holds");
+    let r = common::succeeds(
+        Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .arg("replay")
+            .arg(&rec),
+        "replay",
+    );
+    assert!(r.contains("trace identical"), "{r}");
+}
+
+#[test]
+#[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
+fn every_canopen_service_and_bad_input_answers_a_stock_master_as_cia_301_and_402_say() {
+    let py = common::python_with(&["canopen"]);
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut invalid = Vec::new();
+    for attempt in 1..=3 {
+        let dir = tempfile::tempdir().unwrap();
+        // The watchdog (2 s) well above the heartbeat time-out the checks configure (150 ms):
+        // the heartbeat consumer, not the watchdog, must fault the drive.
+        let cfg = shaft(
+            dir.path(),
+            800.0,
+            "watchdog_ms = 2000.0\nprofile = \"canopen\"\n",
+        );
+        let (p, port) = common::spawn_announcing_port(
+            common::socketcand_plant(&cfg)
+                .args(["--duration-s", "60", "--exit-on-safe-stop-s", "1"])
+                .stderr(Stdio::null()),
+        );
+        let checks = Command::new(py)
+            .arg(repo("tools/canopen_checks.py"))
+            .args([
+                "--port",
+                &port.to_string(),
+                "--drum-radius-m",
+                "2.25",
+                "--eds-dir",
+            ])
+            .arg(repo("can-dbc/eds"))
+            .output()
+            .unwrap();
+        let out = p.wait_with_output().unwrap();
+        let plant = String::from_utf8_lossy(&out.stdout);
+        let report = format!(
+            "{}{}",
+            String::from_utf8_lossy(&checks.stdout),
+            String::from_utf8_lossy(&checks.stderr)
+        );
+        eprintln!("attempt {attempt}:\n{report}\n{plant}");
+        if !checks.status.success() && plant.contains("timing invalid") {
+            invalid.push(report);
+            continue;
+        }
+        assert!(checks.status.success(), "{report}\n{plant}");
+        assert!(report.contains("all CANopen checks passed"), "{report}");
+        // The plant counted what it refused: the SDO aborts, the forbidden transition and
+        // the short RPDO; its verdict names the heartbeat loss's watchdog trip.
+        for counter in [
+            "rejected_sdo_abort",
+            "rejected_cia402_transition",
+            "rejected_dlc",
+        ] {
+            assert!(
+                plant
+                    .lines()
+                    .any(|l| l.trim_start().starts_with(counter) && !l.trim_end().ends_with(" 0")),
+                "{counter} in {plant}"
+            );
+        }
+        assert!(plant.contains("verdict: FAILED"), "{plant}");
+        assert!(plant.contains("watchdog"), "{plant}");
+        return;
+    }
+    panic!(
+        "the host stalled the plant in all three attempts:\n{}",
+        invalid.join("\n---\n")
+    );
+}
