@@ -239,7 +239,11 @@ mod tests {
         assert_eq!(d.state, S::FaultReactionActive);
         d.settle();
         assert_eq!(d.state.statusword_bits(), 0x0018);
-        assert_eq!(d.write(0x0F, true), Transition::Same, "a repeated word asks nothing");
+        assert_eq!(
+            d.write(0x0F, true),
+            Transition::Same,
+            "a repeated word asks nothing"
+        );
         assert_eq!(d.write(0x07, true), Transition::Forbidden);
         assert_eq!(
             d.write(0x80, false),

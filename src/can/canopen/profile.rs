@@ -456,6 +456,36 @@ impl CanOpen {
         sat + sat32
     }
 
+    /// One bus-side step as the loop does it, for tests and fuzzing: `f` received (authority
+    /// granted), plant time advanced to `now_us`, a view of a plant at rest published, and
+    /// the frames the nodes queued moved into `out`. Returns how many; whether the frame was
+    /// a SYNC, a changed command or refused, as the loop would count it.
+    pub fn feed(&mut self, f: &Frame, now_us: u64, out: &mut [Frame]) -> (usize, bool, bool, bool) {
+        let r = self.on_frame(f);
+        if r.command {
+            let _ = self.command();
+        }
+        self.advance(now_us);
+        let view = PlantView {
+            now_us,
+            drum_count: 0,
+            drum_speed_rad_s: 0.0,
+            torque_nm: 0.0,
+            cabin_depth_m: [930.0, 30.0],
+            cabin_speed_m_s: [0.0; 2],
+            tension_n: [[4.0e5, 3.9e5], [2.5e5, 2.4e5]],
+            trouble: None,
+            fault_clearable: true,
+        };
+        self.publish(&view);
+        (
+            self.drain(out, now_us),
+            r.sync,
+            r.command,
+            r.reject.is_some(),
+        )
+    }
+
     /// Every node's heartbeat now (the lockstep presence beacon before the first SYNC).
     pub(crate) fn heartbeats_now(&mut self) {
         for n in self.nodes.iter_mut() {
