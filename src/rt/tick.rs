@@ -997,6 +997,11 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         self.mode_event();
     }
 
+    /// The CANopen profile's nodes, when it is the codec (tests, the final statistics).
+    pub fn canopen(&self) -> Option<&CanOpen> {
+        self.canopen.as_deref()
+    }
+
     /// Hand the histograms gathered so far to the statistics side.
     pub(crate) fn publish_stats(&mut self) {
         self.pipe.publish();

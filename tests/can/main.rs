@@ -7,6 +7,7 @@
 mod common;
 
 mod can_codec;
+mod canopen_profile;
 mod hostile_clients;
 mod prop_codec;
 mod socketcan_open;

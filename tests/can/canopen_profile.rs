@@ -1,0 +1,197 @@
+//! The CANopen profile inside the loop, in process (virtual time, an in-memory bus): the same
+//! command gives the same trace twice, a SYNC storm and a missing SYNC follow the loop's
+//! policies, and a trip of the plant's safe state faults the drive with its EMCY code.
+
+use crate::common;
+
+use hoistsim::can::memory::MemoryBus;
+use hoistsim::can::{Bus, Frame};
+use hoistsim::config::{Config, Profile};
+
+fn shaft() -> Config {
+    let mut c = common::config("rehearsal-shaft.toml");
+    c.hil.profile = Profile::Canopen;
+    c
+}
+
+fn send(bus: &mut MemoryBus, id: u32, data: &[u8]) {
+    bus.send(&Frame::new(id, false, data, 0)).unwrap();
+}
+
+fn drain(bus: &mut MemoryBus) -> Vec<Frame> {
+    let mut v = Vec::new();
+    while let Ok(Some(f)) = bus.recv() {
+        v.push(f);
+    }
+    v
+}
+
+fn rpdo(bus: &mut MemoryBus, cw: u16, torque_pm: i16) {
+    let c = cw.to_le_bytes();
+    let t = torque_pm.to_le_bytes();
+    send(bus, 0x201, &[c[0], c[1], t[0], t[1]]);
+}
+
+/// The drive's statusword in its last TPDO1 among `frames`.
+fn statusword(frames: &[Frame]) -> Option<u16> {
+    frames
+        .iter()
+        .rev()
+        .find(|f| f.id == 0x181)
+        .map(|f| u16::from_le_bytes([f.payload()[0], f.payload()[1]]))
+}
+
+fn emcy_codes(frames: &[Frame]) -> Vec<u16> {
+    frames
+        .iter()
+        .filter(|f| f.id == 0x81)
+        .map(|f| u16::from_le_bytes([f.payload()[0], f.payload()[1]]))
+        .collect()
+}
+
+/// Start every node, enable the drive with `hold_pm` per mille (one SYNC per tick).
+fn enable(lp: &mut common::MemoryLoop, bus: &mut MemoryBus, hold_pm: i16) -> Vec<Frame> {
+    send(bus, 0x000, &[0x01, 0]);
+    let mut seen = Vec::new();
+    for cw in [0x06, 0x07, 0x0F] {
+        rpdo(bus, cw, hold_pm);
+        send(bus, 0x80, &[]);
+        common::vtick(lp);
+        seen.extend(drain(bus));
+    }
+    seen
+}
+
+/// The holding torque of the rehearsal shaft at rest, per mille of the default 1.5 MN m.
+fn hold_pm(lp: &common::MemoryLoop) -> i16 {
+    let t = lp.outputs().hoist.sensed.tension_n;
+    let radius = 2.25;
+    (radius * (t[0][0] - t[1][0]) / 1.5e6 * 1e3).round() as i16
+}
+
+fn trip(ticks: usize) -> (Vec<hoistsim::plant::Outputs>, Vec<Frame>) {
+    let (mut lp, mut bus, _c) = common::memory_loop(&shaft());
+    common::vtick(&mut lp);
+    drain(&mut bus);
+    let hold = hold_pm(&lp);
+    let mut frames = enable(&mut lp, &mut bus, hold);
+    let mut outs = Vec::new();
+    for k in 0..ticks {
+        rpdo(&mut bus, 0x0F, hold + (k / 10) as i16);
+        send(&mut bus, 0x80, &[]);
+        common::vtick(&mut lp);
+        frames.extend(drain(&mut bus));
+        outs.push(*lp.outputs());
+    }
+    (outs, frames)
+}
+
+#[test]
+fn the_same_canopen_commands_give_a_bit_identical_trace_and_the_same_frames() {
+    let (a, fa) = trip(1500);
+    let (b, fb) = trip(1500);
+    assert_eq!(a, b, "trace");
+    assert_eq!(fa, fb, "frames");
+    assert_eq!(
+        statusword(&fa).map(|s| s & 0x6F),
+        Some(0x27),
+        "operation enabled"
+    );
+    assert!(
+        a.last().unwrap().drive_torque_nm > 0.0,
+        "the drive applies the target torque"
+    );
+}
+
+#[test]
+fn a_sync_storm_gives_one_set_of_tpdos_per_tick_and_every_sync_is_counted() {
+    let (mut lp, mut bus, _c) = common::memory_loop(&shaft());
+    send(&mut bus, 0x000, &[0x01, 0]);
+    common::vtick(&mut lp);
+    drain(&mut bus);
+    for _ in 0..40 {
+        send(&mut bus, 0x80, &[]);
+    }
+    common::vtick(&mut lp);
+    let f = drain(&mut bus);
+    assert_eq!(f.iter().filter(|f| f.id == 0x181).count(), 1, "{f:?}");
+    assert_eq!(lp.canopen().unwrap().counters().syncs, 40);
+    assert_eq!(
+        lp.ticks(),
+        2,
+        "a SYNC storm does not step the plant faster in real time"
+    );
+}
+
+#[test]
+fn without_sync_no_tpdo_goes_out_and_rpdo_silence_faults_the_drive_with_emcy_0x8250() {
+    let cfg = shaft();
+    let (mut lp, mut bus, counters) = common::memory_loop(&cfg);
+    common::vtick(&mut lp);
+    drain(&mut bus);
+    let hold = hold_pm(&lp);
+    enable(&mut lp, &mut bus, hold);
+    // RPDOs go on without SYNC: applied (type 255), no TPDOs, no watchdog.
+    for _ in 0..50 {
+        rpdo(&mut bus, 0x0F, hold);
+        common::vtick(&mut lp);
+        let f = drain(&mut bus);
+        assert!(
+            f.iter()
+                .all(|f| f.id & 0x780 != 0x180 && f.id & 0x780 != 0x280),
+            "{f:?}"
+        );
+    }
+    assert_eq!(
+        counters
+            .watchdog_trips
+            .load(std::sync::atomic::Ordering::Relaxed),
+        0
+    );
+    // Silence: past the watchdog the drive faults with the RPDO time-out's EMCY.
+    let watchdog_ticks = (cfg.hil.watchdog_socketcan_ms / (cfg.sim.dt_s * 1e3)).ceil() as usize + 2;
+    let mut f = Vec::new();
+    for _ in 0..watchdog_ticks {
+        common::vtick(&mut lp);
+        f.extend(drain(&mut bus));
+    }
+    assert_eq!(
+        counters
+            .watchdog_trips
+            .load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
+    assert_eq!(emcy_codes(&f), vec![0x8250], "{f:?}");
+    send(&mut bus, 0x80, &[]);
+    common::vtick(&mut lp);
+    let sw = statusword(&drain(&mut bus)).unwrap();
+    assert_eq!(sw & 0x4F, 0x08, "fault: 0x{sw:04X}");
+}
+
+#[test]
+fn the_shafts_emergency_stop_faults_the_drive_with_0xff20_and_a_fault_reset_clears_it_with_emcy_0()
+{
+    let (mut lp, mut bus, _c) = common::memory_loop(&shaft());
+    common::vtick(&mut lp);
+    drain(&mut bus);
+    let hold = hold_pm(&lp);
+    enable(&mut lp, &mut bus, hold);
+    lp.apply(hoistsim::rt::action::Action::EmergencyStop, true);
+    rpdo(&mut bus, 0x0F, hold);
+    send(&mut bus, 0x80, &[]);
+    common::vtick(&mut lp);
+    let f = drain(&mut bus);
+    assert_eq!(emcy_codes(&f), vec![0xFF20], "{f:?}");
+    // A second SYNC: fault reaction is over, the drive is in fault.
+    rpdo(&mut bus, 0x0F, hold);
+    send(&mut bus, 0x80, &[]);
+    common::vtick(&mut lp);
+    assert_eq!(statusword(&drain(&mut bus)).unwrap() & 0x4F, 0x08);
+    // Fault reset: EMCY 0x0000, switch on disabled.
+    rpdo(&mut bus, 0x80, 0);
+    send(&mut bus, 0x80, &[]);
+    common::vtick(&mut lp);
+    let f = drain(&mut bus);
+    assert_eq!(emcy_codes(&f), vec![0x0000], "{f:?}");
+    assert_eq!(statusword(&f).unwrap() & 0x4F, 0x40);
+}
