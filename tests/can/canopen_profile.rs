@@ -195,3 +195,83 @@ fn the_shafts_emergency_stop_faults_the_drive_with_0xff20_and_a_fault_reset_clea
     assert_eq!(emcy_codes(&f), vec![0x0000], "{f:?}");
     assert_eq!(statusword(&f).unwrap() & 0x4F, 0x40);
 }
+
+#[test]
+#[ignore = "needs python3 (tools/test runs it)"]
+fn the_shipped_eds_files_pass_the_cia_306_rules_of_an_independent_checker() {
+    let py = common::python_with(&["configparser"]);
+    let eds: Vec<_> = std::fs::read_dir(common::repo("can-dbc/eds"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(eds.len(), 5, "{eds:?}");
+    let out = common::succeeds(
+        std::process::Command::new(py)
+            .arg(common::repo("tools/eds_check.py"))
+            .args(&eds),
+        "tools/eds_check.py",
+    );
+    assert_eq!(
+        out.lines().filter(|l| l.starts_with("ok: ")).count(),
+        5,
+        "{out}"
+    );
+}
+
+/// python `canopen` imports every EDS (for node ids 1-5, as the config's defaults), and every
+/// numeric default it reads (but the live process values the plant writes each tick: the
+/// read-only, PDO-mappable ones) is what the node's SDO server answers: the EDS and the device
+/// cannot disagree.
+#[test]
+#[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
+fn python_canopen_imports_every_eds_and_its_defaults_are_what_the_nodes_serve() {
+    let py = common::python_with(&["canopen"]);
+    let script = r#"
+import canopen, sys
+for node, stem in enumerate(["hoist-drive", "shaft-encoder-cabin1", "shaft-encoder-cabin2", "drum-encoder", "rope-load-cells"], 1):
+    od = canopen.import_od(f"{sys.argv[1]}/{stem}.eds", node_id=node)
+    for obj in od.values():
+        vs = obj.values() if hasattr(obj, "values") else [obj]
+        for v in vs:
+            live = v.access_type == "ro" and v.pdo_mappable
+            if isinstance(v.default, int) and not live:
+                print(node, v.index, v.subindex, v.default & 0xFFFFFFFF)
+"#;
+    let out = common::succeeds(
+        std::process::Command::new(py)
+            .args(["-c", script])
+            .arg(common::repo("can-dbc/eds")),
+        "python canopen's EDS import",
+    );
+    let mut co = hoistsim::can::canopen::CanOpen::new(Default::default());
+    let mut buf = [Frame::default(); 64];
+    co.feed(&Frame::default(), 0, &mut buf); // the boot-ups out of the way
+    let mut checked = 0;
+    for line in out.lines() {
+        let w: Vec<u64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+        let (node, index, sub, want) = (w[0] as u32, w[1] as u16, w[2] as u8, w[3] as u32);
+        let i = index.to_le_bytes();
+        let req = Frame::new(0x600 + node, false, &[0x40, i[0], i[1], sub, 0, 0, 0, 0], 0);
+        let (n, ..) = co.feed(&req, 0, &mut buf);
+        let resp = buf[..n]
+            .iter()
+            .find(|f| f.id == 0x580 + node)
+            .unwrap_or_else(|| panic!("no SDO answer for node {node} 0x{index:04X}:{sub}"));
+        let p = resp.payload();
+        assert_eq!(
+            p[0] & 0xE0,
+            0x40,
+            "node {node} 0x{index:04X}:{sub} aborted: {p:02X?}"
+        );
+        let got = u32::from_le_bytes([p[4], p[5], p[6], p[7]]);
+        let bytes = 4 - ((p[0] >> 2) & 3) as u32;
+        let mask = if bytes == 4 {
+            u32::MAX
+        } else {
+            (1 << (8 * bytes)) - 1
+        };
+        assert_eq!(got & mask, want & mask, "node {node} 0x{index:04X}:{sub}");
+        checked += 1;
+    }
+    assert!(checked > 80, "only {checked} defaults compared:\n{out}");
+}

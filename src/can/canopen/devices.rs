@@ -284,7 +284,7 @@ fn drive(d: &mut Dictionary, c: &DeviceConstants) {
     let ro = |n, t, v| sub(0, n, t, Access::Ro, true, v);
     d.var(0x603F, ro("Error code", T::U16, 0));
     d.var(0x6040, rw("Controlword", T::U16, 0));
-    d.var(0x6041, ro("Statusword", T::U16, 0x0040));
+    d.var(0x6041, ro("Statusword", T::U16, 0x0240));
     d.var(
         0x605A,
         sub(0, "Quick stop option code", T::I16, Access::Rw, false, 2).range(0, 2),
