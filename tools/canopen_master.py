@@ -12,8 +12,9 @@ Boot: wait for the drive's heartbeat, NMT pre-operational, SDO configuration (mo
 master, the PDO mapping read back over SDO), NMT start. Cycle: RPDO1 (controlword, target torque
 in per mille of 0x6076), then SYNC; the nodes answer with their TPDOs; the master's heartbeat
 every 100 cycles. CiA 402: shutdown, switch on, enable operation with the holding torque from
-the load cells, the trip (PD on the drum's position actual value plus feed-forward, as
-tools/py_controller.py), settle, disable operation (the brake applies), shutdown.
+the load cells and controlword bit 14 (hoistsim's "hold the brake") for 0.2 s, the trip (PD on
+the drum's position actual value plus feed-forward, as tools/py_controller.py), settle, bit 14
+again for 1.5 s while the brake engages, disable operation, shutdown.
 
 --lockstep: the plant steps once per SYNC; the master waits for the drive's last TPDO of each
 SYNC. Otherwise the master paces itself at --rate-hz against the plant's real-time loop.
@@ -183,25 +184,29 @@ def main() -> int:
     pos0 = fb["pos"]
     cycle(0x06, hold0)
     cycle(0x07, hold0)
-    for _ in range(5):
-        cycle(0x0F, hold0)
+    # Operation enabled with controlword bit 14 (hoistsim's manufacturer-specific "hold the
+    # brake"): the drive holds the shaft against the applied brake for 0.2 s before it lifts.
+    for _ in range(int(0.2 * a.rate_hz)):
+        cycle(0x400F, hold0)
     if fb["sw"] & 0x6F != 0x27:
         print(json.dumps({"error": "operation not enabled", "statusword": fb["sw"], "emcy": emcys}))
         return 2
     n_trip = int(round((law.end_s + a.settle_s) * a.rate_hz))
-    for k in range(n_trip):
+    n_brake = int(1.5 * a.rate_hz)
+    for k in range(n_trip + n_brake):
         t = k * dt
         s, v, acc = law.at(min(t, law.end_s))
         theta = (fb["pos"] - pos0) * 2 * math.pi / cpr
         omega = fb["vel"] * 2 * math.pi / cpr
         hold = hold0 - 2 * g * r * (rho_c - rho_b) * sign * s
         u = hold + m_eq * r * acc * sign + kp * (sign * s / r - theta) + kd * (sign * v / r - omega)
-        cycle(0x0F, u)
+        # After the trip and the settling: the brake applies while the drive still holds
+        # (1.5 s, the brake's dead time and rise), then operation is disabled.
+        cycle(0x0F if k < n_trip else 0x400F, u)
         if fb["sw"] & 0x08:
             break
-    hold = hold0 - 2 * g * r * (rho_c - rho_b) * sign * law.d
-    for _ in range(int(1.5 * a.rate_hz)):
-        cycle(0x07, 0.0)  # disable operation: torque off, the brake applies
+    for _ in range(int(0.2 * a.rate_hz)):
+        cycle(0x07, 0.0)  # disable operation: torque off, the brake holds
     for _ in range(int(0.2 * a.rate_hz)):
         cycle(0x06, 0.0)
     gc.enable()

@@ -165,6 +165,11 @@ pub struct CanOpenCounters {
 
 const DRIVE: usize = 0;
 
+/// Controlword bit 14 (manufacturer-specific in CiA 402): keep the safety brake applied while
+/// operation is enabled, so the drive holds its torque against the brake before a trip and
+/// while the brake engages after it (the DBC's `DriveEnable` without `BrakeRelease`).
+pub(crate) const BRAKE_HOLD: u16 = 1 << 14;
+
 /// The five nodes.
 #[derive(Debug, Clone)]
 pub struct CanOpen {
@@ -353,10 +358,11 @@ impl CanOpen {
         let per_mille = d.od.get(0x6071, 0) as u16 as i16 as f64;
         let enable = d.drive.enabled();
         let estop = std::mem::take(&mut d.quick_stop);
+        let hold_brake = d.drive.controlword & BRAKE_HOLD != 0;
         DriveCommand {
             torque_nm: per_mille * self.settings.rated_torque_nm / 1e3,
             enable,
-            brake_release: enable,
+            brake_release: enable && !hold_brake,
             emergency_stop: estop,
         }
     }
