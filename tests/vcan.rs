@@ -179,6 +179,64 @@ json.dump(out, sys.stdout)
         }
     }
 
+    /// The CANopen profile over real SocketCAN: the reference controller as the CANopen
+    /// master (NMT, SDO configuration, RPDO1 + SYNC per tick) drives the short trip in
+    /// lockstep; on the wire every SYNC is answered by the drive's TPDO1, none lost.
+    #[test]
+    fn canopen_lockstep_trip_over_vcan_with_the_reference_controller_as_master() {
+        let iface = "vcan12";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let cap = dir.path().join("capture.log");
+        let mut dump = Command::new("candump")
+            .args(["-L", "-r", "16777216", iface])
+            .stdout(std::fs::File::create(&cap).unwrap())
+            .spawn()
+            .unwrap();
+        let p = plant(
+            &cfg,
+            iface,
+            &[
+                "--profile",
+                "canopen",
+                "--lockstep",
+                "--exit-on-safe-stop-s",
+                "0.2",
+            ],
+        );
+        let c = Command::new(exe())
+            .arg("controller")
+            .arg(&cfg)
+            .args([
+                "--bus",
+                &format!("socketcan:{iface}"),
+                "--lockstep",
+                "--profile",
+                "canopen",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            c.status.success(),
+            "the CANopen master's trip over vcan: {}{}",
+            String::from_utf8_lossy(&c.stdout),
+            String::from_utf8_lossy(&c.stderr)
+        );
+        ended_well(p);
+        let _ = dump.kill();
+        let _ = dump.wait();
+        let log = std::fs::read_to_string(&cap).unwrap();
+        let count = |id: &str| {
+            log.lines()
+                .filter(|l| l.contains(&format!(" {id}#")))
+                .count()
+        };
+        let (syncs, tpdos) = (count("080"), count("181"));
+        assert!(syncs > 1000, "{syncs} SYNCs on the wire");
+        assert_eq!(tpdos, syncs, "one drive TPDO1 per SYNC");
+    }
+
     #[test]
     fn bad_frames_from_cansend_are_rejected_and_counted() {
         let iface = "vcan12";

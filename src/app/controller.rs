@@ -47,12 +47,20 @@ pub struct Args {
     /// Pin the controller to this CPU.
     #[arg(long)]
     pub(crate) cpu: Option<usize>,
+    /// The plant's codec: dbc, or canopen (this controller is then the CANopen master: NMT,
+    /// SDO configuration, RPDO1 and SYNC each period; docs/canopen.md). Default: the
+    /// config's hil.profile.
+    #[arg(long, value_enum)]
+    pub(crate) profile: Option<crate::config::Profile>,
 }
 
 /// Run the reference controller over a bus; its verdict on stderr, its report as the last
 /// stdout line (JSON, for `demo`).
 pub fn exec(a: Args) -> super::Result<super::Ended> {
-    let cfg = super::load(&a.config, None)?;
+    let mut cfg = super::load(&a.config, None)?;
+    if let Some(p) = a.profile {
+        cfg.hil.profile = p;
+    }
     let rate = a.rate_hz.unwrap_or(1.0 / cfg.sim.dt_s);
     if !(rate.is_finite() && (1.0..=100_000.0).contains(&rate)) {
         return Err(super::Error::Usage(format!(
@@ -266,6 +274,13 @@ pub(crate) fn run(
     }
     let mut bus = connect(&o.bus)?;
     let mut ctrl = RefController::new(cfg);
+    let mut master = (cfg.hil.profile == crate::config::Profile::Canopen)
+        .then(|| crate::controller::canopen_master::CanOpenMaster::new(cfg));
+    if let Some(m) = master.as_mut() {
+        m.boot(&mut bus)
+            .map_err(|e| ControllerError::Bus(e.to_string()))?;
+    }
+    let mut out = [crate::can::Frame::default(); 3];
     let p = crate::model::params(cfg);
     let target = cfg.trip.target_depth1_m + p.static_elongation_m(0, cfg.trip.target_depth1_m);
     let mut sent = 0u64;
@@ -280,9 +295,19 @@ pub(crate) fn run(
     let mut max_gap_ns = 0u64;
     let mut last_send: Option<u64> = None;
     let silence = Duration::from_secs(10);
-    let mut on_frame = |ctrl: &mut RefController, fr: &crate::can::Frame| {
-        ctrl.on_frame(fr);
-        if fr.id == PlantStatus::ID
+    // A frame into the controller; true at the end of a plant tick (the DBC's status frame,
+    // the CANopen drive's TPDO2).
+    let mut on_frame = |ctrl: &mut RefController,
+                        master: &mut Option<crate::controller::canopen_master::CanOpenMaster>,
+                        fr: &crate::can::Frame| {
+        let end = match master.as_mut() {
+            Some(m) => m.on_frame(fr, ctrl),
+            None => {
+                ctrl.on_frame(fr);
+                fr.id == PlantStatus::ID
+            }
+        };
+        if end
             && matches!(
                 ctrl.meas.mode,
                 PlantStatus::PLANT_MODE_SAFE_STATE | PlantStatus::PLANT_MODE_FAULT
@@ -290,8 +315,9 @@ pub(crate) fn run(
         {
             safe_frames += 1;
         }
+        end
     };
-    if o.lockstep {
+    if o.lockstep && master.is_none() {
         // Wait for the plant's presence beacon (its status frame) before the first command.
         let t0 = std::time::Instant::now();
         loop {
@@ -327,19 +353,29 @@ pub(crate) fn run(
         } else {
             (clock.now_ns() - t0) as f64 / 1e9
         };
-        let f = ctrl.command(t_s);
-        if bus.send(&f).is_err() {
-            return Err(ControllerError::Bus("send failed: plant gone".into()));
+        let n = match master.as_mut() {
+            Some(m) => {
+                let c = ctrl.command_values(t_s);
+                m.frames(&c, (t_s * 1e6).round() as u64, &mut out)
+            }
+            None => {
+                out[0] = ctrl.command(t_s);
+                1
+            }
+        };
+        for f in &out[..n] {
+            if bus.send(f).is_err() {
+                return Err(ControllerError::Bus("send failed: plant gone".into()));
+            }
         }
         sent += 1;
         if o.lockstep {
-            // Wait for this tick's status frame (the plant publishes it last).
+            // Wait for this tick's last frame (the plant publishes it last).
             let want = (sent & 0xFFFF) as u16;
             loop {
                 match bus.recv_timeout(silence) {
                     Ok(Some(fr)) => {
-                        on_frame(&mut ctrl, &fr);
-                        if fr.id == PlantStatus::ID && ctrl.meas.tick == want {
+                        if on_frame(&mut ctrl, &mut master, &fr) && ctrl.meas.tick == want {
                             break;
                         }
                     }
@@ -365,7 +401,7 @@ pub(crate) fn run(
                 next += missed * period;
             }
             while let Ok(Some(fr)) = bus.recv() {
-                on_frame(&mut ctrl, &fr);
+                on_frame(&mut ctrl, &mut master, &fr);
             }
         }
     }

@@ -38,6 +38,10 @@ pub struct Args {
     /// Do not ask for real-time scheduling (SCHED_FIFO, mlockall, CPU pinning).
     #[arg(long)]
     pub(crate) no_rt: bool,
+    /// The codec on the bus: dbc, or canopen (the reference controller is then a CANopen
+    /// master; docs/canopen.md). Default: the config's hil.profile.
+    #[arg(long, value_enum)]
+    pub(crate) profile: Option<crate::config::Profile>,
     /// The operator console.
     #[command(flatten)]
     pub(crate) console: super::ConsoleOnlyFlags,
@@ -56,6 +60,7 @@ pub fn exec(a: Args) -> Result<super::Ended> {
         out: a.out.clone(),
         signals,
         realtime_scheduling: !a.no_rt,
+        profile: a.profile,
         console,
     })?;
     println!("{}", d.summary);
@@ -90,6 +95,8 @@ pub(crate) struct DemoOptions {
     pub(crate) signals: super::run::Signals,
     /// Ask for real-time scheduling (SCHED_FIFO, mlockall, one CPU each).
     pub(crate) realtime_scheduling: bool,
+    /// The codec, when not the config's.
+    pub(crate) profile: Option<crate::config::Profile>,
     /// Serve the operator console.
     pub(crate) console: Option<crate::console::ConsoleOptions>,
 }
@@ -142,7 +149,12 @@ pub(crate) fn demo(o: &DemoOptions) -> Result<DemoOutcome> {
         source,
     };
     let text = super::read_config_text(&o.config).map_err(config_err)?;
-    let cfg = crate::model::parse_config(&text).map_err(config_err)?;
+    let mut cfg = crate::model::parse_config(&text).map_err(config_err)?;
+    if let Some(p) = o.profile {
+        // The controller process reads the same config, so it speaks the same profile.
+        cfg.hil.profile = p;
+        cfg.validate().map_err(config_err)?;
+    }
     let cfg_text = toml::to_string(&cfg).expect("a validated config serialises");
     std::fs::create_dir_all(&o.out).map_err(Error::io(format!("creating {}", o.out.display())))?;
     let cfg_path = o.out.join("demo-config.toml");

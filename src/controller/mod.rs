@@ -30,6 +30,8 @@ use crate::plant::motion::MotionLaw;
 use crate::plant::Params;
 use std::f64::consts::TAU;
 
+pub(crate) mod canopen_master;
+
 /// Largest change of the commanded torque per second, N m/s: a drive's torque ramp (the full
 /// 3 MN m in 0.15 s). The position loop's own torque rate on the elastic rope needs more
 /// than 5 MN m/s: a 5 MN m/s limit was measured to limit-cycle into overload trips.
@@ -61,6 +63,17 @@ pub enum Phase {
     /// disabled, brake applied at once, as a drive controller does on a safety-chain trip.
     /// The trip is abandoned; the controller stays here (it does not re-enable).
     PlantSafe,
+}
+
+/// One command of the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Command {
+    /// Drive torque, N m.
+    pub(crate) torque_nm: f64,
+    /// Drive enabled.
+    pub(crate) enable: bool,
+    /// Safety brake released.
+    pub(crate) brake_release: bool,
 }
 
 /// Latest plant measurements decoded from the bus.
@@ -242,34 +255,47 @@ impl RefController {
         self.trips_done += 1;
     }
 
-    /// Take in one plant frame (received at the controller's current time).
+    /// Take in one plant frame of the DBC (received at the controller's current time).
     pub fn on_frame(&mut self, f: &Frame) {
         let Ok(m) = Message::decode(f.id, f.extended, f.payload()) else {
             return;
         };
         match m {
-            Message::PlantDrum(d) => {
-                let c = d.encoder_count;
-                if let Some(last) = self.meas.last_count {
-                    let delta = c.wrapping_sub(last) as i64;
-                    self.meas.turns += delta;
-                } else {
-                    self.meas.turns = c as i64;
-                }
-                self.meas.last_count = Some(c);
-                self.meas.drum_angle_rad = self.meas.turns as f64 / self.counts_per_rev * TAU;
-                self.meas.drum_speed_rad_s = d.drum_speed_rad_s;
-                self.meas.at_s = Some(self.now_s);
-            }
+            Message::PlantDrum(d) => self.measure_drum(d.encoder_count, d.drum_speed_rad_s),
             Message::PlantCabin1(c) => self.meas.cabin1_depth_m = c.cabin1_depth_m,
             Message::PlantStatus(s) => {
-                self.meas.tick = s.tick_counter;
-                self.meas.mode = s.plant_mode;
-                self.meas.timing_degraded = s.timing_degraded;
-                self.meas.status_frames += 1;
+                self.measure_status(s.tick_counter, s.plant_mode, s.timing_degraded)
             }
             _ => {}
         }
+    }
+
+    /// The drum encoder's count (wrapping) and the drum speed, rad/s, measured now.
+    pub(crate) fn measure_drum(&mut self, count: i32, speed_rad_s: f64) {
+        if let Some(last) = self.meas.last_count {
+            let delta = count.wrapping_sub(last) as i64;
+            self.meas.turns += delta;
+        } else {
+            self.meas.turns = count as i64;
+        }
+        self.meas.last_count = Some(count);
+        self.meas.drum_angle_rad = self.meas.turns as f64 / self.counts_per_rev * TAU;
+        self.meas.drum_speed_rad_s = speed_rad_s;
+        self.meas.at_s = Some(self.now_s);
+    }
+
+    /// Cabin 1's measured depth, m.
+    pub(crate) fn measure_cabin1(&mut self, depth_m: f64) {
+        self.meas.cabin1_depth_m = depth_m;
+    }
+
+    /// The plant's status: its tick counter, mode (`PlantStatus.PlantMode` values) and
+    /// whether its timing is degraded.
+    pub(crate) fn measure_status(&mut self, tick: u16, mode: u8, timing_degraded: bool) {
+        self.meas.tick = tick;
+        self.meas.mode = mode;
+        self.meas.timing_degraded = timing_degraded;
+        self.meas.status_frames += 1;
     }
 
     fn holding_torque_nm(&self, travel_m: f64) -> f64 {
@@ -286,8 +312,28 @@ impl RefController {
         self.meas.at_s.map_or(f64::INFINITY, |a| t_s - a)
     }
 
-    /// The command at controller time `t_s` (monotonic, s; the plant's time in virtual time).
+    /// The command at controller time `t_s` (monotonic, s; the plant's time in virtual time)
+    /// as a DBC `DriveCommand` frame.
     pub fn command(&mut self, t_s: f64) -> Frame {
+        let c = self.command_values(t_s);
+        let cmd = DriveCommand {
+            torque_command: c.torque_nm.round() as i32,
+            drive_enable: c.enable,
+            brake_release: c.brake_release,
+            emergency_stop: false,
+            alive_counter: self.alive,
+            command_crc: 0,
+        };
+        self.alive = (self.alive + 1) & 0x0F;
+        let mut b = cmd
+            .encode()
+            .expect("the drive limit is validated to fit the DBC range");
+        seal_command(&mut b);
+        Frame::new(DriveCommand::ID, false, &b, (t_s * 1e6).round() as u64)
+    }
+
+    /// The command at controller time `t_s`, whatever the profile carries it.
+    pub(crate) fn command_values(&mut self, t_s: f64) -> Command {
         let dt = self.last_t_s.map_or(0.0, |l| (t_s - l).max(0.0));
         self.last_t_s = Some(t_s);
         self.now_s = t_s;
@@ -400,20 +446,11 @@ impl RefController {
             }
         }
         self.last_torque_nm = if enable { torque } else { 0.0 };
-        let cmd = DriveCommand {
-            torque_command: self.last_torque_nm.round() as i32,
-            drive_enable: enable,
+        Command {
+            torque_nm: self.last_torque_nm,
+            enable,
             brake_release: release,
-            emergency_stop: false,
-            alive_counter: self.alive,
-            command_crc: 0,
-        };
-        self.alive = (self.alive + 1) & 0x0F;
-        let mut b = cmd
-            .encode()
-            .expect("the drive limit is validated to fit the DBC range");
-        seal_command(&mut b);
-        Frame::new(DriveCommand::ID, false, &b, (t_s * 1e6).round() as u64)
+        }
     }
 
     /// Trip complete (or abandoned: see [`Self::feedback_lost`]).

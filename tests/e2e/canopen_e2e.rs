@@ -159,3 +159,51 @@ fn every_canopen_service_and_bad_input_answers_a_stock_master_as_cia_301_and_402
         invalid.join("\n---\n")
     );
 }
+
+/// The same reference controller, the same shaft and trip, in both profiles: `demo
+/// --lockstep` over the DBC and over CANopen (the controller then the CANopen master) stop
+/// at the same depth, within the CANopen torque's resolution (1 per mille of the rated torque).
+#[test]
+fn the_same_trip_in_both_profiles_stops_at_the_same_depth() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = shaft(dir.path(), 800.0, "");
+    let mut last = Vec::new();
+    for profile in ["dbc", "canopen"] {
+        let out = dir.path().join(profile);
+        let text = common::succeeds(
+            Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+                .arg("demo")
+                .arg(&cfg)
+                .args([
+                    "--lockstep",
+                    "--no-rt",
+                    "--port",
+                    "0",
+                    "--profile",
+                    profile,
+                    "--out",
+                ])
+                .arg(&out),
+            profile,
+        );
+        assert!(text.contains("verdict: PASS"), "{profile}: {text}");
+        let c = hoistsim::record::trace::read_columns(
+            &out.join("recording/trace.csv"),
+            &["cabin1_depth_m", "sensed_cabin1_depth_m"],
+        )
+        .unwrap();
+        let n = c[0].len();
+        last.push((c[0][n - 1], c[1][n - 1]));
+    }
+    let cfgv = hoistsim::config::Config::load(&cfg).unwrap();
+    let target = 800.0 + hoistsim::model::params(&cfgv).static_elongation_m(0, 800.0);
+    eprintln!(
+        "final depth (true, sensed), target {target:.4} m: dbc {:?}, canopen {:?}",
+        last[0], last[1]
+    );
+    assert!((last[0].0 - last[1].0).abs() < 0.002, "{last:?}");
+    for (_, sensed) in &last {
+        assert!((sensed - target).abs() < 0.05, "{last:?}, target {target}");
+    }
+}
