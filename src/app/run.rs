@@ -568,7 +568,7 @@ pub fn run_fast(
     after_done_ticks: u64,
 ) -> Result<RunOutcome, RunError> {
     let (plant_bus, mut ctrl_bus) = crate::can::memory::MemoryBus::pair(256);
-    let settings = LoopSettings::of(cfg, Transport::InProcess, true);
+    let settings = LoopSettings::of(cfg, Transport::InProcess, true).with_in_process_controller();
     let mut session = Session::new(
         crate::model::build(cfg),
         settings,

@@ -133,6 +133,16 @@ impl LoopSettings {
         }
     }
 
+    /// For a run whose controller is in this process (`run --fast`, a scenario in virtual
+    /// time): there is no bus to speak a profile on, and the in-process reference controller
+    /// talks to the loop in the DBC's frames, so the CANopen profile (if configured) is off.
+    pub fn with_in_process_controller(self) -> Self {
+        Self {
+            canopen: None,
+            ..self
+        }
+    }
+
     /// The same with another publish period (the virtual-time runs choose theirs).
     pub fn publishing_every(self, ticks: u64) -> Self {
         Self {

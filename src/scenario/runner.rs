@@ -70,7 +70,7 @@ pub(crate) fn run_with(
         .duration_s
         .unwrap_or_else(|| default_duration_s(&ctrl_cfg, ctrl.settle_s));
     let (plant_bus, mut ctrl_bus) = MemoryBus::pair(4096);
-    let settings = LoopSettings::of(cfg, Transport::InProcess, false);
+    let settings = LoopSettings::of(cfg, Transport::InProcess, false).with_in_process_controller();
     let model = crate::model::build(cfg);
     let mut session = Session::new(model, settings, plant_bus, EventEngine::from_scenario(s));
     if let Some(dir) = record {
