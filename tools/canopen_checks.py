@@ -176,12 +176,34 @@ def main() -> int:
     hold_pm = round(a.drum_radius_m * (t1 - t2) / rated * 1e3)
     sw = cw(0x0F, hold_pm)
     assert sw & 0x6F == 0x27, f"operation enabled: 0x{sw:04X}"
-    ok("enable operation -> operation enabled")
+    ok("enable operation -> operation enabled (transition 4)")
+    # The other transitions of the state machine, each from its state (the brake holds: no
+    # torque is asked outside operation enabled).
+    steps = [
+        (0x07, 0x23, "5 disable operation -> switched on"),
+        (0x06, 0x21, "6 shutdown -> ready to switch on"),
+        (0x00, 0x40, "7 disable voltage -> switch on disabled"),
+        (0x06, 0x21, "2 shutdown -> ready to switch on"),
+        (0x0F, 0x27, "3+4 switch on + enable operation -> operation enabled"),
+        (0x06, 0x21, "8 shutdown -> ready to switch on"),
+        (0x0F, 0x27, "3+4 again"),
+        (0x00, 0x40, "9 disable voltage -> switch on disabled"),
+        (0x06, 0x21, "2"),
+        (0x07, 0x23, "3"),
+        (0x02, 0x40, "10 quick stop from switched on -> switch on disabled"),
+        (0x06, 0x21, "2"),
+        (0x07, 0x23, "3"),
+        (0x0F, 0x27, "4"),
+    ]
+    for word, want, what in steps:
+        sw = cw(word, hold_pm if word & 0x0F == 0x0F else 0)
+        assert sw & 0x6F == want & 0x6F, f"{what}: statusword 0x{sw:04X}"
+    ok("transitions 5, 6, 7, 8, 9 and 10")
     sw = cw(0x0B)
     assert sw & 0x6F in (0x07, 0x40 & 0x6F), f"quick stop: 0x{sw:04X}"
     sw = cw(0x0B)
     assert sw & 0x4F == 0x40, f"quick stop ends in switch on disabled: 0x{sw:04X}"
-    ok("quick stop -> quick stop active -> switch on disabled (the plant's emergency stop)")
+    ok("quick stop -> quick stop active -> switch on disabled (transitions 11, 12: the plant's emergency stop)")
 
     # A wrong-length RPDO: counted, never applied, EMCY 0x8210.
     emcy.clear()

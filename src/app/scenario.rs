@@ -37,6 +37,11 @@ pub struct Args {
     /// socketcand port for --realtime.
     #[arg(long, default_value_t = 29537)]
     pub(crate) port: u16,
+    /// The codec on the bus with --realtime: dbc, or canopen (the controller process is then
+    /// the CANopen master). In virtual time there is no bus (the in-process controller talks
+    /// DBC frames to the loop). Default: the config's hil.profile.
+    #[arg(long, value_enum)]
+    pub(crate) profile: Option<crate::config::Profile>,
     /// Record frames, trace, inputs and faults (replayable).
     #[arg(long)]
     pub(crate) record: Option<PathBuf>,
@@ -104,6 +109,7 @@ pub fn exec(a: Args) -> Result<super::Ended> {
         config: a.config,
         realtime: a.realtime,
         port: a.port,
+        profile: a.profile,
         record: a.record.clone(),
         force: a.force,
         signals,
@@ -143,6 +149,8 @@ pub(crate) struct ScenarioOptions {
     pub(crate) realtime: bool,
     /// socketcand port for `--realtime`.
     pub(crate) port: u16,
+    /// The codec, when not the config's (`--realtime` only).
+    pub(crate) profile: Option<crate::config::Profile>,
     /// Record into this directory.
     pub(crate) record: Option<PathBuf>,
     /// Overwrite an existing recording there.
@@ -190,7 +198,10 @@ pub(crate) struct ScenarioOutcome {
 
 /// Run one scenario.
 pub(crate) fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
-    let (s, cfg, _text) = load(&o.file, o.config.as_deref())?;
+    let (s, mut cfg, _text) = load(&o.file, o.config.as_deref())?;
+    if let Some(p) = o.profile {
+        cfg.hil.profile = p;
+    }
     let limits = super::verdict::Limits::of(&cfg);
     if !o.realtime {
         let (report, lp, console) = match &o.console {
@@ -405,6 +416,7 @@ pub(crate) fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<Campaign
                     config: config.map(Path::to_path_buf),
                     realtime: false,
                     port: 0,
+                    profile: None,
                     record: None,
                     force: false,
                     signals: super::run::Signals::default(),

@@ -207,3 +207,51 @@ fn the_same_trip_in_both_profiles_stops_at_the_same_depth() {
         assert!((sensed - target).abs() < 0.05, "{last:?}, target {target}");
     }
 }
+
+/// A real-time trip (the plant's 1 kHz loop, the master pacing itself at 1 kHz): python
+/// `canopen` over socketcand to the rehearsal shaft's 800 m, the plant's verdict PASS. A run
+/// the plant declared timing-invalid (a host stall) is run again, up to three in all.
+#[test]
+#[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
+fn a_stock_canopen_master_completes_a_real_time_trip() {
+    let py = common::python_with(&["canopen"]);
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut invalid = Vec::new();
+    for attempt in 1..=3 {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = shaft(dir.path(), 800.0, "profile = \"canopen\"\n");
+        let (p, port) = common::spawn_announcing_port(
+            common::socketcand_plant(&cfg)
+                .args(["--exit-on-safe-stop-s", "1"])
+                .stderr(Stdio::null()),
+        );
+        let master = Command::new(py)
+            .arg(repo("tools/canopen_master.py"))
+            .args(["--port", &port.to_string(), "--config"])
+            .arg(&cfg)
+            .arg("--eds-dir")
+            .arg(repo("can-dbc/eds"))
+            .output()
+            .unwrap();
+        let out = p.wait_with_output().unwrap();
+        let plant = String::from_utf8_lossy(&out.stdout);
+        let report = String::from_utf8_lossy(&master.stdout);
+        eprintln!("attempt {attempt}: master {report}\n{plant}");
+        if plant.contains("timing invalid") {
+            invalid.push(plant.to_string());
+            continue;
+        }
+        assert!(
+            master.status.success(),
+            "{report}{}",
+            String::from_utf8_lossy(&master.stderr)
+        );
+        assert!(report.contains("\"done\": true"), "{report}");
+        assert!(plant.contains("verdict: PASS"), "{plant}");
+        return;
+    }
+    panic!(
+        "the host stalled the plant in all three attempts:\n{}",
+        invalid.join("\n---\n")
+    );
+}
