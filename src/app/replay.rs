@@ -211,12 +211,36 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
             ));
         }
     }
+    let canopen =
+        (cfg.hil.profile == crate::config::Profile::Canopen).then(|| CanOpenCheck::of(&cfg));
+    let mut remapped = std::collections::BTreeSet::new();
     if frames_p.exists() {
         let text = read(&frames_p)?;
         let (body, _) = record::inputs::complete_lines(&text);
         let dt_us = cfg.sim.dt_s * 1e6;
+        if let Some(co) = &canopen {
+            // Under the CANopen profile the process values of the default TPDOs are checked:
+            // a node whose TPDO parameters an SDO request touched is left out (its mapping
+            // may have changed), and it is said below.
+            for line in body.lines() {
+                if let Ok((_, f)) = candump::parse_line(line) {
+                    if let Some(node) = co.remapped_by(&f) {
+                        remapped.insert(node);
+                    }
+                }
+            }
+        }
         for line in body.lines() {
             if let Ok((_, f)) = candump::parse_line(line) {
+                if let Some(co) = &canopen {
+                    if co.checked(&f, &remapped) {
+                        let tick = (f.t_us as f64 / dt_us).round() as u64;
+                        if tick <= ticks {
+                            logged.entry(tick).or_default().push(f);
+                        }
+                    }
+                    continue;
+                }
                 let plant_id = crate::can::dbc::MESSAGES
                     .iter()
                     .any(|(_, id, ext)| *id == f.id && !ext)
@@ -257,7 +281,14 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         if tick % every == 0 || tick == ticks {
             trace::write_row(&mut w, &state.out, e0).map_err(io)?;
         }
-        if let Some(fs) = logged.get(&tick) {
+        if let (Some(fs), Some(co)) = (logged.get(&tick), &canopen) {
+            for f in fs {
+                frames_checked += 1;
+                if !co.matches(f, &state.out) && frame_difference.is_none() {
+                    frame_difference = Some((tick, f.id));
+                }
+            }
+        } else if let Some(fs) = logged.get(&tick) {
             plant_frames(
                 &mut encoded,
                 &state.out,
@@ -307,4 +338,54 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         frames_checked,
         frame_difference,
     })
+}
+
+/// What replay checks of a CANopen recording: the process values of the default TPDOs of
+/// the drive (position actual = the drum encoder count), the drum encoder (its count) and the
+/// load cells (rope 1 at the wheel and at the cabin), against the replayed outputs.
+struct CanOpenCheck {
+    drive: u8,
+    drum: u8,
+    cells: u8,
+}
+
+impl CanOpenCheck {
+    fn of(cfg: &crate::config::Config) -> Self {
+        let ids = cfg.canopen.node_ids();
+        Self {
+            drive: ids[0],
+            drum: ids[3],
+            cells: ids[4],
+        }
+    }
+
+    /// The node whose TPDO parameters (0x1800-0x1BFF) this SDO download request writes.
+    fn remapped_by(&self, f: &crate::can::Frame) -> Option<u8> {
+        let p = f.payload();
+        let node = f.id.checked_sub(0x600)? as u8;
+        let index = u16::from_le_bytes([*p.get(1)?, *p.get(2)?]);
+        (f.id & 0x780 == 0x600 && p[0] >> 5 == 1 && (0x1800..0x1C00).contains(&index))
+            .then_some(node)
+    }
+
+    fn checked(&self, f: &crate::can::Frame, remapped: &std::collections::BTreeSet<u8>) -> bool {
+        [(self.drive, 8), (self.drum, 6), (self.cells, 8)]
+            .iter()
+            .any(|&(n, len)| f.id == 0x180 + n as u32 && f.len == len && !remapped.contains(&n))
+    }
+
+    fn matches(&self, f: &crate::can::Frame, o: &crate::plant::Outputs) -> bool {
+        let p = f.payload();
+        let s = &o.hoist.sensed;
+        let count = s.encoder_count.to_le_bytes();
+        if f.id == 0x180 + self.drive as u32 {
+            p[4..8] == count
+        } else if f.id == 0x180 + self.drum as u32 {
+            p[0..4] == count
+        } else {
+            let a = (s.tension_n[0][0] as f32).to_le_bytes();
+            let b = (s.tension_n[0][1] as f32).to_le_bytes();
+            p[0..4] == a && p[4..8] == b
+        }
+    }
 }

@@ -195,6 +195,38 @@ fn the_same_trip_in_both_profiles_stops_at_the_same_depth() {
         .unwrap();
         let n = c[0].len();
         last.push((c[0][n - 1], c[1][n - 1]));
+        // Replay: the trace bit for bit, and the plant frames (CANopen: the default TPDOs'
+        // process values) against the replayed outputs; a changed frame is found.
+        let rec = out.join("recording");
+        let replay = |dir: &Path| {
+            Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+                .arg("replay")
+                .arg(dir)
+                .output()
+                .unwrap()
+        };
+        let r = replay(&rec);
+        let text = String::from_utf8_lossy(&r.stdout);
+        assert!(
+            r.status.success() && text.contains("trace identical"),
+            "{profile}: {text}"
+        );
+        let checked: u64 = text
+            .lines()
+            .find(|l| l.contains("logged plant frames identical"))
+            .and_then(|l| l.split_whitespace().next()?.parse().ok())
+            .unwrap_or(0);
+        assert!(checked > 10_000, "{profile}: {text}");
+        if profile == "canopen" {
+            let log = std::fs::read_to_string(rec.join("frames.log")).unwrap();
+            let i = log.find(" 181#").expect("a drive TPDO1 in the log") + 9 + 8;
+            let mut bad = log.into_bytes();
+            bad[i] = if bad[i] == b'0' { b'1' } else { b'0' }; // position actual's first nibble
+            std::fs::write(rec.join("frames.log"), bad).unwrap();
+            let r = replay(&rec);
+            let text = String::from_utf8_lossy(&r.stdout);
+            assert!(!r.status.success(), "a changed TPDO must be found: {text}");
+        }
     }
     let cfgv = hoistsim::config::Config::load(&cfg).unwrap();
     let target = 800.0 + hoistsim::model::params(&cfgv).static_elongation_m(0, 800.0);
