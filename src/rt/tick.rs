@@ -765,16 +765,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 Admit::Source => {}
                 Admit::NewSource { previous, how } => {
                     self.checker.resync();
-                    Counters::add(&self.counters.command_source_changes, 1);
-                    self.counters
-                        .command_source
-                        .store(client as u64, std::sync::atomic::Ordering::Relaxed);
-                    self.bus.set_commander(Some((who.number, who.conn)));
-                    self.event(LoopEventKind::CommandSource {
-                        client: who,
-                        previous,
-                        how,
-                    });
+                    self.source_changed(who, client, previous, how);
                 }
                 Admit::Reject => return Err(self.checker.reject_source()),
             }
@@ -789,10 +780,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 true
             }
             Err(r) => {
-                Counters::add(&self.counters.rejected, 1);
-                Counters::add(&self.counters.rejected_by_kind[r as usize], 1);
-                Counters::add(&self.counters.client_rejected[client], 1);
-                self.flags.bad_input = true;
+                self.count_reject(r, client);
                 false
             }
         }
@@ -813,16 +801,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             match self.source.admit(who, plant_safe) {
                 Admit::Source => {}
                 Admit::NewSource { previous, how } => {
-                    Counters::add(&self.counters.command_source_changes, 1);
-                    self.counters
-                        .command_source
-                        .store(client as u64, std::sync::atomic::Ordering::Relaxed);
-                    self.bus.set_commander(Some((who.number, who.conn)));
-                    self.event(LoopEventKind::CommandSource {
-                        client: who,
-                        previous,
-                        how,
-                    });
+                    self.source_changed(who, client, previous, how)
                 }
                 Admit::Reject => {
                     let r = self.checker.reject_source();
@@ -852,6 +831,26 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             self.count_reject(rej, client);
         }
         r.sync
+    }
+
+    /// `who` now holds command authority (counted, told to the bus, an audit event).
+    fn source_changed(
+        &mut self,
+        who: Client,
+        client: usize,
+        previous: Option<Client>,
+        how: super::source::Handover,
+    ) {
+        Counters::add(&self.counters.command_source_changes, 1);
+        self.counters
+            .command_source
+            .store(client as u64, std::sync::atomic::Ordering::Relaxed);
+        self.bus.set_commander(Some((who.number, who.conn)));
+        self.event(LoopEventKind::CommandSource {
+            client: who,
+            previous,
+            how,
+        });
     }
 
     fn count_reject(&mut self, r: Reject, client: usize) {
