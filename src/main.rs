@@ -71,7 +71,11 @@ enum Cmd {
 fn init_logs(f: LogFormat) {
     let filter =
         tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
-    let b = tracing_subscriber::fmt().with_env_filter(filter);
+    // A closed stderr (`2>&1 | head`, a parent that stopped reading) must not end the run:
+    // tracing's own report of a failed write is an eprintln!, which panics on EPIPE.
+    let b = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .log_internal_errors(false);
     match f {
         LogFormat::Json => b
             .with_writer(std::io::stderr)
@@ -116,7 +120,9 @@ fn main() -> ExitCode {
         Ok(e) => ExitCode::from(e.exit_code()),
         Err(e) => {
             // The chain of causes, each once, never a backtrace (panics still print theirs).
-            eprintln!("error: {}", hoistsim::app::error_chain(&e));
+            let msg = format!("error: {}\n", hoistsim::app::error_chain(&e));
+            // Not eprintln!: it panics when stderr is closed.
+            let _ = std::io::Write::write_all(&mut std::io::stderr(), msg.as_bytes());
             ExitCode::from(e.exit_code())
         }
     }

@@ -84,7 +84,8 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
         },
     )?;
     let v = r.verdict();
-    eprint!("{}", v.text());
+    // Not eprint!: it panics when stderr is closed.
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), v.text().as_bytes());
     // The last stdout line is the machine-readable report (the demo reads it).
     println!("{}", serde_json::to_string(&r).unwrap_or_default());
     Ok(if v.passed() {

@@ -40,7 +40,8 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
             bar.inc(1);
             bar.set_message(done.to_string());
         } else {
-            eprintln!("paper: run {n}/{RUNS}: {done}");
+            let line = format!("paper: run {n}/{RUNS}: {done}\n");
+            let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
         }
     })?;
     bar.finish_and_clear();

@@ -69,7 +69,8 @@ fn an_interrupted_real_time_run_is_interrupted_never_a_pass_and_its_recording_re
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    until_logged(&logs(&mut p), |l| l.contains("t=   2."));
+    let log = logs(&mut p); // kept: a dropped reader closes the plant's stderr
+    until_logged(&log, |l| l.contains("t=   2."));
     signal(&p, libc::SIGINT);
     let (code, out) = stdout_of(p);
     assert_eq!(code, Some(130), "{out}");
@@ -143,7 +144,8 @@ fn ctrl_c_on_the_whole_demo_is_interrupted_and_blames_no_one() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    until_logged(&logs(&mut p), |l| l.contains("now holds command authority"));
+    let log = logs(&mut p); // kept: a dropped reader closes the demo's stderr
+    until_logged(&log, |l| l.contains("now holds command authority"));
     // The terminal's Ctrl-C: SIGINT to the whole process group (demo and controller).
     // SAFETY: kill(2) on the process group this test made.
     unsafe { libc::kill(-(p.id() as i32), libc::SIGINT) };

@@ -609,3 +609,35 @@ fn every_registered_rope_model_is_selectable_from_config_and_command_line() {
         );
     }
 }
+
+/// A closed stderr (`2>&1 | head`, a parent that stopped reading the logs) never ends a run:
+/// its log lines are lost, its verdict and exit code are what happened. (tracing's report of
+/// a failed write was an eprintln!, which panics on EPIPE: the demo exited 101.)
+#[test]
+fn a_closed_stderr_loses_the_logs_but_never_the_run() {
+    let mut p = common::null_bus_plant(&["--duration-s", "0.5", "--status-every-s", "0"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(p.stderr.take()); // the read end closed before the first log line
+    let out = p.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    // PASS, or INCONCLUSIVE (exit 4) when the host stalled this short real-time run.
+    assert!(
+        matches!(out.status.code(), Some(0) | Some(4)) && text.contains("verdict: "),
+        "exit {:?}: {text}",
+        out.status.code()
+    );
+    let mut q = hoistsim()
+        .args(["check", "no-such-config.toml"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(q.stderr.take());
+    assert_eq!(
+        q.wait().unwrap().code(),
+        Some(2),
+        "a usage error stays a usage error"
+    );
+}
