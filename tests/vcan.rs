@@ -237,6 +237,43 @@ json.dump(out, sys.stdout)
         assert_eq!(tpdos, syncs, "one drive TPDO1 per SYNC");
     }
 
+    /// A stock CANopen master over real SocketCAN: python `canopen` (python-can's socketcan
+    /// interface) with the shipped EDS files drives the short trip in lockstep.
+    #[test]
+    fn a_stock_canopen_master_drives_a_lockstep_trip_over_vcan() {
+        let iface = "vcan13";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let p = plant(
+            &cfg,
+            iface,
+            &[
+                "--profile",
+                "canopen",
+                "--lockstep",
+                "--exit-on-safe-stop-s",
+                "0.2",
+            ],
+        );
+        let py = std::env::var("HOISTSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+        let m = Command::new(py)
+            .arg(repo("tools/canopen_master.py"))
+            .args(["--lockstep", "--socketcan", iface, "--config"])
+            .arg(&cfg)
+            .arg("--eds-dir")
+            .arg(repo("can-dbc/eds"))
+            .output()
+            .unwrap();
+        let report = String::from_utf8_lossy(&m.stdout);
+        assert!(
+            m.status.success() && report.contains("\"done\": true"),
+            "the stock master over vcan: {report}{}",
+            String::from_utf8_lossy(&m.stderr)
+        );
+        ended_well(p);
+    }
+
     #[test]
     fn bad_frames_from_cansend_are_rejected_and_counted() {
         let iface = "vcan12";

@@ -3,7 +3,7 @@
 that drives a hoist trip against `hoistsim run --profile canopen`, using nothing of hoistsim
 but the shipped EDS files and the shaft's TOML config: what a PLC's CANopen manager does.
 
-usage: canopen_master.py --port PORT --config SHAFT.toml --eds-dir can-dbc/eds
+usage: canopen_master.py (--port PORT | --socketcan IFACE) --config SHAFT.toml --eds-dir can-dbc/eds
                          [--host 127.0.0.1] [--lockstep] [--rate-hz 1000]
                          [--target-depth1-m M] [--settle-s 3]
 
@@ -68,6 +68,8 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--port", type=int, default=29536)
+    ap.add_argument("--socketcan", metavar="IFACE",
+                    help="a SocketCAN interface (e.g. vcan0) instead of socketcand")
     ap.add_argument("--config", required=True)
     ap.add_argument("--eds-dir", required=True)
     ap.add_argument("--lockstep", action="store_true")
@@ -85,7 +87,10 @@ def main() -> int:
            "cells": co.get("load_cells_node_id", 5)}
 
     net = canopen.Network()
-    net.connect(interface="socketcand", host=a.host, port=a.port, channel="hoist0", tcp_tune=True)
+    if a.socketcan:
+        net.connect(interface="socketcan", channel=a.socketcan)
+    else:
+        net.connect(interface="socketcand", host=a.host, port=a.port, channel="hoist0", tcp_tune=True)
     nodes = {}
     for key, stem in KINDS:
         nodes[key] = net.add_node(ids[key], os.path.join(a.eds_dir, stem + ".eds"))
