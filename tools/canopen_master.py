@@ -111,7 +111,7 @@ def main() -> int:
         n.tpdo.read()  # the mapping as the node has it, over SDO
     drive.rpdo.read()
 
-    fb = {"sw": 0, "pos": 0, "vel": 0, "t": [None] * 4, "depth": float("nan"), "tick": threading.Event()}
+    fb = {"sw": 0, "pos": None, "vel": 0, "t": [None] * 4, "depth": float("nan"), "tick": threading.Event()}
 
     def on_drive1(m):
         fb["sw"] = m[0].raw
@@ -182,9 +182,15 @@ def main() -> int:
 
     t_next = [time.monotonic()]
     gc.disable()
-    # Let the TPDOs of a first SYNC arrive (the load cells give the holding torque).
-    for _ in range(3):
+    # Cycle until every TPDO the law needs has arrived (the load cells give the holding
+    # torque): in lockstep the first SYNC does it, in real time it may take a few periods.
+    for _ in range(int(2 * a.rate_hz)):
         cycle(0x06, 0.0)
+        if None not in fb["t"] and fb["pos"] is not None and cycles >= 3:
+            break
+    else:
+        print(json.dumps({"error": "no TPDOs from the drive and the load cells", "cycles": cycles}))
+        return 3
     hold0 = r * (fb["t"][0] - fb["t"][2])
     pos0 = fb["pos"]
     cycle(0x06, hold0)
