@@ -238,7 +238,7 @@ json.dump(out, sys.stdout)
     }
 
     /// A stock CANopen master over real SocketCAN: python `canopen` (python-can's socketcan
-    /// interface) with the shipped EDS files drives the short trip in lockstep.
+    /// interface) with the shipped EDS files drives a 5 m trip in lockstep.
     #[test]
     fn a_stock_canopen_master_drives_a_lockstep_trip_over_vcan() {
         let iface = "vcan13";
@@ -259,7 +259,17 @@ json.dump(out, sys.stdout)
         let py = std::env::var("HOISTSIM_PYTHON").unwrap_or_else(|_| "python3".into());
         let m = Command::new(py)
             .arg(repo("tools/canopen_master.py"))
-            .args(["--lockstep", "--socketcan", iface, "--config"])
+            // 5 m, settled for 1 s: Python in a TCG guest takes ~8 ms a cycle.
+            .args([
+                "--lockstep",
+                "--socketcan",
+                iface,
+                "--target-depth1-m",
+                "925",
+                "--settle-s",
+                "1",
+                "--config",
+            ])
             .arg(&cfg)
             .arg("--eds-dir")
             .arg(repo("can-dbc/eds"))
