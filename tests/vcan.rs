@@ -237,6 +237,42 @@ json.dump(out, sys.stdout)
         assert_eq!(tpdos, syncs, "one drive TPDO1 per SYNC");
     }
 
+    /// The reference controller as the CANopen master in real time over real SocketCAN: the
+    /// short trip at 1 kHz both sides (the guest's timing may make it INCONCLUSIVE, never a
+    /// failure of anything else; the watchdog is widened for the TCG guest's stalls).
+    #[test]
+    fn canopen_real_time_trip_over_vcan_with_the_reference_controller_as_master() {
+        let iface = "vcan14";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let text = std::fs::read_to_string(&cfg).unwrap() + "watchdog_ms = 1000.0\n";
+        std::fs::write(&cfg, text).unwrap();
+        let p = plant(
+            &cfg,
+            iface,
+            &["--profile", "canopen", "--exit-on-safe-stop-s", "0.5"],
+        );
+        let c = Command::new(exe())
+            .arg("controller")
+            .arg(&cfg)
+            .args([
+                "--bus",
+                &format!("socketcan:{iface}"),
+                "--profile",
+                "canopen",
+            ])
+            .output()
+            .unwrap();
+        let report = String::from_utf8_lossy(&c.stdout);
+        ended_well(p);
+        assert!(
+            report.contains("\"done\":true"),
+            "the CANopen master's real-time trip over vcan: {report}{}",
+            String::from_utf8_lossy(&c.stderr)
+        );
+    }
+
     /// A stock CANopen master over real SocketCAN: python `canopen` (python-can's socketcan
     /// interface) with the shipped EDS files drives a 5 m trip in lockstep.
     #[test]

@@ -348,3 +348,37 @@ fn the_estop_rehearsal_passes_the_same_expectations_over_canopen() {
     assert!(!expects(&s).is_empty());
     assert_eq!(expects(&s), expects(&rest), "{s}\n---\n{rest}");
 }
+
+/// The reference controller as the CANopen master in real time (`demo --profile canopen`,
+/// both processes at 1 kHz over socketcand): PASS at the target. A run the plant declared
+/// timing-invalid is run again, up to three in all.
+#[test]
+fn the_reference_controller_completes_a_real_time_trip_over_canopen() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = shaft(dir.path(), 800.0, "");
+    let mut invalid = Vec::new();
+    for attempt in 1..=3 {
+        let out = dir.path().join(format!("rt{attempt}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .arg("demo")
+            .arg(&cfg)
+            .args(["--no-rt", "--port", "0", "--profile", "canopen", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        eprintln!("attempt {attempt}:\n{text}");
+        if o.status.code() == Some(4) && text.contains("timing invalid") {
+            invalid.push(text.to_string());
+            continue;
+        }
+        assert!(o.status.success(), "{text}");
+        assert!(text.contains("verdict: PASS"), "{text}");
+        return;
+    }
+    panic!(
+        "the host stalled the plant in all three attempts:\n{}",
+        invalid.join("\n---\n")
+    );
+}
