@@ -320,6 +320,54 @@ json.dump(out, sys.stdout)
         ended_well(p);
     }
 
+    /// The stock CANopen master in real time over real SocketCAN: python `canopen` paces
+    /// itself at 50 Hz (Python in the TCG guest manages about 125 cycles a second), the plant
+    /// runs at 1 kHz with its watchdog and the drive's heartbeat time-out widened for the
+    /// guest's stalls. The master finishes the 5 m trip with the drive never in fault; the
+    /// plant ends with a PASS, or INCONCLUSIVE for its timing alone.
+    #[test]
+    fn a_stock_canopen_master_drives_a_real_time_trip_over_vcan() {
+        let iface = "vcan15";
+        vcan(iface);
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = short_trip(dir.path());
+        let text = std::fs::read_to_string(&cfg).unwrap() + "watchdog_ms = 1000.0\n";
+        std::fs::write(&cfg, text).unwrap();
+        let p = plant(
+            &cfg,
+            iface,
+            &["--profile", "canopen", "--exit-on-safe-stop-s", "0.5"],
+        );
+        let py = std::env::var("HOISTSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+        let m = Command::new(py)
+            .arg(repo("tools/canopen_master.py"))
+            .args([
+                "--socketcan",
+                iface,
+                "--rate-hz",
+                "50",
+                "--consumer-ms",
+                "2000",
+                "--target-depth1-m",
+                "925",
+                "--settle-s",
+                "1",
+                "--config",
+            ])
+            .arg(&cfg)
+            .arg("--eds-dir")
+            .arg(repo("can-dbc/eds"))
+            .output()
+            .unwrap();
+        let report = String::from_utf8_lossy(&m.stdout);
+        assert!(
+            m.status.success() && report.contains("\"done\": true"),
+            "the stock master's real-time trip over vcan: {report}{}",
+            String::from_utf8_lossy(&m.stderr)
+        );
+        ended_well(p);
+    }
+
     #[test]
     fn bad_frames_from_cansend_are_rejected_and_counted() {
         let iface = "vcan12";

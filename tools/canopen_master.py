@@ -11,8 +11,8 @@ Boot: wait for the drive's heartbeat, NMT pre-operational, SDO configuration (mo
 10 = cyclic synchronous torque, quick stop option, the drive's consumer heartbeat time for this
 master, the PDO mapping read back over SDO), NMT start. Cycle: RPDO1 (controlword, target torque
 in per mille of 0x6076), then SYNC; the nodes answer with their TPDOs; the master's heartbeat
-every 100 cycles. CiA 402: shutdown, switch on, enable operation with the holding torque from
-the load cells and controlword bit 14 (hoistsim's "hold the brake") for 0.2 s, the trip (PD on
+every 100 ms (counted in cycles of --rate-hz). CiA 402: shutdown, switch on, enable operation
+with the holding torque from the load cells and controlword bit 14 (hoistsim's "hold the brake") for 0.2 s, the trip (PD on
 the drum's position actual value plus feed-forward, as tools/py_controller.py), settle, bit 14
 again for 1.5 s while the brake engages, disable operation, shutdown.
 
@@ -148,7 +148,11 @@ def main() -> int:
     m_eq = j / (r * r) + 2 * cab["empty_mass_kg"] + cab.get("payload1_kg", 0) + cab.get("payload2_kg", 0) \
         + (rho_c + rho_b) * depth
     j_eq = m_eq * r * r
-    wc = 2.0
+    # The loop's bandwidth, 2 rad/s, lowered at slow cycle rates: the velocity gain acts on
+    # the drum alone first (its own mode against the ropes), one cycle late and held for a
+    # cycle, so it is kept to kd * dt / J_drum <= 0.25 (at 50 Hz on the paper's shaft 2.0
+    # would oscillate the drum into rope slip; at 1 kHz it is 0.1).
+    wc = min(2.0, 0.25 * j / (2 * 0.9 * j_eq / a.rate_hz))
     kp, kd = j_eq * wc * wc, 2 * 0.9 * wc * j_eq
     trip = cfg["trip"]
     target = a.target_depth1_m if a.target_depth1_m is not None else trip["target_depth1_m"]
@@ -157,6 +161,8 @@ def main() -> int:
     law = Trapezoid(abs(dist), trip["acceleration_m_s2"], trip["max_speed_m_s"])
     limit_pm = drive.sdo[0x6072].raw
     dt = 1.0 / a.rate_hz
+    # The master's heartbeat every 100 ms whatever the cycle rate (at least every cycle).
+    hb_every = max(1, round(0.1 * a.rate_hz))
 
     cycles = 0
     pos0 = None
@@ -168,7 +174,7 @@ def main() -> int:
         rpdo[0].raw = cw
         rpdo[1].raw = pm
         rpdo.transmit()
-        if cycles % 100 == 0:
+        if cycles % hb_every == 0:
             net.send_message(0x700 + MASTER_ID, bytes([5]))
         fb["tick"].clear()
         net.sync.transmit()
