@@ -46,6 +46,17 @@ pub(crate) struct ScenarioInfo {
     pub(crate) expects: Vec<String>,
 }
 
+/// A CANopen run: what the page needs to name the drive's state.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct CanOpenInfo {
+    /// The drive's node id.
+    pub(crate) drive_node_id: u8,
+    /// CiA 402 state names; the live view's `canopen_drive_state` is 1 + an index here.
+    pub(crate) drive_states: Vec<&'static str>,
+    /// NMT state names; the live view's `canopen_nmt` is 1 + an index here.
+    pub(crate) nmt_states: Vec<&'static str>,
+}
+
 /// Everything static.
 #[derive(Debug, Clone, Serialize)]
 pub struct Info {
@@ -95,6 +106,8 @@ pub struct Info {
     pub(crate) faults: Vec<FaultInfo>,
     /// The scenario, if one runs.
     pub(crate) scenario: Option<ScenarioInfo>,
+    /// The CANopen profile's drive, when the run speaks CANopen (None: the DBC).
+    pub(crate) canopen: Option<CanOpenInfo>,
     /// Controls are wired (an injection channel exists).
     pub(crate) controls: bool,
     /// The trip can be started and stopped from the console.
@@ -165,6 +178,17 @@ impl Info {
                     .map(|e| (e.name.clone(), e.action.name().to_string()))
                     .collect(),
                 expects: s.expects.iter().map(|x| x.label.clone()).collect(),
+            }),
+            canopen: (cfg.hil.profile == crate::config::Profile::Canopen).then(|| CanOpenInfo {
+                drive_node_id: cfg.canopen.drive_node_id,
+                drive_states: crate::can::canopen::cia402::DriveState::ALL
+                    .iter()
+                    .map(|s| s.name())
+                    .collect(),
+                nmt_states: crate::can::canopen::node::Nmt::ALL
+                    .iter()
+                    .map(|s| s.name())
+                    .collect(),
             }),
             controls: false,
             trip_control: false,

@@ -158,6 +158,15 @@ live_view! {
     catch_up_ticks: u64,
     /// Faults in force now (plant faults of any origin and bus faults, each once), count.
     faults_active: u64,
+    /// A CANopen run: 1 + the drive's CiA 402 state's index in the console info's
+    /// `canopen.drive_states` (0: not a CANopen run).
+    canopen_drive_state: u64,
+    /// A CANopen run: 1 + the drive's NMT state's index in `canopen.nmt_states` (0: none).
+    canopen_nmt: u64,
+    /// A CANopen run: the drive's statusword 0x6041 as last published.
+    canopen_statusword: u64,
+    /// A CANopen run: the drive's error code 0x603F (0: no error).
+    canopen_error_code: u64,
     /// The operator's injections in force: 1 + the kind's index in `rt::action::KINDS`
     /// (0: a free slot).
     live_kind: u64[LIVE_SLOTS],

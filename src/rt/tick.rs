@@ -651,6 +651,13 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             faults_active: h.faults_active as u64 + self.faults.active_count(),
             ..LiveView::default()
         };
+        if let Some(co) = &self.canopen {
+            let d = co.drive_live();
+            v.canopen_drive_state = 1 + d.state as u64;
+            v.canopen_nmt = 1 + d.nmt as u64;
+            v.canopen_statusword = d.statusword as u64;
+            v.canopen_error_code = d.error_code as u64;
+        }
         for f in 0..crate::rt::snapshot::FUNCTIONS {
             v.trip_count[f] = h.sup.counts[f];
             let last = h.sup.last_of[f];

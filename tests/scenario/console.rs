@@ -72,14 +72,21 @@ impl Drop for Plant {
 }
 
 /// Start a watched rehearsal and read the console's URL from its stdout.
-// The child is waited for by `Plant`'s drop once returned, and killed here before a panic.
-#[allow(clippy::zombie_processes)]
 fn start(scenario: &str, extra: &[&str]) -> Plant {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
-        .arg("scenario")
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hoistsim"));
+    cmd.arg("scenario")
         .arg(repo(scenario))
         .args(["--console", "127.0.0.1:0"])
-        .args(extra)
+        .args(extra);
+    spawn(cmd)
+}
+
+/// Spawn `cmd` (which serves a console on 127.0.0.1:0) and read the console's URL from
+/// its stdout.
+// The child is waited for by `Plant`'s drop once returned, and killed here before a panic.
+#[allow(clippy::zombie_processes)]
+fn spawn(mut cmd: Command) -> Plant {
+    let mut child = cmd
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -308,6 +315,87 @@ fn start_a_fault_and_the_emergency_stop_reach_the_plant_and_replay_reproduces_th
         .unwrap();
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success(), "replay: {out}");
+}
+
+/// The console on a CANopen run (`demo --lockstep --profile canopen --console`, the
+/// reference controller as the CANopen master): the info names the drive's states, the live
+/// view shows the CiA 402 drive operation enabled and NMT operational while the cabin moves;
+/// the console's e-stop reaches the plant and faults the drive the CANopen way (statusword
+/// fault bit, error code 0xFF20 in 0x603F, the same code its EMCY carries).
+#[test]
+fn the_console_on_a_canopen_run_shows_the_drive_and_its_estop_faults_the_drive() {
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hoistsim"));
+    cmd.arg("demo")
+        .arg(repo("config/paper-case2-damped.toml"))
+        .args([
+            "--lockstep",
+            "--no-rt",
+            "--port",
+            "0",
+            "--profile",
+            "canopen",
+            "--console",
+            "127.0.0.1:0",
+            "--out",
+        ])
+        .arg(dir.path().join("demo"))
+        // Its own process group: the end is Ctrl-C to the demo and its controller.
+        .process_group(0);
+    let p = spawn(cmd);
+    let (_, info) = http(p.addr, "GET", "/api/info", None, "");
+    let info = json(&info);
+    let co = &info["canopen"];
+    assert_eq!(co["drive_node_id"], 1, "{info}");
+    let states: Vec<&str> = co["drive_states"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no CANopen drive states in the info: {info}"))
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    let nmts: Vec<&str> = co["nmt_states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    let state = |v: &serde_json::Value| {
+        let i = v["canopen_drive_state"].as_u64().unwrap() as usize;
+        assert!(i >= 1, "a CANopen run names its drive's state: {v}");
+        states[i - 1]
+    };
+    let d0 = until(&p, "the live view", |v| v["tick"].as_u64() > Some(0))["cabin_depth_m"][0]
+        .as_f64()
+        .unwrap();
+    let moving = until(&p, "the cabin moves under the enabled drive", |v| {
+        (v["cabin_depth_m"][0].as_f64().unwrap() - d0).abs() > 1.0
+    });
+    assert_eq!(state(&moving), "operation enabled", "{moving}");
+    let nmt = moving["canopen_nmt"].as_u64().unwrap() as usize;
+    assert_eq!(nmts[nmt - 1], "operational", "{moving}");
+    assert_eq!(moving["canopen_statusword"].as_u64().unwrap() & 0x6F, 0x27);
+    assert_eq!(moving["canopen_error_code"], 0, "{moving}");
+    let (st, b) = action(&p, r#"{"op":"estop"}"#);
+    assert_eq!(st, 200, "{b}");
+    let v = until(&p, "the drive in fault", |v| state(v) == "fault");
+    assert_eq!(
+        v["canopen_statusword"].as_u64().unwrap() & 0x4F,
+        0x08,
+        "{v}"
+    );
+    assert_eq!(v["canopen_error_code"], 0xFF20, "{v}");
+    assert_eq!(v["drive_enable"], 0, "{v}");
+    // SAFETY: kill(2) on the process group this test made.
+    unsafe { libc::kill(-(p.child.id() as i32), libc::SIGINT) };
+    let mut p = p;
+    let mut rest = String::new();
+    p.out.read_to_string(&mut rest).unwrap();
+    let code = p.child.wait().unwrap().code();
+    // The operator's e-stop mid-trip, then Ctrl-C or the controller's own end: never a PASS.
+    assert!(rest.contains("verdict: "), "{rest}");
+    assert!(!rest.contains("verdict: PASS"), "{rest}");
+    assert_ne!(code, Some(0), "{rest}");
 }
 
 /// One request with the given headers (no Host unless given); (status, headers, body).

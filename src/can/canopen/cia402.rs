@@ -22,6 +22,20 @@ pub(crate) enum DriveState {
 }
 
 impl DriveState {
+    /// Every state, in the order the console's `canopen.drive_states` names them.
+    pub(crate) const ALL: [DriveState; 7] = [
+        DriveState::SwitchOnDisabled,
+        DriveState::ReadyToSwitchOn,
+        DriveState::SwitchedOn,
+        DriveState::OperationEnabled,
+        DriveState::QuickStopActive,
+        DriveState::FaultReactionActive,
+        DriveState::Fault,
+    ];
+    /// Its place in [`DriveState::ALL`].
+    pub(crate) fn index(self) -> usize {
+        DriveState::ALL.iter().position(|s| *s == self).unwrap_or(0)
+    }
     /// The statusword's state bits (0-3, 5, 6) and voltage enabled (4).
     pub(crate) fn statusword_bits(self) -> u16 {
         match self {

@@ -20,6 +20,20 @@ pub(crate) enum Nmt {
 }
 
 impl Nmt {
+    /// Every state, in the order the console's `canopen.nmt_states` names them.
+    pub(crate) const ALL: [Nmt; 3] = [Nmt::PreOperational, Nmt::Operational, Nmt::Stopped];
+    /// Name for logs, the console and docs.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Nmt::PreOperational => "pre-operational",
+            Nmt::Operational => "operational",
+            Nmt::Stopped => "stopped",
+        }
+    }
+    /// Its place in [`Nmt::ALL`].
+    pub(crate) fn index(self) -> usize {
+        Nmt::ALL.iter().position(|s| *s == self).unwrap_or(0)
+    }
     /// The heartbeat's state byte.
     pub(crate) fn heartbeat(self) -> u8 {
         match self {

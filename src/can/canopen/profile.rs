@@ -170,6 +170,19 @@ const DRIVE: usize = 0;
 /// while the brake engages after it (the DBC's `DriveEnable` without `BrakeRelease`).
 pub(crate) const BRAKE_HOLD: u16 = 1 << 14;
 
+/// The drive's state for the live view (see [`CanOpen::drive_live`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct DriveLive {
+    /// CiA 402 state: index in [`super::cia402::DriveState::ALL`].
+    pub(crate) state: usize,
+    /// NMT state: index in [`Nmt::ALL`].
+    pub(crate) nmt: usize,
+    /// Statusword 0x6041.
+    pub(crate) statusword: u16,
+    /// Error code 0x603F (0: none).
+    pub(crate) error_code: u16,
+}
+
 /// The five nodes.
 #[derive(Debug, Clone)]
 pub struct CanOpen {
@@ -210,12 +223,20 @@ impl CanOpen {
     /// The drive's CiA 402 state name and NMT state (logs, console, tests).
     pub fn drive_state(&self) -> (&'static str, &'static str) {
         let d = &self.nodes[DRIVE];
-        let nmt = match d.nmt {
-            Nmt::PreOperational => "pre-operational",
-            Nmt::Operational => "operational",
-            Nmt::Stopped => "stopped",
-        };
-        (d.drive.state.name(), nmt)
+        (d.drive.state.name(), d.nmt.name())
+    }
+
+    /// The drive as the console shows it: its CiA 402 state (index in
+    /// [`super::cia402::DriveState::ALL`]), NMT state (index in [`Nmt::ALL`]), statusword 0x6041 and
+    /// error code 0x603F as last published.
+    pub(crate) fn drive_live(&self) -> DriveLive {
+        let d = &self.nodes[DRIVE];
+        DriveLive {
+            state: d.drive.state.index(),
+            nmt: d.nmt.index(),
+            statusword: d.od.get(0x6041, 0) as u16,
+            error_code: d.error_code,
+        }
     }
 
     /// Whether `f` is addressed to this plant (command authority applies to it): NMT,

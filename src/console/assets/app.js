@@ -187,6 +187,15 @@ function update(s) {
   $("slip").textContent = fmt(s.slip_m, 3);
   $("slipping").textContent = s.slipping ? "SLIPPING" : "";
   $("enable").textContent = s.drive_enable ? "enabled" : "disabled";
+  if (info && info.canopen && s.canopen_drive_state) {
+    const co = info.canopen;
+    const hex = (x) => "0x" + x.toString(16).toUpperCase().padStart(4, "0");
+    $("canopen-row").classList.remove("hidden");
+    $("canopen-drive").textContent = (co.drive_states[s.canopen_drive_state - 1] || "?") +
+      " (node " + co.drive_node_id + ", " + (co.nmt_states[s.canopen_nmt - 1] || "?") +
+      "), statusword " + hex(s.canopen_statusword) +
+      (s.canopen_error_code ? ", error " + hex(s.canopen_error_code) : "");
+  }
   $("brake").textContent = fmt(s.brake_torque_nm / 1e3, 0) + " kN m";
   $("fault").textContent = ["none", "numerical", "geometry", "bad input"][s.plant_fault] || s.plant_fault;
   // Frames without a client (SocketCAN, the in-process controller) are not arbitrated.
