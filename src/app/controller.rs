@@ -133,6 +133,9 @@ pub(crate) struct ControllerReport {
     pub(crate) slew_limited_commands: u64,
     /// Commands computed without fresh measurements.
     pub(crate) stale_commands: u64,
+    /// CANopen: target torques beyond the 16-bit per-mille object 0x6071, sent at its limit.
+    #[serde(default)]
+    pub(crate) canopen_torque_clamped: u64,
     /// Periods skipped after a stall of the controller itself.
     pub(crate) skipped_periods: u64,
     /// The longest gap between two of its own commands, ms (real time).
@@ -181,6 +184,12 @@ impl ControllerReport {
             v.note(format!(
                 "{} command(s) saturated at the drive limit",
                 self.saturated_commands
+            ));
+        }
+        if self.canopen_torque_clamped > 0 {
+            v.note(format!(
+                "{} CANopen target torque(s) beyond 0x6071's range, sent at its limit",
+                self.canopen_torque_clamped
             ));
         }
         if self.stale_commands > 0 {
@@ -413,8 +422,16 @@ pub(crate) fn run(
             "controller torque saturated at the drive limit"
         );
     }
+    let clamped = master.as_ref().map_or(0, |m| m.torque_clamped);
+    if clamped > 0 {
+        tracing::warn!(
+            count = clamped,
+            "CANopen target torque beyond 0x6071's 16-bit per-mille range: sent at its limit"
+        );
+    }
     Ok(ControllerReport {
         commands: sent,
+        canopen_torque_clamped: clamped,
         done: ctrl.succeeded(),
         feedback_lost: ctrl.feedback_lost,
         cabin1_depth_m: ctrl.meas.cabin1_depth_m,

@@ -60,6 +60,9 @@ pub(crate) struct CanOpenMaster {
     cycles: u64,
     /// Drive TPDO2s seen: one per SYNC, the last frame of a plant tick.
     pub(crate) ticks_seen: u64,
+    /// Target torques beyond the 16-bit per-mille object, sent at its limit (the config's
+    /// validation keeps the drive limit inside it, so this stays 0 unless the law asks more).
+    pub(crate) torque_clamped: u64,
 }
 
 impl CanOpenMaster {
@@ -78,6 +81,7 @@ impl CanOpenMaster {
             statusword: 0,
             cycles: 0,
             ticks_seen: 0,
+            torque_clamped: 0,
         }
     }
 
@@ -190,9 +194,12 @@ impl CanOpenMaster {
     /// master's heartbeat every [`HEARTBEAT_EVERY`] periods, then the SYNC. Returns how many.
     pub(crate) fn frames(&mut self, c: &Command, t_us: u64, out: &mut [Frame; 3]) -> usize {
         let cw = self.controlword(c).to_le_bytes();
-        let pm = (c.torque_nm / self.rated_nm * 1e3)
-            .round()
-            .clamp(-32768.0, 32767.0) as i16;
+        let want = (c.torque_nm / self.rated_nm * 1e3).round();
+        let pm = want.clamp(-32768.0, 32767.0);
+        if pm != want {
+            self.torque_clamped += 1;
+        }
+        let pm = pm as i16;
         let t = pm.to_le_bytes();
         let mut n = 0;
         out[n] = Frame::new(
@@ -239,5 +246,34 @@ impl CanOpenMaster {
             ctrl.measure_cabin1(le32(&p[0..4]) as f64 * self.step_m);
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_target_torque_beyond_the_16_bit_object_is_sent_at_its_limit_and_counted() {
+        let p =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/rehearsal-shaft.toml");
+        let mut m = CanOpenMaster::new(&Config::load(&p).unwrap());
+        m.statusword = 0x27; // operation enabled
+        let mut out = [Frame::new(0, false, &[], 0); 3];
+        let torque = |m: &mut CanOpenMaster, nm: f64, out: &mut [Frame; 3]| {
+            let c = Command {
+                torque_nm: nm,
+                enable: true,
+                brake_release: true,
+            };
+            m.frames(&c, 0, out);
+            i16::from_le_bytes([out[0].payload()[2], out[0].payload()[3]])
+        };
+        let rated = m.rated_nm;
+        assert_eq!(torque(&mut m, 0.5 * rated, &mut out), 500);
+        assert_eq!(m.torque_clamped, 0);
+        assert_eq!(torque(&mut m, 40.0 * rated, &mut out), i16::MAX);
+        assert_eq!(torque(&mut m, -40.0 * rated, &mut out), i16::MIN);
+        assert_eq!(m.torque_clamped, 2, "each clamped command counted");
     }
 }
