@@ -148,7 +148,7 @@ pub(crate) fn report(cfg: &Config) -> String {
     let _ = writeln!(w, "\nCost");
     let _ = writeln!(
         w,
-        "  rope sub-steps per tick        {:>12} (from stiffness, damping and resolution: {})",
+        "  rope sub-steps per tick        {:>12} (from {})",
         c.substeps_per_tick,
         crate::model::cost::Cost::keys(cfg)
     );

@@ -81,6 +81,22 @@ impl clap::ValueEnum for RopeModelKind {
     }
 }
 
+/// `--integrator NAME`: the lumped chain's integration schemes.
+impl clap::ValueEnum for crate::config::LumpedIntegrator {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[Self::Imex, Self::Explicit]
+    }
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let help = match self {
+            Self::Imex => {
+                "implicit Kelvin-Voigt damping; the sub-step from the elastic waves alone"
+            }
+            Self::Explicit => "every force explicit; the sub-step also bounded by the damping",
+        };
+        Some(clap::builder::PossibleValue::new(self.name()).help(help))
+    }
+}
+
 /// Flags that override the config's `[model]` and `sim.dt_s`.
 #[derive(Debug, Clone, clap::Args)]
 pub(crate) struct ModelFlags {
@@ -93,6 +109,9 @@ pub(crate) struct ModelFlags {
     /// Lumped segments over the shaft depth (overrides model.segments).
     #[arg(long)]
     pub(crate) segments: Option<usize>,
+    /// Lumped chain's integrator (overrides model.integrator).
+    #[arg(long, value_enum)]
+    pub(crate) integrator: Option<crate::config::LumpedIntegrator>,
     /// Plant tick in seconds (overrides sim.dt_s).
     #[arg(long)]
     pub(crate) dt_s: Option<f64>,
@@ -105,6 +124,7 @@ impl ModelFlags {
             rope: self.model,
             modes: self.modes,
             segments: self.segments,
+            integrator: self.integrator,
             dt_s: self.dt_s,
         }
     }
@@ -219,6 +239,8 @@ pub(crate) struct ModelOverride {
     pub(crate) modes: Option<usize>,
     /// `--segments`.
     pub(crate) segments: Option<usize>,
+    /// `--integrator`.
+    pub(crate) integrator: Option<crate::config::LumpedIntegrator>,
     /// `--dt-s`.
     pub(crate) dt_s: Option<f64>,
 }
@@ -234,6 +256,9 @@ impl ModelOverride {
         }
         if let Some(n) = self.segments {
             cfg.model.segments = n;
+        }
+        if let Some(i) = self.integrator {
+            cfg.model.integrator = i;
         }
         if let Some(dt) = self.dt_s {
             cfg.sim.dt_s = dt;

@@ -404,7 +404,13 @@ pub struct ModelConfig {
     pub modes: usize,
     /// Lumped model: segments over the shaft depth (segment length = depth / segments), 2..=2000.
     pub segments: usize,
+    /// Lumped model: the integration scheme, `explicit` (every force explicit; the sub-step
+    /// also bounded by the damping) or `imex` (the Kelvin-Voigt damping implicit; the
+    /// sub-step from the elastic wave frequency alone). docs/model.md.
+    pub integrator: LumpedIntegrator,
 }
+
+pub use crate::plant::rope::lumped::Integrator as LumpedIntegrator;
 
 impl Default for ModelConfig {
     fn default() -> Self {
@@ -412,6 +418,7 @@ impl Default for ModelConfig {
             rope: RopeModelKind::Lumped,
             modes: 3,
             segments: 100,
+            integrator: LumpedIntegrator::default(),
         }
     }
 }

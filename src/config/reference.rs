@@ -37,8 +37,9 @@ pub(crate) fn markdown(file: &toml::Table, full: &toml::Table) -> String {
          Every numeric key, its unit, the range `hoistsim` accepts (a value outside it is refused\n\
          with the key, the value and the range: exit 2), and its value in the reference shaft\n\
          `config/paper-case2-damped.toml`, marked *default* where that file leaves it out.\n\
-         Keys that take a name (`model.rope`, `tail_rope.formulation`, `actuators.brake_mode`,\n\
-         `hil.stall_policy`, ...) are described in `docs/model.md` and `docs/supervision.md`.\n\
+         Keys that take a name (`model.rope`, `model.integrator`, `tail_rope.formulation`,\n\
+         `actuators.brake_mode`, `hil.stall_policy`, ...) are described in `docs/model.md` and\n\
+         `docs/supervision.md`.\n\
          Optional keys shown as `-` are unset in the reference shaft (their derived value is\n\
          used; `hoistsim check` prints it).\n\n",
     );

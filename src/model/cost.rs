@@ -1,7 +1,7 @@
 //! What a shaft costs to run, derived at load time, so that accepted extremes stay practical:
-//! the explicit integrator's sub-steps per tick follow from the rope's stiffness, damping and
-//! resolution (not from anything a user asked to see), and a stiff or heavily damped rope can
-//! make one tick cost milliseconds. Batch commands warn with the estimate and the keys that
+//! the integrator's sub-steps per tick follow from the rope's stiffness and resolution (and,
+//! with the explicit lumped integrator or the Galerkin models, its damping), not from anything
+//! a user asked to see, and a stiff rope can make one tick cost milliseconds. Batch commands warn with the estimate and the keys that
 //! cause it; a real-time run refuses a tick that cannot fit its period.
 
 use crate::config::Config;
@@ -44,8 +44,12 @@ impl Cost {
             Resolution::Modes => format!("model.modes = {}", cfg.model.modes),
             Resolution::None => format!("model.rope = {}", cfg.model.rope.name()),
         };
+        let integrator = match cfg.model.rope.resolution() {
+            Resolution::Segments => format!(", model.integrator = {}", cfg.model.integrator.name()),
+            _ => String::new(),
+        };
         format!(
-            "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}, sim.dt_s = {}",
+            "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}{integrator}, sim.dt_s = {}",
             cfg.hoist_rope.axial_stiffness_n, cfg.hoist_rope.damping_time_s, cfg.sim.dt_s
         )
     }
@@ -89,7 +93,7 @@ pub(crate) fn check_realtime(cfg: &Config) -> Result<Cost, String> {
     let period_us = cfg.sim.dt_s * 1e6;
     if c.step_us > REALTIME_STEP_SHARE * period_us {
         return Err(format!(
-            "this shaft needs {} rope sub-steps per tick ({}): a plant step of about {:.0} us does not fit the real-time tick of {:.0} us (at most {:.0} % of it); use fewer segments, a shorter damping time or a lower stiffness, or run --lockstep / --fast",
+            "this shaft needs {} rope sub-steps per tick ({}): a plant step of about {:.0} us does not fit the real-time tick of {:.0} us (at most {:.0} % of it); use fewer segments or a lower stiffness (with model.integrator = explicit also a shorter damping time; imex does not depend on it), or run --lockstep / --fast",
             c.substeps_per_tick,
             Cost::keys(cfg),
             c.step_us,
@@ -111,6 +115,14 @@ mod tests {
     #[test]
     fn the_damping_sets_the_substeps_and_extremes_are_refused_in_real_time() {
         let mut c = cfg("config/paper-case2-damped.toml");
+        // The implicit damping: eta = 1 s costs what eta = 1 ms does.
+        let imex = estimate(&c);
+        c.hoist_rope.damping_time_s = 1.0;
+        assert_eq!(estimate(&c).substeps_per_tick, imex.substeps_per_tick);
+        assert!(check_realtime(&c).is_ok());
+        // The explicit scheme: the damping sets the sub-step, and the extreme is refused.
+        c.hoist_rope.damping_time_s = 0.001;
+        c.model.integrator = crate::config::LumpedIntegrator::Explicit;
         let base = estimate(&c);
         assert!(check_realtime(&c).is_ok(), "{base:?}");
         c.hoist_rope.damping_time_s = 1.0;
@@ -124,6 +136,7 @@ mod tests {
         assert!(batch_warning(&c).is_some());
         let mut s = cfg("config/paper-case2-damped.toml");
         s.hoist_rope.axial_stiffness_n = 1e11;
+        s.model.segments = 1000;
         assert!(check_realtime(&s).is_err());
     }
 }

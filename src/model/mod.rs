@@ -26,9 +26,13 @@ pub fn build(cfg: &Config) -> plant::Model {
         Resolution::Modes => cfg.model.modes,
         Resolution::Segments => cfg.model.segments,
     };
+    let rope = match Rope::build(kind, &params, resolution) {
+        Rope::Lumped(m) => Rope::Lumped(Box::new(m.with_integrator(cfg.model.integrator))),
+        other => other,
+    };
     plant::Model {
         hoist: hoist::hoist_params(cfg, &params),
-        rope: Rope::build(kind, &params, resolution),
+        rope,
         params,
         kind,
         resolution,

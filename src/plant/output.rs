@@ -91,8 +91,8 @@ pub struct Outputs {
     pub slack_events: u64,
     /// Elements slack right now, count.
     pub slack_elements: u32,
-    /// Sub-steps taken in the last tick.
-    pub(crate) substeps: u32,
+    /// Sub-steps the rope integrator took in the last tick (the `substeps` trace column).
+    pub substeps: u32,
     /// What the hoist layer adds (actuators, traction, sensors, supervision); zero when the
     /// rope model is stepped on its own (batch `simulate`).
     pub hoist: HoistOut,

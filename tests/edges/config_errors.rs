@@ -238,14 +238,31 @@ fn a_scenario_whose_trip_would_run_for_a_day_is_refused_at_load() {
 #[test]
 fn a_shaft_whose_step_cannot_fit_the_tick_is_refused_in_real_time_and_warned_in_batch() {
     let dir = tempfile::tempdir().unwrap();
-    for (from, to) in [
-        ("axial_stiffness_n = 1.5246e8", "axial_stiffness_n = 1e11"),
-        ("damping_time_s = 0.001", "damping_time_s = 1.0"),
+    // The damping sets the sub-step only with the explicit lumped integrator.
+    let explicit = "segments = 100\nintegrator = \"explicit\"";
+    for (from, to, also) in [
+        // EA = 1e11 at n = 1000: about 300 sub-steps of 2000 nodes, whatever the damping.
+        (
+            "axial_stiffness_n = 1.5246e8",
+            "axial_stiffness_n = 1e11",
+            ("segments = 100", "segments = 1000"),
+        ),
+        (
+            "damping_time_s = 0.001",
+            "damping_time_s = 1.0",
+            ("segments = 100", explicit),
+        ),
     ] {
         let b = std::fs::read_to_string(repo("config/paper-case2-damped.toml")).unwrap();
-        assert!(b.contains(from), "{from}");
+        assert!(b.contains(from) && b.contains(also.0), "{from}");
         let f = dir.path().join("stiff.toml");
-        std::fs::write(&f, b.replace(from, to)).unwrap();
+        let text = b.replace(from, to);
+        let text = if also.0.is_empty() {
+            text
+        } else {
+            text.replace(also.0, also.1)
+        };
+        std::fs::write(&f, text).unwrap();
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
             .arg("run")
             .arg(&f)
@@ -267,4 +284,20 @@ fn a_shaft_whose_step_cannot_fit_the_tick_is_refused_in_real_time_and_warned_in_
         let said = String::from_utf8_lossy(&check.stdout);
         assert!(said.contains("rope sub-steps per tick"), "{said}");
     }
+    // The default lumped integrator (imex) takes the same eta = 1 s in its stride.
+    let b = std::fs::read_to_string(repo("config/paper-case2-damped.toml")).unwrap();
+    let f = dir.path().join("damped.toml");
+    std::fs::write(
+        &f,
+        b.replace("damping_time_s = 0.001", "damping_time_s = 1.0"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("run")
+        .arg(&f)
+        .args(["--bus", "null", "--duration-s", "1", "--no-inject"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("sub-steps per tick"), "{err}");
 }

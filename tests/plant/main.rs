@@ -7,6 +7,7 @@
 mod common;
 
 mod drum_brake;
+mod lumped_imex;
 mod lumped_termination;
 mod numerical_fault;
 mod plant_golden;

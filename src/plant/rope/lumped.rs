@@ -4,8 +4,11 @@
 //! and the wheel, changes its unstretched length lambda as rope pays on or off the wheel:
 //! below 0.5 ds its node is absorbed by the wheel, above 1.5 ds a new node is released
 //! (interpolated in position and velocity). Elements carry tension only (they go slack,
-//! and slack transitions are counted). Integration: symplectic Euler with a fixed sub-step
-//! from the shortest element's wave frequency and the damping.
+//! and slack transitions are counted). Integration ([`Integrator`]): velocity Verlet with a
+//! fixed sub-step, either all explicit (the sub-step from the shortest element's wave
+//! frequency and its damping), or with the Kelvin-Voigt damping implicit (backward Euler,
+//! one tridiagonal solve per branch and sub-step), whose sub-step follows from the elastic
+//! wave frequency alone, whatever the damping.
 
 use super::{RopeModel, StepCtx, MAX_SUBSTEPS};
 use crate::plant::drum::DrumState;
@@ -14,6 +17,34 @@ use crate::plant::output::Outputs;
 use crate::plant::params::{Params, BRANCH_SIGN};
 use crate::plant::{Drive, Input, PlantFault};
 
+/// How the chain is integrated (`model.integrator`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Integrator {
+    /// Velocity Verlet with every force explicit: the sub-step is bounded by the shortest
+    /// element's wave frequency *and* its Kelvin-Voigt damping (372 sub-steps per 1 ms tick
+    /// for eta = 5 ms at n = 800). Kept for comparison.
+    #[serde(rename = "explicit")]
+    Explicit,
+    /// Velocity Verlet for the elastic, gravity and mass-change forces; the Kelvin-Voigt
+    /// damping of the taut elements by backward Euler, one tridiagonal solve per branch and
+    /// sub-step. Unconditionally stable in the damping, so the sub-step follows from the
+    /// elastic wave frequency alone (the same as the explicit scheme's for eta = 0). The
+    /// default.
+    #[default]
+    #[serde(rename = "imex")]
+    Imex,
+}
+
+impl Integrator {
+    /// Name as in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Explicit => "explicit",
+            Integrator::Imex => "imex",
+        }
+    }
+}
+
 /// Immutable part of the lumped model.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LumpedModel {
@@ -21,6 +52,8 @@ pub(crate) struct LumpedModel {
     pub(crate) ds_m: f64,
     /// Node capacity per branch.
     pub(crate) capacity: usize,
+    /// The integration scheme.
+    pub(crate) integrator: Integrator,
 }
 
 /// One branch's chain (buffers sized at start-up; `n` of them in use).
@@ -32,6 +65,14 @@ pub(crate) struct Chain {
     acc: Vec<f64>,
     /// Tension of the element above node j, N.
     t_el: Vec<f64>,
+    /// Its elastic part (what the explicit kicks apply under [`Integrator::Imex`]), N.
+    t_k: Vec<f64>,
+    /// Scratch of the tridiagonal solve (the forward sweep's two coefficients).
+    cp: Vec<f64>,
+    dp: Vec<f64>,
+    /// Node 0's acceleration with every force (under [`Integrator::Imex`] `acc` holds the
+    /// explicit part only), m/s^2.
+    acc0_total: f64,
     slack: Vec<bool>,
     /// Generalised pull of the top element on the wheel, N.
     pull: f64,
@@ -62,15 +103,25 @@ impl LumpedModel {
         Self {
             ds_m: prm.depth_m / segments as f64,
             capacity: segments + 3,
+            integrator: Integrator::default(),
         }
+    }
+
+    /// The same chain with `integrator`.
+    pub(crate) fn with_integrator(self, integrator: Integrator) -> Self {
+        Self { integrator, ..self }
     }
 
     /// Sub-steps per tick for the parameters in force (an injected stiffness or damping
     /// change re-derives it; it never depends on the state).
-    pub(crate) fn substeps_for(ds: f64, prm: &Params, dt_s: f64) -> u32 {
+    pub(crate) fn substeps_for(ds: f64, prm: &Params, dt_s: f64, integrator: Integrator) -> u32 {
         // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
         let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
-        let zeta = 0.5 * prm.eta_s * w;
+        // The implicit damping takes no share of the explicit scheme's stability interval.
+        let zeta = match integrator {
+            Integrator::Explicit => 0.5 * prm.eta_s * w,
+            Integrator::Imex => 0.0,
+        };
         // Linear stability needs w h < 2; the slack-taut impacts of an undamped rope rattling at
         // the top of the shaft need more margin (n = 400 with w h = 1.2 was measured to drift
         // and blow up), so keep w h <= 0.8.
@@ -106,6 +157,10 @@ impl LumpedModel {
                 v: vec![0.0; self.capacity],
                 acc: vec![0.0; self.capacity],
                 t_el: vec![0.0; self.capacity],
+                t_k: vec![0.0; self.capacity],
+                cp: vec![0.0; self.capacity],
+                dp: vec![0.0; self.capacity],
+                acc0_total: 0.0,
                 slack: vec![false; self.capacity],
                 pull: 0.0,
             };
@@ -137,8 +192,10 @@ impl LumpedModel {
         }
     }
 
-    /// Element tensions, node accelerations and the pull on the wheel for one branch.
-    /// Returns the dissipated power, W.
+    /// Element tensions, node accelerations and the pull on the wheel for one branch, in one
+    /// pass from the cabin up (node j's acceleration needs the tensions below and above it).
+    /// Interior nodes all weigh `rho_c ds`; only the cabin node and the top node have their
+    /// own masses. Returns the dissipated power, W.
     fn forces(
         &self,
         prm: &Params,
@@ -151,58 +208,156 @@ impl LumpedModel {
         let ea = prm.ea_n;
         let eta = prm.eta_s;
         let ds = self.ds_m;
-        let top = ch.n - 1;
+        let g = prm.g_m_s2;
+        let n = ch.n;
+        let top = n - 1;
         let lam = l - top as f64 * ds;
+        // The kicks apply the whole tension (explicit), or its elastic part (the damping is
+        // the implicit step's, [`Self::damp`]).
+        let imex = self.integrator == Integrator::Imex;
+        let m0 = self.node_mass(prm, b, ch, 0, l);
+        let mt = self.node_mass(prm, b, ch, top, l);
+        // = node_mass of an interior node, 0.5 rho (ds + ds), bit for bit.
+        let m_int = 0.5 * prm.rho_c_kg_m * (ds + ds);
+        // Variable masses (d(m v)/dt = F): tail rope joins/leaves the cabin side, and the
+        // top node's half of the top element grows/shrinks with lambda.
+        let mdot0 = if prm.tail_flux() {
+            0.0 - prm.rho_b_kg_m * c
+        } else {
+            0.0
+        };
+        let mdot_top = 0.5 * prm.rho_c_kg_m * c;
+        let Chain {
+            y,
+            v,
+            acc,
+            t_el,
+            t_k,
+            slack,
+            pull,
+            acc0_total,
+            ..
+        } = ch;
+        let (y, v, acc) = (&y[..n], &v[..n], &mut acc[..n]);
+        let (t_el, t_k, slack) = (&mut t_el[..n], &mut t_k[..n], &mut slack[..n]);
         let mut diss = 0.0;
-        for j in 0..ch.n {
+        let mut new_slack = 0u64;
+        let mut below = 0.0; // the kick's tension of the element below node j
+        for j in 0..n {
             let (eps, rate, len0) = if j == top {
-                let y = ch.y[j];
-                (y / lam - 1.0, (ch.v[j] * lam - y * c) / (lam * lam), lam)
+                let yt = y[j];
+                (yt / lam - 1.0, (v[j] * lam - yt * c) / (lam * lam), lam)
             } else {
-                (
-                    (ch.y[j] - ch.y[j + 1]) / ds - 1.0,
-                    (ch.v[j] - ch.v[j + 1]) / ds,
-                    ds,
-                )
+                ((y[j] - y[j + 1]) / ds - 1.0, (v[j] - v[j + 1]) / ds, ds)
             };
             let te = ea * (eps + eta * rate);
             let taut = eps > 0.0 && te > 0.0;
             if taut {
-                ch.t_el[j] = te;
+                t_el[j] = te;
+                t_k[j] = ea * eps;
                 diss += ea * eta * rate * rate * len0;
             } else {
-                ch.t_el[j] = 0.0;
+                t_el[j] = 0.0;
+                t_k[j] = 0.0;
             }
-            if !taut && !ch.slack[j] {
-                *slack_events += 1;
+            new_slack += u64::from(!taut && !slack[j]);
+            slack[j] = !taut;
+            let t = if imex { t_k[j] } else { t_el[j] };
+            let m = if j == 0 {
+                m0
+            } else if j == top {
+                mt
+            } else {
+                m_int
+            };
+            let mut mdot = 0.0;
+            if j == 0 {
+                mdot = mdot0;
             }
-            ch.slack[j] = !taut;
             if j == top {
-                ch.pull = if taut {
+                mdot += mdot_top;
+            }
+            let f = m * g + below - t - mdot * v[j];
+            acc[j] = f / m;
+            if j == 0 {
+                // The cabin's acceleration with the damping too (equal to acc[0] bit for bit
+                // when the two tensions are: always explicit, or imex with eta = 0).
+                *acc0_total = (m * g - t_el[0] - mdot * v[0]) / m;
+            }
+            if j == top {
+                *pull = if taut {
                     ea * eps * (1.0 + 0.5 * eps) + ea * eta * rate * (1.0 + eps)
                 } else {
                     0.0
                 };
             }
+            below = t;
         }
-        let g = prm.g_m_s2;
-        for j in 0..ch.n {
-            let m = self.node_mass(prm, b, ch, j, l);
-            let below = if j == 0 { 0.0 } else { ch.t_el[j - 1] };
-            let mut f = m * g + below - ch.t_el[j];
-            // Variable masses (d(m v)/dt = F): tail rope joins/leaves the cabin side, and the
-            // top node's half of the top element grows/shrinks with lambda.
-            let mut mdot = 0.0;
-            if j == 0 && prm.tail_flux() {
-                mdot -= prm.rho_b_kg_m * c;
-            }
-            if j == top {
-                mdot += 0.5 * prm.rho_c_kg_m * c;
-            }
-            f -= mdot * ch.v[j];
-            ch.acc[j] = f / m;
-        }
+        *slack_events += new_slack;
         diss
+    }
+
+    /// The implicit Kelvin-Voigt damping of branch `b` over `h` (backward Euler):
+    /// `(M + h D) v' = M v + h f`, with `D` the damping of the elements taut at the last
+    /// force evaluation (EA eta / ds per interior element, EA eta / lambda for the top one)
+    /// and `f` the top element's pull towards the rope's payout at the wheel (its strain rate
+    /// is `(v_top - y_top c / lambda) / lambda`, the drum's part `c` held). Tridiagonal,
+    /// solved in O(n) with the chain's own scratch (Thomas' algorithm: the matrix is
+    /// symmetric, diagonally dominant and positive, so no pivoting is needed).
+    fn damp(&self, prm: &Params, b: usize, ch: &mut Chain, l: f64, c: f64, h: f64) {
+        let ke = prm.ea_n * prm.eta_s;
+        if ke == 0.0 {
+            return;
+        }
+        let n = ch.n;
+        let top = n - 1;
+        let ds = self.ds_m;
+        let lam = l - top as f64 * ds;
+        // Damping coefficient of element j (above node j), N s/m; 0 while slack.
+        let kd = |ch: &Chain, j: usize| -> f64 {
+            if ch.slack[j] {
+                0.0
+            } else if j == top {
+                ke / lam
+            } else {
+                ke / ds
+            }
+        };
+        let m0 = self.node_mass(prm, b, ch, 0, l);
+        let mt = self.node_mass(prm, b, ch, top, l);
+        let m_int = 0.5 * prm.rho_c_kg_m * (ds + ds);
+        let mut k_below = 0.0;
+        for j in 0..n {
+            let m = if j == 0 {
+                m0
+            } else if j == top {
+                mt
+            } else {
+                m_int
+            };
+            let k = kd(ch, j);
+            let diag = m + h * (k_below + k);
+            let mut rhs = m * ch.v[j];
+            if j == top {
+                rhs += h * k * ch.y[top] * c / lam;
+            }
+            // Off-diagonals: -h k_below (to node j-1) and -h k (to node j+1).
+            let lower = -h * k_below;
+            let upper = if j == top { 0.0 } else { -h * k };
+            let (cp_prev, dp_prev) = if j == 0 {
+                (0.0, 0.0)
+            } else {
+                (ch.cp[j - 1], ch.dp[j - 1])
+            };
+            let den = diag - lower * cp_prev;
+            ch.cp[j] = upper / den;
+            ch.dp[j] = (rhs - lower * dp_prev) / den;
+            k_below = k;
+        }
+        ch.v[top] = ch.dp[top];
+        for j in (0..top).rev() {
+            ch.v[j] = ch.dp[j] - ch.cp[j] * ch.v[j + 1];
+        }
     }
 
     /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
@@ -279,7 +434,7 @@ impl LumpedModel {
         // A fixed sub-step: choosing it from the state (e.g. finer while slack) breaks the
         // integrator's symplectic structure and was measured to pump energy into a rattling
         // slack rope; see docs/validation.md.
-        let nsub = Self::substeps_for(self.ds_m, prm, dt_s);
+        let nsub = Self::substeps_for(self.ds_m, prm, dt_s, self.integrator);
         if nsub > MAX_SUBSTEPS {
             // Parameters (an injected stiffness, a huge tick) this chain cannot integrate
             // stably within a tick in real time: a numerical fault, not a stalled loop.
@@ -292,15 +447,11 @@ impl LumpedModel {
         let bv = prm.viscous_friction_nm_per_rad_s;
         // Velocity Verlet (kick-drift-kick): synchronous velocities, so the sub-step may change
         // between ticks without pumping energy; one force evaluation per sub-step.
+        let hh = 0.5 * h;
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
             let (motor0, dry0, diss0, mc0) =
                 (drum.motor_nm, drum.dry_nm, st.diss_w, st.mass_change_w);
-            for ch in st.chains.iter_mut() {
-                for j in 0..ch.n {
-                    ch.v[j] += 0.5 * h * ch.acc[j];
-                }
-            }
             match input.drive {
                 Drive::Prescribed => drum.speed_rad_s = law.at(ts + 0.5 * h).v_m_s / r,
                 Drive::Torque { .. } => {
@@ -316,11 +467,28 @@ impl LumpedModel {
             }
             for b in 0..2 {
                 let ch = &mut st.chains[b];
-                for j in 0..ch.n {
-                    ch.y[j] += h * ch.v[j];
+                let n = ch.n;
+                let (y, v, a) = (&mut ch.y[..n], &mut ch.v[..n], &ch.acc[..n]);
+                // One pass: the previous sub-step's closing half kick (its forces are the
+                // ones in `acc`), this one's opening half kick, the drift.
+                if i == 0 {
+                    for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
+                        *v += hh * a;
+                        *y += h * *v;
+                    }
+                } else {
+                    for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
+                        *v += hh * a;
+                        *v += hh * a;
+                        *y += h * *v;
+                    }
                 }
                 let l = prm.branch_length_m(b, drum.angle_rad);
-                self.remesh(ch, l, BRANCH_SIGN[b] * r * w_half, &mut st.overflow);
+                let c = BRANCH_SIGN[b] * r * w_half;
+                self.remesh(ch, l, c, &mut st.overflow);
+                if self.integrator == Integrator::Imex {
+                    self.damp(prm, b, ch, l, c, h);
+                }
             }
             self.refresh(prm, st, drum);
             // Drum acceleration in the new configuration.
@@ -347,11 +515,6 @@ impl LumpedModel {
             st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + drum.dry_nm) * w_half) * h;
             st.dissipated_j += 0.5 * (diss0 + st.diss_w) * h;
             st.mass_change_j += 0.5 * (mc0 + st.mass_change_w) * h;
-            for ch in st.chains.iter_mut() {
-                for j in 0..ch.n {
-                    ch.v[j] += 0.5 * h * ch.acc[j];
-                }
-            }
             match input.drive {
                 Drive::Prescribed => drum.speed_rad_s = law.at(ts + h).v_m_s / r,
                 Drive::Torque { .. } => {
@@ -359,6 +522,13 @@ impl LumpedModel {
                         drum.kick(0.5 * h, cap);
                     }
                 }
+            }
+        }
+        // The last sub-step's closing half kick: synchronous velocities for the outputs.
+        for ch in st.chains.iter_mut() {
+            let n = ch.n;
+            for (v, a) in ch.v[..n].iter_mut().zip(&ch.acc[..n]) {
+                *v += hh * a;
             }
         }
         if st.overflow {
@@ -418,7 +588,7 @@ impl LumpedModel {
             out.branch[b].tension_cabin_n = ch.t_el[0];
             out.cabin[b].depth_m = ch.y[0];
             out.cabin[b].velocity_m_s = ch.v[0];
-            out.cabin[b].acceleration_m_s2 = ch.acc[0];
+            out.cabin[b].acceleration_m_s2 = ch.acc0_total;
         }
         out.energy.kinetic_j = kin;
         out.energy.elastic_j = el;
