@@ -161,6 +161,14 @@ pub enum PaperError {
     /// Writing the table or figures.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// A run panicked (a bug: its worker's panic message is on stderr).
+    #[error("the run of case {case} with {model} did not finish (its worker panicked)")]
+    RunPanicked {
+        /// The case.
+        case: &'static str,
+        /// The model and its resolution.
+        model: String,
+    },
 }
 
 /// A run that could not start or went wrong at run time.

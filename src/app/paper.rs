@@ -101,36 +101,108 @@ pub(crate) struct TailRow {
     pub(crate) rigid: RunResult,
 }
 
-/// Run every case with lumped n = 200 and galerkin-sc N = 3 in both tail formulations.
-pub(crate) fn run_tails(
-    config_dir: &Path,
-    progress: &mut dyn FnMut(&str),
-) -> Result<Vec<TailRow>, crate::config::ConfigError> {
-    use crate::config::TailFormulationKind;
-    let mut rows = Vec::new();
+/// One run of `paper`: a case's config with a rope model at a resolution.
+struct Job {
+    case: &'static str,
+    cfg: Config,
+    rope: RopeModelKind,
+    res: usize,
+}
+
+/// Run `jobs` on every core (results in the jobs' order: the tables and figures are the
+/// same as one thread's); `progress` is told each run as it finishes.
+fn run_jobs(jobs: &[Job], progress: &mut dyn FnMut(&str)) -> Result<Vec<RunResult>, PaperError> {
+    let results = crate::sim::parallel::map_ordered(
+        jobs,
+        |j| run(&j.cfg, j.rope, j.res),
+        |i, r| {
+            let tail = match jobs[i].cfg.tail_rope.formulation {
+                crate::config::TailFormulationKind::MomentumFlux => "",
+                crate::config::TailFormulationKind::Rigid => ", rigid tail",
+            };
+            progress(&format!("case {}, {}{tail}", jobs[i].case, r.summary.model));
+        },
+    );
+    jobs.iter()
+        .zip(results)
+        .map(|(j, r)| {
+            r.ok_or_else(|| PaperError::RunPanicked {
+                case: j.case,
+                model: format!("{} {}", j.rope.name(), j.res),
+            })
+        })
+        .collect()
+}
+
+/// The runs of the case table: every case with every model.
+fn case_jobs(config_dir: &Path) -> Result<Vec<Job>, crate::config::ConfigError> {
+    let mut jobs = Vec::new();
     for &(case, file) in CASES {
         let cfg = crate::model::load_config(&config_dir.join(file))?;
-        for (rope, res) in [(RopeModelKind::Lumped, 200), (RopeModelKind::GalerkinSc, 3)] {
-            let mut flux = cfg.clone();
-            flux.tail_rope.formulation = TailFormulationKind::MomentumFlux;
-            let mut rigid = cfg.clone();
-            rigid.tail_rope.formulation = TailFormulationKind::Rigid;
-            let flux = run(&flux, rope, res);
-            progress(&format!(
-                "case {case}, {}, momentum-flux tail",
-                flux.summary.model
-            ));
-            let rigid = run(&rigid, rope, res);
-            progress(&format!("case {case}, {}, rigid tail", rigid.summary.model));
-            rows.push(TailRow {
+        for &(rope, res) in MODELS {
+            jobs.push(Job {
                 case,
-                model: flux.summary.model.clone(),
-                flux,
-                rigid,
+                cfg: cfg.clone(),
+                rope,
+                res,
             });
         }
     }
-    Ok(rows)
+    Ok(jobs)
+}
+
+/// The runs of the tail table: every case with lumped n = 200 and galerkin-sc N = 3, each
+/// with the momentum-flux tail, then the rigid one.
+fn tail_jobs(config_dir: &Path) -> Result<Vec<Job>, crate::config::ConfigError> {
+    use crate::config::TailFormulationKind;
+    let mut jobs = Vec::new();
+    for &(case, file) in CASES {
+        let cfg = crate::model::load_config(&config_dir.join(file))?;
+        for (rope, res) in [(RopeModelKind::Lumped, 200), (RopeModelKind::GalerkinSc, 3)] {
+            for f in [
+                TailFormulationKind::MomentumFlux,
+                TailFormulationKind::Rigid,
+            ] {
+                let mut c = cfg.clone();
+                c.tail_rope.formulation = f;
+                jobs.push(Job {
+                    case,
+                    cfg: c,
+                    rope,
+                    res,
+                });
+            }
+        }
+    }
+    Ok(jobs)
+}
+
+/// The case table's rows of its runs.
+fn rows_of(jobs: &[Job], results: Vec<RunResult>) -> Vec<Row> {
+    jobs.iter()
+        .zip(results)
+        .map(|(j, result)| Row {
+            case: j.case,
+            result,
+            radius_m: 0.5 * j.cfg.drum.diameter_m,
+            trip_end_s: crate::model::motion_law(&j.cfg.trip).end_time_s(),
+        })
+        .collect()
+}
+
+/// The tail table's rows of its runs (pairs: momentum flux, rigid).
+fn tails_of(jobs: &[Job], results: Vec<RunResult>) -> Vec<TailRow> {
+    let mut rows = Vec::new();
+    let mut it = jobs.iter().zip(results);
+    while let (Some((j, flux)), Some((_, rigid))) = (it.next(), it.next()) {
+        rows.push(TailRow {
+            case: j.case,
+            model: flux.summary.model.clone(),
+            flux,
+            rigid,
+        });
+    }
+    rows
 }
 
 /// The two tail formulations side by side.
@@ -183,8 +255,15 @@ pub(crate) fn write_all(
     out: &Path,
     progress: &mut dyn FnMut(&str),
 ) -> Result<String, PaperError> {
-    let rows = run_all(config_dir, progress)?;
-    let tails = run_tails(config_dir, progress)?;
+    // One batch of every run, so the cores stay busy to the end.
+    let cases = case_jobs(config_dir)?;
+    let n_cases = cases.len();
+    let mut jobs = cases;
+    jobs.extend(tail_jobs(config_dir)?);
+    let mut results = run_jobs(&jobs, progress)?;
+    let tail_results = results.split_off(n_cases);
+    let rows = rows_of(&jobs[..n_cases], results);
+    let tails = tails_of(&jobs[n_cases..], tail_results);
     let text = format!(
         "## Case studies\n\n{}\n## Tensions against lumped n = 200\n\n{}\n## Tail-rope formulations\n\n{}",
         table(&rows),
@@ -202,28 +281,6 @@ pub(crate) fn write_all(
     })?;
     figures(out, &rows)?;
     Ok(text)
-}
-
-/// Run every case with every model (configs are read from `config_dir`).
-pub(crate) fn run_all(
-    config_dir: &Path,
-    progress: &mut dyn FnMut(&str),
-) -> Result<Vec<Row>, crate::config::ConfigError> {
-    let mut rows = Vec::new();
-    for &(case, file) in CASES {
-        let cfg = crate::model::load_config(&config_dir.join(file))?;
-        for &(rope, res) in MODELS {
-            let result = run(&cfg, rope, res);
-            progress(&format!("case {case}, {}", result.summary.model));
-            rows.push(Row {
-                case,
-                result,
-                radius_m: 0.5 * cfg.drum.diameter_m,
-                trip_end_s: crate::model::motion_law(&cfg.trip).end_time_s(),
-            });
-        }
-    }
-    Ok(rows)
 }
 
 /// The markdown table.
@@ -515,8 +572,19 @@ pub(crate) fn figures(dir: &Path, rows: &[Row]) -> Result<(), OutputError> {
             ],
         ),
     ];
-    for (name, title, y, s) in figs {
-        plot::line_plot(&dir.join(name), title, "t [s]", y, &s)?;
+    // Rendered on every core too (each figure is independent; the first error is reported).
+    let done = crate::sim::parallel::map_ordered(
+        &figs,
+        |(name, title, y, s)| plot::line_plot(&dir.join(name), title, "t [s]", y, s),
+        |_, _| {},
+    );
+    for ((name, ..), r) in figs.iter().zip(done) {
+        r.unwrap_or_else(|| {
+            Err(plot::PlotError::Draw {
+                path: dir.join(name).display().to_string(),
+                message: "the plotting worker panicked".into(),
+            })
+        })?;
     }
     Ok(())
 }

@@ -399,36 +399,23 @@ pub(crate) type CampaignResult = (PathBuf, Result<ScenarioOutcome>);
 /// Run every file in virtual time, as many at once as there are cores; results in the
 /// files' order.
 pub(crate) fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult> {
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(files.len())
-        .max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: std::sync::Mutex<Vec<Option<Result<ScenarioOutcome>>>> =
-        std::sync::Mutex::new((0..files.len()).map(|_| None).collect());
-    std::thread::scope(|sc| {
-        for _ in 0..workers {
-            sc.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(f) = files.get(i) else { break };
-                let r = scenario(&ScenarioOptions {
-                    file: f.clone(),
-                    config: config.map(Path::to_path_buf),
-                    realtime: false,
-                    port: 0,
-                    profile: None,
-                    record: None,
-                    force: false,
-                    signals: super::run::Signals::default(),
-                    console: None,
-                });
-                if let Ok(mut v) = results.lock() {
-                    v[i] = Some(r);
-                }
-            });
-        }
-    });
-    let results = results.into_inner().unwrap_or_default();
+    let results = crate::sim::parallel::map_ordered(
+        files,
+        |f| {
+            scenario(&ScenarioOptions {
+                file: f.clone(),
+                config: config.map(Path::to_path_buf),
+                realtime: false,
+                port: 0,
+                profile: None,
+                record: None,
+                force: false,
+                signals: super::run::Signals::default(),
+                console: None,
+            })
+        },
+        |_, _| {},
+    );
     files
         .iter()
         .cloned()

@@ -2,6 +2,7 @@
 //! the trace (CSV), the summary (JSON) and plots (PNG).
 
 pub(crate) mod batch;
+pub(crate) mod parallel;
 pub(crate) mod plot;
 pub(crate) mod summary;
 
