@@ -192,10 +192,12 @@ impl LumpedModel {
         }
     }
 
-    /// Element tensions, node accelerations and the pull on the wheel for one branch, in one
-    /// pass from the cabin up (node j's acceleration needs the tensions below and above it).
-    /// Interior nodes all weigh `rho_c ds`; only the cabin node and the top node have their
-    /// own masses. Returns the dissipated power, W.
+    /// Element tensions, node accelerations and the pull on the wheel for one branch.
+    /// Interior elements and nodes go in branch-free passes the compiler vectorises (interior
+    /// nodes all weigh `rho_c ds`); the cabin node, the top node and the top element, whose
+    /// masses and length change, are done on their own. The arithmetic of each value, and the
+    /// order the dissipation is summed in, are those of a plain loop over the chain (the
+    /// golden traces hold it). Returns the dissipated power, W.
     fn forces(
         &self,
         prm: &Params,
@@ -233,6 +235,7 @@ impl LumpedModel {
             acc,
             t_el,
             t_k,
+            cp: diss_el,
             slack,
             pull,
             acc0_total,
@@ -240,60 +243,81 @@ impl LumpedModel {
         } = ch;
         let (y, v, acc) = (&y[..n], &v[..n], &mut acc[..n]);
         let (t_el, t_k, slack) = (&mut t_el[..n], &mut t_k[..n], &mut slack[..n]);
-        let mut diss = 0.0;
-        let mut new_slack = 0u64;
-        let mut below = 0.0; // the kick's tension of the element below node j
-        for j in 0..n {
-            let (eps, rate, len0) = if j == top {
-                let yt = y[j];
-                (yt / lam - 1.0, (v[j] * lam - yt * c) / (lam * lam), lam)
-            } else {
-                ((y[j] - y[j + 1]) / ds - 1.0, (v[j] - v[j + 1]) / ds, ds)
-            };
+        let diss_el = &mut diss_el[..n];
+        // Interior elements 0..top (between node j and j + 1), branch-free.
+        for ((ys, vs), (te_out, (tk_out, d_out))) in y.windows(2).zip(v.windows(2)).zip(
+            t_el[..top]
+                .iter_mut()
+                .zip(t_k[..top].iter_mut().zip(diss_el[..top].iter_mut())),
+        ) {
+            let eps = (ys[0] - ys[1]) / ds - 1.0;
+            let rate = (vs[0] - vs[1]) / ds;
             let te = ea * (eps + eta * rate);
             let taut = eps > 0.0 && te > 0.0;
-            if taut {
-                t_el[j] = te;
-                t_k[j] = ea * eps;
-                diss += ea * eta * rate * rate * len0;
+            *te_out = if taut { te } else { 0.0 };
+            *tk_out = if taut { ea * eps } else { 0.0 };
+            *d_out = if taut {
+                ea * eta * rate * rate * ds
             } else {
-                t_el[j] = 0.0;
-                t_k[j] = 0.0;
-            }
-            new_slack += u64::from(!taut && !slack[j]);
-            slack[j] = !taut;
-            let t = if imex { t_k[j] } else { t_el[j] };
-            let m = if j == 0 {
-                m0
-            } else if j == top {
-                mt
-            } else {
-                m_int
+                0.0
             };
-            let mut mdot = 0.0;
-            if j == 0 {
-                mdot = mdot0;
-            }
-            if j == top {
-                mdot += mdot_top;
-            }
-            let f = m * g + below - t - mdot * v[j];
-            acc[j] = f / m;
-            if j == 0 {
-                // The cabin's acceleration with the damping too (equal to acc[0] bit for bit
-                // when the two tensions are: always explicit, or imex with eta = 0).
-                *acc0_total = (m * g - t_el[0] - mdot * v[0]) / m;
-            }
-            if j == top {
-                *pull = if taut {
-                    ea * eps * (1.0 + 0.5 * eps) + ea * eta * rate * (1.0 + eps)
-                } else {
-                    0.0
-                };
-            }
-            below = t;
+        }
+        // The top element (to the wheel, length lambda).
+        let yt = y[top];
+        let eps_t = yt / lam - 1.0;
+        let rate_t = (v[top] * lam - yt * c) / (lam * lam);
+        let te_t = ea * (eps_t + eta * rate_t);
+        let taut_t = eps_t > 0.0 && te_t > 0.0;
+        if taut_t {
+            t_el[top] = te_t;
+            t_k[top] = ea * eps_t;
+        } else {
+            t_el[top] = 0.0;
+            t_k[top] = 0.0;
+        }
+        *pull = if taut_t {
+            ea * eps_t * (1.0 + 0.5 * eps_t) + ea * eta * rate_t * (1.0 + eps_t)
+        } else {
+            0.0
+        };
+        // Slack bookkeeping (taut exactly when the tension is positive).
+        let mut new_slack = 0u64;
+        for (s, t) in slack.iter_mut().zip(t_el.iter()) {
+            let taut = *t > 0.0;
+            new_slack += u64::from(!taut && !*s);
+            *s = !taut;
         }
         *slack_events += new_slack;
+        // The dissipation, summed from the cabin up as one loop over the chain would.
+        let mut diss = 0.0;
+        if eta != 0.0 {
+            for d in diss_el[..top].iter() {
+                diss += *d;
+            }
+        }
+        if taut_t {
+            diss += ea * eta * rate_t * rate_t * lam;
+        }
+        let t: &[f64] = if imex { t_k } else { t_el };
+        // Nodes: the cabin node, the interior (branch-free), the top node.
+        let below0 = 0.0;
+        let mut mdot = mdot0;
+        if top == 0 {
+            mdot += mdot_top;
+        }
+        let f0 = m0 * g + below0 - t[0] - mdot * v[0];
+        acc[0] = f0 / m0;
+        // The cabin's acceleration with the damping too (equal to acc[0] bit for bit when
+        // the two tensions are: always explicit, or imex with eta = 0).
+        *acc0_total = (m0 * g - t_el[0] - mdot * v[0]) / m0;
+        if top > 0 {
+            let w = m_int * g;
+            for (a, ts) in acc[1..top].iter_mut().zip(t[..top].windows(2)) {
+                *a = (w + ts[0] - ts[1]) / m_int;
+            }
+            let f = mt * g + t[top - 1] - t[top] - mdot_top * v[top];
+            acc[top] = f / mt;
+        }
         diss
     }
 
