@@ -3,7 +3,7 @@
 //! short-branch end where the Galerkin model needs its most sub-steps.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use hoistsim::config::{Config, RopeModelKind};
+use hoistsim::config::{Config, LumpedIntegrator, RopeModelKind};
 use hoistsim::plant::{rope, step, Data, Input, Model};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -105,5 +105,51 @@ fn hoist_tick(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant_tick, whole_trip, hoist_tick);
+/// The fidelity chain as the speed work measures it: lumped n = 100, 400, 800 at eta = 1 ms
+/// and 5 ms (case 2's shaft), both integrators (`model.integrator`), and galerkin-sc N = 3,
+/// one 1 ms tick at cruise (t = 15 s).
+fn fidelity_tick(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fidelity_tick_1ms");
+    let case2 = |eta: f64| {
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/paper-case2-damped.toml");
+        let mut c = Config::load(&p).expect("config");
+        c.hoist_rope.damping_time_s = eta;
+        c
+    };
+    let mut runs = Vec::new();
+    for eta in [1e-3, 5e-3] {
+        for n in [100, 400, 800] {
+            for integ in [LumpedIntegrator::Explicit, LumpedIntegrator::Imex] {
+                let mut c = case2(eta);
+                c.model.rope = RopeModelKind::Lumped;
+                c.model.segments = n;
+                c.model.integrator = integ;
+                runs.push((
+                    format!("lumped n={n} eta={}ms {}", eta * 1e3, integ.name()),
+                    c,
+                ));
+            }
+        }
+        let mut c = case2(eta);
+        c.model.rope = RopeModelKind::GalerkinSc;
+        c.model.modes = 3;
+        runs.push((format!("galerkin-sc N=3 eta={}ms", eta * 1e3), c));
+    }
+    for (name, cfg) in runs {
+        let m = hoistsim::model::build(&cfg);
+        let base = state_at(&m, 15.0);
+        g.bench_function(&name, |b| {
+            let mut st = base.clone();
+            let input = Input::torque(base.out.drive_torque_nm);
+            b.iter(|| {
+                if rope::step(&m, &m.params, &mut st, black_box(&input)).is_err() {
+                    st = base.clone();
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plant_tick, whole_trip, hoist_tick, fidelity_tick);
 criterion_main!(benches);
