@@ -641,3 +641,27 @@ fn a_closed_stderr_loses_the_logs_but_never_the_run() {
         "a usage error stays a usage error"
     );
 }
+
+/// `tools/integrator-compare` runs both lumped integrators on a shaft and tabulates them:
+/// on the eta = 5 ms shaft the figures agree within its 0.1 % (exit 0), and the table names
+/// each integrator's sub-steps (7 explicit, 2 imex at n = 100).
+#[test]
+fn the_integrator_comparison_tool_tabulates_both_schemes() {
+    let out = std::process::Command::new("python3")
+        .arg(repo("tools/integrator-compare"))
+        .args(["--hoistsim", env!("CARGO_BIN_EXE_hoistsim")])
+        .arg(repo("config/paper-case2-damped-5ms.toml"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("| sub-steps per tick, wall time | 7, ") && text.contains("| 2, "),
+        "{text}"
+    );
+    assert!(text.contains("peak wheel tension 1"), "{text}");
+}
