@@ -58,9 +58,26 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
     });
     bar.finish_and_clear();
     let cfg_text = toml::to_string(&cfg).map_err(|e| super::Error::Usage(e.to_string()))?;
-    write_results(&out, &res, &cfg_text)?;
-    if !a.no_plots {
-        write_plots(&out, &res)?;
+    // The trace and summary are written while the figures render (off each other's path).
+    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+    let (written, plotted) = std::thread::scope(|sc| {
+        let plots = (!a.no_plots).then(|| sc.spawn(|| write_plots(&out, &res)));
+        let written = write_results(&out, &res, &cfg_text);
+        (written, plots.map(|h| h.join()))
+    });
+    written?;
+    match plotted {
+        Some(Ok(r)) => {
+            r?;
+        }
+        Some(Err(_)) => {
+            return Err(OutputError::Io {
+                path: out.display().to_string(),
+                source: std::io::Error::other("the plotting thread panicked"),
+            }
+            .into())
+        }
+        None => {}
     }
     print!("{}", summary_text(&model.label(), &res));
     println!("  wrote {}", out.display());
@@ -190,21 +207,20 @@ pub(crate) fn write_results(
 }
 
 /// Write the per-run figures (like the paper's Figs. 4-8) into `dir`.
-pub(crate) fn write_plots(dir: &Path, res: &RunResult) -> Result<Vec<String>, OutputError> {
+pub(crate) fn write_plots<'r>(dir: &Path, res: &'r RunResult) -> Result<Vec<String>, OutputError> {
     let tr = &res.trace;
     let pts = |f: &dyn Fn(&crate::plant::Outputs) -> f64| {
         tr.iter().map(|o| (o.t_s, f(o))).collect::<Vec<_>>()
     };
     let label = res.summary.model.as_str();
-    let mut written = Vec::new();
+    // The figures are gathered, then rendered on every core.
+    let mut figs: Vec<(String, String, String, Vec<plot::Series<'r>>)> = Vec::new();
     let mut one = |name: &str,
                    title: &str,
                    y: &str,
-                   series: Vec<plot::Series<'_>>|
+                   series: Vec<plot::Series<'r>>|
      -> Result<(), OutputError> {
-        let p = dir.join(name);
-        plot::line_plot(&p, title, "t [s]", y, &series)?;
-        written.push(p.display().to_string());
+        figs.push((name.into(), title.into(), y.into(), series));
         Ok(())
     };
     for b in 0..2 {
@@ -275,5 +291,21 @@ pub(crate) fn write_plots(dir: &Path, res: &RunResult) -> Result<Vec<String>, Ou
             points: pts(&|o| o.drive_torque_nm / 1e3),
         }],
     )?;
+    let done = crate::sim::parallel::map_ordered(
+        &figs,
+        |(name, title, y, series)| plot::line_plot(&dir.join(name), title, "t [s]", y, series),
+        |_, _| {},
+    );
+    let mut written = Vec::new();
+    for ((name, ..), r) in figs.iter().zip(done) {
+        let p = dir.join(name);
+        r.unwrap_or_else(|| {
+            Err(plot::PlotError::Draw {
+                path: p.display().to_string(),
+                message: "the plotting worker panicked".into(),
+            })
+        })?;
+        written.push(p.display().to_string());
+    }
     Ok(written)
 }
