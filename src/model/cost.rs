@@ -115,10 +115,12 @@ mod tests {
     #[test]
     fn the_damping_sets_the_substeps_and_extremes_are_refused_in_real_time() {
         let mut c = cfg("config/paper-case2-damped.toml");
-        // The implicit damping: eta = 1 s costs what eta = 1 ms does.
+        // The implicit damping: eta = 1 s costs 15 sub-steps (the top elements' damping on the
+        // explicit drum), not thousands, and runs in real time.
         let imex = estimate(&c);
+        assert_eq!(imex.substeps_per_tick, 2);
         c.hoist_rope.damping_time_s = 1.0;
-        assert_eq!(estimate(&c).substeps_per_tick, imex.substeps_per_tick);
+        assert_eq!(estimate(&c).substeps_per_tick, 15);
         assert!(check_realtime(&c).is_ok());
         // The explicit scheme: the damping sets the sub-step, and the extreme is refused.
         c.hoist_rope.damping_time_s = 0.001;

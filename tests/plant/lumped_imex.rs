@@ -96,9 +96,14 @@ fn imex_sub_steps_follow_the_elastic_waves_whatever_the_damping() {
         substeps(&c)
     };
     let undamped = at(0.0, Explicit);
-    for eta in [0.0, 1e-3, 5e-3, 1.0] {
+    for eta in [0.0, 1e-3, 5e-3, 0.05] {
         assert_eq!(at(eta, Imex), undamped, "eta = {eta} s");
     }
+    // At extreme damping the top elements' pull on the explicit drum sets the step
+    // (h <= ds m_drum / (4 EA eta)): eta = 1 s takes 116 at n = 800, where the explicit
+    // scheme takes tens of thousands.
+    assert_eq!(at(1.0, Imex), 116);
+    assert!(at(1.0, Explicit) > 10_000, "{}", at(1.0, Explicit));
     // The case: case 2 with eta = 5 ms at n = 800 took 372 sub-steps a tick.
     assert!(at(5e-3, Imex) <= 10, "{}", at(5e-3, Imex));
     assert!(at(5e-3, Explicit) > 300, "{}", at(5e-3, Explicit));

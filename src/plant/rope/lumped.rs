@@ -8,7 +8,8 @@
 //! fixed sub-step, either all explicit (the sub-step from the shortest element's wave
 //! frequency and its damping), or with the Kelvin-Voigt damping implicit (backward Euler,
 //! one tridiagonal solve per branch and sub-step), whose sub-step follows from the elastic
-//! wave frequency alone, whatever the damping.
+//! wave frequency (and, at extreme damping or while the rope slips, from the top elements'
+//! damping acting on the explicit drum).
 
 use super::{RopeModel, StepCtx, MAX_SUBSTEPS};
 use crate::plant::drum::DrumState;
@@ -27,9 +28,10 @@ pub enum Integrator {
     Explicit,
     /// Velocity Verlet for the elastic, gravity and mass-change forces; the Kelvin-Voigt
     /// damping of the taut elements by backward Euler, one tridiagonal solve per branch and
-    /// sub-step. Unconditionally stable in the damping, so the sub-step follows from the
-    /// elastic wave frequency alone (the same as the explicit scheme's for eta = 0). The
-    /// default.
+    /// sub-step. Unconditionally stable in the damping of the chain, so the sub-step follows
+    /// from the elastic wave frequency (the same as the explicit scheme's for eta = 0), and
+    /// from the top elements' damping acting on the drum, which stays explicit (binding only
+    /// while the rope slips or at extreme damping). The default.
     #[default]
     #[serde(rename = "imex")]
     Imex,
@@ -125,7 +127,19 @@ impl LumpedModel {
         // Linear stability needs w h < 2; the slack-taut impacts of an undamped rope rattling at
         // the top of the shaft need more margin (n = 400 with w h = 1.2 was measured to drift
         // and blow up), so keep w h <= 0.8.
-        let h_max = 0.4 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
+        let mut h_max = 0.4 * 2.0 / (w * (zeta + (1.0 + zeta * zeta).sqrt()));
+        if integrator == Integrator::Imex {
+            // The drum coordinate stays explicit, and the top elements' damping pulls on it:
+            // rate 2 EA eta / (lambda_min m_drum) with lambda_min = ds / 2. Keep h times it
+            // <= 1. Never binding for a wheel at the paper's damping (eta = 5 ms, n = 800:
+            // h <= 1.7 ms), but it is while the rope slips, when the drum is the rope on the
+            // wheel alone (~56 kg: 46 sub-steps there), and at extreme damping (eta = 1 s: 15).
+            let m_drum = prm.wheel_and_rope_inertia_kg_m2() / (prm.radius_m * prm.radius_m);
+            let gamma = 2.0 * prm.ea_n * prm.eta_s / (0.5 * ds) / m_drum;
+            if gamma.is_finite() && gamma > 0.0 {
+                h_max = h_max.min(1.0 / gamma);
+            }
+        }
         let n = (dt_s / h_max).ceil();
         if n.is_finite() {
             n.clamp(1.0, 1.0e6) as u32
