@@ -23,6 +23,8 @@ struct Shaft {
     model: u8,
     resolution: usize,
     slip: bool,
+    /// The lumped chain's explicit scheme instead of the default implicit damping.
+    explicit: bool,
 }
 
 fn shaft() -> impl Strategy<Value = Shaft> {
@@ -34,21 +36,24 @@ fn shaft() -> impl Strategy<Value = Shaft> {
             3.0f64..15.0,
         ),
         (0.5f64..1.5, 5e7f64..3e8, 0.0f64..0.003, 0.1f64..0.9),
-        (any::<u8>(), 1usize..4, any::<bool>()),
+        (any::<u8>(), 1usize..4, any::<bool>(), any::<bool>()),
     )
-        .prop_map(|((d, e, p, r), (tr, ea, eta, sf), (m, n, slip))| Shaft {
-            depth_m: d,
-            empty_kg: e,
-            payload_kg: p,
-            rho_kg_m: r,
-            tail_ratio: tr,
-            ea_n: ea,
-            eta_s: eta,
-            start_frac: sf,
-            model: m,
-            resolution: n,
-            slip,
-        })
+        .prop_map(
+            |((d, e, p, r), (tr, ea, eta, sf), (m, n, slip, explicit))| Shaft {
+                depth_m: d,
+                empty_kg: e,
+                payload_kg: p,
+                rho_kg_m: r,
+                tail_ratio: tr,
+                ea_n: ea,
+                eta_s: eta,
+                start_frac: sf,
+                model: m,
+                resolution: n,
+                slip,
+                explicit,
+            },
+        )
 }
 
 fn config(s: &Shaft) -> Option<Config> {
@@ -69,6 +74,9 @@ fn config(s: &Shaft) -> Option<Config> {
     };
     c.trip.max_speed_m_s = 5.0;
     c.traction.slip_model = s.slip;
+    if s.explicit {
+        c.model.integrator = hoistsim::config::LumpedIntegrator::Explicit;
+    }
     // Any model of the registry, at a resolution its key accepts.
     let kind = RopeModelKind::ALL[s.model as usize % RopeModelKind::ALL.len()];
     let res = match kind.resolution() {
@@ -156,4 +164,71 @@ proptest! {
         prop_assert_eq!(faulted, faulted_b);
         prop_assert!(a == b, "the second run differs");
     }
+}
+
+/// A case the property test found (CI, stop 31): 16 t cabins without payload on a 200 m shaft,
+/// torque steps of up to 0.36 of the drive limit, the rope rattling slack-taut 200-350 times.
+/// The implicit damping's sub-step (4 per ms against the explicit scheme's 19) does not
+/// resolve a snap's dashpot (rate 1.3e4 /s); booking the damping as the explicit formula's
+/// power then over-counted it by half (6.5 % of the energy moved). Booked as what the implicit
+/// step takes, the balance closes and both integrators dissipate the same energy.
+#[test]
+fn a_light_cage_rattling_slack_dissipates_the_same_energy_under_both_integrators() {
+    use hoistsim::config::LumpedIntegrator;
+    let s = Shaft {
+        depth_m: 200.0,
+        empty_kg: 15921.797437767345,
+        payload_kg: 0.0,
+        rho_kg_m: 3.0,
+        tail_ratio: 0.5,
+        ea_n: 148247105.16848892,
+        eta_s: 0.0016135743630408567,
+        start_frac: 0.1,
+        model: 102,
+        resolution: 2,
+        slip: false,
+        explicit: false,
+    };
+    let steps = [
+        0.0,
+        -0.6602176107554008,
+        0.897268357613897,
+        -0.3739073180739944,
+        0.0,
+    ];
+    let mut dissipated = Vec::new();
+    for integrator in [LumpedIntegrator::Imex, LumpedIntegrator::Explicit] {
+        let mut cfg = config(&s).expect("the shaft is valid");
+        assert_eq!(cfg.model.rope, RopeModelKind::Lumped);
+        cfg.model.integrator = integrator;
+        let p = hoistsim::model::params(&cfg);
+        let hold_nm = p.static_holding_torque_nm(p.l0_m[0]);
+        let seq: Vec<f64> = steps
+            .iter()
+            .map(|x| hold_nm + x * 0.4 * cfg.hil.max_drive_torque_nm)
+            .collect();
+        let (a, faulted, e0) = run(&cfg, &seq, 250);
+        assert!(!faulted, "{integrator:?} faulted");
+        let last = a.last().expect("ticks ran");
+        assert!(
+            last.slack_events > 100,
+            "{integrator:?}: the rope must rattle ({})",
+            last.slack_events
+        );
+        let scale = a.iter().fold(1e3f64, |m, o| {
+            let e = &o.energy;
+            m.max(e.kinetic_j + e.drive_work_j.abs() + e.dissipated_j + e.friction_work_j.abs())
+        });
+        let r = last.energy.residual_j(e0).abs();
+        assert!(
+            r <= 5e-3 * scale,
+            "{integrator:?}: energy residual {r} J of {scale} J"
+        );
+        dissipated.push(last.energy.dissipated_j);
+    }
+    let (imex, explicit) = (dissipated[0], dissipated[1]);
+    assert!(
+        (imex - explicit).abs() <= 0.01 * explicit,
+        "dissipated: imex {imex} J, explicit {explicit} J"
+    );
 }

@@ -78,6 +78,8 @@ pub(crate) struct Chain {
     slack: Vec<bool>,
     /// Generalised pull of the top element on the wheel, N.
     pull: f64,
+    /// Its damping part (the top dashpot's force on the wheel), N.
+    pull_damp: f64,
 }
 
 /// Mutable lumped state (the drum coordinate is the shared [`DrumState`]).
@@ -94,6 +96,9 @@ pub(crate) struct LumpedState {
     tau_nm: f64,
     /// Dissipated power for the current configuration, W.
     diss_w: f64,
+    /// Torque of the two top dashpots on the wheel for the current configuration, N m
+    /// (under [`Integrator::Imex`] the drum's share of the damping, which stays explicit).
+    damp_tau_nm: f64,
     /// Power of the changing tail mass for the current configuration (rigid formulation), W.
     mass_change_w: f64,
 }
@@ -177,6 +182,7 @@ impl LumpedModel {
                 acc0_total: 0.0,
                 slack: vec![false; self.capacity],
                 pull: 0.0,
+                pull_damp: 0.0,
             };
             // Weight carried by the element above node j, then positions from the wheel down.
             let mut w = 0.0;
@@ -202,6 +208,7 @@ impl LumpedModel {
             overflow: false,
             tau_nm: 0.0,
             diss_w: 0.0,
+            damp_tau_nm: 0.0,
             mass_change_w: 0.0,
         }
     }
@@ -252,6 +259,7 @@ impl LumpedModel {
             cp: diss_el,
             slack,
             pull,
+            pull_damp,
             acc0_total,
             ..
         } = ch;
@@ -291,6 +299,11 @@ impl LumpedModel {
         }
         *pull = if taut_t {
             ea * eps_t * (1.0 + 0.5 * eps_t) + ea * eta * rate_t * (1.0 + eps_t)
+        } else {
+            0.0
+        };
+        *pull_damp = if taut_t {
+            ea * eta * rate_t * (1.0 + eps_t)
         } else {
             0.0
         };
@@ -342,10 +355,14 @@ impl LumpedModel {
     /// is `(v_top - y_top c / lambda) / lambda`, the drum's part `c` held). Tridiagonal,
     /// solved in O(n) with the chain's own scratch (Thomas' algorithm: the matrix is
     /// symmetric, diagonally dominant and positive, so no pivoting is needed).
-    fn damp(&self, prm: &Params, b: usize, ch: &mut Chain, l: f64, c: f64, h: f64) {
+    ///
+    /// Returns the kinetic energy the step took from the chain, J: the damping's whole effect
+    /// on the chain, booked as dissipation exactly (backward Euler's own numerical damping,
+    /// 1/2 dv' M dv, included), so the energy balance closes whatever the sub-step resolves.
+    fn damp(&self, prm: &Params, b: usize, ch: &mut Chain, l: f64, c: f64, h: f64) -> f64 {
         let ke = prm.ea_n * prm.eta_s;
         if ke == 0.0 {
-            return;
+            return 0.0;
         }
         let n = ch.n;
         let top = n - 1;
@@ -364,15 +381,20 @@ impl LumpedModel {
         let m0 = self.node_mass(prm, b, ch, 0, l);
         let mt = self.node_mass(prm, b, ch, top, l);
         let m_int = 0.5 * prm.rho_c_kg_m * (ds + ds);
-        let mut k_below = 0.0;
-        for j in 0..n {
-            let m = if j == 0 {
+        let mass = |j: usize| {
+            if j == 0 {
                 m0
             } else if j == top {
                 mt
             } else {
                 m_int
-            };
+            }
+        };
+        let mut k_below = 0.0;
+        let mut kin2_before = 0.0;
+        for j in 0..n {
+            let m = mass(j);
+            kin2_before += m * ch.v[j] * ch.v[j];
             let k = kd(ch, j);
             let diag = m + h * (k_below + k);
             let mut rhs = m * ch.v[j];
@@ -393,9 +415,12 @@ impl LumpedModel {
             k_below = k;
         }
         ch.v[top] = ch.dp[top];
+        let mut kin2_after = mt * ch.v[top] * ch.v[top];
         for j in (0..top).rev() {
             ch.v[j] = ch.dp[j] - ch.cp[j] * ch.v[j + 1];
+            kin2_after += mass(j) * ch.v[j] * ch.v[j];
         }
+        0.5 * (kin2_before - kin2_after)
     }
 
     /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
@@ -488,8 +513,14 @@ impl LumpedModel {
         let hh = 0.5 * h;
         for i in 0..nsub {
             let ts = t_s + i as f64 * h;
-            let (motor0, dry0, diss0, mc0) =
-                (drum.motor_nm, drum.dry_nm, st.diss_w, st.mass_change_w);
+            let (motor0, dry0, diss0, mc0, dtau0) = (
+                drum.motor_nm,
+                drum.dry_nm,
+                st.diss_w,
+                st.mass_change_w,
+                st.damp_tau_nm,
+            );
+            let mut damp_loss_j = 0.0;
             match input.drive {
                 Drive::Prescribed => drum.speed_rad_s = law.at(ts + 0.5 * h).v_m_s / r,
                 Drive::Torque { .. } => {
@@ -525,7 +556,7 @@ impl LumpedModel {
                 let c = BRANCH_SIGN[b] * r * w_half;
                 self.remesh(ch, l, c, &mut st.overflow);
                 if self.integrator == Integrator::Imex {
-                    self.damp(prm, b, ch, l, c, h);
+                    damp_loss_j += self.damp(prm, b, ch, l, c, h);
                 }
             }
             self.refresh(prm, st, drum);
@@ -551,7 +582,12 @@ impl LumpedModel {
             }
             st.drive_work_j += 0.5 * (motor0 + drum.motor_nm) * w_half * h;
             st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + drum.dry_nm) * w_half) * h;
-            st.dissipated_j += 0.5 * (diss0 + st.diss_w) * h;
+            st.dissipated_j += match self.integrator {
+                Integrator::Explicit => 0.5 * (diss0 + st.diss_w) * h,
+                // What the implicit step took from the chain, less the work the top dashpots
+                // did on the drum (explicit: the drum's own quadrature, its mid-step speed).
+                Integrator::Imex => damp_loss_j - 0.5 * (dtau0 + st.damp_tau_nm) * w_half * h,
+            };
             st.mass_change_j += 0.5 * (mc0 + st.mass_change_w) * h;
             match input.drive {
                 Drive::Prescribed => drum.speed_rad_s = law.at(ts + h).v_m_s / r,
@@ -646,11 +682,13 @@ impl LumpedModel {
         let mut tau = 0.0;
         let mut diss = 0.0;
         let mut mass_change = 0.0;
+        let mut damp_tau = 0.0;
         for b in 0..2 {
             let l = prm.branch_length_m(b, drum.angle_rad);
             let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
             tau += self.wheel_torque(prm, b, &st.chains[b], l);
+            damp_tau += BRANCH_SIGN[b] * r * st.chains[b].pull_damp;
             if !prm.tail_flux() {
                 // 1/2 dM/dt V^2 with dM/dt = -rho_b c (the tail shortens as the branch grows).
                 let v0 = st.chains[b].v[0];
@@ -659,6 +697,7 @@ impl LumpedModel {
         }
         st.tau_nm = tau;
         st.diss_w = diss;
+        st.damp_tau_nm = damp_tau;
         st.mass_change_w = mass_change;
     }
 }
