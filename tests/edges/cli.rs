@@ -665,3 +665,47 @@ fn the_integrator_comparison_tool_tabulates_both_schemes() {
     );
     assert!(text.contains("peak wheel tension 1"), "{text}");
 }
+
+/// `tools/speed-vs-python` times hoistsim against an independent numpy implementation of the
+/// lumped chain, and first checks it is the same chain: on a 130 m trip of case 1 the two
+/// elongation traces agree to 1e-6 m while the rope is taut (they agree to ~1e-11 m), and the
+/// largest elongation and its time agree. The timing table is printed, not asserted.
+#[test]
+#[ignore = "needs numpy (requirements.txt): tools/test runs it"]
+fn the_python_reference_is_the_same_chain_before_its_speed_is_compared() {
+    let py = common::python_with(&["numpy"]);
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("config/paper-case1.toml")).unwrap();
+    let short = text
+        .replace("target_depth1_m = 30.0", "target_depth1_m = 800.0")
+        .replace("settle_s = 5.0", "settle_s = 1.0");
+    assert_ne!(short, text, "the trip was cut");
+    let cfg = dir.path().join("short.toml");
+    std::fs::write(&cfg, short).unwrap();
+    let out = std::process::Command::new(py)
+        .arg(repo("tools/speed-vs-python"))
+        .args([
+            "--hoistsim",
+            env!("CARGO_BIN_EXE_hoistsim"),
+            "--repeat",
+            "1",
+            "--config",
+        ])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("| largest elongation difference while taut [m] |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| numpy reference (its loop alone) |"),
+        "{text}"
+    );
+}
