@@ -106,7 +106,7 @@ fn hoist_tick(c: &mut Criterion) {
 }
 
 /// The fidelity chain as the speed work measures it: lumped n = 100, 400, 800 at eta = 1 ms
-/// and 5 ms (case 2's shaft), both integrators (`model.integrator`), and galerkin-sc N = 3,
+/// and 5 ms (case 2's shaft), each integrator (`model.integrator`), and galerkin-sc N = 3,
 /// one 1 ms tick at cruise (t = 15 s).
 fn fidelity_tick(c: &mut Criterion) {
     let mut g = c.benchmark_group("fidelity_tick_1ms");
@@ -119,7 +119,11 @@ fn fidelity_tick(c: &mut Criterion) {
     let mut runs = Vec::new();
     for eta in [1e-3, 5e-3] {
         for n in [100, 400, 800] {
-            for integ in [LumpedIntegrator::Explicit, LumpedIntegrator::Imex] {
+            for integ in [
+                LumpedIntegrator::Explicit,
+                LumpedIntegrator::Imex,
+                LumpedIntegrator::Auto,
+            ] {
                 let mut c = case2(eta);
                 c.model.rope = RopeModelKind::Lumped;
                 c.model.segments = n;

@@ -84,10 +84,11 @@ impl clap::ValueEnum for RopeModelKind {
 /// `--integrator NAME`: the lumped chain's integration schemes.
 impl clap::ValueEnum for crate::config::LumpedIntegrator {
     fn value_variants<'a>() -> &'a [Self] {
-        &[Self::Imex, Self::Explicit]
+        &[Self::Auto, Self::Imex, Self::Explicit]
     }
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
         let help = match self {
+            Self::Auto => "the cheaper of the two each tick (explicit unless the damping makes it 6x imex's sub-steps)",
             Self::Imex => {
                 "implicit Kelvin-Voigt damping; the sub-step from the elastic waves alone"
             }

@@ -404,9 +404,10 @@ pub struct ModelConfig {
     pub modes: usize,
     /// Lumped model: segments over the shaft depth (segment length = depth / segments), 2..=2000.
     pub segments: usize,
-    /// Lumped model: the integration scheme, `explicit` (every force explicit; the sub-step
-    /// also bounded by the damping) or `imex` (the Kelvin-Voigt damping implicit; the
-    /// sub-step from the elastic wave frequency alone). docs/model.md.
+    /// Lumped model: the integration scheme, `auto` (the default: whichever of the two is
+    /// cheaper for the parameters in force, each tick), `explicit` (every force explicit;
+    /// the sub-step also bounded by the damping) or `imex` (the Kelvin-Voigt damping
+    /// implicit; the sub-step from the elastic wave frequency alone). docs/model.md.
     pub integrator: LumpedIntegrator,
 }
 

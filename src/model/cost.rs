@@ -45,7 +45,23 @@ impl Cost {
             Resolution::None => format!("model.rope = {}", cfg.model.rope.name()),
         };
         let integrator = match cfg.model.rope.resolution() {
-            Resolution::Segments => format!(", model.integrator = {}", cfg.model.integrator.name()),
+            Resolution::Segments => {
+                use crate::plant::rope::lumped::LumpedModel;
+                let chosen = match cfg.model.integrator {
+                    crate::config::LumpedIntegrator::Auto => {
+                        let ds = cfg.shaft.depth_m / cfg.model.segments.max(1) as f64;
+                        let prm = super::params(cfg);
+                        let (scheme, _) =
+                            LumpedModel::scheme_for(ds, &prm, cfg.sim.dt_s, cfg.model.integrator);
+                        format!(" (chose {})", scheme.name())
+                    }
+                    _ => String::new(),
+                };
+                format!(
+                    ", model.integrator = {}{chosen}",
+                    cfg.model.integrator.name()
+                )
+            }
             _ => String::new(),
         };
         format!(

@@ -23,8 +23,8 @@ struct Shaft {
     model: u8,
     resolution: usize,
     slip: bool,
-    /// The lumped chain's explicit scheme instead of the default implicit damping.
-    explicit: bool,
+    /// The lumped chain's integrator: 0 the default (`auto`), 1 `explicit`, 2 `imex`.
+    integrator: u8,
 }
 
 fn shaft() -> impl Strategy<Value = Shaft> {
@@ -36,10 +36,10 @@ fn shaft() -> impl Strategy<Value = Shaft> {
             3.0f64..15.0,
         ),
         (0.5f64..1.5, 5e7f64..3e8, 0.0f64..0.003, 0.1f64..0.9),
-        (any::<u8>(), 1usize..4, any::<bool>(), any::<bool>()),
+        (any::<u8>(), 1usize..4, any::<bool>(), 0u8..3),
     )
         .prop_map(
-            |((d, e, p, r), (tr, ea, eta, sf), (m, n, slip, explicit))| Shaft {
+            |((d, e, p, r), (tr, ea, eta, sf), (m, n, slip, integrator))| Shaft {
                 depth_m: d,
                 empty_kg: e,
                 payload_kg: p,
@@ -51,7 +51,7 @@ fn shaft() -> impl Strategy<Value = Shaft> {
                 model: m,
                 resolution: n,
                 slip,
-                explicit,
+                integrator,
             },
         )
 }
@@ -74,9 +74,11 @@ fn config(s: &Shaft) -> Option<Config> {
     };
     c.trip.max_speed_m_s = 5.0;
     c.traction.slip_model = s.slip;
-    if s.explicit {
-        c.model.integrator = hoistsim::config::LumpedIntegrator::Explicit;
-    }
+    c.model.integrator = match s.integrator {
+        1 => hoistsim::config::LumpedIntegrator::Explicit,
+        2 => hoistsim::config::LumpedIntegrator::Imex,
+        _ => hoistsim::config::LumpedIntegrator::Auto,
+    };
     // Any model of the registry, at a resolution its key accepts.
     let kind = RopeModelKind::ALL[s.model as usize % RopeModelKind::ALL.len()];
     let res = match kind.resolution() {
@@ -187,7 +189,7 @@ fn a_light_cage_rattling_slack_dissipates_the_same_energy_under_both_integrators
         model: 102,
         resolution: 2,
         slip: false,
-        explicit: false,
+        integrator: 0,
     };
     let steps = [
         0.0,

@@ -31,11 +31,23 @@ pub enum Integrator {
     /// sub-step. Unconditionally stable in the damping of the chain, so the sub-step follows
     /// from the elastic wave frequency (the same as the explicit scheme's for eta = 0), and
     /// from the top elements' damping acting on the drum, which stays explicit (binding only
-    /// while the rope slips or at extreme damping). The default.
-    #[default]
+    /// while the rope slips or at extreme damping).
     #[serde(rename = "imex")]
     Imex,
+    /// Whichever of the two costs less for the parameters in force, chosen each tick from
+    /// their sub-step counts: `explicit` unless it needs more than [`AUTO_COST_RATIO`] times
+    /// `imex`'s sub-steps (an implicit sub-step costs 7-8 explicit ones, measured at n = 100
+    /// and 400). The explicit scheme also resolves a snapping dashpot where the implicit
+    /// sub-step does not. The default.
+    #[default]
+    #[serde(rename = "auto")]
+    Auto,
 }
+
+/// How many explicit sub-steps one implicit sub-step is worth when `auto` chooses (measured:
+/// 7 at n = 100, 8 at n = 400; taken lower, so a tie goes to the more accurate explicit
+/// scheme only when it is clearly cheaper).
+pub(crate) const AUTO_COST_RATIO: u32 = 6;
 
 impl Integrator {
     /// Name as in the config.
@@ -43,7 +55,33 @@ impl Integrator {
         match self {
             Integrator::Explicit => "explicit",
             Integrator::Imex => "imex",
+            Integrator::Auto => "auto",
         }
+    }
+}
+
+/// The instruction set the chain's loops are compiled for, chosen once when the model is
+/// built. Both give the same trace bit for bit: the loops are element-wise IEEE arithmetic
+/// (Rust never fuses a multiply and an add on its own) and every sum has its order written
+/// out, so only the vector width differs (a unit test compares the two).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Vector {
+    /// What the target was built for (SSE2 on x86-64).
+    Baseline,
+    /// x86-64 with AVX2, detected at run time.
+    Avx2,
+}
+
+impl Vector {
+    /// The widest this CPU runs.
+    pub(crate) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Vector::Avx2;
+            }
+        }
+        Vector::Baseline
     }
 }
 
@@ -56,6 +94,8 @@ pub(crate) struct LumpedModel {
     pub(crate) capacity: usize,
     /// The integration scheme.
     pub(crate) integrator: Integrator,
+    /// The instruction set of the step's loops.
+    pub(crate) vector: Vector,
 }
 
 /// One branch's chain (buffers sized at start-up; `n` of them in use).
@@ -101,6 +141,9 @@ pub(crate) struct LumpedState {
     damp_tau_nm: f64,
     /// Power of the changing tail mass for the current configuration (rigid formulation), W.
     mass_change_w: f64,
+    /// The scheme the current forces were evaluated for (`explicit` or `imex`: under `auto`
+    /// it can change between ticks, and the forces are then evaluated again first).
+    scheme: Integrator,
 }
 
 impl LumpedModel {
@@ -111,6 +154,7 @@ impl LumpedModel {
             ds_m: prm.depth_m / segments as f64,
             capacity: segments + 3,
             integrator: Integrator::default(),
+            vector: Vector::detect(),
         }
     }
 
@@ -119,14 +163,39 @@ impl LumpedModel {
         Self { integrator, ..self }
     }
 
-    /// Sub-steps per tick for the parameters in force (an injected stiffness or damping
-    /// change re-derives it; it never depends on the state).
+    /// The scheme (never [`Integrator::Auto`]) and its sub-steps per tick for the parameters
+    /// in force. An injected stiffness or damping change re-derives both; they never depend
+    /// on the state.
+    pub(crate) fn scheme_for(
+        ds: f64,
+        prm: &Params,
+        dt_s: f64,
+        integrator: Integrator,
+    ) -> (Integrator, u32) {
+        match integrator {
+            Integrator::Auto => {
+                let explicit = Self::substeps_for(ds, prm, dt_s, Integrator::Explicit);
+                let imex = Self::substeps_for(ds, prm, dt_s, Integrator::Imex);
+                if explicit <= AUTO_COST_RATIO.saturating_mul(imex) {
+                    (Integrator::Explicit, explicit)
+                } else {
+                    (Integrator::Imex, imex)
+                }
+            }
+            one => (one, Self::substeps_for(ds, prm, dt_s, one)),
+        }
+    }
+
+    /// Sub-steps per tick of `integrator` (for `auto`, those of the scheme it chooses).
     pub(crate) fn substeps_for(ds: f64, prm: &Params, dt_s: f64, integrator: Integrator) -> u32 {
+        if integrator == Integrator::Auto {
+            return Self::scheme_for(ds, prm, dt_s, integrator).1;
+        }
         // Stiffest local mode of the chain: 2 c / ds (interior and top element alike).
         let w = 2.0 * prm.wave_speed_m_s() / ds * 1.05;
         // The implicit damping takes no share of the explicit scheme's stability interval.
         let zeta = match integrator {
-            Integrator::Explicit => 0.5 * prm.eta_s * w,
+            Integrator::Explicit | Integrator::Auto => 0.5 * prm.eta_s * w,
             Integrator::Imex => 0.0,
         };
         // Linear stability needs w h < 2; the slack-taut impacts of an undamped rope rattling at
@@ -153,6 +222,7 @@ impl LumpedModel {
         }
     }
 
+    #[inline(always)]
     fn node_mass(&self, prm: &Params, b: usize, ch: &Chain, j: usize, l: f64) -> f64 {
         let lam = l - (ch.n - 1) as f64 * self.ds_m;
         let above = if j + 1 == ch.n { lam } else { self.ds_m };
@@ -210,6 +280,9 @@ impl LumpedModel {
             diss_w: 0.0,
             damp_tau_nm: 0.0,
             mass_change_w: 0.0,
+            // At rest both schemes' forces are the same (no strain rate); the first tick
+            // evaluates them again if it chooses imex.
+            scheme: Integrator::Explicit,
         }
     }
 
@@ -219,6 +292,8 @@ impl LumpedModel {
     /// masses and length change, are done on their own. The arithmetic of each value, and the
     /// order the dissipation is summed in, are those of a plain loop over the chain (the
     /// golden traces hold it). Returns the dissipated power, W.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // the chain's state, its geometry and the scheme
     fn forces(
         &self,
         prm: &Params,
@@ -227,6 +302,7 @@ impl LumpedModel {
         l: f64,
         c: f64,
         slack_events: &mut u64,
+        scheme: Integrator,
     ) -> f64 {
         let ea = prm.ea_n;
         let eta = prm.eta_s;
@@ -237,7 +313,7 @@ impl LumpedModel {
         let lam = l - top as f64 * ds;
         // The kicks apply the whole tension (explicit), or its elastic part (the damping is
         // the implicit step's, [`Self::damp`]).
-        let imex = self.integrator == Integrator::Imex;
+        let imex = scheme == Integrator::Imex;
         let m0 = self.node_mass(prm, b, ch, 0, l);
         let mt = self.node_mass(prm, b, ch, top, l);
         // = node_mass of an interior node, 0.5 rho (ds + ds), bit for bit.
@@ -266,24 +342,15 @@ impl LumpedModel {
         let (y, v, acc) = (&y[..n], &v[..n], &mut acc[..n]);
         let (t_el, t_k, slack) = (&mut t_el[..n], &mut t_k[..n], &mut slack[..n]);
         let diss_el = &mut diss_el[..n];
-        // Interior elements 0..top (between node j and j + 1), branch-free.
-        for ((ys, vs), (te_out, (tk_out, d_out))) in y.windows(2).zip(v.windows(2)).zip(
-            t_el[..top]
-                .iter_mut()
-                .zip(t_k[..top].iter_mut().zip(diss_el[..top].iter_mut())),
-        ) {
-            let eps = (ys[0] - ys[1]) / ds - 1.0;
-            let rate = (vs[0] - vs[1]) / ds;
-            let te = ea * (eps + eta * rate);
-            let taut = eps > 0.0 && te > 0.0;
-            *te_out = if taut { te } else { 0.0 };
-            *tk_out = if taut { ea * eps } else { 0.0 };
-            *d_out = if taut {
-                ea * eta * rate * rate * ds
-            } else {
-                0.0
-            };
-        }
+        // Interior elements 0..top (between node j and j + 1), branch-free, with their slack
+        // bookkeeping (taut exactly when the tension is positive). The dissipation function
+        // is only the explicit scheme's booking (imex books what its solve takes).
+        let inv_ds = 1.0 / ds;
+        let mut new_slack = if imex || eta == 0.0 {
+            interior_elements::<false>(y, v, t_el, t_k, diss_el, slack, top, ea, eta, ds, inv_ds)
+        } else {
+            interior_elements::<true>(y, v, t_el, t_k, diss_el, slack, top, ea, eta, ds, inv_ds)
+        };
         // The top element (to the wheel, length lambda).
         let yt = y[top];
         let eps_t = yt / lam - 1.0;
@@ -307,23 +374,19 @@ impl LumpedModel {
         } else {
             0.0
         };
-        // Slack bookkeeping (taut exactly when the tension is positive).
-        let mut new_slack = 0u64;
-        for (s, t) in slack.iter_mut().zip(t_el.iter()) {
-            let taut = *t > 0.0;
-            new_slack += u64::from(!taut && !*s);
-            *s = !taut;
-        }
+        new_slack += u64::from(!taut_t && !slack[top]);
+        slack[top] = !taut_t;
         *slack_events += new_slack;
-        // The dissipation, summed from the cabin up as one loop over the chain would.
+        // The dissipation, summed from the cabin up as one loop over the chain would
+        // (explicit scheme only: the imex booking does not use it).
         let mut diss = 0.0;
-        if eta != 0.0 {
+        if eta != 0.0 && !imex {
             for d in diss_el[..top].iter() {
                 diss += *d;
             }
-        }
-        if taut_t {
-            diss += ea * eta * rate_t * rate_t * lam;
+            if taut_t {
+                diss += ea * eta * rate_t * rate_t * lam;
+            }
         }
         let t: &[f64] = if imex { t_k } else { t_el };
         // Nodes: the cabin node, the interior (branch-free), the top node.
@@ -339,8 +402,9 @@ impl LumpedModel {
         *acc0_total = (m0 * g - t_el[0] - mdot * v[0]) / m0;
         if top > 0 {
             let w = m_int * g;
+            let inv_m = 1.0 / m_int;
             for (a, ts) in acc[1..top].iter_mut().zip(t[..top].windows(2)) {
-                *a = (w + ts[0] - ts[1]) / m_int;
+                *a = (w + ts[0] - ts[1]) * inv_m;
             }
             let f = mt * g + t[top - 1] - t[top] - mdot_top * v[top];
             acc[top] = f / mt;
@@ -359,6 +423,7 @@ impl LumpedModel {
     /// Returns the kinetic energy the step took from the chain, J: the damping's whole effect
     /// on the chain, booked as dissipation exactly (backward Euler's own numerical damping,
     /// 1/2 dv' M dv, included), so the energy balance closes whatever the sub-step resolves.
+    #[inline(always)]
     fn damp(&self, prm: &Params, b: usize, ch: &mut Chain, l: f64, c: f64, h: f64) -> f64 {
         let ke = prm.ea_n * prm.eta_s;
         if ke == 0.0 {
@@ -424,6 +489,7 @@ impl LumpedModel {
     }
 
     /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
+    #[inline(always)]
     fn wheel_torque(&self, prm: &Params, b: usize, ch: &Chain, l: f64) -> f64 {
         let sig = BRANCH_SIGN[b];
         let r = prm.radius_m;
@@ -449,6 +515,7 @@ impl LumpedModel {
     /// interval tests would both hold in floating point (l - k ds rounding across 0.5 ds or
     /// 1.5 ds) remeshing still decides once; testing the two ends separately alternated insert
     /// and absorb forever at such lengths (case 2 with 800 segments, l = 511.5 m).
+    #[inline(always)]
     fn top_index(&self, l: f64) -> usize {
         let k = (l / self.ds_m - 0.5).floor();
         if k >= 0.0 {
@@ -462,6 +529,7 @@ impl LumpedModel {
     /// Move nodes between chain and wheel so that the top node index is [`Self::top_index`].
     /// Bounded: at most one insert or absorb per node boundary crossed, never more than the
     /// chain's capacity; a target beyond the capacity sets `overflow` (a numerical fault).
+    #[inline(always)]
     fn remesh(&self, ch: &mut Chain, l: f64, c: f64, overflow: &mut bool) {
         let ds = self.ds_m;
         let want = self.top_index(l) + 1;
@@ -484,7 +552,22 @@ impl LumpedModel {
         }
     }
 
+    /// [`Self::step_tick`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn step_tick_avx2(
+        &self,
+        cx: &StepCtx<'_>,
+        st: &mut LumpedState,
+        drum: &mut DrumState,
+        input: &Input,
+        out: &mut Outputs,
+    ) -> Result<(), PlantFault> {
+        self.step_tick(cx, st, drum, input, out)
+    }
+
     /// Advance one tick (velocity Verlet with a fixed sub-step).
+    #[inline(always)]
     fn step_tick(
         &self,
         cx: &StepCtx<'_>,
@@ -497,11 +580,17 @@ impl LumpedModel {
         // A fixed sub-step: choosing it from the state (e.g. finer while slack) breaks the
         // integrator's symplectic structure and was measured to pump energy into a rattling
         // slack rope; see docs/validation.md.
-        let nsub = Self::substeps_for(self.ds_m, prm, dt_s, self.integrator);
+        let (scheme, nsub) = Self::scheme_for(self.ds_m, prm, dt_s, self.integrator);
         if nsub > MAX_SUBSTEPS {
             // Parameters (an injected stiffness, a huge tick) this chain cannot integrate
             // stably within a tick in real time: a numerical fault, not a stalled loop.
             return Err(PlantFault::Numerical);
+        }
+        if scheme != st.scheme {
+            // The kicks apply the forces of the scheme in force (the elastic part under
+            // imex, every force under explicit): evaluate them again for the new one.
+            st.scheme = scheme;
+            self.refresh(prm, st, drum);
         }
         let h = dt_s / nsub as f64;
         let r = prm.radius_m;
@@ -539,23 +628,16 @@ impl LumpedModel {
                 let n = ch.n;
                 let (y, v, a) = (&mut ch.y[..n], &mut ch.v[..n], &ch.acc[..n]);
                 // One pass: the previous sub-step's closing half kick (its forces are the
-                // ones in `acc`), this one's opening half kick, the drift.
-                if i == 0 {
-                    for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
-                        *v += hh * a;
-                        *y += h * *v;
-                    }
-                } else {
-                    for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
-                        *v += hh * a;
-                        *v += hh * a;
-                        *y += h * *v;
-                    }
+                // ones in `acc`) and this one's opening half kick as one full kick, the drift.
+                let kick = if i == 0 { hh } else { h };
+                for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
+                    *v += kick * a;
+                    *y += h * *v;
                 }
                 let l = prm.branch_length_m(b, drum.angle_rad);
                 let c = BRANCH_SIGN[b] * r * w_half;
                 self.remesh(ch, l, c, &mut st.overflow);
-                if self.integrator == Integrator::Imex {
+                if scheme == Integrator::Imex {
                     damp_loss_j += self.damp(prm, b, ch, l, c, h);
                 }
             }
@@ -582,8 +664,8 @@ impl LumpedModel {
             }
             st.drive_work_j += 0.5 * (motor0 + drum.motor_nm) * w_half * h;
             st.friction_work_j += (bv * w_half * w_half - 0.5 * (dry0 + drum.dry_nm) * w_half) * h;
-            st.dissipated_j += match self.integrator {
-                Integrator::Explicit => 0.5 * (diss0 + st.diss_w) * h,
+            st.dissipated_j += match scheme {
+                Integrator::Explicit | Integrator::Auto => 0.5 * (diss0 + st.diss_w) * h,
                 // What the implicit step took from the chain, less the work the top dashpots
                 // did on the drum (explicit: the drum's own quadrature, its mid-step speed).
                 Integrator::Imex => damp_loss_j - 0.5 * (dtau0 + st.damp_tau_nm) * w_half * h,
@@ -614,6 +696,7 @@ impl LumpedModel {
     }
 
     /// Outputs of the current state.
+    #[inline(always)]
     fn fill_outputs(
         &self,
         prm: &Params,
@@ -630,29 +713,35 @@ impl LumpedModel {
             0.5 * prm.wheel_and_rope_inertia_kg_m2() * drum.speed_rad_s * drum.speed_rad_s;
         let mut el = 0.0;
         let mut gr = 0.0;
-        let mut slack_now = 0;
+        let mut slack_now: u32 = 0;
         for b in 0..2 {
             let ch = &st.chains[b];
             let l = prm.branch_length_m(b, drum.angle_rad);
             let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             let top = ch.n - 1;
             let lam = l - top as f64 * self.ds_m;
-            for j in 0..ch.n {
-                let m = self.node_mass(prm, b, ch, j, l);
-                kin += 0.5 * m * ch.v[j] * ch.v[j];
-                gr -= m * g * ch.y[j];
-                let (eps, len0) = if j == top {
-                    (ch.y[j] / lam - 1.0, lam)
-                } else {
-                    ((ch.y[j] - ch.y[j + 1]) / self.ds_m - 1.0, self.ds_m)
-                };
-                if eps > 0.0 {
-                    el += 0.5 * prm.ea_n * eps * eps * len0;
-                }
-                if ch.slack[j] {
-                    slack_now += 1;
-                }
+            let n = ch.n;
+            // The cabin node, the top node and the top element on their own; the interior
+            // nodes (all of mass m_int) and elements (rest length ds) in one pass.
+            let m0 = self.node_mass(prm, b, ch, 0, l);
+            kin += 0.5 * m0 * ch.v[0] * ch.v[0];
+            gr -= m0 * g * ch.y[0];
+            if top > 0 {
+                let mt = self.node_mass(prm, b, ch, top, l);
+                kin += 0.5 * mt * ch.v[top] * ch.v[top];
+                gr -= mt * g * ch.y[top];
+                let m_int = 0.5 * prm.rho_c_kg_m * (self.ds_m + self.ds_m);
+                let sums = interior_energy(&ch.y[..n], &ch.v[..n], top, 1.0 / self.ds_m);
+                kin += 0.5 * m_int * sums.v2;
+                gr -= m_int * g * sums.y;
+                el += 0.5 * prm.ea_n * self.ds_m * sums.eps2;
             }
+            let eps_t = ch.y[top] / lam - 1.0;
+            if eps_t > 0.0 {
+                el += 0.5 * prm.ea_n * eps_t * eps_t * lam;
+            }
+            let slack_here = ch.slack[..n].iter().filter(|s| **s).count();
+            slack_now += u32::try_from(slack_here).unwrap_or(u32::MAX);
             let lt = prm.tail_length_m(l);
             gr -= 0.5 * prm.rho_b_kg_m * g * lt * lt;
             out.branch[b].length_m = l;
@@ -677,6 +766,7 @@ impl LumpedModel {
 
     /// Element tensions, node accelerations, wheel torque and dissipation of the current
     /// configuration (after every sub-step, so outputs and the next sub-step see fresh forces).
+    #[inline(always)]
     fn refresh(&self, prm: &Params, st: &mut LumpedState, drum: &DrumState) {
         let r = prm.radius_m;
         let mut tau = 0.0;
@@ -686,7 +776,15 @@ impl LumpedModel {
         for b in 0..2 {
             let l = prm.branch_length_m(b, drum.angle_rad);
             let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
-            diss += self.forces(prm, b, &mut st.chains[b], l, c, &mut st.slack_events);
+            diss += self.forces(
+                prm,
+                b,
+                &mut st.chains[b],
+                l,
+                c,
+                &mut st.slack_events,
+                st.scheme,
+            );
             tau += self.wheel_torque(prm, b, &st.chains[b], l);
             damp_tau += BRANCH_SIGN[b] * r * st.chains[b].pull_damp;
             if !prm.tail_flux() {
@@ -726,7 +824,12 @@ impl RopeModel for LumpedModel {
         input: &Input,
         out: &mut Outputs,
     ) -> Result<(), PlantFault> {
-        self.step_tick(cx, st, drum, input, out)
+        match self.vector {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Vector::Avx2` is only chosen where the CPU was detected to run AVX2.
+            Vector::Avx2 => unsafe { self.step_tick_avx2(cx, st, drum, input, out) },
+            _ => self.step_tick(cx, st, drum, input, out),
+        }
     }
 
     /// The chain's nodes carry their own momentum: only the wheel and the rope arc on it move
@@ -746,5 +849,168 @@ impl RopeModel for LumpedModel {
         drum.dry_nm = 0.0;
         drum.accel_rad_s2 =
             (torque_nm - prm.viscous_friction_nm_per_rad_s * drum.speed_rad_s + st.tau_nm) / j;
+    }
+}
+
+/// Tensions of the interior elements `0..top` of a chain (element j between nodes j and
+/// j + 1, rest length `ds`), their elastic parts, with `DISS` their dissipation, and the
+/// slack flags; returns the number of elements that went slack. One pass the compiler
+/// vectorises: every index is checked once, up front.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_elements<const DISS: bool>(
+    y: &[f64],
+    v: &[f64],
+    t_el: &mut [f64],
+    t_k: &mut [f64],
+    diss_el: &mut [f64],
+    slack: &mut [bool],
+    top: usize,
+    ea: f64,
+    eta: f64,
+    ds: f64,
+    inv_ds: f64,
+) -> u64 {
+    let (y, v) = (&y[..top + 1], &v[..top + 1]);
+    let (t_el, t_k, diss_el, slack) = (
+        &mut t_el[..top],
+        &mut t_k[..top],
+        &mut diss_el[..top],
+        &mut slack[..top],
+    );
+    let mut new_slack = 0u64;
+    for j in 0..top {
+        let eps = (y[j] - y[j + 1]) * inv_ds - 1.0;
+        let rate = (v[j] - v[j + 1]) * inv_ds;
+        let te = ea * (eps + eta * rate);
+        let taut = eps > 0.0 && te > 0.0;
+        t_el[j] = if taut { te } else { 0.0 };
+        t_k[j] = if taut { ea * eps } else { 0.0 };
+        if DISS {
+            diss_el[j] = if taut {
+                ea * eta * rate * rate * ds
+            } else {
+                0.0
+            };
+        }
+        new_slack += u64::from(!taut & !slack[j]);
+        slack[j] = !taut;
+    }
+    new_slack
+}
+
+/// Sums over a chain's interior for its energies: `v^2` and `y` of nodes `1..top`, and the
+/// squared strain of the taut interior elements `0..top`.
+struct InteriorSums {
+    v2: f64,
+    y: f64,
+    eps2: f64,
+}
+
+/// [`InteriorSums`] in four interleaved partial sums each (a fixed order, so the result is
+/// the same on every run, and one the compiler vectorises).
+fn interior_energy(y: &[f64], v: &[f64], top: usize, inv_ds: f64) -> InteriorSums {
+    let (y, v) = (&y[..top + 1], &v[..top + 1]);
+    InteriorSums {
+        v2: sum4(&v[1..top], |x| x * x),
+        y: sum4(&y[1..top], |x| x),
+        eps2: strain_sq4(&y[..top], &y[1..], inv_ds),
+    }
+}
+
+/// Sum of `f(x)` over `xs` in four interleaved partial sums, then the remainder.
+#[inline(always)]
+fn sum4(xs: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+    let mut a = [0.0f64; 4];
+    let mut chunks = xs.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            a[k] += f(c[k]);
+        }
+    }
+    let mut s = (a[0] + a[1]) + (a[2] + a[3]);
+    for x in chunks.remainder() {
+        s += f(*x);
+    }
+    s
+}
+
+/// Sum of the squared positive strains `(lo - hi) / ds - 1` of consecutive node pairs.
+#[inline(always)]
+fn strain_sq4(lo: &[f64], hi: &[f64], inv_ds: f64) -> f64 {
+    let sq = |a: f64, b: f64| {
+        let eps = (a - b) * inv_ds - 1.0;
+        if eps > 0.0 {
+            eps * eps
+        } else {
+            0.0
+        }
+    };
+    let n = lo.len().min(hi.len());
+    let (lo, hi) = (&lo[..n], &hi[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut a = lo.chunks_exact(4);
+    let mut b = hi.chunks_exact(4);
+    for (ca, cb) in (&mut a).zip(&mut b) {
+        for k in 0..4 {
+            acc[k] += sq(ca[k], cb[k]);
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in a.remainder().iter().zip(b.remainder()) {
+        s += sq(*x, *y);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Vector;
+    use crate::plant::rope::Rope;
+    use crate::plant::{step, Data, Input, Model};
+
+    fn model(name: &str, vector: Vector) -> Model {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config")
+            .join(name);
+        let cfg = crate::config::Config::load(&path).expect("a shipped config");
+        let mut m = crate::model::build(&cfg);
+        match &mut m.rope {
+            Rope::Lumped(l) => l.vector = vector,
+            _ => panic!("{name} is not a lumped shaft"),
+        }
+        m
+    }
+
+    /// Both instruction sets give the same trace bit for bit, tick by tick: the undamped
+    /// trip that rattles slack at its end (case 1) and a damped one (the implicit solve),
+    /// prescribed and then under a constant torque. Only meaningful where the CPU runs AVX2;
+    /// elsewhere the two models are the same and the test says so.
+    #[test]
+    fn the_avx2_and_baseline_steps_give_the_same_trace_bit_for_bit() {
+        if Vector::detect() != Vector::Avx2 {
+            eprintln!("this CPU has no AVX2: both paths are the baseline here");
+        }
+        for name in ["paper-case1.toml", "paper-case2-damped-5ms.toml"] {
+            let (a, b) = (model(name, Vector::detect()), model(name, Vector::Baseline));
+            let (mut da, mut db) = (Data::new(&a), Data::new(&b));
+            let ticks = ((a.motion.end_time_s() + 2.0) / a.dt_s) as usize;
+            let mut slack = 0;
+            for k in 0..ticks + 5000 {
+                let input = if k < ticks {
+                    Input::prescribed()
+                } else {
+                    Input::torque(0.5 * da.out.drive_torque_nm)
+                };
+                let ra = step(&a, &mut da, &input);
+                let rb = step(&b, &mut db, &input);
+                assert_eq!(ra.is_ok(), rb.is_ok(), "{name}: tick {k}");
+                assert!(da.out == db.out, "{name}: the traces part at tick {k}");
+                slack = da.out.slack_events;
+            }
+            if name == "paper-case1.toml" {
+                assert!(slack > 100, "case 1 rattles slack ({slack} events)");
+            }
+        }
     }
 }
