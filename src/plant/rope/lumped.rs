@@ -1013,4 +1013,36 @@ mod tests {
             }
         }
     }
+    /// `auto` switching scheme mid-run, as an injected damping fault makes it: eta x 1000
+    /// (1 ms -> 1 s) takes it from explicit (2 sub-steps) to imex (15), and back; the run
+    /// stays unfaulted and its energy balance closes across both switches to 1e-4. (It does
+    /// not tell the forces' re-evaluation at a switch from its absence: at one sub-step that
+    /// differs by less than the balance can see.)
+    #[test]
+    fn auto_switches_scheme_when_the_damping_changes_and_the_balance_still_closes() {
+        let m = model("paper-case2-damped.toml", Vector::detect());
+        let mut d = Data::rope_at_rest(&m);
+        let e0 = d.initial_mechanical_j;
+        let mut heavy = m.params;
+        heavy.eta_s *= 1000.0;
+        let mut seen = Vec::new();
+        let mut worst: f64 = 0.0;
+        for k in 0..30_000 {
+            let prm = if (10_000..20_000).contains(&k) {
+                &heavy
+            } else {
+                &m.params
+            };
+            crate::plant::rope::step(&m, prm, &mut d, &Input::prescribed())
+                .expect("every tick steps");
+            if seen.last() != Some(&d.out.substeps) {
+                seen.push(d.out.substeps);
+            }
+            let e = &d.out.energy;
+            let scale = e.kinetic_j + e.drive_work_j.abs() + e.dissipated_j;
+            worst = worst.max(e.residual_j(e0).abs() / scale.max(1e3));
+        }
+        assert_eq!(seen, vec![2, 15, 2], "explicit, imex, explicit again");
+        assert!(worst < 1e-4, "energy residual {worst} of the energy moved");
+    }
 }
