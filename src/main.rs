@@ -41,8 +41,12 @@ enum Cmd {
     /// Run the plant on a bus: real time at --rate-hz, or lockstep (one tick per command).
     Run(app::run::Args),
     /// Run a commissioning rehearsal (scenario file) against the reference controller and
-    /// print its pass/fail report (exit code 1 on a failed expectation).
+    /// print its pass/fail report (exit code 1 on a failed expectation); several files, a
+    /// directory or a campaign file (a sweep) run as a campaign (--shard, --list, --out).
     Scenario(app::scenario::Args),
+    /// Campaign tools: `campaign merge --out DIR SHARD_DIR...` joins the outputs of a
+    /// campaign's shards (`scenario CAMPAIGN --shard K/N --out DIR`) into one report.
+    Campaign(app::campaign::Args),
     /// Send one request to a running plant: a fault (`hoistsim inject encoder-freeze
     /// duration_s=2`), `undo KIND`, `claim CLIENT`, or `list` the plants.
     Inject(app::inject::Args),
@@ -107,6 +111,7 @@ fn main() -> ExitCode {
         Cmd::Demo(a) => app::demo::exec(a),
         Cmd::Run(a) => app::run::exec(a),
         Cmd::Scenario(a) => app::scenario::exec(a),
+        Cmd::Campaign(a) => app::campaign::exec(a),
         Cmd::Inject(a) => app::inject::exec(a),
         Cmd::Controller(a) => app::controller::exec(a),
         Cmd::Report(a) => app::report::exec(a),

@@ -4,6 +4,8 @@
 //! the model flags, the console flags and config loading.
 
 pub(crate) mod bus;
+pub mod campaign;
+pub(crate) mod campaign_html;
 pub mod check;
 pub mod child;
 pub mod config_reference;

@@ -13,6 +13,7 @@ use crate::config::Config;
 use crate::rt::sched::RtOptions;
 use crate::scenario::report::ScenarioReport;
 use crate::scenario::runner;
+use crate::scenario::sweep::{self, Case};
 use crate::scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -48,9 +49,26 @@ pub struct Args {
     /// Overwrite an existing recording in --record DIR.
     #[arg(long)]
     pub(crate) force: bool,
-    /// Also write the report as JSON.
+    /// Also write the report as JSON (with --list: the case list; `-` for standard output).
     #[arg(long)]
     pub(crate) json: Option<PathBuf>,
+    /// Print the campaign's cases (this shard's with --shard) and run nothing.
+    #[arg(long)]
+    pub(crate) list: bool,
+    /// Run a stable share of the campaign: K/N (1-based), or `auto` from the CI system's
+    /// variables (GitLab CI_NODE_INDEX/CI_NODE_TOTAL, Kubernetes JOB_COMPLETION_INDEX with
+    /// JOB_COMPLETIONS, Slurm SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT; GitHub Actions
+    /// passes `--shard ${{ matrix.shard }}/N`).
+    #[arg(long)]
+    pub(crate) shard: Option<String>,
+    /// Write the campaign's summary.json, junit.xml, index.html and each case's report into
+    /// this directory (created if missing); `hoistsim campaign merge` joins shards' outputs.
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Run a case whose timing the plant declared invalid (INCONCLUSIVE) again, up to N
+    /// times; every attempt is reported.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) retries: u32,
     /// The operator console (in virtual time the run is then paced to the wall clock and
     /// the trip waits for the console's Start button).
     #[command(flatten)]
@@ -64,48 +82,34 @@ pub fn exec(a: Args) -> Result<super::Ended> {
     for p in [&a.junit, &a.json].into_iter().flatten() {
         super::run::check_output_path("the output file", p)?;
     }
-    let files = expand(&a.files)?;
-    if files.len() > 1 {
-        if a.realtime || console.is_some() || a.record.is_some() || a.json.is_some() {
-            return Err(Error::Usage(
-                "--realtime, --console, --record and --json take one scenario; a campaign of several runs in virtual time (use --junit for its results)".into(),
-            ));
-        }
-        let c = campaign(&files, a.config.as_deref());
-        for (f, r) in &c {
-            match r {
-                Ok(o) => print!("{}{}", o.report.text(), o.verdict.text()),
-                Err(e) => println!("{}: error: {}", f.display(), super::error_chain(e)),
-            }
-        }
-        let (pass, fail, err) = tally(&c);
-        println!(
-            "campaign: {} scenario(s): {pass} passed, {fail} failed, {err} could not run",
-            c.len()
-        );
-        if let Some(p) = &a.junit {
-            super::write_file(p, &junit(&c))?;
-        }
-        return Ok(match (fail, err) {
-            (0, 0) => super::Ended::Pass,
-            (_, 0) => super::Ended::Failed,
-            // A scenario that could not run is a tool or input error, not a failed
-            // expectation: report the first as the command's error (exit 2 or 3).
-            _ => {
-                let first = c.into_iter().find_map(|(_, r)| r.err());
-                return Err(first.expect("an error was counted"));
-            }
-        });
+    if a.retries > super::campaign::MAX_RETRIES {
+        return Err(Error::Usage(format!(
+            "--retries {}: at most {}",
+            a.retries,
+            super::campaign::MAX_RETRIES
+        )));
     }
-    let file = files.into_iter().next().expect("clap requires one");
+    let (name, cases) = cases(&a.files, a.config.as_deref())?;
+    let single = cases.len() == 1
+        && cases[0].text.is_none()
+        && a.shard.is_none()
+        && !a.list
+        && a.out.is_none()
+        && a.retries == 0;
+    if !single {
+        return run_campaign(&a, console.is_some(), &name, &cases);
+    }
+    let file = cases[0].file.clone();
     let signals = if a.realtime || console.is_some() {
         super::run::install_signals().map_err(Error::io("installing the signal handlers"))?
     } else {
         super::run::Signals::default()
     };
     let file_name = file.display().to_string();
+    let t0 = std::time::Instant::now();
     let o = scenario(&ScenarioOptions {
         file,
+        text: None,
         config: a.config,
         realtime: a.realtime,
         port: a.port,
@@ -125,11 +129,21 @@ pub fn exec(a: Args) -> Result<super::Ended> {
         super::report::keep_verdict(dir, &mut v);
     }
     if let Some(p) = &a.junit {
-        let x = crate::scenario::junit::xml(&[crate::scenario::junit::Case {
-            file: &file_name,
-            report: &o.report,
-            reasons: &v.reasons,
-        }]);
+        let x = crate::scenario::junit::xml(
+            "hoistsim rehearsals",
+            &[crate::scenario::junit::Suite {
+                id: &cases[0].id,
+                file: &file_name,
+                time_s: t0.elapsed().as_secs_f64(),
+                attempts: 1,
+                outcome: v.outcome().name(),
+                ran: crate::scenario::junit::Ran::Report {
+                    report: &o.report,
+                    reasons: &v.reasons,
+                    timing: &v.timing,
+                },
+            }],
+        );
         super::write_file(p, &x)?;
     }
     if let Some(c) = &o.console {
@@ -143,6 +157,9 @@ pub fn exec(a: Args) -> Result<super::Ended> {
 pub(crate) struct ScenarioOptions {
     /// Scenario file.
     pub(crate) file: PathBuf,
+    /// The scenario document instead of the file's text (a sweep's case; relative paths
+    /// still resolve against the file's directory).
+    pub(crate) text: Option<String>,
     /// Shaft config (overrides the scenario's `config`).
     pub(crate) config: Option<PathBuf>,
     /// Real time over socketcand instead of virtual time.
@@ -163,7 +180,19 @@ pub(crate) struct ScenarioOptions {
 
 /// Load the scenario and the shaft config it names.
 pub fn load(file: &Path, config: Option<&Path>) -> Result<(Scenario, Config, String)> {
-    let s = Scenario::load(file)?;
+    load_source(file, None, config)
+}
+
+/// Load a scenario from `text` (or its file when None) and the shaft config it names.
+pub(crate) fn load_source(
+    file: &Path,
+    text: Option<&str>,
+    config: Option<&Path>,
+) -> Result<(Scenario, Config, String)> {
+    let s = match text {
+        None => Scenario::load(file)?,
+        Some(t) => Scenario::from_toml_str(t, file.parent().unwrap_or(Path::new(".")))?,
+    };
     let cfg_path = config
         .map(Path::to_path_buf)
         .or_else(|| s.config.clone())
@@ -198,7 +227,7 @@ pub(crate) struct ScenarioOutcome {
 
 /// Run one scenario.
 pub(crate) fn scenario(o: &ScenarioOptions) -> Result<ScenarioOutcome> {
-    let (s, mut cfg, _text) = load(&o.file, o.config.as_deref())?;
+    let (s, mut cfg, _text) = load_source(&o.file, o.text.as_deref(), o.config.as_deref())?;
     if let Some(p) = o.profile {
         cfg.hil.profile = p;
     }
@@ -393,83 +422,144 @@ pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// One campaign entry: the file and how it ended.
-pub(crate) type CampaignResult = (PathBuf, Result<ScenarioOutcome>);
+/// The campaign's name and cases: a campaign file's sweep, or one case per scenario file
+/// (directories as their `*.toml` files in name order). `--config` replaces every case's
+/// shaft.
+pub(crate) fn cases(paths: &[PathBuf], config: Option<&Path>) -> Result<(String, Vec<Case>)> {
+    let read = |p: &Path| {
+        super::read_config_text(p).map_err(|source| Error::Config {
+            path: p.display().to_string(),
+            source,
+        })
+    };
+    let sweep_err = |p: &Path, e: crate::scenario::sweep::SweepError| {
+        Error::Usage(format!("{}: {e}", p.display()))
+    };
+    let (name, mut cases) = if paths.len() == 1 && paths[0].is_file() {
+        let text = read(&paths[0])?;
+        if sweep::is_campaign(&text) {
+            let dir = paths[0].parent().unwrap_or(Path::new("."));
+            let files =
+                expand(&sweep::scenario_paths(&text, dir).map_err(|e| sweep_err(&paths[0], e))?)?;
+            let sources = files
+                .iter()
+                .map(|f| {
+                    Ok(sweep::ScenarioSource {
+                        path: f.clone(),
+                        text: read(f)?,
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let c = sweep::expand(&text, dir, &sources).map_err(|e| sweep_err(&paths[0], e))?;
+            (c.name, c.cases)
+        } else {
+            let c = sweep::of_files(&expand(paths)?).map_err(|e| sweep_err(&paths[0], e))?;
+            (c.name, c.cases)
+        }
+    } else {
+        let c = sweep::of_files(&expand(paths)?).map_err(|e| sweep_err(&paths[0], e))?;
+        (c.name, c.cases)
+    };
+    if let Some(cfg) = config {
+        for c in &mut cases {
+            c.config = Some(cfg.to_path_buf());
+        }
+    }
+    Ok((name, cases))
+}
 
-/// Run every file in virtual time, as many at once as there are cores; results in the
-/// files' order.
-pub(crate) fn campaign(files: &[PathBuf], config: Option<&Path>) -> Vec<CampaignResult> {
-    let results = crate::sim::parallel::map_ordered(
-        files,
-        |f| {
-            scenario(&ScenarioOptions {
-                file: f.clone(),
-                config: config.map(Path::to_path_buf),
-                realtime: false,
-                port: 0,
-                profile: None,
-                record: None,
-                force: false,
-                signals: super::run::Signals::default(),
-                console: None,
-            })
-        },
-        |_, _| {},
-    );
-    files
+/// A campaign: list, or validate every case and run this runner's share.
+fn run_campaign(a: &Args, console: bool, name: &str, all: &[Case]) -> Result<super::Ended> {
+    if console || a.record.is_some() {
+        return Err(Error::Usage(
+            "--console and --record take one scenario; a campaign writes its reports with --out DIR".into(),
+        ));
+    }
+    let shard = match &a.shard {
+        Some(s) => Some(
+            crate::scenario::shard::parse(s, &|k| std::env::var(k).ok()).map_err(Error::Usage)?,
+        ),
+        None => None,
+    };
+    let mine: Vec<Case> = all
         .iter()
+        .filter(|c| shard.as_ref().is_none_or(|s| s.holds(&c.id)))
         .cloned()
-        .zip(results)
-        .map(|(f, r)| {
-            (
-                f,
-                r.unwrap_or_else(|| Err(Error::Thread("a campaign worker panicked".into()))),
-            )
-        })
-        .collect()
-}
-
-/// (passed, failed, could not run).
-pub(crate) fn tally(c: &[CampaignResult]) -> (usize, usize, usize) {
-    c.iter().fold((0, 0, 0), |(p, f, e), (_, r)| match r {
-        Ok(o) if o.verdict.passed() => (p + 1, f, e),
-        Ok(_) => (p, f + 1, e),
-        Err(_) => (p, f, e + 1),
-    })
-}
-
-/// The campaign as JUnit XML (scenarios that could not run are a failed `verdict` case).
-pub(crate) fn junit(c: &[CampaignResult]) -> String {
-    let names: Vec<String> = c.iter().map(|(f, _)| f.display().to_string()).collect();
-    let errors: Vec<(ScenarioReport, Vec<String>)> = c
-        .iter()
-        .filter_map(|(f, r)| {
-            r.as_ref().err().map(|e| {
-                let mut rep = ScenarioReport::empty(&f.display().to_string());
-                rep.passed = false;
-                (rep, vec![format!("could not run: {e}")])
+        .collect();
+    if a.list {
+        let rows: Vec<serde_json::Value> = mine
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "id": c.id,
+                    "file": c.file.display().to_string(),
+                    "shard_of_4": crate::scenario::shard::of(&c.id, 4),
+                })
             })
-        })
-        .collect();
-    let mut errs = errors.iter();
-    let cases: Vec<crate::scenario::junit::Case<'_>> = c
-        .iter()
-        .zip(&names)
-        .map(|((_, r), name)| match r {
-            Ok(o) => crate::scenario::junit::Case {
-                file: name,
-                report: &o.report,
-                reasons: &o.verdict.reasons,
-            },
-            Err(_) => {
-                let (rep, reasons) = errs.next().expect("one per error");
-                crate::scenario::junit::Case {
-                    file: name,
-                    report: rep,
-                    reasons,
-                }
+            .collect();
+        match &a.json {
+            Some(p) if p.as_os_str() == "-" => {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&rows).expect("serialises")
+                )
             }
-        })
-        .collect();
-    crate::scenario::junit::xml(&cases)
+            Some(p) => {
+                super::write_file(p, &serde_json::to_string_pretty(&rows).expect("serialises"))?
+            }
+            None => {
+                for c in &mine {
+                    println!("{}", c.id);
+                }
+                let of = shard
+                    .as_ref()
+                    .map(|s| format!(" (shard {}/{} of {})", s.k, s.n, all.len()))
+                    .unwrap_or_default();
+                eprintln!("{} case(s){of}", mine.len());
+            }
+        }
+        return Ok(super::Ended::Pass);
+    }
+    if a.json.is_some() {
+        return Err(Error::Usage(
+            "--json takes one scenario (or --list); a campaign writes summary.json with --out DIR"
+                .into(),
+        ));
+    }
+    // Every case is checked before any runs: a typo in a sweep fails now, not after hours.
+    for c in &mine {
+        let bad = |e: &(dyn std::error::Error + 'static)| {
+            Error::Usage(format!("case {}: {}", c.id, super::error_chain(e)))
+        };
+        let (s, cfg, _) =
+            load_source(&c.file, c.text.as_deref(), c.config.as_deref()).map_err(|e| bad(&e))?;
+        crate::scenario::file::controller_config(&cfg, &s.controller).map_err(|e| bad(&e))?;
+    }
+    let signals = if a.realtime {
+        super::run::install_signals().map_err(Error::io("installing the signal handlers"))?
+    } else {
+        super::run::Signals::default()
+    };
+    let s = super::campaign::run(
+        name,
+        all,
+        &mine,
+        shard,
+        &super::campaign::RunSpec {
+            realtime: a.realtime,
+            port: a.port,
+            profile: a.profile,
+            retries: a.retries,
+            signals,
+        },
+    );
+    print!("{}", s.text());
+    if let Some(d) = &a.out {
+        s.write(d)?;
+        println!("wrote {}/summary.json, junit.xml, index.html", d.display());
+    }
+    if let Some(p) = &a.junit {
+        super::write_file(p, &s.junit())?;
+    }
+    Ok(s.ended())
 }

@@ -166,7 +166,14 @@ pub(crate) fn distance(m: f64) -> String {
 pub(crate) fn of_scenario(r: &crate::scenario::report::ScenarioReport) -> Verdict {
     let mut v = Verdict::default();
     for x in r.expects.iter().filter(|x| !x.pass) {
-        v.fail(format!("expectation failed: {}: {}", x.label, x.measured));
+        let at = x
+            .at_s
+            .map(|t| format!(" at t = {t:.3} s"))
+            .unwrap_or_default();
+        v.fail(format!(
+            "expectation failed: {}: {}{at}; bound: {}",
+            x.label, x.measured, x.bound
+        ));
     }
     v
 }

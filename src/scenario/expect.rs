@@ -112,6 +112,40 @@ pub struct Expect {
     pub(crate) reference: Reference,
 }
 
+impl Expect {
+    /// The bound it is judged against, in words (`< 900000`, `in (29.9, 30.3)`, `within
+    /// 0.010 s`), for reports and CI failure messages.
+    pub(crate) fn bound(&self) -> String {
+        let range = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => format!("in ({a}, {b})"),
+            (Some(a), None) => format!("> {a}"),
+            (None, Some(b)) => format!("< {b}"),
+            (None, None) => "any".into(),
+        };
+        match self.kind {
+            ExpectKind::Trip { function, within_s } => match within_s {
+                Some(w) => format!("{} trips within {w} s", function.name()),
+                None => format!("{} trips", function.name()),
+            },
+            ExpectKind::NoTrip { function } => format!("{} never trips", function.name()),
+            ExpectKind::Max { signal, below } => format!("peak {} < {below}", signal.name()),
+            ExpectKind::Min { signal, above } => format!("lowest {} > {above}", signal.name()),
+            ExpectKind::Final {
+                signal,
+                above,
+                below,
+            } => format!("final {} {}", signal.name(), range(above, below)),
+            ExpectKind::StopDistance { below_m, above_m } => {
+                format!("stop distance {} m", range(above_m, Some(below_m)))
+            }
+            ExpectKind::Flag { flag, within_s } => match within_s {
+                Some(w) => format!("{} set within {w} s", flag.name()),
+                None => format!("{} set at the end", flag.name()),
+            },
+        }
+    }
+}
+
 /// Tracking state of one expectation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExpectState {
@@ -125,6 +159,9 @@ pub struct ExpectState {
     pub(crate) early_hit_s: Option<f64>,
     /// Peak / low / final / distance so far.
     pub value: f64,
+    /// When `value` was measured (the peak's or low's time, the end, the hit), plant s;
+    /// NaN until then.
+    pub(crate) t_value_s: f64,
     /// Cabin 1 depth at the reference, m.
     pub(crate) d0_m: f64,
     prev_depth_m: f64,
@@ -145,6 +182,7 @@ impl ExpectState {
             t_hit_s: None,
             early_hit_s: None,
             value,
+            t_value_s: f64::NAN,
             d0_m: f64::NAN,
             prev_depth_m: f64::NAN,
             started: false,
@@ -187,27 +225,51 @@ impl ExpectState {
                 if new_trips & function.mask() != 0 =>
             {
                 if after {
+                    if self.t_hit_s.is_none() {
+                        self.t_value_s = t;
+                    }
                     self.t_hit_s.get_or_insert(t);
                 } else {
                     self.early_hit_s.get_or_insert(t);
                 }
             }
-            ExpectKind::Flag { flag, .. } => {
+            ExpectKind::Flag { flag, within_s } => {
                 let on = flags & flag.bit() != 0;
-                if on && after {
-                    self.t_hit_s.get_or_insert(t);
+                if on && after && self.t_hit_s.is_none() {
+                    self.t_hit_s = Some(t);
+                    if within_s.is_some() {
+                        self.t_value_s = t;
+                    }
                 }
                 self.value = if on { 1.0 } else { 0.0 };
+                if within_s.is_none() {
+                    self.t_value_s = t;
+                }
             }
             ExpectKind::Max { signal, .. } if after => {
-                self.value = self.value.max(signal.value(out, radius_m));
+                let v = signal.value(out, radius_m);
+                if v > self.value {
+                    self.value = v;
+                    self.t_value_s = t;
+                }
             }
             ExpectKind::Min { signal, .. } if after => {
-                self.value = self.value.min(signal.value(out, radius_m));
+                let v = signal.value(out, radius_m);
+                if v < self.value {
+                    self.value = v;
+                    self.t_value_s = t;
+                }
             }
-            ExpectKind::Final { signal, .. } => self.value = signal.value(out, radius_m),
+            ExpectKind::Final { signal, .. } => {
+                self.value = signal.value(out, radius_m);
+                self.t_value_s = t;
+            }
             ExpectKind::StopDistance { .. } if after => {
-                self.value = self.value.max((out.cabin[0].depth_m - self.d0_m).abs());
+                let v = (out.cabin[0].depth_m - self.d0_m).abs();
+                if v > self.value {
+                    self.value = v;
+                    self.t_value_s = t;
+                }
             }
             _ => {}
         }

@@ -3,7 +3,8 @@
 //! A scenario file ([`mod@file`]) names a shaft, how the reference controller drives, events that
 //! fire at a time, a depth or a condition ([`event`]), and expectations ([`expect`]). The
 //! [`engine`] runs inside the HIL loop's tick without allocating; the [`runner`] closes the
-//! loop with the reference controller in virtual time and writes the [`report`].
+//! loop with the reference controller in virtual time and writes the [`report`]. A campaign
+//! file expands into cases ([`sweep`]); a runner takes its share ([`shard`]).
 
 pub(crate) mod engine;
 pub mod event;
@@ -13,8 +14,10 @@ pub(crate) mod junit;
 pub mod live;
 pub mod report;
 pub mod runner;
+pub(crate) mod shard;
 pub mod signal;
 pub mod socket;
+pub(crate) mod sweep;
 
 pub use engine::EventEngine;
 pub use file::{Scenario, ScenarioError};

@@ -1,10 +1,15 @@
 //! The rehearsal report: what fired, what tripped and when, every expectation with its
 //! measured value, and the peaks a commissioning engineer asks for first.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+
+/// A number that JSON may have written as null (NaN or infinite when it was written).
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
 
 /// One event as it happened.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub(crate) struct EventLine {
     /// Name.
     pub(crate) name: String,
@@ -17,13 +22,15 @@ pub(crate) struct EventLine {
 }
 
 /// One supervision trip (the first of its function) and how often it tripped.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TripLine {
     /// Function.
     pub function: String,
     /// First trip, s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) first_s: f64,
     /// Its value.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) value: f64,
     /// Unit of the value.
     pub(crate) unit: String,
@@ -34,7 +41,7 @@ pub struct TripLine {
 }
 
 /// One expectation judged.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ExpectLine {
     /// Row label.
     pub label: String,
@@ -42,10 +49,14 @@ pub struct ExpectLine {
     pub pass: bool,
     /// What was measured.
     pub measured: String,
+    /// The bound it was judged against.
+    pub bound: String,
+    /// When the measured value was taken (peak, low, end, hit), plant s; None: never.
+    pub at_s: Option<f64>,
 }
 
 /// The report.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ScenarioReport {
     /// Scenario name.
     pub name: String,
@@ -54,6 +65,7 @@ pub struct ScenarioReport {
     /// Rope model.
     pub(crate) model: String,
     /// Plant time run, s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) run_s: f64,
     /// Every expectation passed.
     pub passed: bool,
@@ -64,46 +76,30 @@ pub struct ScenarioReport {
     /// Expectations.
     pub expects: Vec<ExpectLine>,
     /// Highest rope tension, N.
+    #[serde(deserialize_with = "nan_if_null")]
     pub peak_tension_n: f64,
     /// Lowest rope tension, N.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) min_tension_n: f64,
     /// Highest wheel surface speed, m/s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) peak_speed_m_s: f64,
     /// Largest accumulated slip, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_slip_m: f64,
     /// Cabin 1 depth at the end, m.
+    #[serde(deserialize_with = "nan_if_null")]
     pub(crate) final_depth1_m: f64,
     /// Plant mode at the end.
     pub(crate) final_mode: String,
     /// Deceleration of the last safety-brake stop, m/s^2 (0 if none).
+    #[serde(deserialize_with = "nan_if_null")]
     pub last_brake_stop_decel_m_s2: f64,
     /// Notable counters (frames dropped by injected faults, rejections, watchdog trips).
     pub counters: std::collections::BTreeMap<String, u64>,
 }
 
 impl ScenarioReport {
-    /// A report of a scenario that did not run (its name only; nothing passed).
-    pub(crate) fn empty(name: &str) -> Self {
-        Self {
-            name: name.into(),
-            description: String::new(),
-            model: String::new(),
-            run_s: 0.0,
-            passed: false,
-            events: Vec::new(),
-            trips: Vec::new(),
-            expects: Vec::new(),
-            peak_tension_n: 0.0,
-            min_tension_n: 0.0,
-            peak_speed_m_s: 0.0,
-            max_slip_m: 0.0,
-            final_depth1_m: 0.0,
-            final_mode: String::new(),
-            last_brake_stop_decel_m_s2: 0.0,
-            counters: Default::default(),
-        }
-    }
-
     /// Plain-text report.
     pub fn text(&self) -> String {
         let mut s = format!("scenario: {}  [{}]\n", self.name, self.model);
@@ -165,10 +161,14 @@ impl ScenarioReport {
         }
         for x in &self.expects {
             s += &format!(
-                "  [{}] {}: {}\n",
+                "  [{}] {}: {} (bound: {}{})\n",
                 if x.pass { "PASS" } else { "FAIL" },
                 x.label,
-                x.measured
+                x.measured,
+                x.bound,
+                x.at_s
+                    .map(|t| format!("; at t = {t:.3} s"))
+                    .unwrap_or_default()
             );
         }
         s += &format!("result: {}\n", if self.passed { "PASS" } else { "FAIL" });

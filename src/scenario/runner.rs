@@ -198,6 +198,8 @@ pub(crate) fn report_of<B: Bus, H: TickHooks + HasEngine>(
                 label: x.label.clone(),
                 pass,
                 measured,
+                bound: x.bound(),
+                at_s: st.t_value_s.is_finite().then_some(st.t_value_s),
             }
         })
         .collect();

@@ -386,7 +386,7 @@ fn a_campaign_writes_junit_that_a_junit_parser_reads_and_exits_by_the_contract()
     let s = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{s}");
     assert!(
-        s.contains("campaign: 3 scenario(s): 2 passed, 1 failed, 0 could not run"),
+        s.contains("campaign: \"hoistsim rehearsals\": 3 case(s): 2 passed, 1 failed, 0 inconclusive, 0 could not run"),
         "{s}"
     );
     // Logs into a pipe carry no colour codes.
