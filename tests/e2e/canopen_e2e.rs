@@ -135,8 +135,11 @@ fn every_canopen_service_and_bad_input_answers_a_stock_master_as_cia_301_and_402
             String::from_utf8_lossy(&checks.stderr)
         );
         eprintln!("attempt {attempt}:\n{report}\n{plant}");
-        if !checks.status.success() && plant.contains("timing invalid") {
-            invalid.push(report);
+        // A run the plant declared timing-invalid is a retry, whatever the checks said: its
+        // verdict (asserted below) is INCONCLUSIVE, and a check may have timed out on the
+        // host's stall.
+        if plant.contains("verdict: INCONCLUSIVE") {
+            invalid.push(format!("{report}\n{plant}"));
             continue;
         }
         assert!(checks.status.success(), "{report}\n{plant}");
