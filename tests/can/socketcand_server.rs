@@ -432,9 +432,11 @@ fn unknown_and_malformed_commands_get_an_error_reply() {
     }
 }
 
-/// BCM mode as the daemon speaks it: after `open` a client gets only the ids it subscribed
-/// to; `rawmode` gives it everything, `bcmmode` takes it back; commands the daemon has and
-/// this server does not serve get an error that says so, and the connection stays usable.
+/// BCM mode as the daemon speaks it (doc/protocol.md, src/state_bcm.c): after `open` a
+/// client gets only the ids it subscribed to, each byte followed by a space; `subscribe` and
+/// `unsubscribe` get no reply (nor does a malformed one: counted); `rawmode` gives every id,
+/// `bcmmode` starts again with no subscription; commands the daemon has and this server does
+/// not serve get an error that says so, and the connection stays usable.
 #[test]
 fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
     let rt = common::runtime();
@@ -447,35 +449,122 @@ fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
     assert!(c.next().starts_with("< error command not supported"));
     c.send("< bcmmode >");
     assert_eq!(c.next(), "< error command not allowed now >");
-    c.send("< subscribe 0 0 130 >");
-    assert_eq!(c.next(), "< ok >");
-    c.send("< subscribe 0 100000 131 >");
-    assert_eq!(c.next(), "< ok >");
+    // Silent, as the daemon: the next reply is the echo's.
+    c.send("< subscribe 0 0 130 >< subscribe 0 0 131 >< subscribe 0 x 132 >< echo >");
+    assert_eq!(c.next(), "< echo >");
     wait_for(
         || bus.stats.clients_now.load(Ordering::Relaxed) == 1,
         "the client",
     );
-    // Two ids subscribed; 0x100 is not.
-    for (id, t) in [(0x100, 1), (0x130, 2), (0x100, 3), (0x131, 4)] {
-        bus.send(&Frame::new(id, false, &[0; 8], t)).unwrap();
+    // `statistics`, the early `bcmmode` and the malformed subscribe.
+    assert_eq!(bus.stats.protocol_errors.load(Ordering::Relaxed), 3);
+    // Two ids subscribed; 0x100 and 0x132 (the malformed subscribe) are not.
+    for (id, t) in [(0x100, 1), (0x130, 2), (0x132, 3), (0x131, 4)] {
+        bus.send(&Frame::new(id, false, &[0x1A, 0, 3, 0x44], t))
+            .unwrap();
     }
-    assert_eq!(c.next(), "< frame 130 0.000002 0000000000000000 >");
-    assert_eq!(c.next(), "< frame 131 0.000004 0000000000000000 >");
-    c.send("< unsubscribe 130 >");
-    assert_eq!(c.next(), "< ok >");
-    c.send("< unsubscribe 130 >");
-    assert_eq!(c.next(), "< error not subscribed >");
-    bus.send(&Frame::new(0x130, false, &[0; 8], 5)).unwrap();
-    bus.send(&Frame::new(0x131, false, &[0; 8], 6)).unwrap();
-    assert_eq!(c.next(), "< frame 131 0.000006 0000000000000000 >");
-    // Raw mode: every id; back to BCM: the subscriptions again.
+    assert_eq!(c.next(), "< frame 130 0.000002 1A 00 03 44  >");
+    assert_eq!(c.next(), "< frame 131 0.000004 1A 00 03 44  >");
+    c.send("< unsubscribe 130 >< unsubscribe 130 >< echo >");
+    assert_eq!(c.next(), "< echo >");
+    bus.send(&Frame::new(0x130, false, &[], 5)).unwrap();
+    bus.send(&Frame::new(0x131, false, &[], 6)).unwrap();
+    assert_eq!(c.next(), "< frame 131 0.000006  >");
+    // Raw mode: every id, contiguous hex; back to BCM: no subscription left.
     c.send("< rawmode >");
     assert_eq!(c.next(), "< ok >");
-    bus.send(&Frame::new(0x100, false, &[0; 8], 7)).unwrap();
-    assert_eq!(c.next(), "< frame 100 0.000007 0000000000000000 >");
+    bus.send(&Frame::new(0x100, false, &[0xAB, 0xCD], 7))
+        .unwrap();
+    assert_eq!(c.next(), "< frame 100 0.000007 ABCD >");
     c.send("< bcmmode >");
     assert_eq!(c.next(), "< ok >");
-    bus.send(&Frame::new(0x100, false, &[0; 8], 8)).unwrap();
-    bus.send(&Frame::new(0x131, false, &[0; 8], 9)).unwrap();
-    assert_eq!(c.next(), "< frame 131 0.000009 0000000000000000 >");
+    c.send("< subscribe 0 0 100 >< echo >");
+    assert_eq!(c.next(), "< echo >");
+    bus.send(&Frame::new(0x131, false, &[1], 8)).unwrap();
+    bus.send(&Frame::new(0x100, false, &[2], 9)).unwrap();
+    // 0x131 was subscribed before raw mode: it would have come first.
+    assert_eq!(c.next(), "< frame 100 0.000009 02  >");
+}
+
+/// `send` in BCM mode reaches the bus, as the daemon's does (BCM-mode senders such as Kayak
+/// use it), with no reply.
+#[test]
+fn bcm_mode_sends_frames_like_raw_mode() {
+    let rt = common::runtime();
+    let mut bus = server(&rt);
+    let mut c = Client::connect(&bus);
+    assert_eq!(c.next(), "< hi >");
+    c.send("< open hoist0 >");
+    assert_eq!(c.next(), "< ok >");
+    c.send("< send 200 2 11 22 >< echo >");
+    assert_eq!(c.next(), "< echo >");
+    let mut got = None;
+    wait_for(
+        || {
+            got = bus.recv().unwrap();
+            got.is_some()
+        },
+        "the frame at the plant",
+    );
+    let f = got.unwrap();
+    assert_eq!((f.id, f.payload()), (0x200, &[0x11, 0x22][..]));
+}
+
+/// A subscription's interval throttles its id: the first frame goes out at once, the
+/// following ones within the interval are held back and only the latest is sent when it
+/// ends (the kernel BCM's `ival2`); the replaced ones are counted.
+#[test]
+fn a_bcm_subscription_interval_sends_the_latest_frame_once_per_interval() {
+    let rt = common::runtime();
+    let mut bus = server(&rt);
+    let mut c = Client::connect(&bus);
+    assert_eq!(c.next(), "< hi >");
+    c.send("< open hoist0 >");
+    assert_eq!(c.next(), "< ok >");
+    // 1 s: far longer than the five sends below take, even on a stalled host.
+    c.send("< subscribe 1 0 130 >< subscribe 0 0 131 >< echo >");
+    assert_eq!(c.next(), "< echo >");
+    wait_for(
+        || bus.stats.clients_now.load(Ordering::Relaxed) == 1,
+        "the client",
+    );
+    for t in 1..=5 {
+        bus.send(&Frame::new(0x130, false, &[t as u8], t)).unwrap();
+    }
+    bus.send(&Frame::new(0x131, false, &[9], 6)).unwrap();
+    assert_eq!(c.next(), "< frame 130 0.000001 01  >");
+    // Unthrottled 0x131 is not held behind 0x130's interval.
+    assert_eq!(c.next(), "< frame 131 0.000006 09  >");
+    assert_eq!(c.next(), "< frame 130 0.000005 05  >");
+    assert_eq!(bus.stats.bcm_throttled.load(Ordering::Relaxed), 3);
+}
+
+/// The handshake guard ends at `open`: a BCM client that has not subscribed yet, or removed
+/// its last subscription, stays connected past the timeout (the daemon keeps it); a
+/// connection that never opens the bus is still closed.
+#[test]
+fn an_idle_bcm_client_is_kept_and_a_connection_that_never_opens_is_closed() {
+    let rt = common::runtime();
+    let cfg = ServerConfig {
+        bind: "127.0.0.1:0".parse().unwrap(),
+        handshake_timeout: Duration::from_millis(100),
+        ..Default::default()
+    };
+    let bus = socketcand::start(rt.handle(), cfg).unwrap();
+    let mut idle = Client::connect(&bus);
+    assert_eq!(idle.next(), "< hi >");
+    idle.send("< open hoist0 >");
+    assert_eq!(idle.next(), "< ok >");
+    idle.send("< subscribe 0 0 130 >< unsubscribe 130 >");
+    let mut never = Client::connect(&bus);
+    assert_eq!(never.next(), "< hi >");
+    wait_for(
+        || bus.stats.handshake_timeouts.load(Ordering::Relaxed) == 1,
+        "the connection that never opened to be closed",
+    );
+    // Three timeouts later the opened client is still served.
+    std::thread::sleep(Duration::from_millis(300)); // the time that must pass, not a sync
+    idle.send("< echo >");
+    assert_eq!(idle.next(), "< echo >");
+    assert_eq!(bus.stats.handshake_timeouts.load(Ordering::Relaxed), 1);
 }

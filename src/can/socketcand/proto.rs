@@ -21,9 +21,15 @@ pub enum Command {
     Send(Frame),
     /// `< echo >`.
     Echo,
-    /// `< subscribe SECS USECS ID >` (BCM mode): deliver frames with this id. The interval
-    /// (the daemon's throttle) is accepted and not applied: every frame is delivered.
-    Subscribe(u32),
+    /// `< subscribe SECS USECS ID >` (BCM mode): deliver frames with this id, at most one per
+    /// interval (the daemon's BCM throttle, `ival2`: the latest frame held back is sent when
+    /// the interval ends; 0 = every frame).
+    Subscribe {
+        /// CAN id.
+        id: u32,
+        /// Throttle interval, us.
+        interval_us: u64,
+    },
     /// `< unsubscribe ID >`.
     Unsubscribe(u32),
     /// `< bcmmode >`: back from raw mode to BCM mode (only subscribed ids).
@@ -59,7 +65,14 @@ pub enum ProtoError {
     TooLong,
     /// Bytes outside `< >` or not ASCII.
     Garbage,
+    /// A `subscribe` or `unsubscribe` with a bad interval or id (the daemon answers these
+    /// with nothing: counted, logged, not replied to).
+    BadSubscribe,
 }
+
+/// The longest `subscribe` interval, us (one day: longer would be a typo, and an instant
+/// that far ahead is near the clock's range).
+pub(crate) const MAX_SUBSCRIBE_INTERVAL_US: u64 = 86_400 * 1_000_000;
 
 /// Hex digits only (`from_str_radix` also takes a leading `+`, which `send +200` exploited).
 fn hex<T: TryFrom<u64>>(s: &str, max_len: usize) -> Result<T, ProtoError> {
@@ -92,18 +105,28 @@ pub fn parse_command(msg: &str) -> Result<Command, ProtoError> {
         Some("bcmmode") => Ok(Command::Bcmmode),
         Some("subscribe") => {
             // SECS USECS ID (the daemon's order); the id is hex like `send`'s.
-            let _secs: u64 = dec(it.next())?;
-            let _usecs: u64 = dec(it.next())?;
-            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSend)?, 8)?;
+            let bad = |_| ProtoError::BadSubscribe;
+            let secs: u64 = dec(it.next()).map_err(bad)?;
+            let usecs: u64 = dec(it.next()).map_err(bad)?;
+            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSubscribe)?, 8).map_err(bad)?;
             if it.next().is_some() {
-                return Err(ProtoError::BadSend);
+                return Err(ProtoError::BadSubscribe);
             }
-            Ok(Command::Subscribe(raw & 0x1FFF_FFFF))
+            let interval_us = secs
+                .checked_mul(1_000_000)
+                .and_then(|s| s.checked_add(usecs))
+                .filter(|&us| us <= MAX_SUBSCRIBE_INTERVAL_US)
+                .ok_or(ProtoError::BadSubscribe)?;
+            Ok(Command::Subscribe {
+                id: raw & 0x1FFF_FFFF,
+                interval_us,
+            })
         }
         Some("unsubscribe") => {
-            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSend)?, 8)?;
+            let raw: u32 = hex(it.next().ok_or(ProtoError::BadSubscribe)?, 8)
+                .map_err(|_| ProtoError::BadSubscribe)?;
             if it.next().is_some() {
-                return Err(ProtoError::BadSend);
+                return Err(ProtoError::BadSubscribe);
             }
             Ok(Command::Unsubscribe(raw & 0x1FFF_FFFF))
         }
@@ -193,7 +216,25 @@ impl Splitter {
     }
 }
 
-/// `< frame ID SECS.USECS HEXDATA >` (3 hex digits for a standard id, 8 for extended).
+/// A frame in BCM mode as the daemon writes it: `< frame ID SECS.USECS B0 B1 ... >`, each
+/// byte as two upper-case hex digits followed by a space, then ` >` (so `< frame 123
+/// 1.000000 1A 22  >`; with no data `< frame 123 1.000000  >`).
+pub fn format_frame_bcm(out: &mut String, f: &Frame) {
+    out.clear();
+    if f.extended {
+        let _ = write!(out, "< frame {:08X} ", f.id & 0x1FFF_FFFF);
+    } else {
+        let _ = write!(out, "< frame {:03X} ", f.id & 0x7FF);
+    }
+    let _ = write!(out, "{}.{:06} ", f.t_us / 1_000_000, f.t_us % 1_000_000);
+    for b in f.payload() {
+        let _ = write!(out, "{b:02X} ");
+    }
+    out.push_str(" >");
+}
+
+/// `< frame ID SECS.USECS HEXDATA >` (raw mode; 3 hex digits for a standard id, 8 for
+/// extended).
 pub fn format_frame(out: &mut String, f: &Frame) {
     out.clear();
     if f.extended {
@@ -211,6 +252,20 @@ pub fn format_frame(out: &mut String, f: &Frame) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bcm_frames_are_spaced_bytes_as_the_daemon_writes_them() {
+        let mut out = String::new();
+        format_frame_bcm(
+            &mut out,
+            &Frame::new(0x123, false, &[0x1A, 0x22], 1_000_000),
+        );
+        assert_eq!(out, "< frame 123 1.000000 1A 22  >");
+        format_frame_bcm(&mut out, &Frame::new(0x123, false, &[], 5));
+        assert_eq!(out, "< frame 123 0.000005  >");
+        format_frame(&mut out, &Frame::new(0x123, false, &[0x1A, 0x22], 5));
+        assert_eq!(out, "< frame 123 0.000005 1A22 >");
+    }
 
     #[test]
     fn send_carries_at_most_eight_data_bytes() {
@@ -239,7 +294,17 @@ mod tests {
         assert_eq!(parse_command("rawmode"), Ok(Command::Rawmode));
         assert_eq!(
             parse_command("subscribe 0 0 130"),
-            Ok(Command::Subscribe(0x130))
+            Ok(Command::Subscribe {
+                id: 0x130,
+                interval_us: 0
+            })
+        );
+        assert_eq!(
+            parse_command("subscribe 1 500000 131"),
+            Ok(Command::Subscribe {
+                id: 0x131,
+                interval_us: 1_500_000
+            })
         );
         assert_eq!(
             parse_command("unsubscribe 130"),
@@ -254,9 +319,11 @@ mod tests {
             "subscribe 0 0",
             "subscribe x 0 130",
             "subscribe 0 0 130 9",
+            "subscribe 86401 0 130",
+            "subscribe 9999999999 999999 130",
             "unsubscribe",
         ] {
-            assert_eq!(parse_command(bad), Err(ProtoError::BadSend), "{bad}");
+            assert_eq!(parse_command(bad), Err(ProtoError::BadSubscribe), "{bad}");
         }
         for bad in [
             "send 200 8 0 1",

@@ -19,15 +19,15 @@
 //!   has sent nothing longest (at least [`EVICT_IDLE`]), never the plant's commander nor the
 //!   slot kept for a pinned commander, so idle connections cannot lock a controller out;
 //!   with every connection busy it is told so and closed; a connection that has not finished
-//!   the handshake in [`ServerConfig::handshake_timeout`] is closed; plant frames go only to
-//!   clients in raw mode; at the file-descriptor limit the accept loop backs off (100 ms) and
+//!   the handshake (`open`) in [`ServerConfig::handshake_timeout`] is closed; plant frames go
+//!   only to clients in raw mode and to BCM subscriptions (throttled to their interval); at the file-descriptor limit the accept loop backs off (100 ms) and
 //!   logs, instead of spinning;
 //! * every connection gets a serial that is never given again: frames carry it, so the plant
 //!   knows a new connection in a freed slot for what it is, a new client
 //!   ([`crate::rt::source`]);
 //! * a client that stops reading is dropped (counted), never waited for.
 
-use super::proto::{format_frame, parse_command, Command, ProtoError, Splitter};
+use super::proto::{format_frame, format_frame_bcm, parse_command, Command, ProtoError, Splitter};
 use crate::can::bus::{queue_send, Bus, BusError};
 use crate::can::frame::{monotonic_ns, Frame};
 use serde::Serialize;
@@ -99,6 +99,9 @@ pub struct ServerStats {
     pub protocol_errors: AtomicU64,
     /// Client frames not forwarded to the other clients (per-client forward rate limit).
     pub flood_dropped: AtomicU64,
+    /// Frames a BCM subscription's interval held back and a later frame of its id replaced
+    /// (the client asked for at most one per interval).
+    pub bcm_throttled: AtomicU64,
     /// Per slot.
     pub clients: [ClientCounters; MAX_CLIENTS],
 }
@@ -121,6 +124,7 @@ impl Default for ServerStats {
             slow_clients_dropped: z(),
             protocol_errors: z(),
             flood_dropped: z(),
+            bcm_throttled: z(),
             clients: std::array::from_fn(|_| ClientCounters::default()),
         }
     }
@@ -148,6 +152,7 @@ impl ServerStats {
             ("server_slow_clients_dropped", g(&self.slow_clients_dropped)),
             ("server_protocol_errors", g(&self.protocol_errors)),
             ("server_forward_dropped", g(&self.flood_dropped)),
+            ("server_bcm_throttled", g(&self.bcm_throttled)),
         ]
     }
 }
@@ -267,6 +272,8 @@ struct Shared {
     /// Connections that ended, and the peers of the live ones.
     history: Mutex<Vec<ClientSummary>>,
     peers: Mutex<Vec<String>>,
+    /// Each slot's counters when its live connection began (a live row counts from there).
+    bases: Mutex<Vec<[u64; 5]>>,
     /// Simulation time of the last plant frame, us (timestamps of client frames).
     sim_time_us: AtomicU64,
     /// Per slot: the serial of the connection holding it (0: free).
@@ -438,21 +445,30 @@ impl SocketcandBus {
             .lock()
             .map(|p| p.clone())
             .unwrap_or_default();
+        let bases = self
+            .shared
+            .bases
+            .lock()
+            .map(|b| b.clone())
+            .unwrap_or_default();
         for slot in 0..MAX_CLIENTS {
             if live & (1u64 << slot) != 0 {
-                let c = &self.stats.clients[slot];
-                let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+                // This connection's share: the slot's counters less those of its earlier
+                // connections.
+                let now = snapshot_counters(&self.stats.clients[slot]);
+                let base = bases.get(slot).copied().unwrap_or([0; 5]);
+                let d = |i: usize| now[i].saturating_sub(base[i]);
                 v.push(ClientSummary {
                     slot,
                     conn: self.shared.conn_of[slot].load(Ordering::Acquire),
                     peer: peers.get(slot).cloned().unwrap_or_default(),
                     connected: true,
                     ended: String::new(),
-                    rx: g(&c.rx),
-                    tx: g(&c.tx),
-                    over_quota: g(&c.over_quota),
-                    throttled: g(&c.throttled),
-                    forward_dropped: g(&c.forward_dropped),
+                    rx: d(0),
+                    tx: d(1),
+                    over_quota: d(2),
+                    throttled: d(3),
+                    forward_dropped: d(4),
                 });
             }
         }
@@ -507,6 +523,7 @@ pub(crate) fn serve(rt: &tokio::runtime::Handle, b: Bound) -> std::io::Result<So
         free: Mutex::new(producers),
         history: Mutex::new(Vec::new()),
         peers: Mutex::new(vec![String::new(); MAX_CLIENTS]),
+        bases: Mutex::new(vec![[0; 5]; MAX_CLIENTS]),
         sim_time_us: AtomicU64::new(0),
         conn_of: std::array::from_fn(|_| AtomicU32::new(0)),
         next_conn: AtomicU32::new(0),
@@ -662,6 +679,9 @@ async fn session(
     if let Ok(mut p) = sh.peers.lock() {
         p[slot] = peer.to_string();
     }
+    if let Ok(mut b) = sh.bases.lock() {
+        b[slot] = base;
+    }
     sh.last_rx_ms[slot].store(sh.now_ms(), Ordering::Relaxed);
     sh.conn_of[slot].store(conn, Ordering::Release);
     sh.live.fetch_or(1u64 << slot, Ordering::AcqRel);
@@ -779,6 +799,15 @@ enum Phase {
     Raw,
 }
 
+/// One BCM subscription: its id, its throttle interval, when the next frame may go out, and
+/// the latest frame held back until then.
+struct Subscription {
+    id: u32,
+    interval: Duration,
+    next_ok: tokio::time::Instant,
+    held: Option<Frame>,
+}
+
 /// A token bucket, frames.
 struct Budget {
     tokens: f64,
@@ -828,9 +857,9 @@ async fn client(
         return "write failed";
     }
     let handshake_end = tokio::time::Instant::now() + cfg.handshake_timeout;
-    // Subscribed to the plant's frames only once in raw mode.
+    // Subscribed to the plant's frames once in raw mode or with a BCM subscription.
     let mut sub: Option<broadcast::Receiver<(usize, Frame)>> = None;
-    let mut subs: Vec<u32> = Vec::new();
+    let mut subs: Vec<Subscription> = Vec::new();
     let mut phase = Phase::Greeted;
     let mut split = Splitter::default();
     let mut buf = [0u8; 4096];
@@ -843,14 +872,39 @@ async fn client(
     loop {
         ingress.refill();
         let can_read = ingress.tokens >= 1.0;
+        // The earliest end of a BCM throttle interval with a frame held back.
+        let flush_at = subs
+            .iter()
+            .filter(|s| s.held.is_some())
+            .map(|s| s.next_ok)
+            .min();
         tokio::select! {
-            _ = tokio::time::sleep_until(handshake_end), if phase != Phase::Raw && subs.is_empty() => {
+            // Until `open`: a connection that never opens the bus is closed. After it an idle
+            // BCM client is a client (the daemon keeps it), evictable when the slots run out.
+            _ = tokio::time::sleep_until(handshake_end), if phase == Phase::Greeted => {
                 st.handshake_timeouts.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!(client = slot + 1, timeout_s = cfg.handshake_timeout.as_secs_f64(), "socketcand client did not finish the handshake in time: closing it");
                 return "handshake timeout";
             }
             _ = tokio::time::sleep(ingress.wait()), if !can_read => {
                 me.throttled.fetch_add(1, Ordering::Relaxed);
+            }
+            _ = tokio::time::sleep_until(flush_at.unwrap_or(handshake_end)), if flush_at.is_some() => {
+                let now = tokio::time::Instant::now();
+                for s in subs.iter_mut().filter(|s| s.next_ok <= now) {
+                    if let Some(f) = s.held.take() {
+                        s.next_ok = now + s.interval;
+                        format_frame_bcm(&mut line, &f);
+                        match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(line.as_bytes())).await {
+                            Ok(Ok(())) => { me.tx.fetch_add(1, Ordering::Relaxed); }
+                            Ok(Err(_)) => return "write failed",
+                            Err(_) => {
+                                st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
+                                return "stalled: dropped";
+                            }
+                        }
+                    }
+                }
             }
             r = rd.read(&mut buf), if can_read => {
                 let n = match r { Ok(0) | Err(_) => return "closed by client", Ok(n) => n };
@@ -871,25 +925,30 @@ async fn client(
                         else { replies.push(b"< error could not open bus >"); }
                     }
                     Ok(Command::Rawmode) if phase == Phase::Open => { phase = Phase::Raw; replies.push(b"< ok >"); }
-                    Ok(Command::Bcmmode) if phase == Phase::Raw => { phase = Phase::Open; replies.push(b"< ok >"); }
-                    // BCM mode: frames of the subscribed ids only (the daemon's interval is
-                    // not applied: every frame of the id is delivered).
-                    Ok(Command::Subscribe(id)) if phase == Phase::Open => {
-                        if subs.contains(&id) || subs.len() < MAX_SUBSCRIPTIONS {
-                            if !subs.contains(&id) { subs.push(id); }
-                            replies.push(b"< ok >");
+                    // The daemon closes its BCM socket on a mode change and opens a new one on
+                    // `bcmmode`: the subscriptions are gone.
+                    Ok(Command::Bcmmode) if phase == Phase::Raw => { phase = Phase::Open; subs.clear(); replies.push(b"< ok >"); }
+                    // BCM mode: frames of the subscribed ids, at most one per interval (the
+                    // latest held back goes out when it ends). No reply, as the daemon's.
+                    Ok(Command::Subscribe { id, interval_us }) if phase == Phase::Open => {
+                        let interval = Duration::from_micros(interval_us);
+                        if let Some(s) = subs.iter_mut().find(|s| s.id == id) {
+                            s.interval = interval;
+                        } else if subs.len() < MAX_SUBSCRIPTIONS {
+                            subs.push(Subscription { id, interval, next_ok: tokio::time::Instant::now(), held: None });
                         } else {
                             errors += 1;
                             replies.push(b"< error too many subscriptions >");
                         }
                     }
+                    // Removing a subscription that is not there is no error to the daemon.
                     Ok(Command::Unsubscribe(id)) if phase == Phase::Open => {
-                        if let Some(i) = subs.iter().position(|s| *s == id) { subs.swap_remove(i); replies.push(b"< ok >"); }
-                        else { replies.push(b"< error not subscribed >"); }
+                        if let Some(i) = subs.iter().position(|s| s.id == id) { subs.swap_remove(i); }
                     }
                     Ok(Command::Unsupported(_)) => { errors += 1; error_reply(&mut replies, b"< error command not supported by this server (raw mode, echo, subscribe, unsubscribe and bcmmode are) >"); }
                     Ok(Command::Echo) => replies.push(b"< echo >"),
-                    Ok(Command::Send(f)) if phase == Phase::Raw => frames.push(f),
+                    // `send` works in BCM mode as in raw mode (the daemon's, and Kayak's use).
+                    Ok(Command::Send(f)) if phase != Phase::Greeted => frames.push(f),
                     Ok(_) => { errors += 1; replies.push(b"< error command not allowed now >"); }
                     // As the socketcand daemon does: an error reply for what it cannot do
                     // (bytes outside `< >` cannot be answered: there is no message).
@@ -898,6 +957,8 @@ async fn client(
                     Err(ProtoError::BadSend) => { errors += 1; error_reply(&mut replies, b"< error malformed send >"); }
                     Err(ProtoError::TooLong) => { errors += 1; error_reply(&mut replies, b"< error message too long >"); }
                     Err(ProtoError::Garbage) => errors += 1,
+                    // The daemon answers a malformed subscribe with nothing (its log only).
+                    Err(ProtoError::BadSubscribe) => errors += 1,
                 });
                 // Subscribe before the `< ok >` of rawmode goes out: a client may expect the
                 // very next plant frame.
@@ -963,10 +1024,25 @@ async fn client(
             m = async { match sub.as_mut() { Some(s) => s.recv().await, None => std::future::pending().await } } => match m {
                 Ok((origin, f)) => {
                     if origin == slot { continue; }
-                    // BCM mode: subscribed standard ids only.
-                    let subscribed = !f.extended && subs.contains(&f.id);
-                    if phase != Phase::Raw && !subscribed { continue; }
-                    format_frame(&mut line, &f);
+                    if phase == Phase::Raw {
+                        format_frame(&mut line, &f);
+                    } else {
+                        // BCM mode: subscribed standard ids only, throttled per interval.
+                        let Some(s) = subs.iter_mut().find(|s| !f.extended && s.id == f.id) else { continue };
+                        let now = tokio::time::Instant::now();
+                        if now < s.next_ok {
+                            if s.held.replace(f).is_some() {
+                                st.bcm_throttled.fetch_add(1, Ordering::Relaxed);
+                            }
+                            continue;
+                        }
+                        s.next_ok = now + s.interval;
+                        // A frame still held back is older than this one: this one goes.
+                        if s.held.take().is_some() {
+                            st.bcm_throttled.fetch_add(1, Ordering::Relaxed);
+                        }
+                        format_frame_bcm(&mut line, &f);
+                    }
                     // A client that stops reading blocks this write once the socket buffers
                     // are full; it would then never see its own lag. Bound the write instead.
                     match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(line.as_bytes())).await {
