@@ -479,19 +479,33 @@ impl Report {
             }
         }
         if !self.clients.is_empty() {
+            // rx, tx, over-quota and throttled are the connection's; the plant counts applied
+            // and rejected per client number, over all its connections: shown once, on the
+            // number's last row ("-" on its earlier ones).
+            s += "  (per connection; applied and rejected per client number, on its last row)\n";
             s += &format!(
                 "  {:<6} {:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}  ended\n",
                 "client", "peer", "rx", "tx", "applied", "rejected", "over-quota", "throttled"
             );
-            for c in &self.clients {
+            for (i, c) in self.clients.iter().enumerate() {
+                let last_of_slot = !self.clients[i + 1..]
+                    .iter()
+                    .any(|o| o.server.slot == c.server.slot);
+                let per_number = |v: u64| {
+                    if last_of_slot {
+                        v.to_string()
+                    } else {
+                        "-".to_string()
+                    }
+                };
                 s += &format!(
                     "  {:<6} {:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}  {}\n",
                     c.server.slot + 1,
                     c.server.peer,
                     c.server.rx,
                     c.server.tx,
-                    c.commands_applied,
-                    c.frames_rejected,
+                    per_number(c.commands_applied),
+                    per_number(c.frames_rejected),
                     c.server.over_quota,
                     c.server.throttled,
                     if c.server.connected {
