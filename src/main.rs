@@ -2,7 +2,7 @@
 //! in `app/<command>.rs`; here the command line is parsed, logging set up, the command run
 //! and its outcome turned into the exit code (README "Verdicts and exit codes").
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use hoistsim::app;
 use std::process::ExitCode;
 
@@ -68,6 +68,10 @@ enum Cmd {
     Replay(app::replay::Args),
     /// Run the paper's case studies 1-3 with every model: validation table and figures.
     Paper(app::paper::Args),
+    /// Print the shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(app::completions::Args),
+    /// Write the manual pages (hoistsim.1, hoistsim-COMMAND.1) into a directory.
+    Man(app::manpages::Args),
 }
 
 /// Logs to stderr: ANSI colour only when stderr is a terminal and `NO_COLOR` is unset
@@ -120,6 +124,8 @@ fn main() -> ExitCode {
         Cmd::ConfigReference(a) => app::config_reference::exec(a),
         Cmd::Replay(a) => app::replay::exec(a),
         Cmd::Paper(a) => app::paper::exec(a),
+        Cmd::Completions(a) => app::completions::exec(a, Cli::command()),
+        Cmd::Man(a) => app::manpages::exec(a, Cli::command()),
     };
     match ended {
         Ok(e) => ExitCode::from(e.exit_code()),

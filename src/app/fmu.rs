@@ -16,7 +16,8 @@ pub struct Args {
     #[arg(long, default_value = "hoist.fmu")]
     pub(crate) out: PathBuf,
     /// The hoistsim-fmu shared library (default: $HOISTSIM_FMU_LIBRARY, else
-    /// libhoistsim_fmu.so beside this binary).
+    /// libhoistsim_fmu.so beside this binary, else ../lib/hoistsim/ as the Debian package
+    /// installs it).
     #[arg(long)]
     pub(crate) library: Option<PathBuf>,
 }
@@ -53,10 +54,19 @@ pub(crate) fn find_library(explicit: Option<&Path>) -> Result<PathBuf> {
     let exe = std::env::current_exe().map_err(Error::io("locating the hoistsim binary"))?;
     // `cargo build` puts the library beside the binary; `cargo test` leaves it in `deps/`
     // only (it does not copy cdylibs up). The newer one is this build's.
-    let candidates = [
-        exe.with_file_name(LIBRARY_FILE),
-        exe.with_file_name("deps").join(LIBRARY_FILE),
-    ];
+    // The Debian package puts it in /usr/lib/hoistsim beside /usr/bin.
+    let packaged = exe
+        .parent()
+        .and_then(|bin| bin.parent())
+        .map(|usr| usr.join("lib/hoistsim").join(LIBRARY_FILE));
+    let candidates: Vec<PathBuf> = [
+        Some(exe.with_file_name(LIBRARY_FILE)),
+        Some(exe.with_file_name("deps").join(LIBRARY_FILE)),
+        packaged,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let newest = candidates
         .iter()
         .filter_map(|p| Some((std::fs::metadata(p).ok()?.modified().ok()?, p)))

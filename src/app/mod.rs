@@ -8,6 +8,7 @@ pub mod campaign;
 pub(crate) mod campaign_html;
 pub mod check;
 pub mod child;
+pub mod completions;
 pub mod config_reference;
 pub mod controller;
 pub mod demo;
@@ -15,6 +16,7 @@ pub mod error;
 pub mod export;
 pub mod fmu;
 pub mod inject;
+pub mod manpages;
 pub mod monitor;
 pub(crate) mod outcome;
 pub mod paper;
@@ -217,6 +219,15 @@ pub(crate) fn load_text(path: &Path) -> Result<String> {
 /// Write `text` to `path` (a command's output file); the error names the file.
 pub(crate) fn write_file(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(Error::io(format!("writing {}", path.display())))
+}
+
+/// Write `bytes` to standard output; a closed pipe (`| head`) is not an error.
+pub(crate) fn write_stdout(bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(bytes) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.map_err(Error::io("writing to standard output")),
+    }
 }
 
 /// A directory given on the command line, created if missing.

@@ -11,3 +11,4 @@ mod config_errors;
 mod export;
 mod fmu;
 mod one_build;
+mod package;
