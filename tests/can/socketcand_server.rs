@@ -67,6 +67,14 @@ impl Client {
     fn send(&mut self, text: &str) {
         self.s.write_all(text.as_bytes()).unwrap();
     }
+    /// Greeted and `open`: in BCM mode.
+    fn opened(bus: &SocketcandBus) -> Client {
+        let mut c = Client::connect(bus);
+        assert_eq!(c.next(), "< hi >");
+        c.send("< open hoist0 >");
+        assert_eq!(c.next(), "< ok >");
+        c
+    }
     fn handshake(bus: &SocketcandBus) -> Client {
         let mut c = Client::connect(bus);
         assert_eq!(c.next(), "< hi >");
@@ -441,10 +449,7 @@ fn unknown_and_malformed_commands_get_an_error_reply() {
 fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
     let rt = common::runtime();
     let mut bus = server(&rt);
-    let mut c = Client::connect(&bus);
-    assert_eq!(c.next(), "< hi >");
-    c.send("< open hoist0 >");
-    assert_eq!(c.next(), "< ok >");
+    let mut c = Client::opened(&bus);
     c.send("< statistics 1000 >");
     assert!(c.next().starts_with("< error command not supported"));
     c.send("< bcmmode >");
@@ -492,10 +497,7 @@ fn bcm_subscribe_filters_by_id_and_unsupported_commands_are_answered() {
 fn bcm_mode_sends_frames_like_raw_mode() {
     let rt = common::runtime();
     let mut bus = server(&rt);
-    let mut c = Client::connect(&bus);
-    assert_eq!(c.next(), "< hi >");
-    c.send("< open hoist0 >");
-    assert_eq!(c.next(), "< ok >");
+    let mut c = Client::opened(&bus);
     c.send("< send 200 2 11 22 >< echo >");
     assert_eq!(c.next(), "< echo >");
     let mut got = None;
@@ -517,10 +519,7 @@ fn bcm_mode_sends_frames_like_raw_mode() {
 fn a_bcm_subscription_interval_sends_the_latest_frame_once_per_interval() {
     let rt = common::runtime();
     let mut bus = server(&rt);
-    let mut c = Client::connect(&bus);
-    assert_eq!(c.next(), "< hi >");
-    c.send("< open hoist0 >");
-    assert_eq!(c.next(), "< ok >");
+    let mut c = Client::opened(&bus);
     // 1 s: far longer than the five sends below take, even on a stalled host.
     c.send("< subscribe 1 0 130 >< subscribe 0 0 131 >< echo >");
     assert_eq!(c.next(), "< echo >");
@@ -551,10 +550,7 @@ fn an_idle_bcm_client_is_kept_and_a_connection_that_never_opens_is_closed() {
         ..Default::default()
     };
     let bus = socketcand::start(rt.handle(), cfg).unwrap();
-    let mut idle = Client::connect(&bus);
-    assert_eq!(idle.next(), "< hi >");
-    idle.send("< open hoist0 >");
-    assert_eq!(idle.next(), "< ok >");
+    let mut idle = Client::opened(&bus);
     idle.send("< subscribe 0 0 130 >< unsubscribe 130 >");
     let mut never = Client::connect(&bus);
     assert_eq!(never.next(), "< hi >");

@@ -220,22 +220,18 @@ impl Splitter {
 /// byte as two upper-case hex digits followed by a space, then ` >` (so `< frame 123
 /// 1.000000 1A 22  >`; with no data `< frame 123 1.000000  >`).
 pub fn format_frame_bcm(out: &mut String, f: &Frame) {
-    out.clear();
-    if f.extended {
-        let _ = write!(out, "< frame {:08X} ", f.id & 0x1FFF_FFFF);
-    } else {
-        let _ = write!(out, "< frame {:03X} ", f.id & 0x7FF);
-    }
-    let _ = write!(out, "{}.{:06} ", f.t_us / 1_000_000, f.t_us % 1_000_000);
-    for b in f.payload() {
-        let _ = write!(out, "{b:02X} ");
-    }
-    out.push_str(" >");
+    frame_line(out, f, true);
 }
 
 /// `< frame ID SECS.USECS HEXDATA >` (raw mode; 3 hex digits for a standard id, 8 for
 /// extended).
 pub fn format_frame(out: &mut String, f: &Frame) {
+    frame_line(out, f, false);
+}
+
+/// The daemon's `< frame ... >` line: bytes contiguous (raw mode) or each followed by a
+/// space (BCM mode).
+fn frame_line(out: &mut String, f: &Frame, spaced: bool) {
     out.clear();
     if f.extended {
         let _ = write!(out, "< frame {:08X} ", f.id & 0x1FFF_FFFF);
@@ -245,6 +241,9 @@ pub fn format_frame(out: &mut String, f: &Frame) {
     let _ = write!(out, "{}.{:06} ", f.t_us / 1_000_000, f.t_us % 1_000_000);
     for b in f.payload() {
         let _ = write!(out, "{b:02X}");
+        if spaced {
+            out.push(' ');
+        }
     }
     out.push_str(" >");
 }
