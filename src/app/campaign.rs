@@ -482,12 +482,12 @@ pub(crate) fn merge(dirs: &[PathBuf]) -> Result<Summary> {
             )));
         }
     }
-    let mut by_id: std::collections::HashMap<&str, (usize, &CaseRecord)> = Default::default();
+    let mut by_id: std::collections::HashMap<&str, &CaseRecord> = Default::default();
     let mut duplicated = Vec::new();
     let mut conflicting = 0;
-    for (i, s) in shards.iter().enumerate() {
+    for s in &shards {
         for c in &s.cases {
-            if let Some((_, prev)) = by_id.get(c.id.as_str()) {
+            if let Some(prev) = by_id.get(c.id.as_str()) {
                 // The same case twice with the same result is reported; with different
                 // results it fails the campaign (which one is true?).
                 if !duplicated.contains(&c.id) {
@@ -499,14 +499,14 @@ pub(crate) fn merge(dirs: &[PathBuf]) -> Result<Summary> {
                 }
                 continue;
             }
-            by_id.insert(&c.id, (i, c));
+            by_id.insert(&c.id, c);
         }
     }
     let mut cases = Vec::new();
     let mut missing = Vec::new();
     for id in &first.case_ids {
         match by_id.get(id.as_str()) {
-            Some((_, c)) => cases.push((*c).clone()),
+            Some(c) => cases.push((*c).clone()),
             None => missing.push(id.clone()),
         }
     }

@@ -461,6 +461,14 @@ pub(crate) fn cases(paths: &[PathBuf], config: Option<&Path>) -> Result<(String,
         (c.name, c.cases)
     };
     if let Some(cfg) = config {
+        // A campaign's [[shaft]] rows name each case's shaft in its id: replacing them would
+        // run `.../shaft-B/...` on another shaft under its name.
+        if cases.iter().any(|c| c.config.is_some()) {
+            return Err(Error::Usage(format!(
+                "--config {}: the campaign names its shafts ([[shaft]]); give the shaft there, not on the command line",
+                cfg.display()
+            )));
+        }
         for c in &mut cases {
             c.config = Some(cfg.to_path_buf());
         }

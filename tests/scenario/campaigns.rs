@@ -221,6 +221,40 @@ fn the_shipped_slurm_script_runs_each_array_task_as_its_shard() {
     assert!(matches!(o.status.code(), Some(1)));
 }
 
+/// `--config` cannot replace the shafts a campaign names in its ids ([[shaft]]): exit 2.
+#[test]
+fn config_on_the_command_line_cannot_replace_a_campaigns_shafts() {
+    let d = tempfile::tempdir().unwrap();
+    let c = d.path().join("shafts.toml");
+    std::fs::write(
+        &c,
+        format!(
+            "[campaign]\nname = \"s\"\nscenarios = [\"{}\"]\n[[shaft]]\nid = \"B\"\nconfig = \"{}\"\n",
+            repo("config/scenarios/normal-trip.toml").display(),
+            repo("config/rehearsal-shaft.toml").display()
+        ),
+    )
+    .unwrap();
+    let o = hoistsim()
+        .arg("scenario")
+        .arg(&c)
+        .arg("--list")
+        .arg("--config")
+        .arg(repo("config/brake-shaft.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("names its shafts"));
+    let o = hoistsim()
+        .arg("scenario")
+        .arg(&c)
+        .arg("--list")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "normal-trip/B");
+}
+
 #[test]
 fn adding_cases_moves_no_other_case_between_shards() {
     let d = tempfile::tempdir().unwrap();
