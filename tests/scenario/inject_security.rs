@@ -36,8 +36,25 @@ fn as_nobody(cmd: &mut Command) -> &mut Command {
     cmd.uid(NOBODY).gid(NOBODY)
 }
 
-/// A plant in real time on the null bus, serving injections; killed on drop.
-struct Plant(std::process::Child);
+/// A plant in real time on the null bus, serving injections; killed on drop. Its stderr
+/// goes to a file kept with it, for a test that waits on it in vain to say why.
+struct Plant(std::process::Child, tempfile::NamedTempFile);
+impl Plant {
+    /// Wait (a hang guard) until `sock` exists; fails at once with the plant's exit status
+    /// and log if it exits first.
+    fn wait_for_socket(&mut self, sock: &Path) {
+        common::wait_for("the plant's own socket", Duration::from_secs(20), || {
+            if let Ok(Some(st)) = self.0.try_wait() {
+                panic!(
+                    "the plant exited ({st}) before its socket {} appeared: {}",
+                    sock.display(),
+                    std::fs::read_to_string(self.1.path()).unwrap_or_default()
+                );
+            }
+            sock.exists()
+        });
+    }
+}
 impl Drop for Plant {
     fn drop(&mut self) {
         let _ = self.0.kill();
@@ -57,8 +74,9 @@ fn plant(env_runtime_dir: Option<&Path>, socket: Option<&Path>) -> Plant {
             "--status-every-s",
             "0",
         ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
+        .stdout(Stdio::null());
+    let log = tempfile::NamedTempFile::new().unwrap();
+    c.stderr(log.reopen().unwrap());
     if let Some(s) = socket {
         c.arg("--inject-socket").arg(s);
     }
@@ -66,7 +84,7 @@ fn plant(env_runtime_dir: Option<&Path>, socket: Option<&Path>) -> Plant {
         Some(d) => c.env("XDG_RUNTIME_DIR", d),
         None => c.env_remove("XDG_RUNTIME_DIR"),
     };
-    Plant(c.spawn().unwrap())
+    Plant(c.spawn().unwrap(), log)
 }
 
 #[test]
@@ -95,11 +113,9 @@ fn a_regular_file_at_the_socket_path_is_refused_and_left_alone() {
 fn the_default_socket_is_private_and_other_users_cannot_inject() {
     let rt = tempfile::tempdir().unwrap();
     std::fs::set_permissions(rt.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
-    let p = plant(Some(rt.path()), None);
+    let mut p = plant(Some(rt.path()), None);
     let sock = rt.path().join(format!("hoistsim/inject-{}.sock", p.0.id()));
-    common::wait_for("the injection socket", Duration::from_secs(20), || {
-        sock.exists()
-    });
+    p.wait_for_socket(&sock);
     let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
     assert_eq!(mode(&rt.path().join("hoistsim")), 0o700);
     assert_eq!(mode(&sock), 0o600);
@@ -281,13 +297,11 @@ fn ok_is_only_sent_once_the_loop_has_applied_it() {
 fn each_plant_has_its_own_socket_and_inject_asks_which_when_several_run() {
     let rt = tempfile::tempdir().unwrap();
     std::fs::set_permissions(rt.path(), std::fs::Permissions::from_mode(0o700)).unwrap();
-    let a = plant(Some(rt.path()), None);
-    let b = plant(Some(rt.path()), None);
-    for p in [&a, &b] {
+    let mut a = plant(Some(rt.path()), None);
+    let mut b = plant(Some(rt.path()), None);
+    for p in [&mut a, &mut b] {
         let sock = rt.path().join(format!("hoistsim/inject-{}.sock", p.0.id()));
-        common::wait_for("the plant's own socket", Duration::from_secs(20), || {
-            sock.exists()
-        });
+        p.wait_for_socket(&sock);
     }
     let inject = |args: &[&str]| {
         Command::new(exe())
