@@ -302,9 +302,14 @@ fn message(
         )
         .unwrap();
         writeln!(w, "    pub {}: {},", f.name, f.ty).unwrap();
+        let table: String = choices(dbc, *m.id(), s.name())
+            .unwrap_or_default()
+            .iter()
+            .map(|(v, d)| format!("({v}, {d:?}), "))
+            .collect();
         sig_table.push(format!(
-            "    SignalInfo {{ message: \"{name}\", signal: \"{}\", id: 0x{id:03X}, start_bit: {}, size: {}, signed: {}, factor: {}, offset: {}, min: {}, max: {}, unit: \"{}\" }},",
-            s.name(), s.start_bit, s.size, f.signed, lit(s.factor), lit(s.offset), lit(s.min), lit(s.max), s.unit()
+            "    SignalInfo {{ message: \"{name}\", signal: \"{}\", id: 0x{id:03X}, start_bit: {}, size: {}, signed: {}, factor: {}, offset: {}, min: {}, max: {}, unit: \"{}\", choices: &[{}] }},",
+            s.name(), s.start_bit, s.size, f.signed, lit(s.factor), lit(s.offset), lit(s.min), lit(s.max), s.unit(), table.trim_end_matches(", ")
         ));
         fields.push(f);
     }

@@ -150,8 +150,8 @@ mod vcan {
             "{name}: INCONCLUSIVE: all {REAL_TIME_ATTEMPTS} attempts timing-invalid (host stalls); nothing checked"
         );
     }
-    /// The plant's side of one real-time attempt: `Ok(timing_invalid)` when the run may be
-    /// checked (a PASS, or timing-invalid alone), a retry when it was timing-invalid with
+    /// The plant's side of one real-time attempt: `Ok(None)` for a PASS, `Ok(Some(text))` when
+    /// it was timing-invalid alone (both may be checked), a retry when it was timing-invalid with
     /// consequences, a failure for anything else.
     fn plant_attempt(p: Child) -> Result<Option<String>, Attempt> {
         match ended(p) {

@@ -21,17 +21,18 @@ pub fn exec(a: Args) -> Result<super::Ended> {
     let out = a.mf4.unwrap_or_else(|| default_out(&a.input));
     let e = mf4(&a.input, &out)?;
     println!(
-        "wrote {} (MDF 4.10): trace {} records x {} channels; CAN {} messages, {} frames decoded with the DBC",
+        "wrote {} (MDF 4.10): trace {} records x {} channels; CAN {} messages, {} frames decoded with the DBC; bus log {} raw frames (CAN_DataFrame)",
         out.display(),
         e.rows,
         e.channels,
         e.can_messages,
-        e.can_frames
+        e.can_frames,
+        e.bus_frames
     );
-    if e.frames_not_in_dbc + e.lines_unparsed > 0 {
+    if e.frames_not_in_dbc + e.lines_unparsed + e.error_frames > 0 {
         println!(
-            "left out: {} frames the DBC does not define (id or length), {} lines that are not candump records",
-            e.frames_not_in_dbc, e.lines_unparsed
+            "left out: {} frames the DBC does not define (id or length) from the decoded groups, {} error frames from the bus log, {} lines that are not candump records (or stamped before the recording's start) from both",
+            e.frames_not_in_dbc, e.error_frames, e.lines_unparsed
         );
     }
     Ok(super::Ended::Pass)
@@ -77,6 +78,10 @@ pub(crate) struct Exported {
     /// Frames of `frames.log` left out: an id the DBC does not define or a payload length
     /// it does not allow (a hostile or corrupted command, say), or a remote or error frame.
     pub(crate) frames_not_in_dbc: u64,
+    /// Frames in the raw bus-logging group (every frame of the log but error frames).
+    pub(crate) bus_frames: u64,
+    /// Error frames of the log: left out of the bus-logging group too.
+    pub(crate) error_frames: u64,
     /// Lines of `frames.log` that are not candump records (left out).
     pub(crate) lines_unparsed: u64,
 }
@@ -88,12 +93,16 @@ struct CanGroups {
     /// (message, its signals) in DBC order.
     messages: Vec<(&'static str, Vec<&'static crate::can::dbc::SignalInfo>)>,
     rows: Vec<Vec<Vec<f64>>>,
+    /// Every frame of the log but error frames, raw, for the bus-logging group.
+    bus: Vec<crate::record::mf4::BusFrame>,
+    /// Error frames (not in the bus-logging group).
+    error_frames: u64,
     frames: u64,
     not_in_dbc: u64,
     unparsed: u64,
 }
 
-fn can_groups(text: &str) -> CanGroups {
+fn can_groups(text: &str, epoch_us: u64) -> CanGroups {
     use crate::can::dbc::{Message, MESSAGES, SIGNALS};
     let messages: Vec<_> = MESSAGES
         .iter()
@@ -104,6 +113,8 @@ fn can_groups(text: &str) -> CanGroups {
         .collect();
     let mut g = CanGroups {
         rows: vec![Vec::new(); messages.len()],
+        bus: Vec::new(),
+        error_frames: 0,
         messages,
         frames: 0,
         not_in_dbc: 0,
@@ -111,8 +122,13 @@ fn can_groups(text: &str) -> CanGroups {
     };
     let (body, _) = crate::record::inputs::complete_lines(text);
     for (n, line) in body.lines().enumerate() {
-        let f = match crate::can::candump::parse_line(line) {
-            Ok((_, f)) => f,
+        let parsed = crate::can::candump::parse_line(line).and_then(|(_, f)| {
+            crate::record::meta::run_time(f, epoch_us).ok_or(crate::can::candump::ParseError {
+                reason: "a time before the recording's start",
+            })
+        });
+        let f = match parsed {
+            Ok(f) => f,
             Err(e) => {
                 if g.unparsed == 0 {
                     tracing::warn!(
@@ -124,6 +140,21 @@ fn can_groups(text: &str) -> CanGroups {
                 continue;
             }
         };
+        if f.error {
+            g.error_frames += 1;
+        } else {
+            let mut data = [0u8; 8];
+            let n = f.payload().len().min(8);
+            data[..n].copy_from_slice(&f.payload()[..n]);
+            g.bus.push(crate::record::mf4::BusFrame {
+                t_s: f.t_us as f64 * 1e-6,
+                id: f.id,
+                extended: f.extended,
+                rtr: f.rtr,
+                len: f.len,
+                data,
+            });
+        }
         let m = if f.rtr || f.error {
             None
         } else {
@@ -212,14 +243,18 @@ pub(crate) fn mf4(input: &Path, out: &Path) -> Result<Exported> {
                 );
             }
         }
-        Some(can_groups(&read_bounded(&frames_log)?))
+        let epoch_us = meta.as_ref().map_or(0, |m| m.frames_epoch_us());
+        Some(can_groups(&read_bounded(&frames_log)?, epoch_us))
     } else {
         None
     };
-    let start_ns = meta
-        .as_ref()
-        .and_then(|m| parse_utc(&m.provenance.started_utc))
-        .map_or(0, |s| s * 1_000_000_000);
+    // The measurement starts at the frame log's epoch (microseconds), else at the
+    // recording's start second.
+    let start_ns = match meta.as_ref() {
+        Some(m) if m.frames_epoch_us.is_some() => m.frames_epoch_us().saturating_mul(1000),
+        Some(m) => parse_utc(&m.provenance.started_utc).map_or(0, |s| s * 1_000_000_000),
+        None => 0,
+    };
     let trace_channels = crate::record::mf4::trace_channels(&header);
     let mut groups = vec![Group {
         name: "hoistsim trace",
@@ -239,11 +274,13 @@ pub(crate) fn mf4(input: &Path, out: &Path) -> Result<Exported> {
                 name: "t_s",
                 unit: "s",
                 comment: "frame time in the recording",
+                choices: &[],
             }];
             chans.extend(sigs.iter().map(|s| Channel {
                 name: s.signal,
                 unit: s.unit,
                 comment: msg,
+                choices: s.choices,
             }));
             can_channels.push((k, chans));
         }
@@ -258,7 +295,8 @@ pub(crate) fn mf4(input: &Path, out: &Path) -> Result<Exported> {
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(out).map_err(Error::io(format!("creating {}", out.display())))?,
     );
-    crate::record::mf4::write_groups(&mut f, &groups, start_ns, crate::provenance::VERSION)
+    let bus = can.as_ref().map_or(&[][..], |c| &c.bus[..]);
+    crate::record::mf4::write(&mut f, &groups, bus, start_ns, crate::provenance::VERSION)
         .and_then(|_| std::io::Write::flush(&mut f))
         .map_err(Error::io(format!("writing {}", out.display())))?;
     Ok(Exported {
@@ -266,6 +304,8 @@ pub(crate) fn mf4(input: &Path, out: &Path) -> Result<Exported> {
         channels: header.len(),
         can_messages: can_channels.len(),
         can_frames: can.as_ref().map_or(0, |c| c.frames),
+        bus_frames: bus.len() as u64,
+        error_frames: can.as_ref().map_or(0, |c| c.error_frames),
         frames_not_in_dbc: can.as_ref().map_or(0, |c| c.not_in_dbc),
         lines_unparsed: can.as_ref().map_or(0, |c| c.unparsed),
     })
@@ -290,7 +330,7 @@ mod tests {
                    not a frame\n\
                    (0.002000) hoist0 100#A73F0E0000000000\n\
                    (0.003000) hoist0 100#A8";
-        let g = super::can_groups(log);
+        let g = super::can_groups(log, 0);
         // Unknown id and a short PlantCabin1 are not in the DBC; the cut last line is ignored.
         assert_eq!((g.frames, g.not_in_dbc, g.unparsed), (2, 2, 1));
         let k = g

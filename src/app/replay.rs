@@ -218,12 +218,19 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         let text = read(&frames_p)?;
         let (body, _) = record::inputs::complete_lines(&text);
         let dt_us = cfg.sim.dt_s * 1e6;
+        // Frame times in the run (the log carries the recording's wall-clock epoch).
+        let epoch_us = meta.frames_epoch_us();
+        let frame_of = |line: &str| {
+            candump::parse_line(line)
+                .ok()
+                .and_then(|(_, f)| record::meta::run_time(f, epoch_us))
+        };
         if let Some(co) = &canopen {
             // Under the CANopen profile the process values of the default TPDOs are checked:
             // a node whose TPDO parameters an SDO request touched is left out (its mapping
             // may have changed), and it is said below.
             for line in body.lines() {
-                if let Ok((_, f)) = candump::parse_line(line) {
+                if let Some(f) = frame_of(line) {
                     if let Some(node) = co.remapped_by(&f) {
                         remapped.insert(node);
                     }
@@ -231,7 +238,7 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
             }
         }
         for line in body.lines() {
-            if let Ok((_, f)) = candump::parse_line(line) {
+            if let Some(f) = frame_of(line) {
                 if let Some(co) = &canopen {
                     if co.checked(&f, &remapped) {
                         let tick = (f.t_us as f64 / dt_us).round() as u64;

@@ -69,6 +69,8 @@ pub struct SignalInfo {
     pub max: f64,
     /// Unit.
     pub(crate) unit: &'static str,
+    /// The signal's value table (`VAL_`): (raw value, text), empty when it has none.
+    pub(crate) choices: &'static [(i64, &'static str)],
 }
 
 include!(concat!(env!("OUT_DIR"), "/hoist_dbc.rs"));

@@ -22,6 +22,13 @@ pub(crate) struct Meta {
     /// whose frame log is missing, empty or shorter.
     #[serde(default)]
     pub(crate) frames_logged: Option<u64>,
+    /// The wall-clock time `frames.log`'s zero stands for, microseconds since 1970 (UTC): the
+    /// recording's start. Every frame line carries it plus the frame's time in the run, so
+    /// candump tools, `log2asc` and python-can's converters see a real date; the readers
+    /// here subtract it again. Absent in recordings from before it was written (their frame
+    /// times count from 0).
+    #[serde(default)]
+    pub(crate) frames_epoch_us: Option<u64>,
     /// End, UTC (when complete).
     pub(crate) ended_utc: Option<String>,
     /// Why the recording stopped early, if it did (e.g. the disk was full).
@@ -49,4 +56,17 @@ impl Meta {
             .map_err(|e| e.to_string())?;
         serde_json::from_str(&s).map_err(|e| e.to_string())
     }
+
+    /// `frames.log`'s epoch, microseconds (0 for a recording without one).
+    pub(crate) fn frames_epoch_us(&self) -> u64 {
+        self.frames_epoch_us.unwrap_or(0)
+    }
+}
+
+/// A frame read from `frames.log` with its time made relative to the run again (the log's
+/// epoch subtracted), or `None` for a frame stamped before the recording started (a log
+/// that is not this recording's, or edited): its readers count such lines as unreadable.
+pub(crate) fn run_time(mut f: crate::can::Frame, epoch_us: u64) -> Option<crate::can::Frame> {
+    f.t_us = f.t_us.checked_sub(epoch_us)?;
+    Some(f)
 }

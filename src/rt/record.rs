@@ -166,13 +166,21 @@ pub fn start(
         let mut f = create(CONFIG)?;
         f.write_all(spec.config_text.as_bytes())?;
     }
+    // One instant for the recording's start: the metadata's start second and the frame log's
+    // epoch agree.
+    let epoch_us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64);
+    let mut provenance = crate::provenance::Provenance::now(spec.config_text);
+    provenance.started_utc = crate::provenance::utc(epoch_us / 1_000_000);
     let meta = Meta {
-        provenance: crate::provenance::Provenance::now(spec.config_text),
+        provenance,
         dt_s: spec.dt_s,
         trace_every: spec.trace_every,
         complete: false,
         ticks: None,
         frames_logged: None,
+        frames_epoch_us: Some(epoch_us),
         ended_utc: None,
         failure: None,
     };
@@ -193,7 +201,7 @@ pub fn start(
         .name("recorder".into())
         .spawn(move || {
             let mut meta = meta;
-            let r = writer(files, &iface, e0, rx);
+            let r = writer(files, &iface, e0, epoch_us, rx);
             match &r {
                 Ok((ticks, frames)) => {
                     meta.complete = true;
@@ -266,7 +274,14 @@ impl Files {
 pub(crate) const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
 /// Write every record until the end marker: (ticks, frame lines written).
-fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::Result<(u64, u64)> {
+/// Frame lines carry `epoch_us` plus the frame's time in the run.
+fn writer(
+    mut f: Files,
+    iface: &str,
+    e0: f64,
+    epoch_us: u64,
+    rx: Receiver<Record>,
+) -> std::io::Result<(u64, u64)> {
     let mut frames = 0u64;
     faults::write_header(&mut f.faults)?;
     trace::write_header(&mut f.held)?;
@@ -293,7 +308,8 @@ fn writer(mut f: Files, iface: &str, e0: f64, rx: Receiver<Record>) -> std::io::
             }
         };
         match r {
-            Record::Rx(fr) | Record::Tx(fr) => {
+            Record::Rx(mut fr) | Record::Tx(mut fr) => {
+                fr.t_us = fr.t_us.saturating_add(epoch_us);
                 candump::format_line(&mut line, iface, &fr);
                 writeln!(f.frames, "{line}")?;
                 frames += 1;

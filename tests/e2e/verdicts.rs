@@ -239,6 +239,10 @@ fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
     let cfg = hoistsim::config::Config::load(&repo("config/rehearsal-shaft.toml")).unwrap();
     let limit = cfg.hil.max_drive_torque_nm as i32;
     let log = std::fs::read_to_string(rec.join("frames.log")).unwrap();
+    // frames.log's times are the recording's wall-clock epoch plus the run's time.
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rec.join("meta.json")).unwrap()).unwrap();
+    let epoch_us = meta["frames_epoch_us"].as_u64().expect("frames_epoch_us");
     let (mut after, mut driving) = (0, 0);
     for line in log.lines() {
         let Ok((_, f)) = hoistsim::can::candump::parse_line(line) else {
@@ -250,7 +254,7 @@ fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
         let Ok(Message::DriveCommand(c)) = Message::decode(f.id, f.extended, f.payload()) else {
             continue;
         };
-        let t = f.t_us as f64 / 1e6;
+        let t = (f.t_us - epoch_us) as f64 / 1e6;
         // One publish period for the controller to see the status frame.
         if t > safe_t + 0.05 {
             after += 1;
