@@ -10,9 +10,13 @@
       Step the FMU tick by tick with the recording's inputs.csv; every traced tick of the
       FMU's outputs must equal trace.csv bit for bit (every column).
   fmu_check.py refusals FMU
-      A step that is not a whole number of ticks, a bad parameter, a torque out of range and a
-      late parameter change are refused with fmi2Error and a logged message naming the rule;
-      the instance stays usable after a refused call.
+      A negative step, a step from a point the instance is not at, a bad parameter, a torque
+      out of range and a late parameter change are refused with fmi2Error and a logged
+      message naming the rule; the instance stays usable after a refused call.
+  fmu_check.py offgrid FMU
+      FMPy's simulate_fmu from start time 10 s with a step that is not a whole number of
+      ticks and a stop time off every grid: it completes, and the plant (the ticks that end
+      inside the run) equals a run from 0 on the tick grid, bit for bit.
 Exit 0 on success; a failed check raises (exit 1) with what differed.
 """
 import csv
@@ -236,8 +240,8 @@ def refusals(fmu):
     s.exitInitializationMode()
     m4 = refused(lambda: s.setReal([vr["payload1_kg"]], [11000.0]), "after initialisation")
     m5 = refused(
-        lambda: s.doStep(currentCommunicationPoint=0.0, communicationStepSize=1.5 * dt),
-        "whole multiple",
+        lambda: s.doStep(currentCommunicationPoint=0.0, communicationStepSize=-dt),
+        "positive finite",
     )
     m6 = refused(
         lambda: s.doStep(currentCommunicationPoint=1.0, communicationStepSize=dt),
@@ -255,6 +259,49 @@ def refusals(fmu):
     print("refusals ok")
 
 
+def offgrid(fmu):
+    import numpy as np
+
+    md = read_model_description(fmu)
+    dt = float(md.defaultExperiment.stepSize)
+    names = ["t_s", "cabin1_depth_m", "tension1_drum_n", "drum_speed_rad_s"]
+
+    def run(start, stop, step):
+        inputs = np.array(
+            [(start, 2.0e5, True, True), (stop, 2.0e5, True, True)],
+            dtype=[
+                ("time", np.float64),
+                ("torque_command_nm", np.float64),
+                ("drive_enable", np.bool_),
+                ("brake_release", np.bool_),
+            ],
+        )
+        return simulate_fmu(
+            fmu,
+            start_time=start,
+            stop_time=stop,
+            step_size=step,
+            output_interval=step,
+            input=inputs,
+            output=names,
+        )
+
+    # 0.7 ticks a step, 1234.5 ticks long, starting at 10 s
+    a = run(10.0, 10.0 + 1234.5 * dt, 0.7 * dt)
+    ticks = 1234
+    assert abs(a["time"][-1] - (10.0 + 1234.5 * dt)) < 1e-9, a["time"][-1]
+    assert abs(a["t_s"][-1] - ticks * dt) < 1e-12, a["t_s"][-1]
+    b = run(0.0, ticks * dt, dt)
+    assert abs(b["t_s"][-1] - ticks * dt) < 1e-12, b["t_s"][-1]
+    for n in names[1:]:
+        assert bits(float(a[n][-1])) == bits(float(b[n][-1])), (n, a[n][-1], b[n][-1])
+    assert a["drum_speed_rad_s"][-1] != 0.0, "the drive moved the drum"
+    print(
+        "offgrid ok: %d steps of %.2f ticks from t = 10 s to %.6f s; the plant equals the grid run at tick %d"
+        % (len(a) - 1, 0.7, a["time"][-1], ticks)
+    )
+
+
 if __name__ == "__main__":
     cmd, args = sys.argv[1], sys.argv[2:]
     if cmd == "validate":
@@ -265,5 +312,7 @@ if __name__ == "__main__":
         replay(*args)
     elif cmd == "refusals":
         refusals(*args)
+    elif cmd == "offgrid":
+        offgrid(*args)
     else:
         sys.exit("unknown command " + cmd)

@@ -399,9 +399,8 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
 
 // ---- initialisation, termination, reset ----------------------------------------------------
 
-/// fmi2SetupExperiment: only before initialisation (after it, an error); the start time must
-/// be 0 (the plant starts at rest at t = 0); a tolerance is not used (fixed step); a stop
-/// time is accepted.
+/// fmi2SetupExperiment: only before initialisation (after it, an error); any finite start
+/// time (the plant's t = 0), the stop time and tolerance unused (the steps decide).
 ///
 /// # Safety
 ///
@@ -998,7 +997,8 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     }
 }
 
-/// fmi2DoStep: a whole number of plant ticks from the plant's own time; anything else is
+/// fmi2DoStep: any positive step from the last communication point; the plant runs the
+/// whole ticks that end inside it (`Instance::do_step` states the rule); anything else is
 /// refused with fmi2Error and the rule.
 ///
 /// # Safety

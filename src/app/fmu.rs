@@ -111,7 +111,7 @@ pub(crate) fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> 
     let guid = crate::fmu::guid(&text);
     let xml = description::model_description(&cfg, &guid);
     let doc = format!(
-        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hoistsim FMU</title></head><body><h1>hoistsim: {}</h1><p>FMI 2.0 co-simulation FMU of a Koepe hoist, built by hoistsim {} from <code>resources/{SHAFT_RESOURCE}</code>. The communication step must be a whole multiple of the plant tick, {} s. See the hoistsim README for the variables.</p></body></html>\n",
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hoistsim FMU</title></head><body><h1>hoistsim: {}</h1><p>FMI 2.0 co-simulation FMU of a Koepe hoist, built by hoistsim {} from <code>resources/{SHAFT_RESOURCE}</code>. The plant runs whole ticks of {} s: a communication step of any size runs the ticks that end inside it. See the hoistsim README for the variables.</p></body></html>\n",
         description::escape(&cfg.description),
         crate::provenance::VERSION,
         cfg.sim.dt_s

@@ -12,6 +12,14 @@ use thiserror::Error;
 /// refused rather than left to run for hours.
 pub(crate) const MAX_TICKS_PER_STEP: u64 = 10_000_000;
 
+/// Largest start time magnitude, s (10^9 s, 31 years: a double still resolves a 1 us tick
+/// to better than 1e-7 of it there).
+pub(crate) const MAX_START_S: f64 = 1e9;
+
+/// A communication point this close to a tick boundary (a fraction of the tick) counts as on
+/// it: importers add step sizes in floating point.
+const ON_TICK: f64 = 1e-6;
+
 /// The FMI 2.0 co-simulation states this instance can be in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
@@ -75,7 +83,7 @@ pub enum FmuError {
         /// The state.
         mode: Mode,
     },
-    /// A communication step that is not a whole number of plant ticks, or out of range.
+    /// A communication step that is not positive and finite, or that holds too many ticks.
     #[error("communication step {h_s} s refused: {rule}")]
     BadStep {
         /// Step size, s.
@@ -157,13 +165,18 @@ pub struct Sim {
     brake_torque_nm: f64,
     latch: CommandLatch,
     inputs: Inputs,
+    /// The last communication point, the importer's time, s: the experiment's start, then
+    /// the end of every `doStep`.
+    comm_s: f64,
+    /// The experiment's start time, s: the importer's time at the plant's t = 0.
+    start_s: f64,
     /// The trace row of the current state: computed once per `doStep` (and at build), read by
     /// every `fmi2GetReal` of an output.
     row: [f64; crate::record::trace::WIDTH],
 }
 
 impl Sim {
-    fn build(cfg: &Config, inputs: Inputs) -> Self {
+    fn build(cfg: &Config, inputs: Inputs, start_s: f64) -> Self {
         let model = crate::model::build(cfg);
         let data = Data::new(&model);
         let mut s = Self {
@@ -172,6 +185,8 @@ impl Sim {
             brake_torque_nm: cfg.hil.brake_torque_nm,
             latch: CommandLatch::default(),
             inputs,
+            comm_s: start_s,
+            start_s,
             row: [0.0; crate::record::trace::WIDTH],
         };
         s.refresh();
@@ -216,6 +231,8 @@ pub struct Instance {
     base: Config,
     params: Parameters,
     inputs: Inputs,
+    /// `fmi2SetupExperiment`'s start time, s (0 until it is called).
+    start_s: f64,
     sim: Option<Sim>,
     mode: Mode,
 }
@@ -228,6 +245,7 @@ impl Instance {
             params: Parameters::of(&base),
             inputs: Inputs::START,
             base,
+            start_s: 0.0,
             sim: None,
             mode: Mode::Instantiated,
         })
@@ -243,9 +261,10 @@ impl Instance {
         self.base.sim.dt_s
     }
 
-    /// The plant's time, s (0 before initialisation).
+    /// The last communication point, the importer's time, s (the start time before the
+    /// first step): `fmi2LastSuccessfulTime`.
     pub fn time_s(&self) -> f64 {
-        self.sim.as_ref().map_or(0.0, |s| s.data.t_s)
+        self.sim.as_ref().map_or(self.start_s, |s| s.comm_s)
     }
 
     /// Note an error: the instance stays readable until reset.
@@ -259,6 +278,7 @@ impl Instance {
             params: Parameters::of(&self.base),
             inputs: Inputs::START,
             base: self.base.clone(),
+            start_s: 0.0,
             sim: None,
             mode: Mode::Instantiated,
         };
@@ -276,18 +296,20 @@ impl Instance {
         }
     }
 
-    /// `fmi2SetupExperiment`: only before initialisation, and the start time must be 0 (the
-    /// plant starts at rest at t = 0); a tolerance is not used (fixed step).
+    /// `fmi2SetupExperiment`: only before initialisation. Any finite start time within
+    /// [`MAX_START_S`]: the plant starts at rest at its own t = 0, which is the importer's
+    /// `startTime` (the trace's `t_s` counts from there). A tolerance is not used (fixed tick).
     pub fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), FmuError> {
         self.expect("fmi2SetupExperiment", &[Mode::Instantiated])?;
-        if start_time_s != 0.0 {
+        if !(start_time_s.is_finite() && start_time_s.abs() <= MAX_START_S) {
             return Err(FmuError::Refused {
                 call: "fmi2SetupExperiment",
                 rule: format!(
-                    "startTime {start_time_s:e} s refused: the plant starts at rest at t = 0"
+                    "startTime {start_time_s:e} s refused: it must be finite and within +-{MAX_START_S:e} s (beyond that a double cannot resolve the plant's tick)"
                 ),
             });
         }
+        self.start_s = start_time_s;
         Ok(())
     }
 
@@ -321,7 +343,7 @@ impl Instance {
             self.params.apply(&mut cfg);
             cfg.validate().map_err(FmuError::Config)?;
             crate::model::check_config(&cfg).map_err(FmuError::Config)?;
-            self.sim = Some(Sim::build(&cfg, self.inputs));
+            self.sim = Some(Sim::build(&cfg, self.inputs, self.start_s));
         }
         Ok(self.sim.as_mut().expect("built above"))
     }
@@ -499,7 +521,13 @@ impl Instance {
         Ok(())
     }
 
-    /// `fmi2DoStep`: advance from `t_s` by `h_s`, a whole number of plant ticks.
+    /// `fmi2DoStep`: advance from the communication point `t_s` (the end of the previous
+    /// step, or the start time) by `h_s`, any positive size. The rule: the plant runs whole
+    /// ticks of `sim.dt_s`, every tick that ends at or before `t_s + h_s` (within
+    /// [`ON_TICK`] of a tick); the outputs at a communication point are those of the last
+    /// such tick, so they lag the point by less than one tick (none on the tick grid), and a
+    /// step shorter than what is left of a tick runs none. Inputs set before the step act
+    /// from its first tick. Steps may vary; the stop time need not be on the grid.
     pub fn do_step(&mut self, t_s: f64, h_s: f64) -> Result<(), FmuError> {
         self.expect("fmi2DoStep", &[Mode::Step])?;
         let dt = self.dt_s();
@@ -507,26 +535,24 @@ impl Instance {
         if !(h_s.is_finite() && h_s > 0.0) {
             return Err(bad("must be a positive finite number".into()));
         }
-        let n = (h_s / dt).round();
-        if n < 1.0 || (n * dt - h_s).abs() > 1e-9 * h_s.max(dt) {
-            return Err(bad(format!(
-                "must be a whole multiple of the plant's tick dt = {dt} s (sim.dt_s)"
-            )));
+        let s = self.sim()?;
+        let at = s.comm_s;
+        if !t_s.is_finite() || (t_s - at).abs() > 1e-3 * dt {
+            return Err(FmuError::TimeMismatch { t_s, at_s: at });
         }
+        let end = t_s + h_s;
+        let target = ((end - s.start_s) / dt + ON_TICK).floor();
+        let n = target - s.data.tick as f64;
         if n > MAX_TICKS_PER_STEP as f64 {
             return Err(bad(format!(
                 "more than {MAX_TICKS_PER_STEP} plant ticks in one step"
             )));
         }
-        let s = self.sim()?;
-        let at = s.data.t_s;
-        if !t_s.is_finite() || (t_s - at).abs() > 1e-3 * dt {
-            return Err(FmuError::TimeMismatch { t_s, at_s: at });
-        }
         let had_fault = s.data.fault.is_some();
-        for _ in 0..n as u64 {
+        for _ in 0..n.max(0.0) as u64 {
             s.tick();
         }
+        s.comm_s = end;
         s.refresh();
         match s.data.fault {
             Some(fault) if !had_fault => Err(FmuError::Plant {
@@ -600,21 +626,62 @@ mod tests {
     }
 
     #[test]
-    fn steps_must_be_whole_ticks_from_the_plants_time() {
+    fn any_step_runs_the_ticks_that_end_inside_it_from_any_start_time() {
         let mut i = instance();
+        i.setup_experiment(100.0).unwrap();
         i.enter_initialization().unwrap();
         i.exit_initialization().unwrap();
-        let e = i.do_step(0.0, 0.0015).unwrap_err();
-        assert!(e.to_string().contains("whole multiple"), "{e}");
-        assert!(i.do_step(0.0, f64::NAN).is_err());
-        assert!(i.do_step(0.0, 1e9).is_err());
-        i.do_step(0.0, 0.003).unwrap();
+        assert_eq!(i.time_s(), 100.0);
+        assert!(i.do_step(100.0, f64::NAN).is_err());
+        assert!(i.do_step(100.0, 0.0).is_err());
+        assert!(i.do_step(100.0, 1e9).is_err(), "too many ticks in one step");
+        // 1.5 ticks: one tick runs, the outputs are its; the next 0.5 tick completes the second
+        i.do_step(100.0, 0.0015).unwrap();
+        assert_eq!(i.get_real(vr("t_s")).unwrap(), 0.001);
+        assert_eq!(i.time_s(), 100.0015);
+        // a communication point the instance is not at
         assert!(matches!(
-            i.do_step(0.002, 0.001),
+            i.do_step(100.001, 0.001),
             Err(FmuError::TimeMismatch { .. })
         ));
-        i.do_step(0.003, 0.001).unwrap();
+        i.do_step(100.0015, 0.0005).unwrap();
+        assert_eq!(i.get_real(vr("t_s")).unwrap(), 0.002);
+        // shorter than what is left of a tick: no tick
+        i.do_step(100.002, 0.0004).unwrap();
+        assert_eq!(i.get_real(vr("t_s")).unwrap(), 0.002);
+        // floating-point sums of 0.1 ms land on the tick
+        let mut t = i.time_s();
+        for _ in 0..16 {
+            i.do_step(t, 0.0001).unwrap();
+            t += 0.0001;
+        }
         assert_eq!(i.get_real(vr("t_s")).unwrap(), 0.004);
+        let mut j = instance();
+        assert!(j.setup_experiment(f64::NAN).is_err());
+        assert!(j.setup_experiment(1e10).is_err());
+        j.setup_experiment(-5.0).unwrap();
+    }
+
+    /// A run stepped on the tick grid and the same run stepped off it agree at the common
+    /// points: the plant integrates the same ticks.
+    #[test]
+    fn off_grid_steps_give_the_same_plant_as_whole_ticks() {
+        let run = |h: f64, n: usize| {
+            let mut i = instance();
+            i.enter_initialization().unwrap();
+            i.exit_initialization().unwrap();
+            i.set_boolean(vr("drive_enable"), true).unwrap();
+            i.set_boolean(vr("brake_release"), true).unwrap();
+            i.set_real(vr("torque_command_nm"), 2.0e5).unwrap();
+            let mut t = 0.0;
+            for _ in 0..n {
+                i.do_step(t, h).unwrap();
+                t += h;
+            }
+            i.get_real(vr("cabin1_depth_m")).unwrap()
+        };
+        assert_eq!(run(0.01, 50), run(0.0025, 200));
+        assert_eq!(run(0.01, 50), run(0.00125, 400));
     }
 
     #[test]

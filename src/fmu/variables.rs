@@ -2,7 +2,7 @@
 //! references, names, types, causality and units. Outputs are the plant's trace columns (the
 //! same names and values as `trace.csv`) plus typed views of the counts and flags.
 
-use crate::record::trace::COLUMNS;
+use crate::record::trace::{COLUMNS, DESCRIPTIONS};
 
 /// FMI base type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -197,7 +197,7 @@ const fn trace_vars() -> [Var; COLUMNS.len()] {
             Kind::Real,
             Causality::Output,
             "",
-            "trace.csv column",
+            DESCRIPTIONS[i],
             Binding::Trace(i),
         );
         i += 1;
@@ -261,5 +261,27 @@ mod tests {
         );
         assert_eq!(find(TRACE_VR0 + 7, Kind::Real).unwrap().unit, "m");
         assert!(find(1, Kind::Boolean).is_none());
+    }
+
+    /// Every variable says in words what it is; a trace output's words end with the unit its
+    /// name ends in (so a description and a unit cannot disagree).
+    #[test]
+    fn every_variable_is_described_with_its_unit() {
+        for v in VARIABLES.iter() {
+            assert!(
+                v.description.len() > 12 && v.description != "trace.csv column",
+                "{}: {:?}",
+                v.name,
+                v.description
+            );
+        }
+        for (c, d) in COLUMNS.iter().zip(DESCRIPTIONS) {
+            if let Some((unit, _)) = crate::record::trace::unit_of(c) {
+                assert!(
+                    d.ends_with(&format!(", {unit}")),
+                    "{c}: {d:?} (unit {unit})"
+                );
+            }
+        }
     }
 }

@@ -76,6 +76,9 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     assert!(out.contains("static ok"), "{out}");
     let out = script(py, "tools/fmu_check.py", &[&"refusals", &lumped]);
     assert!(out.contains("refusals ok"), "{out}");
+    // Any start time, steps off the tick grid, a stop time off every grid.
+    let out = script(py, "tools/fmu_check.py", &[&"offgrid", &lumped]);
+    assert!(out.contains("offgrid ok"), "{out}");
 }
 
 #[test]
@@ -221,6 +224,7 @@ mod any_call_sequence {
             let text = std::fs::read_to_string(super::repo("config/paper-case2-damped.toml")).unwrap();
             let mut i = Instance::new(&text).unwrap();
             let dt = i.dt_s();
+            let t_s_vr = 100; // the trace outputs from value reference 100 on, t_s first (README)
             for c in calls {
                 match c {
                     Call::SetReal(v, x) => {
@@ -266,10 +270,18 @@ mod any_call_sequence {
                         }
                     }
                 }
+                // The communication point is where the steps got to; the plant's own time is
+                // on the tick grid, at most one tick behind it.
                 let t = i.time_s();
                 prop_assert!(t.is_finite() && t >= 0.0);
-                let ticks = t / dt;
-                prop_assert!((ticks - ticks.round()).abs() < 1e-6, "t = {} off the tick grid", t);
+                if let Ok(plant_t) = i.get_real(t_s_vr) {
+                    let ticks = plant_t / dt;
+                    prop_assert!((ticks - ticks.round()).abs() < 1e-6, "plant t = {} off the tick grid", plant_t);
+                    prop_assert!(
+                        plant_t <= t + 1e-6 * dt && t - plant_t < dt * (1.0 + 1e-6),
+                        "plant t = {} vs communication point {}", plant_t, t
+                    );
+                }
             }
         }
     }
