@@ -12,6 +12,12 @@
 // The public face is what tests, fuzz targets and the FMU crate use; everything else is
 // `pub(crate)`, so the compiler tells dead code from API.
 #![deny(unreachable_pub, missing_debug_implementations, unsafe_op_in_unsafe_fn)]
+// Elsewhere than Linux only the FMU's library is built (the front end is Linux's, see `app`
+// below): what only the front end uses is unused there, and that is not a finding.
+#![cfg_attr(
+    not(target_os = "linux"),
+    allow(dead_code, unreachable_pub, unused_imports, unused_variables)
+)]
 // The documentation is for the people who work on hoistsim (`cargo doc
 // --document-private-items`): a public item's doc may point at the private one that does the
 // work.
@@ -21,6 +27,10 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
+// The command-line front end, the injection socket and the real-time set-up are Linux's
+// (SocketCAN, SO_PEERCRED, prctl, SCHED_FIFO); the plant, the codecs and the FMU build for
+// any target (the FMU's win64 library).
+#[cfg(target_os = "linux")]
 pub mod app;
 pub mod can;
 pub mod config;

@@ -214,8 +214,27 @@ pub fn uri_path(uri: &str) -> Option<std::path::PathBuf> {
             i += 1;
         }
     }
+    path_of_bytes(out)
+}
+
+/// A decoded URI path as a path: any bytes on Unix.
+#[cfg(unix)]
+fn path_of_bytes(b: Vec<u8>) -> Option<std::path::PathBuf> {
     use std::os::unix::ffi::OsStringExt;
-    Some(std::ffi::OsString::from_vec(out).into())
+    Some(std::ffi::OsString::from_vec(b).into())
+}
+
+/// A decoded URI path as a path on Windows: UTF-8, and `/C:/dir` (from `file:///C:/dir`)
+/// is `C:/dir`.
+#[cfg(not(unix))]
+fn path_of_bytes(b: Vec<u8>) -> Option<std::path::PathBuf> {
+    let s = String::from_utf8(b).ok()?;
+    let drive = matches!(s.as_bytes(), [b'/', d, b':', ..] if d.is_ascii_alphabetic());
+    Some(std::path::PathBuf::from(if drive {
+        &s[1..]
+    } else {
+        &s[..]
+    }))
 }
 
 unsafe fn text<'a>(p: *const c_char) -> Option<&'a str> {

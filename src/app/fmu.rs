@@ -20,15 +20,24 @@ pub struct Args {
     /// installs it).
     #[arg(long)]
     pub(crate) library: Option<PathBuf>,
+    /// The hoistsim-fmu library built for 64-bit Windows (`hoistsim_fmu.dll`, e.g. by
+    /// tools/fmu-portable), packed beside the Linux one as binaries/win64/hoistsim.dll.
+    #[arg(long)]
+    pub(crate) win64_library: Option<PathBuf>,
 }
 
 /// Build an FMI 2.0 co-simulation FMU of the shaft in CONFIG.
 pub fn exec(a: Args) -> Result<super::Ended> {
     let lib = find_library(a.library.as_deref())?;
-    let b = build(&a.config, &lib, &a.out)?;
+    let b = build(&a.config, &lib, a.win64_library.as_deref(), &a.out)?;
     println!(
-        "wrote {} (FMI 2.0 co-simulation, x86_64 Linux, {} bytes, GUID {}, {} variables)",
+        "wrote {} (FMI 2.0 co-simulation, x86_64 Linux{}, {} bytes, GUID {}, {} variables)",
         a.out.display(),
+        if a.win64_library.is_some() {
+            " and 64-bit Windows"
+        } else {
+            ""
+        },
         b.bytes,
         b.guid,
         crate::fmu::VARIABLES.len()
@@ -89,8 +98,14 @@ pub(crate) struct Built {
     pub(crate) bytes: usize,
 }
 
-/// Build the FMU of the config at `config` into `out` with the library at `library`.
-pub(crate) fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> {
+/// Build the FMU of the config at `config` into `out` with the Linux library at `library`
+/// and, if given, the Windows one at `win64`.
+pub(crate) fn build(
+    config: &Path,
+    library: &Path,
+    win64: Option<&Path>,
+    out: &Path,
+) -> Result<Built> {
     let text = crate::config::read_text(config).map_err(|source| Error::Config {
         path: config.display().to_string(),
         source,
@@ -108,6 +123,27 @@ pub(crate) fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> 
             library.display()
         )));
     }
+    let dll = match win64 {
+        Some(p) => {
+            let d = std::fs::read(p).map_err(Error::io(format!("reading {}", p.display())))?;
+            let has = |sym: &[u8]| d.windows(sym.len()).any(|w| w == sym);
+            // A PE image ("MZ") for x86-64 (machine 0x8664 after the "PE\0\0" signature).
+            let pe_at = d
+                .get(0x3C..0x40)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+            let amd64 = pe_at
+                .and_then(|at| d.get(at..at + 6))
+                .is_some_and(|h| h == b"PE\0\0\x64\x86");
+            if !d.starts_with(b"MZ") || !amd64 || !has(b"fmi2DoStep") || !has(b"fmi2Instantiate") {
+                return Err(Error::Usage(format!(
+                    "{} is not the FMU's 64-bit Windows library (no x86-64 PE image or no fmi2 functions)",
+                    p.display()
+                )));
+            }
+            Some(d)
+        }
+        None => None,
+    };
     let guid = crate::fmu::guid(&text);
     let xml = description::model_description(&cfg, &guid);
     let doc = format!(
@@ -118,13 +154,14 @@ pub(crate) fn build(config: &Path, library: &Path, out: &Path) -> Result<Built> 
     );
     let so = format!("binaries/linux64/{MODEL_IDENTIFIER}.so");
     let res = format!("resources/{SHAFT_RESOURCE}");
-    let zip = crate::fmu::zip::archive(&[
-        ("modelDescription.xml", xml.as_bytes()),
-        (&so, &lib),
-        (&res, text.as_bytes()),
-        ("documentation/index.html", doc.as_bytes()),
-    ])
-    .map_err(Error::Usage)?;
+    let win = format!("binaries/win64/{MODEL_IDENTIFIER}.dll");
+    let mut files: Vec<(&str, &[u8])> = vec![("modelDescription.xml", xml.as_bytes()), (&so, &lib)];
+    if let Some(d) = dll.as_deref() {
+        files.push((&win, d));
+    }
+    files.push((&res, text.as_bytes()));
+    files.push(("documentation/index.html", doc.as_bytes()));
+    let zip = crate::fmu::zip::archive(&files).map_err(Error::Usage)?;
     std::fs::write(out, &zip).map_err(Error::io(format!("writing {}", out.display())))?;
     Ok(Built {
         guid,

@@ -90,6 +90,7 @@ impl Frame {
 }
 
 /// CLOCK_MONOTONIC now, ns: the clock of [`Frame::rx_ns`] and of the loop's deadlines.
+#[cfg(target_os = "linux")]
 #[inline]
 pub(crate) fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
@@ -99,4 +100,13 @@ pub(crate) fn monotonic_ns() -> u64 {
     // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// A monotonic clock, ns since the first call (elsewhere than Linux: the FMU's targets,
+/// which never run the real-time loop).
+#[cfg(not(target_os = "linux"))]
+pub(crate) fn monotonic_ns() -> u64 {
+    static BASE: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    let base = *BASE.get_or_init(std::time::Instant::now);
+    base.elapsed().as_nanos() as u64
 }

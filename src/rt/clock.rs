@@ -37,6 +37,11 @@ impl Clock for MonotonicClock {
 pub(crate) fn wait_until(deadline_ns: u64, spin_ns: u64) -> u64 {
     let now = crate::can::frame::monotonic_ns;
     let wake = deadline_ns.saturating_sub(spin_ns);
+    #[cfg(not(target_os = "linux"))]
+    if now() < wake {
+        std::thread::sleep(std::time::Duration::from_nanos(wake - now()));
+    }
+    #[cfg(target_os = "linux")]
     if now() < wake {
         let ts = libc::timespec {
             tv_sec: (wake / 1_000_000_000) as libc::time_t,

@@ -30,7 +30,19 @@ pub(crate) struct RtOptions {
     pub(crate) cpu: Option<usize>,
 }
 
+/// Elsewhere than Linux (the FMU's targets, which never run the real-time loop): nothing is
+/// applied, and each request asked for says so.
+#[cfg(not(target_os = "linux"))]
+pub(crate) fn setup_current_thread(o: &RtOptions) -> RtSetup {
+    let mut s = RtSetup::default();
+    s.warnings
+        .push("real-time thread set-up is Linux-only: none applied".into());
+    let _ = o;
+    s
+}
+
 /// Apply to the calling thread (call it from the real-time thread before its loop).
+#[cfg(target_os = "linux")]
 pub(crate) fn setup_current_thread(o: &RtOptions) -> RtSetup {
     // SAFETY: prctl with PR_SET_TIMERSLACK and an integer argument.
     let slack_ok =

@@ -16,6 +16,7 @@ pub mod report;
 pub mod runner;
 pub(crate) mod shard;
 pub mod signal;
+#[cfg(target_os = "linux")]
 pub mod socket;
 pub(crate) mod sweep;
 

@@ -81,6 +81,115 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     assert!(out.contains("offgrid ok"), "{out}");
 }
 
+/// The portable FMU (tools/fmu-portable): its Linux library asks for no glibc symbol newer
+/// than 2.17 and its Windows library imports only Windows' own DLLs (the script refuses
+/// otherwise); FMPy validates it and its refusals and off-grid steps hold; and the same C
+/// importer (tools/fmu_native_check.c, built with zig cc for both) gets the same outputs, bit
+/// for bit, from binaries/linux64/hoistsim.so and from binaries/win64/hoistsim.dll under wine.
+#[test]
+#[ignore = "needs ziglang and cargo-zigbuild (requirements.txt), rustup's x86_64-pc-windows-gnu, binutils and wine: tools/test runs it"]
+fn a_portable_fmu_loads_on_old_glibc_and_on_windows_and_steps_the_same() {
+    let py = python_with(&["fmpy", "numpy", "ziglang"]);
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fmu = d.join("portable.fmu");
+    let said = succeeds(
+        Command::new(repo("tools/fmu-portable"))
+            .arg(repo("config/paper-case2-damped.toml"))
+            .arg(&fmu),
+        "tools/fmu-portable",
+    );
+    assert!(
+        said.contains("(target 2.17)") && said.contains("win64 library imports only"),
+        "{said}"
+    );
+    for check in ["validate", "refusals", "offgrid"] {
+        let out = script(py, "tools/fmu_check.py", &[&check, &fmu]);
+        assert!(out.contains(&format!("{check} ok")), "{out}");
+    }
+    let x = d.join("x");
+    succeeds(
+        Command::new(py)
+            .args([
+                "-c",
+                "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])",
+            ])
+            .arg(&fmu)
+            .arg(&x),
+        "unzip the FMU",
+    );
+    let md = std::fs::read_to_string(x.join("modelDescription.xml")).unwrap();
+    let guid = md
+        .split("guid=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .unwrap()
+        .to_string();
+    let zig = |args: &[&dyn AsRef<std::ffi::OsStr>], what: &str| {
+        let mut c = Command::new(py);
+        c.args(["-m", "ziglang", "cc", "-O1"]);
+        for a in args {
+            c.arg(a);
+        }
+        succeeds(&mut c, what);
+    };
+    let src = repo("tools/fmu_native_check.c");
+    let (linux_exe, win_exe) = (d.join("check-linux"), d.join("check.exe"));
+    zig(&[&src, &"-ldl", &"-o", &linux_exe], "zig cc (Linux)");
+    zig(
+        &[&"-target", &"x86_64-windows-gnu", &src, &"-o", &win_exe],
+        "zig cc (Windows)",
+    );
+    // wine 8 has no bcryptprimitives.dll (Windows 10 does): a shim beside the program.
+    zig(
+        &[
+            &"-shared",
+            &"-target",
+            &"x86_64-windows-gnu",
+            &repo("tools/wine_bcryptprimitives.c"),
+            &"-lbcrypt",
+            &"-o",
+            &d.join("bcryptprimitives.dll"),
+        ],
+        "zig cc (the wine shim)",
+    );
+    let uri = |p: &Path| format!("file://{}", p.display());
+    let on_linux = succeeds(
+        Command::new(&linux_exe)
+            .arg(x.join("binaries/linux64/hoistsim.so"))
+            .arg(&guid)
+            .arg(uri(&x.join("resources"))),
+        "the C importer on Linux",
+    );
+    let win = |p: &Path| format!("Z:{}", p.display()).replace('/', "\\");
+    let on_windows = succeeds(
+        Command::new("wine")
+            .env("WINEDEBUG", "-all")
+            .arg(&win_exe)
+            .arg(win(&x.join("binaries/win64/hoistsim.dll")))
+            .arg(&guid)
+            .arg(format!("file:///Z:{}", x.join("resources").display())),
+        "the C importer on Windows (wine; apt-get install wine64)",
+    );
+    let values = |s: &str| -> Vec<f64> {
+        s.lines()
+            .last()
+            .unwrap_or("")
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect()
+    };
+    let (a, b) = (values(&on_linux), values(&on_windows));
+    assert_eq!(a.len(), 4, "{on_linux}");
+    assert_eq!(a[0], 1.0, "1000 steps of 1 ms: {on_linux}");
+    assert!(a[3] != 0.0, "the drive moved the drum: {on_linux}");
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        "linux64 {on_linux} vs win64 {on_windows}"
+    );
+}
+
 #[test]
 #[ignore = "needs FMPy and libcosimpy (requirements.txt): tools/test runs it"]
 fn two_importers_replay_a_lockstep_demo_to_its_trace_bit_for_bit() {

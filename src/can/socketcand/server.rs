@@ -760,7 +760,8 @@ fn take_slot(
 /// after a while, so it is set after every read). A client that leaves Nagle's algorithm on
 /// (python-can without `tcp_tune`) then sends its next small frame without waiting for our
 /// delayed ACK, instead of batching 1 kHz commands into bursts.
-fn quick_ack(fd: std::os::fd::RawFd) {
+#[cfg(target_os = "linux")]
+fn quick_ack(fd: SockFd) {
     let one: libc::c_int = 1;
     // SAFETY: setsockopt on a valid, open socket fd with a correctly sized int option.
     unsafe {
@@ -774,6 +775,26 @@ fn quick_ack(fd: std::os::fd::RawFd) {
     }
 }
 
+/// The socket's descriptor for the options above (nothing elsewhere than Linux, where they
+/// are not set: the FMU's targets never serve socketcand).
+#[cfg(target_os = "linux")]
+type SockFd = std::os::fd::RawFd;
+#[cfg(not(target_os = "linux"))]
+type SockFd = ();
+#[cfg(target_os = "linux")]
+fn sock_fd(sock: &tokio::net::TcpStream) -> SockFd {
+    use std::os::fd::AsRawFd;
+    sock.as_raw_fd()
+}
+#[cfg(not(target_os = "linux"))]
+fn sock_fd(_: &tokio::net::TcpStream) -> SockFd {}
+#[cfg(not(target_os = "linux"))]
+fn quick_ack(_: SockFd) {}
+#[cfg(not(target_os = "linux"))]
+fn limit_send_buffer(_: &tokio::net::TcpStream, _: usize) {}
+
+/// Cap the kernel's send buffer of a client's socket (`SO_SNDBUF`).
+#[cfg(target_os = "linux")]
 fn limit_send_buffer(sock: &tokio::net::TcpStream, bytes: usize) {
     use std::os::fd::AsRawFd;
     let v = bytes as libc::c_int;
@@ -848,10 +869,7 @@ async fn client(
 ) -> &'static str {
     let st = &sh.stats;
     let me = &st.clients[slot];
-    let fd = {
-        use std::os::fd::AsRawFd;
-        sock.as_raw_fd()
-    };
+    let fd = sock_fd(&sock);
     let (mut rd, mut wr) = sock.into_split();
     if wr.write_all(b"< hi >").await.is_err() {
         return "write failed";
