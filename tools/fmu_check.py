@@ -13,6 +13,10 @@
       A negative step, a step from a point the instance is not at, a bad parameter, a torque
       out of range and a late parameter change are refused with fmi2Error and a logged
       message naming the rule; the instance stays usable after a refused call.
+  fmu_check.py faults FMU
+      FMPy's simulate_fmu with the fault inputs as inputs: brake_remaining steps from 1 to
+      0.5 at 0.5 s and the brake's torque halves from then on; load_cell1_drum_offset_n
+      steps to 2 kN and only that load cell's reading moves, by 2 kN.
   fmu_check.py offgrid FMU
       FMPy's simulate_fmu from start time 10 s with a step that is not a whole number of
       ticks and a stop time off every grid: it completes, and the plant (the ticks that end
@@ -259,6 +263,35 @@ def refusals(fmu):
     print("refusals ok")
 
 
+def faults(fmu):
+    import numpy as np
+
+    names = ["t_s", "brake_torque_nm", "sensed_tension1_drum_n", "sensed_tension2_drum_n"]
+    dtype = [("time", np.float64), ("brake_remaining", np.float64), ("load_cell1_drum_offset_n", np.float64)]
+
+    def run(rows):
+        return simulate_fmu(
+            fmu,
+            stop_time=1.0,
+            step_size=0.001,
+            output_interval=0.01,
+            input=np.array(rows, dtype=dtype),
+            output=names,
+        )
+
+    base = run([(0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])
+    r = run([(0.0, 1.0, 0.0), (0.5, 1.0, 0.0), (0.5, 0.5, 2000.0), (1.0, 0.5, 2000.0)])
+    before, after = r["t_s"] < 0.49, r["t_s"] > 0.52
+    full = base["brake_torque_nm"]
+    assert (r["brake_torque_nm"][before] == full[before]).all(), "no fade before 0.5 s"
+    assert np.allclose(r["brake_torque_nm"][after], 0.5 * full[after], rtol=0, atol=1e-6), r["brake_torque_nm"][after][:3]
+    d1 = r["sensed_tension1_drum_n"] - base["sensed_tension1_drum_n"]
+    d2 = r["sensed_tension2_drum_n"] - base["sensed_tension2_drum_n"]
+    assert np.allclose(d1[after], 2000.0, atol=1e-6) and (d1[before] == 0).all(), d1[after][:3]
+    assert (d2 == 0).all(), "the other load cell does not move"
+    print("faults ok: brake %.0f -> %.0f N m at 0.5 s; load cell 1 +%.1f N" % (full[-1], r["brake_torque_nm"][-1], d1[-1]))
+
+
 def offgrid(fmu):
     import numpy as np
 
@@ -312,6 +345,8 @@ if __name__ == "__main__":
         replay(*args)
     elif cmd == "refusals":
         refusals(*args)
+    elif cmd == "faults":
+        faults(*args)
     elif cmd == "offgrid":
         offgrid(*args)
     else:

@@ -2,7 +2,7 @@
 //! shaft's config: the parameters' start values are the config's, the default experiment's
 //! step is the plant's tick.
 
-use super::variables::{Causality, Kind, UNITS, VARIABLES};
+use super::variables::{Binding, Causality, Kind, UNITS, VARIABLES};
 use crate::config::Config;
 use std::fmt::Write as _;
 
@@ -75,7 +75,13 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
     ];
     let mut outputs = Vec::new();
     for (i, v) in VARIABLES.iter().enumerate() {
+        let fault = match v.binding {
+            Binding::Fault(f) => Some(super::instance::fault_start(f)),
+            _ => None,
+        };
         let (causality, variability) = match (v.causality, v.kind) {
+            // A fault input is a step change, held until the next one.
+            (Causality::Input, Kind::Real) if fault.is_some() => ("input", "discrete"),
             (Causality::Input, Kind::Real) => ("input", "continuous"),
             (Causality::Input, _) => ("input", "discrete"),
             (Causality::Parameter, _) => ("parameter", "fixed"),
@@ -97,6 +103,8 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
         }
         x.push('>');
         let start = match v.kind {
+            Kind::Real if fault.is_some() => fault.map(|s| format!(r#" start="{}""#, real(s))),
+            Kind::Boolean if fault.is_some() => fault.map(|s| format!(r#" start="{}""#, s != 0.0)),
             Kind::Real => defaults
                 .iter()
                 .find(|(n, _)| *n == v.name)

@@ -2,8 +2,9 @@
 //! and no C types: the C layer converts, this decides. Every refusal is an [`FmuError`] whose
 //! text names the variable, the value and the rule.
 
-use super::variables::{self, Binding, Causality, Kind, Var};
+use super::variables::{self, Binding, Causality, FaultInput, Kind, Var};
 use crate::config::{Config, ConfigError};
+use crate::plant::hoist::faults::PlantFaultEvent;
 use crate::plant::{Data, Model, PlantFault};
 use crate::rt::latch::CommandLatch;
 use thiserror::Error;
@@ -19,6 +20,35 @@ pub(crate) const MAX_START_S: f64 = 1e9;
 /// A communication point this close to a tick boundary (a fraction of the tick) counts as on
 /// it: importers add step sizes in floating point.
 const ON_TICK: f64 = 1e-6;
+
+/// Largest magnitude of a fault input's drift (counts/s) or offset (N): beyond any sensor.
+const MAX_SENSOR_FAULT: f64 = 1e9;
+
+/// The range of a (finite) Real fault input.
+fn fault_range(f: FaultInput, x: f64, p: &Parameters) -> Result<(), String> {
+    match f {
+        FaultInput::PayloadAdded(c) => {
+            let payload = if c == 0 { p.payload1_kg } else { p.payload2_kg };
+            if x < -payload || x > 1e6 {
+                return Err(format!(
+                    "outside -{payload} (the cabin's payload, payload{}_kg) to 1e6 kg",
+                    c + 1
+                ));
+            }
+        }
+        FaultInput::BrakeRemaining if !(0.0..=1.0).contains(&x) => {
+            return Err("outside 0 to 1 (the fraction of the brake's torque left)".into())
+        }
+        FaultInput::RopeStiffness if !(x > 0.0 && x <= 1.0) => {
+            return Err("outside (0, 1]: a rope loses stiffness; a stiffer one would outrun the rope integrator's step chosen at the start".into())
+        }
+        FaultInput::EncoderDrift | FaultInput::LoadCellOffset(..) if x.abs() > MAX_SENSOR_FAULT => {
+            return Err(format!("beyond +-{MAX_SENSOR_FAULT:e}"))
+        }
+        _ => {}
+    }
+    Ok(())
+}
 
 /// The FMI 2.0 co-simulation states this instance can be in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,23 +139,128 @@ pub enum FmuError {
     },
 }
 
-/// The values an importer sets: the fields of a DriveCommand.
+/// The values an importer sets: the fields of a DriveCommand, and the plant faults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Inputs {
     torque_nm: f64,
     drive_enable: bool,
     brake_release: bool,
     emergency_stop: bool,
+    faults: Faults,
 }
 
 impl Inputs {
-    /// The start values: no torque, drive disabled, brake applied, no stop.
+    /// The start values: no torque, drive disabled, brake applied, no stop, no fault.
     const START: Self = Self {
         torque_nm: 0.0,
         drive_enable: false,
         brake_release: false,
         emergency_stop: false,
+        faults: Faults::NONE,
     };
+}
+
+/// The fault inputs' values ([`FaultInput`]); each is a plant fault while away from its
+/// neutral value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Faults {
+    payload_added_kg: [f64; 2],
+    brake_remaining: f64,
+    rope_stiffness: f64,
+    encoder_drift_counts_s: f64,
+    encoder_frozen: bool,
+    load_stuck: [[bool; 2]; 2],
+    load_offset_n: [[f64; 2]; 2],
+}
+
+/// A fault input's start (neutral) value (a Boolean as 0/1), for the model description.
+pub(crate) fn fault_start(f: FaultInput) -> f64 {
+    Faults::NONE.real(f)
+}
+
+/// Every fault input, for building a plant with the faults already set.
+const FAULT_INPUTS: [FaultInput; 14] = [
+    FaultInput::PayloadAdded(0),
+    FaultInput::PayloadAdded(1),
+    FaultInput::BrakeRemaining,
+    FaultInput::RopeStiffness,
+    FaultInput::EncoderDrift,
+    FaultInput::EncoderFrozen,
+    FaultInput::LoadCellStuck(0, 0),
+    FaultInput::LoadCellStuck(0, 1),
+    FaultInput::LoadCellStuck(1, 0),
+    FaultInput::LoadCellStuck(1, 1),
+    FaultInput::LoadCellOffset(0, 0),
+    FaultInput::LoadCellOffset(0, 1),
+    FaultInput::LoadCellOffset(1, 0),
+    FaultInput::LoadCellOffset(1, 1),
+];
+
+impl Faults {
+    const NONE: Self = Self {
+        payload_added_kg: [0.0; 2],
+        brake_remaining: 1.0,
+        rope_stiffness: 1.0,
+        encoder_drift_counts_s: 0.0,
+        encoder_frozen: false,
+        load_stuck: [[false; 2]; 2],
+        load_offset_n: [[0.0; 2]; 2],
+    };
+
+    /// The Real value of `f` (a Boolean one as 0/1).
+    fn real(&self, f: FaultInput) -> f64 {
+        match f {
+            FaultInput::PayloadAdded(c) => self.payload_added_kg[c],
+            FaultInput::BrakeRemaining => self.brake_remaining,
+            FaultInput::RopeStiffness => self.rope_stiffness,
+            FaultInput::EncoderDrift => self.encoder_drift_counts_s,
+            FaultInput::LoadCellOffset(b, e) => self.load_offset_n[b][e],
+            FaultInput::EncoderFrozen => f64::from(u8::from(self.encoder_frozen)),
+            FaultInput::LoadCellStuck(b, e) => f64::from(u8::from(self.load_stuck[b][e])),
+        }
+    }
+
+    fn set(&mut self, f: FaultInput, x: f64) {
+        match f {
+            FaultInput::PayloadAdded(c) => self.payload_added_kg[c] = x,
+            FaultInput::BrakeRemaining => self.brake_remaining = x,
+            FaultInput::RopeStiffness => self.rope_stiffness = x,
+            FaultInput::EncoderDrift => self.encoder_drift_counts_s = x,
+            FaultInput::LoadCellOffset(b, e) => self.load_offset_n[b][e] = x,
+            FaultInput::EncoderFrozen => self.encoder_frozen = x != 0.0,
+            FaultInput::LoadCellStuck(b, e) => self.load_stuck[b][e] = x != 0.0,
+        }
+    }
+
+    /// The plant fault `f` stands for now, `None` at its neutral value.
+    fn event(&self, f: FaultInput) -> Option<PlantFaultEvent> {
+        let x = self.real(f);
+        match f {
+            FaultInput::PayloadAdded(cabin) => {
+                (x != 0.0).then_some(PlantFaultEvent::Payload { cabin, delta_kg: x })
+            }
+            FaultInput::BrakeRemaining => {
+                (x != 1.0).then_some(PlantFaultEvent::BrakeFade { remaining: x })
+            }
+            FaultInput::RopeStiffness => {
+                (x != 1.0).then_some(PlantFaultEvent::RopeStiffness { factor: x })
+            }
+            FaultInput::EncoderDrift => {
+                (x != 0.0).then_some(PlantFaultEvent::EncoderDrift { counts_per_s: x })
+            }
+            FaultInput::EncoderFrozen => (x != 0.0).then_some(PlantFaultEvent::EncoderFreeze),
+            FaultInput::LoadCellStuck(branch, end) => {
+                (x != 0.0).then_some(PlantFaultEvent::LoadCellStuck { branch, end })
+            }
+            FaultInput::LoadCellOffset(branch, end) => {
+                (x != 0.0).then_some(PlantFaultEvent::LoadCellOffset {
+                    branch,
+                    end,
+                    offset_n: x,
+                })
+            }
+        }
+    }
 }
 
 /// The fixed parameters (defaults from the config).
@@ -189,8 +324,25 @@ impl Sim {
             start_s,
             row: [0.0; crate::record::trace::WIDTH],
         };
+        for f in FAULT_INPUTS {
+            if let Some(ev) = inputs.faults.event(f) {
+                ev.apply(&s.model, &mut s.data.hoist, true);
+            }
+        }
         s.refresh();
         s
+    }
+
+    /// Change the fault input `f` to `x`: its old fault undone, its new one started (the
+    /// plant's fault path, as `hoistsim inject` does), from the next tick on.
+    fn set_fault(&mut self, f: FaultInput, x: f64) {
+        if let Some(old) = self.inputs.faults.event(f) {
+            old.apply(&self.model, &mut self.data.hoist, false);
+        }
+        self.inputs.faults.set(f, x);
+        if let Some(new) = self.inputs.faults.event(f) {
+            new.apply(&self.model, &mut self.data.hoist, true);
+        }
     }
 
     fn refresh(&mut self) {
@@ -377,6 +529,7 @@ impl Instance {
             Binding::DampingTime => p.damping_time_s,
             Binding::BrakeTorque => p.brake_torque_nm,
             Binding::Trace(i) => self.sim()?.row[i],
+            Binding::Fault(f) => self.inputs.faults.real(f),
             _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
         })
     }
@@ -419,6 +572,7 @@ impl Instance {
             Binding::Slipping => self.sim()?.data.out.hoist.slipping,
             Binding::SafeState => self.sim()?.latch.safe,
             Binding::DrumStuck => self.sim()?.data.out.drum_stuck,
+            Binding::Fault(f) => self.inputs.faults.real(f) != 0.0,
             _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
         })
     }
@@ -477,6 +631,11 @@ impl Instance {
             }
             return Ok(());
         }
+        if let Binding::Fault(f) = v.binding {
+            fault_range(f, value, &self.params).map_err(bad)?;
+            self.set_fault(f, value);
+            return Ok(());
+        }
         let mut p = self.params;
         match v.binding {
             Binding::Payload1 => p.payload1_kg = value,
@@ -499,6 +658,17 @@ impl Instance {
         Ok(())
     }
 
+    /// A fault input changed: kept with the inputs and, once the plant exists, applied to it.
+    fn set_fault(&mut self, f: FaultInput, x: f64) {
+        match self.sim.as_mut() {
+            Some(s) => {
+                s.set_fault(f, x);
+                self.inputs = s.inputs;
+            }
+            None => self.inputs.faults.set(f, x),
+        }
+    }
+
     /// `fmi2SetInteger`: this FMU has no Integer inputs or parameters.
     pub fn set_integer(&mut self, vr: u32, _value: i32) -> Result<(), FmuError> {
         let v = Self::var(vr, Kind::Integer)?;
@@ -513,6 +683,10 @@ impl Instance {
             Binding::DriveEnable => self.inputs.drive_enable = value,
             Binding::BrakeRelease => self.inputs.brake_release = value,
             Binding::EmergencyStop => self.inputs.emergency_stop = value,
+            Binding::Fault(f) => {
+                self.set_fault(f, f64::from(u8::from(value)));
+                return Ok(());
+            }
             _ => return Err(FmuError::UnknownVariable { vr, kind: v.kind }),
         }
         if let Some(s) = self.sim.as_mut() {
@@ -660,6 +834,109 @@ mod tests {
         assert!(j.setup_experiment(f64::NAN).is_err());
         assert!(j.setup_experiment(1e10).is_err());
         j.setup_experiment(-5.0).unwrap();
+    }
+
+    fn col(name: &str) -> usize {
+        crate::record::trace::COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .unwrap()
+    }
+
+    /// The fault inputs are the plant's faults: a brake fade halves the brake, a frozen
+    /// encoder stops counting while the drum turns, a load-cell offset shows on that cell
+    /// alone, and each is undone at its neutral value; out-of-range values are refused.
+    #[test]
+    fn fault_inputs_drive_the_plants_faults_and_undo_them() {
+        let mut i = instance();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        let full = i.trace_row().unwrap()[col("brake_torque_nm")];
+        assert!(full > 0.0);
+        i.set_real(vr("brake_remaining"), 0.5).unwrap();
+        i.do_step(0.0, 0.01).unwrap();
+        assert_eq!(i.trace_row().unwrap()[col("brake_torque_nm")], 0.5 * full);
+        assert_eq!(i.get_real(vr("brake_remaining")).unwrap(), 0.5);
+        i.set_real(vr("brake_remaining"), 1.0).unwrap();
+        i.do_step(0.01, 0.01).unwrap();
+        assert_eq!(i.trace_row().unwrap()[col("brake_torque_nm")], full);
+        for (name, bad) in [
+            ("brake_remaining", 1.5),
+            ("rope_stiffness_factor", 0.0),
+            ("rope_stiffness_factor", 1.5),
+            ("payload1_added_kg", -1e9),
+            ("encoder_drift_counts_s", 1e12),
+        ] {
+            let e = i.set_real(vr(name), bad).unwrap_err();
+            assert!(
+                matches!(e, FmuError::BadValue { .. }),
+                "{name} = {bad}: {e}"
+            );
+        }
+        // A frozen encoder while the drive turns the drum; then counting again.
+        i.set_boolean(vr("drive_enable"), true).unwrap();
+        i.set_boolean(vr("brake_release"), true).unwrap();
+        i.set_real(vr("torque_command_nm"), 2.0e5).unwrap();
+        i.do_step(0.02, 0.5).unwrap();
+        i.set_boolean(vr("encoder_frozen"), true).unwrap();
+        let frozen = i.get_integer(vr("encoder_count")).unwrap();
+        i.do_step(0.52, 0.5).unwrap();
+        assert!(i.trace_row().unwrap()[col("drum_speed_rad_s")] != 0.0);
+        assert_eq!(i.get_integer(vr("encoder_count")).unwrap(), frozen);
+        assert!(i.get_boolean(vr("encoder_frozen")).unwrap());
+        i.set_boolean(vr("encoder_frozen"), false).unwrap();
+        i.do_step(1.02, 0.5).unwrap();
+        assert_ne!(i.get_integer(vr("encoder_count")).unwrap(), frozen);
+    }
+
+    /// A load-cell offset moves that cell's reading by the offset and nothing else (the same
+    /// run without it, the same noise seed); a payload added during the run loads its rope.
+    #[test]
+    fn a_load_cell_offset_and_an_added_payload_show_where_they_should() {
+        let run = |offset: f64, added: f64| {
+            let mut i = instance();
+            i.set_real(vr("load_cell1_drum_offset_n"), offset).unwrap();
+            i.enter_initialization().unwrap();
+            i.exit_initialization().unwrap();
+            i.do_step(0.0, 0.2).unwrap();
+            i.set_real(vr("payload1_added_kg"), added).unwrap();
+            i.do_step(0.2, 3.0).unwrap();
+            i.trace_row().unwrap()
+        };
+        let (a, b) = (run(0.0, 0.0), run(1234.5, 0.0));
+        let s = col("sensed_tension1_drum_n");
+        assert!((b[s] - a[s] - 1234.5).abs() < 1e-6, "{} vs {}", b[s], a[s]);
+        for (k, name) in crate::record::trace::COLUMNS.iter().enumerate() {
+            if k != s {
+                assert_eq!(a[k].to_bits(), b[k].to_bits(), "{name}");
+            }
+        }
+        let c = run(0.0, 5000.0);
+        let t = col("tension1_cabin_n");
+        let g = 9.81;
+        let rise = c[t] - a[t];
+        assert!(
+            rise > 0.5 * 5000.0 * g && rise < 1.5 * 5000.0 * g,
+            "5 t more in cabin 1: its rope's cabin-end tension rose {rise} N"
+        );
+    }
+
+    /// A fault input is part of the saved state: restored, the fault and its value return.
+    #[test]
+    fn fault_inputs_are_saved_and_restored_with_the_state() {
+        let mut i = instance();
+        i.enter_initialization().unwrap();
+        i.exit_initialization().unwrap();
+        let saved = i.save().unwrap();
+        let full = i.trace_row().unwrap()[col("brake_torque_nm")];
+        i.set_real(vr("brake_remaining"), 0.25).unwrap();
+        let faded = i.save().unwrap();
+        i.restore(&saved).unwrap();
+        assert_eq!(i.get_real(vr("brake_remaining")).unwrap(), 1.0);
+        i.do_step(0.0, 0.01).unwrap();
+        assert_eq!(i.trace_row().unwrap()[col("brake_torque_nm")], full);
+        i.restore(&faded).unwrap();
+        assert_eq!(i.get_real(vr("brake_remaining")).unwrap(), 0.25);
     }
 
     /// A run stepped on the tick grid and the same run stepped off it agree at the common

@@ -66,6 +66,28 @@ pub(crate) enum Binding {
     SafeState,
     /// Output: drum held by the brake (stuck).
     DrumStuck,
+    /// Input: a plant fault held while the input is away from its neutral value.
+    Fault(FaultInput),
+}
+
+/// The plant faults an importer drives as inputs (the faults `hoistsim inject` and the
+/// scenarios inject, `plant::hoist::faults`), each neutral at its start value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FaultInput {
+    /// Mass added to cabin `0` or `1` during the run, kg (neutral 0).
+    PayloadAdded(usize),
+    /// Fraction of the safety brake's torque left (neutral 1).
+    BrakeRemaining,
+    /// Factor on the hoisting rope's axial stiffness (neutral 1).
+    RopeStiffness,
+    /// Encoder drift, counts/s (neutral 0).
+    EncoderDrift,
+    /// Encoder frozen at its count (neutral false).
+    EncoderFrozen,
+    /// Load cell `[branch][end]` holds its last value (neutral false).
+    LoadCellStuck(usize, usize),
+    /// Load cell `[branch][end]` reads this much high, N (neutral 0).
+    LoadCellOffset(usize, usize),
 }
 
 /// One variable.
@@ -119,6 +141,34 @@ const FIXED: &[Var] = &[
       "Release the safety brake (DriveCommand.BrakeRelease); the brake follows actuators.* (rise time, mode)", Binding::BrakeRelease),
     v(4, "emergency_stop", Kind::Boolean, Causality::Input, "",
       "Emergency stop (DriveCommand.EmergencyStop): the safe state (drive torque 0, brake applied), latched as on the bus", Binding::EmergencyStop),
+    v(20, "payload1_added_kg", Kind::Real, Causality::Input, "kg",
+      "Mass added to cabin 1 during the run (loading at a level; negative unloads, at most its payload), a plant fault while not 0", Binding::Fault(FaultInput::PayloadAdded(0))),
+    v(21, "payload2_added_kg", Kind::Real, Causality::Input, "kg",
+      "Mass added to cabin 2 during the run (negative unloads, at most its payload), a plant fault while not 0", Binding::Fault(FaultInput::PayloadAdded(1))),
+    v(22, "brake_remaining", Kind::Real, Causality::Input, "",
+      "Fraction of the safety brake's full torque it still gives (brake fade), 0 to 1; a plant fault while below 1", Binding::Fault(FaultInput::BrakeRemaining)),
+    v(23, "rope_stiffness_factor", Kind::Real, Causality::Input, "",
+      "Factor on the hoisting rope's axial stiffness EA (a damaged rope), above 0 and at most 1; a plant fault while below 1", Binding::Fault(FaultInput::RopeStiffness)),
+    v(24, "encoder_drift_counts_s", Kind::Real, Causality::Input, "",
+      "Drift of the drum encoder, counts/s; a sensor fault while not 0", Binding::Fault(FaultInput::EncoderDrift)),
+    v(25, "load_cell1_drum_offset_n", Kind::Real, Causality::Input, "N",
+      "Offset of the branch 1 load cell at the wheel (it reads this much high), N; a sensor fault while not 0", Binding::Fault(FaultInput::LoadCellOffset(0, 0))),
+    v(26, "load_cell1_cabin_offset_n", Kind::Real, Causality::Input, "N",
+      "Offset of the branch 1 load cell at cabin 1, N; a sensor fault while not 0", Binding::Fault(FaultInput::LoadCellOffset(0, 1))),
+    v(27, "load_cell2_drum_offset_n", Kind::Real, Causality::Input, "N",
+      "Offset of the branch 2 load cell at the wheel, N; a sensor fault while not 0", Binding::Fault(FaultInput::LoadCellOffset(1, 0))),
+    v(28, "load_cell2_cabin_offset_n", Kind::Real, Causality::Input, "N",
+      "Offset of the branch 2 load cell at cabin 2, N; a sensor fault while not 0", Binding::Fault(FaultInput::LoadCellOffset(1, 1))),
+    v(30, "encoder_frozen", Kind::Boolean, Causality::Input, "",
+      "The drum encoder count stops changing (a sensor fault while true)", Binding::Fault(FaultInput::EncoderFrozen)),
+    v(31, "load_cell1_drum_stuck", Kind::Boolean, Causality::Input, "",
+      "The branch 1 load cell at the wheel holds its last value (a sensor fault while true)", Binding::Fault(FaultInput::LoadCellStuck(0, 0))),
+    v(32, "load_cell1_cabin_stuck", Kind::Boolean, Causality::Input, "",
+      "The branch 1 load cell at cabin 1 holds its last value (a sensor fault while true)", Binding::Fault(FaultInput::LoadCellStuck(0, 1))),
+    v(33, "load_cell2_drum_stuck", Kind::Boolean, Causality::Input, "",
+      "The branch 2 load cell at the wheel holds its last value (a sensor fault while true)", Binding::Fault(FaultInput::LoadCellStuck(1, 0))),
+    v(34, "load_cell2_cabin_stuck", Kind::Boolean, Causality::Input, "",
+      "The branch 2 load cell at cabin 2 holds its last value (a sensor fault while true)", Binding::Fault(FaultInput::LoadCellStuck(1, 1))),
     v(10, "payload1_kg", Kind::Real, Causality::Parameter, "kg",
       "Payload of cabin 1 (cabins.payload1_kg)", Binding::Payload1),
     v(11, "payload2_kg", Kind::Real, Causality::Parameter, "kg",

@@ -79,6 +79,9 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     // Any start time, steps off the tick grid, a stop time off every grid.
     let out = script(py, "tools/fmu_check.py", &[&"offgrid", &lumped]);
     assert!(out.contains("offgrid ok"), "{out}");
+    // The fault inputs, driven by FMPy as inputs.
+    let out = script(py, "tools/fmu_check.py", &[&"faults", &lumped]);
+    assert!(out.contains("faults ok"), "{out}");
 }
 
 /// The portable FMU (tools/fmu-portable): its Linux library asks for no glibc symbol newer
