@@ -17,6 +17,11 @@
       FMPy's simulate_fmu with the fault inputs as inputs: brake_remaining steps from 1 to
       0.5 at 0.5 s and the brake's torque halves from then on; load_cell1_drum_offset_n
       steps to 2 kN and only that load cell's reading moves, by 2 kN.
+  fmu_check.py fmi3 FMU2 FMU3
+      The FMI 3.0 FMU (hoistsim fmu --fmi-version 3) validates, and FMPy's simulate_fmu
+      gives the same outputs from it as from the FMI 2.0 FMU of the same shaft, bit for bit:
+      from start time 2 s, steps of 0.7 ticks, the Boolean inputs enabling the drive and
+      releasing the brake, a brake fade at 0.6 s.
   fmu_check.py offgrid FMU
       FMPy's simulate_fmu from start time 10 s with a step that is not a whole number of
       ticks and a stop time off every grid: it completes, and the plant (the ticks that end
@@ -292,6 +297,36 @@ def faults(fmu):
     print("faults ok: brake %.0f -> %.0f N m at 0.5 s; load cell 1 +%.1f N" % (full[-1], r["brake_torque_nm"][-1], d1[-1]))
 
 
+def fmi3(fmu2, fmu3):
+    import numpy as np
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(fmu3)
+    assert not problems, problems
+    md = read_model_description(fmu3)
+    assert md.fmiVersion == "3.0" and md.coSimulation is not None, md.fmiVersion
+    dtype = [
+        ("time", np.float64),
+        ("torque_command_nm", np.float64),
+        ("drive_enable", np.bool_),
+        ("brake_release", np.bool_),
+        ("brake_remaining", np.float64),
+    ]
+    rows = [(2.0, 2e5, True, True, 1.0), (2.6, 2e5, True, True, 1.0), (2.6, 2e5, True, True, 0.5), (3.5, 2e5, True, True, 0.5)]
+    names = ["t_s", "cabin1_depth_m", "tension1_drum_n", "drum_speed_rad_s", "encoder_count", "safe_state", "drum_held"]
+    out = [
+        simulate_fmu(f, start_time=2.0, stop_time=3.5, step_size=0.0007, output_interval=0.0007,
+                     input=np.array(rows, dtype=dtype), output=names)
+        for f in (fmu2, fmu3)
+    ]
+    a, b = out
+    assert len(a) == len(b) > 2000, (len(a), len(b))
+    for n in names:
+        assert (a[n] == b[n]).all(), n
+    assert a["drum_speed_rad_s"][-1] != 0.0, "the Boolean inputs enabled the drive"
+    print("fmi3 ok: %d variables; %d samples equal to FMI 2.0 bit for bit" % (len(md.modelVariables), len(a)))
+
+
 def offgrid(fmu):
     import numpy as np
 
@@ -345,6 +380,8 @@ if __name__ == "__main__":
         replay(*args)
     elif cmd == "refusals":
         refusals(*args)
+    elif cmd == "fmi3":
+        fmi3(*args)
     elif cmd == "faults":
         faults(*args)
     elif cmd == "offgrid":

@@ -9,6 +9,8 @@
 #![allow(non_snake_case, non_camel_case_types)]
 #![deny(unsafe_op_in_unsafe_fn, missing_debug_implementations, unreachable_pub)]
 
+pub mod fmi3;
+
 use hoistsim::fmu::{FmuError, Instance, Mode};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -57,11 +59,13 @@ pub struct fmi2CallbackFunctions {
     pub component_environment: *mut c_void,
 }
 
-/// One instance behind an fmi2Component.
+/// One instance behind an fmi2Component (or an fmi3Instance: [`fmi3`]).
 pub struct Component {
     inst: Instance,
     name: CString,
     logger: fmi2CallbackLogger,
+    /// The FMI 3.0 importer's logger (then `logger` is none).
+    logger3: fmi3::fmi3LogMessageCallback,
     env: *mut c_void,
     logging_on: bool,
     /// The FMU states this instance made and has not freed: a pointer not in here (another
@@ -80,6 +84,13 @@ impl std::fmt::Debug for Component {
 impl Component {
     fn log(&self, status: fmi2Status, category: &CStr, msg: &str) {
         if status == FMI2_OK && !self.logging_on {
+            return;
+        }
+        if let Some(l3) = self.logger3 {
+            // FMI 3.0 passes the message as it is (no format string).
+            let text = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+            // SAFETY: the importer gave this callback; both strings are valid for the call.
+            unsafe { l3(self.env, status, category.as_ptr(), text.as_ptr()) };
             return;
         }
         let Some(logger) = self.logger else { return };
@@ -237,6 +248,39 @@ fn path_of_bytes(b: Vec<u8>) -> Option<std::path::PathBuf> {
     }))
 }
 
+/// The instance of the shaft in `dir`'s `shaft.toml`, whose `token` (fmi2's GUID, fmi3's
+/// instantiation token, named `what`) must be the one this library derives from it: the
+/// error says why not.
+fn load(
+    dir: &std::path::Path,
+    token: Option<&str>,
+    what: &str,
+) -> Result<(Instance, std::path::PathBuf), String> {
+    let file = dir.join(hoistsim::fmu::SHAFT_RESOURCE);
+    let cfg_text = hoistsim::config::read_text(&file)
+        .map_err(|e| format!("reading {}: {e}", file.display()))?;
+    let want = hoistsim::fmu::guid(&cfg_text);
+    match token {
+        Some(g) if g == want => {}
+        g => {
+            return Err(format!(
+                "{what} {g:?} does not match this library and its resources ({want}): the FMU was changed after it was built"
+            ))
+        }
+    }
+    let inst = Instance::new(&cfg_text).map_err(|e| {
+        let mut msg = format!("{}: {e}", file.display());
+        let mut src = std::error::Error::source(&e);
+        while let Some(s) = src {
+            msg.push_str(": ");
+            msg.push_str(&s.to_string());
+            src = s.source();
+        }
+        msg
+    })?;
+    Ok((inst, file))
+}
+
 unsafe fn text<'a>(p: *const c_char) -> Option<&'a str> {
     if p.is_null() {
         return None;
@@ -357,37 +401,15 @@ unsafe fn instantiate(
             "fmuResourceLocation {loc:?} is not a local file: URI"
         ));
     };
-    let file = dir.join(hoistsim::fmu::SHAFT_RESOURCE);
-    let cfg_text = match hoistsim::config::read_text(&file) {
-        Ok(t) => t,
-        Err(e) => return fail(format!("reading {}: {e}", file.display())),
-    };
-    let want = hoistsim::fmu::guid(&cfg_text);
-    match unsafe { text(guid) } {
-        Some(g) if g == want => {}
-        g => {
-            return fail(format!(
-                "GUID {g:?} does not match this library and its resources ({want}): the FMU was changed after it was built"
-            ))
-        }
-    }
-    let inst = match Instance::new(&cfg_text) {
-        Ok(i) => i,
-        Err(e) => {
-            let mut msg = format!("{}: {e}", file.display());
-            let mut src = std::error::Error::source(&e);
-            while let Some(s) = src {
-                msg.push_str(": ");
-                msg.push_str(&s.to_string());
-                src = s.source();
-            }
-            return fail(msg);
-        }
+    let (inst, file) = match load(&dir, unsafe { text(guid) }, "GUID") {
+        Ok(x) => x,
+        Err(msg) => return fail(msg),
     };
     let c = Box::new(Component {
         inst,
         name: CString::new(name).unwrap_or_default(),
         logger,
+        logger3: None,
         env,
         logging_on: logging_on != 0,
         states: std::collections::HashSet::new(),

@@ -59,7 +59,13 @@ fn the_c_boundary_refuses_bad_calls_and_keeps_working() {
         let c = instantiate(&uri, &guid);
         assert!(!c.is_null());
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
-        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 5.0, 0, 0.0), FMI2_ERROR);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, f64::NAN, 0, 0.0), FMI2_ERROR);
+        assert_eq!(
+            fmi2SetupExperiment(c, 0, 0.0, 5.0, 0, 0.0),
+            FMI2_OK,
+            "any start time"
+        );
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), FMI2_OK);
         assert_eq!(fmi2EnterInitializationMode(c), FMI2_OK);
         assert_eq!(
             fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
@@ -87,8 +93,10 @@ fn the_c_boundary_refuses_bad_calls_and_keeps_working() {
             FMI2_OK
         );
         assert_eq!(fmi2SetReal(c, vr.as_ptr(), 1, [420e3].as_ptr()), FMI2_OK);
-        assert_eq!(fmi2DoStep(c, 0.0, 0.0005, 1), FMI2_ERROR);
-        assert_eq!(fmi2DoStep(c, 0.0, 0.5, 1), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.0, -0.5, 1), FMI2_ERROR);
+        // Half a tick runs no tick; the rest of the first half second from there on.
+        assert_eq!(fmi2DoStep(c, 0.0, 0.0005, 1), FMI2_OK);
+        assert_eq!(fmi2DoStep(c, 0.0005, 0.4995, 1), FMI2_OK);
         let mut state: *mut c_void = null_mut();
         assert_eq!(fmi2GetFMUstate(c, &mut state), FMI2_OK);
         assert_eq!(fmi2DoStep(c, 0.5, 0.5, 1), FMI2_OK);
@@ -180,4 +188,100 @@ fn a_config_that_does_not_validate_gives_no_instance() {
     assert!(unsafe { instantiate(&uri, &guid) }.is_null());
     let missing = CString::new("file:///nonexistent/resources").unwrap();
     assert!(unsafe { instantiate(&missing, &guid) }.is_null());
+}
+
+/// The FMI 3.0 functions over the same instance: the token is checked, event mode refused,
+/// the start time kept, `time` (reference 0) is the communication point, C bools drive the
+/// Boolean inputs, `doStep` fills its out arguments, a count mismatch and a function of a
+/// part of FMI 3.0 this FMU lacks are errors, never a crash.
+#[test]
+fn the_fmi3_boundary_steps_the_same_instance() {
+    use hoistsim_fmu::fmi3::*;
+    let (dir, _) = resources("");
+    let text = std::fs::read_to_string(dir.path().join("shaft.toml")).unwrap();
+    let token = CString::new(hoistsim::fmu::guid(&text)).unwrap();
+    let path = CString::new(format!("{}/", dir.path().display())).unwrap();
+    let new = |token: &CString, event_mode: bool| unsafe {
+        fmi3InstantiateCoSimulation(
+            c"t".as_ptr(),
+            token.as_ptr(),
+            path.as_ptr(),
+            false,
+            false,
+            event_mode,
+            false,
+            null(),
+            0,
+            null_mut(),
+            None,
+            null_mut(),
+        )
+    };
+    assert!(new(&CString::new("{wrong}").unwrap(), false).is_null());
+    assert!(new(&token, true).is_null(), "event mode is not provided");
+    let c = new(&token, false);
+    assert!(!c.is_null());
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(c, false, 0.0, 2.0, false, 0.0),
+            FMI2_OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(c), FMI2_OK);
+        assert_eq!(fmi3EnterStepMode(c), FMI2_OK);
+        let mut t = [0.0f64];
+        assert_eq!(
+            fmi3GetFloat64(c, [TIME_VR].as_ptr(), 1, t.as_mut_ptr(), 1),
+            FMI2_OK
+        );
+        assert_eq!(t[0], 2.0);
+        assert_eq!(
+            fmi3SetBoolean(c, [2u32, 3].as_ptr(), 2, [true, true].as_ptr(), 2),
+            FMI2_OK
+        );
+        assert_eq!(
+            fmi3SetFloat64(c, [1u32].as_ptr(), 1, [2.0e5].as_ptr(), 1),
+            FMI2_OK
+        );
+        let (mut ev, mut term, mut early, mut last) = (true, true, true, 0.0);
+        assert_eq!(
+            fmi3DoStep(c, 2.0, 0.5, false, &mut ev, &mut term, &mut early, &mut last),
+            FMI2_OK
+        );
+        assert!(!ev && !term && !early);
+        assert_eq!(last, 2.5);
+        let mut v = [0.0f64; 2];
+        assert_eq!(
+            fmi3GetFloat64(c, [100u32, 102].as_ptr(), 2, v.as_mut_ptr(), 2),
+            FMI2_OK
+        );
+        assert_eq!(v[0], 0.5, "the plant's t_s counts from the start time");
+        assert!(v[1] != 0.0, "the drive turned the drum");
+        let mut b = [false];
+        assert_eq!(
+            fmi3GetBoolean(c, [2u32].as_ptr(), 1, b.as_mut_ptr(), 1),
+            FMI2_OK
+        );
+        assert!(b[0]);
+        assert_eq!(
+            fmi3GetFloat64(c, [100u32].as_ptr(), 1, v.as_mut_ptr(), 2),
+            FMI2_ERROR
+        );
+        assert_eq!(
+            fmi3GetFloat32(c, [100u32].as_ptr(), 1, null_mut(), 1),
+            FMI2_ERROR
+        );
+        assert_eq!(fmi3EnterEventMode(c), FMI2_ERROR);
+        // A refused step leaves lastSuccessfulTime at the point reached.
+        assert_eq!(
+            fmi3DoStep(c, 9.0, 0.5, false, &mut ev, &mut term, &mut early, &mut last),
+            FMI2_ERROR
+        );
+        assert_eq!(last, 2.5);
+        let mut state: *mut c_void = null_mut();
+        assert_eq!(fmi3GetFMUState(c, &mut state), FMI2_OK);
+        assert_eq!(fmi3SetFMUState(c, state), FMI2_OK);
+        assert_eq!(fmi3FreeFMUState(c, &mut state), FMI2_OK);
+        assert_eq!(fmi3Terminate(c), FMI2_OK);
+        fmi3FreeInstance(c);
+    }
 }

@@ -24,15 +24,34 @@ pub struct Args {
     /// tools/fmu-portable), packed beside the Linux one as binaries/win64/hoistsim.dll.
     #[arg(long)]
     pub(crate) win64_library: Option<PathBuf>,
+    /// FMI version of the FMU: 2 (2.0 co-simulation) or 3 (3.0 co-simulation); the same
+    /// library serves both.
+    #[arg(long, default_value = "2", value_parser = clap::builder::PossibleValuesParser::new(["2", "3"]))]
+    pub(crate) fmi_version: String,
+}
+
+/// The FMI version of an FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fmi {
+    /// FMI 2.0 co-simulation.
+    V2,
+    /// FMI 3.0 co-simulation.
+    V3,
 }
 
 /// Build an FMI 2.0 co-simulation FMU of the shaft in CONFIG.
 pub fn exec(a: Args) -> Result<super::Ended> {
     let lib = find_library(a.library.as_deref())?;
-    let b = build(&a.config, &lib, a.win64_library.as_deref(), &a.out)?;
+    let fmi = if a.fmi_version == "3" {
+        Fmi::V3
+    } else {
+        Fmi::V2
+    };
+    let b = build(&a.config, &lib, a.win64_library.as_deref(), fmi, &a.out)?;
     println!(
-        "wrote {} (FMI 2.0 co-simulation, x86_64 Linux{}, {} bytes, GUID {}, {} variables)",
+        "wrote {} (FMI {} co-simulation, x86_64 Linux{}, {} bytes, GUID {}, {} variables)",
         a.out.display(),
+        if fmi == Fmi::V3 { "3.0" } else { "2.0" },
         if a.win64_library.is_some() {
             " and 64-bit Windows"
         } else {
@@ -104,6 +123,7 @@ pub(crate) fn build(
     config: &Path,
     library: &Path,
     win64: Option<&Path>,
+    fmi: Fmi,
     out: &Path,
 ) -> Result<Built> {
     let text = crate::config::read_text(config).map_err(|source| Error::Config {
@@ -145,16 +165,25 @@ pub(crate) fn build(
         None => None,
     };
     let guid = crate::fmu::guid(&text);
-    let xml = description::model_description(&cfg, &guid);
+    let xml = match fmi {
+        Fmi::V2 => description::model_description(&cfg, &guid),
+        Fmi::V3 => description::model_description3(&cfg, &guid),
+    };
+    // FMI 3.0 names the platform directories by tuple.
+    let (linux_dir, win_dir) = match fmi {
+        Fmi::V2 => ("linux64", "win64"),
+        Fmi::V3 => ("x86_64-linux", "x86_64-windows"),
+    };
     let doc = format!(
-        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hoistsim FMU</title></head><body><h1>hoistsim: {}</h1><p>FMI 2.0 co-simulation FMU of a Koepe hoist, built by hoistsim {} from <code>resources/{SHAFT_RESOURCE}</code>. The plant runs whole ticks of {} s: a communication step of any size runs the ticks that end inside it. See the hoistsim README for the variables.</p></body></html>\n",
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hoistsim FMU</title></head><body><h1>hoistsim: {}</h1><p>FMI {} co-simulation FMU of a Koepe hoist, built by hoistsim {} from <code>resources/{SHAFT_RESOURCE}</code>. The plant runs whole ticks of {} s: a communication step of any size runs the ticks that end inside it. See the hoistsim README for the variables.</p></body></html>\n",
         description::escape(&cfg.description),
+        if fmi == Fmi::V3 { "3.0" } else { "2.0" },
         crate::provenance::VERSION,
         cfg.sim.dt_s
     );
-    let so = format!("binaries/linux64/{MODEL_IDENTIFIER}.so");
+    let so = format!("binaries/{linux_dir}/{MODEL_IDENTIFIER}.so");
     let res = format!("resources/{SHAFT_RESOURCE}");
-    let win = format!("binaries/win64/{MODEL_IDENTIFIER}.dll");
+    let win = format!("binaries/{win_dir}/{MODEL_IDENTIFIER}.dll");
     let mut files: Vec<(&str, &[u8])> = vec![("modelDescription.xml", xml.as_bytes()), (&so, &lib)];
     if let Some(d) = dll.as_deref() {
         files.push((&win, d));

@@ -2,7 +2,7 @@
 //! shaft's config: the parameters' start values are the config's, the default experiment's
 //! step is the plant's tick.
 
-use super::variables::{Binding, Causality, Kind, UNITS, VARIABLES};
+use super::variables::{self, Binding, Causality, Kind, UNITS, VARIABLES};
 use crate::config::Config;
 use std::fmt::Write as _;
 
@@ -13,26 +13,8 @@ fn real(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The model description of an FMU for `cfg`, whose config text gave `guid`.
-pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
-    let mut x = String::new();
-    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        x,
-        r#"<fmiModelDescription fmiVersion="2.0" modelName="hoistsim" guid="{guid}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
-        escape(&format!(
-            "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
-            cfg.description,
-            cfg.model.rope.name()
-        )),
-        crate::provenance::VERSION,
-        escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
-    );
-    let _ = writeln!(
-        x,
-        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#,
-        super::MODEL_IDENTIFIER
-    );
+/// The unit definitions, log categories and default experiment (the same in FMI 2.0 and 3.0).
+fn units_categories_experiment(x: &mut String, cfg: &Config) {
     let _ = writeln!(x, "  <UnitDefinitions>");
     for (u, [kg, m, s, rad]) in UNITS
         .iter()
@@ -59,8 +41,18 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
         r#"  <DefaultExperiment startTime="0.0" stepSize="{}"/>"#,
         real(cfg.sim.dt_s)
     );
-    let _ = writeln!(x, "  <ModelVariables>");
-    let defaults = [
+}
+
+/// A variable's start value as XML text (inputs and parameters), `None` for an output.
+fn start_of(v: &variables::Var, cfg: &Config) -> Option<String> {
+    if let Binding::Fault(f) = v.binding {
+        let s = super::instance::fault_start(f);
+        return Some(match v.kind {
+            Kind::Boolean => (s != 0.0).to_string(),
+            _ => real(s),
+        });
+    }
+    let reals = [
         ("torque_command_nm", 0.0),
         ("payload1_kg", cfg.cabins.payload1_kg),
         ("payload2_kg", cfg.cabins.payload2_kg),
@@ -68,26 +60,124 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
         ("rope_damping_time_s", cfg.hoist_rope.damping_time_s),
         ("brake_full_torque_nm", cfg.hil.brake_torque_nm),
     ];
-    let bool_defaults = [
-        ("drive_enable", false),
-        ("brake_release", false),
-        ("emergency_stop", false),
-    ];
+    let bools = ["drive_enable", "brake_release", "emergency_stop"];
+    match v.kind {
+        Kind::Real => reals
+            .iter()
+            .find(|(n, _)| *n == v.name)
+            .map(|(_, s)| real(*s)),
+        Kind::Boolean => bools.contains(&v.name).then(|| "false".to_string()),
+        Kind::Integer => None,
+    }
+}
+
+/// (causality, variability) of a variable as both FMI versions write them.
+fn causality_variability(v: &variables::Var) -> (&'static str, &'static str) {
+    let fault = matches!(v.binding, Binding::Fault(_));
+    match (v.causality, v.kind) {
+        // A fault input is a step change, held until the next one.
+        (Causality::Input, Kind::Real) if fault => ("input", "discrete"),
+        (Causality::Input, Kind::Real) => ("input", "continuous"),
+        (Causality::Input, _) => ("input", "discrete"),
+        (Causality::Parameter, _) => ("parameter", "fixed"),
+        (Causality::Output, Kind::Real) => ("output", "continuous"),
+        (Causality::Output, _) | (Causality::DiscreteOutput, _) => ("output", "discrete"),
+    }
+}
+
+/// The model description (FMI 3.0 co-simulation) of an FMU for `cfg`, whose config text gave
+/// `token`: the same variables as 2.0's (Real as Float64, Integer as Int32) with value
+/// references unique across types, the independent variable `time` at reference 0, and the
+/// outputs in the model structure by reference.
+pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
+    let mut x = String::new();
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="3.0" modelName="hoistsim" instantiationToken="{token}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat">"#,
+        escape(&format!(
+            "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
+            cfg.description,
+            cfg.model.rope.name()
+        )),
+        crate::provenance::VERSION,
+        escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
+    );
+    let _ = writeln!(
+        x,
+        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="false" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" canHandleVariableCommunicationStepSize="true" fixedInternalStepSize="{}" hasEventMode="false"/>"#,
+        super::MODEL_IDENTIFIER,
+        real(cfg.sim.dt_s)
+    );
+    units_categories_experiment(&mut x, cfg);
+    let _ = writeln!(x, "  <ModelVariables>");
+    let _ = writeln!(
+        x,
+        r#"    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s" description="Simulation time: the last communication point, s"/>"#
+    );
+    let mut outputs = Vec::new();
+    for v in VARIABLES.iter() {
+        let (causality, variability) = causality_variability(v);
+        if causality == "output" {
+            outputs.push(v.vr);
+        }
+        let tag = match v.kind {
+            Kind::Real => "Float64",
+            Kind::Integer => "Int32",
+            Kind::Boolean => "Boolean",
+        };
+        let unit = if v.unit.is_empty() {
+            String::new()
+        } else {
+            format!(r#" unit="{}""#, escape(v.unit))
+        };
+        let start = start_of(v, cfg)
+            .map(|s| format!(r#" start="{s}""#))
+            .unwrap_or_default();
+        let _ = writeln!(
+            x,
+            r#"    <{tag} name="{}" valueReference="{}" description="{}" causality="{causality}" variability="{variability}"{unit}{start}/>"#,
+            escape(v.name),
+            v.vr,
+            escape(v.description)
+        );
+    }
+    let _ = writeln!(x, "  </ModelVariables>\n  <ModelStructure>");
+    for vr in &outputs {
+        let _ = writeln!(x, r#"    <Output valueReference="{vr}"/>"#);
+    }
+    for vr in &outputs {
+        let _ = writeln!(x, r#"    <InitialUnknown valueReference="{vr}"/>"#);
+    }
+    let _ = writeln!(x, "  </ModelStructure>\n</fmiModelDescription>");
+    x
+}
+
+/// The model description of an FMU for `cfg`, whose config text gave `guid`.
+pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
+    let mut x = String::new();
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="hoistsim" guid="{guid}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
+        escape(&format!(
+            "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
+            cfg.description,
+            cfg.model.rope.name()
+        )),
+        crate::provenance::VERSION,
+        escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
+    );
+    let _ = writeln!(
+        x,
+        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#,
+        super::MODEL_IDENTIFIER
+    );
+    units_categories_experiment(&mut x, cfg);
+    let _ = writeln!(x, "  <ModelVariables>");
     let mut outputs = Vec::new();
     for (i, v) in VARIABLES.iter().enumerate() {
-        let fault = match v.binding {
-            Binding::Fault(f) => Some(super::instance::fault_start(f)),
-            _ => None,
-        };
-        let (causality, variability) = match (v.causality, v.kind) {
-            // A fault input is a step change, held until the next one.
-            (Causality::Input, Kind::Real) if fault.is_some() => ("input", "discrete"),
-            (Causality::Input, Kind::Real) => ("input", "continuous"),
-            (Causality::Input, _) => ("input", "discrete"),
-            (Causality::Parameter, _) => ("parameter", "fixed"),
-            (Causality::Output, Kind::Real) => ("output", "continuous"),
-            (Causality::Output, _) | (Causality::DiscreteOutput, _) => ("output", "discrete"),
-        };
+        let (causality, variability) = causality_variability(v);
         if causality == "output" {
             outputs.push(i + 1);
         }
@@ -102,20 +192,9 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
             x.push_str(r#" initial="exact""#);
         }
         x.push('>');
-        let start = match v.kind {
-            Kind::Real if fault.is_some() => fault.map(|s| format!(r#" start="{}""#, real(s))),
-            Kind::Boolean if fault.is_some() => fault.map(|s| format!(r#" start="{}""#, s != 0.0)),
-            Kind::Real => defaults
-                .iter()
-                .find(|(n, _)| *n == v.name)
-                .map(|(_, s)| format!(r#" start="{}""#, real(*s))),
-            Kind::Boolean => bool_defaults
-                .iter()
-                .find(|(n, _)| *n == v.name)
-                .map(|(_, s)| format!(r#" start="{s}""#)),
-            Kind::Integer => None,
-        }
-        .unwrap_or_default();
+        let start = start_of(v, cfg)
+            .map(|s| format!(r#" start="{s}""#))
+            .unwrap_or_default();
         let unit = if v.unit.is_empty() {
             String::new()
         } else {

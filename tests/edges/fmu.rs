@@ -82,6 +82,19 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     // The fault inputs, driven by FMPy as inputs.
     let out = script(py, "tools/fmu_check.py", &[&"faults", &lumped]);
     assert!(out.contains("faults ok"), "{out}");
+    // FMI 3.0 beside 2.0: the same plant through the other standard.
+    let fmu3 = dir.path().join("lumped3.fmu");
+    let said = succeeds(
+        hoistsim()
+            .arg("fmu")
+            .arg(&cfg_path)
+            .args(["--fmi-version", "3", "--out"])
+            .arg(&fmu3),
+        "hoistsim fmu --fmi-version 3",
+    );
+    assert!(said.contains("FMI 3.0 co-simulation"), "{said}");
+    let out = script(py, "tools/fmu_check.py", &[&"fmi3", &lumped, &fmu3]);
+    assert!(out.contains("fmi3 ok"), "{out}");
 }
 
 /// The portable FMU (tools/fmu-portable): its Linux library asks for no glibc symbol newer
