@@ -102,7 +102,7 @@ pub(crate) struct Group<'a> {
     pub(crate) rows: &'a [Vec<f64>],
 }
 
-/// One raw CAN frame of a bus-logging group ([`write`]).
+/// One raw CAN frame of a bus-logging group (see [`write()`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BusFrame {
     /// Time since the measurement's start, s.

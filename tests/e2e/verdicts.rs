@@ -98,11 +98,19 @@ fn a_run_stalled_at_1_s(duration_s: &str) -> (Child, std::sync::mpsc::Receiver<S
         .spawn()
         .unwrap();
     let log = logs(&mut p);
-    until_logged(&log, |l| l.contains("t=   1."));
+    // The once-a-second status line at or past t = 1 s (on a loaded host the line can come
+    // at 0.99 s and next at 2.03 s: a match on "t=   1." would miss it).
+    until_logged(&log, |l| status_time_s(l).is_some_and(|t| t >= 1.0));
     signal(&p, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(300)); // the stall being made, not a wait
     signal(&p, libc::SIGCONT);
     (p, log)
+}
+
+/// The plant time of a status line (`t=   2.03s ...`), if it is one.
+fn status_time_s(line: &str) -> Option<f64> {
+    let rest = line.split(" t=").nth(1)?;
+    rest.trim_start().split('s').next()?.trim().parse().ok()
 }
 
 /// The stalls the verdict counts ("timing invalid: N stall(s)"); 0 when it names none. At
@@ -125,7 +133,9 @@ fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
     assert!(out.contains("interrupted by SIGTERM"), "{out}");
     assert!(stalls_reported(&out) >= 1, "{out}");
 
-    let (p, _log) = a_run_stalled_at_1_s("3");
+    // Long enough that the stall comes before the end even when the host delays the status
+    // line by a second.
+    let (p, _log) = a_run_stalled_at_1_s("6");
     let (code, out) = stdout_of(p);
     assert_eq!(code, Some(4), "{out}");
     assert!(out.contains("verdict: INCONCLUSIVE"), "{out}");

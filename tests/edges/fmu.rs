@@ -32,9 +32,9 @@ fn script(py: &str, tool: &str, args: &[&dyn AsRef<std::ffi::OsStr>]) -> String 
 }
 
 #[test]
-#[ignore = "needs FMPy and numpy (requirements.txt): tools/test runs it"]
+#[ignore = "needs FMPy, numpy and fmu-manipulation-toolbox (requirements.txt): tools/test runs it"]
 fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls() {
-    let py = python_with(&["fmpy", "numpy"]);
+    let py = python_with(&["fmpy", "numpy", "fmu_manipulation_toolbox"]);
     let dir = tempfile::tempdir().unwrap();
     let cfg_path = repo("config/paper-case2-damped.toml");
     let check = dir.path().join("check.txt");
@@ -95,6 +95,27 @@ fn fmpy_validates_the_fmu_it_holds_the_static_equilibrium_and_refuses_bad_calls(
     assert!(said.contains("FMI 3.0 co-simulation"), "{said}");
     let out = script(py, "tools/fmu_check.py", &[&"fmi3", &lumped, &fmu3]);
     assert!(out.contains("fmi3 ok"), "{out}");
+    // fmu-manipulation-toolbox's conformity and semantic checks, both versions.
+    let fmutool = Path::new(py).with_file_name("fmutool");
+    for (f, v) in [(&lumped, "2"), (&fmu3, "3")] {
+        let o = Command::new(&fmutool)
+            .arg("-input")
+            .arg(f)
+            .arg("-check")
+            .output()
+            .expect("fmutool (pip install fmu-manipulation-toolbox, requirements.txt)");
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            o.status.success()
+                && text.contains(&format!("No semantic error against the FMI-{v} standard"))
+                && !text.contains("ERROR"),
+            "fmutool -check, FMI {v}: {text}"
+        );
+    }
 }
 
 /// The portable FMU (tools/fmu-portable): its Linux library asks for no glibc symbol newer
@@ -203,6 +224,132 @@ fn a_portable_fmu_loads_on_old_glibc_and_on_windows_and_steps_the_same() {
         a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
         b.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
         "linux64 {on_linux} vs win64 {on_windows}"
+    );
+}
+
+/// Where glibc is 2.31 (a Debian 11 root, tools/oldglibc-root; chroot), the portable FMU's
+/// Linux library loads and steps, with the same outputs as on this host, and the library of
+/// a plain `cargo build` does not (it asks for a newer glibc): the reason the portable build
+/// exists, shown on a real older glibc rather than read from symbol versions alone.
+#[test]
+#[ignore = "needs root (debootstrap, chroot), ziglang and cargo-zigbuild: tools/test runs it as root"]
+fn the_portable_fmu_loads_on_glibc_2_31_and_the_default_build_does_not() {
+    // SAFETY: geteuid has no preconditions.
+    assert!(
+        unsafe { libc::geteuid() } == 0,
+        "NOT RUN: this test builds and enters a chroot and needs root (tools/test as root)"
+    );
+    let py = python_with(&["ziglang"]);
+    let old_root = std::path::PathBuf::from(
+        succeeds(
+            &mut Command::new(repo("tools/oldglibc-root")),
+            "tools/oldglibc-root",
+        )
+        .trim(),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (portable, plain) = (d.join("portable.fmu"), d.join("plain.fmu"));
+    let cfg = repo("config/paper-case2-damped.toml");
+    succeeds(
+        Command::new(repo("tools/fmu-portable"))
+            .arg(&cfg)
+            .arg(&portable),
+        "tools/fmu-portable",
+    );
+    build_fmu(&cfg, &plain);
+    // Inside the old root: both FMUs unpacked, and the C importer built for glibc 2.17.
+    let inside = tempfile::Builder::new()
+        .prefix("hoistsim-fmu-")
+        .tempdir_in(old_root.join("tmp"))
+        .unwrap();
+    let rel = |p: &Path| Path::new("/").join(p.strip_prefix(&old_root).unwrap());
+    for (fmu, to) in [(&portable, "portable"), (&plain, "plain")] {
+        succeeds(
+            Command::new(py)
+                .args([
+                    "-c",
+                    "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])",
+                ])
+                .arg(fmu)
+                .arg(inside.path().join(to)),
+            "unzip the FMU",
+        );
+    }
+    let exe = inside.path().join("check");
+    succeeds(
+        Command::new(py)
+            .args([
+                "-m",
+                "ziglang",
+                "cc",
+                "-O1",
+                "-target",
+                "x86_64-linux-gnu.2.17",
+            ])
+            .arg(repo("tools/fmu_native_check.c"))
+            .args(["-ldl", "-o"])
+            .arg(&exe),
+        "zig cc (glibc 2.17)",
+    );
+    let guid = |to: &str| {
+        let md =
+            std::fs::read_to_string(inside.path().join(to).join("modelDescription.xml")).unwrap();
+        md.split("guid=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .unwrap()
+            .to_string()
+    };
+    let run = |to: &str| {
+        Command::new("chroot")
+            .arg(&old_root)
+            .arg(rel(&exe))
+            .arg(rel(&inside
+                .path()
+                .join(to)
+                .join("binaries/linux64/hoistsim.so")))
+            .arg(guid(to))
+            .arg(format!(
+                "file://{}",
+                rel(&inside.path().join(to).join("resources")).display()
+            ))
+            .output()
+            .unwrap()
+    };
+    let libc_version = Command::new("chroot")
+        .arg(&old_root)
+        .args(["ldd", "--version"])
+        .output()
+        .unwrap();
+    let libc_version = String::from_utf8_lossy(&libc_version.stdout).to_string();
+    assert!(libc_version.contains("2.31"), "{libc_version}");
+    let ok = run("portable");
+    let said = String::from_utf8_lossy(&ok.stdout).to_string();
+    assert!(
+        ok.status.success(),
+        "the portable library on glibc 2.31: {said}"
+    );
+    let host = succeeds(
+        Command::new(&exe)
+            .arg(inside.path().join("portable/binaries/linux64/hoistsim.so"))
+            .arg(guid("portable"))
+            .arg(format!(
+                "file://{}",
+                inside.path().join("portable/resources").display()
+            )),
+        "the same importer on this host",
+    );
+    assert_eq!(
+        said.trim(),
+        host.trim(),
+        "the same outputs on glibc 2.31 and here"
+    );
+    let refused = run("plain");
+    let why = String::from_utf8_lossy(&refused.stdout).to_string();
+    assert!(
+        !refused.status.success() && why.contains("GLIBC_2.3"),
+        "the default build should not load on glibc 2.31: {why}"
     );
 }
 
