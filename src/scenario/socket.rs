@@ -65,12 +65,16 @@ fn refuse(path: &Path, why: impl std::fmt::Display) -> std::io::Error {
 }
 
 /// Make sure `dir` is a directory of ours that nobody else can enter: create it 0700, or
-/// accept an existing one only if it is ours (its mode is then set to 0700).
+/// accept an existing one only if it is ours (its mode is then set to 0700). Created first
+/// and checked after: two plants starting at once both succeed (one creates it, the other
+/// finds it), where a check before the create let the second fail with "File exists".
 fn private_dir(dir: &Path) -> std::io::Result<()> {
+    match std::fs::DirBuilder::new().mode(0o700).create(dir) {
+        Ok(()) => return Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => return Err(e),
+    }
     match std::fs::symlink_metadata(dir) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::DirBuilder::new().mode(0o700).create(dir)
-        }
         Err(e) => Err(e),
         Ok(m) => {
             if !m.is_dir() {
@@ -499,4 +503,30 @@ pub fn live_sockets_in(dir: &Path) -> Vec<(u32, PathBuf)> {
         .collect();
     v.sort();
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Plants starting at once all get the private directory (one makes it, the others find
+    /// it theirs); a file in its place is still refused.
+    #[test]
+    fn plants_starting_at_once_all_get_the_private_directory() {
+        let base = tempfile::tempdir().unwrap();
+        let dir = base.path().join("hoistsim");
+        let results: Vec<std::io::Result<()>> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..8).map(|_| s.spawn(|| private_dir(&dir))).collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for r in results {
+            r.unwrap();
+        }
+        let mode = std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o700);
+        private_dir(&dir).unwrap();
+        let file = base.path().join("not-a-dir");
+        std::fs::write(&file, "x").unwrap();
+        assert!(private_dir(&file).is_err());
+    }
 }
