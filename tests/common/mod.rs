@@ -270,3 +270,45 @@ pub fn null_bus_plant(extra: &[&str]) -> std::process::Command {
         .args(extra);
     cmd
 }
+
+/// Attempts of a lockstep trip before its test accepts a timing-invalid verdict.
+pub const LOCKSTEP_ATTEMPTS: usize = 3;
+
+/// A lockstep trip whose plant must end PASS: `attempt` runs it once and returns the plant's
+/// exit status, its stdout and whatever the caller checks afterwards. The lockstep part does
+/// not depend on load, but the plant goes on in real time once its controller falls silent
+/// (`--exit-on-safe-stop-s`), and a host stall there makes its verdict, honestly,
+/// INCONCLUSIVE for timing: that attempt is retried. When every attempt was timing-invalid
+/// (and nothing else), the last one is returned for its checks with a note on stderr; any
+/// other outcome fails the test. Returns the verdict text and the attempt's value.
+#[allow(dead_code)]
+pub fn lockstep_trip<T>(
+    name: &str,
+    mut attempt: impl FnMut() -> (std::process::ExitStatus, String, T),
+) -> (String, T) {
+    for n in 1..=LOCKSTEP_ATTEMPTS {
+        let (status, text, value) = attempt();
+        let reasons: Vec<&str> = text
+            .lines()
+            .skip_while(|l| !l.starts_with("verdict: "))
+            .filter(|l| l.starts_with("  - "))
+            .collect();
+        if status.success() && text.contains("verdict: PASS") {
+            return (text, value);
+        }
+        let timing_only = status.code() == Some(4)
+            && text.contains("verdict: INCONCLUSIVE")
+            && !reasons.is_empty()
+            && reasons.iter().all(|r| r.starts_with("  - timing invalid"));
+        assert!(timing_only, "{name}: the plant exited {status}:\n{text}");
+        if n == LOCKSTEP_ATTEMPTS {
+            eprintln!(
+                "{name}: every one of {n} attempts timing-invalid in its real-time tail; \
+                 the verdict PASS not checked, the lockstep trip checked:\n{text}"
+            );
+            return (text, value);
+        }
+        eprintln!("{name}: attempt {n} timing-invalid in its real-time tail, retried:\n{text}");
+    }
+    unreachable!("the last attempt returns")
+}

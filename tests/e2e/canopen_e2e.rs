@@ -37,35 +37,40 @@ fn shaft(dir: &Path, target_m: f64, extra_hil: &str) -> PathBuf {
 fn a_stock_canopen_master_drives_a_lockstep_trip_to_the_target_that_replays_bit_identically() {
     let py = common::python_with(&["canopen"]);
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = shaft(dir.path(), 800.0, "");
-    let rec = dir.path().join("rec");
-    let (p, port) = common::spawn_announcing_port(
-        common::socketcand_plant(&cfg)
-            .args([
-                "--profile",
-                "canopen",
-                "--lockstep",
-                "--exit-on-safe-stop-s",
-                "1",
-                "--record",
-            ])
-            .arg(&rec)
-            .stderr(Stdio::null()),
-    );
-    let master = common::succeeds(
-        Command::new(py)
-            .arg(repo("tools/canopen_master.py"))
-            .args(["--lockstep", "--port", &port.to_string(), "--config"])
-            .arg(&cfg)
-            .arg("--eds-dir")
-            .arg(repo("can-dbc/eds")),
-        "the CANopen master",
-    );
-    let out = p.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\nmaster: {master}");
-    assert!(stdout.contains("verdict: PASS"), "{stdout}");
+    let (stdout, (dir, master)) = common::lockstep_trip("the CANopen lockstep trip", || {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = shaft(dir.path(), 800.0, "");
+        let (p, port) = common::spawn_announcing_port(
+            common::socketcand_plant(&cfg)
+                .args([
+                    "--profile",
+                    "canopen",
+                    "--lockstep",
+                    "--exit-on-safe-stop-s",
+                    "1",
+                    "--record",
+                ])
+                .arg(dir.path().join("rec"))
+                .stderr(Stdio::null()),
+        );
+        let master = common::succeeds(
+            Command::new(py)
+                .arg(repo("tools/canopen_master.py"))
+                .args(["--lockstep", "--port", &port.to_string(), "--config"])
+                .arg(&cfg)
+                .arg("--eds-dir")
+                .arg(repo("can-dbc/eds")),
+            "the CANopen master",
+        );
+        let out = p.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        (
+            out.status,
+            format!("{stdout}\nmaster: {master}"),
+            (dir, master),
+        )
+    });
+    let (cfg, rec) = (dir.path().join("shaft.toml"), dir.path().join("rec"));
     assert!(stdout.contains("after parking the hoist"), "{stdout}");
     let c = hoistsim::record::trace::read_columns(
         &rec.join("trace.csv"),

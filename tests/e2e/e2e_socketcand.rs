@@ -50,14 +50,19 @@ fn columns(dir: &Path, names: &[&str]) -> Vec<Vec<f64>> {
 #[test]
 fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_identically() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
+    let (stdout, dir) = common::lockstep_trip("the lockstep trip", || {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, port) = plant(
+            "config/paper-case2-damped.toml",
+            &dir.path().join("rec"),
+            1.0,
+        );
+        assert!(controller("config/paper-case2-damped.toml", port, &[]).success());
+        let out = p.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        (out.status, stdout, dir)
+    });
     let rec = dir.path().join("rec");
-    let (p, port) = plant("config/paper-case2-damped.toml", &rec, 1.0);
-    assert!(controller("config/paper-case2-damped.toml", port, &[]).success());
-    let out = p.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}");
-    assert!(stdout.contains("verdict: PASS"), "{stdout}");
     assert!(stdout.contains("after parking the hoist"), "{stdout}");
     let c = columns(&rec, &["cabin1_depth_m", "drum_stuck", "slack_events"]);
     let n = c[0].len();

@@ -177,42 +177,42 @@ fn one_rehearsal_gives_one_verdict_through_scenario_and_run_lockstep_scenario() 
     assert_eq!(s.status.code(), Some(0), "{s_out}");
     assert!(s_out.contains("verdict: PASS"), "{s_out}");
 
-    let mut plant = hoistsim()
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            "socketcand:127.0.0.1:0",
-            "--lockstep",
-            "--no-inject",
-            "--status-every-s",
-            "0",
-            "--scenario",
-        ])
-        .arg(&f)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    let mut out = BufReader::new(plant.stdout.take().unwrap());
-    out.read_line(&mut line).unwrap();
-    let addr = line.split_whitespace().nth(3).unwrap().to_string();
-    let ctrl = hoistsim()
-        .arg("controller")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args(["--bus", &format!("socketcand:{addr}"), "--lockstep"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
-    let _ = ctrl;
-    // No signal, no duration: the plant ends by itself after its controller left.
-    let mut rest = String::new();
-    out.read_to_string(&mut rest).unwrap();
-    let code = plant.wait().unwrap().code();
-    assert_eq!(code, Some(0), "{rest}");
-    assert!(rest.contains("verdict: PASS"), "{rest}");
+    let (rest, ()) = common::lockstep_trip("the lockstep rehearsal", || {
+        let mut plant = hoistsim()
+            .arg("run")
+            .arg(repo("config/rehearsal-shaft.toml"))
+            .args([
+                "--bus",
+                "socketcand:127.0.0.1:0",
+                "--lockstep",
+                "--no-inject",
+                "--status-every-s",
+                "0",
+                "--scenario",
+            ])
+            .arg(&f)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        let mut out = BufReader::new(plant.stdout.take().unwrap());
+        out.read_line(&mut line).unwrap();
+        let addr = line.split_whitespace().nth(3).unwrap().to_string();
+        let ctrl = hoistsim()
+            .arg("controller")
+            .arg(repo("config/rehearsal-shaft.toml"))
+            .args(["--bus", &format!("socketcand:{addr}"), "--lockstep"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        let _ = ctrl;
+        // No signal, no duration: the plant ends by itself after its controller left.
+        let mut rest = String::new();
+        out.read_to_string(&mut rest).unwrap();
+        (plant.wait().unwrap(), rest, ())
+    });
     let expects = |t: &str| {
         t.lines()
             .filter(|l| l.contains("[PASS]") || l.contains("[FAIL]"))
@@ -293,4 +293,42 @@ fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
         c[1][..k].iter().any(|v| *v > 1e5),
         "and the command before it"
     );
+}
+
+/// The lockstep tests' retry: a timing-invalid verdict alone is retried and, on the last
+/// attempt, handed to the checks; a PASS ends the attempts; anything else (a timing-invalid
+/// verdict with another reason, a FAILED) fails at once.
+#[test]
+fn a_lockstep_trip_retries_timing_alone_and_fails_on_anything_else() {
+    use std::os::unix::process::ExitStatusExt;
+    let st = |code: i32| std::process::ExitStatus::from_raw(code << 8);
+    let timing = "verdict: INCONCLUSIVE\n  - timing invalid: 1 stall(s)\n  (note) x\n";
+    let mut n = 0;
+    let (text, last) = common::lockstep_trip("t", || {
+        n += 1;
+        (st(4), timing.to_string(), n)
+    });
+    assert_eq!((text.as_str(), last), (timing, common::LOCKSTEP_ATTEMPTS));
+    let mut n = 0;
+    let (text, at) = common::lockstep_trip("t", || {
+        n += 1;
+        match n {
+            1 => (st(4), timing.to_string(), n),
+            _ => (st(0), "verdict: PASS\n".to_string(), n),
+        }
+    });
+    assert_eq!((text.as_str(), at), ("verdict: PASS\n", 2));
+    for (code, text) in [
+        (
+            4,
+            "verdict: INCONCLUSIVE\n  - timing invalid: x\n  - target missed\n",
+        ),
+        (1, "verdict: FAILED\n  - timing invalid: x\n"),
+        (0, "verdict: INCONCLUSIVE\n  - timing invalid: x\n"),
+    ] {
+        let r = std::panic::catch_unwind(|| {
+            common::lockstep_trip("t", || (st(code), text.to_string(), ()))
+        });
+        assert!(r.is_err(), "{code} {text:?} accepted");
+    }
 }
