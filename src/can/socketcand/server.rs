@@ -983,6 +983,15 @@ async fn client(
                 if (phase == Phase::Raw || !subs.is_empty()) && sub.is_none() {
                     sub = Some(bcast.subscribe());
                 }
+                // Counted before the replies go out: a client that has its answer sees the
+                // error in the statistics too (counted after, a fast reader raced the count).
+                if errors > 0 {
+                    st.protocol_errors.fetch_add(errors, Ordering::Relaxed);
+                    if last_error_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+                        tracing::warn!(client = slot + 1, errors, "socketcand: malformed or unexpected messages ignored");
+                        last_error_log = Some(Instant::now());
+                    }
+                }
                 for r in replies {
                     match tokio::time::timeout(STALL_TIMEOUT, wr.write_all(r)).await {
                         Ok(Ok(())) => {}
@@ -991,13 +1000,6 @@ async fn client(
                             st.slow_clients_dropped.fetch_add(1, Ordering::Relaxed);
                             return "stalled: dropped";
                         }
-                    }
-                }
-                if errors > 0 {
-                    st.protocol_errors.fetch_add(errors, Ordering::Relaxed);
-                    if last_error_log.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-                        tracing::warn!(client = slot + 1, errors, "socketcand: malformed or unexpected messages ignored");
-                        last_error_log = Some(Instant::now());
                     }
                 }
                 // Every byte read is paid for, garbage too: a flood of junk is slowed as well.
