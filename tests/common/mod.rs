@@ -274,37 +274,61 @@ pub fn null_bus_plant(extra: &[&str]) -> std::process::Command {
 /// Attempts of a lockstep trip before its test accepts a timing-invalid verdict.
 pub const LOCKSTEP_ATTEMPTS: usize = 3;
 
-/// A lockstep trip whose plant must end PASS: `attempt` runs it once and returns the plant's
-/// exit status, its stdout and whatever the caller checks afterwards. The lockstep part does
-/// not depend on load, but the plant goes on in real time once its controller falls silent
-/// (`--exit-on-safe-stop-s`), and a host stall there makes its verdict, honestly,
-/// INCONCLUSIVE for timing: that attempt is retried. When every attempt was timing-invalid
-/// (and nothing else), the last one is returned for its checks with a note on stderr; any
-/// other outcome fails the test. Returns the verdict text and the attempt's value.
+/// A lockstep trip whose plant must end PASS: [`lockstep_run`] expecting exit 0.
 #[allow(dead_code)]
 pub fn lockstep_trip<T>(
     name: &str,
+    attempt: impl FnMut() -> (std::process::ExitStatus, String, T),
+) -> (String, T) {
+    lockstep_run(name, 0, attempt)
+}
+
+/// A lockstep run whose plant must end with exit code `want` (0 PASS, 1 FAILED): `attempt`
+/// runs it once and returns the plant's exit status, its stdout and whatever the caller
+/// checks afterwards. The lockstep part does not depend on load, but the plant goes on in
+/// real time once its controller falls silent (`--exit-on-safe-stop-s`), and a host stall
+/// there makes its verdict, honestly, INCONCLUSIVE for timing (which outranks FAILED): that
+/// attempt is retried. When every attempt was timing-invalid, the last one is returned for
+/// the caller's checks with a note on stderr; any other outcome fails the test. Returns the
+/// verdict text and the attempt's value.
+#[allow(dead_code)]
+pub fn lockstep_run<T>(
+    name: &str,
+    want: i32,
     mut attempt: impl FnMut() -> (std::process::ExitStatus, String, T),
 ) -> (String, T) {
+    let verdict = match want {
+        0 => "verdict: PASS",
+        1 => "verdict: FAILED",
+        _ => panic!("lockstep_run expects exit 0 or 1"),
+    };
     for n in 1..=LOCKSTEP_ATTEMPTS {
         let (status, text, value) = attempt();
-        let reasons: Vec<&str> = text
+        if status.code() == Some(want) && text.contains(verdict) {
+            return (text, value);
+        }
+        let timing = status.code() == Some(4)
+            && text.contains("verdict: INCONCLUSIVE")
+            && text
+                .lines()
+                .skip_while(|l| !l.starts_with("verdict: "))
+                .any(|l| l.starts_with("  - timing invalid"));
+        // PASS wanted: timing must be the only reason (anything else fails the trip). FAILED
+        // wanted: the reason the test is about stands beside the timing, and is checked by
+        // the caller on the verdict text.
+        let only_timing = text
             .lines()
             .skip_while(|l| !l.starts_with("verdict: "))
             .filter(|l| l.starts_with("  - "))
-            .collect();
-        if status.success() && text.contains("verdict: PASS") {
-            return (text, value);
-        }
-        let timing_only = status.code() == Some(4)
-            && text.contains("verdict: INCONCLUSIVE")
-            && !reasons.is_empty()
-            && reasons.iter().all(|r| r.starts_with("  - timing invalid"));
-        assert!(timing_only, "{name}: the plant exited {status}:\n{text}");
+            .all(|r| r.starts_with("  - timing invalid"));
+        assert!(
+            timing && (want != 0 || only_timing),
+            "{name}: the plant exited {status}:\n{text}"
+        );
         if n == LOCKSTEP_ATTEMPTS {
             eprintln!(
                 "{name}: every one of {n} attempts timing-invalid in its real-time tail; \
-                 the verdict PASS not checked, the lockstep trip checked:\n{text}"
+                 its {verdict} not checked, the lockstep part checked:\n{text}"
             );
             return (text, value);
         }

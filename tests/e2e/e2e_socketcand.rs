@@ -7,11 +7,6 @@ use common::repo;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
-/// The two end-to-end tests each run a plant and a controller process in lockstep; run in
-/// parallel on a 2-core machine they starve each other past the plant's lockstep-silence
-/// watchdog (0.5 s of wall-clock silence). One at a time.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_hoistsim")
 }
@@ -49,7 +44,7 @@ fn columns(dir: &Path, names: &[&str]) -> Vec<Vec<f64>> {
 
 #[test]
 fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_identically() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = crate::one_at_a_time();
     let (stdout, dir) = common::lockstep_trip("the lockstep trip", || {
         let dir = tempfile::tempdir().unwrap();
         let (p, port) = plant(
@@ -88,22 +83,28 @@ fn lockstep_trip_between_two_processes_stops_at_the_target_and_replays_bit_ident
 
 #[test]
 fn controller_silence_trips_the_watchdog_and_the_safety_brake_stops_the_cabin_without_slack() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
+    let _one = crate::one_at_a_time();
+    // A watchdog trip at full speed is a failed run: exit code 1 and the reason (the stop
+    // after it runs in real time: a host stall there makes the run INCONCLUSIVE, retried).
+    let (table, dir) = common::lockstep_run("the controller's silence", 1, || {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, port) = plant(
+            "config/paper-case2-damped.toml",
+            &dir.path().join("rec"),
+            3.0,
+        );
+        // Full speed (cruise) at 40 s, then the controller dies without a word.
+        let st = controller(
+            "config/paper-case2-damped.toml",
+            port,
+            &["--die-after-commands", "40000"],
+        );
+        assert_eq!(st.code(), Some(3));
+        let out = p.wait_with_output().unwrap();
+        let table = String::from_utf8_lossy(&out.stdout).into_owned();
+        (out.status, table, dir)
+    });
     let rec = dir.path().join("rec");
-    let (p, port) = plant("config/paper-case2-damped.toml", &rec, 3.0);
-    // Full speed (cruise) at 40 s, then the controller dies without a word.
-    let st = controller(
-        "config/paper-case2-damped.toml",
-        port,
-        &["--die-after-commands", "40000"],
-    );
-    assert_eq!(st.code(), Some(3));
-    let out = p.wait_with_output().unwrap();
-    // A watchdog trip at full speed is a failed run: exit code 1 and the reason.
-    assert_eq!(out.status.code(), Some(1));
-    let table = String::from_utf8_lossy(&out.stdout);
-    assert!(table.contains("verdict: FAILED"), "{table}");
     assert!(
         table
             .lines()

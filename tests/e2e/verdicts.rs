@@ -61,6 +61,7 @@ fn signal(child: &Child, sig: i32) {
 
 #[test]
 fn an_interrupted_real_time_run_is_interrupted_never_a_pass_and_its_recording_replays() {
+    let _one = crate::one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let rec = d.path().join("rec");
     let mut p = common::null_bus_plant(&["--duration-s", "60", "--record"])
@@ -125,6 +126,7 @@ fn stalls_reported(out: &str) -> u64 {
 
 #[test]
 fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
+    let _one = crate::one_at_a_time();
     let (p, log) = a_run_stalled_at_1_s("60");
     until_logged(&log, |l| l.contains("the loop stalled"));
     signal(&p, libc::SIGTERM);
@@ -144,6 +146,7 @@ fn sigterm_is_an_interruption_too_and_a_host_stall_makes_a_run_inconclusive() {
 
 #[test]
 fn ctrl_c_on_the_whole_demo_is_interrupted_and_blames_no_one() {
+    let _one = crate::one_at_a_time();
     use std::os::unix::process::CommandExt;
     let d = tempfile::tempdir().unwrap();
     let mut p = hoistsim()
@@ -171,6 +174,7 @@ fn ctrl_c_on_the_whole_demo_is_interrupted_and_blames_no_one() {
 /// by itself once its controller has left.
 #[test]
 fn one_rehearsal_gives_one_verdict_through_scenario_and_run_lockstep_scenario() {
+    let _one = crate::one_at_a_time();
     let f = repo("config/scenarios/estop-full-speed-up.toml");
     let s = hoistsim().arg("scenario").arg(&f).output().unwrap();
     let s_out = String::from_utf8_lossy(&s.stdout);
@@ -227,6 +231,7 @@ fn one_rehearsal_gives_one_verdict_through_scenario_and_run_lockstep_scenario() 
 /// (it once sent the 3 MN m limit for 80 s); the trace shows what it commanded.
 #[test]
 fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
+    let _one = crate::one_at_a_time();
     use hoistsim::can::dbc::{DriveCommand, Message};
     let d = tempfile::tempdir().unwrap();
     let rec = d.path().join("rec");
@@ -297,7 +302,8 @@ fn the_reference_controller_stops_driving_once_the_plant_is_safe() {
 
 /// The lockstep tests' retry: a timing-invalid verdict alone is retried and, on the last
 /// attempt, handed to the checks; a PASS ends the attempts; anything else (a timing-invalid
-/// verdict with another reason, a FAILED) fails at once.
+/// verdict with another reason, a FAILED) fails at once. Where FAILED is wanted, a timing-
+/// invalid verdict beside the failure is retried.
 #[test]
 fn a_lockstep_trip_retries_timing_alone_and_fails_on_anything_else() {
     use std::os::unix::process::ExitStatusExt;
@@ -331,4 +337,21 @@ fn a_lockstep_trip_retries_timing_alone_and_fails_on_anything_else() {
         });
         assert!(r.is_err(), "{code} {text:?} accepted");
     }
+    // FAILED wanted: the failure beside the timing is retried (INCONCLUSIVE outranks it);
+    // a FAILED ends the attempts; a PASS is no FAILED.
+    let both =
+        "verdict: INCONCLUSIVE\n  - timing invalid: x\n  - SafeState at t = 40.0 s: watchdog\n";
+    let mut n = 0;
+    let (text, at) = common::lockstep_run("t", 1, || {
+        n += 1;
+        match n {
+            1 => (st(4), both.to_string(), n),
+            _ => (st(1), "verdict: FAILED\n  - SafeState\n".to_string(), n),
+        }
+    });
+    assert_eq!((text.as_str(), at), ("verdict: FAILED\n  - SafeState\n", 2));
+    let r = std::panic::catch_unwind(|| {
+        common::lockstep_run("t", 1, || (st(0), "verdict: PASS\n".to_string(), ()))
+    });
+    assert!(r.is_err(), "a PASS accepted where FAILED is wanted");
 }
