@@ -1,7 +1,8 @@
 //! `hoistsim check`: the derived quantities of a configuration, as a hoist engineer reads them.
 
 use crate::analysis::closed_form::{massless_frequency_rad_s, tip_mass_frequency_rad_s};
-use crate::config::Config;
+use crate::config::{Config, SupervisionProfile};
+use crate::model::compliance::{source, Standing};
 use std::fmt::Write;
 
 /// `hoistsim check CONFIG`.
@@ -9,13 +10,98 @@ use std::fmt::Write;
 pub struct Args {
     /// Config file (TOML).
     pub(crate) config: std::path::PathBuf,
+    /// Report compliance with this supervision profile instead of the config's own
+    /// `supervision.profile` (its defaults then apply where the config sets nothing):
+    /// paper, quebec, new-brunswick, california, west-virginia.
+    #[arg(long, value_name = "NAME", value_parser = parse_profile)]
+    pub(crate) profile: Option<SupervisionProfile>,
 }
 
-/// Validate a config and print its derived quantities.
+fn parse_profile(name: &str) -> Result<SupervisionProfile, String> {
+    SupervisionProfile::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = SupervisionProfile::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "no supervision profile {name:?}: one of {}",
+            names.join(", ")
+        )
+    })
+}
+
+/// Validate a config and print its derived quantities and its compliance with its
+/// supervision profile: FAILED (exit 1) when a rule of the profile is not met.
 pub fn exec(a: Args) -> super::Result<super::Ended> {
-    let cfg = super::load(&a.config, None)?;
+    let mut cfg = super::load(&a.config, None)?;
+    if let Some(profile) = a.profile {
+        cfg.supervision.profile = profile;
+        // The profile's defaults change the thresholds: the physics checks again.
+        crate::model::check_config(&cfg).map_err(|source| super::Error::Config {
+            path: format!(
+                "{} with supervision.profile = {:?}",
+                a.config.display(),
+                profile.name()
+            ),
+            source,
+        })?;
+    }
     print!("{}", report(&cfg));
-    Ok(super::Ended::Pass)
+    let p = crate::model::params(&cfg);
+    let (text, not_met) = compliance(&cfg, &p);
+    print!("{text}");
+    Ok(if not_met > 0 {
+        super::Ended::Failed
+    } else {
+        super::Ended::Pass
+    })
+}
+
+/// The compliance section: every rule of the profile, line by line (rule, required,
+/// actual), and how many are not met.
+pub(crate) fn compliance(cfg: &Config, p: &crate::plant::Params) -> (String, usize) {
+    let profile = cfg.supervision.profile;
+    let mut s = String::new();
+    let w = &mut s;
+    let Some(src) = source(profile) else {
+        let others: Vec<&str> = SupervisionProfile::ALL[1..]
+            .iter()
+            .map(|p| p.name())
+            .collect();
+        let _ = writeln!(
+            w,
+            "\nSupervision profile: paper (the paper's case values, no jurisdiction's rules; \
+             supervision.profile or `check --profile` selects one of {})",
+            others.join(", ")
+        );
+        return (s, 0);
+    };
+    let _ = writeln!(w, "\nSupervision profile: {}", profile.name());
+    let _ = writeln!(w, "  {}", src.title);
+    let _ = writeln!(w, "  {}", src.url);
+    let _ = writeln!(w, "  scope: {}", src.scope);
+    let findings = crate::model::compliance::findings(cfg, p);
+    for f in &findings {
+        let _ = writeln!(w, "  [{}] {}: {}", f.standing.label(), f.section, f.rule);
+        let _ = writeln!(
+            w,
+            "      required {}; actual {} ({})",
+            f.required, f.actual, f.keys
+        );
+        if let Some(u) = f.unverified {
+            let _ = writeln!(w, "      UNVERIFIED in the rule's text: {u}");
+        }
+    }
+    let count = |st: Standing| findings.iter().filter(|f| f.standing == st).count();
+    let (met, not_met, na) = (
+        count(Standing::Met),
+        count(Standing::NotMet),
+        count(Standing::NotApplicable),
+    );
+    let _ = writeln!(
+        w,
+        "  compliance with {}: {} ({met} met, {not_met} not met, {na} not applicable)",
+        profile.name(),
+        if not_met == 0 { "MET" } else { "NOT MET" },
+    );
+    (s, not_met)
 }
 
 /// Render the report.
@@ -141,8 +227,8 @@ pub(crate) fn report(cfg: &Config) -> String {
         / p.static_tension_drum_n(0, p.l0_m[0])
             .max(p.static_tension_drum_n(1, p.l0_m[1]));
     if sf < 4.0 {
-        let _ = writeln!(w, "\nNOTE: static safety factor {sf:.2} is below the ~4-7 that mine-hoist codes require of winding ropes; \
-             the breaking strength may be per rope of a multi-rope hoist.");
+        let _ = writeln!(w, "\nNOTE: static safety factor {sf:.2} is below the 5-8 that mine-hoist codes require of new hoisting ropes \
+             (`check --profile california` or `west-virginia` reports the rule); the breaking strength may be per rope of a multi-rope hoist.");
     }
     let c = crate::model::cost::estimate(cfg);
     let _ = writeln!(w, "\nCost");

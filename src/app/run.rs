@@ -416,6 +416,17 @@ pub(crate) fn run(
             "watchdog in force"
         );
     }
+    {
+        let p = crate::model::params(cfg);
+        let sup =
+            crate::model::hoist::supervision(cfg, &p, crate::model::hoist::stop_depths_m(cfg, &p));
+        tracing::info!(
+            profile = cfg.supervision.profile.name(),
+            slack_tension_n = sup.slack_n,
+            overload_tension_n = sup.overload_n,
+            "supervision in force (hoistsim check CONFIG reports the profile's rules)"
+        );
+    }
     let spin_ns = o.spin_us * 1000;
     let driver = if o.lockstep {
         BusDriver::Lockstep { spin_ns }

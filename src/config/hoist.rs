@@ -161,10 +161,61 @@ pub enum TripAction {
     Report,
 }
 
+/// `supervision.profile`: whose rules the supervision defaults and `hoistsim check`'s
+/// compliance report follow (docs/supervision.md lists each rule with its section).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SupervisionProfile {
+    /// The paper's case values (no jurisdiction): the validation cases run with it.
+    #[default]
+    Paper,
+    /// Quebec, Regulation respecting occupational health and safety in mines (chapter S-2.1,
+    /// r. 14): load monitoring of automated hoists (s. 253.2), safety circuit (s. 233).
+    Quebec,
+    /// New Brunswick, General Regulation 96-105 (Underground Mine): hoist safety devices
+    /// (ss. 199, 200) and drum-hoist braking (s. 192).
+    NewBrunswick,
+    /// California Code of Regulations, Title 8, Mine Safety Orders, s. 7135: hoisting-rope
+    /// safety factors by rope length.
+    California,
+    /// West Virginia, 36 CSR 1 s. 35 (wire ropes in shaft and slope construction): minimum
+    /// rope strength at installation, the formula of 30 CFR 57.19021.
+    WestVirginia,
+}
+
+impl SupervisionProfile {
+    /// Every profile, in the order the docs list them.
+    pub const ALL: [SupervisionProfile; 5] = [
+        SupervisionProfile::Paper,
+        SupervisionProfile::Quebec,
+        SupervisionProfile::NewBrunswick,
+        SupervisionProfile::California,
+        SupervisionProfile::WestVirginia,
+    ];
+
+    /// Name as in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            SupervisionProfile::Paper => "paper",
+            SupervisionProfile::Quebec => "quebec",
+            SupervisionProfile::NewBrunswick => "new-brunswick",
+            SupervisionProfile::California => "california",
+            SupervisionProfile::WestVirginia => "west-virginia",
+        }
+    }
+
+    /// The profile called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
 /// `[supervision]`: the hoist protection functions and their per-site limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SupervisionConfig {
+    /// Whose rules the defaults follow and `hoistsim check` reports compliance with.
+    pub profile: SupervisionProfile,
     /// Overwind: a cabin shallower than its normal top stop minus this margin, m.
     pub overwind_margin_m: f64,
     /// Overwind limit as an absolute cabin depth for both cabins, m (overrides the margin).
@@ -214,6 +265,7 @@ pub struct SupervisionConfig {
 impl Default for SupervisionConfig {
     fn default() -> Self {
         Self {
+            profile: SupervisionProfile::Paper,
             overwind_margin_m: 1.0,
             overwind_depth_m: None,
             overwind_action: TripAction::Trip,

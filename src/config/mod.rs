@@ -16,7 +16,8 @@ use std::path::Path;
 
 pub use error::ConfigError;
 pub use hoist::{
-    ActuatorsConfig, BrakeModeKind, SensorsConfig, SupervisionConfig, TractionConfig, TripAction,
+    ActuatorsConfig, BrakeModeKind, SensorsConfig, SupervisionConfig, SupervisionProfile,
+    TractionConfig, TripAction,
 };
 
 /// The whole configuration file.

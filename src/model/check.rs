@@ -31,10 +31,7 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
             ),
         });
     }
-    let tension = [0, 1]
-        .iter()
-        .flat_map(|&b| [lo, hi].map(|l| p.static_tension_drum_n(b, l)))
-        .fold(0.0f64, f64::max);
+    let (least, tension) = super::hoist::static_tension_range_n(&p);
     if cfg.hoist_rope.breaking_strength_n <= tension {
         return Err(ConfigError::Invalid {
             key: "hoist_rope.breaking_strength_n",
@@ -68,10 +65,6 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
             ),
         });
     }
-    let least = [0, 1]
-        .iter()
-        .flat_map(|&b| [lo, hi].map(|l| p.static_tension_drum_n(b, l)))
-        .fold(f64::INFINITY, f64::min);
     if sup.slack_n >= least {
         return Err(ConfigError::Invalid {
             key: "supervision.slack_tension_n",

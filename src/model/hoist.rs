@@ -1,7 +1,7 @@
 //! The hoist layer's parameters from the configuration: actuators, traction, sensors and
 //! supervision limits, with the defaults that depend on the shaft derived here.
 
-use crate::config::{BrakeModeKind, Config, TripAction};
+use crate::config::{BrakeModeKind, Config, SupervisionProfile, TripAction};
 use crate::plant::hoist::actuator::{first_order_gain, ActuatorParams, BrakeMode};
 use crate::plant::hoist::sensors::SensorParams;
 use crate::plant::hoist::supervision::{Action, SupervisionParams};
@@ -166,6 +166,37 @@ pub(crate) fn action(a: TripAction) -> Action {
     }
 }
 
+/// The smallest and the largest static hoisting-rope tension at the wheel over the travel
+/// (both branches, at both ends of the shaft: cabin and tail rope there), N.
+pub(crate) fn static_tension_range_n(p: &Params) -> (f64, f64) {
+    let (lo, hi) = (p.min_branch_m, p.depth_m - p.min_branch_m);
+    [0, 1]
+        .iter()
+        .flat_map(|&b| [lo, hi].map(|l| p.static_tension_drum_n(b, l)))
+        .fold((f64::INFINITY, 0.0f64), |(a, z), t| (a.min(t), z.max(t)))
+}
+
+/// `supervision.slack_tension_n` when unset: Quebec's load monitoring (S-2.1 r. 14
+/// s. 253.2 (1)) opens the safety circuit below 60 % of the empty conveyance's weight; the
+/// paper profile and the others use 5 % of it.
+pub(crate) fn default_slack_n(cfg: &Config, p: &Params) -> f64 {
+    let weight = cfg.cabins.empty_mass_kg * p.g_m_s2;
+    match cfg.supervision.profile {
+        SupervisionProfile::Quebec => 0.6 * weight,
+        _ => 0.05 * weight,
+    }
+}
+
+/// `supervision.overload_tension_n` when unset: Quebec (s. 253.2 (2)) opens the safety
+/// circuit above the largest static load plus 10 % of the rope's breaking strength; the paper
+/// profile and the others at 90 % of the breaking strength.
+pub(crate) fn default_overload_n(cfg: &Config, p: &Params) -> f64 {
+    match cfg.supervision.profile {
+        SupervisionProfile::Quebec => static_tension_range_n(p).1 + 0.1 * p.breaking_strength_n,
+        _ => 0.9 * p.breaking_strength_n,
+    }
+}
+
 /// Supervision limits; `stops_m` from the trip's end points.
 pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> SupervisionParams {
     let s = &cfg.supervision;
@@ -188,10 +219,8 @@ pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> S
         speed_decel_m_s2: s
             .overspeed_decel_m_s2
             .unwrap_or(1.5 * cfg.trip.acceleration_m_s2),
-        slack_n: s
-            .slack_tension_n
-            .unwrap_or(0.05 * cfg.cabins.empty_mass_kg * p.g_m_s2),
-        overload_n: s.overload_tension_n.unwrap_or(0.9 * p.breaking_strength_n),
+        slack_n: s.slack_tension_n.unwrap_or(default_slack_n(cfg, p)),
+        overload_n: s.overload_tension_n.unwrap_or(default_overload_n(cfg, p)),
         min_static_sf: s.min_static_safety_factor,
         breaking_n: p.breaking_strength_n,
         decel_min_max_m_s2: (s.brake_decel_min_m_s2, s.brake_decel_max_m_s2),

@@ -4,6 +4,7 @@
 //! are well-formed key by key but describe a hoist that cannot work.
 
 pub(crate) mod check;
+pub(crate) mod compliance;
 pub(crate) mod cost;
 pub(crate) mod hoist;
 pub(crate) mod params;

@@ -29,6 +29,75 @@ fn check_prints_the_derived_quantities() {
     }
 }
 
+/// `check --profile` reports each rule of a jurisdiction's profile with its section, what it
+/// requires and what the config has; a rule not met makes the check FAILED (exit 1), a
+/// profile that does not exist is a usage error (2), and a profile set in the config is the
+/// one reported.
+#[test]
+fn check_reports_compliance_with_a_supervision_profile_rule_by_rule() {
+    let cfg = repo("config/paper-case2-damped.toml");
+    let run = |extra: &[&str]| {
+        let out = hoistsim()
+            .arg("check")
+            .arg(&cfg)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, out, _) = run(&[]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("Supervision profile: paper"), "{out}");
+    let (code, out, _) = run(&["--profile", "quebec"]);
+    assert_eq!(code, Some(0), "the profile's own defaults meet it:\n{out}");
+    for needle in [
+        "[met] s. 253.2 para. 2 (1)",
+        "required trip at or above 232.5 kN; actual trip at 232.5 kN",
+        "[met] s. 253.2 para. 2 (2)",
+        "compliance with quebec: MET (4 met, 0 not met, 0 not applicable)",
+    ] {
+        assert!(out.contains(needle), "missing {needle:?} in\n{out}");
+    }
+    // The paper's rope (safety factor 1.32 at the wheel) against California's table.
+    let (code, out, _) = run(&["--profile", "california"]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("[NOT MET] s. 7135 (b), (c)"), "{out}");
+    assert!(out.contains("compliance with california: NOT MET"), "{out}");
+    let (code, _, err) = run(&["--profile", "ontario"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("no supervision profile \"ontario\""), "{err}");
+    // Set in the config: reported without the flag; a laxer threshold is NOT MET.
+    let dir = tempfile::tempdir().unwrap();
+    let lax = dir.path().join("lax.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(
+        &lax,
+        format!("{text}\n[supervision]\nprofile = \"quebec\"\nslack_tension_n = 100000.0\n"),
+    )
+    .unwrap();
+    let out = hoistsim().arg("check").arg(&lax).output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{s}");
+    assert!(
+        s.contains("[NOT MET] s. 253.2 para. 2 (1)") && s.contains("actual trip at 100.0 kN"),
+        "{s}"
+    );
+    // A name that is no profile, in the config: refused at load with the key.
+    std::fs::write(
+        &lax,
+        format!("{text}\n[supervision]\nprofile = \"ontario\"\n"),
+    )
+    .unwrap();
+    let out = hoistsim().arg("check").arg(&lax).output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(e.contains("profile") && e.contains("ontario"), "{e}");
+}
+
 #[test]
 fn simulate_writes_trace_summary_and_plots() {
     let dir = tempfile::tempdir().unwrap();

@@ -34,6 +34,7 @@ fn every_scenario_of_the_library_passes() {
         "encoder-failure.toml",
         "controller-silence.toml",
         "feedback-gap.toml",
+        "quebec-load-monitoring.toml",
     ] {
         assert!(
             names.iter().any(|n| n == required),
