@@ -198,6 +198,26 @@ pub fn recorder(
     hoistsim::rt::record::start(&spec, counters.clone()).unwrap()
 }
 
+/// Run `cmd` and require success; returns its stdout alone (a tool that prints a path there
+/// and its progress on stderr, as tools/oldglibc-root does on its first, debootstrapping call).
+/// The failure message names `what` and carries both streams.
+#[allow(dead_code)]
+pub fn stdout_of(cmd: &mut std::process::Command, what: &str) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{stdout}{stderr}",
+        out.status
+    );
+    stdout.into_owned()
+}
+
 /// Run `cmd` and require success; returns stdout and stderr together. The failure message
 /// names `what` and carries both streams (a verdict or a Python traceback).
 #[allow(dead_code)]

@@ -7,7 +7,7 @@
 
 use crate::common;
 
-use common::{python_with, repo, succeeds};
+use common::{python_with, repo, stdout_of, succeeds};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
@@ -241,7 +241,7 @@ fn the_portable_fmu_loads_on_glibc_2_31_and_the_default_build_does_not() {
     );
     let py = python_with(&["ziglang"]);
     let old_root = std::path::PathBuf::from(
-        succeeds(
+        stdout_of(
             &mut Command::new(repo("tools/oldglibc-root")),
             "tools/oldglibc-root",
         )
