@@ -85,16 +85,14 @@ fn causality_variability(v: &variables::Var) -> (&'static str, &'static str) {
     }
 }
 
-/// The model description (FMI 3.0 co-simulation) of an FMU for `cfg`, whose config text gave
-/// `token`: the same variables as 2.0's (Real as Float64, Integer as Int32) with value
-/// references unique across types, the independent variable `time` at reference 0, and the
-/// outputs in the model structure by reference.
-pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
-    let mut x = String::new();
+/// The XML declaration and the opening `fmiModelDescription` element of both versions:
+/// `identity` is the version's own leading attributes (its `fmiVersion`, the model name, its
+/// guid or instantiation token), `extra` what 2.0 adds after the naming convention.
+fn open_description(x: &mut String, cfg: &Config, identity: &str, extra: &str) {
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         x,
-        r#"<fmiModelDescription fmiVersion="3.0" modelName="hoistsim" instantiationToken="{token}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat">"#,
+        r#"<fmiModelDescription {identity} description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat"{extra}>"#,
         escape(&format!(
             "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
             cfg.description,
@@ -102,6 +100,33 @@ pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
         )),
         crate::provenance::VERSION,
         escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
+    );
+}
+
+/// A variable's ` unit="..."` and ` start="..."` attributes (each empty when it has none).
+fn unit_and_start(v: &variables::Var, cfg: &Config) -> (String, String) {
+    let unit = if v.unit.is_empty() {
+        String::new()
+    } else {
+        format!(r#" unit="{}""#, escape(v.unit))
+    };
+    let start = start_of(v, cfg)
+        .map(|s| format!(r#" start="{s}""#))
+        .unwrap_or_default();
+    (unit, start)
+}
+
+/// The model description (FMI 3.0 co-simulation) of an FMU for `cfg`, whose config text gave
+/// `token`: the same variables as 2.0's (Real as Float64, Integer as Int32) with value
+/// references unique across types, the independent variable `time` at reference 0, and the
+/// outputs in the model structure by reference.
+pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
+    let mut x = String::new();
+    open_description(
+        &mut x,
+        cfg,
+        &format!(r#"fmiVersion="3.0" modelName="hoistsim" instantiationToken="{token}""#),
+        "",
     );
     let _ = writeln!(
         x,
@@ -126,14 +151,7 @@ pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
             Kind::Integer => "Int32",
             Kind::Boolean => "Boolean",
         };
-        let unit = if v.unit.is_empty() {
-            String::new()
-        } else {
-            format!(r#" unit="{}""#, escape(v.unit))
-        };
-        let start = start_of(v, cfg)
-            .map(|s| format!(r#" start="{s}""#))
-            .unwrap_or_default();
+        let (unit, start) = unit_and_start(v, cfg);
         let _ = writeln!(
             x,
             r#"    <{tag} name="{}" valueReference="{}" description="{}" causality="{causality}" variability="{variability}"{unit}{start}/>"#,
@@ -156,17 +174,11 @@ pub(crate) fn model_description3(cfg: &Config, token: &str) -> String {
 /// The model description of an FMU for `cfg`, whose config text gave `guid`.
 pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
     let mut x = String::new();
-    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        x,
-        r#"<fmiModelDescription fmiVersion="2.0" modelName="hoistsim" guid="{guid}" description="{}" author="hoistsim" version="{}" generationTool="hoistsim {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
-        escape(&format!(
-            "Koepe (friction) hoist with distributed-mass Kelvin-Voigt ropes: {} ({} rope model)",
-            cfg.description,
-            cfg.model.rope.name()
-        )),
-        crate::provenance::VERSION,
-        escape(crate::provenance::VERSION_TEXT.lines().next().unwrap_or("")),
+    open_description(
+        &mut x,
+        cfg,
+        &format!(r#"fmiVersion="2.0" modelName="hoistsim" guid="{guid}""#),
+        r#" numberOfEventIndicators="0""#,
     );
     let _ = writeln!(
         x,
@@ -192,14 +204,7 @@ pub(crate) fn model_description(cfg: &Config, guid: &str) -> String {
             x.push_str(r#" initial="exact""#);
         }
         x.push('>');
-        let start = start_of(v, cfg)
-            .map(|s| format!(r#" start="{s}""#))
-            .unwrap_or_default();
-        let unit = if v.unit.is_empty() {
-            String::new()
-        } else {
-            format!(r#" unit="{}""#, escape(v.unit))
-        };
+        let (unit, start) = unit_and_start(v, cfg);
         let tag = match v.kind {
             Kind::Real => "Real",
             Kind::Integer => "Integer",
