@@ -356,3 +356,56 @@ pub fn lockstep_run<T>(
     }
     unreachable!("the last attempt returns")
 }
+
+/// `run --lockstep --scenario FILE` of the rehearsal shaft on a socketcand port, driven by the
+/// reference controller (`extra` on both, e.g. `--profile canopen`), retried as
+/// [`lockstep_trip`] retries: the plant must end PASS by itself once its controller has
+/// left (no signal, no duration). Returns the plant's report.
+#[allow(dead_code)]
+pub fn lockstep_rehearsal(scenario: &std::path::Path, extra: &[&str]) -> String {
+    use std::io::{BufRead, Read};
+    use std::process::{Command, Stdio};
+    let exe = env!("CARGO_BIN_EXE_hoistsim");
+    let name = format!("the lockstep rehearsal {} {extra:?}", scenario.display());
+    lockstep_trip(&name, || {
+        let mut plant = Command::new(exe)
+            .arg("run")
+            .arg(repo("config/rehearsal-shaft.toml"))
+            .args(["--bus", "socketcand:127.0.0.1:0", "--lockstep"])
+            .args(extra)
+            .args(["--no-inject", "--status-every-s", "0", "--scenario"])
+            .arg(scenario)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        let mut out = std::io::BufReader::new(plant.stdout.take().unwrap());
+        out.read_line(&mut line).unwrap();
+        let addr = line.split_whitespace().nth(3).unwrap().to_string();
+        // The controller's own verdict is the plant's to judge (its report below).
+        let _ = Command::new(exe)
+            .arg("controller")
+            .arg(repo("config/rehearsal-shaft.toml"))
+            .args(["--bus", &format!("socketcand:{addr}"), "--lockstep"])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        let mut rest = String::new();
+        out.read_to_string(&mut rest).unwrap();
+        (plant.wait().unwrap(), rest, ())
+    })
+    .0
+}
+
+/// The expectation rows of a rehearsal report (`expect N (kind)`), to compare two reports.
+#[allow(dead_code)]
+pub fn expectation_rows(report: &str) -> Vec<String> {
+    report
+        .lines()
+        .filter(|l| l.contains("[PASS]") || l.contains("[FAIL]"))
+        .map(|l| l.split(':').next().unwrap_or("").trim().to_string())
+        .collect()
+}

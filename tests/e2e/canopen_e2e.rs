@@ -321,59 +321,16 @@ fn a_stock_canopen_master_completes_a_real_time_trip() {
 #[test]
 fn the_estop_rehearsal_passes_the_same_expectations_over_canopen() {
     let _one = crate::one_at_a_time();
-    use std::io::{BufRead, BufReader, Read};
     let f = repo("config/scenarios/estop-full-speed-up.toml");
     let exe = env!("CARGO_BIN_EXE_hoistsim");
     let s = common::succeeds(Command::new(exe).arg("scenario").arg(&f), "scenario");
-    let mut plant = Command::new(exe)
-        .arg("run")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            "socketcand:127.0.0.1:0",
-            "--lockstep",
-            "--profile",
-            "canopen",
-            "--no-inject",
-            "--status-every-s",
-            "0",
-            "--scenario",
-        ])
-        .arg(&f)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    let mut out = BufReader::new(plant.stdout.take().unwrap());
-    out.read_line(&mut line).unwrap();
-    let addr = line.split_whitespace().nth(3).unwrap().to_string();
-    let _ = Command::new(exe)
-        .arg("controller")
-        .arg(repo("config/rehearsal-shaft.toml"))
-        .args([
-            "--bus",
-            &format!("socketcand:{addr}"),
-            "--lockstep",
-            "--profile",
-            "canopen",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
-    let mut rest = String::new();
-    out.read_to_string(&mut rest).unwrap();
-    assert_eq!(plant.wait().unwrap().code(), Some(0), "{rest}");
-    assert!(rest.contains("verdict: PASS"), "{rest}");
-    let expects = |t: &str| {
-        t.lines()
-            .filter(|l| l.contains("[PASS]") || l.contains("[FAIL]"))
-            .map(|l| l.split(':').next().unwrap_or("").trim().to_string())
-            .collect::<Vec<_>>()
-    };
-    assert!(!expects(&s).is_empty());
-    assert_eq!(expects(&s), expects(&rest), "{s}\n---\n{rest}");
+    let rest = common::lockstep_rehearsal(&f, &["--profile", "canopen"]);
+    assert!(!common::expectation_rows(&s).is_empty());
+    assert_eq!(
+        common::expectation_rows(&s),
+        common::expectation_rows(&rest),
+        "{s}\n---\n{rest}"
+    );
 }
 
 /// Whether a printed verdict is INCONCLUSIVE for the plant's timing alone: every reason it

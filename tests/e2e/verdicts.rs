@@ -181,49 +181,13 @@ fn one_rehearsal_gives_one_verdict_through_scenario_and_run_lockstep_scenario() 
     assert_eq!(s.status.code(), Some(0), "{s_out}");
     assert!(s_out.contains("verdict: PASS"), "{s_out}");
 
-    let (rest, ()) = common::lockstep_trip("the lockstep rehearsal", || {
-        let mut plant = hoistsim()
-            .arg("run")
-            .arg(repo("config/rehearsal-shaft.toml"))
-            .args([
-                "--bus",
-                "socketcand:127.0.0.1:0",
-                "--lockstep",
-                "--no-inject",
-                "--status-every-s",
-                "0",
-                "--scenario",
-            ])
-            .arg(&f)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        let mut out = BufReader::new(plant.stdout.take().unwrap());
-        out.read_line(&mut line).unwrap();
-        let addr = line.split_whitespace().nth(3).unwrap().to_string();
-        let ctrl = hoistsim()
-            .arg("controller")
-            .arg(repo("config/rehearsal-shaft.toml"))
-            .args(["--bus", &format!("socketcand:{addr}"), "--lockstep"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .unwrap();
-        let _ = ctrl;
-        // No signal, no duration: the plant ends by itself after its controller left.
-        let mut rest = String::new();
-        out.read_to_string(&mut rest).unwrap();
-        (plant.wait().unwrap(), rest, ())
-    });
-    let expects = |t: &str| {
-        t.lines()
-            .filter(|l| l.contains("[PASS]") || l.contains("[FAIL]"))
-            .map(|l| l.split(':').next().unwrap_or("").trim().to_string())
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(expects(&s_out), expects(&rest), "{s_out}\n---\n{rest}");
+    // No signal, no duration: the plant ends by itself after its controller left.
+    let rest = common::lockstep_rehearsal(&f, &[]);
+    assert_eq!(
+        common::expectation_rows(&s_out),
+        common::expectation_rows(&rest),
+        "{s_out}\n---\n{rest}"
+    );
 }
 
 /// After the e-stop the reference controller behaves like a drive controller: no torque, the
