@@ -5,7 +5,9 @@
 //!   verdict says when and in what state. It says nothing about the controller.
 //! * **INCONCLUSIVE** (4): the plant declared the run's timing invalid (stalls over
 //!   `hil.max_stall_ms`, skipped deadlines, overruns beyond `hil.max_overrun_percent`): the
-//!   host, not the controller, decided it; run it again.
+//!   host, not the controller, decided it; run it again. Stalls in the real-time rest
+//!   after a lockstep controller left, before any frame arrived, are a note instead: no
+//!   input was timed there (`rt::lockstep`).
 //! * **FAILED** (1): a reason against it (a plant fault, an unexpected safe state, a
 //!   supervision trip outside a rehearsal, a missed target, a failed expectation, a lost
 //!   record, a controller process that failed).
@@ -283,6 +285,14 @@ pub(crate) fn of_loop(
             c("max_stall_us") as f64 / 1e3
         ));
     }
+    if c("tail_stalls") > 0 || c("tail_missed_cycles") > 0 {
+        v.note(format!(
+            "{} stall(s) (longest {:.1} ms) and {} skipped deadline(s) in the real-time rest after the lockstep controller left: no frame arrived, so no input was timed and the plant's results cannot depend on them",
+            c("tail_stalls"),
+            c("tail_max_stall_us") as f64 / 1e3,
+            c("tail_missed_cycles")
+        ));
+    }
     if c("missed_cycles") > 0 {
         v.timing_invalid(format!(
             "timing invalid: {} deadline(s) skipped beyond the catch-up limit",
@@ -370,6 +380,44 @@ mod tests {
         );
         // Lockstep and virtual time have no period to overrun.
         assert_eq!(judge("lockstep", 6000, 6000).outcome(), Outcome::Pass);
+    }
+
+    #[test]
+    fn stalls_of_the_untimed_lockstep_rest_are_a_note_and_the_runs_own_make_it_inconclusive() {
+        use crate::rt::stats::{Counters, PhaseHists};
+        use std::sync::atomic::Ordering;
+        let lim = Limits {
+            max_stall_ms: 50.0,
+            max_overrun_percent: 5.0,
+        };
+        let judge = |tail: u64, own: u64| {
+            let c = Counters::default();
+            c.ticks.store(33_369, Ordering::Relaxed);
+            c.tail_stalls.store(tail, Ordering::Relaxed);
+            c.tail_max_stall_ns
+                .store(tail * 51_524_000, Ordering::Relaxed);
+            c.stalls.store(own, Ordering::Relaxed);
+            let r = Report::new(
+                "lockstep",
+                1000.0,
+                &PhaseHists::default(),
+                &c,
+                Default::default(),
+            );
+            of_loop(&[], &r, &lim, false)
+        };
+        let v = judge(1, 0);
+        assert_eq!(v.outcome(), Outcome::Pass, "{:?}", v.timing);
+        assert!(
+            v.notes
+                .iter()
+                .any(|n| n.contains("1 stall(s) (longest 51.5 ms)")
+                    && n.contains("no frame arrived")),
+            "{:?}",
+            v.notes
+        );
+        assert_eq!(judge(1, 1).outcome(), Outcome::Inconclusive);
+        assert_eq!(judge(0, 1).outcome(), Outcome::Inconclusive);
     }
 
     #[test]

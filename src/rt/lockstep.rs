@@ -2,10 +2,20 @@
 //! plant frame published each tick with `PlantStatus` last. A result does not depend on
 //! machine load. Before the first command the plant sends a presence beacon (its status)
 //! every 100 ms; once armed, `hil.lockstep_silence_s` of wall-clock silence trips the
-//! watchdog and the caller continues in real time.
+//! watchdog and [`run_lockstep_with_rest`] continues in real time until the hoist rests.
+//!
+//! That real-time rest must not make the result depend on the machine's load either: until a
+//! frame arrives in it, no input of the plant is timed (the watchdog has tripped, the plant
+//! steps one fixed tick at a time), so a host stall there cannot change what the plant does.
+//! Its stalls are counted apart (`tail_stalls`, `tail_max_stall_us`, `tail_missed_cycles`)
+//! and leave the run timing-valid; the first frame that arrives makes the rest timed again,
+//! and its stalls so far count as any stall. Under `hil.stall_policy = "trip"` a stall opens
+//! the safety circuit, which changes the physics: every stall counts.
 
 use super::clock::Clock;
 use super::hooks::TickHooks;
+use super::pacer::PacerConfig;
+use super::realtime::run_realtime;
 use super::stop::{StopCheck, StopWhen};
 use super::tick::{HilLoop, Read, TickOutcome, TickTime};
 use crate::can::Bus;
@@ -14,11 +24,39 @@ use std::time::Duration;
 
 /// How a lockstep run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum LockstepEnd {
+pub enum LockstepEnd {
     /// A stop condition was met.
     Stopped,
     /// The controller went silent: the watchdog tripped; continue in real time.
     Silence,
+}
+
+/// Run in lockstep until a stop condition or controller silence; after silence, real time
+/// until the hoist rests on its brake (at most a minute of plant time, never past
+/// `when.max_ticks`), its stalls untimed until a frame arrives (the module's text).
+pub fn run_lockstep_with_rest<B: Bus, H: TickHooks, C: Clock>(
+    lp: &mut HilLoop<B, H>,
+    clock: &C,
+    pacing: PacerConfig,
+    spin_ns: u64,
+    stop: &AtomicBool,
+    when: StopWhen,
+) -> LockstepEnd {
+    let silence = Duration::from_nanos(lp.settings().lockstep_silence_ns);
+    let end = run_lockstep(lp, clock, silence, stop, when);
+    if end == LockstepEnd::Silence {
+        let rest = StopWhen {
+            max_ticks: Some(
+                (lp.ticks() + (60.0 / lp.model().dt_s) as u64)
+                    .min(when.max_ticks.unwrap_or(u64::MAX)),
+            ),
+            safe_and_held_s: when.safe_and_held_s.or(Some(1.0)),
+        };
+        lp.begin_untimed_rest();
+        run_realtime(lp, clock, pacing, spin_ns, stop, rest);
+        lp.end_untimed_rest();
+    }
+    end
 }
 
 /// Run in lockstep until a stop condition or controller silence.

@@ -12,7 +12,7 @@ pub(crate) mod flags;
 pub(crate) mod frames;
 pub mod hooks;
 pub mod latch;
-pub(crate) mod lockstep;
+pub mod lockstep;
 pub mod log;
 pub mod pacer;
 pub mod realtime;

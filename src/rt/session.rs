@@ -9,7 +9,7 @@
 use super::action::{Injection, InjectionAcks};
 use super::clock::{Clock, MonotonicClock};
 use super::hooks::{InProcessController, TickHooks, TripControl, TripRequest};
-use super::lockstep::{run_lockstep, LockstepEnd};
+use super::lockstep::run_lockstep_with_rest;
 use super::pacer::PacerConfig;
 use super::realtime::run_realtime;
 use super::record::{Recorder, RecordingSpec, StartError};
@@ -241,19 +241,8 @@ fn drive<B: Bus, H: TickHooks>(
             run_realtime(lp, &clock, pacing, spin_ns, &stop.stop, when)
         }
         Driver::Bus(BusDriver::Lockstep { spin_ns }) => {
-            let silence = Duration::from_nanos(lp.settings().lockstep_silence_ns);
-            if run_lockstep(lp, &clock, silence, &stop.stop, when) == LockstepEnd::Silence {
-                // The controller left: the watchdog tripped. Real time only until the hoist
-                // rests on its brake (at most a minute), then the run ends with its verdict.
-                let rest = StopWhen {
-                    max_ticks: Some(
-                        (lp.ticks() + (60.0 / lp.model().dt_s) as u64)
-                            .min(when.max_ticks.unwrap_or(u64::MAX)),
-                    ),
-                    safe_and_held_s: when.safe_and_held_s.or(Some(1.0)),
-                };
-                run_realtime(lp, &clock, pacing, spin_ns, &stop.stop, rest);
-            }
+            // After the controller leaves: real time until the hoist rests on its brake.
+            run_lockstep_with_rest(lp, &clock, pacing, spin_ns, &stop.stop, when);
         }
         Driver::Virtual(v) => run_virtual(lp, v, when, stop, &clock),
     }

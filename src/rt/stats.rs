@@ -91,6 +91,13 @@ pub struct Counters {
     pub max_stall_ns: AtomicU64,
     /// Plant time stood still for stalls (policy `pause`), ns.
     pub paused_ns: AtomicU64,
+    /// Stalls in the real-time rest after a lockstep controller left, before any frame
+    /// arrived: no input was timed, so they leave the run timing-valid (`rt::lockstep`).
+    pub tail_stalls: AtomicU64,
+    /// The longest of [`Self::tail_stalls`], ns.
+    pub tail_max_stall_ns: AtomicU64,
+    /// Deadlines skipped beyond the catch-up limit in that untimed rest.
+    pub tail_missed_cycles: AtomicU64,
     /// Frames received.
     pub(crate) frames_rx: AtomicU64,
     /// Frames sent.
@@ -145,6 +152,9 @@ impl Default for Counters {
             stalls: AtomicU64::new(0),
             max_stall_ns: AtomicU64::new(0),
             paused_ns: AtomicU64::new(0),
+            tail_stalls: AtomicU64::new(0),
+            tail_max_stall_ns: AtomicU64::new(0),
+            tail_missed_cycles: AtomicU64::new(0),
             frames_rx: AtomicU64::new(0),
             frames_tx: AtomicU64::new(0),
             tx_dropped: AtomicU64::new(0),
@@ -375,6 +385,9 @@ impl Report {
             ("stalls", g(&c.stalls)),
             ("max_stall_us", g(&c.max_stall_ns) / 1000),
             ("paused_us", g(&c.paused_ns) / 1000),
+            ("tail_stalls", g(&c.tail_stalls)),
+            ("tail_max_stall_us", g(&c.tail_max_stall_ns) / 1000),
+            ("tail_missed_cycles", g(&c.tail_missed_cycles)),
             ("frames_rx", g(&c.frames_rx)),
             ("frames_tx", g(&c.frames_tx)),
             ("tx_dropped", g(&c.tx_dropped)),

@@ -28,6 +28,7 @@ use crate::can::{Bus, BusError, Frame};
 use crate::model::settings::LoopSettings;
 use crate::plant::hoist::{HoistData, HoistParams};
 use crate::plant::{Data, Input, Model, Outputs, PlantFault};
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -119,6 +120,9 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     last_mode: Mode,
     /// Ticks the TimingDegraded bit stays up after a stall.
     degraded_until: u64,
+    /// In the untimed rest after a lockstep controller left: the frames received when it
+    /// began (any frame since makes the rest timed; `lockstep`'s module text).
+    untimed_rest_rx: Option<u64>,
     /// Arrival of the last valid command, ns (its stamp, or the tick's time when unstamped).
     last_command_ns: Option<u64>,
     got_command: bool,
@@ -183,6 +187,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             last_input: None,
             last_mode: Mode::Ready,
             degraded_until: 0,
+            untimed_rest_rx: None,
             last_command_ns: None,
             got_command: false,
             phase_t0: 0,
@@ -363,9 +368,21 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     /// Commands latched; the watchdog credited with this tick's listening time; recovery;
     /// a stall flagged (and, under policy `trip`, the safety circuit opened).
     fn latch(&mut self, t: &TickTime) {
+        if self
+            .untimed_rest_rx
+            .is_some_and(|rx| Counters::get(&self.counters.frames_rx) != rx)
+        {
+            self.time_the_rest();
+        }
         if let Some(s) = t.stall {
-            Counters::add(&self.counters.stalls, 1);
-            Counters::max(&self.counters.max_stall_ns, s.ns);
+            let c = &self.counters;
+            let (stalls, longest) = if self.untimed_rest_rx.is_some() {
+                (&c.tail_stalls, &c.tail_max_stall_ns)
+            } else {
+                (&c.stalls, &c.max_stall_ns)
+            };
+            Counters::add(stalls, 1);
+            Counters::max(longest, s.ns);
             Counters::add(&self.counters.paused_ns, s.paused_ns);
             self.degraded_until = self.data.tick + 1 + self.settings.timing_hold_ticks;
             self.event(LoopEventKind::Stall { ns: s.ns });
@@ -707,7 +724,12 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             Counters::add(&self.counters.catch_up_ticks, 1);
         }
         if t.skipped > 0 {
-            Counters::add(&self.counters.missed_cycles, t.skipped);
+            let missed = if self.untimed_rest_rx.is_some() {
+                &self.counters.tail_missed_cycles
+            } else {
+                &self.counters.missed_cycles
+            };
+            Counters::add(missed, t.skipped);
         }
         if self.data.tick.is_multiple_of(self.settings.swap_every) {
             self.pipe.publish();
@@ -983,6 +1005,32 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             Ok(()) => Counters::add(&self.counters.frames_tx, 1),
             Err(e) => self.bus_error(e),
         }
+    }
+
+    /// The lockstep controller left and the watchdog tripped: the real-time rest that follows
+    /// is untimed until a frame arrives (its stalls and skipped deadlines counted apart, as
+    /// `tail_*`), unless a stall opens the safety circuit (`hil.stall_policy = "trip"`).
+    pub(crate) fn begin_untimed_rest(&mut self) {
+        if self.settings.stall_policy != StallPolicy::Trip {
+            self.untimed_rest_rx = Some(Counters::get(&self.counters.frames_rx));
+        }
+    }
+
+    /// End the untimed rest (the driver's rest is over). Its stalls so far stay counted apart:
+    /// had a frame arrived, the tick's latch would already have made them the run's.
+    pub(crate) fn end_untimed_rest(&mut self) {
+        self.untimed_rest_rx = None;
+    }
+
+    /// A frame arrived in the untimed rest: from here on the tick it lands on depends on the
+    /// timing, so the rest's stalls and skipped deadlines so far move to the run's counters.
+    fn time_the_rest(&mut self) {
+        self.untimed_rest_rx = None;
+        let c = &self.counters;
+        let take = |a: &AtomicU64| a.swap(0, std::sync::atomic::Ordering::Relaxed);
+        Counters::add(&c.stalls, take(&c.tail_stalls));
+        Counters::max(&c.max_stall_ns, take(&c.tail_max_stall_ns));
+        Counters::add(&c.missed_cycles, take(&c.tail_missed_cycles));
     }
 
     /// Trip the watchdog from the driver (lockstep wall-clock silence): the commander's

@@ -334,3 +334,139 @@ fn a_short_delay_is_caught_up_without_a_stall() {
     assert_eq!(g(&r.counters.catch_up_ticks), 20);
     assert_eq!(r.lp.mode(), Mode::Running, "no trip below the limit");
 }
+
+/// A lockstep controller on the fake time line: `commands` parking commands (drive off, brake
+/// applied), one whenever the plant asks, then silence: each wait for a frame moves the fake
+/// time on by its timeout. `late_frame_ns`: one more command arrives then, in the rest.
+struct LockstepController {
+    now: Arc<AtomicU64>,
+    commands: u64,
+    alive: u8,
+    late_frame_ns: Option<u64>,
+}
+
+impl LockstepController {
+    fn command(&mut self, at_ns: u64) -> Frame {
+        let mut f = common::command_frame(0, false, false, self.alive);
+        self.alive = (self.alive + 1) & 0x0F;
+        f.rx_ns = at_ns;
+        f.client = 1;
+        f
+    }
+}
+
+impl Bus for LockstepController {
+    fn send(&mut self, _f: &Frame) -> Result<(), BusError> {
+        Ok(())
+    }
+    fn recv(&mut self) -> Result<Option<Frame>, BusError> {
+        self.recv_until(u64::MAX)
+    }
+    fn recv_until(&mut self, not_after_ns: u64) -> Result<Option<Frame>, BusError> {
+        let now = self.now.load(Ordering::SeqCst);
+        match self.late_frame_ns {
+            Some(t) if t <= now && t <= not_after_ns => {
+                self.late_frame_ns = None;
+                Ok(Some(self.command(t)))
+            }
+            _ => Ok(None),
+        }
+    }
+    fn recv_timeout(&mut self, timeout: std::time::Duration) -> Result<Option<Frame>, BusError> {
+        let now = self.now.load(Ordering::SeqCst);
+        if self.commands > 0 {
+            self.commands -= 1;
+            return Ok(Some(self.command(now)));
+        }
+        self.now
+            .fetch_add(timeout.as_nanos() as u64, Ordering::SeqCst);
+        Ok(None)
+    }
+    fn describe(&self) -> String {
+        "lockstep scripted".into()
+    }
+}
+
+/// 200 lockstep ticks, then the controller's silence (0.5 s of fake time: the watchdog) and
+/// the real-time rest until the hoist has been held a second, with a 300 ms host stall in
+/// that rest (fake time T0 + 800 ms) and, if `late_frame_ns`, one frame arriving in it.
+fn lockstep_with_a_stall_in_the_rest(
+    policy: StallPolicy,
+    late_frame_ns: Option<u64>,
+) -> (hoistsim::rt::lockstep::LockstepEnd, Arc<Counters>) {
+    let cfg = shaft(policy);
+    let clock = FakeClock::new(T0);
+    clock.stall_at(T0 + 800 * MS, 300 * MS);
+    let ctrl = LockstepController {
+        now: clock.handle(),
+        commands: 200,
+        alive: 0,
+        late_frame_ns,
+    };
+    let counters = Arc::new(Counters::default());
+    let (pipe, _sink) = stats_channel();
+    let settings = LoopSettings::of(&cfg, Transport::SocketCan, false).publishing_every(1);
+    let mut lp = HilLoop::new(
+        hoistsim::model::build(&cfg),
+        settings,
+        ctrl,
+        NoHooks,
+        counters.clone(),
+        pipe,
+        None,
+    );
+    let stop = AtomicBool::new(false);
+    let end = hoistsim::rt::lockstep::run_lockstep_with_rest(
+        &mut lp,
+        &clock,
+        PacerConfig::of(&settings),
+        0,
+        &stop,
+        StopWhen {
+            max_ticks: Some(100_000),
+            safe_and_held_s: None,
+        },
+    );
+    (end, counters)
+}
+
+#[test]
+fn a_stall_in_the_untimed_rest_after_a_lockstep_controller_left_leaves_the_run_timing_valid() {
+    use hoistsim::rt::lockstep::LockstepEnd;
+    let (end, c) = lockstep_with_a_stall_in_the_rest(StallPolicy::CatchUp, None);
+    assert_eq!(end, LockstepEnd::Silence);
+    assert_eq!(g(&c.watchdog_trips), 1, "the silence tripped the watchdog");
+    assert_eq!(g(&c.commands), 200);
+    assert!(
+        g(&c.ticks) >= 1200,
+        "the rest ran until the hoist was held a second: {} ticks",
+        g(&c.ticks)
+    );
+    assert_eq!(
+        (g(&c.stalls), g(&c.max_stall_ns), g(&c.missed_cycles)),
+        (0, 0, 0),
+        "no input was timed in the rest: its stall is not the run's"
+    );
+    assert_eq!(
+        (g(&c.tail_stalls), g(&c.tail_max_stall_ns)),
+        (1, 300 * MS),
+        "counted apart, not dropped"
+    );
+}
+
+#[test]
+fn a_frame_arriving_in_the_rest_makes_its_stalls_count_and_so_does_the_trip_policy() {
+    // The frame lands on a tick the stall decided: the stall is the run's again.
+    let (_, c) = lockstep_with_a_stall_in_the_rest(StallPolicy::CatchUp, Some(T0 + 1200 * MS));
+    assert_eq!(g(&c.commands), 201, "the late frame was received");
+    assert_eq!(
+        (g(&c.stalls), g(&c.max_stall_ns), g(&c.tail_stalls)),
+        (1, 300 * MS, 0)
+    );
+    // A frame before the stall: the stall itself is timed.
+    let (_, c) = lockstep_with_a_stall_in_the_rest(StallPolicy::CatchUp, Some(T0 + 700 * MS));
+    assert_eq!((g(&c.stalls), g(&c.tail_stalls)), (1, 0));
+    // Under the trip policy a stall opens the safety circuit: it changes the physics.
+    let (_, c) = lockstep_with_a_stall_in_the_rest(StallPolicy::Trip, None);
+    assert_eq!((g(&c.stalls), g(&c.tail_stalls)), (1, 0));
+}
