@@ -102,24 +102,31 @@ struct Run {
     counters: Arc<Counters>,
 }
 
-fn run(cfg: &Config, clock: &FakeClock, ctrl: ScriptedController, ticks: u64) -> Run {
+/// A loop over `bus` for `cfg` (publishing every tick, no hooks, no recorder), its counters
+/// and its pacing.
+fn fake_loop<B: Bus>(cfg: &Config, bus: B) -> (HilLoop<B, NoHooks>, Arc<Counters>, PacerConfig) {
     let counters = Arc::new(Counters::default());
     let (pipe, _sink) = stats_channel();
     let settings = LoopSettings::of(cfg, Transport::SocketCan, false).publishing_every(1);
-    let mut lp = HilLoop::new(
+    let lp = HilLoop::new(
         hoistsim::model::build(cfg),
         settings,
-        ctrl,
+        bus,
         NoHooks,
         counters.clone(),
         pipe,
         None,
     );
+    (lp, counters, PacerConfig::of(&settings))
+}
+
+fn run(cfg: &Config, clock: &FakeClock, ctrl: ScriptedController, ticks: u64) -> Run {
+    let (mut lp, counters, pacing) = fake_loop(cfg, ctrl);
     let stop = AtomicBool::new(false);
     run_realtime(
         &mut lp,
         clock,
-        PacerConfig::of(&settings),
+        pacing,
         0,
         &stop,
         StopWhen {
@@ -403,23 +410,12 @@ fn lockstep_with_a_stall_in_the_rest(
         alive: 0,
         late_frame_ns,
     };
-    let counters = Arc::new(Counters::default());
-    let (pipe, _sink) = stats_channel();
-    let settings = LoopSettings::of(&cfg, Transport::SocketCan, false).publishing_every(1);
-    let mut lp = HilLoop::new(
-        hoistsim::model::build(&cfg),
-        settings,
-        ctrl,
-        NoHooks,
-        counters.clone(),
-        pipe,
-        None,
-    );
+    let (mut lp, counters, pacing) = fake_loop(&cfg, ctrl);
     let stop = AtomicBool::new(false);
     let end = hoistsim::rt::lockstep::run_lockstep_with_rest(
         &mut lp,
         &clock,
-        PacerConfig::of(&settings),
+        pacing,
         0,
         &stop,
         StopWhen {
