@@ -564,3 +564,102 @@ fn an_idle_bcm_client_is_kept_and_a_connection_that_never_opens_is_closed() {
     assert_eq!(idle.next(), "< echo >");
     assert_eq!(bus.stats.handshake_timeouts.load(Ordering::Relaxed), 1);
 }
+
+/// One `read` of at most 256 bytes, as python-can's socketcand interface reads each handshake
+/// reply.
+fn read_once(s: &mut TcpStream) -> String {
+    let mut buf = [0u8; 256];
+    let n = s.read(&mut buf).expect("server answers");
+    String::from_utf8_lossy(&buf[..n]).into_owned()
+}
+
+#[test]
+fn the_rawmode_ok_is_read_alone_while_frames_flow_and_the_frames_held_back_are_not_lost() {
+    // python-can reads the `< ok >` of rawmode with one recv of 256 bytes and fails if plant
+    // frames follow it in that read. The client here reads 20 ms late, as a descheduled one
+    // does, while the plant sends a frame every millisecond: without the server's hold its
+    // read would always hold frames. An attempt whose reader (or plant) the host stalled past
+    // the hold says nothing and is made again.
+    let rt = common::runtime();
+    let mut bus = server(&rt);
+    let addr = bus.local_addr();
+    let hold = socketcand::server::RAW_START_HOLD;
+    let epoch = Instant::now();
+    let us = move || epoch.elapsed().as_micros() as u64;
+    for attempt in 1..=5 {
+        let client = std::thread::spawn(move || {
+            let mut s = TcpStream::connect(addr).unwrap();
+            s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+            assert_eq!(read_once(&mut s), "< hi >");
+            s.write_all(b"< open hoist0 >").unwrap();
+            assert_eq!(read_once(&mut s), "< ok >");
+            let t_raw = us();
+            s.write_all(b"< rawmode >").unwrap();
+            std::thread::sleep(Duration::from_millis(20)); // the late reader, not a wait
+            let first = read_once(&mut s);
+            let t_read = us();
+            // Then 50 frames: (sequence number, when the plant sent it, us).
+            let mut c = Client {
+                s,
+                pending: Vec::new(),
+            };
+            let frames: Vec<(u32, u32)> = (0..50)
+                .map(|_| {
+                    let m = c.next();
+                    let hex = m
+                        .trim_end_matches(" >")
+                        .rsplit(' ')
+                        .next()
+                        .unwrap()
+                        .to_string();
+                    let b: Vec<u8> = (0..8)
+                        .map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).unwrap())
+                        .collect();
+                    (
+                        u32::from_le_bytes(b[0..4].try_into().unwrap()),
+                        u32::from_le_bytes(b[4..8].try_into().unwrap()),
+                    )
+                })
+                .collect();
+            (t_raw, t_read, first, frames)
+        });
+        // The plant: a frame every millisecond (pacing it, not waiting for anything).
+        let mut sent = Vec::new();
+        let mut seq = 0u32;
+        while !client.is_finished() {
+            let t = us() as u32;
+            let mut p = [0u8; 8];
+            p[..4].copy_from_slice(&seq.to_le_bytes());
+            p[4..].copy_from_slice(&t.to_le_bytes());
+            bus.send(&Frame::new(0x101, false, &p, 0)).unwrap();
+            sent.push(t as u64);
+            seq += 1;
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let (t_raw, t_read, first, frames) = client.join().unwrap();
+        let hold_end = t_raw + hold.as_micros() as u64;
+        let sent_in_hold = sent.iter().any(|&t| t > t_read && t + 5_000 < hold_end);
+        if t_read + 5_000 >= hold_end || !sent_in_hold {
+            eprintln!(
+                "attempt {attempt}: read {} us after rawmode, plant frames in the hold: {sent_in_hold} (host stalls): nothing checked",
+                t_read - t_raw
+            );
+            continue;
+        }
+        assert_eq!(first, "< ok >", "the rawmode reply alone in its read");
+        for w in frames.windows(2) {
+            assert_eq!(
+                w[1].0,
+                w[0].0 + 1,
+                "no frame lost after the hold: {frames:?}"
+            );
+        }
+        assert!(
+            (frames[0].1 as u64) < hold_end,
+            "the frames sent during the hold were queued, not dropped: the first came from {} us, the hold ended at {hold_end} us",
+            frames[0].1
+        );
+        return;
+    }
+    eprintln!("NOT CHECKED: the host stalled every attempt past the hold");
+}

@@ -5,6 +5,12 @@
 //! into a tokio broadcast; one task per client does the handshake (`< hi >`, `< open BUS >`/
 //! `< ok >`, `< rawmode >`/`< ok >`, each reply its own write) and then streams frames.
 //!
+//! A raw-mode client's plant frames start [`RAW_START_HOLD`] after the `< ok >` of rawmode,
+//! queued meanwhile, none lost: stock python-can (4.6) reads that `< ok >` with one `recv` and
+//! gives up if frames already follow it in the same read (SavvyCAN had the same fault against
+//! the daemon itself, fixed in its parser), which a client descheduled for a few
+//! milliseconds on a busy bus always met.
+//!
 //! Fairness and bounds, so that no client can crowd out another or the plant:
 //! * each client has its own bounded ring into the plant (wait-free, [`rtrb`]); the plant reads
 //!   the rings round-robin with a per-client quota per tick ([`ServerConfig::read_quota`]); a
@@ -38,6 +44,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::sync::broadcast;
+
+/// How long a client's plant frames are held back after the `< ok >` of rawmode (the module's
+/// text): queued in its subscription, never dropped; sent early if the queue reaches half its
+/// capacity ([`ServerConfig::client_buffer`]), so a fast bus never overflows a new client.
+pub const RAW_START_HOLD: Duration = Duration::from_millis(100);
+
+/// How often a hold checks its queue.
+const RAW_HOLD_POLL: Duration = Duration::from_millis(2);
 
 /// Most clients a server can ever hold (the slot table's size; one bit each in a mask).
 pub const MAX_CLIENTS: usize = 64;
@@ -879,6 +893,9 @@ async fn client(
     let mut sub: Option<broadcast::Receiver<(usize, Frame)>> = None;
     let mut subs: Vec<Subscription> = Vec::new();
     let mut phase = Phase::Greeted;
+    // Until then, a new raw-mode client's frames wait in its subscription (RAW_START_HOLD).
+    let mut raw_hold: Option<tokio::time::Instant> = None;
+    let hold_cap = (cfg.client_buffer / 2).max(1);
     let mut split = Splitter::default();
     let mut buf = [0u8; 4096];
     let mut line = String::with_capacity(64);
@@ -937,6 +954,7 @@ async fn client(
                     }
                 };
                 let mut frames = Vec::new();
+                let was_raw = phase == Phase::Raw;
                 split.push(&buf[..n], |m| match m.and_then(parse_command) {
                     Ok(Command::Open(name)) if phase == Phase::Greeted => {
                         if name == cfg.channel { phase = Phase::Open; replies.push(b"< ok >"); }
@@ -1002,6 +1020,10 @@ async fn client(
                         }
                     }
                 }
+                if phase == Phase::Raw && !was_raw {
+                    // The `< ok >` of rawmode is out: let the client read it alone.
+                    raw_hold = Some(tokio::time::Instant::now() + RAW_START_HOLD);
+                }
                 // Every byte read is paid for, garbage too: a flood of junk is slowed as well.
                 ingress.tokens -= n as f64;
                 forward.refill();
@@ -1041,8 +1063,21 @@ async fn client(
                     sh.wake_plant();
                 }
             }
-            m = async { match sub.as_mut() { Some(s) => s.recv().await, None => std::future::pending().await } } => match m {
+            m = async {
+                match sub.as_mut() {
+                    Some(s) => {
+                        if let Some(until) = raw_hold {
+                            while tokio::time::Instant::now() < until && s.len() < hold_cap {
+                                tokio::time::sleep(RAW_HOLD_POLL).await;
+                            }
+                        }
+                        s.recv().await
+                    }
+                    None => std::future::pending().await,
+                }
+            } => match m {
                 Ok((origin, f)) => {
+                    raw_hold = None;
                     if origin == slot { continue; }
                     if phase == Phase::Raw {
                         format_frame(&mut line, &f);
