@@ -6,7 +6,7 @@
 //! * **INCONCLUSIVE** (4): the plant declared the run's timing invalid (stalls over
 //!   `hil.max_stall_ms`, skipped deadlines, overruns beyond `hil.max_overrun_percent`): the
 //!   host, not the controller, decided it; run it again. Stalls in the real-time rest
-//!   after a lockstep controller left, before any frame arrived, are a note instead: no
+//!   after a lockstep controller left, before any frame or action arrived, are a note: no
 //!   input was timed there (`rt::lockstep`).
 //! * **FAILED** (1): a reason against it (a plant fault, an unexpected safe state, a
 //!   supervision trip outside a rehearsal, a missed target, a failed expectation, a lost
@@ -287,7 +287,7 @@ pub(crate) fn of_loop(
     }
     if c("tail_stalls") > 0 || c("tail_missed_cycles") > 0 {
         v.note(format!(
-            "{} stall(s) (longest {:.1} ms) and {} skipped deadline(s) in the real-time rest after the lockstep controller left: no frame arrived, so no input was timed and the plant's results cannot depend on them",
+            "{} stall(s) (longest {:.1} ms) and {} skipped deadline(s) in the real-time rest after the lockstep controller left: no frame or action arrived, so no input was timed and the plant's results cannot depend on them",
             c("tail_stalls"),
             c("tail_max_stall_us") as f64 / 1e3,
             c("tail_missed_cycles")
@@ -412,7 +412,7 @@ mod tests {
             v.notes
                 .iter()
                 .any(|n| n.contains("1 stall(s) (longest 51.5 ms)")
-                    && n.contains("no frame arrived")),
+                    && n.contains("no frame or action arrived")),
             "{:?}",
             v.notes
         );

@@ -5,10 +5,10 @@
 //! watchdog and [`run_lockstep_with_rest`] continues in real time until the hoist rests.
 //!
 //! That real-time rest must not make the result depend on the machine's load either: until a
-//! frame arrives in it, no input of the plant is timed (the watchdog has tripped, the plant
+//! frame or an action (a live injection, the console) arrives in it, no input of the plant is timed (the watchdog has tripped, the plant
 //! steps one fixed tick at a time), so a host stall there cannot change what the plant does.
 //! Its stalls are counted apart (`tail_stalls`, `tail_max_stall_us`, `tail_missed_cycles`)
-//! and leave the run timing-valid; the first frame that arrives makes the rest timed again,
+//! and leave the run timing-valid; the first such input makes the rest timed again,
 //! and its stalls so far count as any stall. Under `hil.stall_policy = "trip"` a stall opens
 //! the safety circuit, which changes the physics: every stall counts.
 
@@ -33,7 +33,7 @@ pub enum LockstepEnd {
 
 /// Run in lockstep until a stop condition or controller silence; after silence, real time
 /// until the hoist rests on its brake (at most a minute of plant time, never past
-/// `when.max_ticks`), its stalls untimed until a frame arrives (the module's text).
+/// `when.max_ticks`), its stalls untimed until an input arrives (the module's text).
 pub fn run_lockstep_with_rest<B: Bus, H: TickHooks, C: Clock>(
     lp: &mut HilLoop<B, H>,
     clock: &C,

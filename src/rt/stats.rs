@@ -91,7 +91,7 @@ pub struct Counters {
     pub max_stall_ns: AtomicU64,
     /// Plant time stood still for stalls (policy `pause`), ns.
     pub paused_ns: AtomicU64,
-    /// Stalls in the real-time rest after a lockstep controller left, before any frame
+    /// Stalls in the real-time rest after a lockstep controller left, before any frame or action
     /// arrived: no input was timed, so they leave the run timing-valid (`rt::lockstep`).
     pub tail_stalls: AtomicU64,
     /// The longest of [`Self::tail_stalls`], ns.

@@ -120,8 +120,8 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     last_mode: Mode,
     /// Ticks the TimingDegraded bit stays up after a stall.
     degraded_until: u64,
-    /// In the untimed rest after a lockstep controller left: the frames received when it
-    /// began (any frame since makes the rest timed; `lockstep`'s module text).
+    /// In the untimed rest after a lockstep controller left: the inputs seen when it began
+    /// ([`Self::inputs_seen`]; any input since makes the rest timed; `lockstep`'s module text).
     untimed_rest_rx: Option<u64>,
     /// Arrival of the last valid command, ns (its stamp, or the tick's time when unstamped).
     last_command_ns: Option<u64>,
@@ -370,7 +370,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     fn latch(&mut self, t: &TickTime) {
         if self
             .untimed_rest_rx
-            .is_some_and(|rx| Counters::get(&self.counters.frames_rx) != rx)
+            .is_some_and(|seen| self.inputs_seen() != seen)
         {
             self.time_the_rest();
         }
@@ -1008,22 +1008,30 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     }
 
     /// The lockstep controller left and the watchdog tripped: the real-time rest that follows
-    /// is untimed until a frame arrives (its stalls and skipped deadlines counted apart, as
+    /// is untimed until a frame or an action arrives (its stalls and skipped deadlines counted apart, as
     /// `tail_*`), unless a stall opens the safety circuit (`hil.stall_policy = "trip"`).
     pub(crate) fn begin_untimed_rest(&mut self) {
         if self.settings.stall_policy != StallPolicy::Trip {
-            self.untimed_rest_rx = Some(Counters::get(&self.counters.frames_rx));
+            self.untimed_rest_rx = Some(self.inputs_seen());
         }
     }
 
+    /// Inputs whose tick the timing decides: frames received, and actions applied (live
+    /// injections and console actions; scenario events too, which only errs towards counting
+    /// a stall).
+    fn inputs_seen(&self) -> u64 {
+        Counters::get(&self.counters.frames_rx)
+            .wrapping_add(Counters::get(&self.counters.events_applied))
+    }
+
     /// End the untimed rest (the driver's rest is over). Its stalls so far stay counted apart:
-    /// had a frame arrived, the tick's latch would already have made them the run's.
+    /// had an input arrived, the tick's latch would already have made them the run's.
     pub(crate) fn end_untimed_rest(&mut self) {
         self.untimed_rest_rx = None;
     }
 
-    /// A frame arrived in the untimed rest: from here on the tick it lands on depends on the
-    /// timing, so the rest's stalls and skipped deadlines so far move to the run's counters.
+    /// A frame or an action arrived in the untimed rest: from here on the tick it lands on
+    /// depends on the timing, so the rest's stalls and skipped deadlines so far move to the run's counters.
     fn time_the_rest(&mut self) {
         self.untimed_rest_rx = None;
         let c = &self.counters;
