@@ -106,6 +106,13 @@ pub(crate) const KEYS: &[Key] = &[
         "rope wrap on the wheel (a quarter to one turn; Koepe wheels wrap about half a turn)",
     ),
     kx(
+        "drum.lining_thickness_m",
+        "m",
+        0.0,
+        0.5,
+        "thickness of the tread lining: the most a groove radius may differ from nominal",
+    ),
+    kx(
         "hoist_rope.mass_per_length_kg_m",
         "kg/m",
         0.0,
@@ -134,11 +141,25 @@ pub(crate) const KEYS: &[Key] = &[
         "minimum breaking force",
     ),
     k(
+        "hoist_rope.ropes_per_side",
+        "ropes",
+        1.0,
+        8.0,
+        "head ropes per side sharing the wheel and both conveyances",
+    ),
+    k(
         "tail_rope.mass_per_length_kg_m",
         "kg/m",
         0.0,
         200.0,
         "tail (balance) rope mass per length",
+    ),
+    k(
+        "tail_rope.ropes",
+        "ropes",
+        0.0,
+        4.0,
+        "tail ropes below each conveyance",
     ),
     k(
         "cabins.empty_mass_kg",
@@ -732,6 +753,9 @@ mod tests {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper-case1.toml");
         let mut c = crate::config::Config::load(&p).unwrap();
         c.drum.inertia_kg_m2 = Some(1.0);
+        c.drum.lining_thickness_m = Some(0.01);
+        c.hoist_rope.ropes_per_side = 2;
+        c.tail_rope.ropes = 2;
         c.trip.jerk_m_s3 = Some(1.0);
         c.hil.watchdog_ms = Some(1.0);
         c.actuators.drive_torque_limit_nm = Some(1.0);

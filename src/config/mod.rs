@@ -264,6 +264,11 @@ pub struct DrumConfig {
     /// on the wheel (wrap * R).
     #[serde(default = "default_wrap")]
     pub(crate) wrap_angle_rad: f64,
+    /// Thickness of the tread lining the grooves are cut in, m: the most a groove's radius
+    /// can differ from the nominal (`hoist_rope.rope.groove_radius_offset_m`). Needed only
+    /// when a groove is given an offset; there is no default to assume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lining_thickness_m: Option<f64>,
 }
 
 fn default_inertia_shape() -> DrumInertiaShape {
@@ -286,14 +291,53 @@ pub struct HoistRopeConfig {
     pub damping_time_s: f64,
     /// Minimum breaking strength, N.
     pub breaking_strength_n: f64,
+    /// Head ropes per side, 1-8 (default 1). With one, the values above are the equivalent
+    /// rope of the whole set (the paper's); with more, they are each rope's, and every rope
+    /// is modelled on its own, sharing the wheel and both conveyances (lumped model only).
+    #[serde(default = "one")]
+    pub ropes_per_side: usize,
+    /// How each rope of the set differs from the values above (optional; when given, one
+    /// entry per rope, in groove order).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rope: Vec<HeadRopeConfig>,
+}
+
+/// One rope of a head-rope set (`[[hoist_rope.rope]]`): its differences from the set's
+/// values. Every key is optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadRopeConfig {
+    /// This rope's axial stiffness EA, N (default `hoist_rope.axial_stiffness_n`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial_stiffness_n: Option<f64>,
+    /// This rope's mass per length, kg/m (default `hoist_rope.mass_per_length_kg_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_per_length_kg_m: Option<f64>,
+    /// Its groove's radius minus the wheel's rope radius, m (tread wear; default 0). A larger
+    /// groove pays out more rope per turn, so the set's tensions creep apart while it grips.
+    #[serde(default)]
+    pub groove_radius_offset_m: f64,
+    /// Its unstretched length beyond the set's in each branch, m (a stretched rope; default
+    /// 0). A longer rope carries less of the conveyance.
+    #[serde(default)]
+    pub length_offset_m: f64,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The tail (balancing) rope.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TailRopeConfig {
-    /// Mass per unit length, kg/m (the paper's rho_b = r_b).
+    /// Mass per unit length, kg/m (the paper's rho_b = r_b): of each tail rope when there are
+    /// several.
     pub mass_per_length_kg_m: f64,
+    /// Tail ropes below each conveyance, 0-4 (default 1): they hang as one rigid mass per
+    /// length, `ropes x mass_per_length_kg_m`; 0 is a hoist without balance ropes.
+    #[serde(default = "one")]
+    pub ropes: usize,
     /// How the changing tail-rope mass below each cabin enters its equation of motion (see
     /// `docs/model.md`): `momentum-flux` (Lagrange's equations with the tail length a
     /// function of the drum angle, d(MV)/dt = F; the default) or `rigid` (the paper's eq. 7

@@ -82,6 +82,99 @@ fn non_negative(key: &'static str, v: f64) -> Result<f64, ConfigError> {
 }
 
 impl Config {
+    /// The head-rope set: 1-8 ropes per side, a per-rope table for all of them or none, each
+    /// rope's values in range, grooves inside the lining, and a model that has ropes of
+    /// their own (the lumped chain).
+    fn validate_rope_set(&self) -> Result<(), ConfigError> {
+        let r = &self.hoist_rope;
+        let n = r.ropes_per_side;
+        if !(1..=crate::plant::MAX_ROPES).contains(&n) {
+            return Err(ConfigError::Invalid {
+                key: "hoist_rope.ropes_per_side",
+                value: n.to_string(),
+                rule: format!(
+                    "must be 1 to {} (head ropes per side)",
+                    crate::plant::MAX_ROPES
+                ),
+            });
+        }
+        if self.tail_rope.ropes > 4 {
+            return Err(ConfigError::Invalid {
+                key: "tail_rope.ropes",
+                value: self.tail_rope.ropes.to_string(),
+                rule: "must be 0 to 4 (tail ropes below each conveyance)".into(),
+            });
+        }
+        if !r.rope.is_empty() && r.rope.len() != n {
+            return Err(ConfigError::Invalid {
+                key: "hoist_rope.rope",
+                value: format!("{} entries", r.rope.len()),
+                rule: format!(
+                    "must have one entry per rope (hoist_rope.ropes_per_side = {n}) or none"
+                ),
+            });
+        }
+        if n > 1 && self.model.rope != super::RopeModelKind::Lumped {
+            return Err(ConfigError::Invalid {
+                key: "hoist_rope.ropes_per_side",
+                value: n.to_string(),
+                rule: format!(
+                    "a set of more than one rope is modelled rope by rope by the lumped chain only (model.rope = \"lumped\"; this config has \"{}\")",
+                    self.model.rope.name()
+                ),
+            });
+        }
+        let lining = self.drum.lining_thickness_m;
+        if let Some(t) = lining {
+            positive("drum.lining_thickness_m", t)?;
+        }
+        for h in &r.rope {
+            if let Some(ea) = h.axial_stiffness_n {
+                in_range("hoist_rope.rope.axial_stiffness_n", ea, 1e-300, 1e11, "N")?;
+            }
+            if let Some(m) = h.mass_per_length_kg_m {
+                in_range(
+                    "hoist_rope.rope.mass_per_length_kg_m",
+                    m,
+                    1e-300,
+                    200.0,
+                    "kg/m",
+                )?;
+            }
+            in_range(
+                "hoist_rope.rope.length_offset_m",
+                h.length_offset_m,
+                -10.0,
+                10.0,
+                "m",
+            )?;
+            let dr = finite(
+                "hoist_rope.rope.groove_radius_offset_m",
+                h.groove_radius_offset_m,
+            )?;
+            if dr != 0.0 {
+                let Some(t) = lining else {
+                    return Err(bad(
+                        "hoist_rope.rope.groove_radius_offset_m",
+                        dr,
+                        "needs drum.lining_thickness_m: a groove can differ from the nominal radius only within the lining it is cut in",
+                    ));
+                };
+                if dr.abs() >= t {
+                    return Err(bad(
+                        "hoist_rope.rope.groove_radius_offset_m",
+                        dr,
+                        format!(
+                            "must be within the tread lining, |offset| < drum.lining_thickness_m = {} m",
+                            super::keys::readable(t)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Check every rule; the first broken one is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         // Every numeric key inside its declared range first (config::keys).
@@ -147,6 +240,7 @@ impl Config {
             ));
         }
         positive("hoist_rope.breaking_strength_n", r.breaking_strength_n)?;
+        self.validate_rope_set()?;
         non_negative(
             "tail_rope.mass_per_length_kg_m",
             self.tail_rope.mass_per_length_kg_m,

@@ -32,14 +32,34 @@ pub fn check(cfg: &Config) -> Result<(), ConfigError> {
         });
     }
     let (least, tension) = super::hoist::static_tension_range_n(&p);
-    if cfg.hoist_rope.breaking_strength_n <= tension {
+    if p.breaking_strength_n <= tension {
+        let set = if p.rope_count > 1 {
+            format!(" (x {} ropes per side)", p.rope_count)
+        } else {
+            String::new()
+        };
         return Err(ConfigError::Invalid {
             key: "hoist_rope.breaking_strength_n",
             value: crate::config::validate::readable(cfg.hoist_rope.breaking_strength_n),
             rule: format!(
-                "must exceed the largest static rope tension, {tension:.0} N (cabin and tail rope at the end of the shaft): the rope would break at rest"
+                "must{set} exceed the largest static rope tension, {tension:.0} N (cabin and tail rope at the end of the shaft): the rope would break at rest"
             ),
         });
+    }
+    for b in 0..2 {
+        let loads = p.static_rope_loads_n(b);
+        if let Some(i) = loads[..p.rope_count].iter().position(|t| *t <= 0.0) {
+            return Err(ConfigError::Invalid {
+                key: "hoist_rope.rope.length_offset_m",
+                value: crate::config::validate::readable(p.ropes[i].length_offset_m),
+                rule: format!(
+                    "rope {} would hang slack at rest in branch {} (its share of the conveyance {:.0} N): the offset exceeds what the other ropes stretch",
+                    i + 1,
+                    b + 1,
+                    loads[i]
+                ),
+            });
+        }
     }
     let stops = super::hoist::stop_depths_m(cfg, &p);
     let sup = super::hoist::supervision(cfg, &p, stops);

@@ -24,6 +24,7 @@ use rope::{Rope, RopeData, RopeKind};
 use thiserror::Error;
 
 pub use output::{BranchOut, CabinOut, Energy, HoistOut, Outputs, Sensed};
+pub use params::{HeadRope, MAX_ROPES};
 pub(crate) use params::{Params, TailFormulation, BRANCH_SIGN};
 
 /// How the drum is driven this tick.

@@ -76,8 +76,12 @@ pub struct Outputs {
     pub(crate) drum_accel_rad_s2: f64,
     /// Cabins 1 and 2.
     pub cabin: [CabinOut; 2],
-    /// Branches 1 and 2.
+    /// Branches 1 and 2 (a set's branch tensions are the sums over its ropes).
     pub branch: [BranchOut; 2],
+    /// Tension of each head rope, `[branch][rope][end]` with end 0 where it leaves the wheel
+    /// and 1 at the conveyance, N; ropes beyond the set's count stay 0 (a one-rope set's
+    /// rope 0 is the branch).
+    pub rope_tension_n: [[[f64; 2]; crate::plant::MAX_ROPES]; 2],
     /// Drive (motor) torque acting on the drum, N m: the input in torque mode, the torque the
     /// motion needs in prescribed mode.
     pub drive_torque_nm: f64,

@@ -33,6 +33,27 @@ impl TailFormulation {
     }
 }
 
+/// Most head ropes a side may have (`hoist_rope.ropes_per_side`).
+pub const MAX_ROPES: usize = 8;
+
+/// One head rope of the set: what makes it differ from its neighbours. Every rope of a set
+/// runs over the one wheel and carries both conveyances (branch 1 on one side of the wheel,
+/// branch 2 on the other).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeadRope {
+    /// Axial stiffness EA of this rope, N.
+    pub ea_n: f64,
+    /// Mass per length of this rope, kg/m.
+    pub rho_kg_m: f64,
+    /// Radius of its groove on the wheel (the drum's rope radius plus the groove's
+    /// difference: tread wear), m.
+    pub groove_radius_m: f64,
+    /// Rope of it lying on the wheel (wrap x groove radius), m.
+    pub(crate) on_wheel_m: f64,
+    /// Unstretched length beyond the set's nominal, in each branch (a stretched rope), m.
+    pub length_offset_m: f64,
+}
+
 /// Everything physical the plant needs. `Copy` (plain numbers): the hoist layer keeps a live
 /// copy that injected faults change, and derives the rope-side set from it while the rope slips.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +90,15 @@ pub struct Params {
     pub l0_m: [f64; 2],
     /// Tail-rope formulation.
     pub(crate) tail: TailFormulation,
+    /// Head ropes per side, 1..=[`MAX_ROPES`]: a set of them shares the wheel and the two
+    /// conveyances. One rope is today's equivalent rope; `ea_n` and `rho_c_kg_m` are always
+    /// the set's sums (what a model with one equivalent rope per side uses).
+    pub rope_count: usize,
+    /// The ropes, `rope_count` of them in use.
+    pub ropes: [HeadRope; MAX_ROPES],
+    /// Inertia of the ropes lying on the wheel, each at its groove radius, kg m^2 (built once:
+    /// [`Self::arcs_inertia_kg_m2`]; no fault changes a rope's mass or groove).
+    pub(crate) ropes_on_wheel_kg_m2: f64,
 }
 
 impl Params {
@@ -90,9 +120,68 @@ impl Params {
         self.cabin_mass_kg[b] + self.rho_b_kg_m * self.tail_length_m(l)
     }
 
-    /// Wheel inertia plus the rope lying on the wheel, kg m^2.
+    /// Wheel inertia plus the ropes lying on the wheel, kg m^2 (each rope at its own groove
+    /// radius; for one rope `rho_c l_wrap R^2`).
     pub fn wheel_and_rope_inertia_kg_m2(&self) -> f64 {
-        self.wheel_inertia_kg_m2 + self.rho_c_kg_m * self.rope_on_wheel_m * self.radius_m.powi(2)
+        self.wheel_inertia_kg_m2 + self.ropes_on_wheel_kg_m2
+    }
+
+    /// The ropes' arcs on the wheel as inertia, kg m^2 (what [`Self::ropes_on_wheel_kg_m2`]
+    /// caches).
+    pub(crate) fn arcs_inertia_kg_m2(&self) -> f64 {
+        let mut on = [0.0; MAX_ROPES];
+        let k = self.rope_count.clamp(1, MAX_ROPES);
+        for (o, h) in on.iter_mut().zip(&self.ropes[..k]) {
+            *o = h.rho_kg_m * h.on_wheel_m * h.groove_radius_m.powi(2);
+        }
+        tree_sum(&on[..k])
+    }
+
+    /// The ropes of the set in use.
+    #[inline]
+    pub(crate) fn head_ropes(&self) -> &[HeadRope] {
+        &self.ropes[..self.rope_count.clamp(1, MAX_ROPES)]
+    }
+
+    /// Nominal (unstretched) length of rope `i` in branch `b` for a drum angle: the branch's
+    /// nominal length, the rope's length offset, and the rope its own groove pays out, m.
+    #[inline]
+    pub(crate) fn rope_length_m(&self, b: Branch, i: usize, phi_rad: f64) -> f64 {
+        let h = &self.ropes[i];
+        self.l0_m[b] + h.length_offset_m + BRANCH_SIGN[b] * h.groove_radius_m * phi_rad
+    }
+
+    /// How the ropes of a set share the conveyance of branch `b` at rest (drum at angle 0),
+    /// N: the load each rope takes at the conveyance, closed form for continuous ropes
+    /// hanging from the wheel. Rope i reaches down to `a_i + S_i l_i / EA_i` with
+    /// `a_i = l_i + rho_i g l_i^2 / (2 EA_i)` under its own weight and the share `S_i`; every
+    /// rope ends at the one conveyance and the shares carry its weight `M g`, so
+    /// `S_i = k_i (Y - a_i)` with `k_i = EA_i / l_i` and `Y = (M g + sum k_i a_i) / sum k_i`.
+    /// A share <= 0 is a rope that would hang slack. Unused entries are 0.
+    pub fn static_rope_loads_n(&self, b: Branch) -> [f64; MAX_ROPES] {
+        let g = self.g_m_s2;
+        let mut out = [0.0; MAX_ROPES];
+        let n = self.head_ropes().len();
+        let l = |i: usize| self.l0_m[b] + self.ropes[i].length_offset_m;
+        let k: [f64; MAX_ROPES] = std::array::from_fn(|i| self.ropes[i].ea_n / l(i));
+        let a: [f64; MAX_ROPES] = std::array::from_fn(|i| {
+            let h = &self.ropes[i];
+            l(i) + 0.5 * h.rho_kg_m * g * l(i) * l(i) / h.ea_n
+        });
+        let ka: [f64; MAX_ROPES] = std::array::from_fn(|i| k[i] * a[i]);
+        let y = (self.end_mass_kg(b, self.l0_m[b]) * g + tree_sum(&ka[..n])) / tree_sum(&k[..n]);
+        for (i, o) in out.iter_mut().enumerate().take(n) {
+            *o = k[i] * (y - a[i]);
+        }
+        out
+    }
+
+    /// Scale every rope's axial stiffness (and the set's sum) by `factor` from `base`.
+    pub(crate) fn scale_stiffness_from(&mut self, base: &Params, factor: f64) {
+        self.ea_n = base.ea_n * factor;
+        for (r, b) in self.ropes.iter_mut().zip(base.ropes.iter()) {
+            r.ea_n = b.ea_n * factor;
+        }
     }
 
     /// Static tension at the wheel of branch `b` with nominal length `l`, N.
@@ -136,9 +225,12 @@ impl Params {
         (t_cabin * l + 0.5 * self.rho_c_kg_m * g_eff * l * l) / self.ea_n
     }
 
-    /// Longitudinal wave speed sqrt(EA / rho), m/s.
+    /// Longitudinal wave speed sqrt(EA / rho), m/s (the fastest rope's of a set).
     pub fn wave_speed_m_s(&self) -> f64 {
-        (self.ea_n / self.rho_c_kg_m).sqrt()
+        self.head_ropes()
+            .iter()
+            .map(|h| (h.ea_n / h.rho_kg_m).sqrt())
+            .fold(0.0, f64::max)
     }
 
     /// Static drive torque that holds the drum at rest with branch 1 of nominal length `l1`, N m
@@ -157,6 +249,84 @@ impl Params {
             coulomb_friction_nm: 0.0,
             viscous_friction_nm_per_rad_s: 0.0,
             ..*self
+        }
+    }
+}
+
+/// Sum of `xs` in a fixed binary tree (halves, recursively: the first half has `len / 2`
+/// values): one value is itself, four equal values sum to four times one exactly, so a set of
+/// identical ropes adds up to the single rope bit for bit; deterministic for any length. Up to
+/// [`MAX_ROPES`] values the tree is written out (the plant sums over ropes in every sub-step).
+#[inline(always)]
+pub(crate) fn tree_sum(xs: &[f64]) -> f64 {
+    match *xs {
+        [] => 0.0,
+        [a] => a,
+        [a, b] => a + b,
+        [a, b, c] => a + (b + c),
+        [a, b, c, d] => (a + b) + (c + d),
+        [a, b, c, d, e] => (a + b) + (c + (d + e)),
+        [a, b, c, d, e, f] => (a + (b + c)) + (d + (e + f)),
+        [a, b, c, d, e, f, g] => (a + (b + c)) + ((d + e) + (f + g)),
+        [a, b, c, d, e, f, g, h] => ((a + b) + (c + d)) + ((e + f) + (g + h)),
+        _ => tree_sum_long(xs),
+    }
+}
+
+/// [`tree_sum`] beyond [`MAX_ROPES`] values, recursively.
+fn tree_sum_long(xs: &[f64]) -> f64 {
+    let (a, b) = xs.split_at(xs.len() / 2);
+    tree_sum(a) + tree_sum(b)
+}
+
+/// One head rope with the set's nominal values (the single equivalent rope of a one-rope set).
+pub(crate) fn equivalent_rope(
+    ea_n: f64,
+    rho_kg_m: f64,
+    radius_m: f64,
+    on_wheel_m: f64,
+) -> HeadRope {
+    HeadRope {
+        ea_n,
+        rho_kg_m,
+        groove_radius_m: radius_m,
+        on_wheel_m,
+        length_offset_m: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The written-out trees are the recursive halving's, so the order a set sums in does not
+    /// depend on its size's case; and equal values sum exactly for 1, 2, 4 and 8.
+    #[test]
+    fn tree_sum_is_the_halving_tree_and_exact_for_equal_powers_of_two() {
+        fn halving(xs: &[f64]) -> f64 {
+            match xs.len() {
+                0 => 0.0,
+                1 => xs[0],
+                n => {
+                    let (a, b) = xs.split_at(n / 2);
+                    halving(a) + halving(b)
+                }
+            }
+        }
+        let xs: Vec<f64> = (0..20)
+            .map(|i| 0.1 * (i as f64 + 1.0).sqrt() * 1e3_f64.powi(i % 3))
+            .collect();
+        for n in 0..=20 {
+            assert_eq!(
+                tree_sum(&xs[..n]).to_bits(),
+                halving(&xs[..n]).to_bits(),
+                "n = {n}"
+            );
+        }
+        let x = 658_412.345_678_901_2_f64;
+        for k in [1usize, 2, 4, 8] {
+            let q = x / k as f64;
+            assert_eq!(tree_sum(&vec![q; k]), x, "k = {k}");
         }
     }
 }

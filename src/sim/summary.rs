@@ -329,6 +329,10 @@ mod tests {
             min_branch_m: 10.0,
             l0_m: [930.0, 30.0],
             tail: crate::plant::TailFormulation::MomentumFlux,
+            rope_count: 1,
+            ropes: [crate::plant::params::equivalent_rope(1.5246e8, 7.86, 2.25, 7.0);
+                crate::plant::MAX_ROPES],
+            ropes_on_wheel_kg_m2: 7.86 * 7.0 * 2.25 * 2.25,
         }
     }
 

@@ -301,3 +301,101 @@ fn a_shaft_whose_step_cannot_fit_the_tick_is_refused_in_real_time_and_warned_in_
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("sub-steps per tick"), "{err}");
 }
+
+/// A head-rope set that cannot be: 0 or more than 8 ropes per side, a per-rope table that
+/// does not match the count, a set under a model with one equivalent rope, a groove offset
+/// without a lining to cut it in or beyond it, a rope so long it would hang slack at rest,
+/// more than 4 tail ropes. Each is refused at load with the key, the value and the rule.
+#[test]
+fn a_rope_set_that_cannot_be_is_refused_with_the_key_value_and_the_rule() {
+    let b = base();
+    let ea = "axial_stiffness_n = 1.5246e8";
+    assert!(b.contains(ea) && b.contains("rope = \"lumped\""));
+    let set = |extra: &str| b.replace(ea, &format!("{ea}\n{extra}"));
+    let two = "ropes_per_side = 2";
+    let groove = |dr: &str| {
+        format!(
+            "{}\n[[hoist_rope.rope]]\ngroove_radius_offset_m = {dr}\n[[hoist_rope.rope]]\n",
+            set(two)
+        )
+    };
+    let cases: Vec<(String, &str, &str, &str)> = vec![
+        (
+            set("ropes_per_side = 0"),
+            "hoist_rope.ropes_per_side",
+            "0",
+            "[1, 8]",
+        ),
+        (
+            set("ropes_per_side = 9"),
+            "hoist_rope.ropes_per_side",
+            "9",
+            "[1, 8]",
+        ),
+        (
+            format!(
+                "{}\n[[hoist_rope.rope]]\nlength_offset_m = 0.001\n",
+                set(two)
+            ),
+            "hoist_rope.rope",
+            "1 entries",
+            "one entry per rope",
+        ),
+        (
+            set(two).replace("rope = \"lumped\"", "rope = \"galerkin-sc\""),
+            "hoist_rope.ropes_per_side",
+            "2",
+            "lumped chain only",
+        ),
+        (
+            groove("0.0005"),
+            "hoist_rope.rope.groove_radius_offset_m",
+            "5e-4",
+            "needs drum.lining_thickness_m",
+        ),
+        (
+            groove("0.05").replace(
+                "wrap_angle_rad",
+                "lining_thickness_m = 0.03\nwrap_angle_rad",
+            ),
+            "hoist_rope.rope.groove_radius_offset_m",
+            "0.05",
+            "within the tread lining",
+        ),
+        (
+            format!(
+                "{}\n[[hoist_rope.rope]]\n[[hoist_rope.rope]]\nlength_offset_m = 1.0\n",
+                set(two)
+            ),
+            "hoist_rope.rope.length_offset_m",
+            "1",
+            "would hang slack at rest in branch 2",
+        ),
+        (
+            b.replace("[tail_rope]", "[tail_rope]\nropes = 5"),
+            "tail_rope.ropes",
+            "5",
+            "[0, 4]",
+        ),
+    ];
+    for (text, key, value, says) in cases {
+        match hoistsim::model::parse_config(&text) {
+            Err(ConfigError::Invalid {
+                key: k,
+                value: v,
+                rule,
+            }) => {
+                assert_eq!((k, v.as_str()), (key, value), "{rule}");
+                assert!(rule.contains(says), "{key}: {rule}");
+            }
+            r => panic!("{key} = {value}: expected a refusal, got {r:?}"),
+        }
+    }
+    // The same set made possible loads: a lining for the groove, offsets the ropes take up.
+    let ok = groove("0.0005").replace(
+        "wrap_angle_rad",
+        "lining_thickness_m = 0.03\nwrap_angle_rad",
+    );
+    let cfg = hoistsim::model::parse_config(&ok).expect("a set that can be");
+    assert_eq!(cfg.hoist_rope.ropes_per_side, 2);
+}

@@ -12,6 +12,7 @@ mod lumped_termination;
 mod numerical_fault;
 mod plant_golden;
 mod prop_plant;
+mod rope_set;
 mod validation_convergence;
 mod validation_energy;
 mod validation_static_and_frequency;

@@ -144,7 +144,8 @@ impl PlantFaultEvent {
                 hs.live.cabin_mass_kg[c] += if on { delta_kg } else { -delta_kg };
             }
             PlantFaultEvent::RopeStiffness { factor } => {
-                hs.live.ea_n = if on { base.ea_n * factor } else { base.ea_n };
+                hs.live
+                    .scale_stiffness_from(base, if on { factor } else { 1.0 });
             }
             PlantFaultEvent::RopeDamping { factor } => {
                 hs.live.eta_s = if on { base.eta_s * factor } else { base.eta_s };

@@ -15,7 +15,7 @@ use super::{RopeModel, StepCtx, MAX_SUBSTEPS};
 use crate::plant::drum::DrumState;
 use crate::plant::motion::MotionLaw;
 use crate::plant::output::Outputs;
-use crate::plant::params::{Params, BRANCH_SIGN};
+use crate::plant::params::{tree_sum, HeadRope, Params, BRANCH_SIGN, MAX_ROPES};
 use crate::plant::{Drive, Input, PlantFault};
 
 /// How the chain is integrated (`model.integrator`).
@@ -90,8 +90,11 @@ impl Vector {
 pub(crate) struct LumpedModel {
     /// Unstretched element length ds = shaft depth / segments, m.
     pub(crate) ds_m: f64,
-    /// Node capacity per branch.
+    /// Node capacity per rope and branch.
     pub(crate) capacity: usize,
+    /// Head ropes per side (`Params::rope_count`): one chain per rope and branch, all of a
+    /// side ending at the one conveyance node.
+    pub(crate) ropes: usize,
     /// The integration scheme.
     pub(crate) integrator: Integrator,
     /// The instruction set of the step's loops.
@@ -122,10 +125,24 @@ pub(crate) struct Chain {
     pull_damp: f64,
 }
 
+/// What one rope's chain contributes to the conveyance node of its branch (node 0, shared by
+/// every rope of the side), from one force evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+struct AtConveyance {
+    /// The tension the kicks apply at node 0 (elastic part under imex), N.
+    kick_n: f64,
+    /// The whole tension of the bottom element, N.
+    total_n: f64,
+    /// Mass rate of node 0 from the rope (its top element's while node 0 is the top node), kg/s.
+    mdot_kg_s: f64,
+}
+
 /// Mutable lumped state (the drum coordinate is the shared [`DrumState`]).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LumpedState {
-    chains: [Chain; 2],
+    /// Chain of rope `i` in branch `b` at `b * ropes + i`; node 0 of every chain of a branch is
+    /// the one conveyance (equal position, velocity and acceleration in each).
+    chains: Vec<Chain>,
     drive_work_j: f64,
     dissipated_j: f64,
     friction_work_j: f64,
@@ -150,9 +167,26 @@ impl LumpedModel {
     /// Build for `segments` elements over the shaft depth (the sub-step follows from the
     /// parameters in force each tick, see [`LumpedModel::substeps_for`]).
     pub(crate) fn new(prm: &Params, segments: usize) -> Self {
+        let ds = prm.depth_m / segments as f64;
+        // A rope of a set can be longer than the branch by its offset and by what its groove
+        // pays out beyond the nominal over the whole shaft.
+        let spread: f64 = prm
+            .head_ropes()
+            .iter()
+            .map(|h| {
+                h.length_offset_m.max(0.0)
+                    + (h.groove_radius_m - prm.radius_m).abs() * prm.depth_m / prm.radius_m
+            })
+            .fold(0.0, f64::max);
+        let extra = if spread > 0.0 && spread.is_finite() {
+            (spread / ds).ceil().min(segments as f64) as usize + 1
+        } else {
+            0
+        };
         Self {
-            ds_m: prm.depth_m / segments as f64,
-            capacity: segments + 3,
+            ds_m: ds,
+            capacity: segments + 3 + extra,
+            ropes: prm.head_ropes().len(),
             integrator: Integrator::default(),
             vector: Vector::detect(),
         }
@@ -222,54 +256,102 @@ impl LumpedModel {
         }
     }
 
+    /// The rope's own mass lumped at node `j` of chain `ch` (rope length `l`), kg: half of
+    /// each element beside it. The conveyance node (j = 0) carries the conveyance too, once
+    /// per branch ([`Self::conveyance_kg`]).
     #[inline(always)]
-    fn node_mass(&self, prm: &Params, b: usize, ch: &Chain, j: usize, l: f64) -> f64 {
+    fn own_mass(&self, rho: f64, ch: &Chain, j: usize, l: f64) -> f64 {
         let lam = l - (ch.n - 1) as f64 * self.ds_m;
         let above = if j + 1 == ch.n { lam } else { self.ds_m };
         let below = if j == 0 { 0.0 } else { self.ds_m };
-        let m = 0.5 * prm.rho_c_kg_m * (above + below);
-        if j == 0 {
-            m + prm.end_mass_kg(b, l)
-        } else {
-            m
-        }
+        0.5 * rho * (above + below)
     }
 
-    /// Static equilibrium of the discrete chain at rest, drum angle 0.
-    fn init_state(&self, prm: &Params) -> LumpedState {
-        let mk = |b: usize| {
-            let l = prm.l0_m[b];
-            let full = self.top_index(l);
-            let mut ch = Chain {
-                n: full + 1,
-                y: vec![0.0; self.capacity],
-                v: vec![0.0; self.capacity],
-                acc: vec![0.0; self.capacity],
-                t_el: vec![0.0; self.capacity],
-                t_k: vec![0.0; self.capacity],
-                cp: vec![0.0; self.capacity],
-                dp: vec![0.0; self.capacity],
-                acc0_total: 0.0,
-                slack: vec![false; self.capacity],
-                pull: 0.0,
-                pull_damp: 0.0,
-            };
-            // Weight carried by the element above node j, then positions from the wheel down.
-            let mut w = 0.0;
-            for j in 0..ch.n {
-                w += prm.g_m_s2 * self.node_mass(prm, b, &ch, j, l);
-                ch.t_el[j] = w;
-            }
-            let lam = l - full as f64 * self.ds_m;
-            let top = ch.n - 1;
-            ch.y[top] = lam * (1.0 + ch.t_el[top] / prm.ea_n);
-            for j in (0..top).rev() {
-                ch.y[j] = ch.y[j + 1] + self.ds_m * (1.0 + ch.t_el[j] / prm.ea_n);
-            }
-            ch
+    /// Mass of the conveyance node of branch `b`: every rope's own share at node 0 and what
+    /// hangs at the branch's end (cabin and tail rope, at the branch's nominal length `lb`), kg.
+    #[inline(always)]
+    fn conveyance_kg(&self, prm: &Params, b: usize, chains: &[Chain], ls: &[f64], lb: f64) -> f64 {
+        let k = chains.len();
+        let mut own = [0.0; MAX_ROPES];
+        for i in 0..k {
+            own[i] = self.own_mass(prm.ropes[i].rho_kg_m, &chains[i], 0, ls[i]);
+        }
+        tree_sum(&own[..k]) + prm.end_mass_kg(b, lb)
+    }
+
+    /// One rope's chain hanging at rest from the wheel with `extra_kg` hung at node 0 besides
+    /// its own mass: tensions from the weight below each element, positions from the wheel
+    /// down.
+    fn hang(&self, prm: &Params, h: &HeadRope, l: f64, extra_kg: f64) -> Chain {
+        let full = self.top_index(l);
+        let mut ch = Chain {
+            n: full + 1,
+            y: vec![0.0; self.capacity],
+            v: vec![0.0; self.capacity],
+            acc: vec![0.0; self.capacity],
+            t_el: vec![0.0; self.capacity],
+            t_k: vec![0.0; self.capacity],
+            cp: vec![0.0; self.capacity],
+            dp: vec![0.0; self.capacity],
+            acc0_total: 0.0,
+            slack: vec![false; self.capacity],
+            pull: 0.0,
+            pull_damp: 0.0,
         };
+        // Weight carried by the element above node j, then positions from the wheel down.
+        let mut w = 0.0;
+        for j in 0..ch.n {
+            let m = self.own_mass(h.rho_kg_m, &ch, j, l);
+            w += prm.g_m_s2 * if j == 0 { m + extra_kg } else { m };
+            ch.t_el[j] = w;
+        }
+        let lam = l - full as f64 * self.ds_m;
+        let top = ch.n - 1;
+        ch.y[top] = lam * (1.0 + ch.t_el[top] / h.ea_n);
+        for j in (0..top).rev() {
+            ch.y[j] = ch.y[j + 1] + self.ds_m * (1.0 + ch.t_el[j] / h.ea_n);
+        }
+        ch
+    }
+
+    /// Static equilibrium of the discrete chains at rest, drum angle 0. The ropes of a branch
+    /// share its conveyance: rope i's end sits at `a_i + b_i S_i` for a share `S_i` of the
+    /// conveyance's weight (`a_i` under its own weight alone, `b_i = l_i / EA_i`), so the
+    /// shares that put every end at one depth are the compliance-weighted ones corrected by
+    /// the ends' differences. Worked in masses, so one rope takes the whole conveyance and a
+    /// set of identical ropes takes equal shares, bit for bit.
+    fn init_state(&self, prm: &Params) -> LumpedState {
+        let k = self.ropes;
+        let mut chains = Vec::with_capacity(2 * k);
+        for b in 0..2 {
+            let m_end = prm.end_mass_kg(b, prm.l0_m[b]);
+            let ls: [f64; MAX_ROPES] = std::array::from_fn(|i| prm.rope_length_m(b, i, 0.0));
+            let alone: [f64; MAX_ROPES] = std::array::from_fn(|i| {
+                if i < k {
+                    self.hang(prm, &prm.ropes[i], ls[i], 0.0).y[0]
+                } else {
+                    0.0
+                }
+            });
+            let compliance: [f64; MAX_ROPES] = std::array::from_fn(|i| ls[i] / prm.ropes[i].ea_n);
+            let inv: [f64; MAX_ROPES] = std::array::from_fn(|i| 1.0 / compliance[i]);
+            let inv_sum = tree_sum(&inv[..k]);
+            let w: [f64; MAX_ROPES] = std::array::from_fn(|i| inv[i] / inv_sum);
+            let wa: [f64; MAX_ROPES] = std::array::from_fn(|i| w[i] * alone[i]);
+            let mean = tree_sum(&wa[..k]);
+            let first = chains.len();
+            for i in 0..k {
+                let share_kg = m_end * w[i] - (alone[i] - mean) / (compliance[i] * prm.g_m_s2);
+                chains.push(self.hang(prm, &prm.ropes[i], ls[i], share_kg));
+            }
+            // One conveyance: the ends agree to rounding; take the first rope's.
+            let y0 = chains[first].y[0];
+            for ch in &mut chains[first..] {
+                ch.y[0] = y0;
+            }
+        }
         LumpedState {
-            chains: [mk(0), mk(1)],
+            chains,
             drive_work_j: 0.0,
             dissipated_j: 0.0,
             mass_change_j: 0.0,
@@ -286,25 +368,28 @@ impl LumpedModel {
         }
     }
 
-    /// Element tensions, node accelerations and the pull on the wheel for one branch.
-    /// Interior elements and nodes go in branch-free passes the compiler vectorises (interior
-    /// nodes all weigh `rho_c ds`); the cabin node, the top node and the top element, whose
-    /// masses and length change, are done on their own. The arithmetic of each value, and the
-    /// order the dissipation is summed in, are those of a plain loop over the chain (the
-    /// golden traces hold it). Returns the dissipated power, W.
+    /// Element tensions, node accelerations and the pull on the wheel for one rope's chain
+    /// in one branch (rope length `l`, payout rate `c` at its groove). Interior elements and
+    /// nodes go in branch-free passes the compiler vectorises (interior nodes all weigh
+    /// `rho ds`); the top node and the top element, whose masses and length change, are done
+    /// on their own; node 0, the conveyance every rope of the branch shares, gets its
+    /// acceleration from [`Self::conveyance`] once all the branch's ropes are evaluated. The
+    /// arithmetic of each value, and the order the dissipation is summed in, are those of a
+    /// plain loop over the chain (the golden traces hold it). Returns the dissipated power,
+    /// W, and what the chain contributes at the conveyance.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the chain's state, its geometry and the scheme
     fn forces(
         &self,
         prm: &Params,
-        b: usize,
+        h: &HeadRope,
         ch: &mut Chain,
         l: f64,
         c: f64,
         slack_events: &mut u64,
         scheme: Integrator,
-    ) -> f64 {
-        let ea = prm.ea_n;
+    ) -> (f64, AtConveyance) {
+        let ea = h.ea_n;
         let eta = prm.eta_s;
         let ds = self.ds_m;
         let g = prm.g_m_s2;
@@ -314,18 +399,12 @@ impl LumpedModel {
         // The kicks apply the whole tension (explicit), or its elastic part (the damping is
         // the implicit step's, [`Self::damp`]).
         let imex = scheme == Integrator::Imex;
-        let m0 = self.node_mass(prm, b, ch, 0, l);
-        let mt = self.node_mass(prm, b, ch, top, l);
-        // = node_mass of an interior node, 0.5 rho (ds + ds), bit for bit.
-        let m_int = 0.5 * prm.rho_c_kg_m * (ds + ds);
-        // Variable masses (d(m v)/dt = F): tail rope joins/leaves the cabin side, and the
-        // top node's half of the top element grows/shrinks with lambda.
-        let mdot0 = if prm.tail_flux() {
-            0.0 - prm.rho_b_kg_m * c
-        } else {
-            0.0
-        };
-        let mdot_top = 0.5 * prm.rho_c_kg_m * c;
+        let mt = self.own_mass(h.rho_kg_m, ch, top, l);
+        // = own_mass of an interior node, 0.5 rho (ds + ds), bit for bit.
+        let m_int = 0.5 * h.rho_kg_m * (ds + ds);
+        // Variable mass (d(m v)/dt = F): the top node's half of the top element grows and
+        // shrinks with lambda (the tail rope's at the conveyance is the branch's).
+        let mdot_top = 0.5 * h.rho_kg_m * c;
         let Chain {
             y,
             v,
@@ -336,7 +415,6 @@ impl LumpedModel {
             slack,
             pull,
             pull_damp,
-            acc0_total,
             ..
         } = ch;
         let (y, v, acc) = (&y[..n], &v[..n], &mut acc[..n]);
@@ -389,17 +467,12 @@ impl LumpedModel {
             }
         }
         let t: &[f64] = if imex { t_k } else { t_el };
-        // Nodes: the cabin node, the interior (branch-free), the top node.
-        let below0 = 0.0;
-        let mut mdot = mdot0;
-        if top == 0 {
-            mdot += mdot_top;
-        }
-        let f0 = m0 * g + below0 - t[0] - mdot * v[0];
-        acc[0] = f0 / m0;
-        // The cabin's acceleration with the damping too (equal to acc[0] bit for bit when
-        // the two tensions are: always explicit, or imex with eta = 0).
-        *acc0_total = (m0 * g - t_el[0] - mdot * v[0]) / m0;
+        let at = AtConveyance {
+            kick_n: t[0],
+            total_n: t_el[0],
+            mdot_kg_s: if top == 0 { mdot_top } else { 0.0 },
+        };
+        // Nodes above the conveyance: the interior (branch-free), the top node.
         if top > 0 {
             let w = m_int * g;
             let inv_m = 1.0 / m_int;
@@ -409,93 +482,183 @@ impl LumpedModel {
             let f = mt * g + t[top - 1] - t[top] - mdot_top * v[top];
             acc[top] = f / mt;
         }
-        diss
+        (diss, at)
     }
 
-    /// The implicit Kelvin-Voigt damping of branch `b` over `h` (backward Euler):
+    /// The conveyance node of branch `b` from its ropes' contributions `at` (mass `m_kg`, the
+    /// tail's momentum flux at payout rate `c` of the branch): its acceleration under the
+    /// kicks' forces and with every force (what the outputs show), written into node 0 of
+    /// every chain of the branch.
+    #[inline(always)]
+    fn conveyance(
+        &self,
+        prm: &Params,
+        chains: &mut [Chain],
+        at: &[AtConveyance],
+        m_kg: f64,
+        c: f64,
+    ) {
+        let g = prm.g_m_s2;
+        let mdot_tail = if prm.tail_flux() {
+            0.0 - prm.rho_b_kg_m * c
+        } else {
+            0.0
+        };
+        let k = chains.len();
+        let (mut mdots, mut kicks, mut totals) =
+            ([0.0; MAX_ROPES], [0.0; MAX_ROPES], [0.0; MAX_ROPES]);
+        for (i, a) in at.iter().enumerate().take(k) {
+            mdots[i] = a.mdot_kg_s;
+            kicks[i] = a.kick_n;
+            totals[i] = a.total_n;
+        }
+        let mdot = mdot_tail + tree_sum(&mdots[..k]);
+        let kick = tree_sum(&kicks[..k]);
+        let total = tree_sum(&totals[..k]);
+        let v0 = chains[0].v[0];
+        let below0 = 0.0;
+        let a0 = (m_kg * g + below0 - kick - mdot * v0) / m_kg;
+        // With the damping too (equal to `a0` bit for bit when the two tensions are: always
+        // explicit, or imex with eta = 0).
+        let a_total = (m_kg * g - total - mdot * v0) / m_kg;
+        for ch in chains.iter_mut() {
+            ch.acc[0] = a0;
+            ch.acc0_total = a_total;
+        }
+    }
+
+    /// The implicit Kelvin-Voigt damping of one branch over `h` (backward Euler):
     /// `(M + h D) v' = M v + h f`, with `D` the damping of the elements taut at the last
     /// force evaluation (EA eta / ds per interior element, EA eta / lambda for the top one)
-    /// and `f` the top element's pull towards the rope's payout at the wheel (its strain rate
-    /// is `(v_top - y_top c / lambda) / lambda`, the drum's part `c` held). Tridiagonal,
-    /// solved in O(n) with the chain's own scratch (Thomas' algorithm: the matrix is
-    /// symmetric, diagonally dominant and positive, so no pivoting is needed).
+    /// and `f` the top elements' pull towards the rope's payout at the wheel (the strain rate
+    /// of rope i's top element is `(v_top - y_top c_i / lambda) / lambda`, the drum's part
+    /// held). The branch's chains meet at the conveyance node (mass `m_conv`), so the matrix
+    /// is a star of tridiagonal arms: each arm is eliminated from the wheel down to node 1
+    /// (Thomas' algorithm, in the chain's own scratch: `cp` the multiplier on the node
+    /// below, `dp` the reduced right-hand side), the conveyance's row collects every arm's
+    /// remainder in a fixed order and is solved, and each arm is substituted back upwards.
+    /// Symmetric, diagonally dominant and positive: no pivoting is needed. O(n) per rope.
     ///
-    /// Returns the kinetic energy the step took from the chain, J: the damping's whole effect
-    /// on the chain, booked as dissipation exactly (backward Euler's own numerical damping,
-    /// 1/2 dv' M dv, included), so the energy balance closes whatever the sub-step resolves.
+    /// Returns the kinetic energy the step took from the chains, J: the damping's whole
+    /// effect on them, booked as dissipation exactly (backward Euler's own numerical
+    /// damping, 1/2 dv' M dv, included), so the energy balance closes whatever the sub-step
+    /// resolves.
     #[inline(always)]
-    fn damp(&self, prm: &Params, b: usize, ch: &mut Chain, l: f64, c: f64, h: f64) -> f64 {
-        let ke = prm.ea_n * prm.eta_s;
-        if ke == 0.0 {
+    #[allow(clippy::too_many_arguments)] // the branch's chains, their geometry and the step
+    fn damp(
+        &self,
+        prm: &Params,
+        chains: &mut [Chain],
+        ls: &[f64],
+        cs: &[f64],
+        m_conv: f64,
+        h: f64,
+    ) -> f64 {
+        if prm.eta_s == 0.0 {
             return 0.0;
         }
-        let n = ch.n;
-        let top = n - 1;
         let ds = self.ds_m;
-        let lam = l - top as f64 * ds;
-        // Damping coefficient of element j (above node j), N s/m; 0 while slack.
-        let kd = |ch: &Chain, j: usize| -> f64 {
-            if ch.slack[j] {
-                0.0
-            } else if j == top {
-                ke / lam
-            } else {
-                ke / ds
-            }
-        };
-        let m0 = self.node_mass(prm, b, ch, 0, l);
-        let mt = self.node_mass(prm, b, ch, top, l);
-        let m_int = 0.5 * prm.rho_c_kg_m * (ds + ds);
-        let mass = |j: usize| {
-            if j == 0 {
-                m0
-            } else if j == top {
-                mt
-            } else {
-                m_int
-            }
-        };
-        let mut k_below = 0.0;
-        let mut kin2_before = 0.0;
-        for j in 0..n {
-            let m = mass(j);
-            kin2_before += m * ch.v[j] * ch.v[j];
-            let k = kd(ch, j);
-            let diag = m + h * (k_below + k);
-            let mut rhs = m * ch.v[j];
-            if j == top {
-                rhs += h * k * ch.y[top] * c / lam;
-            }
-            // Off-diagonals: -h k_below (to node j-1) and -h k (to node j+1).
-            let lower = -h * k_below;
-            let upper = if j == top { 0.0 } else { -h * k };
-            let (cp_prev, dp_prev) = if j == 0 {
-                (0.0, 0.0)
-            } else {
-                (ch.cp[j - 1], ch.dp[j - 1])
+        let k = chains.len();
+        let v0_old = chains[0].v[0];
+        let mut kin2_before = m_conv * v0_old * v0_old;
+        // The conveyance row's diagonal and right-hand side contributed by each arm.
+        let mut diag0 = [0.0f64; MAX_ROPES];
+        let mut rhs0 = [0.0f64; MAX_ROPES];
+        for (i, ch) in chains.iter_mut().enumerate() {
+            let rope = &prm.ropes[i];
+            let ke = rope.ea_n * prm.eta_s;
+            let (l, c) = (ls[i], cs[i]);
+            let top = ch.n - 1;
+            let lam = l - top as f64 * ds;
+            let kd = |ch: &Chain, j: usize| -> f64 {
+                if ch.slack[j] {
+                    0.0
+                } else if j == top {
+                    ke / lam
+                } else {
+                    ke / ds
+                }
             };
-            let den = diag - lower * cp_prev;
-            ch.cp[j] = upper / den;
-            ch.dp[j] = (rhs - lower * dp_prev) / den;
-            k_below = k;
+            let pay = |ch: &Chain| h * kd(ch, top) * ch.y[top] * c / lam;
+            if top == 0 {
+                // The conveyance hangs straight from the wheel on this rope.
+                diag0[i] = h * kd(ch, 0);
+                rhs0[i] = pay(ch);
+                continue;
+            }
+            let mt = self.own_mass(rope.rho_kg_m, ch, top, l);
+            let m_int = 0.5 * rope.rho_kg_m * (ds + ds);
+            // Row j: -h kd(j-1) v(j-1) + (m + h (kd(j-1) + kd(j))) v(j) - h kd(j) v(j+1) = rhs;
+            // after eliminating above: v(j) = dp(j) - cp(j) v(j-1).
+            let mut k_above = kd(ch, top);
+            let mut cp_above = 0.0;
+            let mut dp_above = 0.0;
+            for j in (1..=top).rev() {
+                let m = if j == top { mt } else { m_int };
+                kin2_before += m * ch.v[j] * ch.v[j];
+                let k_below = kd(ch, j - 1);
+                let mut rhs = m * ch.v[j];
+                if j == top {
+                    rhs += pay(ch);
+                }
+                let upper = if j == top { 0.0 } else { -h * k_above };
+                let lower = -h * k_below;
+                let den = m + h * (k_below + k_above) - upper * cp_above;
+                ch.cp[j] = lower / den;
+                ch.dp[j] = (rhs - upper * dp_above) / den;
+                cp_above = ch.cp[j];
+                dp_above = ch.dp[j];
+                k_above = k_below;
+            }
+            // Node 0's share of the bottom element (damping k_above now) and the arm's rest.
+            let upper0 = -h * k_above;
+            diag0[i] = h * k_above - upper0 * ch.cp[1];
+            rhs0[i] = -upper0 * ch.dp[1];
         }
-        ch.v[top] = ch.dp[top];
-        let mut kin2_after = mt * ch.v[top] * ch.v[top];
-        for j in (0..top).rev() {
-            ch.v[j] = ch.dp[j] - ch.cp[j] * ch.v[j + 1];
-            kin2_after += mass(j) * ch.v[j] * ch.v[j];
+        let v0 = (m_conv * v0_old + tree_sum(&rhs0[..k])) / (m_conv + tree_sum(&diag0[..k]));
+        let mut kin2_after = m_conv * v0 * v0;
+        for (i, ch) in chains.iter_mut().enumerate() {
+            ch.v[0] = v0;
+            let top = ch.n - 1;
+            if top == 0 {
+                continue;
+            }
+            let rope = &prm.ropes[i];
+            let mt = self.own_mass(rope.rho_kg_m, ch, top, ls[i]);
+            let m_int = 0.5 * rope.rho_kg_m * (ds + ds);
+            for j in 1..=top {
+                ch.v[j] = ch.dp[j] - ch.cp[j] * ch.v[j - 1];
+                let m = if j == top { mt } else { m_int };
+                kin2_after += m * ch.v[j] * ch.v[j];
+            }
         }
         0.5 * (kin2_before - kin2_after)
     }
 
-    /// Torque of branch `b` on the wheel (positive raises cabin 1), N m.
+    /// Torque of branch `b` on the wheel (positive raises cabin 1), N m: each rope's pull and
+    /// the weight and momentum of the rope its groove lets out, and the tail rope's terms at
+    /// the conveyance (the branch's nominal length `lb`).
     #[inline(always)]
-    fn wheel_torque(&self, prm: &Params, b: usize, ch: &Chain, l: f64) -> f64 {
+    fn wheel_torque(&self, prm: &Params, b: usize, chains: &[Chain], lb: f64) -> f64 {
         let sig = BRANCH_SIGN[b];
         let r = prm.radius_m;
-        let top = ch.n - 1;
-        let v0 = ch.v[0];
-        let vt = ch.v[top];
+        let k = chains.len();
+        let v0 = chains[0].v[0];
+        let y0 = chains[0].y[0];
+        let (mut pulls, mut momenta, mut weights) =
+            ([0.0; MAX_ROPES], [0.0; MAX_ROPES], [0.0; MAX_ROPES]);
+        for (i, ch) in chains.iter().enumerate() {
+            let h = &prm.ropes[i];
+            let (vt, yt) = (ch.v[ch.n - 1], ch.y[ch.n - 1]);
+            pulls[i] = sig * h.groove_radius_m * ch.pull;
+            momenta[i] = 0.25 * h.rho_kg_m * sig * h.groove_radius_m * vt * vt;
+            weights[i] = 0.5 * h.rho_kg_m * sig * h.groove_radius_m * prm.g_m_s2 * yt;
+        }
+        let (pull, momentum, weight) = (
+            tree_sum(&pulls[..k]),
+            tree_sum(&momenta[..k]),
+            tree_sum(&weights[..k]),
+        );
         // -dU/dphi and dT/dphi of the phi-dependent masses, see docs/model.md (the rigid tail
         // formulation takes the tail's kinetic energy as independent of phi).
         let tail_kinetic = if prm.tail_flux() {
@@ -503,10 +666,8 @@ impl LumpedModel {
         } else {
             0.0
         };
-        sig * r * ch.pull - tail_kinetic
-            + 0.25 * prm.rho_c_kg_m * sig * r * vt * vt
-            + 0.5 * prm.rho_c_kg_m * sig * r * prm.g_m_s2 * ch.y[top]
-            - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (ch.y[0] + prm.tail_length_m(l))
+        pull - tail_kinetic + momentum + weight
+            - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (y0 + prm.tail_length_m(lb))
     }
 
     /// Index of the top node for nominal branch length `l`: the one rule that places the top
@@ -600,8 +761,8 @@ impl LumpedModel {
         // Velocity Verlet (kick-drift-kick): synchronous velocities, so the sub-step may change
         // between ticks without pumping energy; one force evaluation per sub-step.
         let hh = 0.5 * h;
-        for i in 0..nsub {
-            let ts = t_s + i as f64 * h;
+        for sub in 0..nsub {
+            let ts = t_s + sub as f64 * h;
             let (motor0, dry0, diss0, mc0, dtau0) = (
                 drum.motor_nm,
                 drum.dry_nm,
@@ -623,22 +784,30 @@ impl LumpedModel {
                 Drive::Prescribed => drum.angle_rad = law.at(ts + h).s_m / r,
                 Drive::Torque { .. } => drum.angle_rad += h * w_half,
             }
+            let k = self.ropes;
             for b in 0..2 {
-                let ch = &mut st.chains[b];
-                let n = ch.n;
-                let (y, v, a) = (&mut ch.y[..n], &mut ch.v[..n], &ch.acc[..n]);
-                // One pass: the previous sub-step's closing half kick (its forces are the
-                // ones in `acc`) and this one's opening half kick as one full kick, the drift.
-                let kick = if i == 0 { hh } else { h };
-                for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
-                    *v += kick * a;
-                    *y += h * *v;
+                let side = &mut st.chains[b * k..(b + 1) * k];
+                let mut ls = [0.0; MAX_ROPES];
+                let mut cs = [0.0; MAX_ROPES];
+                for (i, ch) in side.iter_mut().enumerate() {
+                    let n = ch.n;
+                    let (y, v, a) = (&mut ch.y[..n], &mut ch.v[..n], &ch.acc[..n]);
+                    // One pass: the previous sub-step's closing half kick (its forces are the
+                    // ones in `acc`) and this one's opening half kick as one full kick, the
+                    // drift.
+                    let kick = if sub == 0 { hh } else { h };
+                    for ((y, v), a) in y.iter_mut().zip(v.iter_mut()).zip(a) {
+                        *v += kick * a;
+                        *y += h * *v;
+                    }
+                    ls[i] = prm.rope_length_m(b, i, drum.angle_rad);
+                    cs[i] = BRANCH_SIGN[b] * prm.ropes[i].groove_radius_m * w_half;
+                    self.remesh(ch, ls[i], cs[i], &mut st.overflow);
                 }
-                let l = prm.branch_length_m(b, drum.angle_rad);
-                let c = BRANCH_SIGN[b] * r * w_half;
-                self.remesh(ch, l, c, &mut st.overflow);
                 if scheme == Integrator::Imex {
-                    damp_loss_j += self.damp(prm, b, ch, l, c, h);
+                    let lb = prm.branch_length_m(b, drum.angle_rad);
+                    let m_conv = self.conveyance_kg(prm, b, side, &ls, lb);
+                    damp_loss_j += self.damp(prm, side, &ls[..k], &cs[..k], m_conv, h);
                 }
             }
             self.refresh(prm, st, drum);
@@ -707,6 +876,7 @@ impl LumpedModel {
     ) {
         let r = prm.radius_m;
         let g = prm.g_m_s2;
+        let k = self.ropes;
         out.t_s = t_s;
         drum.write_outputs(out);
         let mut kin =
@@ -715,43 +885,57 @@ impl LumpedModel {
         let mut gr = 0.0;
         let mut slack_now: u32 = 0;
         for b in 0..2 {
-            let ch = &st.chains[b];
-            let l = prm.branch_length_m(b, drum.angle_rad);
-            let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
-            let top = ch.n - 1;
-            let lam = l - top as f64 * self.ds_m;
-            let n = ch.n;
-            // The cabin node, the top node and the top element on their own; the interior
-            // nodes (all of mass m_int) and elements (rest length ds) in one pass.
-            let m0 = self.node_mass(prm, b, ch, 0, l);
-            kin += 0.5 * m0 * ch.v[0] * ch.v[0];
-            gr -= m0 * g * ch.y[0];
-            if top > 0 {
-                let mt = self.node_mass(prm, b, ch, top, l);
-                kin += 0.5 * mt * ch.v[top] * ch.v[top];
-                gr -= mt * g * ch.y[top];
-                let m_int = 0.5 * prm.rho_c_kg_m * (self.ds_m + self.ds_m);
-                let sums = interior_energy(&ch.y[..n], &ch.v[..n], top, 1.0 / self.ds_m);
-                kin += 0.5 * m_int * sums.v2;
-                gr -= m_int * g * sums.y;
-                el += 0.5 * prm.ea_n * self.ds_m * sums.eps2;
+            let side = &st.chains[b * k..(b + 1) * k];
+            let lb = prm.branch_length_m(b, drum.angle_rad);
+            let cb = BRANCH_SIGN[b] * r * drum.speed_rad_s;
+            let mut ls = [0.0; MAX_ROPES];
+            for (i, l) in ls.iter_mut().enumerate().take(k) {
+                *l = prm.rope_length_m(b, i, drum.angle_rad);
             }
-            let eps_t = ch.y[top] / lam - 1.0;
-            if eps_t > 0.0 {
-                el += 0.5 * prm.ea_n * eps_t * eps_t * lam;
+            // The conveyance once, then each rope's top node, interior and top element; the
+            // interior nodes (all of mass m_int) and elements (rest length ds) in one pass.
+            let (v0, y0) = (side[0].v[0], side[0].y[0]);
+            let m0 = self.conveyance_kg(prm, b, side, &ls, lb);
+            kin += 0.5 * m0 * v0 * v0;
+            gr -= m0 * g * y0;
+            let mut t_drum = [0.0; MAX_ROPES];
+            let mut t_cabin = [0.0; MAX_ROPES];
+            for (i, ch) in side.iter().enumerate() {
+                let h = &prm.ropes[i];
+                let l = ls[i];
+                let top = ch.n - 1;
+                let lam = l - top as f64 * self.ds_m;
+                let n = ch.n;
+                if top > 0 {
+                    let mt = self.own_mass(h.rho_kg_m, ch, top, l);
+                    kin += 0.5 * mt * ch.v[top] * ch.v[top];
+                    gr -= mt * g * ch.y[top];
+                    let m_int = 0.5 * h.rho_kg_m * (self.ds_m + self.ds_m);
+                    let sums = interior_energy(&ch.y[..n], &ch.v[..n], top, 1.0 / self.ds_m);
+                    kin += 0.5 * m_int * sums.v2;
+                    gr -= m_int * g * sums.y;
+                    el += 0.5 * h.ea_n * self.ds_m * sums.eps2;
+                }
+                let eps_t = ch.y[top] / lam - 1.0;
+                if eps_t > 0.0 {
+                    el += 0.5 * h.ea_n * eps_t * eps_t * lam;
+                }
+                let slack_here = ch.slack[..n].iter().filter(|s| **s).count();
+                slack_now = slack_now.saturating_add(u32::try_from(slack_here).unwrap_or(u32::MAX));
+                t_drum[i] = ch.t_el[top];
+                t_cabin[i] = ch.t_el[0];
+                out.rope_tension_n[b][i] = [ch.t_el[top], ch.t_el[0]];
             }
-            let slack_here = ch.slack[..n].iter().filter(|s| **s).count();
-            slack_now += u32::try_from(slack_here).unwrap_or(u32::MAX);
-            let lt = prm.tail_length_m(l);
+            let lt = prm.tail_length_m(lb);
             gr -= 0.5 * prm.rho_b_kg_m * g * lt * lt;
-            out.branch[b].length_m = l;
-            out.branch[b].elongation_m = ch.y[0] - l;
-            out.branch[b].elongation_rate_m_s = ch.v[0] - c;
-            out.branch[b].tension_drum_n = ch.t_el[top];
-            out.branch[b].tension_cabin_n = ch.t_el[0];
-            out.cabin[b].depth_m = ch.y[0];
-            out.cabin[b].velocity_m_s = ch.v[0];
-            out.cabin[b].acceleration_m_s2 = ch.acc0_total;
+            out.branch[b].length_m = lb;
+            out.branch[b].elongation_m = y0 - lb;
+            out.branch[b].elongation_rate_m_s = v0 - cb;
+            out.branch[b].tension_drum_n = tree_sum(&t_drum[..k]);
+            out.branch[b].tension_cabin_n = tree_sum(&t_cabin[..k]);
+            out.cabin[b].depth_m = y0;
+            out.cabin[b].velocity_m_s = v0;
+            out.cabin[b].acceleration_m_s2 = side[0].acc0_total;
         }
         out.energy.kinetic_j = kin;
         out.energy.elastic_j = el;
@@ -769,28 +953,35 @@ impl LumpedModel {
     #[inline(always)]
     fn refresh(&self, prm: &Params, st: &mut LumpedState, drum: &DrumState) {
         let r = prm.radius_m;
+        let k = self.ropes;
         let mut tau = 0.0;
         let mut diss = 0.0;
         let mut mass_change = 0.0;
         let mut damp_tau = 0.0;
         for b in 0..2 {
-            let l = prm.branch_length_m(b, drum.angle_rad);
-            let c = BRANCH_SIGN[b] * r * drum.speed_rad_s;
-            diss += self.forces(
-                prm,
-                b,
-                &mut st.chains[b],
-                l,
-                c,
-                &mut st.slack_events,
-                st.scheme,
-            );
-            tau += self.wheel_torque(prm, b, &st.chains[b], l);
-            damp_tau += BRANCH_SIGN[b] * r * st.chains[b].pull_damp;
+            let lb = prm.branch_length_m(b, drum.angle_rad);
+            let cb = BRANCH_SIGN[b] * r * drum.speed_rad_s;
+            let side = &mut st.chains[b * k..(b + 1) * k];
+            let mut ls = [0.0; MAX_ROPES];
+            let mut at = [AtConveyance::default(); MAX_ROPES];
+            let mut d = [0.0; MAX_ROPES];
+            let mut pd = [0.0; MAX_ROPES];
+            for (i, ch) in side.iter_mut().enumerate() {
+                let h = &prm.ropes[i];
+                ls[i] = prm.rope_length_m(b, i, drum.angle_rad);
+                let c = BRANCH_SIGN[b] * h.groove_radius_m * drum.speed_rad_s;
+                (d[i], at[i]) = self.forces(prm, h, ch, ls[i], c, &mut st.slack_events, st.scheme);
+                pd[i] = BRANCH_SIGN[b] * h.groove_radius_m * ch.pull_damp;
+            }
+            let m0 = self.conveyance_kg(prm, b, side, &ls, lb);
+            self.conveyance(prm, side, &at[..k], m0, cb);
+            diss += tree_sum(&d[..k]);
+            tau += self.wheel_torque(prm, b, side, lb);
+            damp_tau += tree_sum(&pd[..k]);
             if !prm.tail_flux() {
                 // 1/2 dM/dt V^2 with dM/dt = -rho_b c (the tail shortens as the branch grows).
-                let v0 = st.chains[b].v[0];
-                mass_change -= 0.5 * prm.rho_b_kg_m * c * v0 * v0;
+                let v0 = side[0].v[0];
+                mass_change -= 0.5 * prm.rho_b_kg_m * cb * v0 * v0;
             }
         }
         st.tau_nm = tau;

@@ -23,7 +23,9 @@
 //! A step advances exactly one tick of [`StepCtx::dt_s`] from [`StepCtx::t_s`] and fills
 //! every rope field of [`Outputs`]: `t_s`, the drum's angle, speed, acceleration, drive and
 //! dry-friction torques and `drum_stuck`; per branch the nominal length, cabin-end
-//! elongation and its rate, the tensions at the wheel and at the cabin; per cabin depth,
+//! elongation and its rate, the tensions at the wheel and at the cabin (a set's sums); each
+//! head rope's two tensions (`rope_tension_n`: only a model with ropes of its own, the lumped
+//! chain, writes them; for the others the dispatch reports the branch as rope 0); per cabin depth,
 //! velocity and acceleration; the energy terms (kinetic including the drum coordinate,
 //! elastic, gravitational, and the cumulative drive, dissipation and friction work, so that
 //! [`super::Energy::residual_j`] stays constant for an exact model); slack events and
@@ -207,9 +209,11 @@ macro_rules! rope_models {
                 drum: &mut DrumState,
                 out: &mut Outputs,
             ) -> RopeData {
-                match self {
+                let st = match self {
                     $(Rope::$variant(m) => RopeData::$variant(Box::new(m.init(prm, law, drum, out))),)+
-                }
+                };
+                self.fill_rope_tensions(out);
+                st
             }
 
             /// [`RopeModel::step`] of the model in use (a state of another model is a
@@ -222,11 +226,13 @@ macro_rules! rope_models {
                 input: &Input,
                 out: &mut Outputs,
             ) -> Result<(), PlantFault> {
-                match (self, st) {
+                let r = match (self, st) {
                     $((Rope::$variant(m), RopeData::$variant(s)) => m.step(cx, s, drum, input, out),)+
                     #[allow(unreachable_patterns)]
                     _ => Err(PlantFault::Numerical),
-                }
+                };
+                self.fill_rope_tensions(out);
+                r
             }
 
             /// [`RopeModel::kinetic_at`] of the model in use.
@@ -275,6 +281,20 @@ rope_models! {
     /// Weightless springs; the rope moves rigidly with the wheel (classical baseline).
     Massless = "massless", "weightless springs (the classical baseline)", None, 0
         => massless::MasslessModel, |_p, _n| massless::MasslessModel;
+}
+
+impl Rope {
+    /// A model with one equivalent rope per side reports its branch as rope 0 of the set; the
+    /// lumped chain, which models each rope of a set, fills every rope itself.
+    #[inline]
+    fn fill_rope_tensions(&self, out: &mut Outputs) {
+        if !matches!(self, Rope::Lumped(_)) {
+            for b in 0..2 {
+                let br = &out.branch[b];
+                out.rope_tension_n[b][0] = [br.tension_drum_n, br.tension_cabin_n];
+            }
+        }
+    }
 }
 
 /// Advance the rope layer alone by one tick, with the physical parameters `params` in force:

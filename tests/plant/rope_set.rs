@@ -1,0 +1,322 @@
+//! Head-rope sets (`hoist_rope.ropes_per_side`): each rope its own lumped chain, all of a
+//! side ending at one conveyance and running over the one wheel in its own groove. The
+//! single equivalent rope is the special case (a set of four identical ropes of a quarter of
+//! its stiffness and mass each carries exactly a quarter of its tension, tick for tick); a
+//! mixed set shares the conveyance as the closed form says; a groove of another radius
+//! pays the rope out at another rate, and the tension difference grows as the hand
+//! calculation says; the energy balance closes.
+
+use crate::common;
+
+use common::*;
+use hoistsim::config::{Config, HeadRopeConfig, LumpedIntegrator};
+use hoistsim::plant::{rope, Data, Input, Model};
+
+/// `c` as a set of `k` identical ropes that together are the equivalent rope.
+fn as_set(mut c: Config, k: usize) -> Config {
+    let r = &mut c.hoist_rope;
+    r.ropes_per_side = k;
+    r.axial_stiffness_n /= k as f64;
+    r.mass_per_length_kg_m /= k as f64;
+    r.breaking_strength_n /= k as f64;
+    c.validate().expect("a valid set");
+    c
+}
+
+fn build(c: &Config) -> Model {
+    hoistsim::model::build(c)
+}
+
+/// Everything a tick reports about motion and tension must be the same bits; the energy
+/// terms are summed rope by rope and agree to rounding.
+fn same_tick(name: &str, k: usize, one: &hoistsim::plant::Outputs, set: &hoistsim::plant::Outputs) {
+    let at = one.t_s;
+    assert_eq!(
+        one.drum_angle_rad.to_bits(),
+        set.drum_angle_rad.to_bits(),
+        "{name} t = {at}: drum angle"
+    );
+    assert_eq!(
+        one.drum_speed_rad_s.to_bits(),
+        set.drum_speed_rad_s.to_bits(),
+        "{name} t = {at}: drum speed"
+    );
+    assert_eq!(
+        one.drive_torque_nm.to_bits(),
+        set.drive_torque_nm.to_bits(),
+        "{name} t = {at}: drive torque"
+    );
+    for b in 0..2 {
+        let (c1, cs) = (&one.cabin[b], &set.cabin[b]);
+        assert_eq!(
+            c1.depth_m.to_bits(),
+            cs.depth_m.to_bits(),
+            "{name} t = {at}: cabin {b} depth"
+        );
+        assert_eq!(
+            c1.velocity_m_s.to_bits(),
+            cs.velocity_m_s.to_bits(),
+            "{name} t = {at}: cabin {b} velocity"
+        );
+        assert_eq!(
+            c1.acceleration_m_s2.to_bits(),
+            cs.acceleration_m_s2.to_bits(),
+            "{name} t = {at}: cabin {b} acceleration"
+        );
+        let br = &one.branch[b];
+        assert_eq!(
+            br.tension_drum_n.to_bits(),
+            set.branch[b].tension_drum_n.to_bits(),
+            "{name} t = {at}: branch {b}"
+        );
+        for i in 0..k {
+            let [w, c] = set.rope_tension_n[b][i];
+            assert_eq!(
+                w,
+                br.tension_drum_n / k as f64,
+                "{name} t = {at}: rope {i} of branch {b} at the wheel"
+            );
+            assert_eq!(
+                c,
+                br.tension_cabin_n / k as f64,
+                "{name} t = {at}: rope {i} of branch {b} at the conveyance"
+            );
+        }
+    }
+    let (e1, es) = (&one.energy, &set.energy);
+    // Relative to the energy moved: the implicit step books its dissipation as a difference
+    // of kinetic energies, which a sum over four ropes rounds otherwise.
+    let moved = e1.kinetic_j.abs() + e1.elastic_j.abs() + e1.drive_work_j.abs() + 1.0;
+    for (what, a, b) in [
+        ("kinetic", e1.kinetic_j, es.kinetic_j),
+        ("elastic", e1.elastic_j, es.elastic_j),
+        ("dissipated", e1.dissipated_j, es.dissipated_j),
+        ("drive work", e1.drive_work_j, es.drive_work_j),
+    ] {
+        assert!(
+            (a - b).abs() <= 1e-12 * moved,
+            "{name} t = {at}: {what} {a} against {b}"
+        );
+    }
+    assert_eq!(
+        one.slack_events * k as u64,
+        set.slack_events,
+        "{name} t = {at}: slack events"
+    );
+}
+
+/// Four identical ropes of a quarter each against today's one rope, tick for tick: the
+/// undamped trip that rattles slack at its end (case 1), a damped one under the implicit
+/// damping (case 2 at eta = 5 ms, imex), each prescribed and then under a constant torque,
+/// and two ropes (a set that halves) on case 2. This is the whole set machinery (the shared
+/// conveyance, the star-shaped implicit solve, the sums at the wheel) reducing to the single
+/// rope exactly.
+#[test]
+fn a_set_of_identical_ropes_carries_exactly_its_share_each_tick_for_tick() {
+    let cases: [(&str, Option<LumpedIntegrator>, usize); 4] = [
+        ("paper-case1.toml", None, 4),
+        (
+            "paper-case2-damped-5ms.toml",
+            Some(LumpedIntegrator::Imex),
+            4,
+        ),
+        (
+            "paper-case2-damped-5ms.toml",
+            Some(LumpedIntegrator::Explicit),
+            4,
+        ),
+        ("paper-case2-damped.toml", None, 2),
+    ];
+    for (name, integrator, k) in cases {
+        let mut c = config(name);
+        if let Some(i) = integrator {
+            c.model.integrator = i;
+        }
+        let c_trip = c.trip.clone();
+        let (one, set) = (build(&c), build(&as_set(c, k)));
+        let (mut d1, mut ds) = (Data::rope_at_rest(&one), Data::rope_at_rest(&set));
+        same_tick(name, k, &d1.out, &ds.out);
+        let ticks = ((hoistsim::model::motion_law(&c_trip).end_time_s() + 2.0) / one.dt_s) as usize;
+        let mut slack = 0;
+        for t in 0..ticks + 3000 {
+            let input = if t < ticks {
+                Input::prescribed()
+            } else {
+                Input::torque(0.5 * d1.out.drive_torque_nm)
+            };
+            let r1 = rope::step(&one, &one.params, &mut d1, &input);
+            let rs = rope::step(&set, &set.params, &mut ds, &input);
+            assert_eq!(r1.is_ok(), rs.is_ok(), "{name}: tick {t}");
+            same_tick(name, k, &d1.out, &ds.out);
+            slack = d1.out.slack_events;
+        }
+        if name == "paper-case1.toml" {
+            assert!(
+                slack > 100,
+                "case 1 rattles slack ({slack} events): the test covers it"
+            );
+        }
+    }
+}
+
+/// The ropes of a mixed set share the conveyance at rest as the closed form for continuous
+/// ropes says (`Params::static_rope_loads_n`): stiffer ropes take more, longer ropes less.
+/// Four ropes of EA x 1.0, 0.9, 1.1, 1.0 with length offsets 0, +5, -3 and +10 mm on case 1's
+/// shaft at n = 400. The chain's bottom element also carries the half element of rope lumped
+/// at the conveyance node (`rho_i ds g / 2` each), which is added; the rest of the lumping
+/// (the rope's own weight at nodes) changes nothing at rest: the
+/// half-node lumping is exact for a tension that grows linearly (measured 2e-12).
+#[test]
+fn a_mixed_set_shares_the_conveyance_at_rest_as_the_closed_form_says() {
+    let mut c = as_set(
+        with_model(
+            config("paper-case1.toml"),
+            hoistsim::config::RopeModelKind::Lumped,
+            400,
+        ),
+        4,
+    );
+    let ea = c.hoist_rope.axial_stiffness_n;
+    let spec = [(1.0, 0.0), (0.9, 0.005), (1.1, -0.003), (1.0, 0.010)];
+    c.hoist_rope.rope = spec
+        .iter()
+        .map(|(f, off)| HeadRopeConfig {
+            axial_stiffness_n: Some(ea * f),
+            length_offset_m: *off,
+            ..HeadRopeConfig::default()
+        })
+        .collect();
+    c.validate().expect("valid");
+    let m = build(&c);
+    let d = Data::rope_at_rest(&m);
+    for b in 0..2 {
+        let ds = m.params.depth_m / 400.0;
+        let mut want = m.params.static_rope_loads_n(b);
+        for (i, w) in want.iter_mut().enumerate().take(4) {
+            *w += 0.5 * m.params.ropes[i].rho_kg_m * ds * m.params.g_m_s2;
+        }
+        let total: f64 = want[..4].iter().sum();
+        assert!(
+            (total - d.out.branch[b].tension_cabin_n).abs() < 1e-6 * total,
+            "branch {b}: the shares carry the conveyance ({total} N against {} N)",
+            d.out.branch[b].tension_cabin_n
+        );
+        for (i, want) in want.iter().enumerate().take(4) {
+            let got = d.out.rope_tension_n[b][i][1];
+            assert!(
+                (got - want).abs() < 1e-9 * want,
+                "branch {b} rope {i}: {got} N at the conveyance against the closed form's {want} N"
+            );
+        }
+        // The sense of it: the stiff rope 3 carries more than rope 1, the long rope 4 less.
+        let t = |i: usize| d.out.rope_tension_n[b][i][1];
+        assert!(
+            t(2) > t(0) && t(0) > t(3) && t(1) < t(0),
+            "branch {b}: {:?}",
+            &d.out.rope_tension_n[b][..4]
+        );
+    }
+}
+
+/// A groove `dr` larger than its neighbours' pays rope out at `(R + dr) omega`: after the
+/// wheel turns `phi`, that rope is `dr phi` shorter in branch 1 and longer in branch 2 than
+/// the others, and, gripping, the set shares the conveyance as if it had that length offset.
+/// Four identical ropes, rope 1's groove 0.02 mm larger, on damped case 2 (n = 100): at the
+/// end of the trip and after it settles, the difference between rope 1 and rope 2 at each
+/// conveyance against the closed form with those offsets (the hand calculation: for identical
+/// ropes it is `EA_i / l * dr * phi`). The ropes grip their grooves rigidly (no creep on the
+/// lining yet, see docs/model.md), so the difference only grows with the travel. Measured:
+/// 10.2 kN in branch 1 after 400 rad, as the closed form says to 0.1 %.
+#[test]
+fn a_larger_groove_creeps_its_rope_as_the_hand_calculation_says() {
+    let dr = 2e-5;
+    let mut c = as_set(config("paper-case2-damped-5ms.toml"), 4);
+    c.drum.lining_thickness_m = Some(0.03);
+    c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
+    c.hoist_rope.rope[0].groove_radius_offset_m = dr;
+    c.sim.settle_s = 20.0;
+    c.validate().expect("valid");
+    let m = build(&c);
+    let mut d = Data::rope_at_rest(&m);
+    let ticks = ((hoistsim::model::motion_law(&c.trip).end_time_s() + 20.0) / m.dt_s) as usize;
+    let out = run(&m, &mut d, &Input::prescribed(), ticks);
+    // The last 10 s, averaged (the rope's remaining swing is the same in every rope and
+    // cancels in the difference to well under the tolerance).
+    let tail = &out[out.len() - 10_000..];
+    let phi = d.out.drum_angle_rad;
+    let mut p = m.params;
+    for b in 0..2 {
+        p.l0_m[b] = d.out.branch[b].length_m;
+    }
+    for b in 0..2 {
+        let mean = |i: usize| {
+            tail.iter().map(|o| o.rope_tension_n[b][i][1]).sum::<f64>() / tail.len() as f64
+        };
+        let got = mean(0) - mean(1);
+        // Rope 1's extra payout in branch b: sign(b) dr phi.
+        let mut q = p;
+        q.ropes[0].length_offset_m = [-1.0, 1.0][b] * dr * phi;
+        let want_shares = q.static_rope_loads_n(b);
+        let want = want_shares[0] - want_shares[1];
+        let l = p.l0_m[b];
+        let hand = -[-1.0, 1.0][b] * p.ropes[1].ea_n / l * dr * phi;
+        assert!(
+            (want - hand).abs() < 0.02 * hand.abs(),
+            "branch {b}: closed form {want} N, hand {hand} N"
+        );
+        assert!(
+            (got - want).abs() < 0.005 * want.abs(),
+            "branch {b}: rope 1 carries {got:.1} N more than rope 2; the closed form says {want:.1} N (phi = {phi:.1} rad)"
+        );
+    }
+}
+
+/// A mixed set closes the energy balance through a damped trip and a torque-driven stop under
+/// either integrator, as the single rope does (relative to the energy moved; measured
+/// 2.1e-5 explicit against 7.7e-6 for the identical set: the ropes' remeshing at staggered
+/// instants, 9.5e-6 against 7.2e-6 at n = 200).
+#[test]
+fn a_mixed_set_closes_the_energy_balance() {
+    for integrator in [LumpedIntegrator::Explicit, LumpedIntegrator::Imex] {
+        let mut c = as_set(config("paper-case2-damped.toml"), 4);
+        c.model.integrator = integrator;
+        let ea = c.hoist_rope.axial_stiffness_n;
+        let rho = c.hoist_rope.mass_per_length_kg_m;
+        c.drum.lining_thickness_m = Some(0.03);
+        c.hoist_rope.rope = [
+            (1.0, 1.0, 0.0, 0.0),
+            (0.8, 1.05, 1e-5, 0.004),
+            (1.2, 0.95, -1e-5, -0.002),
+            (1.0, 1.0, 0.0, 0.001),
+        ]
+        .iter()
+        .map(|(f, g, dr, off)| HeadRopeConfig {
+            axial_stiffness_n: Some(ea * f),
+            mass_per_length_kg_m: Some(rho * g),
+            groove_radius_offset_m: *dr,
+            length_offset_m: *off,
+        })
+        .collect();
+        c.validate().expect("valid");
+        let m = build(&c);
+        let mut d = Data::rope_at_rest(&m);
+        let e0 = d.initial_mechanical_j;
+        let ticks = ((hoistsim::model::motion_law(&c.trip).end_time_s() + 2.0) / m.dt_s) as usize;
+        let mut worst: f64 = 0.0;
+        for t in 0..ticks + 3000 {
+            let input = if t < ticks {
+                Input::prescribed()
+            } else {
+                Input::torque(0.5 * d.out.drive_torque_nm)
+            };
+            rope::step(&m, &m.params, &mut d, &input).expect("every tick steps");
+            let e = &d.out.energy;
+            let scale = e.kinetic_j + e.drive_work_j.abs() + e.dissipated_j;
+            worst = worst.max(e.residual_j(e0).abs() / scale.max(1e3));
+        }
+        assert!(
+            worst < 1e-4,
+            "{integrator:?}: energy residual {worst} of the energy moved"
+        );
+    }
+}
