@@ -155,5 +155,40 @@ fn fidelity_tick(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant_tick, whole_trip, hoist_tick, fidelity_tick);
+/// A set of head ropes (`hoist_rope.ropes_per_side`): case 2's shaft (eta = 1 ms, lumped
+/// n = 100) as 1, 2, 4 and 8 identical ropes per side, one 1 ms tick at cruise (t = 55 s). The
+/// step's cost should grow linearly with the ropes (issue 26: 4 ropes at most 4.5x one).
+fn rope_set_tick(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rope_set_tick_1ms");
+    for k in [1usize, 2, 4, 8] {
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/paper-case2-damped.toml");
+        let mut cfg = Config::load(&p).expect("config");
+        let r = &mut cfg.hoist_rope;
+        r.ropes_per_side = k;
+        r.axial_stiffness_n /= k as f64;
+        r.mass_per_length_kg_m /= k as f64;
+        r.breaking_strength_n /= k as f64;
+        let m = hoistsim::model::build(&cfg);
+        let base = state_at(&m, 55.0);
+        g.bench_function(format!("lumped n=100 ropes={k}"), |b| {
+            let mut st = base.clone();
+            let input = Input::torque(base.out.drive_torque_nm);
+            b.iter(|| {
+                if rope::step(&m, &m.params, &mut st, black_box(&input)).is_err() {
+                    st = base.clone();
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    plant_tick,
+    whole_trip,
+    hoist_tick,
+    fidelity_tick,
+    rope_set_tick
+);
 criterion_main!(benches);

@@ -115,6 +115,32 @@ pub(crate) fn summary_text(label: &str, res: &RunResult) -> String {
             br.peak_tension_drum_n / 1e3
         );
     }
+    if let Some(set) = &s.rope_set {
+        for (i, r) in set.rope.iter().enumerate() {
+            let _ = writeln!(
+                t,
+                "  rope {}: at the conveyances {:.1}..{:.1} kN (branch 1), {:.1}..{:.1} kN (branch 2); peak at the wheel {:.1} / {:.1} kN",
+                i + 1,
+                r.min_tension_cabin_n[0] / 1e3,
+                r.peak_tension_cabin_n[0] / 1e3,
+                r.min_tension_cabin_n[1] / 1e3,
+                r.peak_tension_cabin_n[1] / 1e3,
+                r.peak_tension_drum_n[0] / 1e3,
+                r.peak_tension_drum_n[1] / 1e3
+            );
+        }
+        let _ = writeln!(
+            t,
+            "  {} ropes per side: largest spread at the conveyances {:.1} kN at {:.2} s (branch 1), {:.1} kN at {:.2} s (branch 2); largest imbalance {:.2} % / {:.2} % of the mean",
+            set.ropes,
+            set.max_spread_cabin_n[0] / 1e3,
+            set.max_spread_t_s[0],
+            set.max_spread_cabin_n[1] / 1e3,
+            set.max_spread_t_s[1],
+            set.max_imbalance_percent[0],
+            set.max_imbalance_percent[1]
+        );
+    }
     let _ = writeln!(
         t,
         "  peak drive torque {:.1} kN m, slack events {}, energy residual {:.2e}",

@@ -235,5 +235,6 @@ pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> S
             action(s.brake_decel_action),
             action(s.brake_decel_action),
         ],
+        ropes: p.rope_count,
     }
 }

@@ -59,6 +59,34 @@ pub struct BranchSummary {
     pub(crate) min_tension_cabin_n: f64,
 }
 
+/// One rope of a set: its tension extremes, N (`[branch]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct RopeSummary {
+    /// Highest tension where it leaves the wheel, per branch, N.
+    pub peak_tension_drum_n: [f64; 2],
+    /// Highest tension at the conveyance, per branch, N.
+    pub peak_tension_cabin_n: [f64; 2],
+    /// Lowest tension at the conveyance, per branch, N.
+    pub min_tension_cabin_n: [f64; 2],
+}
+
+/// How the ropes of a set shared the load over the run (only for more than one rope per side).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct RopeSetSummary {
+    /// Head ropes per side.
+    pub ropes: usize,
+    /// Each rope, in groove order.
+    pub rope: Vec<RopeSummary>,
+    /// Largest spread of the ropes' tensions at a conveyance (highest minus lowest rope),
+    /// per branch, N.
+    pub max_spread_cabin_n: [f64; 2],
+    /// When, per branch, s.
+    pub max_spread_t_s: [f64; 2],
+    /// Largest deviation of one rope from the set's mean at a conveyance, relative to the
+    /// mean, per branch, % (while the mean is positive).
+    pub max_imbalance_percent: [f64; 2],
+}
+
 /// Whole-run summary (`summary.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Summary {
@@ -90,6 +118,9 @@ pub struct Summary {
     pub(crate) real_time_factor: f64,
     /// Plant fault that ended the run early, if any.
     pub fault: Option<String>,
+    /// A set of head ropes: how its ropes shared the load (absent for one rope per side).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rope_set: Option<RopeSetSummary>,
 }
 
 /// Extremum detector: extrema are located on a detection signal (the elongation minus its
@@ -211,6 +242,21 @@ impl Analyzer {
             .tension_drum_n
             .max(initial.branch[1].tension_drum_n);
         a.s.static_safety_factor = breaking_n / t_static;
+        let k = params.rope_count;
+        if k > 1 {
+            a.s.rope_set = Some(RopeSetSummary {
+                ropes: k,
+                rope: vec![
+                    RopeSummary {
+                        peak_tension_drum_n: [f64::MIN; 2],
+                        peak_tension_cabin_n: [f64::MIN; 2],
+                        min_tension_cabin_n: [f64::MAX; 2],
+                    };
+                    k
+                ],
+                ..RopeSetSummary::default()
+            });
+        }
         a.feed(initial);
         a
     }
@@ -252,6 +298,29 @@ impl Analyzer {
             br.min_dynamic_elongation_m = br.min_dynamic_elongation_m.min(dynamic);
             self.ext_raw[b].feed(o.t_s, dynamic, x.elongation_m);
             self.ext_dyn[b].feed(o.t_s, dynamic, dynamic);
+        }
+        if let Some(set) = &mut self.s.rope_set {
+            for b in 0..2 {
+                let (mut lo, mut hi, mut sum) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+                for (i, r) in set.rope.iter_mut().enumerate() {
+                    let [w, c] = o.rope_tension_n[b][i];
+                    r.peak_tension_drum_n[b] = r.peak_tension_drum_n[b].max(w);
+                    r.peak_tension_cabin_n[b] = r.peak_tension_cabin_n[b].max(c);
+                    r.min_tension_cabin_n[b] = r.min_tension_cabin_n[b].min(c);
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                    sum += c;
+                }
+                if hi - lo > set.max_spread_cabin_n[b] {
+                    set.max_spread_cabin_n[b] = hi - lo;
+                    set.max_spread_t_s[b] = o.t_s;
+                }
+                let mean = sum / set.ropes as f64;
+                if mean > 0.0 {
+                    let dev = (hi - mean).max(mean - lo) / mean * 100.0;
+                    set.max_imbalance_percent[b] = set.max_imbalance_percent[b].max(dev);
+                }
+            }
         }
         self.s.peak_drive_torque_nm = self.s.peak_drive_torque_nm.max(o.drive_torque_nm.abs());
         self.s.final_depth1_m = o.cabin[0].depth_m;

@@ -49,7 +49,15 @@ fn fingerprints() -> BTreeMap<String, String> {
             let res = kind.reference_resolution();
             let mut c = cfg.clone();
             c.sim.settle_s = 1.0;
-            let c = common::with_model(c, kind, res);
+            // A shaft on a set of head ropes is the lumped chain's alone (the others refuse it).
+            let Some(c) = common::with_model_checked(c, kind, res) else {
+                assert!(
+                    cfg.hoist_rope.ropes_per_side > 1,
+                    "{name} refuses {}",
+                    kind.name()
+                );
+                continue;
+            };
             m.insert(
                 format!("batch {name} {}", kind.name()),
                 format!("{:016x}", fnv64(batch_trace(&c).as_bytes())),

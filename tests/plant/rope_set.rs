@@ -320,3 +320,110 @@ fn a_mixed_set_closes_the_energy_balance() {
         );
     }
 }
+
+/// Supervision watches every rope of a set against its equal share of the thresholds: four
+/// ropes on case 2's shaft under a set slack threshold of 400 kN (the branches carry 483 kN
+/// and more at rest, so the set as a whole is fine), rope 4 of branch 2 5 cm longer. It hangs
+/// at about 73 kN against a share of 100 kN: slack-rope trips with that rope's tension as the
+/// value. The same set without the offset does not trip.
+#[test]
+fn supervision_trips_on_one_rope_of_a_set_below_its_share() {
+    use hoistsim::plant::hoist::supervision::Function;
+    use hoistsim::plant::Drive;
+    let text = std::fs::read_to_string(repo("config/paper-case2-damped.toml")).unwrap();
+    let held = Input {
+        drive: Drive::Torque { torque_nm: 0.0 },
+        brake_torque_nm: 8e5,
+        commanded_torque_nm: 0.0,
+    };
+    for offset in [0.0, 0.05] {
+        let mut c = hoistsim::model::parse_config(&format!(
+            "{text}\n[supervision]\nslack_tension_n = 400000.0\n"
+        ))
+        .expect("valid");
+        c = as_set(c, 4);
+        c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
+        c.hoist_rope.rope[3].length_offset_m = offset;
+        hoistsim::model::check_config(&c).expect("a set that can be");
+        let m = build(&c);
+        let mut d = Data::new(&m);
+        for _ in 0..20 {
+            hoistsim::plant::step(&m, &mut d, &held).expect("steps");
+        }
+        let slack = d.hoist.sup.latched & Function::SlackRope.bit() != 0;
+        let rope4 = d.out.rope_tension_n[1][3][1];
+        if offset == 0.0 {
+            assert!(!slack, "an even set stays clear ({:?})", d.hoist.sup.first);
+        } else {
+            assert!(
+                slack,
+                "rope 4 at {rope4:.0} N against a share of 100 kN must trip slack-rope"
+            );
+            let trip = d.hoist.sup.first[Function::SlackRope as usize].expect("a trip");
+            assert!(
+                (60e3..90e3).contains(&trip.value),
+                "the value is the rope's own tension: {}",
+                trip.value
+            );
+            assert!(
+                d.out.branch[1].tension_cabin_n > 400e3,
+                "the set as a whole is above the set threshold"
+            );
+        }
+    }
+}
+
+/// The shipped four-rope shaft (`config/paper-case2-4ropes.toml`, rope 4 stretched by 10 mm):
+/// at rest the stretched rope carries `EA_i / l * 10 mm` less than each of the others at the
+/// conveyance (12.7 kN on the 30 m branch, 0.4 kN on the 930 m one), the trip's summary
+/// reports every rope and the set's spread, and the one-rope shaft's summary has no set.
+#[test]
+fn the_shipped_four_rope_shaft_reports_each_rope_and_the_spread_the_hand_calculation_gives() {
+    let c = config("paper-case2-4ropes.toml");
+    let m = build(&c);
+    let d = Data::rope_at_rest(&m);
+    for b in 0..2 {
+        let l = m.params.l0_m[b];
+        let hand = m.params.ropes[0].ea_n / l * 0.010;
+        let got = d.out.rope_tension_n[b][0][1] - d.out.rope_tension_n[b][3][1];
+        assert!(
+            (got - hand).abs() < 0.01 * hand,
+            "branch {b}: {got:.1} N against the hand calculation's {hand:.1} N"
+        );
+    }
+    let r = hoistsim::sim::run_trip(&m, 2.0, 1000, |_, _| {});
+    let set = r
+        .summary
+        .rope_set
+        .as_ref()
+        .expect("a set reports its ropes");
+    assert_eq!((set.ropes, set.rope.len()), (4, 4));
+    assert!(
+        set.rope[3].peak_tension_cabin_n[0] < set.rope[0].peak_tension_cabin_n[0],
+        "{set:?}"
+    );
+    assert!(
+        (set.max_spread_cabin_n[1] - 12.7e3).abs() < 0.3e3,
+        "{set:?}"
+    );
+    let json = serde_json::to_value(&r.summary).unwrap();
+    assert!(
+        json["rope_set"]["max_imbalance_percent"][1]
+            .as_f64()
+            .unwrap()
+            > 5.0
+    );
+    let one = hoistsim::sim::run_trip(
+        &build(&config("paper-case2-damped.toml")),
+        0.0,
+        1000,
+        |_, _| {},
+    );
+    assert!(
+        one.summary.rope_set.is_none()
+            && serde_json::to_value(&one.summary)
+                .unwrap()
+                .get("rope_set")
+                .is_none()
+    );
+}

@@ -9,8 +9,8 @@
 //! | overwind | a cabin shallower than its overwind limit | cabin depth, m |
 //! | underwind | a cabin deeper than its underwind limit | cabin depth, m |
 //! | overspeed | a cabin's speed above the speed-versus-depth envelope | speed, m/s |
-//! | slack-rope | a rope tension below the slack threshold, or a lumped element slack | lowest tension, N |
-//! | overload | a tension above the overload limit, or the static safety factor too low | tension, N |
+//! | slack-rope | a rope tension below the slack threshold, or a lumped element slack; in a set of k ropes also any rope below threshold / k | lowest tension (the rope's own in a set), N |
+//! | overload | a tension above the overload limit, or the static safety factor too low; in a set also any rope above limit / k | tension (the rope's own in a set), N |
 //! | rope-slip | the rope slips on the wheel (capstan limit exceeded) | tension ratio, - |
 //! | brake-decel-high / -low | a safety-brake stop decelerates cabin 1 faster / slower than allowed | deceleration, m/s^2 |
 //!
@@ -137,6 +137,9 @@ pub(crate) struct SupervisionParams {
     pub(crate) decel_window_s: f64,
     /// Action of each function, in bit order.
     pub(crate) actions: [Action; 8],
+    /// Head ropes per side: with more than one, slack and overload also watch each rope
+    /// against its equal share of the thresholds.
+    pub(crate) ropes: usize,
 }
 
 impl SupervisionParams {
@@ -281,8 +284,26 @@ impl SupervisionState {
                 tmax = tmax.max(x);
             }
         }
-        let slack = tmin < p.slack_n || out.slack_elements > 0;
-        self.edge(p, Function::SlackRope, slack, t, tmin.max(0.0));
+        // A set of ropes: every rope against its equal share of the set's thresholds (the
+        // rope's own tension is the value). One rope is the branch.
+        let (mut slack_rope, mut rope_min) = (false, f64::INFINITY);
+        let (mut over_rope, mut rope_max) = (false, f64::NEG_INFINITY);
+        if p.ropes > 1 {
+            let share = 1.0 / p.ropes as f64;
+            for branch in &out.rope_tension_n {
+                for rope in &branch[..p.ropes.min(branch.len())] {
+                    for &x in rope {
+                        rope_min = rope_min.min(x);
+                        rope_max = rope_max.max(x);
+                    }
+                }
+            }
+            slack_rope = rope_min < p.slack_n * share;
+            over_rope = rope_max > p.overload_n * share;
+        }
+        let slack = tmin < p.slack_n || out.slack_elements > 0 || slack_rope;
+        let slack_value = if slack_rope { rope_min } else { tmin };
+        self.edge(p, Function::SlackRope, slack, t, slack_value.max(0.0));
         // Static safety factor: on the filtered tension once the wheel has been held for 2 s
         // (the rope's oscillation after a stop is dynamic load, judged by the overload limit).
         let dt = (t - self.last_t_s).max(0.0);
@@ -297,12 +318,17 @@ impl SupervisionState {
         self.held_s = if held { self.held_s + dt } else { 0.0 };
         let ts = self.static_tension_n;
         let static_low = self.held_s >= 2.0 && ts > 0.0 && p.breaking_n / ts < p.min_static_sf;
+        let over_value = if over_rope && tmax <= p.overload_n {
+            rope_max
+        } else {
+            tmax
+        };
         self.edge(
             p,
             Function::Overload,
-            tmax > p.overload_n || static_low,
+            tmax > p.overload_n || static_low || over_rope,
             t,
-            tmax,
+            over_value,
         );
         self.edge(
             p,
