@@ -242,9 +242,10 @@ impl Faults {
             FaultInput::BrakeRemaining => {
                 (x != 1.0).then_some(PlantFaultEvent::BrakeFade { remaining: x })
             }
-            FaultInput::RopeStiffness => {
-                (x != 1.0).then_some(PlantFaultEvent::RopeStiffness { factor: x })
-            }
+            FaultInput::RopeStiffness => (x != 1.0).then_some(PlantFaultEvent::RopeStiffness {
+                factor: x,
+                rope: None,
+            }),
             FaultInput::EncoderDrift => {
                 (x != 0.0).then_some(PlantFaultEvent::EncoderDrift { counts_per_s: x })
             }

@@ -151,6 +151,22 @@ impl Params {
         self.l0_m[b] + h.length_offset_m + BRANCH_SIGN[b] * h.groove_radius_m * phi_rad
     }
 
+    /// Scale rope `i`'s axial stiffness by `factor` from `base` (a rope that lost strands);
+    /// the set's sum follows. A rope the set does not have changes nothing (the loaders
+    /// refuse one: `scenario::file::check_payload`).
+    pub(crate) fn scale_rope_stiffness_from(&mut self, base: &Params, i: usize, factor: f64) {
+        if i >= self.head_ropes().len() {
+            return;
+        }
+        self.ropes[i].ea_n = base.ropes[i].ea_n * factor;
+        let mut ea = [0.0; MAX_ROPES];
+        let k = self.head_ropes().len();
+        for (e, r) in ea.iter_mut().zip(&self.ropes[..k]) {
+            *e = r.ea_n;
+        }
+        self.ea_n = tree_sum(&ea[..k]);
+    }
+
     /// How the ropes of a set share the conveyance of branch `b` at rest (drum at angle 0),
     /// N: the load each rope takes at the conveyance, closed form for continuous ropes
     /// hanging from the wheel. Rope i reaches down to `a_i + S_i l_i / EA_i` with

@@ -91,6 +91,7 @@ pub(crate) struct RawEvent {
     end: Option<String>,
     mass_kg: Option<f64>,
     factor: Option<f64>,
+    rope: Option<u8>,
     remaining: Option<f64>,
     counts_per_s: Option<f64>,
     offset_n: Option<f64>,
@@ -287,7 +288,20 @@ pub(crate) fn event_from_raw(r: &RawEvent, row: &str, live: bool) -> Result<Even
                 ));
             }
             if r.kind == "rope-stiffness" {
-                Action::Plant(PlantFaultEvent::RopeStiffness { factor: f })
+                let rope = match r.rope {
+                    None => None,
+                    Some(n) if (1..=crate::plant::MAX_ROPES as u8).contains(&n) => Some(n - 1),
+                    Some(n) => {
+                        return Err(invalid(
+                            row.into(),
+                            format!(
+                                "`rope` = {n} must be 1 to {} (a rope of the set; leave it out for every rope)",
+                                crate::plant::MAX_ROPES
+                            ),
+                        ))
+                    }
+                };
+                Action::Plant(PlantFaultEvent::RopeStiffness { factor: f, rope })
             } else {
                 Action::Plant(PlantFaultEvent::RopeDamping { factor: f })
             }
@@ -400,7 +414,7 @@ fn bounded(row: &str, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, Scenar
 /// `duration_s`, `at_s`, triggers and name). The console's fault buttons show these fields.
 pub(crate) const KIND_PARAMS: &[(&str, &[&str])] = &[
     ("payload", &["cabin", "mass_kg"]),
-    ("rope-stiffness", &["factor"]),
+    ("rope-stiffness", &["factor", "rope"]),
     ("rope-damping", &["factor"]),
     ("brake-fade", &["remaining"]),
     ("encoder-drift", &["counts_per_s"]),
@@ -423,6 +437,7 @@ fn fields_belong(r: &RawEvent, row: &str) -> Result<(), ScenarioError> {
         ("end", r.end.is_some()),
         ("mass_kg", r.mass_kg.is_some()),
         ("factor", r.factor.is_some()),
+        ("rope", r.rope.is_some()),
         ("remaining", r.remaining.is_some()),
         ("counts_per_s", r.counts_per_s.is_some()),
         ("offset_n", r.offset_n.is_some()),
@@ -502,6 +517,15 @@ fn expect_from_raw(r: &RawExpect, row: &str, events: &[Event]) -> Result<Expect,
         Some(w) => Some(bounded(row, "within_s", w, 0.0, MAX_TIME_S)?),
         None => None,
     };
+    if within.is_some() && !matches!(r.kind.as_str(), "trip" | "flag") {
+        return Err(invalid(
+            row.into(),
+            format!(
+                "`within_s` does not apply to kind {:?} (only to trip and flag: a max, min, final, no-trip or stop-distance holds over the whole run)",
+                r.kind
+            ),
+        ));
+    }
     let kind = match r.kind.as_str() {
         "trip" => ExpectKind::Trip {
             function: function(r)?,
@@ -744,6 +768,18 @@ pub(crate) fn check_payload(
     cfg: &crate::config::Config,
     row: &str,
 ) -> Result<(), ScenarioError> {
+    if let Action::Plant(PlantFaultEvent::RopeStiffness { rope: Some(i), .. }) = *a {
+        let n = cfg.hoist_rope.ropes_per_side;
+        if usize::from(i) >= n {
+            return Err(invalid(
+                row.into(),
+                format!(
+                    "`rope` = {} names a rope the shaft does not have (hoist_rope.ropes_per_side = {n})",
+                    i + 1
+                ),
+            ));
+        }
+    }
     if let Action::Plant(PlantFaultEvent::Payload { cabin, delta_kg }) = *a {
         let c = &cfg.cabins;
         let m = c.empty_mass_kg

@@ -33,7 +33,10 @@ fn a_model_driven_unstable_flags_a_numerical_fault_and_keeps_serving() {
         }
         assert!(lp.fault().is_none(), "{kind:?}: healthy before");
         lp.apply(
-            Action::Plant(PlantFaultEvent::RopeStiffness { factor: 1e12 }),
+            Action::Plant(PlantFaultEvent::RopeStiffness {
+                factor: 1e12,
+                rope: None,
+            }),
             true,
         );
         for _ in 0..3 {

@@ -66,7 +66,13 @@ fn payload_stiffness_and_damping_change_the_rope_as_the_closed_forms_say() {
         false,
     );
     settle(&mut lp, &mut ctrl, 8000, u);
-    lp.apply(Action::Plant(P::RopeStiffness { factor: 0.5 }), true);
+    lp.apply(
+        Action::Plant(P::RopeStiffness {
+            factor: 0.5,
+            rope: None,
+        }),
+        true,
+    );
     let u2 = settle(&mut lp, &mut ctrl, 8000, u);
     assert!(u1 > u0, "more payload, more stretch");
     // The sudden change shakes the hoist (the rope even slips a little on the wheel), so the

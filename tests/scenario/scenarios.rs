@@ -35,6 +35,7 @@ fn every_scenario_of_the_library_passes() {
         "controller-silence.toml",
         "feedback-gap.toml",
         "quebec-load-monitoring.toml",
+        "broken-strand.toml",
     ] {
         assert!(
             names.iter().any(|n| n == required),
@@ -330,6 +331,30 @@ at_s = 1.0
 duration_s = 2.0"#,
             "latches",
         ),
+        (
+            r#"[[event]]
+kind = "rope-stiffness"
+factor = 0.5
+rope = 0
+at_s = 1.0"#,
+            "`rope` = 0 must be 1 to 8",
+        ),
+        (
+            r#"[[event]]
+kind = "rope-damping"
+factor = 0.5
+rope = 1
+at_s = 1.0"#,
+            "`rope` does not apply",
+        ),
+        (
+            r#"[[expect]]
+kind = "max"
+signal = "cabin1_depth_m"
+below = 3.0
+within_s = 2.0"#,
+            "`within_s` does not apply to kind \"max\"",
+        ),
     ];
     for (text, want) in bad {
         let e = Scenario::from_toml_str(text, std::path::Path::new(".")).unwrap_err();
@@ -357,5 +382,92 @@ fn a_payload_that_would_empty_a_cabin_is_refused_against_the_shaft() {
     assert!(
         e.contains("event \"unload\"") && e.contains("would leave cabin 2"),
         "{e}"
+    );
+}
+
+/// One rope of a set losing strands mid-run (`kind = "rope-stiffness"`, `rope = 2`): refused
+/// against a one-rope shaft (the rope does not exist there); on a four-rope set it softens
+/// that rope alone and the set's sum follows, so the rope sheds load to the others (the same
+/// run without the fault, 1 s in: rope 2's tension at the conveyance falls, rope 1's rises);
+/// the recording's row round-trips with the rope, and an old row reads as every rope.
+#[test]
+fn one_rope_of_a_set_losing_strands_softens_that_rope_alone() {
+    use hoistsim::plant::hoist::faults::PlantFaultEvent;
+    let event = r#"
+        [[event]]
+        name = "strands"
+        kind = "rope-stiffness"
+        rope = 2
+        factor = 0.6
+        at_s = 0.2
+        "#;
+    let (s, cfg) = scenario(&format!("config = \"../rehearsal-shaft.toml\"\n{event}"));
+    let Err(e) = runner::run(&s, &cfg, None, false) else {
+        panic!("rope 2 of a one-rope shaft was accepted")
+    };
+    assert!(
+        e.to_string()
+            .contains("names a rope the shaft does not have"),
+        "{e}"
+    );
+    let set = r#"
+        config = "../rehearsal-shaft.toml"
+        duration_s = 1.0
+        [plant.hoist_rope]
+        ropes_per_side = 4
+        mass_per_length_kg_m = 1.965
+        axial_stiffness_n = 3.8115e7
+        breaking_strength_n = 225000.0
+        "#;
+    let (s0, cfg0) = scenario(set);
+    let (_, before) = runner::run(&s0, &cfg0, None, false).expect("runs");
+    let (s, cfg) = scenario(&format!("{set}\n{event}"));
+    let (_, after) = runner::run(&s, &cfg, None, false).expect("runs");
+    let ea = |lp: &hoistsim::rt::HilLoop<_, _>, i: usize| lp.hoist_state().live.ropes[i].ea_n;
+    assert_eq!(ea(&after, 1), 0.6 * ea(&before, 1), "rope 2 softened");
+    for i in [0, 2, 3] {
+        assert_eq!(ea(&after, i), ea(&before, i), "rope {} untouched", i + 1);
+    }
+    assert_eq!(
+        after.hoist_state().live.ea_n,
+        ea(&after, 0) * 3.0 + ea(&after, 1),
+        "the set's sum follows"
+    );
+    let t = |lp: &hoistsim::rt::HilLoop<_, _>, i: usize| lp.outputs().rope_tension_n[0][i][1];
+    assert!(
+        t(&after, 1) < 0.9 * t(&before, 1),
+        "rope 2 sheds load: {} -> {}",
+        t(&before, 1),
+        t(&after, 1)
+    );
+    assert!(
+        t(&after, 0) > t(&before, 0),
+        "rope 1 takes it: {} -> {}",
+        t(&before, 0),
+        t(&after, 0)
+    );
+    // The recording's row: the rope 1-based in the second parameter, 0 for every rope.
+    let one = PlantFaultEvent::RopeStiffness {
+        factor: 0.6,
+        rope: Some(1),
+    };
+    let row = one.csv_row(500, true);
+    assert_eq!(row, "500,1,rope-stiffness,0.6,2.0,0.0");
+    assert_eq!(PlantFaultEvent::parse_csv_row(&row), Some((500, true, one)));
+    let all = PlantFaultEvent::parse_csv_row("7,0,rope-stiffness,0.5,0.0,0.0");
+    assert_eq!(
+        all,
+        Some((
+            7,
+            false,
+            PlantFaultEvent::RopeStiffness {
+                factor: 0.5,
+                rope: None
+            }
+        ))
+    );
+    assert_eq!(
+        PlantFaultEvent::parse_csv_row("7,0,rope-stiffness,0.5,9.0,0.0"),
+        None
     );
 }

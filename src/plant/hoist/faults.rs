@@ -16,10 +16,13 @@ pub enum PlantFaultEvent {
         /// Mass added (negative removes), kg.
         delta_kg: f64,
     },
-    /// Rope axial stiffness EA times `factor`.
+    /// Rope axial stiffness EA times `factor`: of every rope, or of one rope of a set (a
+    /// rope that lost strands).
     RopeStiffness {
         /// Factor, -.
         factor: f64,
+        /// The rope of the set (0 = rope 1), or `None` for every rope.
+        rope: Option<u8>,
     },
     /// Rope damping (Kelvin-Voigt time) times `factor`.
     RopeDamping {
@@ -61,9 +64,11 @@ impl PlantFaultEvent {
     pub fn csv_row(&self, tick: u64, on: bool) -> String {
         let (a, b, c) = match *self {
             PlantFaultEvent::Payload { cabin, delta_kg } => (cabin as f64, delta_kg, 0.0),
-            PlantFaultEvent::RopeStiffness { factor } | PlantFaultEvent::RopeDamping { factor } => {
-                (factor, 0.0, 0.0)
+            // The rope as 1-based, 0 for all (rows written before sets had none).
+            PlantFaultEvent::RopeStiffness { factor, rope } => {
+                (factor, rope.map_or(0.0, |r| f64::from(r) + 1.0), 0.0)
             }
+            PlantFaultEvent::RopeDamping { factor } => (factor, 0.0, 0.0),
             PlantFaultEvent::BrakeFade { remaining } => (remaining, 0.0, 0.0),
             PlantFaultEvent::EncoderFreeze => (0.0, 0.0, 0.0),
             PlantFaultEvent::EncoderDrift { counts_per_s } => (counts_per_s, 0.0, 0.0),
@@ -102,7 +107,18 @@ impl PlantFaultEvent {
                 cabin: idx(a)?,
                 delta_kg: b,
             },
-            "rope-stiffness" if a > 0.0 => PlantFaultEvent::RopeStiffness { factor: a },
+            "rope-stiffness" if a > 0.0 => PlantFaultEvent::RopeStiffness {
+                factor: a,
+                rope: match b {
+                    0.0 => None,
+                    r if (1.0..=crate::plant::MAX_ROPES as f64).contains(&r)
+                        && r.fract() == 0.0 =>
+                    {
+                        Some(r as u8 - 1)
+                    }
+                    _ => return None,
+                },
+            },
             "rope-damping" if a > 0.0 => PlantFaultEvent::RopeDamping { factor: a },
             "brake-fade" if (0.0..=1.0).contains(&a) => PlantFaultEvent::BrakeFade { remaining: a },
             "encoder-freeze" => PlantFaultEvent::EncoderFreeze,
@@ -143,9 +159,19 @@ impl PlantFaultEvent {
                 let c = cabin.min(1);
                 hs.live.cabin_mass_kg[c] += if on { delta_kg } else { -delta_kg };
             }
-            PlantFaultEvent::RopeStiffness { factor } => {
+            PlantFaultEvent::RopeStiffness { factor, rope: None } => {
                 hs.live
                     .scale_stiffness_from(base, if on { factor } else { 1.0 });
+            }
+            PlantFaultEvent::RopeStiffness {
+                factor,
+                rope: Some(i),
+            } => {
+                hs.live.scale_rope_stiffness_from(
+                    base,
+                    usize::from(i),
+                    if on { factor } else { 1.0 },
+                );
             }
             PlantFaultEvent::RopeDamping { factor } => {
                 hs.live.eta_s = if on { base.eta_s * factor } else { base.eta_s };
