@@ -23,7 +23,7 @@ pub(crate) struct Cost {
     /// Sub-steps of the rope integrator in the first tick (for the lumped chain the same in
     /// every tick; for the Galerkin models it grows as a branch shortens).
     pub(crate) substeps_per_tick: u32,
-    /// Rope nodes (or modes) updated per sub-step.
+    /// Rope nodes (or modes) updated per sub-step (every rope of a set: each is its own chain).
     pub(crate) nodes: usize,
     /// Estimated plant step, us.
     pub(crate) step_us: f64,
@@ -64,8 +64,12 @@ impl Cost {
             }
             _ => String::new(),
         };
+        let ropes = match cfg.hoist_rope.ropes_per_side {
+            1 => String::new(),
+            k => format!(", hoist_rope.ropes_per_side = {k}"),
+        };
         format!(
-            "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}{integrator}, sim.dt_s = {}",
+            "hoist_rope.axial_stiffness_n = {:e}, hoist_rope.damping_time_s = {}, {res}{integrator}{ropes}, sim.dt_s = {}",
             cfg.hoist_rope.axial_stiffness_n, cfg.hoist_rope.damping_time_s, cfg.sim.dt_s
         )
     }
@@ -77,7 +81,7 @@ pub(crate) fn estimate(cfg: &Config) -> Cost {
     let mut data = Data::new(&model);
     let _ = crate::plant::rope::step(&model, &model.params, &mut data, &Input::prescribed());
     let substeps = data.out.substeps.max(1);
-    let nodes = model.resolution.max(1);
+    let nodes = model.resolution.max(1) * model.params.rope_count.max(1);
     let step_us = substeps as f64 * nodes as f64 * NS_PER_NODE_SUBSTEP * 1e-3;
     let batch_ticks = (model.motion.end_time_s() + cfg.sim.settle_s) / cfg.sim.dt_s;
     Cost {
@@ -156,5 +160,17 @@ mod tests {
         s.hoist_rope.axial_stiffness_n = 1e11;
         s.model.segments = 1000;
         assert!(check_realtime(&s).is_err());
+    }
+
+    /// Every rope of a set is its own chain: the estimate counts each, and the message names
+    /// the count.
+    #[test]
+    fn a_set_of_ropes_costs_each_rope() {
+        let one = estimate(&cfg("config/paper-case2-damped.toml"));
+        let set = cfg("config/paper-case2-4ropes.toml");
+        let four = estimate(&set);
+        assert_eq!(four.nodes, 4 * one.nodes);
+        assert_eq!(four.step_us, 4.0 * one.step_us);
+        assert!(Cost::keys(&set).contains("hoist_rope.ropes_per_side = 4"));
     }
 }
