@@ -14,7 +14,7 @@ use crate::plant::{Drive, Input};
 use crate::record::faults::FaultRow;
 use crate::record::meta::Meta;
 use crate::record::{self, trace, CONFIG, FAULTS, FRAMES, INPUTS, TRACE};
-use crate::rt::frames::{plant_frames, StatusFlags, StatusView, PLANT_FRAMES};
+use crate::rt::frames::{frame_count, plant_frames, StatusFlags, StatusView, MAX_PLANT_FRAMES};
 use crate::rt::latch::CommandLatch;
 use crate::rt::tick::advance_plant;
 use std::io::Write;
@@ -264,7 +264,8 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     }
     let mut frames_checked = 0;
     let mut frame_difference = None;
-    let mut encoded = [crate::can::Frame::default(); PLANT_FRAMES];
+    let mut encoded = [crate::can::Frame::default(); MAX_PLANT_FRAMES];
+    let sent = frame_count(model.params.rope_count);
     let latch = CommandLatch::default();
     let mut k = 0;
     let mut input = Input {
@@ -298,6 +299,7 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
         } else if let Some(fs) = logged.get(&tick) {
             plant_frames(
                 &mut encoded,
+                model.params.rope_count,
                 &state.out,
                 StatusView {
                     latch: &latch,
@@ -315,7 +317,7 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
                 frames_checked += 1;
                 // A client may have sent a frame with a plant id at the same time (the plant
                 // rejected it): a match among the replay's frames is enough.
-                let same = encoded
+                let same = encoded[..sent]
                     .iter()
                     .any(|e| e.id == f.id && e.payload() == f.payload());
                 if !same && frame_difference.is_none() {

@@ -155,6 +155,7 @@ pub(crate) fn sensors(cfg: &Config, stops_m: [[f64; 2]; 2]) -> SensorParams {
         seed: s.seed,
         slowdown_m,
         limit_m,
+        ropes: cfg.hoist_rope.ropes_per_side,
     }
 }
 

@@ -111,6 +111,9 @@ pub struct Sensed {
     pub(crate) cabin_depth_m: [f64; 2],
     /// Load cells, `[branch][end]` with end 0 = at the wheel, 1 = at the cabin, N (noisy, filtered).
     pub tension_n: [[f64; 2]; 2],
+    /// A set's per-rope load cells, `[branch][rope][end]`, N (noisy, filtered; for one rope,
+    /// rope 0 is the branch's cells).
+    pub rope_tension_n: [[[f64; 2]; crate::plant::MAX_ROPES]; 2],
     /// Slow-down and limit switches, one bit each (see `plant::sensors::SW_*`).
     pub switches: u8,
 }

@@ -4,7 +4,8 @@
 
 use super::latch::{CommandLatch, Mode};
 use crate::can::dbc::{
-    PlantCabin1, PlantCabin2, PlantDrum, PlantElongation, PlantStatus, PlantSupervision,
+    PlantCabin1, PlantCabin2, PlantDrum, PlantElongation, PlantRope1, PlantRope2, PlantRope3,
+    PlantRope4, PlantRope5, PlantRope6, PlantRope7, PlantRope8, PlantStatus, PlantSupervision,
     PlantTensions,
 };
 use crate::can::Frame;
@@ -26,8 +27,12 @@ pub(crate) struct StatusFlags {
     pub(crate) timing_degraded: bool,
 }
 
-/// Number of plant frames per publish instant.
+/// Number of plant frames per publish instant on a shaft with one rope per side.
 pub(crate) const PLANT_FRAMES: usize = 7;
+
+/// Most plant frames per publish instant: a set of [`crate::plant::MAX_ROPES`] ropes adds one
+/// `PlantRope<i>` frame per rope, before the status frame.
+pub(crate) const MAX_PLANT_FRAMES: usize = PLANT_FRAMES + crate::plant::MAX_ROPES;
 
 /// What the status frame reports besides the outputs.
 #[derive(Debug, Clone, Copy)]
@@ -41,10 +46,12 @@ pub(crate) struct StatusView<'a> {
 }
 
 /// Encode the plant frames of one publish instant, status last (lockstep controllers wait
-/// for it as the end-of-tick marker). Returns the number of saturated signals.
+/// for it as the end-of-tick marker): the first `frame_count(ropes)` of `out`. Returns the
+/// number of saturated signals.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn plant_frames(
-    out: &mut [Frame; PLANT_FRAMES],
+    out: &mut [Frame; MAX_PLANT_FRAMES],
+    ropes: usize,
     o: &Outputs,
     view: StatusView<'_>,
     tick: u64,
@@ -152,11 +159,108 @@ pub(crate) fn plant_frames(
     out[3] = frame(PlantElongation::ID, fe.encode_saturating(&mut sat));
     out[4] = frame(PlantDrum::ID, fd.encode_saturating(&mut sat));
     out[5] = frame(PlantSupervision::ID, fsv.encode_saturating(&mut sat));
+    let n = frame_count(ropes);
+    for i in 0..n - PLANT_FRAMES {
+        let kn = |b: usize, e: usize| s.rope_tension_n[b][i][e] / 1e3;
+        let (t1d, t1c, t2d, t2c) = (kn(0, 0), kn(0, 1), kn(1, 0), kn(1, 1));
+        out[PLANT_FRAMES - 1 + i] = match i {
+            0 => frame(
+                PlantRope1::ID,
+                PlantRope1 {
+                    rope1_tension1_drum_kn: t1d,
+                    rope1_tension1_cabin_kn: t1c,
+                    rope1_tension2_drum_kn: t2d,
+                    rope1_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            1 => frame(
+                PlantRope2::ID,
+                PlantRope2 {
+                    rope2_tension1_drum_kn: t1d,
+                    rope2_tension1_cabin_kn: t1c,
+                    rope2_tension2_drum_kn: t2d,
+                    rope2_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            2 => frame(
+                PlantRope3::ID,
+                PlantRope3 {
+                    rope3_tension1_drum_kn: t1d,
+                    rope3_tension1_cabin_kn: t1c,
+                    rope3_tension2_drum_kn: t2d,
+                    rope3_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            3 => frame(
+                PlantRope4::ID,
+                PlantRope4 {
+                    rope4_tension1_drum_kn: t1d,
+                    rope4_tension1_cabin_kn: t1c,
+                    rope4_tension2_drum_kn: t2d,
+                    rope4_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            4 => frame(
+                PlantRope5::ID,
+                PlantRope5 {
+                    rope5_tension1_drum_kn: t1d,
+                    rope5_tension1_cabin_kn: t1c,
+                    rope5_tension2_drum_kn: t2d,
+                    rope5_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            5 => frame(
+                PlantRope6::ID,
+                PlantRope6 {
+                    rope6_tension1_drum_kn: t1d,
+                    rope6_tension1_cabin_kn: t1c,
+                    rope6_tension2_drum_kn: t2d,
+                    rope6_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            6 => frame(
+                PlantRope7::ID,
+                PlantRope7 {
+                    rope7_tension1_drum_kn: t1d,
+                    rope7_tension1_cabin_kn: t1c,
+                    rope7_tension2_drum_kn: t2d,
+                    rope7_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+            _ => frame(
+                PlantRope8::ID,
+                PlantRope8 {
+                    rope8_tension1_drum_kn: t1d,
+                    rope8_tension1_cabin_kn: t1c,
+                    rope8_tension2_drum_kn: t2d,
+                    rope8_tension2_cabin_kn: t2c,
+                }
+                .encode_saturating(&mut sat),
+            ),
+        };
+    }
     let mut status_sat = 0;
     let mut st = fs;
     st.signal_saturated |= sat > 0;
-    out[6] = frame(PlantStatus::ID, st.encode_saturating(&mut status_sat));
+    out[n - 1] = frame(PlantStatus::ID, st.encode_saturating(&mut status_sat));
     sat + status_sat
+}
+
+/// Plant frames per publish instant with `ropes` head ropes per side: the seven, and one per
+/// rope of a set.
+pub(crate) fn frame_count(ropes: usize) -> usize {
+    if ropes > 1 {
+        PLANT_FRAMES + ropes.min(crate::plant::MAX_ROPES)
+    } else {
+        PLANT_FRAMES
+    }
 }
 
 /// What `PlantStatus.DriveEnabled` (and the console) reports: the plant applies a drive

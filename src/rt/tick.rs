@@ -12,7 +12,7 @@ use super::action::{Injection, Outcome, Request};
 use super::busfault::BusFaults;
 use super::clock::Clock;
 use super::flags::LoopFlag;
-use super::frames::{plant_frames, StatusFlags, StatusView, PLANT_FRAMES};
+use super::frames::{frame_count, plant_frames, StatusFlags, StatusView, MAX_PLANT_FRAMES};
 use super::hooks::{TickHooks, TickView};
 use super::latch::{CommandLatch, Mode, SafeCause};
 use super::log::{LoopEvent, LoopEventKind, LoopLog};
@@ -115,7 +115,7 @@ pub struct HilLoop<B: Bus, H: TickHooks> {
     last_late_ns: u64,
     log: LoopLog,
     flags: StatusFlags,
-    frames: [Frame; PLANT_FRAMES],
+    frames: [Frame; MAX_PLANT_FRAMES],
     last_input: Option<Input>,
     last_mode: Mode,
     /// Ticks the TimingDegraded bit stays up after a stall.
@@ -183,7 +183,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             last_late_ns: 0,
             log: LoopLog::default(),
             flags: StatusFlags::default(),
-            frames: [Frame::default(); PLANT_FRAMES],
+            frames: [Frame::default(); MAX_PLANT_FRAMES],
             last_input: None,
             last_mode: Mode::Ready,
             degraded_until: 0,
@@ -515,7 +515,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             Counters::add(&self.counters.saturated_signals, sat as u64);
         }
         self.flags = StatusFlags::default();
-        for i in 0..self.frames.len() {
+        for i in 0..frame_count(self.model.params.rope_count) {
             let f = self.frames[i];
             self.send_frame(f);
         }
@@ -602,6 +602,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
     fn encode_frames(&mut self, input: &Input, injected: bool) -> u32 {
         plant_frames(
             &mut self.frames,
+            self.model.params.rope_count,
             &self.data.out,
             StatusView {
                 latch: &self.latch,
@@ -1000,7 +1001,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
         }
         let input = self.input();
         self.encode_frames(&input, false);
-        let f = self.frames[PLANT_FRAMES - 1];
+        let f = self.frames[frame_count(self.model.params.rope_count) - 1];
         match self.bus.send(&f) {
             Ok(()) => Counters::add(&self.counters.frames_tx, 1),
             Err(e) => self.bus_error(e),

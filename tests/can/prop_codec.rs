@@ -23,8 +23,17 @@ fn round_trip(message: &str, signal: &str, v: f64) -> Option<f64> {
         "PlantDrum" => rt!(dbc::PlantDrum),
         "PlantStatus" => rt!(dbc::PlantStatus),
         "PlantSupervision" => rt!(dbc::PlantSupervision),
+        "PlantRope1" => rt!(dbc::PlantRope1),
+        "PlantRope2" => rt!(dbc::PlantRope2),
+        "PlantRope3" => rt!(dbc::PlantRope3),
+        "PlantRope4" => rt!(dbc::PlantRope4),
+        "PlantRope5" => rt!(dbc::PlantRope5),
+        "PlantRope6" => rt!(dbc::PlantRope6),
+        "PlantRope7" => rt!(dbc::PlantRope7),
+        "PlantRope8" => rt!(dbc::PlantRope8),
         "DriveCommand" => rt!(dbc::DriveCommand),
-        _ => None,
+        // A message this table lacks would pass the refusal test vacuously: fail instead.
+        m => panic!("message {m} not covered by the test: add it"),
     }
 }
 

@@ -67,8 +67,10 @@ for msg in can.LogReader(sys.argv[4]):
 # frames.log's times are wall-clock; the MF4's count from its header's start
 start = m.header.start_time.timestamp()
 groups = {g.channel_group.acq_name: g for g in m.groups[1:] if g.channel_group.acq_name != "CAN"}
-assert len(groups) == len(db.messages), sorted(groups)
-for message in db.messages:
+# One group per message the run sent (a one-rope shaft sends no PlantRope<i>), none missing.
+present = [msg for msg in db.messages if msg.frame_id in frames]
+assert len(groups) == len(present), (sorted(groups), [msg.name for msg in present])
+for message in present:
     name = "%s (CAN 0x%03X)" % (message.name, message.frame_id)
     g = groups[name]
     i = m.groups.index(g)
@@ -88,7 +90,7 @@ for message in db.messages:
         for sname, samples in chans:
             w = want[sname]
             assert abs(samples[k] - w) <= 1e-9 * max(1.0, abs(w)), (sname, k, samples[k], w)
-print("cantools ok", len(db.messages), "messages", sum(len(v) for v in frames.values()), "frames")
+print("cantools ok", len(present), "messages", sum(len(v) for v in frames.values()), "frames")
 
 # Value tables are text channels: the MF4's value-to-text conversion shows the DBC's text.
 status = db.get_message_by_name("PlantStatus")
@@ -116,7 +118,7 @@ print("MF4Reader ok", len(got), "frames")
 # values as the MF4's decoded groups (checked against cantools above).
 out = m.extract_bus_logging({"CAN": [(sys.argv[3], 0)]})
 seen = 0
-for message in db.messages:
+for message in present:
     gi = [k for k, g in enumerate(out.groups) if ("ID=0x%X " % message.frame_id) in (g.channel_group.acq_name or "")]
     assert len(gi) == 1, (message.name, [g.channel_group.acq_name for g in out.groups])
     i = m.groups.index(groups["%s (CAN 0x%03X)" % (message.name, message.frame_id)])
@@ -252,5 +254,102 @@ print("start times ok", m.header.start_time)
             .arg(&mf4)
             .arg(started),
         "the log2asc, python-can and asammdf start-time check",
+    );
+}
+
+/// A set's per-rope load cells on the bus: a live plant on the shipped four-rope shaft (`run
+/// --fast`, the reference controller in the loop) records its frames; cantools decodes them
+/// with the DBC. Every publish carries PlantRope1..4 (and no PlantRope5) between the other
+/// plant frames and PlantStatus, and at rest rope 4 (stretched 10 mm) reads about
+/// `EA_i / l x 10 mm` = 12.7 kN less than rope 1 at cabin 2's conveyance (the 30 m branch),
+/// while the four ropes add up to the branch's own load cell.
+#[test]
+#[ignore = "needs cantools and python-can (requirements.txt): tools/test runs it"]
+fn a_sets_per_rope_load_cells_are_on_the_bus_and_cantools_decodes_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let exe = env!("CARGO_BIN_EXE_hoistsim");
+    let cfg = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/paper-case2-4ropes.toml"
+    );
+    succeeds(
+        Command::new(exe)
+            .args(["run", cfg, "--fast", "--duration-s", "3", "--record"])
+            .arg(&rec),
+        "run --fast --record",
+    );
+    let script = r#"
+import json, sys
+import can, cantools
+db = cantools.database.load_file(sys.argv[1])
+ids = {m.frame_id: m.name for m in db.messages}
+counts, first, order = {}, {}, []
+for f in can.LogReader(sys.argv[2]):
+    name = ids.get(f.arbitration_id)
+    if name is None or not name.startswith("Plant"):
+        continue
+    counts[name] = counts.get(name, 0) + 1
+    if name not in first:
+        first[name] = db.decode_message(f.arbitration_id, f.data, decode_choices=False)
+    if len(order) < 12:
+        order.append(name)
+json.dump({"counts": counts, "first": first, "order": order}, sys.stdout)
+"#;
+    let py = common::python_with(&["cantools", "can"]);
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .arg(common::repo("can-dbc/hoist.dbc"))
+        .arg(rec.join("frames.log"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let counts = &v["counts"];
+    let status = counts["PlantStatus"].as_u64().unwrap();
+    assert!(status > 10, "{v}");
+    for i in 1..=4 {
+        assert_eq!(
+            counts[format!("PlantRope{i}")].as_u64(),
+            Some(status),
+            "rope {i} every publish: {v}"
+        );
+    }
+    assert!(
+        counts.get("PlantRope5").is_none(),
+        "no frame for a rope the shaft lacks: {v}"
+    );
+    let order: Vec<&str> = v["order"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap())
+        .collect();
+    let status_at = order.iter().position(|n| *n == "PlantStatus").unwrap();
+    assert_eq!(
+        &order[status_at - 4..status_at],
+        ["PlantRope1", "PlantRope2", "PlantRope3", "PlantRope4"],
+        "{order:?}"
+    );
+    let first = &v["first"];
+    let cell = |m: &str, s: &str| first[m][s].as_f64().unwrap();
+    let spread =
+        cell("PlantRope1", "Rope1Tension2Cabin") - cell("PlantRope4", "Rope4Tension2Cabin");
+    assert!(
+        (spread - 12.7).abs() < 3.0,
+        "rope 1 - rope 4 at cabin 2: {spread} kN"
+    );
+    let sum: f64 = (1..=4)
+        .map(|i| cell(&format!("PlantRope{i}"), &format!("Rope{i}Tension2Cabin")))
+        .sum();
+    let branch = cell("PlantTensions", "Tension2Cabin");
+    assert!(
+        (sum - branch).abs() < 6.0,
+        "the ropes ({sum} kN) add up to the branch's cell ({branch} kN)"
     );
 }

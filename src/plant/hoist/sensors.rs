@@ -16,6 +16,10 @@ pub const SW_C1_LIMIT_TOP: u8 = 1 << 1;
 pub const SW_C1_SLOWDOWN_BOTTOM: u8 = 1 << 2;
 // Bit 3: cabin 1's bottom limit switch; bits 4-7: cabin 2's, as cabin 1's shifted by 4.
 
+/// Seed offset of the per-rope load cells' generator (any constant: a stream apart from the
+/// branch cells').
+const ROPE_STREAM: u64 = 0x9E37_79B9_7F4A_7C15;
+
 /// Small, fast, seedable generator (SplitMix64); never allocates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SplitMix64(u64);
@@ -63,6 +67,8 @@ pub(crate) struct SensorParams {
     pub(crate) slowdown_m: [[f64; 2]; 2],
     /// Per cabin: limit switch depths (top, bottom), m.
     pub(crate) limit_m: [[f64; 2]; 2],
+    /// Head ropes per side: a set (more than one) has a load cell at each end of every rope.
+    pub(crate) ropes: usize,
 }
 
 /// Sensor state, including the injected sensor faults.
@@ -82,6 +88,11 @@ pub struct SensorState {
     pub(crate) load_stuck: [[bool; 2]; 2],
     /// Load cell offset (injected), N.
     pub load_offset_n: [[f64; 2]; 2],
+    /// Noise generator of a set's per-rope load cells (its own stream: the branch cells'
+    /// noise is the same with or without a set).
+    pub(crate) rope_rng: SplitMix64,
+    /// Filtered per-rope load cells, `[branch][rope][end]`, N.
+    pub(crate) rope_filtered_n: [[[f64; 2]; crate::plant::MAX_ROPES]; 2],
     started: bool,
 }
 
@@ -96,6 +107,8 @@ impl SensorState {
             load_filtered_n: [[0.0; 2]; 2],
             load_stuck: [[false; 2]; 2],
             load_offset_n: [[0.0; 2]; 2],
+            rope_rng: SplitMix64::new(p.seed ^ ROPE_STREAM),
+            rope_filtered_n: [[[0.0; 2]; crate::plant::MAX_ROPES]; 2],
             started: false,
         }
     }
@@ -160,11 +173,35 @@ impl SensorState {
                 }
             }
         }
+        // A set's per-rope cells: the same noise and filter, their own generator.
+        if p.ropes > 1 {
+            for b in 0..2 {
+                for i in 0..p.ropes.min(crate::plant::MAX_ROPES) {
+                    for e in 0..2 {
+                        let raw =
+                            out.rope_tension_n[b][i][e] + p.load_noise_n * self.rope_rng.normal();
+                        let f = &mut self.rope_filtered_n[b][i][e];
+                        if self.started {
+                            *f += (raw - *f) * k;
+                        } else {
+                            *f = raw;
+                        }
+                    }
+                }
+            }
+        }
         self.started = true;
         for b in 0..2 {
             for e in 0..2 {
                 out.hoist.sensed.tension_n[b][e] =
                     self.load_filtered_n[b][e] + self.load_offset_n[b][e];
+            }
+        }
+        if p.ropes > 1 {
+            out.hoist.sensed.rope_tension_n = self.rope_filtered_n;
+        } else {
+            for b in 0..2 {
+                out.hoist.sensed.rope_tension_n[b][0] = out.hoist.sensed.tension_n[b];
             }
         }
     }
