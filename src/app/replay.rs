@@ -151,6 +151,8 @@ pub fn replay(dir: &Path, out: Option<&Path>) -> Result<ReplayOutcome, ReplayErr
     } else {
         (Vec::new(), false)
     };
+    record::faults::check_ropes(&faults, cfg.hoist_rope.ropes_per_side)
+        .map_err(|m| file_err(&faults_p, m))?;
     // The live trace: its complete rows say how far the recording got.
     let live_p = dir.join(TRACE);
     let live_text = read(&live_p)?;

@@ -68,3 +68,36 @@ pub(crate) fn parse(text: &str) -> Result<(Vec<FaultRow>, bool), String> {
     }
     Ok((v, truncated))
 }
+
+/// Refuse a row that softens a rope the recorded shaft does not have (`ropes` per side): the
+/// plant would ignore it, and a replay must not pass over a row it cannot apply.
+pub(crate) fn check_ropes(rows: &[FaultRow], ropes: usize) -> Result<(), String> {
+    for r in rows {
+        if let FaultRow::Fault(t, _, PlantFaultEvent::RopeStiffness { rope: Some(i), .. }) = r {
+            if usize::from(*i) >= ropes {
+                return Err(format!(
+                    "the rope-stiffness row at tick {t} names rope {}, but the recorded shaft has {ropes} rope(s) per side",
+                    i + 1
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_for_a_rope_the_shaft_lacks_is_refused() {
+        let text = format!("{HEADER}\n5,1,rope-stiffness,0.6,3.0,0.0\n");
+        let (rows, cut) = parse(&text).expect("a well-formed row");
+        assert!(!cut);
+        assert!(check_ropes(&rows, 4).is_ok());
+        let e = check_ropes(&rows, 2).unwrap_err();
+        assert!(e.contains("names rope 3") && e.contains("2 rope(s)"), "{e}");
+        let all = format!("{HEADER}\n5,1,rope-stiffness,0.6,0.0,0.0\n");
+        assert!(check_ropes(&parse(&all).unwrap().0, 1).is_ok());
+    }
+}
