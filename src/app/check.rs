@@ -170,6 +170,9 @@ pub(crate) fn report(cfg: &Config) -> String {
         },
         cfg.hil.brake_torque_nm / 1e3
     );
+    if p.rope_count > 1 {
+        rope_set(w, cfg, &p);
+    }
     let _ = writeln!(w, "\nTrip ({:?})", cfg.trip.law);
     let _ = writeln!(
         w,
@@ -252,4 +255,60 @@ pub(crate) fn report(cfg: &Config) -> String {
         let _ = writeln!(w, "NOTE: {warn}");
     }
     s
+}
+
+/// A head-rope set at the trip start (closed form, [`crate::plant::Params::static_rope_loads_n`]):
+/// each rope's share of its conveyance, its deviation from the set's mean, its own static
+/// safety factor, and whether the rope-imbalance function would already trip at rest.
+fn rope_set(w: &mut String, cfg: &Config, p: &crate::plant::Params) {
+    let k = p.rope_count;
+    let rope_breaking_n = p.breaking_strength_n / k as f64;
+    let _ = writeln!(
+        w,
+        "\nHead-rope set: {k} ropes per side, each {:.0} kN breaking strength; at the trip start, at the conveyance:",
+        rope_breaking_n / 1e3
+    );
+    let mut worst = 0.0_f64;
+    for b in 0..2 {
+        let loads = p.static_rope_loads_n(b);
+        let mean = loads[..k].iter().sum::<f64>() / k as f64;
+        for (i, t) in loads[..k].iter().enumerate() {
+            let dev = (t - mean) / mean;
+            worst = worst.max(dev.abs());
+            let _ = writeln!(
+                w,
+                "  branch {} rope {}: {:>8.1} kN ({:+.1} % of the mean), safety factor {:.2}",
+                b + 1,
+                i + 1,
+                t / 1e3,
+                100.0 * dev,
+                rope_breaking_n / t
+            );
+        }
+    }
+    match cfg.supervision.rope_imbalance_fraction {
+        Some(f) if worst > f => {
+            let _ = writeln!(
+                w,
+                "  NOTE: rope-imbalance trips at rest: the set departs {:.1} % from its mean, above supervision.rope_imbalance_fraction = {f} ({:.1} %); the hoist will not start until the ropes are equalised",
+                100.0 * worst,
+                100.0 * f
+            );
+        }
+        Some(f) => {
+            let _ = writeln!(
+                w,
+                "  rope-imbalance armed at {:.1} % of the mean; {:.1} % at rest",
+                100.0 * f,
+                100.0 * worst
+            );
+        }
+        None => {
+            let _ = writeln!(
+                w,
+                "  rope-imbalance not armed ({:.1} % at rest): no public norm gives a limit; a site sets supervision.rope_imbalance_fraction",
+                100.0 * worst
+            );
+        }
+    }
 }

@@ -170,7 +170,14 @@ pub fn exec(a: Args) -> super::Result<super::Ended> {
     }
     let console = a.console.options(a.allow_remote)?;
     if a.fast {
-        let o = run_fast(&cfg, &text, a.record.as_deref(), a.force, 1000)?;
+        let o = run_fast_for(
+            &cfg,
+            &text,
+            a.record.as_deref(),
+            a.force,
+            1000,
+            a.duration_s,
+        )?;
         let c = &o.final_out.cabin[0];
         println!(
             "fast run: {} ticks, cabin 1 at {:.3} m, {:+.3} m/s, drum held: {}",
@@ -578,6 +585,19 @@ pub fn run_fast(
     force: bool,
     after_done_ticks: u64,
 ) -> Result<RunOutcome, RunError> {
+    run_fast_for(cfg, config_text, record_dir, force, after_done_ticks, None)
+}
+
+/// [`run_fast`] ended after `duration_s` of plant time at the latest (`run --fast
+/// --duration-s`), or at the trip's end as usual, whichever comes first.
+pub(crate) fn run_fast_for(
+    cfg: &Config,
+    config_text: &str,
+    record_dir: Option<&std::path::Path>,
+    force: bool,
+    after_done_ticks: u64,
+    duration_s: Option<f64>,
+) -> Result<RunOutcome, RunError> {
     let (plant_bus, mut ctrl_bus) = crate::can::memory::MemoryBus::pair(256);
     let settings = LoopSettings::of(cfg, Transport::InProcess, true).with_in_process_controller();
     let mut session = Session::new(
@@ -591,7 +611,11 @@ pub fn run_fast(
     }
     let counters = session.counters();
     let mut ctrl = crate::controller::RefController::new(cfg);
-    let limit = ((crate::model::motion_law(&cfg.trip).end_time_s() + 60.0) / cfg.sim.dt_s) as u64;
+    let mut limit =
+        ((crate::model::motion_law(&cfg.trip).end_time_s() + 60.0) / cfg.sim.dt_s) as u64;
+    if let Some(d) = duration_s {
+        limit = limit.min((d / cfg.sim.dt_s).round() as u64);
+    }
     let ended = session.run(
         Driver::Virtual(Virtual {
             controller: &mut ctrl,

@@ -246,7 +246,7 @@ pub struct SupervisionConfig {
     pub(crate) overload_tension_n: Option<f64>,
     /// Overload: the static safety factor (breaking strength over the tension while the wheel
     /// is held) below this (-).
-    pub(crate) min_static_safety_factor: f64,
+    pub min_static_safety_factor: f64,
     /// Action on overload.
     pub overload_action: TripAction,
     /// Action on rope slip (the capstan limit exceeded, rope and wheel speeds part).
@@ -260,6 +260,12 @@ pub struct SupervisionConfig {
     pub(crate) brake_decel_window_s: f64,
     /// Action on a brake deceleration out of range.
     pub(crate) brake_decel_action: TripAction,
+    /// Rope imbalance (a set only): a rope's tension departing from the mean of its set, at
+    /// the same end of the same branch, by more than this fraction of the mean (-). No
+    /// default: no public norm gives one, so the function is armed only when a site sets it.
+    pub rope_imbalance_fraction: Option<f64>,
+    /// Action on rope imbalance.
+    pub rope_imbalance_action: TripAction,
 }
 
 impl Default for SupervisionConfig {
@@ -286,6 +292,8 @@ impl Default for SupervisionConfig {
             brake_decel_min_m_s2: 1.0,
             brake_decel_window_s: 0.5,
             brake_decel_action: TripAction::Report,
+            rope_imbalance_fraction: None,
+            rope_imbalance_action: TripAction::Trip,
         }
     }
 }

@@ -649,6 +649,13 @@ pub(crate) const KEYS: &[Key] = &[
         10.0,
         "deceleration averaged over this window",
     ),
+    kx(
+        "supervision.rope_imbalance_fraction",
+        "-",
+        0.0,
+        1.0,
+        "rope-imbalance when a rope of a set departs from the set's mean by more than this fraction of it (unset: not armed)",
+    ),
 ];
 
 /// The entry of `key`.
@@ -770,6 +777,7 @@ mod tests {
         c.supervision.overspeed_decel_m_s2 = Some(1.0);
         c.supervision.slack_tension_n = Some(1.0);
         c.supervision.overload_tension_n = Some(1.0);
+        c.supervision.rope_imbalance_fraction = Some(0.1);
         let t = toml::Table::try_from(&c).unwrap();
         let mut keys = Vec::new();
         numeric_keys("", &t, &mut keys);

@@ -563,6 +563,16 @@ impl Config {
             ));
         }
         positive("supervision.brake_decel_window_s", v.brake_decel_window_s)?;
+        if let Some(x) = v.rope_imbalance_fraction {
+            positive("supervision.rope_imbalance_fraction", x)?;
+            if self.hoist_rope.ropes_per_side < 2 {
+                return Err(bad(
+                    "supervision.rope_imbalance_fraction",
+                    x,
+                    "needs a head-rope set (hoist_rope.ropes_per_side > 1): one rope per side has no imbalance to watch".to_string(),
+                ));
+            }
+        }
         Ok(())
     }
 }

@@ -235,7 +235,11 @@ pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> S
             action(s.slip_action),
             action(s.brake_decel_action),
             action(s.brake_decel_action),
+            action(s.rope_imbalance_action),
         ],
         ropes: p.rope_count,
+        imbalance_fraction: s.rope_imbalance_fraction,
+        imbalance_floor_n: s.slack_tension_n.unwrap_or(default_slack_n(cfg, p))
+            / p.rope_count as f64,
     }
 }

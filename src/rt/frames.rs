@@ -148,6 +148,7 @@ pub(crate) fn plant_frames(
         rope_slip: lb(F::RopeSlip),
         brake_decel_high: lb(F::BrakeDecelHigh),
         brake_decel_low: lb(F::BrakeDecelLow),
+        rope_imbalance: lb(F::RopeImbalance),
         safety_circuit_open: sup.supervision_trip || sup.stall_trip,
         fault_injected,
         timing_degraded: flags.timing_degraded,

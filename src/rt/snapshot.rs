@@ -11,7 +11,7 @@
 use std::sync::atomic::{fence, AtomicU64, Ordering};
 
 /// Supervision functions, events and expectations the view carries at most.
-pub(crate) const FUNCTIONS: usize = 8;
+pub(crate) const FUNCTIONS: usize = crate::plant::hoist::supervision::FUNCTION_COUNT;
 /// Scenario events in the view (later ones are not shown live).
 pub(crate) const MAX_EVENTS: usize = 32;
 /// Scenario expectations in the view.

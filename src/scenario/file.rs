@@ -495,7 +495,7 @@ fn expect_from_raw(r: &RawExpect, row: &str, events: &[Event]) -> Result<Expect,
             Some("any") => Ok(FunctionSel::Any),
             Some(n) => Function::parse(n).map(FunctionSel::One).ok_or_else(|| {
                 invalid(row.into(), format!(
-                    "unknown function {n:?}; known: any, overwind, underwind, overspeed, slack-rope, overload, rope-slip, brake-decel-high, brake-decel-low"
+                    "unknown function {n:?}; known: any, overwind, underwind, overspeed, slack-rope, overload, rope-slip, brake-decel-high, brake-decel-low, rope-imbalance"
                 ))
             }),
             None => Err(invalid(row.into(), "needs `function`")),

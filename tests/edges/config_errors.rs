@@ -305,7 +305,7 @@ fn a_shaft_whose_step_cannot_fit_the_tick_is_refused_in_real_time_and_warned_in_
 /// A head-rope set that cannot be: 0 or more than 8 ropes per side, a per-rope table that
 /// does not match the count, a set under a model with one equivalent rope, a groove offset
 /// without a lining to cut it in or beyond it, a rope so long it would hang slack at rest,
-/// more than 4 tail ropes. Each is refused at load with the key, the value and the rule.
+/// more than 4 tail ropes, a rope-imbalance limit without a set or outside (0, 1]. Each is refused at load with the key, the value and the rule.
 #[test]
 fn a_rope_set_that_cannot_be_is_refused_with_the_key_value_and_the_rule() {
     let b = base();
@@ -376,6 +376,30 @@ fn a_rope_set_that_cannot_be_is_refused_with_the_key_value_and_the_rule() {
             "tail_rope.ropes",
             "5",
             "[0, 4]",
+        ),
+        (
+            format!("{b}\n[supervision]\nrope_imbalance_fraction = 0.1\n"),
+            "supervision.rope_imbalance_fraction",
+            "0.1",
+            "needs a head-rope set",
+        ),
+        (
+            format!(
+                "{}\n[supervision]\nrope_imbalance_fraction = 0.0\n",
+                set(two)
+            ),
+            "supervision.rope_imbalance_fraction",
+            "0",
+            "(0, 1]",
+        ),
+        (
+            format!(
+                "{}\n[supervision]\nrope_imbalance_fraction = 1.5\n",
+                set(two)
+            ),
+            "supervision.rope_imbalance_fraction",
+            "1.5",
+            "(0, 1]",
         ),
     ];
     for (text, key, value, says) in cases {

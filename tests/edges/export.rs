@@ -353,3 +353,82 @@ json.dump({"counts": counts, "first": first, "order": order}, sys.stdout)
         "the ropes ({sum} kN) add up to the branch's cell ({branch} kN)"
     );
 }
+
+/// The rope-imbalance bit on the bus: the shipped four-rope shaft (rope 4 stretched 10 mm, 7.9 %
+/// below its set's mean on the 30 m branch at rest) with the imbalance limit armed at 5 % and
+/// set to report. A live plant (`run --fast`) trips it on the first tick; cantools decodes
+/// `PlantStatus.RopeImbalance` = 1 from the first status frame on and
+/// `PlantSupervision.TripFunction` = RopeImbalance with the deviation as `TripValue`. The run
+/// ends FAILED (exit 1), naming the trip: a reported trip is still a finding; and
+/// `--duration-s 3` ends it after 3000 ticks (a `--fast` run used to ignore the flag).
+#[test]
+#[ignore = "needs cantools and python-can (requirements.txt): tools/test runs it"]
+fn a_rope_imbalance_trip_is_on_the_bus_and_cantools_decodes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let cfg = dir.path().join("shaft.toml");
+    let base = std::fs::read_to_string(common::repo("config/paper-case2-4ropes.toml")).unwrap();
+    std::fs::write(
+        &cfg,
+        format!("{base}\n[supervision]\nrope_imbalance_fraction = 0.05\nrope_imbalance_action = \"report\"\n"),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .args(["run", "--fast", "--duration-s", "3", "--record"])
+        .arg(&rec)
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("verdict: FAILED") && text.contains("rope-imbalance"),
+        "{text}"
+    );
+    assert!(
+        text.contains("fast run: 3000 ticks"),
+        "--duration-s ends a --fast run too: {text}"
+    );
+    let script = r#"
+import json, sys
+import can, cantools
+db = cantools.database.load_file(sys.argv[1])
+st, sv = [], []
+for f in can.LogReader(sys.argv[2]):
+    if f.arbitration_id == db.get_message_by_name("PlantStatus").frame_id:
+        st.append(db.decode_message(f.arbitration_id, f.data, decode_choices=False)["RopeImbalance"])
+    if f.arbitration_id == db.get_message_by_name("PlantSupervision").frame_id:
+        sv.append(db.decode_message(f.arbitration_id, f.data))
+last = sv[-1]
+json.dump({"status": st, "function": str(last["TripFunction"]), "value": last["TripValue"]}, sys.stdout)
+"#;
+    let py = common::python_with(&["cantools", "can"]);
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .arg(common::repo("can-dbc/hoist.dbc"))
+        .arg(rec.join("frames.log"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let status: Vec<u64> = v["status"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    assert!(status.len() > 10, "{v}");
+    assert!(
+        status.iter().all(|b| *b == 1),
+        "latched from the first frame: {v}"
+    );
+    assert_eq!(v["function"], "RopeImbalance", "{v}");
+    let value = v["value"].as_f64().unwrap();
+    assert!((value - 0.079).abs() < 0.003, "the deviation {value}");
+}

@@ -427,3 +427,125 @@ fn the_shipped_four_rope_shaft_reports_each_rope_and_the_spread_the_hand_calcula
                 .is_none()
     );
 }
+
+/// Held at rest for `ticks` with the brake on.
+fn held(m: &Model, ticks: usize) -> Data {
+    use hoistsim::plant::Drive;
+    let input = Input {
+        drive: Drive::Torque { torque_nm: 0.0 },
+        brake_torque_nm: 8e5,
+        commanded_torque_nm: 0.0,
+    };
+    let mut d = Data::new(m);
+    for _ in 0..ticks {
+        hoistsim::plant::step(m, &mut d, &input).expect("steps");
+    }
+    d
+}
+
+/// Rope imbalance (`supervision.rope_imbalance_fraction`): case 2's shaft on four ropes, rope
+/// 4 2 cm longer. At rest it carries less than the others at cabin 2's conveyance (the 30 m
+/// branch) by `EA_i / l x 2 cm`; the closed form of the set's shares
+/// (`Params::static_rope_loads_n`) gives its deviation from the mean, and the function trips
+/// with that deviation as its value (within 2 %: the chain's lumped half element) when its
+/// limit is below it, not when the limit is above it, and never when no limit is configured
+/// (no public norm gives one). The one-rope shaft refuses a limit at load.
+#[test]
+fn rope_imbalance_trips_on_the_closed_form_deviation_only_where_armed() {
+    use hoistsim::plant::hoist::supervision::Function;
+    let mut c = as_set(config("paper-case2-damped.toml"), 4);
+    c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
+    c.hoist_rope.rope[3].length_offset_m = 0.02;
+    let m = build(&c);
+    let mut want = 0.0_f64;
+    for b in 0..2 {
+        let s = m.params.static_rope_loads_n(b);
+        let mean = s[..4].iter().sum::<f64>() / 4.0;
+        for x in &s[..4] {
+            want = want.max((x - mean).abs() / mean);
+        }
+    }
+    assert!(
+        want > 0.05,
+        "a 2 cm offset on a 30 m branch is felt: {want}"
+    );
+    for (limit, trips) in [
+        (None, false),
+        (Some(0.8 * want), true),
+        (Some(1.2 * want), false),
+    ] {
+        let mut c = c.clone();
+        c.supervision.rope_imbalance_fraction = limit;
+        hoistsim::model::check_config(&c).expect("a set that can be");
+        let d = held(&build(&c), 50);
+        let bit = d.hoist.sup.latched & Function::RopeImbalance.bit() != 0;
+        assert_eq!(bit, trips, "limit {limit:?} against {want:.4}");
+        if trips {
+            let t = d.hoist.sup.first[Function::RopeImbalance as usize].expect("a trip");
+            assert!(
+                (t.value - want).abs() < 0.02 * want,
+                "value {} against the closed form {want}",
+                t.value
+            );
+        }
+        assert_eq!(
+            d.hoist.sup.latched & !Function::RopeImbalance.bit(),
+            0,
+            "nothing else trips at rest"
+        );
+    }
+    let mut one = config("paper-case2-damped.toml");
+    one.supervision.rope_imbalance_fraction = Some(0.1);
+    assert!(one.validate().is_err(), "a limit without a set is refused");
+}
+
+/// The static safety factor of each rope of a set: rope 1 20 % stiffer takes more than its
+/// quarter, so its own safety factor (its breaking strength over its tension, once the wheel
+/// has been held 2 s) is lower than the set's. With the minimum between the two, overload
+/// trips on the rope, with the rope's tension as the value, while the set as a whole passes;
+/// with the minimum below both nothing trips.
+#[test]
+fn each_rope_of_a_set_is_held_to_its_own_static_safety_factor() {
+    use hoistsim::plant::hoist::supervision::Function;
+    let mut c = as_set(config("paper-case2-damped.toml"), 4);
+    let ea = c.hoist_rope.axial_stiffness_n;
+    c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
+    c.hoist_rope.rope[0].axial_stiffness_n = Some(1.2 * ea);
+    c.supervision.min_static_safety_factor = 0.0;
+    let d = held(&build(&c), 10);
+    let branch_max = d
+        .out
+        .branch
+        .iter()
+        .map(|b| b.tension_drum_n.max(b.tension_cabin_n))
+        .fold(0.0, f64::max);
+    let rope_max = d
+        .out
+        .rope_tension_n
+        .iter()
+        .flat_map(|b| b[..4].iter().flatten())
+        .fold(0.0_f64, |a, x| a.max(*x));
+    let rope_breaking_n = c.hoist_rope.breaking_strength_n;
+    let set_sf = 4.0 * rope_breaking_n / branch_max;
+    let rope_sf = rope_breaking_n / rope_max;
+    assert!(rope_sf < 0.97 * set_sf, "rope {rope_sf} vs set {set_sf}");
+    for (min_sf, trips) in [(0.5 * (rope_sf + set_sf), true), (0.9 * rope_sf, false)] {
+        let mut c = c.clone();
+        c.supervision.min_static_safety_factor = min_sf;
+        let d = held(&build(&c), 2500);
+        let bit = d.hoist.sup.latched & Function::Overload.bit() != 0;
+        assert_eq!(
+            bit, trips,
+            "minimum {min_sf} (rope {rope_sf}, set {set_sf})"
+        );
+        if trips {
+            let t = d.hoist.sup.first[Function::Overload as usize].expect("a trip");
+            assert!(t.t_s >= 2.0, "only once held 2 s: {}", t.t_s);
+            assert!(
+                (t.value - rope_max).abs() < 0.01 * rope_max,
+                "the rope's own tension {} ({rope_max})",
+                t.value
+            );
+        }
+    }
+}

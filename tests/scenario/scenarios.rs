@@ -36,6 +36,8 @@ fn every_scenario_of_the_library_passes() {
         "feedback-gap.toml",
         "quebec-load-monitoring.toml",
         "broken-strand.toml",
+        "stretched-rope.toml",
+        "strand-break-imbalance.toml",
     ] {
         assert!(
             names.iter().any(|n| n == required),
@@ -68,6 +70,8 @@ fn each_supervision_function_trips_in_its_rehearsal() {
         ("slip-under-overload.toml", Function::RopeSlip),
         ("slip-under-overload.toml", Function::Overload),
         ("estop-full-speed-down.toml", Function::BrakeDecelLow),
+        ("stretched-rope.toml", Function::RopeImbalance),
+        ("strand-break-imbalance.toml", Function::RopeImbalance),
     ];
     for (file, f) in cases {
         let r = run_file(file);

@@ -10,9 +10,10 @@
 //! | underwind | a cabin deeper than its underwind limit | cabin depth, m |
 //! | overspeed | a cabin's speed above the speed-versus-depth envelope | speed, m/s |
 //! | slack-rope | a rope tension below the slack threshold, or a lumped element slack; in a set of k ropes also any rope below threshold / k | lowest tension (the rope's own in a set), N |
-//! | overload | a tension above the overload limit, or the static safety factor too low; in a set also any rope above limit / k | tension (the rope's own in a set), N |
+//! | overload | a tension above the overload limit, or the static safety factor too low; in a set also any rope above limit / k, or any rope's own static safety factor (its breaking strength over its tension) too low | tension (the rope's own in a set), N |
 //! | rope-slip | the rope slips on the wheel (capstan limit exceeded) | tension ratio, - |
 //! | brake-decel-high / -low | a safety-brake stop decelerates cabin 1 faster / slower than allowed | deceleration, m/s^2 |
+//! | rope-imbalance | in a set, a rope's tension departs from the mean of its set (same branch, same end) by more than the configured fraction of that mean; armed only when a limit is configured | largest deviation over the mean, - |
 //!
 //! Speeds are the conveyances' (the shaft position measurement's view), not the wheel's: the
 //! wheel surface of a light wheel on an elastic rope overshoots by metres per second for a
@@ -60,10 +61,15 @@ pub enum Function {
     BrakeDecelHigh = 6,
     /// Safety-brake deceleration too low.
     BrakeDecelLow = 7,
+    /// A rope of a set carries a share of the load too far from the set's mean.
+    RopeImbalance = 8,
 }
 
+/// Number of supervision functions (the length of every per-function array).
+pub(crate) const FUNCTION_COUNT: usize = 9;
+
 /// Every function, in bit order.
-pub(crate) const FUNCTIONS: [Function; 8] = [
+pub(crate) const FUNCTIONS: [Function; FUNCTION_COUNT] = [
     Function::Overwind,
     Function::Underwind,
     Function::Overspeed,
@@ -72,6 +78,7 @@ pub(crate) const FUNCTIONS: [Function; 8] = [
     Function::RopeSlip,
     Function::BrakeDecelHigh,
     Function::BrakeDecelLow,
+    Function::RopeImbalance,
 ];
 
 impl Function {
@@ -86,6 +93,7 @@ impl Function {
             Function::RopeSlip => "rope-slip",
             Function::BrakeDecelHigh => "brake-decel-high",
             Function::BrakeDecelLow => "brake-decel-low",
+            Function::RopeImbalance => "rope-imbalance",
         }
     }
     /// Unit of the value that tripped it.
@@ -94,7 +102,7 @@ impl Function {
             Function::Overwind | Function::Underwind => "m",
             Function::Overspeed => "m/s",
             Function::SlackRope | Function::Overload => "N",
-            Function::RopeSlip => "-",
+            Function::RopeSlip | Function::RopeImbalance => "-",
             Function::BrakeDecelHigh | Function::BrakeDecelLow => "m/s^2",
         }
     }
@@ -136,10 +144,19 @@ pub(crate) struct SupervisionParams {
     /// Brake stop measuring window, s.
     pub(crate) decel_window_s: f64,
     /// Action of each function, in bit order.
-    pub(crate) actions: [Action; 8],
+    pub(crate) actions: [Action; FUNCTION_COUNT],
     /// Head ropes per side: with more than one, slack and overload also watch each rope
-    /// against its equal share of the thresholds.
+    /// against its equal share of the thresholds, and the static safety factor each rope
+    /// against its own breaking strength (`breaking_n / ropes`).
     pub(crate) ropes: usize,
+    /// Rope imbalance: the largest allowed deviation of a rope's tension from its set's
+    /// mean, as a fraction of the mean (-); `None` leaves the function unarmed (no public
+    /// norm gives a value, so none is assumed).
+    pub(crate) imbalance_fraction: Option<f64>,
+    /// Rope imbalance is judged only while the set's mean tension is above this, N (below
+    /// it a rope is the slack-rope function's concern, and a ratio to a vanishing mean is
+    /// noise): the per-rope slack threshold.
+    pub(crate) imbalance_floor_n: f64,
 }
 
 impl SupervisionParams {
@@ -158,7 +175,7 @@ pub struct Trip {
     /// Which function.
     pub function: Function,
     /// Plant time, s.
-    pub(crate) t_s: f64,
+    pub t_s: f64,
     /// The value that tripped it (unit: [`Function::unit`]).
     pub value: f64,
 }
@@ -180,13 +197,13 @@ pub struct SupervisionState {
     /// Conditions true now.
     pub(crate) active: u16,
     /// Trips per function since the start, count.
-    pub counts: [u64; 8],
+    pub counts: [u64; FUNCTION_COUNT],
     /// First trip of each function since the start.
-    pub first: [Option<Trip>; 8],
+    pub first: [Option<Trip>; FUNCTION_COUNT],
     /// The latest trip.
     pub(crate) last: Option<Trip>,
     /// The latest trip of each function.
-    pub(crate) last_of: [Option<Trip>; 8],
+    pub(crate) last_of: [Option<Trip>; FUNCTION_COUNT],
     /// Functions that tripped in the last evaluation.
     pub(crate) new_trips: u16,
     /// A function whose action is `trip` tripped in the last evaluation.
@@ -197,6 +214,12 @@ pub struct SupervisionState {
     pub(crate) last_stop_decel_m_s2: f64,
     /// Highest rope tension, low-pass filtered (1 s), for the static safety factor, N.
     pub(crate) static_tension_n: f64,
+    /// In a set: the highest single-rope tension, low-pass filtered like
+    /// `static_tension_n`, for each rope's own safety factor, N.
+    pub(crate) static_rope_tension_n: f64,
+    /// In a set: the largest deviation of a rope's tension from its set's mean over the
+    /// mean, in the last evaluation (0 for one rope or below the floor), -.
+    pub(crate) imbalance: f64,
     /// The wheel has been held this long, s.
     pub(crate) held_s: f64,
     last_t_s: f64,
@@ -288,19 +311,31 @@ impl SupervisionState {
         // rope's own tension is the value). One rope is the branch.
         let (mut slack_rope, mut rope_min) = (false, f64::INFINITY);
         let (mut over_rope, mut rope_max) = (false, f64::NEG_INFINITY);
+        let mut imbalance = 0.0_f64;
         if p.ropes > 1 {
-            let share = 1.0 / p.ropes as f64;
+            let k = p.ropes.min(out.rope_tension_n[0].len());
+            let share = 1.0 / k as f64;
             for branch in &out.rope_tension_n {
-                for rope in &branch[..p.ropes.min(branch.len())] {
-                    for &x in rope {
+                for end in 0..2 {
+                    let mut sum = 0.0;
+                    for rope in &branch[..k] {
+                        let x = rope[end];
                         rope_min = rope_min.min(x);
                         rope_max = rope_max.max(x);
+                        sum += x;
+                    }
+                    let mean = sum * share;
+                    if mean > p.imbalance_floor_n {
+                        for rope in &branch[..k] {
+                            imbalance = imbalance.max((rope[end] - mean).abs() / mean);
+                        }
                     }
                 }
             }
             slack_rope = rope_min < p.slack_n * share;
             over_rope = rope_max > p.overload_n * share;
         }
+        self.imbalance = imbalance;
         let slack = tmin < p.slack_n || out.slack_elements > 0 || slack_rope;
         let slack_value = if slack_rope { rope_min } else { tmin };
         self.edge(p, Function::SlackRope, slack, t, slack_value.max(0.0));
@@ -318,15 +353,27 @@ impl SupervisionState {
         self.held_s = if held { self.held_s + dt } else { 0.0 };
         let ts = self.static_tension_n;
         let static_low = self.held_s >= 2.0 && ts > 0.0 && p.breaking_n / ts < p.min_static_sf;
-        let over_value = if over_rope && tmax <= p.overload_n {
-            rope_max
-        } else {
-            tmax
-        };
+        let mut rope_static_low = false;
+        if p.ropes > 1 {
+            // Each rope of a set against its own breaking strength: the most loaded rope of
+            // an unequal set reaches the limit before the set's sum does.
+            let k = if self.static_rope_tension_n == 0.0 {
+                1.0
+            } else {
+                k
+            };
+            self.static_rope_tension_n += (rope_max - self.static_rope_tension_n) * k;
+            let tr = self.static_rope_tension_n;
+            let rope_breaking_n = p.breaking_n / p.ropes as f64;
+            rope_static_low =
+                self.held_s >= 2.0 && tr > 0.0 && rope_breaking_n / tr < p.min_static_sf;
+        }
+        let rope_only = (over_rope || rope_static_low) && tmax <= p.overload_n && !static_low;
+        let over_value = if rope_only { rope_max } else { tmax };
         self.edge(
             p,
             Function::Overload,
-            tmax > p.overload_n || static_low || over_rope,
+            tmax > p.overload_n || static_low || over_rope || rope_static_low,
             t,
             over_value,
         );
@@ -337,6 +384,9 @@ impl SupervisionState {
             t,
             out.hoist.traction_ratio,
         );
+        if let Some(limit) = p.imbalance_fraction {
+            self.edge(p, Function::RopeImbalance, imbalance > limit, t, imbalance);
+        }
         // Safety-brake stops: the brake demanded while cabin 1 moves.
         let v = out.cabin[0].velocity_m_s.abs();
         if brake_apply && !self.was_apply && v > 0.5 {
