@@ -82,6 +82,12 @@ pub struct Outputs {
     /// and 1 at the conveyance, N; ropes beyond the set's count stay 0 (a one-rope set's
     /// rope 0 is the branch).
     pub rope_tension_n: [[[f64; 2]; crate::plant::MAX_ROPES]; 2],
+    /// Creep of each head rope of a set in its groove since the start: the unstretched rope
+    /// it has passed from branch 1 to branch 2 beyond its groove's `r_i phi`, m (lumped
+    /// model; 0 for one rope and for a set of identical ropes).
+    pub rope_creep_m: [f64; crate::plant::MAX_ROPES],
+    /// Each rope's creep speed relative to its groove now, m/s (`r_i kappa_i omega`).
+    pub rope_creep_speed_m_s: [f64; crate::plant::MAX_ROPES],
     /// Drive (motor) torque acting on the drum, N m: the input in torque mode, the torque the
     /// motion needs in prescribed mode.
     pub drive_torque_nm: f64,

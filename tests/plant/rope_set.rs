@@ -218,63 +218,76 @@ fn a_mixed_set_shares_the_conveyance_at_rest_as_the_closed_form_says() {
     }
 }
 
-/// A groove `dr` larger than its neighbours' pays rope out at `(R + dr) omega`: after the
-/// wheel turns `phi`, that rope is `dr phi` shorter in branch 1 and longer in branch 2 than
-/// the others, and, gripping, the set shares the conveyance as if it had that length offset.
-/// Four identical ropes, rope 1's groove 0.02 mm larger, on damped case 2 (n = 100): at the
-/// end of the trip and after it settles, the difference between rope 1 and rope 2 at each
-/// conveyance against the closed form with those offsets (the hand calculation: for identical
-/// ropes it is `EA_i / l * dr * phi`). The ropes grip their grooves rigidly (no creep on the
-/// lining yet, see docs/model.md), so the difference only grows with the travel. Measured:
-/// 10.2 kN in branch 1 after 400 rad, as the closed form says to 0.1 %.
+/// A groove `dr` larger than its neighbours' creeps its rope as the hand calculation says.
+/// Rope 1 would pay out `dr phi` more than the others (rigid grip), but a rope creeps in its
+/// groove: it delivers the unstretched rope it ran onto the wheel with, `r omega / (1 +
+/// eps_in)`, so the more it is pulled onto the wheel the less it delivers. With `x` rope 1's
+/// extra payout (shorter in the entering branch 1 by `x`, longer in branch 2), its tension in
+/// branch 1 exceeds rope 2's by `EA x / l_1` and `dx/ds = dr/R - x/l_1` over the travel s.
+/// With `l_1 = L - s` (the trip up shortens branch 1 from L) this integrates to
+/// `x = (dr/R) l_1 ln(L/l_1)`: the difference in branch 1 is `EA (dr/R) ln(L/l_1)`, the
+/// steady creep value `EA dr / R` times a factor that grows as the entering branch
+/// shortens; in branch 2 it is `-EA x / l_2`. Four identical ropes on damped case 2 (n =
+/// 100), rope 1's groove 0.02 mm and 0.5 mm larger: at the end of the trip (930 m -> 30 m)
+/// and after it settles, both branches' differences at the conveyance and rope 1's creep
+/// against the hand calculation, and the rigid-grip value it replaces (ten times more).
+/// Measured: 1168.8 N in branch 1 for 0.02 mm (hand 1164 N), 29.2 kN for 0.5 mm.
 #[test]
 fn a_larger_groove_creeps_its_rope_as_the_hand_calculation_says() {
-    let dr = 2e-5;
-    let mut c = as_set(config("paper-case2-damped-5ms.toml"), 4);
-    c.drum.lining_thickness_m = Some(0.03);
-    c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
-    c.hoist_rope.rope[0].groove_radius_offset_m = dr;
-    c.sim.settle_s = 20.0;
-    c.validate().expect("valid");
-    let m = build(&c);
-    let mut d = Data::rope_at_rest(&m);
-    let ticks = ((hoistsim::model::motion_law(&c.trip).end_time_s() + 20.0) / m.dt_s) as usize;
-    let out = run(&m, &mut d, &Input::prescribed(), ticks);
-    // The last 10 s, averaged (the rope's remaining swing is the same in every rope and
-    // cancels in the difference to well under the tolerance).
-    let tail = &out[out.len() - 10_000..];
-    let phi = d.out.drum_angle_rad;
-    let mut p = m.params;
-    for b in 0..2 {
-        p.l0_m[b] = d.out.branch[b].length_m;
-    }
-    for b in 0..2 {
-        let mean = |i: usize| {
+    for dr in [2e-5, 5e-4] {
+        let mut c = as_set(config("paper-case2-damped-5ms.toml"), 4);
+        c.drum.lining_thickness_m = Some(0.03);
+        c.hoist_rope.rope = vec![HeadRopeConfig::default(); 4];
+        c.hoist_rope.rope[0].groove_radius_offset_m = dr;
+        c.sim.settle_s = 20.0;
+        c.validate().expect("valid");
+        let m = build(&c);
+        let mut d = Data::rope_at_rest(&m);
+        let ticks = ((hoistsim::model::motion_law(&c.trip).end_time_s() + 20.0) / m.dt_s) as usize;
+        let out = run(&m, &mut d, &Input::prescribed(), ticks);
+        // The last 10 s, averaged (the rope's remaining swing is the same in every rope and
+        // cancels in the difference).
+        let tail = &out[out.len() - 10_000..];
+        let mean = |b: usize, i: usize| {
             tail.iter().map(|o| o.rope_tension_n[b][i][1]).sum::<f64>() / tail.len() as f64
         };
-        let got = mean(0) - mean(1);
-        // Rope 1's extra payout in branch b: sign(b) dr phi.
-        let mut q = p;
-        q.ropes[0].length_offset_m = [-1.0, 1.0][b] * dr * phi;
-        let want_shares = q.static_rope_loads_n(b);
-        let want = want_shares[0] - want_shares[1];
-        let l = p.l0_m[b];
-        let hand = -[-1.0, 1.0][b] * p.ropes[1].ea_n / l * dr * phi;
+        let p = &m.params;
+        let (ea, r) = (p.ropes[1].ea_n, p.radius_m);
+        let (l_start, l_end) = (p.l0_m[0], d.out.branch[0].length_m);
+        let l2 = d.out.branch[1].length_m;
+        let x = dr / r * l_end * (l_start / l_end).ln();
+        let hand = [ea * x / l_end, -ea * x / l2];
+        for (b, (want, tol)) in hand.iter().zip([0.01, 0.05]).enumerate() {
+            let got = mean(b, 0) - mean(b, 1);
+            assert!(
+                (got - want).abs() < tol * want.abs(),
+                "dr {dr}, branch {}: rope 1 - rope 2 = {got:.1} N, hand {want:.1} N",
+                b + 1
+            );
+        }
+        let phi = d.out.drum_angle_rad;
+        let rigid = ea / l_end * dr * phi;
         assert!(
-            (want - hand).abs() < 0.02 * hand.abs(),
-            "branch {b}: closed form {want} N, hand {hand} N"
+            rigid > 8.0 * hand[0],
+            "rigid grip {rigid} N against {} N",
+            hand[0]
         );
+        // Rope 1's payout beyond rope 2's is dr phi plus their creeps' difference.
+        let creep = d.out.rope_creep_m[0] - d.out.rope_creep_m[1];
         assert!(
-            (got - want).abs() < 0.005 * want.abs(),
-            "branch {b}: rope 1 carries {got:.1} N more than rope 2; the closed form says {want:.1} N (phi = {phi:.1} rad)"
+            (dr * phi + creep - x).abs() < 0.01 * x,
+            "dr {dr}: payout difference {} m, hand {x} m",
+            dr * phi + creep
         );
     }
 }
 
 /// A mixed set closes the energy balance through a damped trip and a torque-driven stop under
 /// either integrator, as the single rope does (relative to the energy moved; measured
-/// 2.1e-5 explicit against 7.7e-6 for the identical set: the ropes' remeshing at staggered
-/// instants, 9.5e-6 against 7.2e-6 at n = 200).
+/// 3.8e-5 under either integrator against 7.7e-6 for the identical set: the ropes'
+/// remeshing at staggered instants gives 2.1e-5 of it, the creep the rest, 1.7e-5 at n =
+/// 100 and 5.0e-6 at n = 200, second order in the sub-step; with the creep's kinematics
+/// the wheel feels each rope at the radius it pays out at, so the constraint does no work).
 #[test]
 fn a_mixed_set_closes_the_energy_balance() {
     for integrator in [LumpedIntegrator::Explicit, LumpedIntegrator::Imex] {

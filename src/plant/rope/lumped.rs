@@ -161,6 +161,50 @@ pub(crate) struct LumpedState {
     /// The scheme the current forces were evaluated for (`explicit` or `imex`: under `auto`
     /// it can change between ticks, and the forces are then evaluated again first).
     scheme: Integrator,
+    /// Creep of each rope of a set in its groove: unstretched rope it has passed from
+    /// branch 1 to branch 2 beyond its groove's `r_i phi`, m (0 for one rope and for an
+    /// identical set, bit for bit). See [`creep_rates`].
+    creep_m: [f64; MAX_ROPES],
+    /// Each rope's creep factor `kappa_i` of the current configuration: its unstretched
+    /// payout rate is `r_i (1 + kappa_i) omega`, -.
+    kappa: [f64; MAX_ROPES],
+}
+
+/// The radius rope `h` pays out at with creep factor `kappa`: `r_i (1 + kappa)`, its groove
+/// radius exactly when `kappa` is 0, m. The wheel feels each rope's pull at it too, so the
+/// kinematic constraint does no work (see docs/model.md, "Creep").
+#[inline(always)]
+fn payout_radius(h: &HeadRope, kappa: f64) -> f64 {
+    h.groove_radius_m + h.groove_radius_m * kappa
+}
+
+/// Differential creep of a head-rope set (belt creep, Reynolds' theory): on the arc a rope
+/// moves with its groove while it keeps the strain it arrived with, and slides (creeps) only
+/// near the exit, where its strain changes to the leaving branch's; the unstretched rope a
+/// groove delivers is therefore `r_i omega / (1 + eps_in,i)`, `eps_in,i` the strain of rope
+/// i where it runs onto the wheel (the shortening branch). The paper's single rope pays out
+/// `R omega`; a set keeps that for its mean and adds what differs between its ropes:
+/// `kappa_i = (mean eps_in - eps_in,i) / (1 + eps_in,i)`. A rope pulled harder than the set
+/// onto the wheel delivers less rope and so sheds load; a larger groove's extra payout is
+/// balanced once `eps_in,i - mean = dr_i / R`, the tension difference `EA_i dr_i / R` a
+/// groove difference settles at. A set whose strains are equal (one rope, identical ropes)
+/// gets `kappa = 0` exactly.
+#[inline(always)]
+fn creep_rates(strain: &[f64], kappa: &mut [f64; MAX_ROPES]) {
+    let k = strain.len();
+    let (lo, hi) = strain
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| {
+            (a.min(e), b.max(e))
+        });
+    if k < 2 || lo == hi {
+        *kappa = [0.0; MAX_ROPES];
+        return;
+    }
+    let mean = tree_sum(strain) / k as f64;
+    for (kp, e) in kappa.iter_mut().zip(strain) {
+        *kp = (mean - e) / (1.0 + e);
+    }
 }
 
 impl LumpedModel {
@@ -365,6 +409,8 @@ impl LumpedModel {
             // At rest both schemes' forces are the same (no strain rate); the first tick
             // evaluates them again if it chooses imex.
             scheme: Integrator::Explicit,
+            creep_m: [0.0; MAX_ROPES],
+            kappa: [0.0; MAX_ROPES],
         }
     }
 
@@ -639,7 +685,14 @@ impl LumpedModel {
     /// the weight and momentum of the rope its groove lets out, and the tail rope's terms at
     /// the conveyance (the branch's nominal length `lb`).
     #[inline(always)]
-    fn wheel_torque(&self, prm: &Params, b: usize, chains: &[Chain], lb: f64) -> f64 {
+    fn wheel_torque(
+        &self,
+        prm: &Params,
+        b: usize,
+        chains: &[Chain],
+        lb: f64,
+        kappa: &[f64; MAX_ROPES],
+    ) -> f64 {
         let sig = BRANCH_SIGN[b];
         let r = prm.radius_m;
         let k = chains.len();
@@ -648,11 +701,12 @@ impl LumpedModel {
         let (mut pulls, mut momenta, mut weights) =
             ([0.0; MAX_ROPES], [0.0; MAX_ROPES], [0.0; MAX_ROPES]);
         for (i, ch) in chains.iter().enumerate() {
+            let rho_i = payout_radius(&prm.ropes[i], kappa[i]);
             let h = &prm.ropes[i];
             let (vt, yt) = (ch.v[ch.n - 1], ch.y[ch.n - 1]);
-            pulls[i] = sig * h.groove_radius_m * ch.pull;
-            momenta[i] = 0.25 * h.rho_kg_m * sig * h.groove_radius_m * vt * vt;
-            weights[i] = 0.5 * h.rho_kg_m * sig * h.groove_radius_m * prm.g_m_s2 * yt;
+            pulls[i] = sig * rho_i * ch.pull;
+            momenta[i] = 0.25 * h.rho_kg_m * sig * rho_i * vt * vt;
+            weights[i] = 0.5 * h.rho_kg_m * sig * rho_i * prm.g_m_s2 * yt;
         }
         let (pull, momentum, weight) = (
             tree_sum(&pulls[..k]),
@@ -668,6 +722,20 @@ impl LumpedModel {
         };
         pull - tail_kinetic + momentum + weight
             - prm.rho_b_kg_m * sig * r * prm.g_m_s2 * (y0 + prm.tail_length_m(lb))
+    }
+
+    /// Nominal length of rope `i` in branch `b`: [`Params::rope_length_m`] and the rope's
+    /// creep (`creep_m`), m.
+    #[inline(always)]
+    fn rope_len(
+        &self,
+        prm: &Params,
+        creep_m: &[f64; MAX_ROPES],
+        b: usize,
+        i: usize,
+        phi: f64,
+    ) -> f64 {
+        prm.rope_length_m(b, i, phi) + BRANCH_SIGN[b] * creep_m[i]
     }
 
     /// Index of the top node for nominal branch length `l`: the one rule that places the top
@@ -780,11 +848,27 @@ impl LumpedModel {
                 }
             }
             let w_half = drum.speed_rad_s;
+            let k = self.ropes;
+            if k > 1 {
+                // Each rope's creep over the sub-step, from the strains it runs onto the
+                // wheel with at its start (the shortening branch's top elements).
+                let entering = if w_half >= 0.0 { 0 } else { 1 };
+                let mut strain = [0.0; MAX_ROPES];
+                for (i, e) in strain.iter_mut().enumerate().take(k) {
+                    let ch = &st.chains[entering * k + i];
+                    let top = ch.n - 1;
+                    let l = self.rope_len(prm, &st.creep_m, entering, i, drum.angle_rad);
+                    *e = (ch.y[top] / (l - top as f64 * self.ds_m) - 1.0).max(0.0);
+                }
+                creep_rates(&strain[..k], &mut st.kappa);
+                for i in 0..k {
+                    st.creep_m[i] += h * prm.ropes[i].groove_radius_m * st.kappa[i] * w_half;
+                }
+            }
             match input.drive {
                 Drive::Prescribed => drum.angle_rad = law.at(ts + h).s_m / r,
                 Drive::Torque { .. } => drum.angle_rad += h * w_half,
             }
-            let k = self.ropes;
             for b in 0..2 {
                 let side = &mut st.chains[b * k..(b + 1) * k];
                 let mut ls = [0.0; MAX_ROPES];
@@ -800,8 +884,8 @@ impl LumpedModel {
                         *v += kick * a;
                         *y += h * *v;
                     }
-                    ls[i] = prm.rope_length_m(b, i, drum.angle_rad);
-                    cs[i] = BRANCH_SIGN[b] * prm.ropes[i].groove_radius_m * w_half;
+                    ls[i] = self.rope_len(prm, &st.creep_m, b, i, drum.angle_rad);
+                    cs[i] = BRANCH_SIGN[b] * payout_radius(&prm.ropes[i], st.kappa[i]) * w_half;
                     self.remesh(ch, ls[i], cs[i], &mut st.overflow);
                 }
                 if scheme == Integrator::Imex {
@@ -890,7 +974,7 @@ impl LumpedModel {
             let cb = BRANCH_SIGN[b] * r * drum.speed_rad_s;
             let mut ls = [0.0; MAX_ROPES];
             for (i, l) in ls.iter_mut().enumerate().take(k) {
-                *l = prm.rope_length_m(b, i, drum.angle_rad);
+                *l = self.rope_len(prm, &st.creep_m, b, i, drum.angle_rad);
             }
             // The conveyance once, then each rope's top node, interior and top element; the
             // interior nodes (all of mass m_int) and elements (rest length ds) in one pass.
@@ -946,6 +1030,11 @@ impl LumpedModel {
         out.energy.friction_work_j = st.friction_work_j;
         out.slack_events = st.slack_events;
         out.slack_elements = slack_now;
+        for i in 0..k {
+            out.rope_creep_m[i] = st.creep_m[i];
+            out.rope_creep_speed_m_s[i] =
+                prm.ropes[i].groove_radius_m * st.kappa[i] * drum.speed_rad_s;
+        }
     }
 
     /// Element tensions, node accelerations, wheel torque and dissipation of the current
@@ -968,15 +1057,16 @@ impl LumpedModel {
             let mut pd = [0.0; MAX_ROPES];
             for (i, ch) in side.iter_mut().enumerate() {
                 let h = &prm.ropes[i];
-                ls[i] = prm.rope_length_m(b, i, drum.angle_rad);
-                let c = BRANCH_SIGN[b] * h.groove_radius_m * drum.speed_rad_s;
+                let rho_i = payout_radius(h, st.kappa[i]);
+                ls[i] = self.rope_len(prm, &st.creep_m, b, i, drum.angle_rad);
+                let c = BRANCH_SIGN[b] * rho_i * drum.speed_rad_s;
                 (d[i], at[i]) = self.forces(prm, h, ch, ls[i], c, &mut st.slack_events, st.scheme);
-                pd[i] = BRANCH_SIGN[b] * h.groove_radius_m * ch.pull_damp;
+                pd[i] = BRANCH_SIGN[b] * rho_i * ch.pull_damp;
             }
             let m0 = self.conveyance_kg(prm, b, side, &ls, lb);
             self.conveyance(prm, side, &at[..k], m0, cb);
             diss += tree_sum(&d[..k]);
-            tau += self.wheel_torque(prm, b, side, lb);
+            tau += self.wheel_torque(prm, b, side, lb, &st.kappa);
             damp_tau += tree_sum(&pd[..k]);
             if !prm.tail_flux() {
                 // 1/2 dM/dt V^2 with dM/dt = -rho_b c (the tail shortens as the branch grows).
