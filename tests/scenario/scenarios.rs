@@ -38,6 +38,7 @@ fn every_scenario_of_the_library_passes() {
         "broken-strand.toml",
         "stretched-rope.toml",
         "strand-break-imbalance.toml",
+        "tread-wear.toml",
     ] {
         assert!(
             names.iter().any(|n| n == required),
@@ -72,6 +73,8 @@ fn each_supervision_function_trips_in_its_rehearsal() {
         ("estop-full-speed-down.toml", Function::BrakeDecelLow),
         ("stretched-rope.toml", Function::RopeImbalance),
         ("strand-break-imbalance.toml", Function::RopeImbalance),
+        ("tread-wear.toml", Function::RopeImbalance),
+        ("tread-wear.toml", Function::Overload),
     ];
     for (file, f) in cases {
         let r = run_file(file);
