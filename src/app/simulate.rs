@@ -119,14 +119,16 @@ pub(crate) fn summary_text(label: &str, res: &RunResult) -> String {
         for (i, r) in set.rope.iter().enumerate() {
             let _ = writeln!(
                 t,
-                "  rope {}: at the conveyances {:.1}..{:.1} kN (branch 1), {:.1}..{:.1} kN (branch 2); peak at the wheel {:.1} / {:.1} kN",
+                "  rope {}: at the conveyances {:.1}..{:.1} kN (branch 1), {:.1}..{:.1} kN (branch 2); peak at the wheel {:.1} / {:.1} kN; crept {:+.1} mm in its groove (fastest {:.2} mm/s)",
                 i + 1,
                 r.min_tension_cabin_n[0] / 1e3,
                 r.peak_tension_cabin_n[0] / 1e3,
                 r.min_tension_cabin_n[1] / 1e3,
                 r.peak_tension_cabin_n[1] / 1e3,
                 r.peak_tension_drum_n[0] / 1e3,
-                r.peak_tension_drum_n[1] / 1e3
+                r.peak_tension_drum_n[1] / 1e3,
+                r.final_creep_m * 1e3,
+                r.max_creep_speed_m_s * 1e3
             );
         }
         let _ = writeln!(

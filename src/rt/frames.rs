@@ -5,8 +5,8 @@
 use super::latch::{CommandLatch, Mode};
 use crate::can::dbc::{
     PlantCabin1, PlantCabin2, PlantDrum, PlantElongation, PlantRope1, PlantRope2, PlantRope3,
-    PlantRope4, PlantRope5, PlantRope6, PlantRope7, PlantRope8, PlantStatus, PlantSupervision,
-    PlantTensions,
+    PlantRope4, PlantRope5, PlantRope6, PlantRope7, PlantRope8, PlantRopeCreepA, PlantRopeCreepB,
+    PlantStatus, PlantSupervision, PlantTensions,
 };
 use crate::can::Frame;
 use crate::plant::hoist::supervision::SupervisionState;
@@ -31,8 +31,8 @@ pub(crate) struct StatusFlags {
 pub(crate) const PLANT_FRAMES: usize = 7;
 
 /// Most plant frames per publish instant: a set of [`crate::plant::MAX_ROPES`] ropes adds one
-/// `PlantRope<i>` frame per rope, before the status frame.
-pub(crate) const MAX_PLANT_FRAMES: usize = PLANT_FRAMES + crate::plant::MAX_ROPES;
+/// `PlantRope<i>` frame per rope and the two creep frames, before the status frame.
+pub(crate) const MAX_PLANT_FRAMES: usize = PLANT_FRAMES + crate::plant::MAX_ROPES + 2;
 
 /// What the status frame reports besides the outputs.
 #[derive(Debug, Clone, Copy)]
@@ -161,7 +161,12 @@ pub(crate) fn plant_frames(
     out[4] = frame(PlantDrum::ID, fd.encode_saturating(&mut sat));
     out[5] = frame(PlantSupervision::ID, fsv.encode_saturating(&mut sat));
     let n = frame_count(ropes);
-    for i in 0..n - PLANT_FRAMES {
+    let rope_frames = if ropes > 1 {
+        ropes.min(crate::plant::MAX_ROPES)
+    } else {
+        0
+    };
+    for i in 0..rope_frames {
         let kn = |b: usize, e: usize| s.rope_tension_n[b][i][e] / 1e3;
         let (t1d, t1c, t2d, t2c) = (kn(0, 0), kn(0, 1), kn(1, 0), kn(1, 1));
         out[PLANT_FRAMES - 1 + i] = match i {
@@ -247,6 +252,33 @@ pub(crate) fn plant_frames(
             ),
         };
     }
+    if ropes > 1 {
+        // The creep frames: ropes 1-4, and 5-8 for a set of more than four.
+        let c = |i: usize| o.rope_creep_m[i];
+        let at = PLANT_FRAMES - 1 + ropes.min(crate::plant::MAX_ROPES);
+        out[at] = frame(
+            PlantRopeCreepA::ID,
+            PlantRopeCreepA {
+                rope1_creep_m: c(0),
+                rope2_creep_m: c(1),
+                rope3_creep_m: c(2),
+                rope4_creep_m: c(3),
+            }
+            .encode_saturating(&mut sat),
+        );
+        if ropes > 4 {
+            out[at + 1] = frame(
+                PlantRopeCreepB::ID,
+                PlantRopeCreepB {
+                    rope5_creep_m: c(4),
+                    rope6_creep_m: c(5),
+                    rope7_creep_m: c(6),
+                    rope8_creep_m: c(7),
+                }
+                .encode_saturating(&mut sat),
+            );
+        }
+    }
     let mut status_sat = 0;
     let mut st = fs;
     st.signal_saturated |= sat > 0;
@@ -254,11 +286,12 @@ pub(crate) fn plant_frames(
     sat + status_sat
 }
 
-/// Plant frames per publish instant with `ropes` head ropes per side: the seven, and one per
-/// rope of a set.
+/// Plant frames per publish instant with `ropes` head ropes per side: the seven, and for a
+/// set one per rope and one creep frame per four ropes.
 pub(crate) fn frame_count(ropes: usize) -> usize {
     if ropes > 1 {
-        PLANT_FRAMES + ropes.min(crate::plant::MAX_ROPES)
+        let k = ropes.min(crate::plant::MAX_ROPES);
+        PLANT_FRAMES + k + k.div_ceil(4)
     } else {
         PLANT_FRAMES
     }
@@ -273,4 +306,84 @@ pub(crate) fn drive_enabled(
 ) -> bool {
     matches!(input.drive, Drive::Torque { torque_nm } if torque_nm != 0.0)
         || (latch.enable && mode == Mode::Running)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::can::dbc::Message;
+
+    /// A set's creep on the bus: one creep frame per four ropes, after the rope frames and
+    /// before the status frame, carrying each rope's creep (0.1 mm), a rope the set lacks
+    /// reading 0; one rope per side sends neither.
+    #[test]
+    fn a_sets_creep_frames_follow_its_rope_frames_and_carry_each_ropes_creep() {
+        let mut o = Outputs::default();
+        for (i, c) in o.rope_creep_m.iter_mut().enumerate().take(6) {
+            *c = 0.0123 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let latch = CommandLatch::default();
+        let input = Input {
+            drive: crate::plant::Drive::Torque { torque_nm: 0.0 },
+            brake_torque_nm: 0.0,
+            commanded_torque_nm: 0.0,
+        };
+        let sup = SupervisionState::default();
+        for (ropes, want) in [
+            (1, PLANT_FRAMES),
+            (4, PLANT_FRAMES + 5),
+            (6, PLANT_FRAMES + 8),
+        ] {
+            let mut out = [Frame::default(); MAX_PLANT_FRAMES];
+            let view = StatusView {
+                latch: &latch,
+                fault: None,
+                flags: StatusFlags::default(),
+            };
+            plant_frames(&mut out, ropes, &o, view, 1, 0, &input, &sup, false, 2.25);
+            assert_eq!(frame_count(ropes), want);
+            let ids: Vec<u32> = out[..want].iter().map(|f| f.id).collect();
+            assert_eq!(ids[want - 1], PlantStatus::ID, "status last: {ids:x?}");
+            let creep: Vec<f64> = out[..want]
+                .iter()
+                .filter_map(|f| match Message::decode(f.id, false, f.payload()) {
+                    Ok(Message::PlantRopeCreepA(m)) => Some(vec![
+                        m.rope1_creep_m,
+                        m.rope2_creep_m,
+                        m.rope3_creep_m,
+                        m.rope4_creep_m,
+                    ]),
+                    Ok(Message::PlantRopeCreepB(m)) => Some(vec![
+                        m.rope5_creep_m,
+                        m.rope6_creep_m,
+                        m.rope7_creep_m,
+                        m.rope8_creep_m,
+                    ]),
+                    _ => None,
+                })
+                .flatten()
+                .collect();
+            let expect = match ropes {
+                1 => 0,
+                4 => 4,
+                _ => 8,
+            };
+            assert_eq!(creep.len(), expect, "{ids:x?}");
+            for (i, c) in creep.iter().enumerate() {
+                let want = if i < 6 { o.rope_creep_m[i] } else { 0.0 };
+                assert!(
+                    (c - want).abs() <= 0.5e-4,
+                    "rope {}: {c} against {want}",
+                    i + 1
+                );
+            }
+            if ropes > 1 {
+                assert_eq!(
+                    ids[PLANT_FRAMES - 1 + ropes],
+                    PlantRopeCreepA::ID,
+                    "{ids:x?}"
+                );
+            }
+        }
+    }
 }

@@ -68,6 +68,10 @@ pub struct RopeSummary {
     pub peak_tension_cabin_n: [f64; 2],
     /// Lowest tension at the conveyance, per branch, N.
     pub min_tension_cabin_n: [f64; 2],
+    /// Its creep in its groove at the end of the run (`Outputs::rope_creep_m`), m.
+    pub final_creep_m: f64,
+    /// Its fastest creep relative to its groove, m/s (magnitude).
+    pub max_creep_speed_m_s: f64,
 }
 
 /// How the ropes of a set shared the load over the run (only for more than one rope per side).
@@ -251,6 +255,8 @@ impl Analyzer {
                         peak_tension_drum_n: [f64::MIN; 2],
                         peak_tension_cabin_n: [f64::MIN; 2],
                         min_tension_cabin_n: [f64::MAX; 2],
+                        final_creep_m: 0.0,
+                        max_creep_speed_m_s: 0.0,
                     };
                     k
                 ],
@@ -303,6 +309,11 @@ impl Analyzer {
             for b in 0..2 {
                 let (mut lo, mut hi, mut sum) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
                 for (i, r) in set.rope.iter_mut().enumerate() {
+                    if b == 0 {
+                        r.final_creep_m = o.rope_creep_m[i];
+                        r.max_creep_speed_m_s =
+                            r.max_creep_speed_m_s.max(o.rope_creep_speed_m_s[i].abs());
+                    }
                     let [w, c] = o.rope_tension_n[b][i];
                     r.peak_tension_drum_n[b] = r.peak_tension_drum_n[b].max(w);
                     r.peak_tension_cabin_n[b] = r.peak_tension_cabin_n[b].max(c);

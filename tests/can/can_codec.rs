@@ -36,6 +36,8 @@ fn encode(message: &str, values: &[(&str, f64)]) -> [u8; 8] {
         "PlantRope6" => enc!(dbc::PlantRope6),
         "PlantRope7" => enc!(dbc::PlantRope7),
         "PlantRope8" => enc!(dbc::PlantRope8),
+        "PlantRopeCreepA" => enc!(dbc::PlantRopeCreepA),
+        "PlantRopeCreepB" => enc!(dbc::PlantRopeCreepB),
         "DriveCommand" => enc!(dbc::DriveCommand),
         m => panic!("message {m} not covered by the test: add it"),
     }
@@ -59,6 +61,8 @@ fn decode(message: &str, id: u32, data: &[u8], signal: &str) -> f64 {
         dbc::Message::PlantRope6(x) => x.get(signal),
         dbc::Message::PlantRope7(x) => x.get(signal),
         dbc::Message::PlantRope8(x) => x.get(signal),
+        dbc::Message::PlantRopeCreepA(x) => x.get(signal),
+        dbc::Message::PlantRopeCreepB(x) => x.get(signal),
         dbc::Message::DriveCommand(x) => x.get(signal),
     };
     v.unwrap_or_else(|| panic!("{message}.{signal}"))

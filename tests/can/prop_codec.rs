@@ -31,6 +31,8 @@ fn round_trip(message: &str, signal: &str, v: f64) -> Option<f64> {
         "PlantRope6" => rt!(dbc::PlantRope6),
         "PlantRope7" => rt!(dbc::PlantRope7),
         "PlantRope8" => rt!(dbc::PlantRope8),
+        "PlantRopeCreepA" => rt!(dbc::PlantRopeCreepA),
+        "PlantRopeCreepB" => rt!(dbc::PlantRopeCreepB),
         "DriveCommand" => rt!(dbc::DriveCommand),
         // A message this table lacks would pass the refusal test vacuously: fail instead.
         m => panic!("message {m} not covered by the test: add it"),

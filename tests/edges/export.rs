@@ -259,8 +259,8 @@ print("start times ok", m.header.start_time)
 
 /// A set's per-rope load cells on the bus: a live plant on the shipped four-rope shaft (`run
 /// --fast`, the reference controller in the loop) records its frames; cantools decodes them
-/// with the DBC. Every publish carries PlantRope1..4 (and no PlantRope5) between the other
-/// plant frames and PlantStatus, and at rest rope 4 (stretched 10 mm) reads about
+/// with the DBC. Every publish carries PlantRope1..4 and PlantRopeCreepA (and no PlantRope5 or
+/// PlantRopeCreepB) between the other plant frames and PlantStatus, and at rest rope 4 (stretched 10 mm) reads about
 /// `EA_i / l x 10 mm` = 12.7 kN less than rope 1 at cabin 2's conveyance (the 30 m branch),
 /// while the four ropes add up to the branch's own load cell.
 #[test]
@@ -292,7 +292,7 @@ for f in can.LogReader(sys.argv[2]):
     counts[name] = counts.get(name, 0) + 1
     if name not in first:
         first[name] = db.decode_message(f.arbitration_id, f.data, decode_choices=False)
-    if len(order) < 12:
+    if len(order) < 14:
         order.append(name)
 json.dump({"counts": counts, "first": first, "order": order}, sys.stdout)
 "#;
@@ -332,9 +332,19 @@ json.dump({"counts": counts, "first": first, "order": order}, sys.stdout)
         .collect();
     let status_at = order.iter().position(|n| *n == "PlantStatus").unwrap();
     assert_eq!(
-        &order[status_at - 4..status_at],
-        ["PlantRope1", "PlantRope2", "PlantRope3", "PlantRope4"],
+        &order[status_at - 5..status_at],
+        [
+            "PlantRope1",
+            "PlantRope2",
+            "PlantRope3",
+            "PlantRope4",
+            "PlantRopeCreepA"
+        ],
         "{order:?}"
+    );
+    assert!(
+        counts.get("PlantRopeCreepB").is_none(),
+        "no second creep frame for four ropes: {v}"
     );
     let first = &v["first"];
     let cell = |m: &str, s: &str| first[m][s].as_f64().unwrap();

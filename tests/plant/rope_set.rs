@@ -389,7 +389,8 @@ fn supervision_trips_on_one_rope_of_a_set_below_its_share() {
 /// The shipped four-rope shaft (`config/paper-case2-4ropes.toml`, rope 4 stretched by 10 mm):
 /// at rest the stretched rope carries `EA_i / l * 10 mm` less than each of the others at the
 /// conveyance (12.7 kN on the 30 m branch, 0.4 kN on the 930 m one), the trip's summary
-/// reports every rope and the set's spread, and the one-rope shaft's summary has no set.
+/// reports every rope, its creep (the stretched rope forward, 7.3 mm, the others back) and
+/// the set's spread, and the one-rope shaft's summary has no set.
 #[test]
 fn the_shipped_four_rope_shaft_reports_each_rope_and_the_spread_the_hand_calculation_gives() {
     let c = config("paper-case2-4ropes.toml");
@@ -419,7 +420,24 @@ fn the_shipped_four_rope_shaft_reports_each_rope_and_the_spread_the_hand_calcula
         (set.max_spread_cabin_n[1] - 12.7e3).abs() < 0.3e3,
         "{set:?}"
     );
+    // The stretched rope runs onto the wheel with less strain, so it delivers more rope and
+    // creeps forward; the others creep back; to first order the creeps cancel.
+    let creep: Vec<f64> = set.rope.iter().map(|r| r.final_creep_m).collect();
+    assert!(
+        creep[3] > 1e-3 && creep[..3].iter().all(|c| *c < 0.0),
+        "{creep:?}"
+    );
+    assert!(
+        creep.iter().sum::<f64>().abs() < 0.05 * creep[3],
+        "{creep:?}"
+    );
     let json = serde_json::to_value(&r.summary).unwrap();
+    assert!(
+        json["rope_set"]["rope"][3]["final_creep_m"]
+            .as_f64()
+            .unwrap()
+            > 1e-3
+    );
     assert!(
         json["rope_set"]["max_imbalance_percent"][1]
             .as_f64()
