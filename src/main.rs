@@ -61,6 +61,9 @@ enum Cmd {
     /// Export a recording (or a trace.csv) as ASAM MDF 4 (.mf4): the trace with units and
     /// every CAN message decoded with the DBC, for asammdf, CANape and other measurement tools.
     Export(app::export::Args),
+    /// Write the CANopen EDS files (CiA 306) of the shaft in CONFIG: its node ids, encoder and,
+    /// for a head-rope set, each rope's load cells on the load-cell node.
+    Eds(app::eds::Args),
     /// Write the configuration reference (docs/config.md) and its JSON Schema
     /// (docs/config.schema.json) from the validator's key table.
     ConfigReference(app::config_reference::Args),
@@ -121,6 +124,7 @@ fn main() -> ExitCode {
         Cmd::Report(a) => app::report::exec(a),
         Cmd::Fmu(a) => app::fmu::exec(a),
         Cmd::Export(a) => app::export::exec(a),
+        Cmd::Eds(a) => app::eds::exec(a),
         Cmd::ConfigReference(a) => app::config_reference::exec(a),
         Cmd::Replay(a) => app::replay::exec(a),
         Cmd::Paper(a) => app::paper::exec(a),

@@ -305,6 +305,44 @@ def check_rehearsal(exe, out_dir):
           "page keeps the final view and shows the verdict when it ends")
 
 
+def check_rope_set(exe, out_dir):
+    """A head-rope set in the console: on the tread-wear rehearsal (four ropes) the per-rope
+    table shows, one row per rope, each wheel tension a number near a quarter of its branch's
+    and each coloured by the rope's own load."""
+    from selenium.webdriver.common.by import By
+
+    p, url, rest, reader = start_rehearsal(
+        [exe, "scenario", os.path.join(ROOT, "config", "scenarios", "tread-wear.toml"),
+         "--console", "127.0.0.1:0"], "the rope-set rehearsal")
+    b = browser()
+    try:
+        b.get(url)
+        poll("the rope table", lambda: b.find_element(By.ID, "ropes").is_displayed())
+        rows = poll("four rows with numbers", lambda: (
+            lambda r: r if len(r) == 4 and all(c.text not in ("", "-") for row in r
+                                                for c in row.find_elements(By.TAG_NAME, "td")) else None
+        )(b.find_elements(By.CSS_SELECTOR, "#ropes-body tr")))
+        for i, row in enumerate(rows):
+            cells = row.find_elements(By.TAG_NAME, "td")
+            if cells[0].text != str(i + 1):
+                fail(f"row {i + 1} is labelled {cells[0].text!r}")
+            for c in cells[1:3]:
+                kn = float(c.text)
+                if not 80.0 < kn < 250.0:
+                    fail(f"rope {i + 1}: {kn} kN is not a quarter-rope's tension")
+                if c.get_attribute("class") not in ("load-ok", "load-warn", "load-high"):
+                    fail(f"rope {i + 1}: no load colour ({c.get_attribute('class')!r})")
+        b.save_screenshot(os.path.join(out_dir, "console-rope-set.png"))
+    finally:
+        b.quit()
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+        p.wait()
+        reader.join(timeout=30)
+    print("console-browser: a head-rope set shows one row per rope with its wheel tensions, "
+          "each coloured by the rope's own load")
+
+
 def check(exe, out_dir):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
@@ -445,6 +483,7 @@ def main():
         os.makedirs(o.out, exist_ok=True)
         check_xss(exe, o.out)
         check_rehearsal(exe, o.out)
+        check_rope_set(exe, o.out)
         check(exe, o.out)
 
 

@@ -12,6 +12,7 @@ pub mod completions;
 pub mod config_reference;
 pub mod controller;
 pub mod demo;
+pub mod eds;
 pub mod error;
 pub mod export;
 pub mod fmu;

@@ -86,8 +86,10 @@ pub struct Info {
     pub(crate) speed_decel_m_s2: f64,
     /// Static wheel tension of each branch at the start, N.
     pub(crate) static_tension_n: [f64; 2],
-    /// Breaking strength, N.
+    /// Breaking strength, N (of the set, for a head-rope set).
     pub(crate) breaking_n: f64,
+    /// Head ropes per side (the view's `rope_*` entries beyond it are 0).
+    pub(crate) ropes: usize,
     /// Overload threshold, N.
     pub(crate) overload_n: f64,
     /// Slack threshold, N.
@@ -149,6 +151,7 @@ impl Info {
                 p.static_tension_drum_n(1, p.l0_m[1]),
             ],
             breaking_n: p.breaking_strength_n,
+            ropes: p.rope_count,
             overload_n: sup.overload_n,
             slack_n: sup.slack_n,
             drive_limit_nm: h.actuators.drive_limit_nm,

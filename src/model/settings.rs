@@ -110,18 +110,7 @@ impl LoopSettings {
             max_alive_delta: h.max_alive_delta,
             fault_seed: cfg.sensors.seed,
             lockstep_silence_ns: (h.lockstep_silence_s * 1e9).round() as u64,
-            canopen: (h.profile == config::Profile::Canopen).then(|| {
-                let c = &cfg.canopen;
-                crate::can::canopen::CanOpenSettings {
-                    node_ids: c.node_ids(),
-                    master_node_id: c.master_node_id,
-                    rated_torque_nm: c.motor_rated_torque_nm,
-                    max_torque_nm: h.max_drive_torque_nm,
-                    heartbeat_ms: c.heartbeat_producer_ms,
-                    consumer_heartbeat_ms: c.heartbeat_consumer_ms,
-                    counts_per_rev: h.encoder_counts_per_rev,
-                }
-            }),
+            canopen: (h.profile == config::Profile::Canopen).then(|| canopen_settings(cfg)),
         }
     }
 
@@ -164,4 +153,23 @@ pub(crate) fn watchdog_ms(cfg: &Config, transport: Transport) -> f64 {
         Transport::Socketcand => h.watchdog_socketcand_ms,
         _ => h.watchdog_socketcan_ms,
     })
+}
+
+/// The CANopen node settings of the shaft in `cfg` (`[canopen]`, the drive limit, the
+/// encoder and the head-rope count), whatever profile its bus runs.
+pub(crate) fn canopen_settings(cfg: &Config) -> crate::can::canopen::CanOpenSettings {
+    let (c, h) = (&cfg.canopen, &cfg.hil);
+    crate::can::canopen::CanOpenSettings {
+        node_ids: c.node_ids(),
+        master_node_id: c.master_node_id,
+        rated_torque_nm: c.motor_rated_torque_nm,
+        max_torque_nm: h.max_drive_torque_nm,
+        heartbeat_ms: c.heartbeat_producer_ms,
+        consumer_heartbeat_ms: c.heartbeat_consumer_ms,
+        counts_per_rev: h.encoder_counts_per_rev,
+        ropes: cfg
+            .hoist_rope
+            .ropes_per_side
+            .clamp(1, crate::plant::MAX_ROPES) as u8,
+    }
 }

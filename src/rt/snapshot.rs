@@ -16,6 +16,8 @@ pub(crate) const FUNCTIONS: usize = crate::plant::hoist::supervision::FUNCTION_C
 pub(crate) const MAX_EVENTS: usize = 32;
 /// Scenario expectations in the view.
 pub(crate) const MAX_EXPECTS: usize = 32;
+/// Per-rope entries of the view: two branches of [`crate::plant::MAX_ROPES`] ropes.
+pub(crate) const ROPE_CELLS: usize = 2 * crate::plant::MAX_ROPES;
 /// Operator injections the view names at once (the loop's live slots).
 pub(crate) const LIVE_SLOTS: usize = super::action::LIVE_SLOTS;
 
@@ -98,6 +100,13 @@ live_view! {
     tension_drum_n: f64[2],
     /// Tensions at the cabins, N.
     tension_cabin_n: f64[2],
+    /// A head-rope set: each rope's tension at the wheel, branch-major (`[b * 8 + i]`), N
+    /// (0 beyond the set; for one rope, rope 1 is the branch).
+    rope_tension_drum_n: f64[ROPE_CELLS],
+    /// Each rope's tension at the conveyance, the same order, N.
+    rope_tension_cabin_n: f64[ROPE_CELLS],
+    /// Each rope's creep in its groove, m (`[i]`, the first eight entries).
+    rope_creep_m: f64[ROPE_CELLS],
     /// Elongation at the cabins, m.
     elongation_m: f64[2],
     /// Wheel speed, rad/s.

@@ -550,6 +550,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             cabin_depth_m: s.cabin_depth_m,
             cabin_speed_m_s: [o.cabin[0].velocity_m_s, o.cabin[1].velocity_m_s],
             tension_n: s.tension_n,
+            rope_tension_n: s.rope_tension_n,
             trouble,
             fault_clearable: self.data.fault.is_none(),
         };
@@ -631,6 +632,13 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             cabin_velocity_m_s: [o.cabin[0].velocity_m_s, o.cabin[1].velocity_m_s],
             tension_drum_n: [o.branch[0].tension_drum_n, o.branch[1].tension_drum_n],
             tension_cabin_n: [o.branch[0].tension_cabin_n, o.branch[1].tension_cabin_n],
+            rope_tension_drum_n: std::array::from_fn(|j| {
+                o.rope_tension_n[j / crate::plant::MAX_ROPES][j % crate::plant::MAX_ROPES][0]
+            }),
+            rope_tension_cabin_n: std::array::from_fn(|j| {
+                o.rope_tension_n[j / crate::plant::MAX_ROPES][j % crate::plant::MAX_ROPES][1]
+            }),
+            rope_creep_m: std::array::from_fn(|j| o.rope_creep_m.get(j).copied().unwrap_or(0.0)),
             elongation_m: [o.branch[0].elongation_m, o.branch[1].elongation_m],
             drum_speed_rad_s: o.drum_speed_rad_s,
             drum_angle_rad: o.drum_angle_rad,

@@ -275,3 +275,147 @@ for node, stem in enumerate(["hoist-drive", "shaft-encoder-cabin1", "shaft-encod
     }
     assert!(checked > 80, "only {checked} defaults compared:\n{out}");
 }
+
+/// One SDO expedited upload from node `node` of `index:sub`: the 4 data bytes, or the abort
+/// code as the error.
+fn sdo_upload(
+    lp: &mut common::MemoryLoop,
+    bus: &mut MemoryBus,
+    node: u32,
+    index: u16,
+    sub: u8,
+) -> Result<[u8; 4], u32> {
+    let i = index.to_le_bytes();
+    send(bus, 0x600 + node, &[0x40, i[0], i[1], sub, 0, 0, 0, 0]);
+    common::vtick(lp);
+    let f = drain(bus)
+        .into_iter()
+        .find(|f| f.id == 0x580 + node)
+        .expect("an SDO answer");
+    let p = f.payload();
+    let data = [p[4], p[5], p[6], p[7]];
+    if p[0] == 0x80 {
+        Err(u32::from_le_bytes(data))
+    } else {
+        Ok(data)
+    }
+}
+
+/// A head-rope set's load cells over CANopen: on the shipped four-rope shaft the load-cell
+/// node (5) serves the branches' sums at 0x6130:1-4 and each rope's four cells at
+/// 0x6130:5-20 (rope-major: branch 1 wheel, cabin 1, branch 2 wheel, cabin 2), the values the
+/// sensors read this tick (REAL32); 0x6130:21 and, on the one-rope shaft, 0x6130:5 are
+/// refused with "sub-index does not exist" (0x06090011). The EDS of the set (`hoistsim eds`)
+/// lists the same twenty channels, and its sub-index count is what the node answers.
+#[test]
+fn a_sets_per_rope_load_cells_are_served_over_sdo_and_listed_in_its_eds() {
+    let mut c = common::config("paper-case2-4ropes.toml");
+    c.hil.profile = Profile::Canopen;
+    let (mut lp, mut bus, _c) = common::memory_loop(&c);
+    common::vtick(&mut lp);
+    drain(&mut bus);
+    let f32_at = |lp: &mut common::MemoryLoop, bus: &mut MemoryBus, sub: u8| {
+        sdo_upload(lp, bus, 5, 0x6130, sub).map(f32::from_le_bytes)
+    };
+    for rope in 0..4 {
+        for (q, (b, e)) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+            let sub = 5 + 4 * rope as u8 + q as u8;
+            let got = f32_at(&mut lp, &mut bus, sub).expect("served");
+            // The SDO answer comes a tick after the value was written: read the cell the
+            // sensors gave in the tick before this one's (the node's object is the last
+            // published view).
+            let want = lp.outputs().hoist.sensed.rope_tension_n[b][rope][e];
+            assert!(
+                (got as f64 - want).abs() < 2e3,
+                "0x6130:{sub}: {got} N against the cell's {want} N"
+            );
+            assert!(got > 5e4, "a loaded rope: {got}");
+        }
+    }
+    // The sum of the ropes' cells is near the branch's cell.
+    let sum: f32 = (0..4)
+        .map(|r| f32_at(&mut lp, &mut bus, 6 + 4 * r).unwrap())
+        .sum();
+    let branch = f32_at(&mut lp, &mut bus, 2).unwrap();
+    assert!((sum - branch).abs() < 6e3, "{sum} against {branch}");
+    assert_eq!(
+        sdo_upload(&mut lp, &mut bus, 5, 0x6130, 21),
+        Err(0x0609_0011)
+    );
+    assert_eq!(
+        sdo_upload(&mut lp, &mut bus, 5, 0x6130, 0).map(|d| d[0]),
+        Ok(20)
+    );
+    let (mut one, mut one_bus, _c) = common::memory_loop(&shaft());
+    common::vtick(&mut one);
+    drain(&mut one_bus);
+    assert_eq!(
+        sdo_upload(&mut one, &mut one_bus, 5, 0x6130, 5),
+        Err(0x0609_0011)
+    );
+    // The EDS of the set.
+    let dir = tempfile::tempdir().unwrap();
+    common::succeeds(
+        std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .args(["eds"])
+            .arg(common::repo("config/paper-case2-4ropes.toml"))
+            .arg("--out")
+            .arg(dir.path()),
+        "hoistsim eds",
+    );
+    let eds = std::fs::read_to_string(dir.path().join("rope-load-cells.eds")).unwrap();
+    assert!(
+        eds.contains("[6130sub14]\nParameterName=Rope 4 branch 2 at cabin 2 (N)"),
+        "{eds}"
+    );
+    assert!(!eds.contains("[6130sub15]"), "{eds}");
+    assert!(eds.contains("[6130sub0]"), "{eds}");
+}
+
+/// python `canopen` imports the EDS `hoistsim eds` writes for the four-rope shaft: the
+/// load-cell node's 0x6130 has the branches' four sums and the sixteen per-rope channels,
+/// each a read-only, PDO-mappable REAL32 named after its rope, branch and end.
+#[test]
+#[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
+fn python_canopen_imports_a_sets_eds_with_each_ropes_cells() {
+    let py = common::python_with(&["canopen"]);
+    let dir = tempfile::tempdir().unwrap();
+    common::succeeds(
+        std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .args(["eds"])
+            .arg(common::repo("config/paper-case2-4ropes.toml"))
+            .arg("--out")
+            .arg(dir.path()),
+        "hoistsim eds",
+    );
+    let script = r#"
+import canopen, sys
+od = canopen.import_od(sys.argv[1], node_id=5)
+arr = od[0x6130]
+for sub in range(1, 21):
+    v = arr[sub]
+    print(sub, v.access_type, int(v.pdo_mappable), v.data_type, v.name)
+"#;
+    let out = common::succeeds(
+        std::process::Command::new(py)
+            .args(["-c", script])
+            .arg(dir.path().join("rope-load-cells.eds")),
+        "python canopen's EDS import",
+    );
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 20, "{out}");
+    for l in &lines {
+        assert!(
+            l.contains(" ro 1 8 "),
+            "read-only, mappable REAL32 (0x08): {l}"
+        );
+    }
+    assert!(
+        lines[19].ends_with("Rope 4 branch 2 at cabin 2 (N)"),
+        "{out}"
+    );
+    assert!(
+        lines[0].ends_with("Branch 1 at the wheel, all ropes (N)"),
+        "{out}"
+    );
+}

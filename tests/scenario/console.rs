@@ -570,3 +570,53 @@ fn a_flood_of_idle_connections_and_streams_that_never_read_cannot_take_the_estop
     let (code, report) = stop(p);
     assert_eq!(code, Some(130), "{report}");
 }
+
+/// A head-rope set in the console: on the tread-wear rehearsal (four ropes) the info says 4
+/// ropes, the live view carries each rope's wheel and conveyance tensions (the four add up
+/// to the branch's, the entries beyond the set are 0) and its creep, and the page has the
+/// per-rope table its script fills and the shaft drawing's one line per rope.
+#[test]
+fn the_console_shows_each_rope_of_a_set_and_its_tension() {
+    let p = start("config/scenarios/tread-wear.toml", &[]);
+    let (_, info) = http(p.addr, "GET", "/api/info", None, "");
+    assert_eq!(json(&info)["ropes"], 4);
+    let v = until(&p, "a published view", |v| v["tick"].as_u64() > Some(0));
+    for (key, sum_key) in [
+        ("rope_tension_drum_n", "tension_drum_n"),
+        ("rope_tension_cabin_n", "tension_cabin_n"),
+    ] {
+        let r: Vec<f64> = v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(r.len(), 16, "{v}");
+        for b in 0..2 {
+            let set = &r[b * 8..b * 8 + 4];
+            assert!(
+                set.iter().all(|t| *t > 5e4),
+                "{key} branch {}: {r:?}",
+                b + 1
+            );
+            assert!(r[b * 8 + 4..b * 8 + 8].iter().all(|t| *t == 0.0), "{r:?}");
+            let branch = v[sum_key][b].as_f64().unwrap();
+            let sum: f64 = set.iter().sum();
+            assert!(
+                (sum - branch).abs() < 1e-6 * branch,
+                "{sum} against {branch}"
+            );
+        }
+    }
+    assert_eq!(v["rope_creep_m"].as_array().unwrap().len(), 16, "{v}");
+    let (_, page) = http(p.addr, "GET", "/", None, "");
+    assert!(page.contains("id=\"ropes-body\""), "{page}");
+    let (_, js) = http(p.addr, "GET", "/app.js", None, "");
+    assert!(
+        js.contains("function updateRopes")
+            && js.contains("rope_tension_drum_n[cab * MAX_ROPES + i]"),
+        "the script draws and lists each rope"
+    );
+    let (code, _) = stop(p);
+    assert!(code.is_some());
+}

@@ -83,7 +83,54 @@ pub(crate) struct DeviceConstants {
     pub(crate) heartbeat_ms: u16,
     /// Heartbeat consumer time default, ms (0 = off until the master configures it).
     pub(crate) consumer_ms: u16,
+    /// Head ropes per side: a set (more than one) adds four channels per rope to the load
+    /// cells (`0x6130:5..`).
+    pub(crate) ropes: u8,
 }
+
+/// Names of a set's per-rope load-cell channels `0x6130:5..`, rope-major.
+const ROPE_CELLS: [&str; 4 * crate::plant::MAX_ROPES] = [
+    "Rope 1 branch 1 at the wheel (N)",
+    "Rope 1 branch 1 at cabin 1 (N)",
+    "Rope 1 branch 2 at the wheel (N)",
+    "Rope 1 branch 2 at cabin 2 (N)",
+    "Rope 2 branch 1 at the wheel (N)",
+    "Rope 2 branch 1 at cabin 1 (N)",
+    "Rope 2 branch 2 at the wheel (N)",
+    "Rope 2 branch 2 at cabin 2 (N)",
+    "Rope 3 branch 1 at the wheel (N)",
+    "Rope 3 branch 1 at cabin 1 (N)",
+    "Rope 3 branch 2 at the wheel (N)",
+    "Rope 3 branch 2 at cabin 2 (N)",
+    "Rope 4 branch 1 at the wheel (N)",
+    "Rope 4 branch 1 at cabin 1 (N)",
+    "Rope 4 branch 2 at the wheel (N)",
+    "Rope 4 branch 2 at cabin 2 (N)",
+    "Rope 5 branch 1 at the wheel (N)",
+    "Rope 5 branch 1 at cabin 1 (N)",
+    "Rope 5 branch 2 at the wheel (N)",
+    "Rope 5 branch 2 at cabin 2 (N)",
+    "Rope 6 branch 1 at the wheel (N)",
+    "Rope 6 branch 1 at cabin 1 (N)",
+    "Rope 6 branch 2 at the wheel (N)",
+    "Rope 6 branch 2 at cabin 2 (N)",
+    "Rope 7 branch 1 at the wheel (N)",
+    "Rope 7 branch 1 at cabin 1 (N)",
+    "Rope 7 branch 2 at the wheel (N)",
+    "Rope 7 branch 2 at cabin 2 (N)",
+    "Rope 8 branch 1 at the wheel (N)",
+    "Rope 8 branch 1 at cabin 1 (N)",
+    "Rope 8 branch 2 at the wheel (N)",
+    "Rope 8 branch 2 at cabin 2 (N)",
+];
+
+/// Names of their physical-unit entries `0x6131:5..`.
+const ROPE_UNITS: [&str; 4 * crate::plant::MAX_ROPES] = [
+    "Unit 5", "Unit 6", "Unit 7", "Unit 8", "Unit 9", "Unit 10", "Unit 11", "Unit 12", "Unit 13",
+    "Unit 14", "Unit 15", "Unit 16", "Unit 17", "Unit 18", "Unit 19", "Unit 20", "Unit 21",
+    "Unit 22", "Unit 23", "Unit 24", "Unit 25", "Unit 26", "Unit 27", "Unit 28", "Unit 29",
+    "Unit 30", "Unit 31", "Unit 32", "Unit 33", "Unit 34", "Unit 35", "Unit 36",
+];
 
 /// CiA 303-2 physical unit "newton" (0x21) in the unit byte of 0x6131.
 pub(crate) const UNIT_NEWTON: u32 = 0x0021_0000;
@@ -234,28 +281,53 @@ pub(crate) fn dictionary(kind: Kind, id: u8, c: &DeviceConstants) -> Dictionary 
         }
         Kind::LoadCells => {
             let ch = |s, n| sub(s, n, T::Real32, Access::Ro, true, 0);
+            let u = |s, n| sub(s, n, T::U32, Access::Const, false, UNIT_NEWTON);
+            // One rope per side: four channels, the branches ("rope 1" and "rope 2" of the
+            // paper's two-branch hoist). A set: the branches' sums, then each rope's cells.
+            let set = c.ropes > 1;
+            let branch = if set {
+                [
+                    "Branch 1 at the wheel, all ropes (N)",
+                    "Branch 1 at cabin 1, all ropes (N)",
+                    "Branch 2 at the wheel, all ropes (N)",
+                    "Branch 2 at cabin 2, all ropes (N)",
+                ]
+            } else {
+                [
+                    "Rope 1 at the wheel (N)",
+                    "Rope 1 at the cabin (N)",
+                    "Rope 2 at the wheel (N)",
+                    "Rope 2 at the cabin (N)",
+                ]
+            };
+            let k = if set {
+                4 * (c.ropes as usize).min(crate::plant::MAX_ROPES)
+            } else {
+                0
+            };
+            let mut cells = [ch(1, branch[0]); 4 + 4 * crate::plant::MAX_ROPES];
+            let mut units = [u(1, "Unit 1"); 4 + 4 * crate::plant::MAX_ROPES];
+            for (j, name) in branch.iter().enumerate() {
+                cells[j] = ch(1 + j as u8, name);
+            }
+            for (j, name) in ["Unit 1", "Unit 2", "Unit 3", "Unit 4"].iter().enumerate() {
+                units[j] = u(1 + j as u8, name);
+            }
+            for j in 0..k {
+                cells[4 + j] = ch(5 + j as u8, ROPE_CELLS[j]);
+                units[4 + j] = u(5 + j as u8, ROPE_UNITS[j]);
+            }
             d.record(
                 0x6130,
                 "AI input PV (N)",
                 ObjectKind::Array,
-                &[
-                    ch(1, "Rope 1 at the wheel (N)"),
-                    ch(2, "Rope 1 at the cabin (N)"),
-                    ch(3, "Rope 2 at the wheel (N)"),
-                    ch(4, "Rope 2 at the cabin (N)"),
-                ],
+                &cells[..4 + k],
             );
-            let u = |s, n| sub(s, n, T::U32, Access::Const, false, UNIT_NEWTON);
             d.record(
                 0x6131,
                 "AI physical unit PV",
                 ObjectKind::Array,
-                &[
-                    u(1, "Unit 1"),
-                    u(2, "Unit 2"),
-                    u(3, "Unit 3"),
-                    u(4, "Unit 4"),
-                ],
+                &units[..4 + k],
             );
         }
     }

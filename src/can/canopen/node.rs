@@ -70,9 +70,21 @@ pub(crate) struct Pdo {
 }
 
 /// Positions of the entries the plant writes each tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Live {
     pub(crate) a: [u16; 6],
+    /// The load-cell node of a set: each rope's cells (`0x6130:5..`), rope-major, then
+    /// branch 1 wheel, branch 1 cabin, branch 2 wheel, branch 2 cabin (`u16::MAX`: none).
+    pub(crate) cells: [u16; 4 * crate::plant::MAX_ROPES],
+}
+
+impl Default for Live {
+    fn default() -> Self {
+        Self {
+            a: [u16::MAX; 6],
+            cells: [u16::MAX; 4 * crate::plant::MAX_ROPES],
+        }
+    }
 }
 
 /// The heartbeat consumer (drive only).
@@ -237,7 +249,13 @@ impl Node {
                 u16::MAX,
             ],
         };
-        Live { a }
+        let mut cells = [u16::MAX; 4 * crate::plant::MAX_ROPES];
+        if self.kind == Kind::LoadCells {
+            for (j, c) in cells.iter_mut().enumerate() {
+                *c = at(0x6130, 5 + j as u8);
+            }
+        }
+        Live { a, cells }
     }
 
     /// Initialisation finished: boot-up, pre-operational, the PDOs resolved.

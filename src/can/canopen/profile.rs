@@ -27,6 +27,8 @@ pub struct CanOpenSettings {
     pub(crate) consumer_heartbeat_ms: u16,
     /// Drum encoder counts per revolution.
     pub(crate) counts_per_rev: u32,
+    /// Head ropes per side (1-8): a set adds each rope's load cells to the load-cell node.
+    pub(crate) ropes: u8,
 }
 
 impl Default for CanOpenSettings {
@@ -39,6 +41,7 @@ impl Default for CanOpenSettings {
             heartbeat_ms: 100,
             consumer_heartbeat_ms: 0,
             counts_per_rev: 8192,
+            ropes: 1,
         }
     }
 }
@@ -55,6 +58,7 @@ impl CanOpenSettings {
             master_node_id: self.master_node_id,
             heartbeat_ms: self.heartbeat_ms,
             consumer_ms: self.consumer_heartbeat_ms,
+            ropes: self.ropes,
         }
     }
 }
@@ -110,6 +114,8 @@ pub(crate) struct PlantView {
     pub(crate) cabin_speed_m_s: [f64; 2],
     /// Load cells [branch][wheel, cabin], N.
     pub(crate) tension_n: [[f64; 2]; 2],
+    /// A set's per-rope load cells `[branch][rope][wheel, cabin]`, N.
+    pub(crate) rope_tension_n: [[[f64; 2]; crate::plant::MAX_ROPES]; 2],
     /// Why the plant is safe, if it is (a commanded quick stop is not trouble).
     pub(crate) trouble: Option<Trouble>,
     /// A fault reset would be honoured (no latched plant fault).
@@ -449,6 +455,13 @@ impl CanOpen {
                     {
                         set(k, (t as f32).to_bits());
                     }
+                    for (j, &at) in n.live.cells.iter().enumerate() {
+                        if at != u16::MAX {
+                            let (i, q) = (j / 4, j % 4);
+                            let t = v.rope_tension_n[q / 2][i][q % 2];
+                            n.od.set(at as usize, (t as f32).to_bits());
+                        }
+                    }
                 }
             }
         }
@@ -501,6 +514,7 @@ impl CanOpen {
             cabin_depth_m: [930.0, 30.0],
             cabin_speed_m_s: [0.0; 2],
             tension_n: [[4.0e5, 3.9e5], [2.5e5, 2.4e5]],
+            rope_tension_n: [[[0.0; 2]; crate::plant::MAX_ROPES]; 2],
             trouble: None,
             fault_clearable: true,
         };

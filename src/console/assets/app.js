@@ -17,6 +17,8 @@ const $ = (id) => document.getElementById(id);
 let info = null;
 let last = null;
 const WINDOW_S = 60;
+// Ropes per branch in the view's per-rope arrays (src/rt/snapshot.rs, ROPE_CELLS / 2).
+const MAX_ROPES = 8;
 // The fields of a history row (src/console/server.rs, HistoryRow).
 const HISTORY_FIELDS = ["t_s", "cabin_depth_m", "sensed_depth_m", "cabin_velocity_m_s",
   "tension_drum_n", "tension_cabin_n", "commanded_torque_nm", "drive_demand_nm",
@@ -186,6 +188,7 @@ function update(s) {
   $("rope-speed").textContent = fmt(s.rope_speed_m_s, 2);
   $("slip").textContent = fmt(s.slip_m, 3);
   $("slipping").textContent = s.slipping ? "SLIPPING" : "";
+  updateRopes(s);
   $("enable").textContent = s.drive_enable ? "enabled" : "disabled";
   if (info && info.canopen && s.canopen_drive_state) {
     const co = info.canopen;
@@ -276,6 +279,34 @@ function update(s) {
   }
 }
 
+// A head-rope set: one row per rope (its wheel tensions, its creep), each tension coloured by
+// the rope's own load (its tension over its share of the breaking strength).
+function updateRopes(s) {
+  const k = info ? info.ropes : 1;
+  if (k < 2) return;
+  $("ropes").classList.remove("hidden");
+  const body = $("ropes-body");
+  while (body.rows.length < k) {
+    const tr = body.insertRow();
+    for (let c = 0; c < 4; c++) tr.insertCell();
+    tr.cells[0].textContent = String(body.rows.length);
+  }
+  const perRope = (info.breaking_n || 1) / k;
+  for (let i = 0; i < k; i++) {
+    const cells = body.rows[i].cells;
+    for (let b = 0; b < 2; b++) {
+      const t = s.rope_tension_drum_n[b * MAX_ROPES + i];
+      cells[1 + b].textContent = fmt(t / 1e3, 1);
+      cells[1 + b].className = ropeLoadClass(t / perRope);
+    }
+    cells[3].textContent = fmt(s.rope_creep_m[i] * 1e3, 1);
+  }
+}
+
+function ropeLoadClass(load) {
+  return load > 0.9 ? "load-high" : load > 0.7 ? "load-warn" : "load-ok";
+}
+
 function drawShaft() {
   const c = $("shaft");
   const g = c.getContext("2d");
@@ -313,9 +344,18 @@ function drawShaft() {
   g.beginPath(); g.arc(wx + (wr + 4) * Math.cos(ra), wy + (wr + 4) * Math.sin(ra), 4, 0, 2 * Math.PI); g.fill();
   // ropes, cabins, tail loop
   const depths = last.cabin_depth_m;
-  g.strokeStyle = "#b0bac5";
+  // One line per head rope, side by side; in a set each coloured by its own load.
+  const k = Math.max(1, info.ropes || 1);
+  const perRope = (info.breaking_n || 1) / k;
+  const ropeColor = { "load-high": "#e5484d", "load-warn": "#f2a33a", "load-ok": "#4aa3ff" };
   for (let cab = 0; cab < 2; cab++) {
-    g.beginPath(); g.moveTo(xs[cab], wy); g.lineTo(xs[cab], y(depths[cab]) - 14); g.stroke();
+    for (let i = 0; i < k; i++) {
+      const dx = (i - (k - 1) / 2) * 3;
+      g.strokeStyle = k > 1
+        ? ropeColor[ropeLoadClass(last.rope_tension_drum_n[cab * MAX_ROPES + i] / perRope)]
+        : "#b0bac5";
+      g.beginPath(); g.moveTo(xs[cab] + dx, wy); g.lineTo(xs[cab] + dx, y(depths[cab]) - 14); g.stroke();
+    }
   }
   g.strokeStyle = "#6b7785";
   g.beginPath(); g.moveTo(xs[0], y(depths[0]) + 14); g.lineTo(xs[0], bottom - 10);
