@@ -277,6 +277,18 @@ pub(crate) fn of_loop(
             v.fail(t);
         }
     }
+    let capstan: Vec<&LoopEvent> = events
+        .iter()
+        .filter(|e| matches!(e.kind, LoopEventKind::RopeCapstan { .. }))
+        .collect();
+    if let Some(first) = capstan.first() {
+        v.note(format!(
+            "{} time(s) a rope of the set passed its own capstan limit while the set gripped, first at t = {:.3} s: {}; trust the run's per-rope tensions there only as far as that rope would hold",
+            capstan.len(),
+            first.t_s,
+            first.kind.detail()
+        ));
+    }
     let stalls = c("stalls");
     if stalls > 0 {
         v.timing_invalid(format!(

@@ -51,6 +51,17 @@ pub enum LoopEventKind {
         /// The value that tripped it (in the function's unit).
         value: f64,
     },
+    /// A rope of a head-rope set passed its own capstan limit (its tension ratio across the
+    /// wheel above `e^(mu_s theta)`) while the set gripped: on a real wheel that rope would
+    /// slip in its groove; the model keeps it gripping (with its creep).
+    RopeCapstan {
+        /// The rope, 1-based.
+        rope: u8,
+        /// Its tension ratio, -.
+        ratio: f64,
+        /// The static capstan limit, -.
+        limit: f64,
+    },
     /// A signal ended the run (SIGINT, SIGTERM).
     Interrupted {
         /// The signal number.
@@ -80,6 +91,7 @@ impl LoopEventKind {
             LoopEventKind::SupervisionTrip { .. } => "supervision-trip",
             LoopEventKind::Operator { .. } => "operator",
             LoopEventKind::Interrupted { .. } => "interrupted",
+            LoopEventKind::RopeCapstan { .. } => "rope-capstan",
         }
     }
     /// The detail as text (off the real-time thread).
@@ -119,6 +131,9 @@ impl LoopEventKind {
             LoopEventKind::SupervisionTrip { function, value } => {
                 format!("{} at {:.4} {}", function.name(), value, function.unit())
             }
+            LoopEventKind::RopeCapstan { rope, ratio, limit } => format!(
+                "rope {rope} past its own capstan limit: tension ratio {ratio:.3} > {limit:.3} while the set grips (its slip alone is not modelled)"
+            ),
             LoopEventKind::Interrupted { signal } => format!(
                 "{}: the run was interrupted before it ended by itself",
                 match *signal {

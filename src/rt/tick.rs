@@ -463,6 +463,15 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
                 Counters::add(&self.counters.safety_circuit_trips, 1);
             }
         }
+        let w = &self.data.hoist.wheel;
+        if w.rope_over_new {
+            let (i, ratio) = w.rope_worst;
+            self.event(LoopEventKind::RopeCapstan {
+                rope: i + 1,
+                ratio,
+                limit: self.model.hoist.traction.e_static,
+            });
+        }
         self.mode_event();
         let flags = self.flag_set();
         let view = TickView {

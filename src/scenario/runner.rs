@@ -223,6 +223,11 @@ pub(crate) fn report_of<B: Bus, H: TickHooks + HasEngine>(
             lp.hoist_state().act.drive_limited_ticks,
         ),
         ("slip_episodes", lp.hoist_state().wheel.slip_events),
+        (
+            "rope_capstan_episodes",
+            lp.hoist_state().wheel.rope_over_events,
+        ),
+        ("rope_capstan_ticks", lp.hoist_state().wheel.rope_over_ticks),
         ("stalls", g(&c.stalls)),
     ] {
         counters.insert(k.to_string(), v);

@@ -478,3 +478,84 @@ fn one_rope_of_a_set_losing_strands_softens_that_rope_alone() {
         None
     );
 }
+
+/// A rope of a set past its own capstan limit while the set grips: the rehearsal shaft on four
+/// ropes, rope 4 5 cm longer, at rest. On the 30 m branch 2 it carries about 74 kN at the
+/// wheel against about 180 kN in branch 1: a ratio of about 2.4 across the wheel, past
+/// `e^(0.25 pi)` = 2.19, while the set's ratio is 1.36. That rope would slip in its groove;
+/// the model keeps it gripping, so the loop logs a `rope-capstan` event (rope 4, its ratio,
+/// the limit), the report counts it and the verdict says so. With a 2 cm offset nothing is
+/// logged.
+#[test]
+fn a_rope_past_its_own_capstan_limit_is_logged_counted_and_in_the_verdict() {
+    let set = |offset: f64| {
+        format!(
+            r#"
+        config = "../rehearsal-shaft.toml"
+        duration_s = 2.0
+        [plant.hoist_rope]
+        ropes_per_side = 4
+        mass_per_length_kg_m = 1.965
+        axial_stiffness_n = 3.8115e7
+        breaking_strength_n = 225000.0
+        [[plant.hoist_rope.rope]]
+        [[plant.hoist_rope.rope]]
+        [[plant.hoist_rope.rope]]
+        [[plant.hoist_rope.rope]]
+        length_offset_m = {offset}
+        "#
+        )
+    };
+    for (offset, logged) in [(0.05, true), (0.02, false)] {
+        let (s, cfg) = scenario(&set(offset));
+        let (r, lp) = runner::run(&s, &cfg, None, false).expect("runs");
+        let events: Vec<_> = lp
+            .log()
+            .iter()
+            .filter_map(|e| match e.kind {
+                hoistsim::rt::log::LoopEventKind::RopeCapstan { rope, ratio, limit } => {
+                    Some((rope, ratio, limit))
+                }
+                _ => None,
+            })
+            .collect();
+        assert_eq!(!events.is_empty(), logged, "offset {offset}: {events:?}");
+        assert_eq!(
+            r.counters
+                .get("rope_capstan_episodes")
+                .copied()
+                .unwrap_or(0)
+                > 0,
+            logged,
+            "{:?}",
+            r.counters
+        );
+        if logged {
+            let (rope, ratio, limit) = events[0];
+            assert_eq!(rope, 4);
+            assert!((limit - (0.25 * std::f64::consts::PI).exp()).abs() < 1e-9);
+            assert!((2.2..2.7).contains(&ratio), "{ratio}");
+            assert!(!lp.outputs().hoist.slipping, "the set grips");
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("capstan.toml");
+    std::fs::write(
+        &f,
+        set(0.05).replace(
+            "../rehearsal-shaft.toml",
+            &repo("config/rehearsal-shaft.toml").display().to_string(),
+        ) + "\n[[expect]]\nkind = \"no-trip\"\nfunction = \"any\"\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+        .arg("scenario")
+        .arg(&f)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("passed its own capstan limit") && text.contains("rope 4"),
+        "{text}"
+    );
+}

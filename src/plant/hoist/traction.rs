@@ -64,6 +64,17 @@ pub struct WheelState {
     /// the tick slip starts the step was still coupled, at the tick the rope grips it was
     /// apart.
     pub(crate) stepped_apart: bool,
+    /// A rope of a set is past its own capstan limit while the set grips (the gross slip
+    /// of one rope alone is not modelled: the set slips as a whole, from the branches' sums).
+    pub(crate) rope_over: bool,
+    /// That began in the last tick (a rising edge): the loop logs it.
+    pub(crate) rope_over_new: bool,
+    /// Rising edges since the start, count.
+    pub(crate) rope_over_events: u64,
+    /// Ticks with a rope past its own limit while the set gripped, count.
+    pub(crate) rope_over_ticks: u64,
+    /// The rope (0-based) with the largest own tension ratio in the last tick, and that ratio.
+    pub(crate) rope_worst: (u8, f64),
     /// Energy corrections for the energy balance while apart, J (cumulative).
     pub(crate) extra_drive_j: f64,
     /// See `extra_drive_j`.
@@ -90,6 +101,33 @@ pub(crate) fn tension_ratio(t1: f64, t2: f64) -> f64 {
     } else {
         1.0
     }
+}
+
+/// Each rope of a set against its own capstan limit while the set grips: the largest own
+/// tension ratio, and whether some rope passes `e_static` (counted, its rising edge flagged).
+#[inline]
+fn watch_ropes(w: &mut WheelState, o: &Outputs, ropes: usize, e_static: f64) {
+    w.rope_over_new = false;
+    if ropes < 2 {
+        return;
+    }
+    let mut worst = (0u8, 0.0_f64);
+    for i in 0..ropes.min(crate::plant::MAX_ROPES) {
+        let r = tension_ratio(o.rope_tension_n[0][i][0], o.rope_tension_n[1][i][0]);
+        if r > worst.1 {
+            worst = (i as u8, r);
+        }
+    }
+    w.rope_worst = worst;
+    let over = worst.1 > e_static;
+    if over {
+        w.rope_over_ticks += 1;
+        if !w.rope_over {
+            w.rope_over_new = true;
+            w.rope_over_events += 1;
+        }
+    }
+    w.rope_over = over;
 }
 
 /// One tick of the rope model with the wheel coupled or apart, with the live parameters of
@@ -133,6 +171,9 @@ pub(crate) fn step(
         };
         w.ratio = tension_ratio(o.branch[0].tension_drum_n, o.branch[1].tension_drum_n);
         r0?;
+        if tp.enabled {
+            watch_ropes(w, o, live.rope_count, tp.e_static);
+        }
         if tp.enabled && !prescribed && w.ratio > tp.e_static {
             w.slipping = true;
             w.switched = true;
