@@ -286,6 +286,57 @@ fn rope_set(w: &mut String, cfg: &Config, p: &crate::plant::Params) {
             );
         }
     }
+    // Each rope against its own capstan limit at rest (the wheel-end tensions: the share at
+    // the conveyance plus the rope below the wheel).
+    let tp = crate::model::hoist::traction(cfg);
+    if tp.enabled {
+        let (s1, s2) = (p.static_rope_loads_n(0), p.static_rope_loads_n(1));
+        for i in 0..k {
+            let h = &p.ropes[i];
+            let wheel = |share: f64, b: usize| {
+                share + h.rho_kg_m * p.g_m_s2 * (p.l0_m[b] + h.length_offset_m)
+            };
+            let (t1, t2) = (wheel(s1[i], 0), wheel(s2[i], 1));
+            let ratio = t1.max(t2) / t1.min(t2);
+            if ratio > tp.e_static {
+                let _ = writeln!(
+                    w,
+                    "  NOTE: rope {} is past its own capstan limit at rest: {:.1} / {:.1} kN at the wheel, ratio {ratio:.3} > e^(mu theta) = {:.3}; on a real wheel it slips in its groove (the model keeps it gripping and logs a rope-capstan event)",
+                    i + 1,
+                    t1 / 1e3,
+                    t2 / 1e3,
+                    tp.e_static
+                );
+            }
+        }
+    }
+    // A groove of another radius: the creep-limited difference it builds over this trip
+    // (docs/model.md, "Creep"): `EA_i (dr/R) ln(L/l)` against a rope of the mean groove,
+    // L and l the entering branch's length at the start and the end.
+    let mean_r = p.ropes[..k].iter().map(|h| h.groove_radius_m).sum::<f64>() / k as f64;
+    let l1 = [p.l0_m[0], cfg.trip.target_depth1_m];
+    let (from, to) = if l1[1] < l1[0] {
+        (l1[0], l1[1])
+    } else {
+        (p.depth_m - l1[0], p.depth_m - l1[1])
+    };
+    for (i, h) in p.ropes[..k].iter().enumerate() {
+        let dr = h.groove_radius_m - mean_r;
+        if dr != 0.0 && to > 0.0 && from > to {
+            let steady = h.ea_n * dr / p.radius_m;
+            let _ = writeln!(
+                w,
+                "  rope {}: groove {:+.3} mm from the set's mean: its creep holds its departure from the set's mean tension near EA dr / R = {:+.1} kN on a long entering branch, {:+.1} kN at the end of this trip (x ln(L/l) = {:.2}, the entering branch {:.0} m -> {:.0} m)",
+                i + 1,
+                dr * 1e3,
+                steady / 1e3,
+                steady * (from / to).ln() / 1e3,
+                (from / to).ln(),
+                from,
+                to
+            );
+        }
+    }
     match cfg.supervision.rope_imbalance_fraction {
         Some(f) if worst > f => {
             let _ = writeln!(

@@ -778,3 +778,46 @@ fn the_python_reference_is_the_same_chain_before_its_speed_is_compared() {
         "{text}"
     );
 }
+
+/// `check` on a head-rope set says what the set will do: each rope's share at rest and its
+/// safety factor, whether the imbalance limit trips at rest, a rope past its own capstan
+/// limit at rest, and what a groove of another radius builds over the trip. Case 2 on four
+/// quarter ropes: rope 1's groove 0.5 mm larger (0.375 mm above the set's mean) settles near
+/// `EA dr / R` = 6.4 kN above the mean and reaches 21.8 kN at the end of the trip up
+/// (x ln(930/30)); the simulated trip gives 3/4 of the 29.2 kN spread, 21.9 kN
+/// (tests/plant/rope_set.rs). Rope 4 5 cm longer is past its own capstan limit at rest, and a
+/// 10 % imbalance limit trips there.
+#[test]
+fn check_on_a_rope_set_foresees_the_creep_the_capstan_and_the_imbalance() {
+    let base = std::fs::read_to_string(repo("config/paper-case2-damped-5ms.toml")).unwrap();
+    let set = base
+        .replace(
+            "mass_per_length_kg_m = 7.86",
+            "ropes_per_side = 4\nmass_per_length_kg_m = 1.965",
+        )
+        .replace("axial_stiffness_n = 1.5246e8", "axial_stiffness_n = 3.8115e7")
+        .replace(
+            "breaking_strength_n = 900000.0",
+            "breaking_strength_n = 225000.0\n[[hoist_rope.rope]]\ngroove_radius_offset_m = 0.0005\n[[hoist_rope.rope]]\n[[hoist_rope.rope]]\n[[hoist_rope.rope]]\nlength_offset_m = 0.05",
+        )
+        .replace(
+            "wrap_angle_rad = 3.141592653589793",
+            "wrap_angle_rad = 3.141592653589793\nlining_thickness_m = 0.03",
+        )
+        + "\n[supervision]\nrope_imbalance_fraction = 0.1\n";
+    assert!(set.contains("ropes_per_side = 4") && set.contains("lining_thickness_m"));
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("set.toml");
+    std::fs::write(&f, set).unwrap();
+    let s = succeeds(hoistsim().arg("check").arg(&f), "check on a set");
+    for needle in [
+        "Head-rope set: 4 ropes per side",
+        "rope 1: groove +0.375 mm from the set's mean",
+        "EA dr / R = +6.4 kN",
+        "+21.8 kN at the end of this trip",
+        "rope 4 is past its own capstan limit at rest",
+        "NOTE: rope-imbalance trips at rest",
+    ] {
+        assert!(s.contains(needle), "missing {needle:?} in\n{s}");
+    }
+}
