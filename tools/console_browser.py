@@ -81,6 +81,15 @@ def start_rehearsal(argv, what):
     return p, url, rest, reader
 
 
+def stop_rehearsal(b, p, reader):
+    """Close the browser, end the rehearsal (SIGINT if it still runs) and collect its output."""
+    b.quit()
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+    p.wait()
+    reader.join(timeout=30)
+
+
 class Plant:
     """`hoistsim run --console` on socketcand, and the reference controller."""
 
@@ -296,11 +305,7 @@ def check_rehearsal(exe, out_dir):
             fail("the final view was not kept")
         b.save_screenshot(os.path.join(out_dir, "console-ended.png"))
     finally:
-        b.quit()
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-        p.wait()
-        reader.join(timeout=30)
+        stop_rehearsal(b, p, reader)
     print("console-browser: a rehearsal waits for Start with a banner, runs on Start, and its "
           "page keeps the final view and shows the verdict when it ends")
 
@@ -334,11 +339,7 @@ def check_rope_set(exe, out_dir):
                     fail(f"rope {i + 1}: no load colour ({c.get_attribute('class')!r})")
         b.save_screenshot(os.path.join(out_dir, "console-rope-set.png"))
     finally:
-        b.quit()
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-        p.wait()
-        reader.join(timeout=30)
+        stop_rehearsal(b, p, reader)
     print("console-browser: a head-rope set shows one row per rope with its wheel tensions, "
           "each coloured by the rope's own load")
 

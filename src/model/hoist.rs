@@ -201,6 +201,7 @@ pub(crate) fn default_overload_n(cfg: &Config, p: &Params) -> f64 {
 /// Supervision limits; `stops_m` from the trip's end points.
 pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> SupervisionParams {
     let s = &cfg.supervision;
+    let slack_n = s.slack_tension_n.unwrap_or(default_slack_n(cfg, p));
     let mut overwind_m = [0.0; 2];
     let mut underwind_m = [0.0; 2];
     for c in 0..2 {
@@ -220,7 +221,7 @@ pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> S
         speed_decel_m_s2: s
             .overspeed_decel_m_s2
             .unwrap_or(1.5 * cfg.trip.acceleration_m_s2),
-        slack_n: s.slack_tension_n.unwrap_or(default_slack_n(cfg, p)),
+        slack_n,
         overload_n: s.overload_tension_n.unwrap_or(default_overload_n(cfg, p)),
         min_static_sf: s.min_static_safety_factor,
         breaking_n: p.breaking_strength_n,
@@ -239,7 +240,6 @@ pub(crate) fn supervision(cfg: &Config, p: &Params, stops_m: [[f64; 2]; 2]) -> S
         ],
         ropes: p.rope_count,
         imbalance_fraction: s.rope_imbalance_fraction,
-        imbalance_floor_n: s.slack_tension_n.unwrap_or(default_slack_n(cfg, p))
-            / p.rope_count as f64,
+        imbalance_floor_n: slack_n / p.rope_count as f64,
     }
 }

@@ -105,8 +105,8 @@ live_view! {
     rope_tension_drum_n: f64[ROPE_CELLS],
     /// Each rope's tension at the conveyance, the same order, N.
     rope_tension_cabin_n: f64[ROPE_CELLS],
-    /// Each rope's creep in its groove, m (`[i]`, the first eight entries).
-    rope_creep_m: f64[ROPE_CELLS],
+    /// Each rope's creep in its groove, m (`[i]`; 0 beyond the set).
+    rope_creep_m: f64[crate::plant::MAX_ROPES],
     /// Elongation at the cabins, m.
     elongation_m: f64[2],
     /// Wheel speed, rad/s.

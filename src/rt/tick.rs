@@ -647,7 +647,7 @@ impl<B: Bus, H: TickHooks> HilLoop<B, H> {
             rope_tension_cabin_n: std::array::from_fn(|j| {
                 o.rope_tension_n[j / crate::plant::MAX_ROPES][j % crate::plant::MAX_ROPES][1]
             }),
-            rope_creep_m: std::array::from_fn(|j| o.rope_creep_m.get(j).copied().unwrap_or(0.0)),
+            rope_creep_m: o.rope_creep_m,
             elongation_m: [o.branch[0].elongation_m, o.branch[1].elongation_m],
             drum_speed_rad_s: o.drum_speed_rad_s,
             drum_angle_rad: o.drum_angle_rad,

@@ -276,6 +276,21 @@ for node, stem in enumerate(["hoist-drive", "shaft-encoder-cabin1", "shaft-encod
     assert!(checked > 80, "only {checked} defaults compared:\n{out}");
 }
 
+/// The EDS files `hoistsim eds` writes for the shipped four-rope shaft, in a temporary
+/// directory.
+fn set_eds() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    common::succeeds(
+        std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
+            .args(["eds"])
+            .arg(common::repo("config/paper-case2-4ropes.toml"))
+            .arg("--out")
+            .arg(dir.path()),
+        "hoistsim eds",
+    );
+    dir
+}
+
 /// One SDO expedited upload from node `node` of `index:sub`: the 4 data bytes, or the abort
 /// code as the error.
 fn sdo_upload(
@@ -354,15 +369,7 @@ fn a_sets_per_rope_load_cells_are_served_over_sdo_and_listed_in_its_eds() {
         Err(0x0609_0011)
     );
     // The EDS of the set.
-    let dir = tempfile::tempdir().unwrap();
-    common::succeeds(
-        std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
-            .args(["eds"])
-            .arg(common::repo("config/paper-case2-4ropes.toml"))
-            .arg("--out")
-            .arg(dir.path()),
-        "hoistsim eds",
-    );
+    let dir = set_eds();
     let eds = std::fs::read_to_string(dir.path().join("rope-load-cells.eds")).unwrap();
     assert!(
         eds.contains("[6130sub14]\nParameterName=Rope 4 branch 2 at cabin 2 (N)"),
@@ -379,15 +386,7 @@ fn a_sets_per_rope_load_cells_are_served_over_sdo_and_listed_in_its_eds() {
 #[ignore = "needs python canopen (requirements.txt): tools/test runs it"]
 fn python_canopen_imports_a_sets_eds_with_each_ropes_cells() {
     let py = common::python_with(&["canopen"]);
-    let dir = tempfile::tempdir().unwrap();
-    common::succeeds(
-        std::process::Command::new(env!("CARGO_BIN_EXE_hoistsim"))
-            .args(["eds"])
-            .arg(common::repo("config/paper-case2-4ropes.toml"))
-            .arg("--out")
-            .arg(dir.path()),
-        "hoistsim eds",
-    );
+    let dir = set_eds();
     let script = r#"
 import canopen, sys
 od = canopen.import_od(sys.argv[1], node_id=5)

@@ -257,6 +257,25 @@ print("start times ok", m.header.start_time)
     );
 }
 
+/// Run `script` (python with cantools and python-can) on the DBC and a recorded `frames.log`;
+/// its stdout is JSON.
+fn cantools_json(script: &str, frames: &std::path::Path) -> serde_json::Value {
+    let py = common::python_with(&["cantools", "can"]);
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .arg(common::repo("can-dbc/hoist.dbc"))
+        .arg(frames)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// A set's per-rope load cells on the bus: a live plant on the shipped four-rope shaft (`run
 /// --fast`, the reference controller in the loop) records its frames; cantools decodes them
 /// with the DBC. Every publish carries PlantRope1..4 and PlantRopeCreepA (and no PlantRope5 or
@@ -296,20 +315,7 @@ for f in can.LogReader(sys.argv[2]):
         order.append(name)
 json.dump({"counts": counts, "first": first, "order": order}, sys.stdout)
 "#;
-    let py = common::python_with(&["cantools", "can"]);
-    let out = Command::new(py)
-        .arg("-c")
-        .arg(script)
-        .arg(common::repo("can-dbc/hoist.dbc"))
-        .arg(rec.join("frames.log"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = cantools_json(script, &rec.join("frames.log"));
     let counts = &v["counts"];
     let status = counts["PlantStatus"].as_u64().unwrap();
     assert!(status > 10, "{v}");
@@ -413,20 +419,7 @@ for f in can.LogReader(sys.argv[2]):
 last = sv[-1]
 json.dump({"status": st, "function": str(last["TripFunction"]), "value": last["TripValue"]}, sys.stdout)
 "#;
-    let py = common::python_with(&["cantools", "can"]);
-    let out = Command::new(py)
-        .arg("-c")
-        .arg(script)
-        .arg(common::repo("can-dbc/hoist.dbc"))
-        .arg(rec.join("frames.log"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = cantools_json(script, &rec.join("frames.log"));
     let status: Vec<u64> = v["status"]
         .as_array()
         .unwrap()

@@ -608,7 +608,7 @@ fn the_console_shows_each_rope_of_a_set_and_its_tension() {
             );
         }
     }
-    assert_eq!(v["rope_creep_m"].as_array().unwrap().len(), 16, "{v}");
+    assert_eq!(v["rope_creep_m"].as_array().unwrap().len(), 8, "{v}");
     let (_, page) = http(p.addr, "GET", "/", None, "");
     assert!(page.contains("id=\"ropes-body\""), "{page}");
     let (_, js) = http(p.addr, "GET", "/app.js", None, "");
